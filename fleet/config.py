@@ -1,0 +1,432 @@
+"""The fleet file: a TOML file a person writes by hand, read into typed values.
+
+Every problem is one :class:`ConfigError` naming the file, the line, the key and what
+to do. Paths in the file are relative to the file's own folder.
+
+Example fleet file::
+
+    [survey]
+    area = "field.geojson"          # GeoJSON, KML or a QGroundControl .plan
+    altitude_m = 40
+
+    [negotiation]
+    mode = "ground"                  # or "onboard"
+    seed = 7
+
+    [[vehicles]]
+    name = "hexa"
+    connection = "udpout:127.0.0.1:14561"
+    cruise_speed_m_s = 8
+    endurance_s = 1500
+    swath_m = 25
+    start = [40.4168, -3.7038]       # lat, lon (deg): where it waits on the ground
+    no_fly_zones = ["school.geojson"]
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+class ConfigError(ValueError):
+    """A fleet file that cannot be used, with the file and line that say why."""
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """A camera for the survey spacing (as a ground station's camera calculator)."""
+
+    sensor_width_mm: float
+    sensor_height_mm: float
+    focal_length_mm: float
+    image_width_px: int
+    image_height_px: int
+    side_overlap: float = 0.7
+    front_overlap: float = 0.8
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    name: str
+    connection: str
+    cruise_speed_m_s: float
+    endurance_s: float
+    swath_m: float | None = None
+    camera: CameraConfig | None = None
+    system_id: int | None = None
+    autopilot: str = "ardupilot"
+    altitude_m: float | None = None
+    min_turn_radius_m: float = 0.0
+    turnaround_m: float = 0.0
+    no_fly_zones: tuple[Path, ...] = ()
+    discount_factor: float | None = None
+    start_deg: tuple[float, float] | None = None
+    max_items: int | None = None
+    companion_connection: str | None = None
+
+
+@dataclass(frozen=True)
+class SurveyConfig:
+    area: Path
+    altitude_m: float = 40.0
+    sweep_angle_deg: float | None = None
+    end: str = "rtl"
+
+
+@dataclass(frozen=True)
+class NegotiationConfig:
+    mode: str = "ground"
+    seed: int = 0
+    max_steps: int = 400
+    agent_timeout_s: float = 10.0
+
+
+@dataclass(frozen=True)
+class FleetConfig:
+    path: Path
+    survey: SurveyConfig
+    vehicles: tuple[VehicleConfig, ...]
+    negotiation: NegotiationConfig = field(default_factory=NegotiationConfig)
+    signing_key_file: Path | None = None
+    output_folder: Path = Path("runs")
+
+    def vehicle(self, name: str) -> VehicleConfig:
+        for v in self.vehicles:
+            if v.name == name:
+                return v
+        names = ", ".join(v.name for v in self.vehicles)
+        raise ConfigError(f"{self.path}: no vehicle named {name!r}; the file has: {names}")
+
+    def signing_key(self) -> bytes | None:
+        """The 32-byte signing key, read from the key file (raw bytes or 64 hex digits)."""
+        if self.signing_key_file is None:
+            return None
+        return read_signing_key(self.signing_key_file)
+
+
+def read_signing_key(path: Path) -> bytes:
+    """A MAVLink signing key from a file holding 32 raw bytes or 64 hex digits."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the signing key file ({exc.strerror})") from None
+    text = data.strip()
+    if len(text) == 64 and re.fullmatch(rb"[0-9a-fA-F]{64}", text):
+        return bytes.fromhex(text.decode())
+    if len(data) == 32:
+        return data
+    raise ConfigError(
+        f"{path}: a signing key file must hold 32 raw bytes or 64 hex digits, "
+        f"found {len(data)} bytes; make one with: python -c \"import secrets; "
+        f"print(secrets.token_hex(32))\" > {path.name}"
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# Line numbers: tomllib reports none for valid files, so map (table, index, key) -> line
+# by scanning the text; hand-written files use one key per line, which is what we cover.
+
+_HEADER = re.compile(r"^\s*(\[\[?)\s*([A-Za-z0-9_.\- ]+?)\s*\]\]?\s*(#.*)?$")
+_KEY = re.compile(r"^\s*([A-Za-z0-9_\-]+)\s*=")
+
+
+class _Lines:
+    def __init__(self, text: str) -> None:
+        self.where: dict[tuple[str, int, str], int] = {}
+        self.tables: dict[tuple[str, int], int] = {}
+        table, index = "", 0
+        counts: dict[str, int] = {}
+        for lineno, line in enumerate(text.splitlines(), start=1):
+            h = _HEADER.match(line)
+            if h:
+                table = h.group(2).strip()
+                if h.group(1) == "[[":
+                    index = counts.get(table, 0)
+                    counts[table] = index + 1
+                else:
+                    # [vehicles.camera] belongs to the latest [[vehicles]] entry
+                    parent = table.rsplit(".", 1)[0] if "." in table else ""
+                    index = counts[parent] - 1 if parent in counts else 0
+                self.tables.setdefault((table, index), lineno)
+                continue
+            k = _KEY.match(line)
+            if k:
+                self.where.setdefault((table, index, k.group(1)), lineno)
+
+    def line(self, table: str, index: int, key: str | None = None) -> int | None:
+        if key is not None and (table, index, key) in self.where:
+            return self.where[(table, index, key)]
+        return self.tables.get((table, index))
+
+
+class _Reader:
+    """Typed access to one TOML table with errors that name file, line and key."""
+
+    def __init__(self, path: Path, lines: _Lines, table: str, index: int, data: dict[str, Any],
+                 label: str) -> None:
+        self.path, self.lines, self.table, self.index = path, lines, table, index
+        self.data, self.label = data, label
+        self.used: set[str] = set()
+
+    def fail(self, key: str | None, message: str) -> ConfigError:
+        line = self.lines.line(self.table, self.index, key)
+        where = f"{self.path}:{line}" if line else str(self.path)
+        what = f"{self.label}.{key}" if key else self.label
+        return ConfigError(f"{where}: {what}: {message}")
+
+    def _get(self, key: str, required: bool) -> Any:
+        self.used.add(key)
+        if key not in self.data:
+            if required:
+                typo = difflib.get_close_matches(key, [k for k in self.data if k not in self.used],
+                                                 n=1)
+                if typo:
+                    raise self.fail(typo[0], f"unknown key; did you mean {key!r}?")
+                raise self.fail(None, f"missing required key {key!r}")
+            return None
+        return self.data[key]
+
+    def number(self, key: str, *, default: float | None = None, required: bool = False,
+               minimum: float | None = None, maximum: float | None = None,
+               exclusive_minimum: bool = False) -> float | None:
+        value = self._get(key, required)
+        if value is None:
+            return default
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(key, f"expected a number, got {value!r}")
+        value = float(value)
+        if minimum is not None and (value < minimum or (exclusive_minimum and value == minimum)):
+            rel = ">" if exclusive_minimum else ">="
+            raise self.fail(key, f"must be {rel} {minimum:g}, got {value:g}")
+        if maximum is not None and value > maximum:
+            raise self.fail(key, f"must be <= {maximum:g}, got {value:g}")
+        return value
+
+    def integer(self, key: str, *, default: int | None = None, required: bool = False,
+                minimum: int | None = None, maximum: int | None = None) -> int | None:
+        value = self._get(key, required)
+        if value is None:
+            return default
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(key, f"expected a whole number, got {value!r}")
+        if minimum is not None and value < minimum:
+            raise self.fail(key, f"must be >= {minimum}, got {value}")
+        if maximum is not None and value > maximum:
+            raise self.fail(key, f"must be <= {maximum}, got {value}")
+        return value
+
+    def string(self, key: str, *, default: str | None = None, required: bool = False,
+               choices: tuple[str, ...] | None = None) -> str | None:
+        value = self._get(key, required)
+        if value is None:
+            return default
+        if not isinstance(value, str) or not value.strip():
+            raise self.fail(key, f"expected a non-empty string, got {value!r}")
+        if choices is not None and value not in choices:
+            raise self.fail(key, f"must be one of {', '.join(map(repr, choices))}, got {value!r}")
+        return value
+
+    def file(self, key: str, *, required: bool = False, value: Any = None) -> Path | None:
+        raw = value if value is not None else self._get(key, required)
+        if raw is None:
+            return None
+        if not isinstance(raw, str) or not raw.strip():
+            raise self.fail(key, f"expected a file path, got {raw!r}")
+        path = Path(raw).expanduser()
+        if not path.is_absolute():
+            path = self.path.parent / path
+        if not path.is_file():
+            raise self.fail(key, f"file not found: {path}; check the path (relative paths are "
+                                 f"taken from the fleet file's folder)")
+        return path
+
+    def check_unknown(self) -> None:
+        for key in self.data:
+            if key not in self.used:
+                close = difflib.get_close_matches(key, sorted(self.used), n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                raise self.fail(key, f"unknown key{hint}")
+
+
+_TOP_LEVEL = ("survey", "negotiation", "signing", "output", "vehicles")
+
+
+def load_fleet(path: str | Path) -> FleetConfig:
+    """Read and validate a fleet file.
+
+    Raises :class:`ConfigError` (one line: file, line, key, what to do) on any problem.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: fleet file not found; pass the path of a fleet TOML "
+                          f"file (see 'fleet --help')") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read the fleet file ({exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    lines = _Lines(text)
+    top = _Reader(path, lines, "", 0, data, "fleet file")
+    for key in data:
+        if key not in _TOP_LEVEL:
+            close = difflib.get_close_matches(key, _TOP_LEVEL, n=1)
+            hint = f"; did you mean [{close[0]}]?" if close else ""
+            raise top.fail(key, f"unknown section{hint}")
+
+    survey = _survey(_table(path, lines, data, "survey", required=True))
+    negotiation = _negotiation(_table(path, lines, data, "negotiation"))
+    signing = _table(path, lines, data, "signing")
+    key_file = signing.file("key_file", required=bool(signing.data))
+    signing.check_unknown()
+    output = _table(path, lines, data, "output")
+    folder_raw = output.string("folder", default="runs")
+    output.check_unknown()
+    folder = Path(folder_raw).expanduser()
+    if not folder.is_absolute():
+        folder = path.parent / folder
+
+    raw_vehicles = data.get("vehicles")
+    if not isinstance(raw_vehicles, list) or not raw_vehicles:
+        raise top.fail(None, "needs at least one [[vehicles]] table (two or more to negotiate)")
+    vehicles = tuple(
+        _vehicle(_Reader(path, lines, "vehicles", i, v if isinstance(v, dict) else {},
+                         f"vehicles[{i}]"))
+        for i, v in enumerate(raw_vehicles)
+    )
+    _check_unique(path, lines, vehicles)
+    config = FleetConfig(path=path, survey=survey, vehicles=vehicles, negotiation=negotiation,
+                         signing_key_file=key_file, output_folder=folder)
+    if key_file is not None:
+        config.signing_key()  # a broken key file is a config error now, not a link error later
+    return config
+
+
+def _table(path: Path, lines: _Lines, data: dict[str, Any], name: str,
+           required: bool = False) -> _Reader:
+    value = data.get(name)
+    if value is None:
+        if required:
+            raise ConfigError(f"{path}: missing section [{name}]")
+        value = {}
+    if not isinstance(value, dict):
+        raise ConfigError(f"{path}:{lines.line('', 0, name) or '?'}: {name} must be a "
+                          f"[{name}] table")
+    return _Reader(path, lines, name, 0, value, name)
+
+
+def _survey(r: _Reader) -> SurveyConfig:
+    area = r.file("area", required=True)
+    assert area is not None
+    s = SurveyConfig(
+        area=area,
+        altitude_m=r.number("altitude_m", default=40.0, minimum=1.0, maximum=10_000.0),
+        sweep_angle_deg=r.number("sweep_angle_deg", minimum=-360.0, maximum=360.0),
+        end=r.string("end", default="rtl", choices=("rtl", "land")),
+    )
+    r.check_unknown()
+    return s
+
+
+def _negotiation(r: _Reader) -> NegotiationConfig:
+    n = NegotiationConfig(
+        mode=r.string("mode", default="ground", choices=("ground", "onboard")),
+        seed=r.integer("seed", default=0, minimum=0),
+        max_steps=r.integer("max_steps", default=400, minimum=2, maximum=1_000_000),
+        agent_timeout_s=r.number("agent_timeout_s", default=10.0, minimum=0.0,
+                                 exclusive_minimum=True),
+    )
+    r.check_unknown()
+    return n
+
+
+def _camera(r: _Reader) -> CameraConfig:
+    c = CameraConfig(
+        sensor_width_mm=r.number("sensor_width_mm", required=True, minimum=0, exclusive_minimum=True),
+        sensor_height_mm=r.number("sensor_height_mm", required=True, minimum=0,
+                                  exclusive_minimum=True),
+        focal_length_mm=r.number("focal_length_mm", required=True, minimum=0, exclusive_minimum=True),
+        image_width_px=r.integer("image_width_px", required=True, minimum=1),
+        image_height_px=r.integer("image_height_px", required=True, minimum=1),
+        side_overlap=r.number("side_overlap", default=0.7, minimum=0.0, maximum=0.95),
+        front_overlap=r.number("front_overlap", default=0.8, minimum=0.0, maximum=0.95),
+    )
+    r.check_unknown()
+    return c
+
+
+def _vehicle(r: _Reader) -> VehicleConfig:
+    name = r.string("name", required=True)
+    assert name is not None
+    r.label = f"vehicles[{r.index}] ({name})"
+    camera_raw = r._get("camera", False)
+    camera = None
+    if camera_raw is not None:
+        if not isinstance(camera_raw, dict):
+            raise r.fail("camera", "must be a table [vehicles.camera]")
+        camera = _camera(_Reader(r.path, r.lines, "vehicles.camera", r.index, camera_raw,
+                                 f"{r.label}.camera"))
+    swath = r.number("swath_m", minimum=0.0, exclusive_minimum=True)
+    if (swath is None) == (camera is None):
+        raise r.fail(None, "give exactly one of swath_m or a [vehicles.camera] table")
+    zones_raw = r._get("no_fly_zones", False) or []
+    if not isinstance(zones_raw, list):
+        raise r.fail("no_fly_zones", "expected a list of file paths")
+    zones = tuple(r.file("no_fly_zones", value=z) for z in zones_raw)
+    start_raw = r._get("start", False)
+    start = None
+    if start_raw is not None:
+        if (not isinstance(start_raw, list) or len(start_raw) != 2
+                or not all(isinstance(v, int | float) and not isinstance(v, bool)
+                           for v in start_raw)):
+            raise r.fail("start", f"expected [latitude_deg, longitude_deg], got {start_raw!r}")
+        lat, lon = float(start_raw[0]), float(start_raw[1])
+        if not -90 <= lat <= 90 or not -180 <= lon <= 180:
+            raise r.fail("start", f"[{lat}, {lon}] is not a valid [latitude_deg, longitude_deg]")
+        start = (lat, lon)
+    v = VehicleConfig(
+        name=name,
+        connection=r.string("connection", required=True) or "",
+        cruise_speed_m_s=r.number("cruise_speed_m_s", required=True, minimum=0,
+                                  exclusive_minimum=True, maximum=150),
+        endurance_s=r.number("endurance_s", required=True, minimum=0, exclusive_minimum=True),
+        swath_m=swath,
+        camera=camera,
+        system_id=r.integer("system_id", minimum=1, maximum=254),
+        autopilot=r.string("autopilot", default="ardupilot", choices=("ardupilot", "px4")),
+        altitude_m=r.number("altitude_m", minimum=1.0, maximum=10_000.0),
+        min_turn_radius_m=r.number("min_turn_radius_m", default=0.0, minimum=0.0),
+        turnaround_m=r.number("turnaround_m", default=0.0, minimum=0.0),
+        no_fly_zones=tuple(z for z in zones if z is not None),
+        discount_factor=r.number("discount_factor", minimum=0.0, exclusive_minimum=True,
+                                 maximum=1.0),
+        start_deg=start,
+        max_items=r.integer("max_items", minimum=2),
+        companion_connection=r.string("companion_connection"),
+    )
+    r.check_unknown()
+    return v
+
+
+def _check_unique(path: Path, lines: _Lines, vehicles: tuple[VehicleConfig, ...]) -> None:
+    seen_names: dict[str, int] = {}
+    seen_ids: dict[int, int] = {}
+    for i, v in enumerate(vehicles):
+        if v.name in seen_names:
+            line = lines.line("vehicles", i, "name")
+            raise ConfigError(f"{path}:{line}: vehicles[{i}].name: {v.name!r} is already used by "
+                              f"vehicles[{seen_names[v.name]}]; names must be unique")
+        seen_names[v.name] = i
+        if v.system_id is not None:
+            if v.system_id in seen_ids:
+                line = lines.line("vehicles", i, "system_id")
+                raise ConfigError(f"{path}:{line}: vehicles[{i}].system_id: {v.system_id} is "
+                                  f"already used by vehicles[{seen_ids[v.system_id]}]")
+            seen_ids[v.system_id] = i
