@@ -1,0 +1,37 @@
+"""Value conversions between the packages (the composition root is the only place that
+knows both sides)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from mavlink_io.types import MissionItem as WireItem
+from mavlink_io.types import MissionType
+from missions.items import MissionItem as PlanItem
+
+
+def to_wire_items(items: Iterable[PlanItem],
+                  mission_type: MissionType = MissionType.MISSION) -> list[WireItem]:
+    """Planned mission items as mavlink_io items, field for field."""
+    return [
+        WireItem(
+            seq=i.seq, command=int(i.command), frame=int(i.frame), param1=i.param1,
+            param2=i.param2, param3=i.param3, param4=i.param4, latitude_e7=i.latitude_e7,
+            longitude_e7=i.longitude_e7, altitude_m=i.altitude_m, autocontinue=i.autocontinue,
+            current=i.current, mission_type=mission_type,
+        )
+        for i in items
+    ]
+
+
+def to_plan_items(items: Iterable[WireItem]) -> list[PlanItem]:
+    """Items read back from a vehicle as missions items (for files and comparison)."""
+    return [
+        PlanItem(
+            seq=i.seq, command=i.command, frame=i.frame, param1=i.param1, param2=i.param2,
+            param3=i.param3, param4=i.param4, latitude_e7=i.latitude_e7,
+            longitude_e7=i.longitude_e7, altitude_m=i.altitude_m, autocontinue=i.autocontinue,
+            current=i.current,
+        )
+        for i in items
+    ]
