@@ -71,3 +71,10 @@ class BrokenFileError(MissionFileError):
 
 class FileWriteError(MissionFileError):
     """A file that could not be written (the target is left as it was)."""
+
+
+# --- missions ------------------------------------------------------------------------------
+
+
+class MissionTooLongError(MissionsError):
+    """A mission with more items than the vehicle's stated capacity (nothing is written)."""

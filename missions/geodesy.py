@@ -180,6 +180,20 @@ def geodesic_distance_m(a: GeoPoint, b: GeoPoint) -> float:
     return float(distance_m)
 
 
+def geodesic_length_m(points: Sequence[GeoPoint]) -> float:
+    """Length of the polyline through the points along WGS84 geodesics, in metres.
+
+    >>> round(geodesic_length_m([GeoPoint(0, 0), GeoPoint(0, 0.5), GeoPoint(0, 1)]), 3)
+    111319.491
+    """
+    if len(points) < 2:
+        return 0.0
+    latitudes = np.array([p.latitude_deg for p in points])
+    longitudes = np.array([p.longitude_deg for p in points])
+    _, _, distances_m = _wgs84().inv(longitudes[:-1], latitudes[:-1], longitudes[1:], latitudes[1:])
+    return float(np.sum(distances_m))
+
+
 def _ring_area_m2(geod: pyproj.Geod, ring: Sequence[GeoPoint]) -> float:
     area_m2, _ = geod.polygon_area_perimeter(
         [p.longitude_deg for p in ring], [p.latitude_deg for p in ring]
