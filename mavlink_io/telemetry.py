@@ -1,0 +1,331 @@
+"""Telemetry as typed values with units in their names, kept current from received messages.
+
+A :class:`Telemetry` is fed every message from one vehicle (by the ground station's
+receiver threads) and holds the latest value of each kind; readers on other threads get
+immutable snapshots. :class:`SequenceTracker` turns MAVLink sequence numbers into a
+packet-loss figure.
+
+Example:
+    >>> from mavlink_io.wire import build_message
+    >>> t = Telemetry()
+    >>> t.update(build_message("GLOBAL_POSITION_INT", time_boot_ms=0, lat=473977419,
+    ...          lon=85455939, alt=488000, relative_alt=40000, vx=300, vy=400, vz=0,
+    ...          hdg=9000), now_s=1.0)
+    >>> p = t.position
+    >>> (p.latitude_deg, p.relative_altitude_m, p.heading_deg, p.ground_speed_m_s)
+    (47.3977419, 40.0, 90.0, 5.0)
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from mavlink_io.autopilots import Autopilot, autopilot_for
+from mavlink_io.autopilots.base import MODE_FLAG_SAFETY_ARMED
+from mavlink_io.wire import Message
+
+UINT16_UNKNOWN = 0xFFFF
+
+
+@dataclass(frozen=True)
+class Position:
+    """GLOBAL_POSITION_INT: where the vehicle is, and how it moves over ground."""
+
+    latitude_deg: float
+    longitude_deg: float
+    altitude_amsl_m: float
+    relative_altitude_m: float
+    heading_deg: float | None  # None when the vehicle does not know (hdg = UINT16_MAX)
+    ground_speed_m_s: float
+    climb_rate_m_s: float
+    received_s: float  # time.monotonic() at receipt
+
+
+@dataclass(frozen=True)
+class Home:
+    """HOME_POSITION: where the vehicle returns to."""
+
+    latitude_deg: float
+    longitude_deg: float
+    altitude_amsl_m: float
+    received_s: float
+
+
+@dataclass(frozen=True)
+class Attitude:
+    """ATTITUDE, in degrees (yaw in -180..180 as sent; ``heading_deg`` in 0..360)."""
+
+    roll_deg: float
+    pitch_deg: float
+    yaw_deg: float
+    received_s: float
+
+    @property
+    def heading_deg(self) -> float:
+        return self.yaw_deg % 360.0
+
+
+@dataclass(frozen=True)
+class Speed:
+    """VFR_HUD: speeds as the vehicle reports them."""
+
+    ground_speed_m_s: float
+    air_speed_m_s: float
+    climb_rate_m_s: float
+    heading_deg: float
+    received_s: float
+
+
+@dataclass(frozen=True)
+class Battery:
+    """SYS_STATUS (or BATTERY_STATUS) battery figures; None where the vehicle sends 'unknown'."""
+
+    voltage_v: float | None
+    current_a: float | None
+    remaining_percent: float | None
+    received_s: float
+
+
+@dataclass(frozen=True)
+class MissionProgress:
+    """MISSION_CURRENT / MISSION_ITEM_REACHED, as indices into the user's item list.
+
+    ArduPilot's home slot (vehicle seq 0) is removed: user index 0 is the first item
+    uploaded. ``reached_index`` is None until an item has been reached.
+    """
+
+    current_index: int
+    reached_index: int | None
+    total_items: int | None  # MISSION_CURRENT.total (MAVLink 2 extension), when sent
+    received_s: float
+
+    @property
+    def finished(self) -> bool:
+        return self.total_items is not None and self.reached_index is not None and \
+            self.reached_index >= self.total_items - 1
+
+
+@dataclass(frozen=True)
+class StatusText:
+    severity: int  # MAV_SEVERITY: 0 emergency .. 7 debug
+    text: str
+    received_s: float
+
+
+@dataclass(frozen=True)
+class FlightState:
+    """From the HEARTBEAT: armed, flight mode (by the autopilot's own names), status."""
+
+    armed: bool
+    mode: str
+    base_mode: int
+    custom_mode: int
+    system_status: int
+    vehicle_type: int
+    autopilot: int
+    received_s: float
+
+
+@dataclass(frozen=True)
+class LinkHealth:
+    """How well we hear a vehicle: heartbeat age, loss from sequence gaps, rejected frames."""
+
+    heartbeat_age_s: float | None
+    packets_received: int
+    packets_lost: int
+    rejected_frames: int
+
+    @property
+    def packet_loss_fraction(self) -> float:
+        total = self.packets_received + self.packets_lost
+        return self.packets_lost / total if total else 0.0
+
+
+class SequenceTracker:
+    """Packet loss per sender from the MAVLink header's 8-bit sequence number.
+
+    A gap of 1..127 counts as that many frames lost; a "gap" of 128 or more is a
+    duplicate or a frame arriving late (reordered), not loss.
+
+    Example:
+        >>> t = SequenceTracker()
+        >>> for seq in (0, 1, 2, 5, 6):
+        ...     t.observe(1, 1, seq)
+        >>> t.received, t.lost
+        (5, 2)
+    """
+
+    def __init__(self) -> None:
+        self._last: dict[tuple[int, int], int] = {}
+        self.received = 0
+        self.lost = 0
+        self.out_of_order = 0
+
+    def observe(self, system_id: int, component_id: int, seq: int) -> None:
+        key = (system_id, component_id)
+        last = self._last.get(key)
+        self.received += 1
+        if last is not None:
+            gap = (seq - last - 1) % 256
+            if gap >= 128:
+                self.out_of_order += 1
+                return  # keep the newest seq as reference
+            self.lost += gap
+        self._last[key] = seq
+
+
+class Telemetry:
+    """The latest telemetry of one vehicle. Thread-safe: one writer, many readers."""
+
+    def __init__(self, autopilot: Autopilot | None = None, status_history: int = 100) -> None:
+        self.autopilot = autopilot or autopilot_for(0)
+        self.position: Position | None = None
+        self.home: Home | None = None
+        self.attitude: Attitude | None = None
+        self.speed: Speed | None = None
+        self.battery: Battery | None = None
+        self.mission_progress: MissionProgress | None = None
+        self.flight_state: FlightState | None = None
+        self.status_texts: deque[StatusText] = deque(maxlen=status_history)
+        self.sequence = SequenceTracker()
+        self.last_heartbeat_s: float | None = None
+        self._changed = threading.Condition()
+        self._listeners: tuple[Callable[[str, object], None], ...] = ()
+
+    # --- reading ------------------------------------------------------------------------
+
+    @property
+    def armed(self) -> bool | None:
+        return None if self.flight_state is None else self.flight_state.armed
+
+    @property
+    def mode(self) -> str | None:
+        return None if self.flight_state is None else self.flight_state.mode
+
+    def link_health(self, rejected_frames: int = 0, now_s: float | None = None) -> LinkHealth:
+        now = time.monotonic() if now_s is None else now_s
+        age = None if self.last_heartbeat_s is None else max(0.0, now - self.last_heartbeat_s)
+        return LinkHealth(age, self.sequence.received, self.sequence.lost, rejected_frames)
+
+    def add_listener(self, listener: Callable[[str, object], None]) -> Callable[[], None]:
+        """Call ``listener(kind, value)`` on each update (``kind`` is the attribute name)."""
+        self._listeners = (*self._listeners, listener)
+
+        def remove() -> None:
+            self._listeners = tuple(x for x in self._listeners if x is not listener)
+
+        return remove
+
+    def wait_for(self, predicate: Callable[[Telemetry], bool], timeout_s: float) -> bool:
+        """Block until ``predicate(self)`` holds after some update, or ``timeout_s`` passes."""
+        deadline = time.monotonic() + timeout_s
+        with self._changed:
+            while not predicate(self):
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._changed.wait(remaining)
+        return True
+
+    # --- writing ------------------------------------------------------------------------
+
+    def update(self, msg: Message, now_s: float | None = None) -> None:
+        """Take in one message from this vehicle (unknown kinds are ignored)."""
+        now = time.monotonic() if now_s is None else now_s
+        self.sequence.observe(msg.get_srcSystem(), msg.get_srcComponent(), msg.get_seq())
+        handler = _HANDLERS.get(msg.get_type())
+        if handler is None:
+            return
+        kind, value = handler(self, msg, now)
+        if kind is None:
+            return
+        if kind == "status_texts":
+            self.status_texts.append(value)  # type: ignore[arg-type]
+        else:
+            setattr(self, kind, value)
+        with self._changed:
+            self._changed.notify_all()
+        for listener in self._listeners:
+            listener(kind, value)
+
+    def _heartbeat(self, m: Message, now: float) -> tuple[str, object]:
+        self.last_heartbeat_s = now
+        mode = self.autopilot.decode_mode(m.base_mode, m.custom_mode, m.type)
+        return "flight_state", FlightState(
+            armed=bool(m.base_mode & MODE_FLAG_SAFETY_ARMED), mode=mode, base_mode=m.base_mode,
+            custom_mode=m.custom_mode, system_status=m.system_status, vehicle_type=m.type,
+            autopilot=m.autopilot, received_s=now)
+
+    def _global_position(self, m: Message, now: float) -> tuple[str, object]:
+        heading = None if m.hdg == UINT16_UNKNOWN else m.hdg / 100.0
+        return "position", Position(
+            latitude_deg=m.lat / 1e7, longitude_deg=m.lon / 1e7, altitude_amsl_m=m.alt / 1000.0,
+            relative_altitude_m=m.relative_alt / 1000.0, heading_deg=heading,
+            ground_speed_m_s=math.hypot(m.vx, m.vy) / 100.0, climb_rate_m_s=-m.vz / 100.0,
+            received_s=now)
+
+    def _home(self, m: Message, now: float) -> tuple[str, object]:
+        return "home", Home(m.latitude / 1e7, m.longitude / 1e7, m.altitude / 1000.0, now)
+
+    def _attitude(self, m: Message, now: float) -> tuple[str, object]:
+        return "attitude", Attitude(math.degrees(m.roll), math.degrees(m.pitch),
+                                    math.degrees(m.yaw), now)
+
+    def _vfr_hud(self, m: Message, now: float) -> tuple[str, object]:
+        return "speed", Speed(m.groundspeed, m.airspeed, m.climb, float(m.heading), now)
+
+    def _sys_status(self, m: Message, now: float) -> tuple[str, object]:
+        voltage = None if m.voltage_battery == UINT16_UNKNOWN else m.voltage_battery / 1000.0
+        current = None if m.current_battery == -1 else m.current_battery / 100.0
+        remaining = None if m.battery_remaining == -1 else float(m.battery_remaining)
+        return "battery", Battery(voltage, current, remaining, now)
+
+    def _battery_status(self, m: Message, now: float) -> tuple[str | None, object]:
+        if m.id != 0:
+            return None, None  # the primary battery only; SYS_STATUS carries the same figures
+        cells = [v for v in m.voltages if v != UINT16_UNKNOWN]
+        voltage = sum(cells) / 1000.0 if cells else None
+        current = None if m.current_battery == -1 else m.current_battery / 100.0
+        remaining = None if m.battery_remaining == -1 else float(m.battery_remaining)
+        return "battery", Battery(voltage, current, remaining, now)
+
+    def _mission_current(self, m: Message, now: float) -> tuple[str, object]:
+        prev = self.mission_progress
+        total = getattr(m, "total", UINT16_UNKNOWN)
+        user_total = None if total in (UINT16_UNKNOWN, 0) else self.autopilot.user_seq(total)
+        return "mission_progress", MissionProgress(
+            current_index=max(0, self.autopilot.user_seq(m.seq)),
+            reached_index=None if prev is None else prev.reached_index,
+            total_items=user_total if user_total is not None else
+            (None if prev is None else prev.total_items), received_s=now)
+
+    def _item_reached(self, m: Message, now: float) -> tuple[str, object]:
+        prev = self.mission_progress
+        reached = self.autopilot.user_seq(m.seq)
+        return "mission_progress", MissionProgress(
+            current_index=prev.current_index if prev else max(0, reached),
+            reached_index=reached, total_items=prev.total_items if prev else None,
+            received_s=now)
+
+    def _statustext(self, m: Message, now: float) -> tuple[str, object]:
+        text = m.text if isinstance(m.text, str) else bytes(m.text).decode("utf-8", "replace")
+        return "status_texts", StatusText(m.severity, text.rstrip("\x00"), now)
+
+
+_HANDLERS: dict[str, Callable[[Telemetry, Message, float], tuple[str | None, object]]] = {
+    "HEARTBEAT": Telemetry._heartbeat,
+    "GLOBAL_POSITION_INT": Telemetry._global_position,
+    "HOME_POSITION": Telemetry._home,
+    "ATTITUDE": Telemetry._attitude,
+    "VFR_HUD": Telemetry._vfr_hud,
+    "SYS_STATUS": Telemetry._sys_status,
+    "BATTERY_STATUS": Telemetry._battery_status,
+    "MISSION_CURRENT": Telemetry._mission_current,
+    "MISSION_ITEM_REACHED": Telemetry._item_reached,
+    "STATUSTEXT": Telemetry._statustext,
+}
