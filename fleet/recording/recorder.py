@@ -1,0 +1,587 @@
+"""The :class:`Recorder`: one Rerun recording (.rrd file) per run.
+
+The composition root calls its typed methods with plain values (degrees, metres, seconds,
+fractions, names); the recorder knows nothing of MAVLink, missions or negotiation types.
+High-rate calls (telemetry, upload progress, negotiation steps) are buffered and sent in
+column batches, so a call costs microseconds; everything is flushed on close.
+
+The file is written as ``NAME.rrd.part`` and renamed to ``NAME.rrd`` only when the
+recording has been closed cleanly, so a crashed process never leaves a half-written
+``NAME.rrd``.
+
+>>> import tempfile, pathlib
+>>> folder = pathlib.Path(tempfile.mkdtemp())
+>>> with Recorder(folder / "run.rrd") as recorder:
+...     recorder.log_run_info("plan", "demo", [{"name": "alpha"}], seed=7, mode="ground")
+...     recorder.log_event(0.0, "INFO", "negotiation started")
+>>> sorted(p.name for p in folder.iterdir())
+['run.rrd']
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import threading
+import time
+import uuid
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Concatenate, ParamSpec, Self, TypeVar
+
+import numpy as np
+import rerun as rr
+
+from . import checks, schema
+from .blueprint import build_blueprint
+from .buffers import MessageBuffer, SeriesBuffer, TrackBuffer
+from .errors import RecordingError
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+# Rows per entity collected before one send_columns call. send_columns costs ~100 us of
+# fixed overhead plus ~1 us per row, so 64 rows keep the per-row cost near 3 us.
+DEFAULT_BATCH_ROWS = 64
+
+
+def _recording_call(
+    method: Callable[Concatenate[Recorder, _P], _R],
+) -> Callable[Concatenate[Recorder, _P], _R]:
+    """Serialise the call, refuse it after close, and add its duration to the overhead."""
+
+    @functools.wraps(method)
+    def wrapper(self: Recorder, /, *args: _P.args, **kwargs: _P.kwargs) -> _R:
+        start = time.perf_counter()
+        with self._lock:
+            if self._closed:
+                raise RecordingError(f"{method.__name__}: the recording {self.path} is already "
+                                     "closed; open a new Recorder for a new run")
+            try:
+                return method(self, *args, **kwargs)
+            finally:
+                self._calls += 1
+                self._busy_s += time.perf_counter() - start
+
+    return wrapper
+
+
+class _VehicleStreams:
+    """One vehicle's telemetry buffers, looked up once per telemetry call."""
+
+    def __init__(self, vehicle: str, color: tuple[int, int, int]) -> None:
+        self.altitude = SeriesBuffer(schema.telemetry_path(schema.ALTITUDE_M, vehicle),
+                                     schema.TIMELINE_TIME, is_sequence=False)
+        self.speed = SeriesBuffer(schema.telemetry_path(schema.GROUND_SPEED_M_S, vehicle),
+                                  schema.TIMELINE_TIME, is_sequence=False)
+        self.battery = SeriesBuffer(schema.telemetry_path(schema.BATTERY_PERCENT, vehicle),
+                                    schema.TIMELINE_TIME, is_sequence=False)
+        self.item = SeriesBuffer(schema.telemetry_path(schema.CURRENT_ITEM, vehicle),
+                                 schema.TIMELINE_TIME, is_sequence=False)
+        self.track = TrackBuffer(vehicle, color)
+
+    def send(self, stream: rr.RecordingStream) -> None:
+        for buffer in (self.altitude, self.speed, self.battery, self.item):
+            buffer.send(stream)
+        self.track.send(stream)
+
+
+class Recorder:
+    """Records one run (``plan``, ``run``, ``agent`` or ``demo``) to an .rrd file.
+
+    Use it as a context manager; it flushes and closes the file atomically on exit (also
+    when the block raises: the exception is logged as an ERROR event first, so a failed
+    run still leaves a complete recording). Safe to call from several threads.
+
+    Times ``t_s`` are seconds since the run started, on the ``time`` timeline; negotiation
+    steps go on the ``negotiation_step`` timeline. Latitudes and longitudes are degrees.
+
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "demo.rrd"
+    >>> with Recorder(path) as recorder:
+    ...     recorder.log_telemetry("alpha", 1.0, 48.1, 11.5, 30.0, 12.0, 97.0, 3)
+    >>> path.exists()
+    True
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, recording_id: str | None = None,
+                 batch_rows: int = DEFAULT_BATCH_ROWS) -> None:
+        final = Path(path)
+        if final.suffix != ".rrd":
+            raise RecordingError(f"Recorder: {final} does not end in .rrd; name the recording "
+                                 "file NAME.rrd")
+        if not final.parent.is_dir():
+            raise RecordingError(f"Recorder: folder {final.parent} does not exist; create it "
+                                 "or choose another output folder")
+        if isinstance(batch_rows, bool) or not isinstance(batch_rows, int) or batch_rows < 1:
+            raise RecordingError(f"Recorder: batch_rows={batch_rows!r} must be an integer >= 1")
+        self.path = final
+        self.part_path = final.with_name(final.name + ".part")
+        self._batch_rows = batch_rows
+        self._lock = threading.RLock()
+        self._closed = False
+        self._calls = 0
+        self._busy_s = 0.0
+        self._opened_at = time.perf_counter()
+        self._wall_s: float | None = None
+        self._vehicle_index: dict[str, int] = {}
+        self._styled: set[str] = set()
+        self._series: dict[str, SeriesBuffer] = {}
+        self._messages = MessageBuffer()
+        self._vehicles: dict[str, _VehicleStreams] = {}
+        self._no_fly: dict[str, list[np.ndarray]] = {}
+        self._step_offset = 0
+        self._last_step = -1
+        self._round = 0
+        self._last_t_s = 0.0
+        self._telemetry_samples = 0
+
+        start = time.perf_counter()
+        self._stream = rr.RecordingStream(schema.APPLICATION_ID,
+                                          recording_id=recording_id or uuid.uuid4().hex)
+        if not self._stream.is_enabled():
+            raise RecordingError("Recorder: Rerun logging is disabled (RERUN=off in the "
+                                 "environment); unset RERUN to record runs")
+        # Only the two timelines of the schema: the wall-clock log_time would make every
+        # recording differ and clutters the viewer's time panel.
+        self._stream.set_log_time_enabled(False)
+        self._stream.set_log_tick_enabled(False)
+        try:
+            self._stream.save(self.part_path)
+        except Exception as error:  # the bindings raise plain exceptions for I/O errors
+            raise RecordingError(f"Recorder: cannot write {self.part_path}: {error}") from None
+        self._busy_s += time.perf_counter() - start
+
+    # -- context manager -------------------------------------------------------------
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        if self._closed:
+            return
+        if exc is None:
+            self.close()
+            return
+        try:
+            self.log_event(self._last_t_s, "ERROR",
+                           f"run aborted: {type(exc).__name__}: {exc}".splitlines()[0])
+            self.close()
+        except Exception:  # never hide the exception that ended the run
+            pass
+
+    # -- run-level ---------------------------------------------------------------------
+
+    @_recording_call
+    def log_run_info(self, kind: str, fleet_name: str, vehicles: Sequence[Mapping[str, Any]],
+                     seed: int | None, mode: str) -> None:
+        """What run this is. ``vehicles`` are dicts with at least ``"name"``; their order
+        fixes each vehicle's colour. ``mode`` is ``"ground"`` or ``"onboard"``.
+
+        >>> import tempfile, pathlib
+        >>> with Recorder(pathlib.Path(tempfile.mkdtemp()) / "r.rrd") as recorder:
+        ...     recorder.log_run_info("run", "survey", [{"name": "a", "speed_m_s": 12.0}],
+        ...                           seed=1, mode="onboard")
+        """
+        method = "log_run_info"
+        checks.name(method, "kind", kind)
+        checks.text(method, "fleet_name", fleet_name)
+        if mode not in ("ground", "onboard"):
+            raise RecordingError(f"{method}: mode={mode!r} must be 'ground' or 'onboard'")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+            raise RecordingError(f"{method}: seed={seed!r} must be an integer or None")
+        if isinstance(vehicles, str | bytes) or not isinstance(vehicles, Sequence):
+            raise RecordingError(f"{method}: vehicles must be a list of dicts")
+        names: list[str] = []
+        for index, vehicle in enumerate(vehicles):
+            if not isinstance(vehicle, Mapping) or "name" not in vehicle:
+                raise RecordingError(f"{method}: vehicles[{index}] must be a dict with a "
+                                     "'name' key")
+            names.append(checks.name(method, f"vehicles[{index}]['name']", vehicle["name"]))
+        if len(set(names)) != len(names):
+            raise RecordingError(f"{method}: vehicle names repeat ({', '.join(names)}); "
+                                 "names must be unique")
+        info = {"format_version": schema.FORMAT_VERSION, "kind": kind,
+                "fleet_name": fleet_name, "mode": mode, "seed": seed,
+                "vehicles": [dict(vehicle) for vehicle in vehicles]}
+        info_json = checks.to_json(method, "vehicles", info)
+        for name in names:
+            self._vehicle_index.setdefault(name, len(self._vehicle_index))
+        self._stream.log(schema.RUN_INFO, rr.AnyValues(
+            info_json=info_json, kind=kind, fleet_name=fleet_name, mode=mode,
+            vehicle_names=", ".join(names)), static=True)
+
+    @_recording_call
+    def log_summary(self, summary: Mapping[str, Any]) -> None:
+        """The run's outcome as a dict of plain values (it is stored as JSON)."""
+        if not isinstance(summary, Mapping):
+            raise RecordingError(f"log_summary: summary must be a dict, got "
+                                 f"{type(summary).__name__}")
+        summary_json = checks.to_json("log_summary", "summary", dict(summary))
+        lines = "\n".join(f"- **{key}**: {value}" for key, value in sorted(summary.items()))
+        self._stream.log(schema.RUN_SUMMARY, rr.AnyValues(summary_json=summary_json),
+                         rr.TextDocument(f"# Run summary\n\n{lines}\n",
+                                         media_type=rr.MediaType.MARKDOWN), static=True)
+
+    @_recording_call
+    def log_event(self, t_s: float, level: str, text: str) -> None:
+        """A line of the run's event log: faults, lost vehicles, renegotiation, ...
+
+        ``level`` is one of TRACE, DEBUG, INFO, WARN, ERROR, CRITICAL; WARN and above count
+        as faults in the review.
+        """
+        self._event(checks.time_s("log_event", t_s), checks.level("log_event", level),
+                    checks.text("log_event", "text", text))
+
+    # -- geometry on the map ------------------------------------------------------------
+
+    @_recording_call
+    def log_area(self, exterior_latlon: Sequence[Sequence[float]],
+                 holes_latlon: Sequence[Sequence[Sequence[float]]] = ()) -> None:
+        """The survey area: its exterior ring and holes, (latitude_deg, longitude_deg)."""
+        exterior = checks.latlon_array("log_area", "exterior_latlon", exterior_latlon,
+                                       minimum_points=3)
+        holes = checks.latlon_rings("log_area", "holes_latlon", holes_latlon)
+        self._stream.log(schema.MAP_AREA, rr.GeoLineStrings(
+            lat_lon=[_closed(ring) for ring in (exterior, *holes)],
+            colors=[schema.AREA_COLOR], radii=rr.Radius.ui_points(2.5)), static=True)
+
+    @_recording_call
+    def log_no_fly_zone(self, vehicle: str, polygon_latlon: Sequence[Sequence[float]]) -> None:
+        """One private no-fly zone of ``vehicle`` (a ring); call once per zone."""
+        checks.name("log_no_fly_zone", "vehicle", vehicle)
+        ring = checks.latlon_array("log_no_fly_zone", "polygon_latlon", polygon_latlon,
+                                   minimum_points=3)
+        zones = self._no_fly.setdefault(vehicle, [])
+        zones.append(_closed(ring))
+        # Static: the latest log holds all of this vehicle's zones.
+        self._stream.log(schema.no_fly_path(vehicle), rr.GeoLineStrings(
+            lat_lon=zones, colors=[schema.NO_FLY_COLOR], radii=rr.Radius.ui_points(3.0)),
+            static=True)
+
+    @_recording_call
+    def log_sub_area(self, vehicle: str, polygons_latlon: Sequence[Sequence[Sequence[float]]],
+                     t_s: float = 0.0) -> None:
+        """The part of the area assigned to ``vehicle``: its rings (exteriors and holes).
+
+        Log again with a later ``t_s`` after a renegotiation; the map shows the latest.
+        """
+        method = "log_sub_area"
+        checks.name(method, "vehicle", vehicle)
+        t = self._time(method, t_s)
+        rings = checks.latlon_rings(method, "polygons_latlon", polygons_latlon)
+        self._log_at(t, schema.sub_area_path(vehicle), rr.GeoLineStrings(
+            lat_lon=[_closed(ring) for ring in rings], colors=[self._color(vehicle)],
+            radii=rr.Radius.ui_points(2.0)))
+
+    @_recording_call
+    def log_mission(self, vehicle: str, waypoints_latlon_alt: Sequence[Sequence[float]],
+                    items_count: int, path_length_m: float, flight_time_s: float,
+                    t_s: float = 0.0) -> None:
+        """``vehicle``'s mission: its waypoints (latitude_deg, longitude_deg, altitude_m),
+        the number of mission items, the path length and the estimated flight time."""
+        method = "log_mission"
+        checks.name(method, "vehicle", vehicle)
+        t = self._time(method, t_s)
+        waypoints = checks.latlon_array(method, "waypoints_latlon_alt", waypoints_latlon_alt,
+                                        columns=3)
+        items = checks.non_negative_int(method, "items_count", items_count)
+        length_m = checks.in_range(method, "path_length_m", path_length_m, 0.0, 1e9)
+        flight_s = checks.in_range(method, "flight_time_s", flight_time_s, 0.0, 1e9)
+        color = self._color(vehicle)
+        latlon = waypoints[:, :2]
+        if len(waypoints) >= 2:
+            self._log_at(t, schema.mission_path_path(vehicle), rr.GeoLineStrings(
+                lat_lon=[latlon], colors=[color], radii=rr.Radius.ui_points(1.0)))
+        self._log_at(t, schema.waypoints_path(vehicle), rr.GeoPoints(
+            lat_lon=latlon, colors=[color], radii=rr.Radius.ui_points(2.5)))
+        altitudes = waypoints[:, 2]
+        self._log_at(t, schema.mission_stats_path(vehicle), rr.AnyValues(
+            items_count=items, waypoints_count=len(waypoints), path_length_m=length_m,
+            flight_time_s=flight_s,
+            altitude_min_m=float(altitudes.min()) if len(altitudes) else 0.0,
+            altitude_max_m=float(altitudes.max()) if len(altitudes) else 0.0))
+
+    # -- negotiation ---------------------------------------------------------------------
+
+    @_recording_call
+    def log_negotiation_step(self, step: int, agent: str, claimed_shares: Mapping[str, float],
+                             predicted_shares: Mapping[str, float], G_over_dim_T: float,
+                             overlap_fraction: float, uncovered_fraction: float,
+                             message_kind: str) -> None:
+        """One negotiation message: who sent it (``agent``), its kind (offer, counteroffer,
+        accept, ...), every agent's claimed share and predicted equilibrium share, G/dim(T),
+        and the overlap and uncovered fractions of dim(T).
+
+        Steps count from 0 in each negotiation round; after :meth:`log_agreement` the next
+        round is laid after the previous one on the ``negotiation_step`` timeline.
+        """
+        method = "log_negotiation_step"
+        local_step = checks.non_negative_int(method, "step", step)
+        checks.name(method, "agent", agent)
+        checks.name(method, "message_kind", message_kind)
+        claimed = checks.share_map(method, "claimed_shares", claimed_shares)
+        predicted = checks.share_map(method, "predicted_shares", predicted_shares)
+        g = checks.fraction(method, "G_over_dim_T", G_over_dim_T)
+        overlap = checks.fraction(method, "overlap_fraction", overlap_fraction)
+        uncovered = checks.fraction(method, "uncovered_fraction", uncovered_fraction)
+        timeline_step = self._step_offset + local_step
+        self._last_step = max(self._last_step, timeline_step)
+        for name, value in claimed.items():
+            self._append_series(schema.claimed_share_path(name), schema.TIMELINE_STEP,
+                                timeline_step, value, style_as=(name, f"{name} claimed", 2.5))
+        for name, value in predicted.items():
+            self._append_series(schema.predicted_share_path(name), schema.TIMELINE_STEP,
+                                timeline_step, value, style_as=(name, f"{name} predicted", 1.0))
+        self._append_series(schema.NEG_G_OVER_DIM_T, schema.TIMELINE_STEP, timeline_step, g)
+        self._append_series(schema.NEG_OVERLAP, schema.TIMELINE_STEP, timeline_step, overlap)
+        self._append_series(schema.NEG_UNCOVERED, schema.TIMELINE_STEP, timeline_step,
+                            uncovered)
+        self._messages.append(timeline_step, agent, message_kind)
+        if len(self._messages) >= self._batch_rows:
+            self._messages.send(self._stream)
+
+    @_recording_call
+    def log_agreement(self, shares: Mapping[str, float], predicted: Mapping[str, float],
+                      capability_shares: Mapping[str, float], steps: int, outcome: str,
+                      t_s: float = 0.0) -> None:
+        """The end of a negotiation round: agreed shares, the predicted equilibrium shares,
+        the capability-proportional shares, the number of steps and the outcome
+        (``"agreed"``, ``"step_limit"``, ...). Also writes an event line."""
+        method = "log_agreement"
+        agreement = {
+            "shares": checks.share_map(method, "shares", shares),
+            "predicted": checks.share_map(method, "predicted", predicted),
+            "capability_shares": checks.share_map(method, "capability_shares",
+                                                  capability_shares),
+            "steps": checks.non_negative_int(method, "steps", steps),
+            "outcome": checks.name(method, "outcome", outcome),
+            "round": self._round,
+        }
+        t = self._time(method, t_s)
+        self._send_negotiation()
+        step = self._last_step if self._last_step >= self._step_offset \
+            else self._step_offset + steps
+        self._stream.reset_time()
+        self._stream.set_time(schema.TIMELINE_STEP, sequence=step)
+        self._stream.set_time(schema.TIMELINE_TIME, duration=t)
+        self._stream.log(schema.NEG_AGREEMENT, rr.AnyValues(
+            agreement_json=checks.to_json(method, "agreement", agreement), outcome=outcome,
+            round=self._round))
+        self._stream.reset_time()
+        shares_text = ", ".join(f"{name} {value:.3f}" for name, value in
+                                sorted(agreement["shares"].items()))  # type: ignore[union-attr]
+        self._event(t, "INFO" if outcome == "agreed" else "WARN",
+                    f"negotiation round {self._round}: {outcome} after {steps} steps "
+                    f"({shares_text})")
+        self._round += 1
+        self._step_offset = step + 1
+
+    # -- uploads, telemetry, coverage ----------------------------------------------------
+
+    @_recording_call
+    def log_upload_progress(self, vehicle: str, sent: int, total: int, t_s: float) -> None:
+        """``sent`` of ``total`` mission items have been transferred to ``vehicle``."""
+        method = "log_upload_progress"
+        checks.name(method, "vehicle", vehicle)
+        total = checks.non_negative_int(method, "total", total)
+        sent = checks.non_negative_int(method, "sent", sent)
+        if total == 0 or sent > total:
+            raise RecordingError(f"{method}: sent={sent} of total={total} items; total must "
+                                 "be > 0 and sent <= total")
+        self._append_series(schema.upload_progress_path(vehicle), schema.TIMELINE_TIME,
+                            self._time(method, t_s), sent / total,
+                            style_as=(vehicle, vehicle, 2.0))
+
+    @_recording_call
+    def log_upload_result(self, vehicle: str, verified: bool, attempts: int,
+                          error: str | None, t_s: float) -> None:
+        """How ``vehicle``'s upload ended: verified by read-back or not, after how many
+        attempts, and the last error. Also writes an event line (ERROR if not verified)."""
+        method = "log_upload_result"
+        checks.name(method, "vehicle", vehicle)
+        if not isinstance(verified, bool):
+            raise RecordingError(f"{method}: verified={verified!r} must be True or False")
+        attempts = checks.non_negative_int(method, "attempts", attempts)
+        if error is not None:
+            checks.text(method, "error", error)
+        t = self._time(method, t_s)
+        buffer = self._series.get(schema.upload_progress_path(vehicle))
+        if buffer is not None:
+            buffer.send(self._stream)
+        self._log_at(t, schema.upload_result_path(vehicle), rr.AnyValues(
+            verified=verified, attempts=attempts, error=error or ""))
+        plural = "attempt" if attempts == 1 else "attempts"
+        if verified:
+            self._event(t, "INFO", f"{vehicle}: mission uploaded and verified "
+                                   f"({attempts} {plural})")
+        else:
+            self._event(t, "ERROR", f"{vehicle}: upload not verified after {attempts} "
+                                    f"{plural}: {error or 'no error given'}")
+
+    @_recording_call
+    def log_telemetry(self, vehicle: str, t_s: float, latitude_deg: float, longitude_deg: float,
+                      relative_altitude_m: float, ground_speed_m_s: float,
+                      battery_percent: float | None, current_item: int | None) -> None:
+        """One telemetry sample of ``vehicle``; the position also extends its flown track.
+
+        ``battery_percent`` and ``current_item`` may be None (or -1, MAVLink's "unknown")
+        and are then left out of their plots.
+        """
+        method = "log_telemetry"
+        streams = self._vehicles.get(vehicle)
+        if streams is None:
+            checks.name(method, "vehicle", vehicle)
+            streams = self._vehicle_streams(vehicle)
+        t = self._time(method, t_s)
+        latitude = checks.latitude(method, "latitude_deg", latitude_deg)
+        longitude = checks.longitude(method, "longitude_deg", longitude_deg)
+        streams.altitude.append(t, checks.finite(method, "relative_altitude_m",
+                                                 relative_altitude_m))
+        streams.speed.append(t, checks.finite(method, "ground_speed_m_s", ground_speed_m_s))
+        if battery_percent is not None and battery_percent != -1:
+            streams.battery.append(t, checks.in_range(method, "battery_percent",
+                                                      battery_percent, 0.0, 100.0))
+        if current_item is not None and current_item != -1:
+            streams.item.append(t, checks.non_negative_int(method, "current_item",
+                                                           current_item))
+        streams.track.append(t, latitude, longitude)
+        self._telemetry_samples += 1
+        if len(streams.track) >= self._batch_rows:
+            streams.send(self._stream)
+
+    @_recording_call
+    def log_coverage(self, t_s: float, covered_fraction: float) -> None:
+        """The fraction of the survey area covered by the flown tracks so far."""
+        self._append_series(schema.COVERED_FRACTION, schema.TIMELINE_TIME,
+                            self._time("log_coverage", t_s),
+                            checks.in_range("log_coverage", "covered_fraction",
+                                            covered_fraction, 0.0, 1.0 + 1e-9,
+                                            "pass a fraction, not percent"))
+
+    # -- closing -------------------------------------------------------------------------
+
+    def flush(self) -> None:
+        """Send every buffered row to the file now (close does this too)."""
+        with self._lock:
+            if not self._closed:
+                start = time.perf_counter()
+                self._send_all()
+                self._busy_s += time.perf_counter() - start
+
+    def close(self) -> None:
+        """Flush, write the blueprint, finalise the file and rename ``.rrd.part`` to ``.rrd``.
+
+        Calling it again does nothing.
+        """
+        with self._lock:
+            if self._closed:
+                return
+            start = time.perf_counter()
+            self._send_all()
+            # Open the viewer on the flight if there was one, else on the negotiation.
+            flew = self._telemetry_samples > 0 or any(
+                path.startswith(schema.UPLOAD) for path in self._series)
+            negotiated = self._last_step >= 0
+            self._stream.send_blueprint(build_blueprint(
+                schema.TIMELINE_STEP if negotiated and not flew else schema.TIMELINE_TIME))
+            self._busy_s += time.perf_counter() - start
+            self._wall_s = time.perf_counter() - self._opened_at
+            self._stream.log(schema.RUN_RECORDER, rr.AnyValues(
+                busy_s=self._busy_s, wall_s=self._wall_s, calls=self._calls,
+                telemetry_samples=self._telemetry_samples), static=True)
+            self._stream.flush()
+            self._stream.disconnect()
+            self._closed = True
+            os.replace(self.part_path, self.path)
+            self._busy_s += time.perf_counter() - start
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    @property
+    def busy_s(self) -> float:
+        """Seconds the calling threads spent inside the recorder so far."""
+        return self._busy_s
+
+    @property
+    def overhead_fraction(self) -> float:
+        """``busy_s`` over the time since the recorder was opened (until close)."""
+        wall_s = self._wall_s if self._wall_s is not None else \
+            time.perf_counter() - self._opened_at
+        return self._busy_s / wall_s if wall_s > 0 else 0.0
+
+    # -- internals (called with the lock held) -----------------------------------------
+
+    def _time(self, method: str, t_s: float) -> float:
+        t = checks.time_s(method, t_s)
+        if t > self._last_t_s:
+            self._last_t_s = t
+        return t
+
+    def _color(self, vehicle: str) -> tuple[int, int, int]:
+        return schema.vehicle_color(self._vehicle_index.get(vehicle), vehicle)
+
+    def _log_at(self, t: float, path: str, *archetypes: Any) -> None:
+        self._stream.reset_time()
+        self._stream.set_time(schema.TIMELINE_TIME, duration=t)
+        self._stream.log(path, *archetypes)
+        self._stream.reset_time()
+
+    def _event(self, t: float, level: str, text: str) -> None:
+        self._log_at(t, schema.EVENTS, rr.TextLog(text, level=level))
+
+    def _style_series(self, path: str, vehicle: str, label: str, width: float,
+                      step: bool = False) -> None:
+        if path in self._styled:
+            return
+        self._styled.add(path)
+        self._stream.log(path, rr.SeriesLines(
+            colors=[self._color(vehicle)], names=[label], widths=[width],
+            interpolation_mode="StepAfter" if step else None), static=True)
+
+    def _append_series(self, path: str, timeline: str, time_value: float, value: float,
+                       style_as: tuple[str, str, float] | None = None) -> None:
+        buffer = self._series.get(path)
+        if buffer is None:
+            buffer = SeriesBuffer(path, timeline, is_sequence=timeline == schema.TIMELINE_STEP)
+            self._series[path] = buffer
+            if style_as is not None:
+                self._style_series(path, *style_as)
+        buffer.append(time_value, value)
+        if len(buffer) >= self._batch_rows:
+            buffer.send(self._stream)
+
+    def _vehicle_streams(self, vehicle: str) -> _VehicleStreams:
+        color = self._color(vehicle)
+        streams = _VehicleStreams(vehicle, color)
+        self._vehicles[vehicle] = streams
+        for quantity in schema.TELEMETRY_QUANTITIES:
+            self._style_series(schema.telemetry_path(quantity, vehicle), vehicle, vehicle, 2.0,
+                               step=quantity == schema.CURRENT_ITEM)
+        self._stream.log(schema.position_path(vehicle), rr.GeoPoints.from_fields(
+            colors=[color], radii=rr.Radius.ui_points(7.0)), static=True)
+        return streams
+
+    def _send_negotiation(self) -> None:
+        self._messages.send(self._stream)
+        for buffer in self._series.values():
+            if buffer.is_sequence:
+                buffer.send(self._stream)
+
+    def _send_all(self) -> None:
+        self._messages.send(self._stream)
+        for buffer in self._series.values():
+            buffer.send(self._stream)
+        for streams in self._vehicles.values():
+            streams.send(self._stream)
+
+
+def _closed(ring: np.ndarray) -> np.ndarray:
+    """The ring with its first point repeated at the end, so the map draws it closed."""
+    if len(ring) and not np.array_equal(ring[0], ring[-1]):
+        return np.vstack([ring, ring[:1]])
+    return ring

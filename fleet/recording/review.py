@@ -1,0 +1,340 @@
+"""``read_run``: a recorded run read back from its .rrd file into a typed summary.
+
+>>> import tempfile, pathlib
+>>> from fleet.recording import Recorder
+>>> path = pathlib.Path(tempfile.mkdtemp()) / "plan.rrd"
+>>> with Recorder(path) as recorder:
+...     recorder.log_run_info("plan", "demo", [{"name": "a"}, {"name": "b"}], 3, "ground")
+...     recorder.log_agreement({"a": 0.4, "b": 0.6}, {"a": 0.41, "b": 0.59},
+...                            {"a": 0.4, "b": 0.6}, steps=12, outcome="agreed")
+>>> review = read_run(path)
+>>> review.vehicle_names, review.negotiation.agreements[-1].shares
+(['a', 'b'], {'a': 0.4, 'b': 0.6})
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import schema
+from .errors import RecordingError
+from .rrd_reader import EntityRows, RecordingContents, load_recording, one
+
+FAULT_LEVELS = ("WARN", "ERROR", "CRITICAL")
+_EARTH_RADIUS_M = 6_371_008.8
+
+
+@dataclass(frozen=True)
+class AgreementReview:
+    """One negotiation round's result."""
+
+    round_index: int
+    outcome: str
+    steps: int
+    shares: dict[str, float]
+    predicted: dict[str, float]
+    capability_shares: dict[str, float]
+    t_s: float | None
+
+
+@dataclass(frozen=True)
+class NegotiationReview:
+    """The negotiation timeline: messages, the last claims and the agreements."""
+
+    messages_count: int
+    last_step: int | None
+    message_kinds: dict[str, int]
+    final_claimed_shares: dict[str, float]
+    final_predicted_shares: dict[str, float]
+    final_G_over_dim_T: float | None
+    final_overlap_fraction: float | None
+    final_uncovered_fraction: float | None
+    agreements: list[AgreementReview]
+
+    @property
+    def final_agreement(self) -> AgreementReview | None:
+        return self.agreements[-1] if self.agreements else None
+
+
+@dataclass(frozen=True)
+class MissionReview:
+    """A vehicle's latest mission (``versions`` > 1 after a renegotiation)."""
+
+    items_count: int
+    waypoints_count: int
+    path_length_m: float
+    flight_time_s: float
+    t_s: float | None
+    versions: int
+
+
+@dataclass(frozen=True)
+class UploadReview:
+    """How a vehicle's latest upload ended; ``verified`` is None if no result was logged."""
+
+    verified: bool | None
+    attempts: int | None
+    error: str | None
+    t_s: float | None
+    progress_samples: int
+    final_progress_fraction: float | None
+
+
+@dataclass(frozen=True)
+class FlightReview:
+    """What a vehicle's telemetry shows."""
+
+    samples: int
+    first_t_s: float | None
+    last_t_s: float | None
+    track_points: int
+    flown_distance_m: float
+    max_altitude_m: float | None
+    min_battery_percent: float | None
+    last_current_item: int | None
+
+
+@dataclass(frozen=True)
+class EventReview:
+    t_s: float | None
+    level: str
+    text: str
+
+
+@dataclass(frozen=True)
+class RunReview:
+    """Everything ``fleet review`` reports about one recorded run."""
+
+    path: str
+    recording_id: str
+    complete: bool  # closed cleanly (False for a crashed run's .rrd.part)
+    kind: str
+    fleet_name: str
+    mode: str
+    seed: int | None
+    vehicles: list[dict[str, Any]]
+    has_area: bool
+    no_fly_zones: dict[str, int]
+    sub_areas: list[str]
+    negotiation: NegotiationReview
+    missions: dict[str, MissionReview]
+    uploads: dict[str, UploadReview]
+    flights: dict[str, FlightReview]
+    covered_fraction: float | None
+    events: list[EventReview]
+    summary: dict[str, Any] | None
+    recording_busy_s: float | None
+    recording_wall_s: float | None
+    has_blueprint: bool
+    blueprint_views: list[tuple[str, str]]
+    timelines: list[str]
+    entity_paths: list[str] = field(repr=False)
+
+    @property
+    def vehicle_names(self) -> list[str]:
+        return [str(vehicle["name"]) for vehicle in self.vehicles]
+
+    @property
+    def faults(self) -> list[EventReview]:
+        """Events at WARN or above: faults, lost vehicles, failed uploads, ..."""
+        return [event for event in self.events if event.level in FAULT_LEVELS]
+
+    @property
+    def recording_overhead_fraction(self) -> float | None:
+        """Time spent recording over the recorder's lifetime (the run's wall time)."""
+        if not self.recording_busy_s or not self.recording_wall_s:
+            return None
+        return self.recording_busy_s / self.recording_wall_s
+
+    def to_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data.pop("entity_paths")
+        data["faults_count"] = len(self.faults)
+        data["recording_overhead_fraction"] = self.recording_overhead_fraction
+        return data
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """The review as JSON (what ``fleet review --json`` prints)."""
+        return json.dumps(self.to_dict(), indent=indent, sort_keys=True)
+
+
+def _float(value: Any) -> float | None:
+    return None if value is None else float(value)
+
+
+def _scalar_values(rows: EntityRows | None) -> list[float]:
+    return [] if rows is None else [float(v) for v in rows.values(schema.COL_SCALARS)]
+
+
+def _last_scalar(rows: EntityRows | None) -> float | None:
+    values = _scalar_values(rows)
+    return values[-1] if values else None
+
+
+def _name_of(rows: EntityRows, depth: int) -> str:
+    return schema.split_entity_path(rows.path)[depth]
+
+
+def _run_info(contents: RecordingContents) -> dict[str, Any]:
+    rows = contents.entity(schema.RUN_INFO)
+    row = rows.latest_static() if rows else None
+    if one(row, "info_json") is None:
+        raise RecordingError(f"{contents.path}: a Rerun file, but not a fleet-bridge run "
+                             f"recording (no {schema.RUN_INFO}); record runs with "
+                             "fleet.recording.Recorder")
+    info = json.loads(one(row, "info_json"))
+    if info.get("format_version", 0) > schema.FORMAT_VERSION:
+        raise RecordingError(f"{contents.path}: recorded in format "
+                             f"{info['format_version']}, newer than this reader "
+                             f"({schema.FORMAT_VERSION}); update fleet-bridge")
+    return info
+
+
+def _negotiation(contents: RecordingContents) -> NegotiationReview:
+    messages = contents.entity(schema.NEG_MESSAGES)
+    kinds = Counter(messages.values("message_kind")) if messages else Counter()
+    steps = [row[schema.TIMELINE_STEP] for row in messages.temporal] if messages else []
+    claimed = {_name_of(rows, 2): values[-1]
+               for rows in contents.under("/negotiation/claimed_share")
+               if (values := _scalar_values(rows))}
+    predicted = {_name_of(rows, 2): values[-1]
+                 for rows in contents.under("/negotiation/predicted_share")
+                 if (values := _scalar_values(rows))}
+    agreements: list[AgreementReview] = []
+    agreement_rows = contents.entity(schema.NEG_AGREEMENT)
+    for row in agreement_rows.temporal if agreement_rows else []:
+        data = json.loads(one(row, "agreement_json"))
+        agreements.append(AgreementReview(
+            round_index=int(data["round"]), outcome=str(data["outcome"]),
+            steps=int(data["steps"]), shares=data["shares"], predicted=data["predicted"],
+            capability_shares=data["capability_shares"], t_s=row.get(schema.TIMELINE_TIME)))
+    agreements.sort(key=lambda agreement: agreement.round_index)
+    return NegotiationReview(
+        messages_count=len(steps), last_step=max(steps) if steps else None,
+        message_kinds=dict(sorted(kinds.items())), final_claimed_shares=claimed,
+        final_predicted_shares=predicted,
+        final_G_over_dim_T=_last_scalar(contents.entity(schema.NEG_G_OVER_DIM_T)),
+        final_overlap_fraction=_last_scalar(contents.entity(schema.NEG_OVERLAP)),
+        final_uncovered_fraction=_last_scalar(contents.entity(schema.NEG_UNCOVERED)),
+        agreements=agreements)
+
+
+def _missions(contents: RecordingContents) -> dict[str, MissionReview]:
+    missions: dict[str, MissionReview] = {}
+    for rows in contents.under("/missions"):
+        row = rows.latest()
+        if one(row, "items_count") is None:
+            continue
+        missions[_name_of(rows, 1)] = MissionReview(
+            items_count=int(one(row, "items_count")),
+            waypoints_count=int(one(row, "waypoints_count")),
+            path_length_m=float(one(row, "path_length_m")),
+            flight_time_s=float(one(row, "flight_time_s")),
+            t_s=row.get(schema.TIMELINE_TIME), versions=len(rows.temporal))
+    return missions
+
+
+def _uploads(contents: RecordingContents) -> dict[str, UploadReview]:
+    progress = {_name_of(rows, 2): _scalar_values(rows)
+                for rows in contents.under("/upload/progress_fraction")}
+    results = {_name_of(rows, 2): rows.latest() for rows in contents.under("/upload/result")}
+    uploads: dict[str, UploadReview] = {}
+    for vehicle in sorted(set(progress) | set(results)):
+        row = results.get(vehicle) or {}
+        values = progress.get(vehicle, [])
+        verified, attempts = one(row, "verified"), one(row, "attempts")
+        uploads[vehicle] = UploadReview(
+            verified=None if verified is None else bool(verified),
+            attempts=None if attempts is None else int(attempts),
+            error=one(row, "error") or None, t_s=row.get(schema.TIMELINE_TIME),
+            progress_samples=len(values), final_progress_fraction=values[-1] if values else None)
+    return uploads
+
+
+def _haversine_m(points: list[list[float]]) -> float:
+    total = 0.0
+    for (lat1, lon1), (lat2, lon2) in zip(points, points[1:], strict=False):
+        phi1, phi2 = math.radians(lat1), math.radians(lat2)
+        a = math.sin((phi2 - phi1) / 2) ** 2 + \
+            math.cos(phi1) * math.cos(phi2) * math.sin(math.radians(lon2 - lon1) / 2) ** 2
+        total += 2 * _EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(a)))
+    return total
+
+
+def _flown_track(contents: RecordingContents, vehicle_part: str) -> list[list[float]]:
+    """The vehicle's whole track: the latest row of each segment, joined in order."""
+    track: list[list[float]] = []
+    for rows in contents.under(f"/map/track/{vehicle_part}"):
+        segment = one(rows.latest(), schema.COL_LINE_STRINGS)
+        if not segment:
+            continue
+        # Segments share their joining point; keep it once.
+        track.extend(segment[1:] if track and segment and track[-1] == segment[0] else segment)
+    return track
+
+
+def _flights(contents: RecordingContents) -> dict[str, FlightReview]:
+    flights: dict[str, FlightReview] = {}
+    for rows in contents.under(f"{schema.TELEMETRY}/{schema.ALTITUDE_M}"):
+        altitude = rows.temporal
+        if not altitude:
+            continue
+        vehicle = _name_of(rows, 2)
+        part = rows.path.rsplit("/", 1)[-1]  # still escaped, as in every other path
+        battery = _scalar_values(contents.entity(
+            f"{schema.TELEMETRY}/{schema.BATTERY_PERCENT}/{part}"))
+        item = _last_scalar(contents.entity(f"{schema.TELEMETRY}/{schema.CURRENT_ITEM}/{part}"))
+        track = _flown_track(contents, part)
+        altitudes = [float(value) for value in rows.values(schema.COL_SCALARS)]
+        flights[vehicle] = FlightReview(
+            samples=len(altitude), first_t_s=altitude[0].get(schema.TIMELINE_TIME),
+            last_t_s=altitude[-1].get(schema.TIMELINE_TIME), track_points=len(track),
+            flown_distance_m=_haversine_m(track), max_altitude_m=max(altitudes),
+            min_battery_percent=min(battery) if battery else None,
+            last_current_item=None if item is None else int(item))
+    return flights
+
+
+def _events(contents: RecordingContents) -> list[EventReview]:
+    rows = contents.entity(schema.EVENTS)
+    return [EventReview(t_s=row.get(schema.TIMELINE_TIME), level=str(one(row, schema.COL_LEVEL)),
+                        text=str(one(row, schema.COL_TEXT, "")))
+            for row in (rows.temporal if rows else [])]
+
+
+def read_run(path: str | Path) -> RunReview:
+    """Read a recorded run back with Rerun's reader and summarise it.
+
+    Raises :class:`~fleet.recording.RecordingError` (a ``ValueError``) with one line for a
+    missing, empty, damaged or non-Rerun file, or a Rerun file that is not a fleet run.
+    """
+    contents = load_recording(path)
+    info = _run_info(contents)
+    summary_rows = contents.entity(schema.RUN_SUMMARY)
+    summary_row = summary_rows.latest_static() if summary_rows else None
+    recorder_rows = contents.entity(schema.RUN_RECORDER)
+    recorder_row = recorder_rows.latest_static() if recorder_rows else None
+    return RunReview(
+        path=str(contents.path), recording_id=contents.recording_id,
+        complete=recorder_row is not None and contents.has_footer,
+        kind=str(info["kind"]), fleet_name=str(info["fleet_name"]), mode=str(info["mode"]),
+        seed=info.get("seed"), vehicles=list(info.get("vehicles", [])),
+        has_area=contents.entity(schema.MAP_AREA) is not None,
+        no_fly_zones={_name_of(rows, 2): len((rows.latest_static() or {}).get(
+            schema.COL_LINE_STRINGS) or []) for rows in contents.under("/map/no_fly")},
+        sub_areas=[_name_of(rows, 2) for rows in contents.under("/map/sub_area")],
+        negotiation=_negotiation(contents), missions=_missions(contents),
+        uploads=_uploads(contents), flights=_flights(contents),
+        covered_fraction=_last_scalar(contents.entity(schema.COVERED_FRACTION)),
+        events=_events(contents),
+        summary=json.loads(one(summary_row, "summary_json")) if summary_row else None,
+        recording_busy_s=_float(one(recorder_row, "busy_s")),
+        recording_wall_s=_float(one(recorder_row, "wall_s")),
+        has_blueprint=bool(contents.blueprint_views),
+        blueprint_views=contents.blueprint_views, timelines=sorted(contents.timelines),
+        entity_paths=sorted(contents.entities))

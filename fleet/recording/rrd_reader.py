@@ -1,0 +1,182 @@
+"""Reads an .rrd file with Rerun's own reader (``rerun.chunk.RrdReader``) into plain rows.
+
+The review needs a handful of values per entity, not a query engine, so every chunk of the
+recording store is turned into rows: one dict per logged row with the timeline values
+(``time`` in seconds, ``negotiation_step``), whether it is static, and its components
+(each a list: Rerun stores every component as a batch; see :func:`one`).
+
+>>> contents = load_recording("missing.rrd")
+Traceback (most recent call last):
+...
+fleet.recording.errors.RecordingError: missing.rrd: no such file; pass the path of a recorded run (NAME.rrd)
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+from rerun.chunk import RrdReader
+
+from . import schema
+from .errors import RecordingError
+
+_NS_PER_S = 1e9
+
+
+@dataclass
+class EntityRows:
+    """The rows logged to one entity path: static first (in log order), then temporal
+    rows ordered by their timeline value."""
+
+    path: str
+    static: list[dict[str, Any]] = field(default_factory=list)
+    temporal: list[dict[str, Any]] = field(default_factory=list)
+
+    def latest(self) -> dict[str, Any] | None:
+        """The last temporal row, else the last static row (Rerun's latest-at, at the end)."""
+        if self.temporal:
+            return self.temporal[-1]
+        return self.static[-1] if self.static else None
+
+    def latest_static(self) -> dict[str, Any] | None:
+        return self.static[-1] if self.static else None
+
+    def values(self, component: str) -> list[Any]:
+        """The component's single value in each temporal row that has it, in timeline
+        order (for components logged one value per row: scalars, text, AnyValues)."""
+        return [batch[0] for row in self.temporal if (batch := row.get(component))]
+
+
+@dataclass
+class RecordingContents:
+    """Everything the review reads from one file."""
+
+    path: Path
+    application_id: str
+    recording_id: str
+    entities: dict[str, EntityRows]
+    timelines: set[str]
+    blueprint_views: list[tuple[str, str]]  # (view class, display name)
+    has_footer: bool
+
+    def entity(self, path: str) -> EntityRows | None:
+        return self.entities.get(path)
+
+    def under(self, prefix: str) -> list[EntityRows]:
+        """Entities strictly below ``prefix`` (an entity path without trailing slash)."""
+        start = prefix.rstrip("/") + "/"
+        return [rows for path, rows in sorted(self.entities.items()) if path.startswith(start)]
+
+
+def _open(path: Path) -> tuple[RrdReader, bool]:
+    if not path.exists():
+        raise RecordingError(f"{path}: no such file; pass the path of a recorded run "
+                             "(NAME.rrd)")
+    if not path.is_file():
+        raise RecordingError(f"{path}: is not a file; pass the path of a recorded run "
+                             "(NAME.rrd)")
+    if path.stat().st_size == 0:
+        raise RecordingError(f"{path}: the file is empty; the run that wrote it recorded "
+                             "nothing (was it interrupted?)")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            reader = RrdReader(path)
+        except (RuntimeError, ValueError, OSError) as error:
+            reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+            raise RecordingError(f"{path}: not a readable Rerun recording ({reason})") from None
+    # A recording that was not closed (a crashed run's .rrd.part) has no footer; it can
+    # still be streamed, which is all the review needs.
+    has_footer = not any("no footer" in str(warning.message) for warning in caught)
+    return reader, has_footer
+
+
+def one(row: dict[str, Any] | None, component: str, default: Any = None) -> Any:
+    """The single value of ``component`` in ``row`` (components are stored as batches)."""
+    if row is None:
+        return default
+    batch = row.get(component)
+    if isinstance(batch, list):
+        return batch[0] if batch else default
+    return default if batch is None else batch
+
+
+def _time_values(column: pa.Array) -> list[float | int | None]:
+    """Durations and timestamps in seconds (from nanoseconds); sequences as integers."""
+    if pa.types.is_duration(column.type) or pa.types.is_timestamp(column.type):
+        nanoseconds = column.cast(pa.int64()).to_pylist()
+        return [None if ns is None else ns / _NS_PER_S for ns in nanoseconds]
+    return column.to_pylist()
+
+
+def _rows_of_batch(batch: pa.RecordBatch, timeline_names: set[str]) -> list[dict[str, Any]]:
+    columns: dict[str, list[Any]] = {}
+    for index, name in enumerate(batch.schema.names):
+        column = batch.column(index)
+        if name in timeline_names:
+            columns[name] = _time_values(column)
+        else:
+            columns[name] = column.to_pylist()
+    return [dict(zip(columns, row, strict=True)) for row in zip(*columns.values(), strict=True)]
+
+
+def _sort_key(row: dict[str, Any]) -> tuple[float, bytes]:
+    time_value = row.get(schema.TIMELINE_TIME)
+    if time_value is None:
+        time_value = row.get(schema.TIMELINE_STEP)
+    return (float(time_value) if time_value is not None else 0.0,
+            row.get(schema.COL_ROW_ID) or b"")
+
+
+def _blueprint_views(reader: RrdReader) -> list[tuple[str, str]]:
+    views: list[tuple[str, str]] = []
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            if not chunk.entity_path.startswith("/view/") or chunk.entity_path.count("/") != 2:
+                continue
+            batch = chunk.to_record_batch()
+            names = batch.schema.names
+            if "ViewBlueprint:class_identifier" not in names:
+                continue
+            rows = _rows_of_batch(batch, set(chunk.timeline_names))
+            views.extend((str(one(row, "ViewBlueprint:class_identifier")),
+                          str(one(row, "ViewBlueprint:display_name", ""))) for row in rows)
+    return sorted(views)
+
+
+def load_recording(path: str | Path) -> RecordingContents:
+    """Read every row of the first recording store in ``path``.
+
+    Raises :class:`RecordingError` (one line) for a missing, empty or non-Rerun file.
+    """
+    file_path = Path(path)
+    reader, has_footer = _open(file_path)
+    try:
+        recordings = reader.recordings()
+        if not recordings:
+            raise RecordingError(f"{file_path}: the Rerun file holds no recording (only a "
+                                 "blueprint?); pass the .rrd a run wrote")
+        store = recordings[0]
+        entities: dict[str, EntityRows] = {}
+        timelines: set[str] = set()
+        for chunk in reader.stream(store=store):
+            names = set(chunk.timeline_names)
+            timelines |= names
+            rows = entities.setdefault(chunk.entity_path, EntityRows(chunk.entity_path))
+            target = rows.static if chunk.is_static else rows.temporal
+            target.extend(_rows_of_batch(chunk.to_record_batch(), names))
+        views = _blueprint_views(reader)
+    except RuntimeError as error:
+        raise RecordingError(f"{file_path}: the Rerun file is damaged "
+                             f"({str(error).splitlines()[0]})") from None
+    for rows in entities.values():
+        rows.static.sort(key=lambda row: row.get(schema.COL_ROW_ID) or b"")
+        rows.temporal.sort(key=_sort_key)
+    return RecordingContents(path=file_path, application_id=store.application_id,
+                             recording_id=store.recording_id, entities=entities,
+                             timelines=timelines, blueprint_views=views,
+                             has_footer=has_footer)
