@@ -239,7 +239,9 @@ def _check_no_swapped_outlier(
     median_lat = np.full(latitudes_deg.shape, float(np.median(latitudes_deg)))
     median_lon = np.full(latitudes_deg.shape, float(np.median(longitudes_deg)))
     _, _, distance_m = geod.inv(median_lon, median_lat, longitudes_deg, latitudes_deg)
-    swappable = (distance_m > max_radius_m) & (np.abs(longitudes_deg) <= 90.0)
+    # A longitude within 1° of ±90 would swap to a latitude by a pole, where every
+    # longitude is "among the others": no evidence of a swap there.
+    swappable = (distance_m > max_radius_m) & (np.abs(longitudes_deg) < 89.0)
     if not swappable.any():
         return
     _, _, swapped_distance_m = geod.inv(
@@ -409,9 +411,11 @@ class LocalFrame:
         bad = ~np.isfinite(latitudes) | ~np.isfinite(longitudes)
         bad |= (np.abs(latitudes) > 90.0) | (np.abs(longitudes) > 180.0)
         if bad.any():
-            index = np.unravel_index(int(np.flatnonzero(bad)[0]), bad.shape) if bad.ndim else ()
+            flat_index = int(np.flatnonzero(bad)[0])
+            index = tuple(int(i) for i in np.unravel_index(flat_index, bad.shape))
             lat_b, lon_b = np.broadcast_arrays(latitudes, longitudes)
-            _raise_for_range(float(lat_b[index]), float(lon_b[index]), f"coordinate {index}")
+            where = "coordinate" if not index else f"coordinate {', '.join(map(str, index))}"
+            _raise_for_range(float(lat_b[index]), float(lon_b[index]), where)
         x_east_m, y_north_m = self._transformer.transform(longitudes, latitudes)
         if scalar:
             return float(x_east_m), float(y_north_m)
