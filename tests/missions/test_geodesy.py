@@ -104,7 +104,9 @@ def test_module_examples_hold():
 @pytest.mark.parametrize(("latitude_deg", "longitude_deg"), CENTRES)
 def test_round_trip_is_under_a_millimetre_across_50_km(latitude_deg, longitude_deg):
     latitudes, longitudes = points_around(latitude_deg, longitude_deg, 25_000.0, 2000, seed=7)
-    frame = LocalFrame.for_points([GeoPoint(la, lo) for la, lo in zip(latitudes, longitudes)])
+    frame = LocalFrame.for_points(
+        [GeoPoint(la, lo) for la, lo in zip(latitudes, longitudes, strict=True)]
+    )
 
     x_east_m, y_north_m = frame.to_local(latitudes, longitudes)
     back_lat, back_lon = frame.to_geodetic(x_east_m, y_north_m)
