@@ -310,3 +310,9 @@ def build_message(name: str, **fields: Any) -> Message:
     if cls is None:
         raise ValueError(f"unknown MAVLink message {name!r}")
     return cls(**fields)
+
+
+def command_names() -> dict[int, str]:
+    """MAV_CMD numbers to names, e.g. ``command_names()[400] == "MAV_CMD_COMPONENT_ARM_DISARM"``."""
+    return {value: entry.name for value, entry in _dialect.enums["MAV_CMD"].items()
+            if not entry.name.endswith("ENUM_END")}

@@ -114,6 +114,10 @@ class ArduPilot(Autopilot):
                                    f"{vehicle_type}")
         return name
 
+    def mode_before_takeoff(self, vehicle_type: int) -> str | None:
+        # Copter takes NAV_TAKEOFF only in GUIDED; Plane's TAKEOFF mode is the takeoff.
+        return self.mode_name_for(FlightIntent.TAKEOFF, vehicle_type)
+
     def mode_name_for(self, intent: FlightIntent, vehicle_type: int) -> str:
         family = _family(vehicle_type)
         name = _INTENT_MODES[family].get(intent)

@@ -99,6 +99,10 @@ class Autopilot(ABC):
     def mode_name_for(self, intent: FlightIntent, vehicle_type: int) -> str:
         """This firmware's mode for a firmware-neutral intent (raises UnknownModeError)."""
 
+    def mode_before_takeoff(self, vehicle_type: int) -> str | None:
+        """The mode to switch to before MAV_CMD_NAV_TAKEOFF, or None if none is needed."""
+        return None
+
     def takeoff_altitude_param_m(self, relative_altitude_m: float,
                                  home_amsl_m: float | None) -> float:
         """MAV_CMD_NAV_TAKEOFF param7 for a climb to ``relative_altitude_m`` above home."""

@@ -1,0 +1,226 @@
+"""One object per vehicle, with capability objects: ``vehicle.mission``, ``vehicle.fence``,
+``vehicle.rally`` (mission lists), ``vehicle.telemetry`` and ``vehicle.action``.
+
+Vehicles are made by :class:`~mavlink_io.gcs.GroundStation` when their heartbeat is
+first heard; the station's receiver threads feed them, and their blocking calls (each
+with a timeout) may run on any thread, one thread per vehicle for concurrent uploads.
+
+Example (``gcs`` a running GroundStation)::
+
+    v = gcs.wait_for_vehicle(system_id=1, timeout_s=10)
+    report = v.mission.upload(items, progress=lambda p: print(p.items_done, p.items_total))
+    assert report.verified
+    v.fence.upload(fence_items(inclusion=[boundary], exclusion=no_fly_zones))
+    v.action.arm(); v.action.start_mission()
+    print(v.telemetry.position, v.telemetry.battery, v.telemetry.link_health)
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from mavlink_io.autopilots import Autopilot, autopilot_for
+from mavlink_io.commands import Action, CommandConfig, CommandSender
+from mavlink_io.links import Link
+from mavlink_io.mission_items import list_difference
+from mavlink_io.mission_transfer import (
+    ProgressCallback,
+    TransferConfig,
+    TransferProgress,
+    TransferStats,
+    clear_items,
+    download_items,
+    upload_items,
+)
+from mavlink_io.ports import MessageFilter, RttEstimator, Subscription, SubscriptionTable
+from mavlink_io.telemetry import Telemetry
+from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
+from mavlink_io.wire import Message
+
+
+@dataclass(frozen=True)
+class UploadReport:
+    """A finished upload: ``verified`` only if the list read back matched item by item."""
+
+    system_id: int
+    mission_type: MissionType
+    items: int
+    verified: bool
+    upload_s: float
+    verify_s: float
+    upload: TransferStats
+    attempts: int = 1
+
+    @property
+    def total_s(self) -> float:
+        return self.upload_s + self.verify_s
+
+
+class MissionList:
+    """One of a vehicle's lists (mission, fence or rally): upload, download, clear.
+
+    One transfer at a time per vehicle (autopilots serve one); other vehicles' transfers
+    run in parallel on their own threads.
+    """
+
+    def __init__(self, vehicle: Vehicle, mission_type: MissionType) -> None:
+        self._vehicle = vehicle
+        self.mission_type = mission_type
+        self._cancel: threading.Event | None = None
+
+    def upload(self, items: Sequence[MissionItem], *, verify: bool = True,
+               progress: ProgressCallback | None = None, home: MissionItem | None = None,
+               config: TransferConfig | None = None, attempts: int = 1) -> UploadReport:
+        """Upload ``items`` (numbered from 0; ArduPilot's home slot is added for you) and,
+        with ``verify``, read them back and compare. ``attempts`` > 1 retries the whole
+        transfer after a timeout or a read-back mismatch. Raises :class:`MissionError`."""
+        v = self._vehicle
+        cfg = config or v.transfer_config
+        last_error: MissionError | None = None
+        for attempt in range(1, max(1, attempts) + 1):
+            cancel = threading.Event()
+            with v._transfer_lock:
+                self._cancel = cancel
+                try:
+                    stats = upload_items(v, items, self.mission_type, v.autopilot, config=cfg,
+                                         progress=progress, cancel=cancel, home=home, rtt=v.rtt)
+                    verify_s = 0.0
+                    if verify or stats.ack_missing:
+                        t0 = time.monotonic()
+                        back, _home, _ = download_items(
+                            v, self.mission_type, v.autopilot, config=cfg, cancel=cancel,
+                            rtt=v.rtt, progress=progress, phase="verify")
+                        verify_s = time.monotonic() - t0
+                        diff = list_difference(_renumbered(items, self.mission_type), back)
+                        if diff is not None:
+                            kind = self.mission_type.name.lower()
+                            raise MissionError(MissionResult.VERIFY_MISMATCH,
+                                               f"vehicle {v.system_id} {kind} read-back: {diff}")
+                    return UploadReport(v.system_id, self.mission_type, len(items),
+                                        verify or stats.ack_missing, stats.duration_s,
+                                        verify_s, stats, attempt)
+                except MissionError as exc:
+                    last_error = exc
+                    if exc.result not in (MissionResult.TIMEOUT, MissionResult.VERIFY_MISMATCH):
+                        raise
+                finally:
+                    self._cancel = None
+        assert last_error is not None
+        raise last_error
+
+    def download(self, *, progress: ProgressCallback | None = None,
+                 config: TransferConfig | None = None) -> list[MissionItem]:
+        """The vehicle's list (user items from 0; ArduPilot's home slot removed)."""
+        v = self._vehicle
+        cancel = threading.Event()
+        with v._transfer_lock:
+            self._cancel = cancel
+            try:
+                items, home, _ = download_items(v, self.mission_type, v.autopilot,
+                                                config=config or v.transfer_config,
+                                                progress=progress, cancel=cancel, rtt=v.rtt)
+            finally:
+                self._cancel = None
+        if home is not None:
+            v.home_item = home
+        return items
+
+    def clear(self, *, config: TransferConfig | None = None) -> None:
+        v = self._vehicle
+        with v._transfer_lock:
+            clear_items(v, self.mission_type, config=config or v.transfer_config)
+
+    def cancel(self) -> None:
+        """Cancel the transfer in progress (it raises OPERATION_CANCELLED). No-op if none."""
+        cancel = self._cancel
+        if cancel is not None:
+            cancel.set()
+
+
+def _renumbered(items: Sequence[MissionItem], mission_type: MissionType) -> list[MissionItem]:
+    from dataclasses import replace
+
+    return [it if it.seq == i else replace(it, seq=i) for i, it in enumerate(items)]
+
+
+class Vehicle:
+    """A vehicle (its autopilot component) as the ground station sees it."""
+
+    def __init__(self, *, system_id: int, component_id: int, link: Link, mav_autopilot: int,
+                 vehicle_type: int, transfer_config: TransferConfig | None = None,
+                 command_config: CommandConfig | None = None) -> None:
+        self.system_id = system_id
+        self.component_id = component_id
+        self.link = link
+        self.mav_autopilot = mav_autopilot
+        self.vehicle_type = vehicle_type
+        self.autopilot: Autopilot = autopilot_for(mav_autopilot)
+        self.transfer_config = transfer_config or TransferConfig()
+        self.rtt = RttEstimator(self.transfer_config.count_timeout_s,
+                                self.transfer_config.min_retry_s,
+                                self.transfer_config.item_timeout_s)
+        self.lost = False
+        self.components: set[int] = {component_id}
+        self.home_item: MissionItem | None = None
+        self._subs = SubscriptionTable()
+        self._transfer_lock = threading.Lock()
+        self.telemetry = Telemetry(self.autopilot,
+                                   rejected_frames=lambda: self.link.stats.rejected_frames)
+        self.mission = MissionList(self, MissionType.MISSION)
+        self.fence = MissionList(self, MissionType.FENCE)
+        self.rally = MissionList(self, MissionType.RALLY)
+        self.commands = CommandSender(self, command_config)
+        self.action = Action(self.commands, self.autopilot, lambda: self.vehicle_type,
+                             self._home_amsl_m, self._wait_mission_current)
+
+    # --- MessagePort ----------------------------------------------------------------
+
+    @property
+    def own_system_id(self) -> int:
+        """Our (the ground station's) system id on this vehicle's link."""
+        return self.link.codec.system_id
+
+    def send(self, name: str, **fields: Any) -> bool:
+        """Build and send a message to this vehicle over its current link."""
+        link = self.link
+        return link.send(link.codec.build(name, **fields), target_system=self.system_id)
+
+    def subscribe(self, *types: str, accept: MessageFilter | None = None) -> Subscription:
+        """A queue of this vehicle's messages of ``types`` (optionally filtered)."""
+        return self._subs.subscribe(*types, accept=accept)
+
+    # --- fed by the ground station -----------------------------------------------------
+
+    def handle(self, msg: Message, link: Link) -> None:
+        """Take in one message from this vehicle (any of its components)."""
+        if msg.get_srcComponent() == self.component_id:
+            if msg.get_type() == "HEARTBEAT":
+                self.link = link  # answer on the link it was last heard on
+                self.vehicle_type = msg.type
+            self.telemetry.update(msg)
+        else:
+            self.components.add(msg.get_srcComponent())
+        self._subs.dispatch(msg)
+
+    # --- helpers ----------------------------------------------------------------------
+
+    def _home_amsl_m(self) -> float | None:
+        home = self.telemetry.home
+        return None if home is None else home.altitude_amsl_m
+
+    def _wait_mission_current(self, index: int, timeout_s: float) -> bool:
+        return self.telemetry.wait_for(
+            lambda t: t.mission_progress is not None and t.mission_progress.current_index == index
+            and t.mission_progress.received_s > time.monotonic() - timeout_s, timeout_s)
+
+    def __repr__(self) -> str:
+        state = "lost" if self.lost else "connected"
+        return (f"<Vehicle {self.system_id}/{self.component_id} {self.autopilot.name} "
+                f"type {self.vehicle_type} on {self.link.name} {state}>")
+
+
+__all__ = ["MissionList", "TransferProgress", "UploadReport", "Vehicle"]
