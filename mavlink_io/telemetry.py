@@ -182,8 +182,10 @@ class SequenceTracker:
 class Telemetry:
     """The latest telemetry of one vehicle. Thread-safe: one writer, many readers."""
 
-    def __init__(self, autopilot: Autopilot | None = None, status_history: int = 100) -> None:
+    def __init__(self, autopilot: Autopilot | None = None, status_history: int = 100,
+                 rejected_frames: Callable[[], int] | None = None) -> None:
         self.autopilot = autopilot or autopilot_for(0)
+        self._rejected_frames = rejected_frames or (lambda: 0)
         self.position: Position | None = None
         self.home: Home | None = None
         self.attitude: Attitude | None = None
@@ -207,10 +209,13 @@ class Telemetry:
     def mode(self) -> str | None:
         return None if self.flight_state is None else self.flight_state.mode
 
-    def link_health(self, rejected_frames: int = 0, now_s: float | None = None) -> LinkHealth:
-        now = time.monotonic() if now_s is None else now_s
+    @property
+    def link_health(self) -> LinkHealth:
+        """Heartbeat age now, loss from sequence gaps, and the link's rejected frames."""
+        now = time.monotonic()
         age = None if self.last_heartbeat_s is None else max(0.0, now - self.last_heartbeat_s)
-        return LinkHealth(age, self.sequence.received, self.sequence.lost, rejected_frames)
+        return LinkHealth(age, self.sequence.received, self.sequence.lost,
+                          self._rejected_frames())
 
     def add_listener(self, listener: Callable[[str, object], None]) -> Callable[[], None]:
         """Call ``listener(kind, value)`` on each update (``kind`` is the attribute name)."""
