@@ -472,8 +472,8 @@ class LocalFrame:
         if not shape.is_valid:
             reason = shapely.is_valid_reason(shape)
             raise InvalidPolygonError(
-                f"polygon is invalid: {self._describe_reason(reason)}; "
-                "fix the polygon so its edges do not cross"
+                f"invalid polygon: {self._describe_reason(reason)}; fix it so that its edges "
+                "do not cross and its holes lie inside it"
             )
         return shape
 
