@@ -85,6 +85,18 @@ def _raise_for_range(latitude_deg: float, longitude_deg: float, where: str) -> N
     raise CoordinateRangeError(message)
 
 
+def _raise_for_ranges(
+    latitudes_deg: np.ndarray, longitudes_deg: np.ndarray, label: Callable[[int], str]
+) -> None:
+    """:func:`_raise_for_range` for arrays: the first bad pair, by its flat index."""
+    latitudes, longitudes = np.broadcast_arrays(latitudes_deg, longitudes_deg)
+    bad = ~np.isfinite(latitudes) | ~np.isfinite(longitudes)
+    bad |= (np.abs(latitudes) > 90.0) | (np.abs(longitudes) > 180.0)
+    if bad.any():
+        index = int(np.flatnonzero(bad)[0])
+        _raise_for_range(float(latitudes.flat[index]), float(longitudes.flat[index]), label(index))
+
+
 @dataclass(frozen=True)
 class GeoPoint:
     """A WGS84 position in degrees, latitude first.
@@ -270,13 +282,7 @@ def _area_centre(
     """Validate a point set as one local area and return its bounding-box centre."""
     if latitudes_deg.size == 0:
         raise InvalidPolygonError("no points given: a local frame needs at least one point")
-    for index in np.flatnonzero(
-        ~np.isfinite(latitudes_deg)
-        | ~np.isfinite(longitudes_deg)
-        | (np.abs(latitudes_deg) > 90.0)
-        | (np.abs(longitudes_deg) > 180.0)
-    )[:1]:
-        _raise_for_range(float(latitudes_deg[index]), float(longitudes_deg[index]), label(index))
+    _raise_for_ranges(latitudes_deg, longitudes_deg, label)
     _check_no_swapped_outlier(latitudes_deg, longitudes_deg, label, max_radius_m)
 
     west_deg, east_deg = float(longitudes_deg.min()), float(longitudes_deg.max())
@@ -408,14 +414,7 @@ class LocalFrame:
         scalar = np.ndim(latitude_deg) == 0 and np.ndim(longitude_deg) == 0
         latitudes = np.asarray(latitude_deg, dtype=float)
         longitudes = np.asarray(longitude_deg, dtype=float)
-        bad = ~np.isfinite(latitudes) | ~np.isfinite(longitudes)
-        bad |= (np.abs(latitudes) > 90.0) | (np.abs(longitudes) > 180.0)
-        if bad.any():
-            flat_index = int(np.flatnonzero(bad)[0])
-            index = tuple(int(i) for i in np.unravel_index(flat_index, bad.shape))
-            lat_b, lon_b = np.broadcast_arrays(latitudes, longitudes)
-            where = "coordinate" if not index else f"coordinate {', '.join(map(str, index))}"
-            _raise_for_range(float(lat_b[index]), float(lon_b[index]), where)
+        _raise_for_ranges(latitudes, longitudes, lambda index: f"coordinate {index}")
         x_east_m, y_north_m = self._transformer.transform(longitudes, latitudes)
         if scalar:
             return float(x_east_m), float(y_north_m)

@@ -30,12 +30,8 @@ from missions.files.geojson import (
     write_geojson,
 )
 from missions.files.kml import read_kml_area
-from missions.files.qgc_plan import (
-    plan_document,
-    read_qgc_plan_area,
-    read_qgc_plan_mission,
-    write_qgc_plan,
-)
+from missions.files.qgc_plan import plan_document, write_qgc_plan
+from missions.files.qgc_plan_reader import read_qgc_plan_area, read_qgc_plan_mission
 from missions.files.waypoints import read_waypoints, waypoints_text, write_waypoints
 from missions.geodesy import GeoPolygon
 

@@ -21,6 +21,7 @@ import missions.files.atomic
 import missions.files.geojson
 import missions.files.kml
 import missions.files.qgc_plan
+import missions.files.qgc_plan_reader
 import missions.files.waypoints
 from missions.errors import (
     AntimeridianError,
@@ -55,6 +56,7 @@ EAST_BLOCK_M2 = 200 * 200
         missions.files.geojson,
         missions.files.kml,
         missions.files.qgc_plan,
+        missions.files.qgc_plan_reader,
         missions.files.waypoints,
     ],
 )
