@@ -73,7 +73,8 @@ class MessageBuffer:
         texts = [f"{agent}: {kind}" for agent, kind in zip(self.agents, self.kinds, strict=True)]
         stream.send_columns(
             schema.NEG_MESSAGES,
-            indexes=[rr.TimeColumn(schema.TIMELINE_STEP, sequence=self.steps)],
+            indexes=[rr.TimeColumn(schema.TIMELINE_STEP,
+                                   sequence=np.asarray(self.steps, dtype=np.int64))],
             columns=[
                 *rr.TextLog.columns(text=texts, level=["INFO"] * count),
                 *rr.AnyValues.columns(agent=self.agents, message_kind=self.kinds),
@@ -114,7 +115,7 @@ class TrackBuffer:
             return 0
         stream.send_columns(
             schema.position_path(self.vehicle),
-            indexes=[rr.TimeColumn(schema.TIMELINE_TIME, duration=self.times)],
+            indexes=[rr.TimeColumn(schema.TIMELINE_TIME, duration=_durations(self.times))],
             columns=rr.GeoPoints.columns(positions=np.asarray(self.points, dtype=np.float64)),
         )
         last_time = self.times[-1]
@@ -143,7 +144,14 @@ class TrackBuffer:
         stream.reset_time()
 
 
+def _durations(times_s: list[float]) -> np.ndarray:
+    # A timedelta64[ns] array takes Rerun's vectorised path (a list of floats is converted
+    # one by one); rounding, not truncation, keeps 0.3 s at 300000000 ns.
+    return np.rint(np.asarray(times_s, dtype=np.float64) * 1e9).astype(np.int64) \
+        .astype("timedelta64[ns]")
+
+
 def _time_column(timeline: str, is_sequence: bool, times: list[float]) -> rr.TimeColumn:
     if is_sequence:
-        return rr.TimeColumn(timeline, sequence=[int(t) for t in times])
-    return rr.TimeColumn(timeline, duration=times)
+        return rr.TimeColumn(timeline, sequence=np.asarray(times, dtype=np.int64))
+    return rr.TimeColumn(timeline, duration=_durations(times))

@@ -5,10 +5,11 @@ The checks are plain float comparisons, cheap enough for the telemetry path.
 
 >>> latitude("log_telemetry", "latitude_deg", 48.1)
 48.1
->>> latitude("log_telemetry", "latitude_deg", 481000000)
-Traceback (most recent call last):
-...
-fleet.recording.errors.RecordingError: log_telemetry: latitude_deg=481000000 is outside [-90, 90]; pass degrees (not 1e7-scaled integers or radians)
+>>> try:
+...     latitude("log_telemetry", "latitude_deg", 481000000)
+... except RecordingError as error:
+...     print(error)  # doctest: +ELLIPSIS
+log_telemetry: latitude_deg=481000000 is outside [-90, 90]; pass degrees (not 1e7-scaled ...
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from __future__ import annotations
 import enum
 import json
 import math
+import numbers
 from collections.abc import Mapping
 from pathlib import PurePath
 
@@ -27,14 +29,22 @@ TEXT_LOG_LEVELS = ("TRACE", "DEBUG", "INFO", "WARN", "ERROR", "CRITICAL")
 _MAX_NAME_CHARS = 64
 
 
+def _show(value: object) -> str:
+    """``repr`` of a value, with numpy scalars shown as plain numbers."""
+    item = getattr(value, "item", None)
+    if callable(item) and getattr(value, "shape", None) == ():
+        value = item()
+    return repr(value)
+
+
 def finite(method: str, name: str, value: object) -> float:
     """``value`` as a float, which must be finite."""
     try:
         number = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise RecordingError(f"{method}: {name}={value!r} is not a number") from None
+        raise RecordingError(f"{method}: {name}={_show(value)} is not a number") from None
     if not math.isfinite(number):
-        raise RecordingError(f"{method}: {name}={value!r} must be finite")
+        raise RecordingError(f"{method}: {name}={_show(value)} must be finite")
     return number
 
 
@@ -43,7 +53,8 @@ def in_range(method: str, name: str, value: object, low: float, high: float,
     number = finite(method, name, value)
     if not low <= number <= high:
         suffix = f"; {hint}" if hint else ""
-        raise RecordingError(f"{method}: {name}={value!r} is outside [{low:g}, {high:g}]{suffix}")
+        raise RecordingError(f"{method}: {name}={_show(value)} is outside "
+                             f"[{low:g}, {high:g}]{suffix}")
     return number
 
 
@@ -51,15 +62,16 @@ def time_s(method: str, value: object) -> float:
     """A run time in seconds: finite and not negative."""
     number = finite(method, "t_s", value)
     if number < 0.0:
-        raise RecordingError(f"{method}: t_s={value!r} is negative; pass seconds since the "
+        raise RecordingError(f"{method}: t_s={_show(value)} is negative; pass seconds since the "
                              "run started")
     return number
 
 
 def non_negative_int(method: str, name: str, value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise RecordingError(f"{method}: {name}={value!r} must be an integer >= 0")
-    return value
+    """An integer >= 0 (numpy integers too; booleans and floats are refused)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+        raise RecordingError(f"{method}: {name}={_show(value)} must be an integer >= 0")
+    return int(value)
 
 
 def fraction(method: str, name: str, value: object) -> float:
@@ -82,14 +94,14 @@ def name(method: str, argument: str, value: object) -> str:
     """A vehicle or agent name: printable text, so it can be one entity-path part."""
     if not isinstance(value, str) or not value or not value.isprintable() \
             or len(value) > _MAX_NAME_CHARS:
-        raise RecordingError(f"{method}: {argument}={value!r} must be a non-empty printable "
-                             f"name of at most {_MAX_NAME_CHARS} characters")
+        raise RecordingError(f"{method}: {argument}={_show(value)} must be a non-empty "
+                             f"printable name of at most {_MAX_NAME_CHARS} characters")
     return value
 
 
 def text(method: str, argument: str, value: object) -> str:
     if not isinstance(value, str):
-        raise RecordingError(f"{method}: {argument}={value!r} must be a string")
+        raise RecordingError(f"{method}: {argument}={_show(value)} must be a string")
     return value
 
 
@@ -98,7 +110,7 @@ def level(method: str, value: object) -> str:
     if upper == "WARNING":
         upper = "WARN"
     if upper not in TEXT_LOG_LEVELS:
-        raise RecordingError(f"{method}: level={value!r} is not one of "
+        raise RecordingError(f"{method}: level={_show(value)} is not one of "
                              f"{', '.join(TEXT_LOG_LEVELS)}")
     return upper
 

@@ -18,76 +18,22 @@ recording has been closed cleanly, so a crashed process never leaves a half-writ
 ['run.rrd']
 """
 
+
 from __future__ import annotations
 
-import functools
-import os
-import threading
-import time
-import uuid
-from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
-from types import TracebackType
-from typing import Any, Concatenate, ParamSpec, Self, TypeVar
+from collections.abc import Mapping, Sequence
+from typing import Any
 
-import numpy as np
 import rerun as rr
 
 from . import checks, schema
-from .blueprint import build_blueprint
-from .buffers import MessageBuffer, SeriesBuffer, TrackBuffer
 from .errors import RecordingError
+from .recorder_core import DEFAULT_BATCH_ROWS, RecorderCore, closed_ring, recording_call
 
-_P = ParamSpec("_P")
-_R = TypeVar("_R")
-
-# Rows per entity collected before one send_columns call. send_columns costs ~100 us of
-# fixed overhead plus ~1 us per row, so 64 rows keep the per-row cost near 3 us.
-DEFAULT_BATCH_ROWS = 64
+__all__ = ["DEFAULT_BATCH_ROWS", "Recorder"]
 
 
-def _recording_call(
-    method: Callable[Concatenate[Recorder, _P], _R],
-) -> Callable[Concatenate[Recorder, _P], _R]:
-    """Serialise the call, refuse it after close, and add its duration to the overhead."""
-
-    @functools.wraps(method)
-    def wrapper(self: Recorder, /, *args: _P.args, **kwargs: _P.kwargs) -> _R:
-        start = time.perf_counter()
-        with self._lock:
-            if self._closed:
-                raise RecordingError(f"{method.__name__}: the recording {self.path} is already "
-                                     "closed; open a new Recorder for a new run")
-            try:
-                return method(self, *args, **kwargs)
-            finally:
-                self._calls += 1
-                self._busy_s += time.perf_counter() - start
-
-    return wrapper
-
-
-class _VehicleStreams:
-    """One vehicle's telemetry buffers, looked up once per telemetry call."""
-
-    def __init__(self, vehicle: str, color: tuple[int, int, int]) -> None:
-        self.altitude = SeriesBuffer(schema.telemetry_path(schema.ALTITUDE_M, vehicle),
-                                     schema.TIMELINE_TIME, is_sequence=False)
-        self.speed = SeriesBuffer(schema.telemetry_path(schema.GROUND_SPEED_M_S, vehicle),
-                                  schema.TIMELINE_TIME, is_sequence=False)
-        self.battery = SeriesBuffer(schema.telemetry_path(schema.BATTERY_PERCENT, vehicle),
-                                    schema.TIMELINE_TIME, is_sequence=False)
-        self.item = SeriesBuffer(schema.telemetry_path(schema.CURRENT_ITEM, vehicle),
-                                 schema.TIMELINE_TIME, is_sequence=False)
-        self.track = TrackBuffer(vehicle, color)
-
-    def send(self, stream: rr.RecordingStream) -> None:
-        for buffer in (self.altitude, self.speed, self.battery, self.item):
-            buffer.send(stream)
-        self.track.send(stream)
-
-
-class Recorder:
+class Recorder(RecorderCore):
     """Records one run (``plan``, ``run``, ``agent`` or ``demo``) to an .rrd file.
 
     Use it as a context manager; it flushes and closes the file atomically on exit (also
@@ -105,76 +51,9 @@ class Recorder:
     True
     """
 
-    def __init__(self, path: str | os.PathLike[str], *, recording_id: str | None = None,
-                 batch_rows: int = DEFAULT_BATCH_ROWS) -> None:
-        final = Path(path)
-        if final.suffix != ".rrd":
-            raise RecordingError(f"Recorder: {final} does not end in .rrd; name the recording "
-                                 "file NAME.rrd")
-        if not final.parent.is_dir():
-            raise RecordingError(f"Recorder: folder {final.parent} does not exist; create it "
-                                 "or choose another output folder")
-        if isinstance(batch_rows, bool) or not isinstance(batch_rows, int) or batch_rows < 1:
-            raise RecordingError(f"Recorder: batch_rows={batch_rows!r} must be an integer >= 1")
-        self.path = final
-        self.part_path = final.with_name(final.name + ".part")
-        self._batch_rows = batch_rows
-        self._lock = threading.RLock()
-        self._closed = False
-        self._calls = 0
-        self._busy_s = 0.0
-        self._opened_at = time.perf_counter()
-        self._wall_s: float | None = None
-        self._vehicle_index: dict[str, int] = {}
-        self._styled: set[str] = set()
-        self._series: dict[str, SeriesBuffer] = {}
-        self._messages = MessageBuffer()
-        self._vehicles: dict[str, _VehicleStreams] = {}
-        self._no_fly: dict[str, list[np.ndarray]] = {}
-        self._step_offset = 0
-        self._last_step = -1
-        self._round = 0
-        self._last_t_s = 0.0
-        self._telemetry_samples = 0
-
-        start = time.perf_counter()
-        self._stream = rr.RecordingStream(schema.APPLICATION_ID,
-                                          recording_id=recording_id or uuid.uuid4().hex)
-        if not self._stream.is_enabled():
-            raise RecordingError("Recorder: Rerun logging is disabled (RERUN=off in the "
-                                 "environment); unset RERUN to record runs")
-        # Only the two timelines of the schema: the wall-clock log_time would make every
-        # recording differ and clutters the viewer's time panel.
-        self._stream.set_log_time_enabled(False)
-        self._stream.set_log_tick_enabled(False)
-        try:
-            self._stream.save(self.part_path)
-        except Exception as error:  # the bindings raise plain exceptions for I/O errors
-            raise RecordingError(f"Recorder: cannot write {self.part_path}: {error}") from None
-        self._busy_s += time.perf_counter() - start
-
-    # -- context manager -------------------------------------------------------------
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 traceback: TracebackType | None) -> None:
-        if self._closed:
-            return
-        if exc is None:
-            self.close()
-            return
-        try:
-            self.log_event(self._last_t_s, "ERROR",
-                           f"run aborted: {type(exc).__name__}: {exc}".splitlines()[0])
-            self.close()
-        except Exception:  # never hide the exception that ended the run
-            pass
-
     # -- run-level ---------------------------------------------------------------------
 
-    @_recording_call
+    @recording_call
     def log_run_info(self, kind: str, fleet_name: str, vehicles: Sequence[Mapping[str, Any]],
                      seed: int | None, mode: str) -> None:
         """What run this is. ``vehicles`` are dicts with at least ``"name"``; their order
@@ -213,7 +92,7 @@ class Recorder:
             info_json=info_json, kind=kind, fleet_name=fleet_name, mode=mode,
             vehicle_names=", ".join(names)), static=True)
 
-    @_recording_call
+    @recording_call
     def log_summary(self, summary: Mapping[str, Any]) -> None:
         """The run's outcome as a dict of plain values (it is stored as JSON)."""
         if not isinstance(summary, Mapping):
@@ -225,7 +104,7 @@ class Recorder:
                          rr.TextDocument(f"# Run summary\n\n{lines}\n",
                                          media_type=rr.MediaType.MARKDOWN), static=True)
 
-    @_recording_call
+    @recording_call
     def log_event(self, t_s: float, level: str, text: str) -> None:
         """A line of the run's event log: faults, lost vehicles, renegotiation, ...
 
@@ -237,7 +116,7 @@ class Recorder:
 
     # -- geometry on the map ------------------------------------------------------------
 
-    @_recording_call
+    @recording_call
     def log_area(self, exterior_latlon: Sequence[Sequence[float]],
                  holes_latlon: Sequence[Sequence[Sequence[float]]] = ()) -> None:
         """The survey area: its exterior ring and holes, (latitude_deg, longitude_deg)."""
@@ -245,23 +124,23 @@ class Recorder:
                                        minimum_points=3)
         holes = checks.latlon_rings("log_area", "holes_latlon", holes_latlon)
         self._stream.log(schema.MAP_AREA, rr.GeoLineStrings(
-            lat_lon=[_closed(ring) for ring in (exterior, *holes)],
+            lat_lon=[closed_ring(ring) for ring in (exterior, *holes)],
             colors=[schema.AREA_COLOR], radii=rr.Radius.ui_points(2.5)), static=True)
 
-    @_recording_call
+    @recording_call
     def log_no_fly_zone(self, vehicle: str, polygon_latlon: Sequence[Sequence[float]]) -> None:
         """One private no-fly zone of ``vehicle`` (a ring); call once per zone."""
         checks.name("log_no_fly_zone", "vehicle", vehicle)
         ring = checks.latlon_array("log_no_fly_zone", "polygon_latlon", polygon_latlon,
                                    minimum_points=3)
         zones = self._no_fly.setdefault(vehicle, [])
-        zones.append(_closed(ring))
+        zones.append(closed_ring(ring))
         # Static: the latest log holds all of this vehicle's zones.
         self._stream.log(schema.no_fly_path(vehicle), rr.GeoLineStrings(
             lat_lon=zones, colors=[schema.NO_FLY_COLOR], radii=rr.Radius.ui_points(3.0)),
             static=True)
 
-    @_recording_call
+    @recording_call
     def log_sub_area(self, vehicle: str, polygons_latlon: Sequence[Sequence[Sequence[float]]],
                      t_s: float = 0.0) -> None:
         """The part of the area assigned to ``vehicle``: its rings (exteriors and holes).
@@ -273,10 +152,10 @@ class Recorder:
         t = self._time(method, t_s)
         rings = checks.latlon_rings(method, "polygons_latlon", polygons_latlon)
         self._log_at(t, schema.sub_area_path(vehicle), rr.GeoLineStrings(
-            lat_lon=[_closed(ring) for ring in rings], colors=[self._color(vehicle)],
+            lat_lon=[closed_ring(ring) for ring in rings], colors=[self._color(vehicle)],
             radii=rr.Radius.ui_points(2.0)))
 
-    @_recording_call
+    @recording_call
     def log_mission(self, vehicle: str, waypoints_latlon_alt: Sequence[Sequence[float]],
                     items_count: int, path_length_m: float, flight_time_s: float,
                     t_s: float = 0.0) -> None:
@@ -306,7 +185,7 @@ class Recorder:
 
     # -- negotiation ---------------------------------------------------------------------
 
-    @_recording_call
+    @recording_call
     def log_negotiation_step(self, step: int, agent: str, claimed_shares: Mapping[str, float],
                              predicted_shares: Mapping[str, float], G_over_dim_T: float,
                              overlap_fraction: float, uncovered_fraction: float,
@@ -343,7 +222,7 @@ class Recorder:
         if len(self._messages) >= self._batch_rows:
             self._messages.send(self._stream)
 
-    @_recording_call
+    @recording_call
     def log_agreement(self, shares: Mapping[str, float], predicted: Mapping[str, float],
                       capability_shares: Mapping[str, float], steps: int, outcome: str,
                       t_s: float = 0.0) -> None:
@@ -381,7 +260,7 @@ class Recorder:
 
     # -- uploads, telemetry, coverage ----------------------------------------------------
 
-    @_recording_call
+    @recording_call
     def log_upload_progress(self, vehicle: str, sent: int, total: int, t_s: float) -> None:
         """``sent`` of ``total`` mission items have been transferred to ``vehicle``."""
         method = "log_upload_progress"
@@ -395,7 +274,7 @@ class Recorder:
                             self._time(method, t_s), sent / total,
                             style_as=(vehicle, vehicle, 2.0))
 
-    @_recording_call
+    @recording_call
     def log_upload_result(self, vehicle: str, verified: bool, attempts: int,
                           error: str | None, t_s: float) -> None:
         """How ``vehicle``'s upload ended: verified by read-back or not, after how many
@@ -421,7 +300,7 @@ class Recorder:
             self._event(t, "ERROR", f"{vehicle}: upload not verified after {attempts} "
                                     f"{plural}: {error or 'no error given'}")
 
-    @_recording_call
+    @recording_call
     def log_telemetry(self, vehicle: str, t_s: float, latitude_deg: float, longitude_deg: float,
                       relative_altitude_m: float, ground_speed_m_s: float,
                       battery_percent: float | None, current_item: int | None) -> None:
@@ -452,7 +331,7 @@ class Recorder:
         if len(streams.track) >= self._batch_rows:
             streams.send(self._stream)
 
-    @_recording_call
+    @recording_call
     def log_coverage(self, t_s: float, covered_fraction: float) -> None:
         """The fraction of the survey area covered by the flown tracks so far."""
         self._append_series(schema.COVERED_FRACTION, schema.TIMELINE_TIME,
@@ -461,127 +340,3 @@ class Recorder:
                                             covered_fraction, 0.0, 1.0 + 1e-9,
                                             "pass a fraction, not percent"))
 
-    # -- closing -------------------------------------------------------------------------
-
-    def flush(self) -> None:
-        """Send every buffered row to the file now (close does this too)."""
-        with self._lock:
-            if not self._closed:
-                start = time.perf_counter()
-                self._send_all()
-                self._busy_s += time.perf_counter() - start
-
-    def close(self) -> None:
-        """Flush, write the blueprint, finalise the file and rename ``.rrd.part`` to ``.rrd``.
-
-        Calling it again does nothing.
-        """
-        with self._lock:
-            if self._closed:
-                return
-            start = time.perf_counter()
-            self._send_all()
-            # Open the viewer on the flight if there was one, else on the negotiation.
-            flew = self._telemetry_samples > 0 or any(
-                path.startswith(schema.UPLOAD) for path in self._series)
-            negotiated = self._last_step >= 0
-            self._stream.send_blueprint(build_blueprint(
-                schema.TIMELINE_STEP if negotiated and not flew else schema.TIMELINE_TIME))
-            self._busy_s += time.perf_counter() - start
-            self._wall_s = time.perf_counter() - self._opened_at
-            self._stream.log(schema.RUN_RECORDER, rr.AnyValues(
-                busy_s=self._busy_s, wall_s=self._wall_s, calls=self._calls,
-                telemetry_samples=self._telemetry_samples), static=True)
-            self._stream.flush()
-            self._stream.disconnect()
-            self._closed = True
-            os.replace(self.part_path, self.path)
-            self._busy_s += time.perf_counter() - start
-
-    @property
-    def closed(self) -> bool:
-        return self._closed
-
-    @property
-    def busy_s(self) -> float:
-        """Seconds the calling threads spent inside the recorder so far."""
-        return self._busy_s
-
-    @property
-    def overhead_fraction(self) -> float:
-        """``busy_s`` over the time since the recorder was opened (until close)."""
-        wall_s = self._wall_s if self._wall_s is not None else \
-            time.perf_counter() - self._opened_at
-        return self._busy_s / wall_s if wall_s > 0 else 0.0
-
-    # -- internals (called with the lock held) -----------------------------------------
-
-    def _time(self, method: str, t_s: float) -> float:
-        t = checks.time_s(method, t_s)
-        if t > self._last_t_s:
-            self._last_t_s = t
-        return t
-
-    def _color(self, vehicle: str) -> tuple[int, int, int]:
-        return schema.vehicle_color(self._vehicle_index.get(vehicle), vehicle)
-
-    def _log_at(self, t: float, path: str, *archetypes: Any) -> None:
-        self._stream.reset_time()
-        self._stream.set_time(schema.TIMELINE_TIME, duration=t)
-        self._stream.log(path, *archetypes)
-        self._stream.reset_time()
-
-    def _event(self, t: float, level: str, text: str) -> None:
-        self._log_at(t, schema.EVENTS, rr.TextLog(text, level=level))
-
-    def _style_series(self, path: str, vehicle: str, label: str, width: float,
-                      step: bool = False) -> None:
-        if path in self._styled:
-            return
-        self._styled.add(path)
-        self._stream.log(path, rr.SeriesLines(
-            colors=[self._color(vehicle)], names=[label], widths=[width],
-            interpolation_mode="StepAfter" if step else None), static=True)
-
-    def _append_series(self, path: str, timeline: str, time_value: float, value: float,
-                       style_as: tuple[str, str, float] | None = None) -> None:
-        buffer = self._series.get(path)
-        if buffer is None:
-            buffer = SeriesBuffer(path, timeline, is_sequence=timeline == schema.TIMELINE_STEP)
-            self._series[path] = buffer
-            if style_as is not None:
-                self._style_series(path, *style_as)
-        buffer.append(time_value, value)
-        if len(buffer) >= self._batch_rows:
-            buffer.send(self._stream)
-
-    def _vehicle_streams(self, vehicle: str) -> _VehicleStreams:
-        color = self._color(vehicle)
-        streams = _VehicleStreams(vehicle, color)
-        self._vehicles[vehicle] = streams
-        for quantity in schema.TELEMETRY_QUANTITIES:
-            self._style_series(schema.telemetry_path(quantity, vehicle), vehicle, vehicle, 2.0,
-                               step=quantity == schema.CURRENT_ITEM)
-        self._stream.log(schema.position_path(vehicle), rr.GeoPoints.from_fields(
-            colors=[color], radii=rr.Radius.ui_points(7.0)), static=True)
-        return streams
-
-    def _send_negotiation(self) -> None:
-        self._messages.send(self._stream)
-        for buffer in self._series.values():
-            if buffer.is_sequence:
-                buffer.send(self._stream)
-
-    def _send_all(self) -> None:
-        self._messages.send(self._stream)
-        for buffer in self._series.values():
-            buffer.send(self._stream)
-        for streams in self._vehicles.values():
-            streams.send(self._stream)
-
-
-def _closed(ring: np.ndarray) -> np.ndarray:
-    """The ring with its first point repeated at the end, so the map draws it closed."""
-    if len(ring) and not np.array_equal(ring[0], ring[-1]):
-        return np.vstack([ring, ring[:1]])
-    return ring

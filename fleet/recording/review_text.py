@@ -64,8 +64,6 @@ def format_review(review: RunReview) -> str:
             again = f"  (version {mission.versions})" if mission.versions > 1 else ""
             lines.append(f"  {name:<16} {mission.items_count:>6} {mission.path_length_m:>10.0f} "
                          f"{mission.flight_time_s:>8.0f}{again}")
-        lines.append(f"  makespan (longest estimated flight): "
-                     f"{max(m.flight_time_s for m in review.missions.values()):.0f} s")
 
     if review.uploads:
         lines.append("uploads:")
@@ -95,8 +93,13 @@ def format_review(review: RunReview) -> str:
     if len(shown) > _MAX_EVENTS:
         lines.append(f"  ... {len(shown) - _MAX_EVENTS} more")
 
+    if review.summary:
+        lines.append("summary:")
+        for key, value in sorted(review.summary.items()):
+            lines.append(f"  {key}: {value}")
+
     overhead = review.recording_overhead_fraction
     if overhead is not None:
-        lines.append(f"recording: {_pct(overhead)} of the run's {review.recording_wall_s:.1f} s "
+        lines.append(f"recording: {_pct(overhead)} of the run's {review.recording_wall_s:.2f} s "
                      f"spent recording; blueprint {'saved' if review.has_blueprint else 'MISSING'}")
     return "\n".join(lines)

@@ -5,10 +5,11 @@ recording store is turned into rows: one dict per logged row with the timeline v
 (``time`` in seconds, ``negotiation_step``), whether it is static, and its components
 (each a list: Rerun stores every component as a batch; see :func:`one`).
 
->>> contents = load_recording("missing.rrd")
-Traceback (most recent call last):
-...
-fleet.recording.errors.RecordingError: missing.rrd: no such file; pass the path of a recorded run (NAME.rrd)
+>>> try:
+...     load_recording("missing.rrd")
+... except RecordingError as error:
+...     print(error)
+missing.rrd: no such file; pass the path of a recorded run (NAME.rrd)
 """
 
 from __future__ import annotations
