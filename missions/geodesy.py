@@ -320,12 +320,14 @@ def _area_centre(
             f"{max_radius_m / 1000:.0f} km one local frame keeps accurate; split it"
         )
     # An area whose centre is nearer a pole than its own farthest point may contain it.
-    pole = GeoPoint(math.copysign(90.0, centre.latitude_deg), 0.0)
-    if geodesic_distance_m(centre, pole) < farthest_m:
+    pole_distance_m = geodesic_distance_m(
+        centre, GeoPoint(math.copysign(90.0, centre.latitude_deg), 0.0)
+    )
+    if pole_distance_m < farthest_m:
         raise PoleError(
-            f"the area reaches within {farthest_m / 1000:.1f} km of its centre, which is only "
-            f"{geodesic_distance_m(centre, pole) / 1000:.1f} km from the pole; it may enclose "
-            "the pole, split it so no part comes near it"
+            f"the area reaches {farthest_m / 1000:.1f} km from its centre, which is only "
+            f"{pole_distance_m / 1000:.1f} km from the pole, so it may enclose the pole; "
+            "split it so that no part comes near the pole"
         )
     return centre
 

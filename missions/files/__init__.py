@@ -37,7 +37,6 @@ from missions.geodesy import GeoPolygon
 
 _READERS_BY_SUFFIX = {
     ".geojson": read_geojson_area,
-    ".json": read_geojson_area,
     ".kml": read_kml_area,
     ".kmz": read_kml_area,
     ".plan": read_qgc_plan_area,

@@ -225,9 +225,10 @@ def test_unknown_extension_is_sniffed(tmp_path):
         path = tmp_path / name
         path.write_bytes((DATA / source).read_bytes())
         check_zurich_fields(read_area(path))
-    path = tmp_path / "c.txt"
-    path.write_bytes((DATA / "survey_qgc.plan").read_bytes())
-    assert len(read_area(path)[0].holes) == 2
+    for name in ("c.txt", "d.json"):  # a plan saved under another extension
+        path = tmp_path / name
+        path.write_bytes((DATA / "survey_qgc.plan").read_bytes())
+        assert len(read_area(path)[0].holes) == 2
 
 
 # --- GeoJSON output ------------------------------------------------------------------------
