@@ -127,9 +127,9 @@ def test_serial_link_over_pyserial_loopback():
 
 
 def test_open_failures_are_clear_link_errors():
-    with open_link("udpin:127.0.0.1:0") as taken:
-        with pytest.raises(LinkError, match="cannot open udpin:127.0.0.1"):
-            open_link(f"udpin:127.0.0.1:{taken.local_port}")
+    with open_link("udpin:127.0.0.1:0") as taken, \
+            pytest.raises(LinkError, match="cannot open udpin:127.0.0.1"):
+        open_link(f"udpin:127.0.0.1:{taken.local_port}")
     free = socket.socket()
     free.bind(("127.0.0.1", 0))
     port = free.getsockname()[1]
