@@ -50,7 +50,10 @@ def frame_from_file(frame: int) -> int:
 
 @dataclass(frozen=True)
 class LoadedMission:
-    """A mission read back from a file: items in flight order (seq 1..N, 0 is home).
+    """A mission read back from a file: items in flight order, seq 0..N-1, home apart.
+
+    The numbering is :class:`missions.mission.SurveyMission`'s (no home item); the
+    files themselves number the items 1..N after home (row 0 / ``plannedHomePosition``).
 
     ``fence_polygons`` holds a ``.plan``'s geofence (inclusion polygons, exclusion
     polygons inside them as holes); waypoint text files have none.

@@ -15,7 +15,7 @@ and ``AMSLAltAboveTerrain``. Keys are sorted, as Qt's QJsonObject writes them.
 Example:
     >>> import pathlib, tempfile
     >>> from missions.items import MissionItem
-    >>> item = MissionItem.waypoint(seq=1, latitude_deg=47.3977419, longitude_deg=8.5455939,
+    >>> item = MissionItem.waypoint(seq=0, latitude_deg=47.3977419, longitude_deg=8.5455939,
     ...                             relative_altitude_m=40.0)
     >>> target = pathlib.Path(tempfile.mkdtemp()) / "copter-1.plan"
     >>> write_qgc_plan(target, [item], home=GeoPoint(47.3977, 8.5456))

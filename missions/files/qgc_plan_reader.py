@@ -10,7 +10,7 @@ Example:
     >>> import json
     >>> from missions.files.qgc_plan import plan_document
     >>> from missions.items import MissionItem
-    >>> item = MissionItem.waypoint(seq=1, latitude_deg=47.3977419, longitude_deg=8.5455939,
+    >>> item = MissionItem.waypoint(seq=0, latitude_deg=47.3977419, longitude_deg=8.5455939,
     ...                             relative_altitude_m=40.0)
     >>> text = json.dumps(plan_document([item], home=GeoPoint(47.3977, 8.5456)))
     >>> parse_plan_mission(text).items == (item,)
@@ -127,9 +127,9 @@ def _mission_items(mission: dict[str, Any]) -> list[MissionItem]:
                     "generated items; in QGroundControl convert it to waypoints and save again"
                 )
             for k, generated in enumerate(transect["Items"]):
-                items.append(_mission_item(generated, len(items) + 1, f"{where} generated {k}"))
+                items.append(_mission_item(generated, len(items), f"{where} generated {k}"))
         else:
-            items.append(_mission_item(saved, len(items) + 1, where))
+            items.append(_mission_item(saved, len(items), where))
     return items
 
 
@@ -233,7 +233,7 @@ def read_qgc_plan_area(path: PathLike) -> list[GeoPolygon]:
 
 
 def parse_plan_mission(text: str) -> LoadedMission:
-    """The mission of a ``.plan`` (items seq 1..N, home, geofence)."""
+    """The mission of a ``.plan`` (items seq 0..N-1, home, geofence)."""
     root = _plan_root(text)
     mission = _object(root.get("mission"), "mission")
     _check_version(mission, MISSION_VERSION, "mission")

@@ -5,13 +5,14 @@ One header line, then one tab-separated row per item::
     index  current  frame  command  param1  param2  param3  param4  lat  lon  alt  autocontinue
 
 Row 0 is home (frame 0, altitude above mean sea level); rows 1..N are the mission
-items in flight order. ``pymavlink.mavwp.MAVWPLoader`` and QGroundControl read it.
+items in flight order (read back as seq 0..N-1, without home).
+``pymavlink.mavwp.MAVWPLoader`` and QGroundControl read it.
 Latitude and longitude are written with 7 decimals, exactly the degrees × 1e7 integers
 the items hold, so a write-read cycle gives the same items back.
 
 Example:
     >>> from missions.items import MissionItem
-    >>> item = MissionItem.waypoint(seq=1, latitude_deg=47.3977419, longitude_deg=8.5455939,
+    >>> item = MissionItem.waypoint(seq=0, latitude_deg=47.3977419, longitude_deg=8.5455939,
     ...                             relative_altitude_m=40.0)
     >>> print(waypoints_text([item], home=GeoPoint(47.3977, 8.5456)).replace("\\t", " "), end="")
     QGC WPL 110
@@ -78,7 +79,10 @@ def _row(
 def waypoints_text(
     items: Sequence[MissionItem], home: GeoPoint, home_altitude_amsl_m: float = 0.0
 ) -> str:
-    """The ``QGC WPL 110`` text for a mission (items numbered 1..N after home's row 0)."""
+    """The ``QGC WPL 110`` text for a mission (items in rows 1..N after home's row 0).
+
+    The items' own ``seq`` is not written: rows follow the order of ``items``.
+    """
     check_items(items)
     rows = [HEADER]
     # Home row as Mission Planner writes it: current=1, MAV_FRAME_GLOBAL, NAV_WAYPOINT.
@@ -166,7 +170,7 @@ def _parse_row(fields: list[str], line_number: int) -> MissionItem:
 
 
 def parse_waypoints(text: str) -> LoadedMission:
-    """Parse ``QGC WPL 110`` text: row 0 is home, rows 1..N the items (seq 1..N)."""
+    """Parse ``QGC WPL 110`` text: row 0 is home, rows 1..N the items (seq 0..N-1)."""
     lines = text.splitlines()
     numbered = [
         (number, line.strip())
@@ -198,7 +202,7 @@ def parse_waypoints(text: str) -> LoadedMission:
         raise BrokenFileError("has no rows after the header; row 0 (home) is required")
     home_row = rows[0]
     return LoadedMission(
-        items=tuple(rows[1:]),
+        items=tuple(row.with_seq(row.seq - 1) for row in rows[1:]),
         home=GeoPoint(home_row.latitude_deg, home_row.longitude_deg),
         home_altitude_amsl_m=home_row.altitude_m,
     )

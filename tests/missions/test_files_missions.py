@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import astuple, replace
 from pathlib import Path
 
 import pytest
@@ -30,27 +31,39 @@ DATA = Path(__file__).parent / "data"
 
 
 def survey_items(latitude_deg: float, longitude_deg: float) -> tuple[MissionItem, ...]:
-    """A small but complete survey mission as the pipeline makes one (seq 1..N)."""
+    """A small but complete survey mission as the pipeline makes one.
+
+    Numbered 0..N-1 without a home item, and with param4 (yaw) NaN on the NAV items,
+    meaning "keep the current heading", as missions.coverage writes it.
+    """
     items = [
-        MissionItem(1, MavCmd.NAV_TAKEOFF, altitude_m=40.0,
+        MissionItem(0, MavCmd.NAV_TAKEOFF, altitude_m=40.0, param4=math.nan,
                     latitude_e7=round(latitude_deg * 1e7), longitude_e7=round(longitude_deg * 1e7)),
-        MissionItem(2, MavCmd.DO_CHANGE_SPEED, MavFrame.MISSION, param1=1.0, param2=7.5,
+        MissionItem(1, MavCmd.DO_CHANGE_SPEED, MavFrame.MISSION, param1=1.0, param2=7.5,
                     param3=-1.0),
-        MissionItem(3, MavCmd.DO_SET_CAM_TRIGG_DIST, MavFrame.MISSION, param1=23.4567, param3=1.0),
+        MissionItem(2, MavCmd.DO_SET_CAM_TRIGG_DIST, MavFrame.MISSION, param1=23.4567, param3=1.0),
     ]  # fmt: skip
     for k in range(6):
-        items.append(
-            MissionItem.waypoint(
-                seq=len(items) + 1,
-                latitude_deg=latitude_deg + 0.00021 * (k // 2) + 0.0000001,
-                longitude_deg=longitude_deg + (0.0031 if k % 4 in (1, 2) else 0.0) - 0.0000001,
-                relative_altitude_m=40.0 + 0.25 * k,
-                acceptance_radius_m=1.5,
-            )
+        waypoint = MissionItem.waypoint(
+            seq=len(items),
+            latitude_deg=latitude_deg + 0.00021 * (k // 2) + 0.0000001,
+            longitude_deg=longitude_deg + (0.0031 if k % 4 in (1, 2) else 0.0) - 0.0000001,
+            relative_altitude_m=40.0 + 0.25 * k,
+            acceptance_radius_m=1.5,
         )
-    items.append(MissionItem(len(items) + 1, MavCmd.DO_SET_CAM_TRIGG_DIST, MavFrame.MISSION))
-    items.append(MissionItem(len(items) + 1, MavCmd.NAV_RETURN_TO_LAUNCH, MavFrame.MISSION))
+        items.append(replace(waypoint, param4=math.nan))
+    items.append(MissionItem(len(items), MavCmd.DO_SET_CAM_TRIGG_DIST, MavFrame.MISSION))
+    items.append(MissionItem(len(items), MavCmd.NAV_RETURN_TO_LAUNCH, MavFrame.MISSION))
     return tuple(items)
+
+
+def same_items(a: tuple[MissionItem, ...], b: tuple[MissionItem, ...]) -> bool:
+    """Field-by-field equality where NaN equals NaN (dataclass == would say NaN != NaN)."""
+
+    def key(item: MissionItem) -> tuple:
+        return tuple("NaN" if isinstance(v, float) and math.isnan(v) else v for v in astuple(item))
+
+    return len(a) == len(b) and all(key(x) == key(y) for x, y in zip(a, b, strict=True))
 
 
 HOMES = [
@@ -69,7 +82,8 @@ def test_waypoints_round_trip_gives_the_same_items(tmp_path, home, home_altitude
     path = tmp_path / "copter.waypoints"
     write_waypoints(path, items, home, home_altitude_amsl_m=home_altitude_m)
     loaded = read_waypoints(path)
-    assert loaded.items == items
+    assert same_items(loaded.items, items)
+    assert not same_items(loaded.items, items[:-1] + (replace(items[-1], command=21),))
     assert loaded.home == home and loaded.home_altitude_amsl_m == home_altitude_m
     assert loaded.fence_polygons == ()
 
@@ -87,13 +101,13 @@ def test_waypoints_load_in_pymavlink(tmp_path, home, home_altitude_m):
     assert home_row.y == pytest.approx(home.longitude_deg, abs=1e-9)
     assert home_row.z == pytest.approx(home_altitude_m)
     for item in items:
-        row = loader.wp(item.seq)
+        row = loader.wp(item.seq + 1)
         assert row.command == item.command and row.autocontinue == item.autocontinue
         # Files carry float degrees, so the plain frame: 6 (..._INT) is written as 3.
         expected_frame = 3 if item.frame == MavFrame.GLOBAL_RELATIVE_ALT_INT else item.frame
         assert row.frame == expected_frame
         assert (row.param1, row.param2, row.param3, row.param4) == pytest.approx(
-            (item.param1, item.param2, item.param3, item.param4)
+            (item.param1, item.param2, item.param3, item.param4), nan_ok=True
         )
         assert round(row.x * 1e7) == item.latitude_e7 and round(row.y * 1e7) == item.longitude_e7
         assert row.z == pytest.approx(item.altitude_m)
@@ -103,7 +117,7 @@ def test_mission_planner_file_is_read():
     loaded = read_waypoints(DATA / "mission_planner.waypoints")  # CRLF, %f numbers
     assert loaded.home == GeoPoint(-35.36218, 149.16478)
     assert loaded.home_altitude_amsl_m == pytest.approx(584.2)
-    assert [item.seq for item in loaded.items] == [1, 2, 3, 4, 5]
+    assert [item.seq for item in loaded.items] == [0, 1, 2, 3, 4]
     assert [item.command for item in loaded.items] == [22, 178, 16, 16, 20]
     assert all(item.frame == MavFrame.GLOBAL_RELATIVE_ALT_INT for item in loaded.items)
     assert loaded.items[1].param2 == 8.0
@@ -176,7 +190,7 @@ def test_plan_round_trip_gives_the_same_items_and_fence(tmp_path, home, home_alt
         rally_points=[(GeoPoint(lat + 0.0001, lon), 30.0)], firmware_type=3, vehicle_type=1,
     )  # fmt: skip
     loaded = read_qgc_plan_mission(path)
-    assert loaded.items == items
+    assert same_items(loaded.items, items)
     assert loaded.home == home and loaded.home_altitude_amsl_m == home_altitude_m
     (fence_back,) = loaded.fence_polygons
     assert set(fence_back.exterior) == set(fence.exterior)
@@ -231,7 +245,7 @@ def test_plan_written_by_qgroundcontrol_is_read():
     loaded = read_qgc_plan_mission(DATA / "survey_qgc.plan")
     commands = [item.command for item in loaded.items]
     assert commands == [22, 206, 16, 16, 16, 16, 206, 20]  # survey's generated items expanded
-    assert [item.seq for item in loaded.items] == list(range(1, 9))
+    assert [item.seq for item in loaded.items] == list(range(8))
     assert math.isnan(loaded.items[0].param4)
     assert loaded.items[2].frame == MavFrame.GLOBAL_RELATIVE_ALT_INT
     assert loaded.items[1].frame == MavFrame.MISSION and loaded.items[1].param1 == 25
