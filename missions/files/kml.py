@@ -63,7 +63,9 @@ def _ring(linear_ring: ElementTree.Element, where: str) -> tuple[GeoPoint, ...]:
     return tuple(points)
 
 
-def _boundary_rings(polygon: ElementTree.Element, boundary: str, where: str) -> list:
+def _boundary_rings(
+    polygon: ElementTree.Element, boundary: str, where: str
+) -> list[tuple[GeoPoint, ...]]:
     rings = []
     for element in _children(polygon, boundary):
         for linear_ring in _children(element, "LinearRing"):
