@@ -1,0 +1,46 @@
+"""The lawnmower pipeline: from a sub-area in local metres to a flyable survey mission.
+
+Stages, each an interface with interchangeable algorithms (after Fields2Cover):
+:mod:`.spacing` (swath or camera), :mod:`.decomposition` (boustrophedon cells),
+:mod:`.swaths` (passes and sweep angle), :mod:`.route` with :mod:`.cell_paths`,
+:mod:`.visibility` and :mod:`.ordering` (pass pattern, cell order, transits around
+holes), :mod:`.turns` (point turns or Dubins), :mod:`.estimates`, :mod:`.build`
+(mission items). :func:`plan_survey` runs them all.
+
+Example:
+    >>> from shapely.geometry import box
+    >>> survey = plan_survey(box(0, 0, 200, 120), SwathSpacing(10.0), start_m=(0.0, 0.0),
+    ...                      altitude_m=40.0, speed_m_s=8.0)
+    >>> survey.estimates.passes, survey.estimates.covered_fraction
+    (12, 1.0)
+"""
+
+from missions.coverage.build import MissionEnd
+from missions.coverage.decomposition import BoustrophedonDecomposition, NoDecomposition
+from missions.coverage.errors import (
+    MissionTooLongError,
+    PlanningInputError,
+    SwathWiderThanAreaError,
+    UncoverableAreaError,
+)
+from missions.coverage.estimates import SurveyEstimates
+from missions.coverage.pipeline import plan_survey
+from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
+from missions.coverage.turns import DubinsTurns, PointTurns
+
+__all__ = [
+    "BoustrophedonDecomposition",
+    "CameraSpacing",
+    "DubinsTurns",
+    "MissionEnd",
+    "MissionTooLongError",
+    "NoDecomposition",
+    "PlanningInputError",
+    "PointTurns",
+    "ResolvedSpacing",
+    "SurveyEstimates",
+    "SwathSpacing",
+    "SwathWiderThanAreaError",
+    "UncoverableAreaError",
+    "plan_survey",
+]

@@ -1,0 +1,121 @@
+"""Small geometry helpers shared by the coverage stages (local metres, shapely).
+
+The stages work in a *sweep frame*: the area rotated so that the passes run along +x
+and are stacked along y. ``to_sweep_frame`` / ``from_sweep_frame`` rotate about the
+origin, so points keep their distances.
+
+Example:
+    >>> from shapely.geometry import Polygon
+    >>> square = Polygon([(0, 0), (10, 0), (10, 10), (0, 10)])
+    >>> sorted(round(a) for a in edge_directions_deg(square))
+    [0, 90]
+    >>> rotate_points([[1.0, 0.0]], 90.0).round(9).tolist()
+    [[0.0, 1.0]]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+import shapely
+from shapely import affinity
+from shapely.geometry import LineString, MultiPolygon, Polygon
+from shapely.geometry.base import BaseGeometry
+from shapely.geometry.polygon import orient
+
+GEOMETRY_TOLERANCE_M = 1e-6
+"""Slack for "on the boundary" tests: intersections computed in floating point land
+within ~1e-9 m of the exact boundary; 1 µm keeps that from counting as outside."""
+
+
+def to_sweep_frame(geometry: BaseGeometry, sweep_angle_deg: float) -> BaseGeometry:
+    """Rotate ``geometry`` so that the direction ``sweep_angle_deg`` becomes +x."""
+    return affinity.rotate(geometry, -sweep_angle_deg, origin=(0.0, 0.0))
+
+
+def from_sweep_frame(geometry: BaseGeometry, sweep_angle_deg: float) -> BaseGeometry:
+    """Inverse of :func:`to_sweep_frame`."""
+    return affinity.rotate(geometry, sweep_angle_deg, origin=(0.0, 0.0))
+
+
+def rotate_points(
+    points_xy: Sequence[Sequence[float]] | np.ndarray, angle_deg: float
+) -> np.ndarray:
+    """Rotate ``(n, 2)`` points counter-clockwise by ``angle_deg`` about the origin."""
+    array = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    angle = math.radians(angle_deg)
+    c, s = math.cos(angle), math.sin(angle)
+    return np.column_stack((c * array[:, 0] - s * array[:, 1], s * array[:, 0] + c * array[:, 1]))
+
+
+def open_ring(coords: Iterable[Sequence[float]]) -> np.ndarray:
+    """A ring's vertices ``(n, 2)`` without the closing repeat or consecutive duplicates."""
+    array = np.asarray(list(coords), dtype=float)[:, :2]
+    if len(array) > 1 and np.allclose(array[0], array[-1], rtol=0.0, atol=0.0):
+        array = array[:-1]
+    keep = np.ones(len(array), dtype=bool)
+    keep[1:] = np.any(np.diff(array, axis=0) != 0.0, axis=1)
+    array = array[keep]
+    if len(array) > 1 and np.all(array[0] == array[-1]):
+        array = array[:-1]
+    return array
+
+
+def polygons_of(area: Polygon | MultiPolygon) -> list[Polygon]:
+    """The polygons of a Polygon or MultiPolygon, oriented (exterior CCW, holes CW)."""
+    parts = list(area.geoms) if isinstance(area, MultiPolygon) else [area]
+    return [orient(part, 1.0) for part in parts if not part.is_empty]
+
+
+def rings_of(polygon: Polygon) -> list[np.ndarray]:
+    """Exterior and hole rings of an oriented polygon as open vertex arrays."""
+    return [open_ring(polygon.exterior.coords)] + [open_ring(r.coords) for r in polygon.interiors]
+
+
+def edge_directions_deg(polygon: Polygon, min_length_m: float = 0.0) -> list[float]:
+    """Directions in [0, 180) of the polygon's edges (all rings), longest edges first.
+
+    Directions closer than 0.1° are merged (their lengths add up).
+    """
+    totals: dict[int, tuple[float, float]] = {}
+    for ring in rings_of(polygon):
+        deltas = np.roll(ring, -1, axis=0) - ring
+        lengths = np.hypot(deltas[:, 0], deltas[:, 1])
+        angles = np.degrees(np.arctan2(deltas[:, 1], deltas[:, 0])) % 180.0
+        for angle, length in zip(angles, lengths, strict=True):
+            if length <= min_length_m:
+                continue
+            key = round(angle * 10.0) % 1800
+            weighted, total = totals.get(key, (0.0, 0.0))
+            totals[key] = (weighted + angle * length, total + length)
+    ordered = sorted(totals.values(), key=lambda pair: -pair[1])
+    return [float(weighted / total) for weighted, total in ordered]
+
+
+def polyline_length_m(points_xy: np.ndarray) -> float:
+    """Length of the polyline through ``(n, 2)`` points."""
+    if len(points_xy) < 2:
+        return 0.0
+    return float(np.hypot(*np.diff(points_xy, axis=0).T).sum())
+
+
+def length_outside_m(path: LineString, region: BaseGeometry) -> float:
+    """Length of ``path`` outside ``region`` (with :data:`GEOMETRY_TOLERANCE_M` slack)."""
+    if path.is_empty or path.length == 0.0:
+        return 0.0
+    return float(path.difference(region.buffer(GEOMETRY_TOLERANCE_M)).length)
+
+
+def length_inside_m(path: LineString, region: BaseGeometry) -> float:
+    """Length of ``path`` strictly inside ``region`` (shrunk by the tolerance)."""
+    if path.is_empty or path.length == 0.0 or region.is_empty:
+        return 0.0
+    return float(path.intersection(region.buffer(-GEOMETRY_TOLERANCE_M)).length)
+
+
+def holes_of(area: Polygon | MultiPolygon) -> BaseGeometry:
+    """The union of the area's holes as polygons (empty geometry when it has none)."""
+    holes = [Polygon(ring) for part in polygons_of(area) for ring in part.interiors]
+    return shapely.union_all(holes) if holes else Polygon()

@@ -1,0 +1,336 @@
+"""The lawnmower pipeline's facade: :func:`plan_survey`, sub-area in, mission out.
+
+Stages (each replaceable, see the modules): spacing → decomposition → sweep angle and
+swaths per cell → route (cell order, pass pattern, transits) → estimates → mission items.
+
+Choice of the decomposition angle when the user gives none: every edge direction of
+the part (the longest :data:`ANGLE_CANDIDATES` first) is tried; each candidate is
+scored by its cells' boustrophedon lengths plus a transit allowance of half the mean
+cell diagonal per extra cell, and the :data:`ROUTED_CANDIDATES` best are routed in full
+and compared on their real flown length.
+
+Example (the L-shape of issue 3: 12 passes, 1800 m of swath, 1972.8 m with 5 m turns):
+    >>> from shapely.geometry import Polygon
+    >>> l_shape = Polygon([(0, 0), (200, 0), (200, 60), (100, 60), (100, 120), (0, 120)])
+    >>> survey = plan_survey(l_shape, SwathSpacing(10.0), start_m=(0.0, 0.0), altitude_m=40.0,
+    ...                      speed_m_s=12.0, min_turn_radius_m=5.0)
+    >>> e = survey.estimates
+    >>> e.passes, round(e.swath_length_m), round(e.flown_survey_length_m, 1), e.outside_m
+    (12, 1800, 1972.8, 0.0)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPolygon, Polygon
+from shapely.validation import explain_validity
+
+from missions.coverage.build import MissionEnd, build_items, count_items
+from missions.coverage.cell_paths import LegKind
+from missions.coverage.decomposition import BoustrophedonDecomposition, Decomposition
+from missions.coverage.errors import (
+    MissionTooLongError,
+    PlanningInputError,
+    SwathWiderThanAreaError,
+    UncoverableAreaError,
+)
+from missions.coverage.estimates import estimate
+from missions.coverage.geometry import edge_directions_deg, polygons_of
+from missions.coverage.route import Route, plan_route
+from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
+from missions.coverage.swaths import (
+    CellSweep,
+    FixedSweepAngle,
+    ParallelSwaths,
+    ShortestPathSweepAngle,
+    SwathGenerator,
+    SweepAngleChooser,
+    boustrophedon_cost_m,
+)
+from missions.coverage.turns import TurnModel, turn_model_for
+from missions.errors import InvalidPolygonError
+from missions.mission import SurveyMission
+
+if TYPE_CHECKING:
+    from missions.geodesy import LocalFrame
+
+ANGLE_CANDIDATES = 8
+ROUTED_CANDIDATES = 2
+
+
+def _require_number(
+    name: str, value: object, unit: str, *, positive: bool, allow_zero: bool = False
+) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise PlanningInputError(f"{name} must be a finite number of {unit}, got {value!r}")
+    if positive and (value < 0.0 or (value == 0.0 and not allow_zero)):
+        bound = "zero or more" if allow_zero else "positive"
+        raise PlanningInputError(f"{name} must be {bound} ({unit}), got {value!r}")
+    return float(value)
+
+
+def _check_area(area_m: object) -> Polygon | MultiPolygon:
+    if not isinstance(area_m, Polygon | MultiPolygon):
+        raise InvalidPolygonError(
+            f"the area must be a shapely Polygon or MultiPolygon in local metres, got "
+            f"{type(area_m).__name__}"
+        )
+    if area_m.is_empty or area_m.area <= 0.0:
+        raise InvalidPolygonError(
+            "the area is empty or has no surface; give a polygon with a positive area"
+        )
+    if not area_m.is_valid:
+        raise InvalidPolygonError(
+            f"the area is not a valid polygon ({explain_validity(area_m)}); "
+            "fix self-intersections or holes outside the outline"
+        )
+    return area_m
+
+
+def narrowest_width_m(polygon: Polygon) -> float:
+    """The polygon's width in its narrowest direction (minimum caliper of its hull)."""
+    hull = np.asarray(polygon.convex_hull.exterior.coords)[:-1]
+    edges = np.roll(hull, -1, axis=0) - hull
+    lengths = np.hypot(*edges.T)
+    best = math.inf
+    for (ex, ey), length, origin in zip(edges, lengths, hull, strict=True):
+        if length == 0.0:
+            continue
+        normal = np.array([-ey, ex]) / length
+        best = min(best, float(np.ptp((hull - origin) @ normal)))
+    return best
+
+
+def _sweeps_for(
+    part: Polygon,
+    angle_deg: float,
+    swath_width_m: float,
+    decomposition: Decomposition,
+    chooser: SweepAngleChooser,
+    generator: SwathGenerator,
+    turns: TurnModel,
+) -> tuple[list[CellSweep], float]:
+    """The cells' passes for one decomposition angle, and the heuristic score."""
+    cells = decomposition.decompose(part, angle_deg)
+    sweeps = []
+    score = 0.0
+    for cell in cells:
+        cell_angle = chooser.choose(cell, swath_width_m, angle_deg, turns)
+        sweep = generator.generate(cell, swath_width_m, cell_angle)
+        sweeps.append(sweep)
+        score += boustrophedon_cost_m(sweep, turns)
+    if len(cells) > 1:
+        diagonals = [
+            math.hypot(c.bounds[2] - c.bounds[0], c.bounds[3] - c.bounds[1]) for c in cells
+        ]
+        score += (len(cells) - 1) * 0.5 * float(np.mean(diagonals))
+    return sweeps, score
+
+
+def plan_cells(
+    area_m: Polygon | MultiPolygon,
+    swath_width_m: float,
+    start_m: tuple[float, float],
+    turns: TurnModel,
+    *,
+    sweep_angle_deg: float | None = None,
+    decomposition: Decomposition | None = None,
+    generator: SwathGenerator | None = None,
+    spurs: bool = True,
+    turnaround_m: float = 0.0,
+) -> Route:
+    """Decompose, sweep and route ``area_m``: the local-metre part of the pipeline."""
+    decomposition = decomposition or BoustrophedonDecomposition()
+    generator = generator or ParallelSwaths()
+    chooser: SweepAngleChooser = (
+        FixedSweepAngle(sweep_angle_deg)
+        if sweep_angle_deg is not None
+        else ShortestPathSweepAngle()
+    )
+    per_part: list[list[list[CellSweep]]] = []
+    for part in polygons_of(area_m):
+        if sweep_angle_deg is not None:
+            candidates: Sequence[float] = [sweep_angle_deg]
+        else:
+            candidates = edge_directions_deg(part)[:ANGLE_CANDIDATES]
+        scored = sorted(
+            (
+                _sweeps_for(part, angle, swath_width_m, decomposition, chooser, generator, turns)
+                for angle in candidates
+            ),
+            key=lambda pair: pair[1],
+        )
+        per_part.append([sweeps for sweeps, _ in scored[:ROUTED_CANDIDATES]])
+
+    def route_for(choice: list[list[CellSweep]]) -> Route:
+        sweeps = [sweep for part in choice for sweep in part]
+        return plan_route(sweeps, area_m, start_m, turns, spurs=spurs, turnaround_m=turnaround_m)
+
+    # Route the best-scored choice, then try each part's runner-up in turn.
+    choice = [options[0] for options in per_part]
+    best = route_for(choice)
+    best_cost = _route_cost(best, turns)
+    for index, options in enumerate(per_part):
+        for alternative in options[1:]:
+            trial = choice[:index] + [alternative] + choice[index + 1 :]
+            route = route_for(trial)
+            cost = _route_cost(route, turns)
+            if cost < best_cost - 1e-6:
+                choice, best, best_cost = trial, route, cost
+    return best
+
+
+def _route_cost(route: Route, turns: TurnModel) -> float:
+    from missions.coverage.route import flown_length_m
+
+    transit = 0.0
+    points = route.points_m
+    for index, kind in enumerate(route.leg_kinds):
+        if kind in (LegKind.TRANSIT, LegKind.LINK):
+            transit += float(np.hypot(*(points[index + 1] - points[index])))
+    return transit + sum(flown_length_m(path, turns) for path in route.cell_paths)
+
+
+def plan_survey(
+    area_m: Polygon | MultiPolygon,
+    spacing: SwathSpacing | CameraSpacing,
+    start_m: tuple[float, float],
+    frame: LocalFrame | None = None,
+    *,
+    altitude_m: float,
+    speed_m_s: float,
+    min_turn_radius_m: float = 0.0,
+    sweep_angle_deg: float | None = None,
+    turnaround_m: float = 0.0,
+    end: MissionEnd = MissionEnd.RTL,
+    max_items: int | None = None,
+    acceleration_m_s2: float = 2.5,
+    spurs: bool | None = None,
+    decomposition: Decomposition | None = None,
+    swath_generator: SwathGenerator | None = None,
+) -> SurveyMission:
+    """Plan one vehicle's lawnmower survey of ``area_m`` (local metres, east/north).
+
+    ``start_m`` is where the vehicle takes off and returns to. ``min_turn_radius_m`` 0
+    means a multicopter (stops at corners, flies boundary spurs); above 0 a fixed-wing
+    (Dubins turns, no spurs). ``sweep_angle_deg`` (counter-clockwise from east) fixes the
+    pass direction everywhere; None lets each cell choose. ``turnaround_m`` adds
+    QGroundControl-style overshoot waypoints beyond each pass end (outside the area, by
+    request; never into a hole). With ``frame`` None only the local path and estimates
+    are made (``items`` empty). Bad input raises a :class:`missions.errors.MissionsError`.
+    """
+    area_m = _check_area(area_m)
+    if not hasattr(spacing, "resolve"):
+        raise PlanningInputError(
+            f"spacing must be SwathSpacing or CameraSpacing, got {type(spacing).__name__}"
+        )
+    altitude_m = _require_number("altitude", altitude_m, "metres above home", positive=True)
+    speed_m_s = _require_number("speed", speed_m_s, "m/s", positive=True)
+    radius = _require_number(
+        "minimum turn radius", min_turn_radius_m, "metres", positive=True, allow_zero=True
+    )
+    turnaround_m = _require_number(
+        "turnaround distance", turnaround_m, "metres", positive=True, allow_zero=True
+    )
+    acceleration_m_s2 = _require_number("acceleration", acceleration_m_s2, "m/s²", positive=True)
+    if sweep_angle_deg is not None:
+        sweep_angle_deg = _require_number("sweep angle", sweep_angle_deg, "degrees", positive=False)
+    try:
+        start = (float(start_m[0]), float(start_m[1]))
+    except (TypeError, ValueError, IndexError) as error:
+        raise PlanningInputError(
+            f"start_m must be an (x_east_m, y_north_m) pair, got {start_m!r}"
+        ) from error
+    if len(start_m) != 2 or not all(math.isfinite(c) for c in start):
+        raise PlanningInputError(f"start_m must be two finite numbers of metres, got {start_m!r}")
+    if max_items is not None and (
+        isinstance(max_items, bool) or not isinstance(max_items, int) or max_items < 4
+    ):
+        raise PlanningInputError(
+            f"max_items must be a whole number of at least 4, got {max_items!r}"
+        )
+    resolved: ResolvedSpacing = spacing.resolve(altitude_m)
+    width = resolved.swath_width_m
+    widest = max(narrowest_width_m(part) for part in polygons_of(area_m))
+    if width > widest:
+        raise SwathWiderThanAreaError(
+            f"the swath ({width:.2f} m) is wider than the area is across ({widest:.2f} m at its "
+            "narrowest); use a narrower swath (lower altitude, more side overlap) or a larger area"
+        )
+    turns = turn_model_for(radius)
+    use_spurs = (radius == 0.0) if spurs is None else spurs
+    try:
+        route = plan_cells(
+            area_m,
+            width,
+            start,
+            turns,
+            sweep_angle_deg=sweep_angle_deg,
+            decomposition=decomposition,
+            generator=swath_generator,
+            spurs=use_spurs,
+            turnaround_m=turnaround_m,
+        )
+    except shapely.errors.GEOSException as error:
+        raise UncoverableAreaError(
+            f"the area's geometry could not be processed ({error})"
+        ) from error
+    if not route.cell_spans:
+        raise UncoverableAreaError(
+            "no pass fits in the area; check its size against the swath width"
+        )
+    needed = count_items(route, resolved.trigger_distance_m)
+    if max_items is not None and needed > max_items:
+        raise MissionTooLongError(
+            f"the mission needs {needed} items but the vehicle holds {max_items}; split the area, "
+            "widen the swath, or give the vehicle's real capacity"
+        )
+    estimates = estimate(
+        route,
+        area_m,
+        swath_width_m=width,
+        turns=turns,
+        speed_m_s=speed_m_s,
+        acceleration_m_s2=acceleration_m_s2,
+    )
+    items: tuple = ()
+    home = None
+    if frame is not None:
+        items = build_items(
+            route,
+            frame,
+            altitude_m=altitude_m,
+            speed_m_s=speed_m_s,
+            trigger_distance_m=resolved.trigger_distance_m,
+            end=end,
+            fixed_wing=radius > 0.0,
+        )
+        home = frame.point_to_geodetic(start[0], start[1])
+    passes = tuple(
+        (
+            (float(path.points_m[i, 0]), float(path.points_m[i, 1])),
+            (float(path.points_m[i + 1, 0]), float(path.points_m[i + 1, 1])),
+        )
+        for path in route.cell_paths
+        for i, kind in enumerate(path.leg_kinds)
+        if kind == LegKind.PASS
+    )
+    return SurveyMission(
+        items=items,
+        home=home,
+        waypoints_m=route.points_m,
+        roles=route.roles,
+        leg_kinds=route.leg_kinds,
+        passes_m=passes,
+        cells_m=tuple(sweep.cell for sweep in route.cell_sweeps),
+        sweep_angles_deg=tuple(sweep.sweep_angle_deg % 360.0 for sweep in route.cell_sweeps),
+        spacing=resolved,
+        estimates=estimates,
+        altitude_m=altitude_m,
+        speed_m_s=speed_m_s,
+    )

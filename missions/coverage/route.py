@@ -1,0 +1,230 @@
+"""Route stage: the whole waypoint path, start → every cell → back to the start.
+
+For every cell the two boustrophedon patterns (first pass left-to-right or
+right-to-left in the cell's sweep frame), each flown either way, give four variants
+with their entry and exit points. Transits between cells, and from and back to the
+start, are shortest paths in the area's visibility graph (:mod:`.visibility`), so they
+bend around holes on slightly inset corners instead of crossing them. The cheapest
+order and variants come from :func:`.ordering.order_cells`; the entry of the first cell
+is therefore the one nearest the start, all else equal.
+
+Costs are lengths under the vehicle's turn model (:mod:`.turns`): for a fixed-wing the
+pass-to-pass connections are charged as Dubins curves, so the pattern whose turns are
+cheap wins.
+
+Example (one rectangular cell, start at its lower-left corner):
+    >>> from shapely.geometry import box
+    >>> from missions.coverage.swaths import ParallelSwaths
+    >>> from missions.coverage.turns import PointTurns
+    >>> field = box(0, 0, 200, 120)
+    >>> sweep = ParallelSwaths().generate(field, 10.0, 0.0)
+    >>> route = plan_route([sweep], field, (0.0, 0.0), PointTurns())
+    >>> route.points_m[:3].round(6).tolist()
+    [[0.0, 0.0], [0.0, 5.0], [200.0, 5.0]]
+    >>> round(route.length_m, 1)  # 12 × 200 m passes, 11 × 10 m connections, 5 m in, 115 m back
+    2630.0
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from shapely.geometry import LineString, MultiPolygon, Point, Polygon
+
+from missions.coverage.cell_paths import CellPath, LegKind, PointRole, build_cell_path
+from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, holes_of, polyline_length_m
+from missions.coverage.ordering import VARIANTS, order_cells
+from missions.coverage.swaths import CellSweep
+from missions.coverage.turns import Pose, TurnModel
+from missions.coverage.visibility import DEFAULT_INSET_M, VisibilityGraph
+
+
+@dataclass(frozen=True)
+class Route:
+    """The waypoint path in local metres, from the start back to the start.
+
+    ``leg_kinds[i]`` is the kind of the straight leg from point i to point i+1;
+    ``cell_spans[k]`` is ``(first, last)`` point index of the k-th cell flown, whose
+    path is ``cell_paths[k]`` and passes ``cell_sweeps[k]`` (the camera runs from first
+    to last); ``cell_order[k]`` is that cell's index in the input.
+    """
+
+    points_m: np.ndarray
+    roles: tuple[PointRole, ...]
+    leg_kinds: tuple[LegKind, ...]
+    cell_spans: tuple[tuple[int, int], ...]
+    cell_paths: tuple[CellPath, ...]
+    cell_order: tuple[int, ...]
+    cell_sweeps: tuple[CellSweep, ...]
+
+    @property
+    def length_m(self) -> float:
+        return polyline_length_m(self.points_m)
+
+
+def cell_variants(
+    sweep: CellSweep,
+    *,
+    spurs: bool,
+    turnaround_m: float,
+    area: Polygon | MultiPolygon,
+    holes: Polygon | MultiPolygon,
+) -> list[CellPath]:
+    """The four ways through one cell: pattern A, A reversed, pattern B, B reversed."""
+    follow_boundary = spurs
+    paths = []
+    for left_to_right_first in (True, False):
+        path = build_cell_path(
+            sweep,
+            left_to_right_first,
+            spurs=spurs,
+            follow_boundary=follow_boundary,
+            turnaround_m=turnaround_m,
+            free_space=area,
+            holes=holes,
+        )
+        paths.extend([path, path.reversed()])
+    return paths
+
+
+def flown_length_m(path: CellPath, turns: TurnModel) -> float:
+    """Length of a cell path as flown: passes straight, connections by the turn model."""
+    if turns.min_turn_radius_m == 0.0:
+        return path.length_m
+    total = 0.0
+    poses = pass_poses(path)
+    for start, end in poses:
+        total += math.hypot(end[0] - start[0], end[1] - start[1])
+    for (_, end), (start, _) in zip(poses[:-1], poses[1:], strict=True):
+        total += turns.length_m(end, start)
+    return total
+
+
+def pass_poses(path: CellPath) -> list[tuple[Pose, Pose]]:
+    """(start pose, end pose) of each straight flown segment that begins a pass.
+
+    With turnaround legs the flown pass runs from the lead-in point to the overshoot
+    point, as the vehicle is meant to fly it straight.
+    """
+    points, roles, kinds = path.points_m, path.roles, path.leg_kinds
+    poses: list[tuple[Pose, Pose]] = []
+    for index, kind in enumerate(kinds):
+        if kind != LegKind.PASS:
+            continue
+        first, last = index, index + 1
+        if (
+            first > 0
+            and kinds[first - 1] == LegKind.TURNAROUND
+            and roles[first - 1] == PointRole.TURNAROUND
+        ):
+            first -= 1
+        if last < len(kinds) and kinds[last] == LegKind.TURNAROUND:
+            last += 1
+        a, b = points[first], points[last]
+        heading = math.atan2(b[1] - a[1], b[0] - a[0])
+        poses.append(((float(a[0]), float(a[1]), heading), (float(b[0]), float(b[1]), heading)))
+    return poses
+
+
+def plan_route(
+    sweeps: Sequence[CellSweep],
+    area: Polygon | MultiPolygon,
+    start_m: tuple[float, float],
+    turns: TurnModel,
+    *,
+    spurs: bool = True,
+    turnaround_m: float = 0.0,
+    inset_m: float = DEFAULT_INSET_M,
+) -> Route:
+    """Order the cells, pick each cell's variant, and join everything with transits."""
+    sweeps = [sweep for sweep in sweeps if sweep.pass_count > 0]
+    holes = holes_of(area)
+    variants: list[CellPath] = []
+    for sweep in sweeps:
+        variants.extend(
+            cell_variants(sweep, spurs=spurs, turnaround_m=turnaround_m, area=area, holes=holes)
+        )
+    # Graph points: 0 is the start, then each variant's entry and exit.
+    points = [tuple(map(float, start_m))]
+    for path in variants:
+        points.extend([path.entry_m, path.exit_m])
+    start_inside = area.buffer(GEOMETRY_TOLERANCE_M).covers(Point(start_m))
+    needs_outside = isinstance(area, MultiPolygon) and len(area.geoms) > 1
+    graph = VisibilityGraph(
+        area, points, allow_outside=needs_outside or not start_inside, inset_m=inset_m
+    )
+    distance = graph.distances()
+    entry = 1 + 2 * np.arange(len(variants))
+    exit_ = entry + 1
+    start_cost = distance[0, entry]
+    end_cost = distance[exit_, 0]
+    transit_cost = distance[np.ix_(exit_, entry)]
+    inner_cost = np.array([flown_length_m(path, turns) for path in variants])
+    # A cell cannot follow itself; the DP never revisits, but the heuristic reads this.
+    for cell in range(len(sweeps)):
+        block = slice(cell * VARIANTS, (cell + 1) * VARIANTS)
+        transit_cost[block, block] = np.inf
+    order = order_cells(start_cost, transit_cost, end_cost, inner_cost)
+
+    builder = _RouteBuilder(area)
+    builder.add_point(np.asarray(start_m, dtype=float), PointRole.START)
+    spans: list[tuple[int, int]] = []
+    previous_point = 0
+    for node in order:
+        builder.add_transit(graph.path_m(previous_point, int(entry[node])))
+        spans.append(builder.add_cell(variants[node]))
+        previous_point = int(exit_[node])
+    builder.add_transit(graph.path_m(previous_point, 0), end_role=PointRole.START)
+    return Route(
+        points_m=np.array(builder.points),
+        roles=tuple(builder.roles),
+        leg_kinds=tuple(builder.kinds),
+        cell_spans=tuple(spans),
+        cell_paths=tuple(variants[node] for node in order),
+        cell_order=tuple(node // VARIANTS for node in order),
+        cell_sweeps=tuple(sweeps[node // VARIANTS] for node in order),
+    )
+
+
+class _RouteBuilder:
+    """Appends transits and cell paths, labelling every leg."""
+
+    def __init__(self, area: Polygon | MultiPolygon) -> None:
+        self.area_slack = area.buffer(GEOMETRY_TOLERANCE_M)
+        self.points: list[np.ndarray] = []
+        self.roles: list[PointRole] = []
+        self.kinds: list[LegKind] = []
+        self._pending_kind = LegKind.TRANSIT
+
+    def add_point(self, point: np.ndarray, role: PointRole, kind: LegKind | None = None) -> None:
+        if self.points:
+            self.kinds.append(kind if kind is not None else LegKind.TRANSIT)
+        self.points.append(np.asarray(point, dtype=float))
+        self.roles.append(role)
+
+    def add_transit(self, corners: np.ndarray, end_role: PointRole | None = None) -> None:
+        """Corners from the current point (excluded) to the next target (included)."""
+        for index, corner in enumerate(corners[1:], start=1):
+            last = index == len(corners) - 1
+            leg = LineString([corners[index - 1], corner])
+            inside = leg.length == 0.0 or self.area_slack.covers(leg)
+            kind = LegKind.TRANSIT if inside else LegKind.LINK
+            if last and end_role is None:
+                # The target is a cell entry; add_cell appends it with its own role.
+                self._pending_kind = kind
+                return
+            self.add_point(corner, end_role if last and end_role else PointRole.TRANSIT, kind)
+
+    def add_cell(self, path: CellPath) -> tuple[int, int]:
+        kind = self._pending_kind
+        self._pending_kind = LegKind.TRANSIT
+        first = len(self.points)
+        self.add_point(path.points_m[0], path.roles[0], kind)
+        for point, role, leg_kind in zip(
+            path.points_m[1:], path.roles[1:], path.leg_kinds, strict=True
+        ):
+            self.add_point(point, role, leg_kind)
+        return first, len(self.points) - 1

@@ -1,0 +1,176 @@
+"""Swath stage: parallel passes across one sweepable cell, and the choice of their angle.
+
+:class:`ParallelSwaths` lays passes ``swath_width_m`` apart across a cell. With ``n``
+the fewest passes whose footprints span the cell (``ceil(height / swath)``), the set is
+centred: the first and last pass sit ``(height − (n−1)·swath)/2`` in from the cell's
+edges, which is half a swath when the height is a whole number of swaths and never more,
+so the footprints always reach the edges. Each pass runs from boundary to boundary.
+
+Sweep angle strategies share :class:`SweepAngleChooser`:
+
+* :class:`FixedSweepAngle`: the user's angle for every cell.
+* :class:`ShortestPathSweepAngle`: per cell, among the directions of the cell's edges
+  and the decomposition's angle, keep those at which the cell is sweepable and pick the
+  one whose boustrophedon path (passes + connections under the turn model) is shortest,
+  the "swath length + turns" objectives of Fields2Cover's brute-force swath generator.
+
+Example (a 200 m × 120 m field, 10 m swath: 12 passes of 200 m along its long side):
+    >>> from shapely.geometry import box
+    >>> from missions.coverage.turns import PointTurns
+    >>> sweep = ParallelSwaths().generate(box(0, 0, 200, 120), 10.0, 0.0)
+    >>> sweep.pass_count, round(sweep.pass_length_m), float(sweep.ys_m[0]), float(sweep.ys_m[-1])
+    (12, 2400, 5.0, 115.0)
+    >>> ShortestPathSweepAngle().choose(box(0, 0, 200, 120), 10.0, 90.0, PointTurns())
+    0.0
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from missions.coverage.decomposition import is_sweepable
+from missions.coverage.geometry import edge_directions_deg, rotate_points, to_sweep_frame
+from missions.coverage.turns import TurnModel
+
+
+@dataclass(frozen=True)
+class CellSweep:
+    """The passes of one cell, in the cell's sweep frame (passes along +x).
+
+    ``ys_m[i]`` is pass i's offset across the sweep; it runs from ``x_left_m[i]`` to
+    ``x_right_m[i]`` on the cell's boundary. ``cell_sweep`` is the cell in that frame.
+    """
+
+    cell: Polygon
+    cell_sweep: Polygon
+    sweep_angle_deg: float
+    swath_width_m: float
+    ys_m: np.ndarray
+    x_left_m: np.ndarray
+    x_right_m: np.ndarray
+
+    @property
+    def pass_count(self) -> int:
+        return len(self.ys_m)
+
+    @property
+    def pass_length_m(self) -> float:
+        return float(np.sum(self.x_right_m - self.x_left_m))
+
+    def to_local(self, points_sweep: np.ndarray) -> np.ndarray:
+        """Points ``(n, 2)`` from this cell's sweep frame back to local metres."""
+        return rotate_points(points_sweep, self.sweep_angle_deg)
+
+
+class SwathGenerator(Protocol):
+    """Lays the passes across one sweepable cell at a given angle."""
+
+    def generate(
+        self, cell: Polygon, swath_width_m: float, sweep_angle_deg: float
+    ) -> CellSweep: ...
+
+
+@dataclass(frozen=True)
+class ParallelSwaths:
+    """Centred parallel passes exactly one swath apart, boundary to boundary."""
+
+    def generate(self, cell: Polygon, swath_width_m: float, sweep_angle_deg: float) -> CellSweep:
+        cell_sweep = to_sweep_frame(cell, sweep_angle_deg)
+        minx, miny, maxx, maxy = cell_sweep.bounds
+        height = maxy - miny
+        # A hair of slack so that a height of exactly k swaths gives k passes, not k+1.
+        count = max(1, math.ceil(height / swath_width_m - 1e-9))
+        inset = 0.5 * (height - (count - 1) * swath_width_m)
+        ys = miny + inset + swath_width_m * np.arange(count)
+        lines = shapely.linestrings(
+            np.stack(
+                [
+                    np.column_stack((np.full(count, minx - 1.0), ys)),
+                    np.column_stack((np.full(count, maxx + 1.0), ys)),
+                ],
+                axis=1,
+            )
+        )
+        shapely.prepare(cell_sweep)
+        bounds = shapely.bounds(shapely.intersection(lines, cell_sweep))
+        keep = np.isfinite(bounds[:, 0])
+        return CellSweep(
+            cell=cell,
+            cell_sweep=cell_sweep,
+            sweep_angle_deg=sweep_angle_deg,
+            swath_width_m=swath_width_m,
+            ys_m=ys[keep],
+            x_left_m=bounds[keep, 0],
+            x_right_m=bounds[keep, 2],
+        )
+
+
+def boustrophedon_cost_m(sweep: CellSweep, turns: TurnModel) -> float:
+    """Length of the cell's snake path: passes plus pass-to-pass connections."""
+    count = sweep.pass_count
+    if count == 0:
+        return 0.0
+    total = sweep.pass_length_m
+    for index in range(count - 1):
+        # Pass i ends on the right when i is even (first pass left to right).
+        right = index % 2 == 0
+        x_end = sweep.x_right_m[index] if right else sweep.x_left_m[index]
+        x_next = sweep.x_right_m[index + 1] if right else sweep.x_left_m[index + 1]
+        heading = 0.0 if right else math.pi
+        total += turns.length_m(
+            (float(x_end), float(sweep.ys_m[index]), heading),
+            (float(x_next), float(sweep.ys_m[index + 1]), heading + math.pi),
+        )
+    return total
+
+
+class SweepAngleChooser(Protocol):
+    """Picks the sweep angle of one cell (degrees, counter-clockwise from +x/east)."""
+
+    def choose(
+        self, cell: Polygon, swath_width_m: float, decomposition_angle_deg: float, turns: TurnModel
+    ) -> float: ...
+
+
+@dataclass(frozen=True)
+class FixedSweepAngle:
+    """The same angle for every cell (the decomposition must use it too)."""
+
+    sweep_angle_deg: float
+
+    def choose(
+        self, cell: Polygon, swath_width_m: float, decomposition_angle_deg: float, turns: TurnModel
+    ) -> float:
+        return self.sweep_angle_deg
+
+
+@dataclass(frozen=True)
+class ShortestPathSweepAngle:
+    """The sweepable edge direction giving the shortest boustrophedon path in the cell."""
+
+    max_candidates: int = 8
+    generator: SwathGenerator = ParallelSwaths()
+
+    def choose(
+        self, cell: Polygon, swath_width_m: float, decomposition_angle_deg: float, turns: TurnModel
+    ) -> float:
+        candidates = [decomposition_angle_deg % 180.0]
+        for angle in edge_directions_deg(cell)[: self.max_candidates]:
+            if all(abs((angle - seen + 90.0) % 180.0 - 90.0) > 0.1 for seen in candidates):
+                candidates.append(angle)
+        best_angle, best_cost = candidates[0], math.inf
+        for angle in candidates:
+            # The decomposition guarantees its own angle; others must be checked.
+            if angle != candidates[0] and not is_sweepable(cell, angle):
+                continue
+            cost = boustrophedon_cost_m(self.generator.generate(cell, swath_width_m, angle), turns)
+            # Prefer the decomposition angle on ties, so neighbouring cells stay aligned.
+            if cost < best_cost - 1e-6:
+                best_angle, best_cost = angle, cost
+        return float(best_angle)

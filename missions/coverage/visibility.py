@@ -1,0 +1,135 @@
+"""Shortest paths inside an area around its holes: a visibility graph (route stage).
+
+A shortest path between two points of a polygonal domain bends only at the domain's
+reflex corners (notch corners of the outline, corners of the holes). The graph's nodes
+are those corners, moved ``inset_m`` into the free space so that a transit never grazes
+a boundary, plus the caller's points; its edges are the straight segments that stay in
+the domain. All-pairs distances come from Floyd–Warshall (a few hundred nodes at most).
+
+When the points cannot all be joined inside the area (a MultiPolygon's disjoint parts,
+or a start outside it), ``allow_outside=True`` widens the domain to the convex hull
+minus the holes, keeps every corner as a node, and charges each metre outside the area
+``outside_penalty`` metres: paths still leave the area only where they must, and never
+cross a hole.
+
+Example (around a square hole in a square field):
+    >>> from shapely.geometry import box
+    >>> field = box(0, 0, 100, 100).difference(box(40, 40, 60, 60))
+    >>> graph = VisibilityGraph(field, [(50.0, 10.0), (50.0, 90.0)], inset_m=0.0)
+    >>> round(graph.distance_m(0, 1), 3)  # past two corners of the hole: 2·√(10² + 30²) + 20
+    83.246
+    >>> graph.path_m(0, 1).round(6).tolist()
+    [[50.0, 10.0], [60.0, 40.0], [60.0, 60.0], [50.0, 90.0]]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPoint, MultiPolygon, Polygon
+
+from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, holes_of, polygons_of, rings_of
+
+DEFAULT_INSET_M = 0.05
+"""How far transit corners sit inside the free space (5 cm: far above rounding, far
+below any waypoint acceptance radius)."""
+
+
+def inset_corners(area: Polygon | MultiPolygon, inset_m: float, reflex_only: bool) -> np.ndarray:
+    """Ring corners moved ``inset_m`` into the free space along their bisector."""
+    corners: list[np.ndarray] = []
+    for part in polygons_of(area):
+        for ring in rings_of(part):
+            previous = np.roll(ring, 1, axis=0)
+            following = np.roll(ring, -1, axis=0)
+            e1, e2 = ring - previous, following - ring
+            n1 = np.column_stack((-e1[:, 1], e1[:, 0])) / np.hypot(*e1.T)[:, None]
+            n2 = np.column_stack((-e2[:, 1], e2[:, 0])) / np.hypot(*e2.T)[:, None]
+            # Oriented rings keep the free space on their left: a right turn is reflex.
+            cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+            bisector = n1 + n2
+            norm = np.hypot(*bisector.T)
+            usable = norm > 1e-9
+            if reflex_only:
+                usable &= cross < 0.0
+            # Distance along the bisector that keeps inset_m from both edges, capped
+            # so that a needle-sharp corner does not throw the node far away.
+            along = np.minimum(inset_m / np.maximum(0.5 * norm, 1e-12), 10.0 * inset_m)
+            moved = ring + bisector / np.maximum(norm, 1e-12)[:, None] * along[:, None]
+            corners.append(moved[usable])
+    return np.vstack(corners) if corners else np.empty((0, 2))
+
+
+class VisibilityGraph:
+    """All-pairs shortest paths among ``points`` (indices 0..k-1) through the free space."""
+
+    def __init__(
+        self,
+        area: Polygon | MultiPolygon,
+        points: Sequence[tuple[float, float]],
+        *,
+        allow_outside: bool = False,
+        inset_m: float = DEFAULT_INSET_M,
+        outside_penalty: float = 1000.0,
+    ) -> None:
+        self.point_count = len(points)
+        area_slack = area.buffer(GEOMETRY_TOLERANCE_M)
+        if allow_outside:
+            hull = MultiPoint(list(points)).union(area).convex_hull
+            domain = hull.difference(holes_of(area))
+            domain_slack = domain.buffer(GEOMETRY_TOLERANCE_M)
+        else:
+            domain_slack = area_slack
+        corners = inset_corners(area, inset_m, reflex_only=not allow_outside)
+        if len(corners):
+            shapely.prepare(domain_slack)
+            corners = corners[shapely.covers(domain_slack, shapely.points(corners))]
+        given = np.asarray(points, dtype=float).reshape(-1, 2)
+        self.nodes = np.vstack([given, corners])
+        count = len(self.nodes)
+        first, second = np.triu_indices(count, k=1)
+        segments = shapely.linestrings(np.stack([self.nodes[first], self.nodes[second]], axis=1))
+        shapely.prepare(domain_slack)
+        visible = shapely.covers(domain_slack, segments)
+        lengths = np.hypot(*(self.nodes[second] - self.nodes[first]).T)
+        cost = np.where(visible, lengths, np.inf)
+        if allow_outside and np.any(visible):
+            shapely.prepare(area_slack)
+            outside = np.zeros(len(segments))
+            outside[visible] = shapely.length(shapely.difference(segments[visible], area_slack))
+            cost = np.where(visible, lengths + outside_penalty * outside, np.inf)
+        distance = np.full((count, count), np.inf)
+        distance[first, second] = cost
+        distance[second, first] = cost
+        np.fill_diagonal(distance, 0.0)
+        successor = np.where(np.isfinite(distance), np.arange(count)[None, :], -1)
+        for k in range(count):
+            via = distance[:, k : k + 1] + distance[k : k + 1, :]
+            better = via < distance
+            distance = np.where(better, via, distance)
+            successor = np.where(better, successor[:, k : k + 1], successor)
+        self._distance = distance
+        self._successor = successor
+
+    def distance_m(self, i: int, j: int) -> float:
+        """Cost of the best path from point i to point j (metres, penalties included)."""
+        return float(self._distance[i, j])
+
+    def distances(self) -> np.ndarray:
+        """The ``(k, k)`` matrix of costs among the given points."""
+        k = self.point_count
+        return self._distance[:k, :k]
+
+    def path_m(self, i: int, j: int) -> np.ndarray:
+        """The corner points ``(n, 2)`` of the best path from point i to point j."""
+        if not math.isfinite(self._distance[i, j]):
+            return np.empty((0, 2))
+        order = [i]
+        while order[-1] != j:
+            order.append(int(self._successor[order[-1], j]))
+            if len(order) > len(self.nodes) + 1:
+                break
+        return self.nodes[order]
