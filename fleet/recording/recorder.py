@@ -40,6 +40,11 @@ class Recorder(RecorderCore):
     when the block raises: the exception is logged as an ERROR event first, so a failed
     run still leaves a complete recording). Safe to call from several threads.
 
+    ``Recorder(path, *, recording_id=None, batch_rows=256)``: ``path`` must end in .rrd and
+    its folder exist; ``recording_id`` defaults to a random one (pass one derived from the
+    run's seed for a stable id); ``batch_rows`` is how many rows per entity are buffered
+    before they are sent.
+
     Times ``t_s`` are seconds since the run started, on the ``time`` timeline; negotiation
     steps go on the ``negotiation_step`` timeline. Latitudes and longitudes are degrees.
 

@@ -15,11 +15,12 @@
 from __future__ import annotations
 
 import json
-import math
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from . import schema
 from .errors import RecordingError
@@ -168,7 +169,7 @@ def _float(value: Any) -> float | None:
 
 
 def _scalar_values(rows: EntityRows | None) -> list[float]:
-    return [] if rows is None else [float(v) for v in rows.values(schema.COL_SCALARS)]
+    return [] if rows is None else rows.series()[1].tolist()
 
 
 def _last_scalar(rows: EntityRows | None) -> float | None:
@@ -257,13 +258,14 @@ def _uploads(contents: RecordingContents) -> dict[str, UploadReview]:
 
 
 def _haversine_m(points: list[list[float]]) -> float:
-    total = 0.0
-    for (lat1, lon1), (lat2, lon2) in zip(points, points[1:], strict=False):
-        phi1, phi2 = math.radians(lat1), math.radians(lat2)
-        a = math.sin((phi2 - phi1) / 2) ** 2 + \
-            math.cos(phi1) * math.cos(phi2) * math.sin(math.radians(lon2 - lon1) / 2) ** 2
-        total += 2 * _EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(a)))
-    return total
+    """Length of the polyline through (lat, lon) points on a sphere of the Earth's mean
+    radius (within 0.5 % of the WGS84 ellipsoid at survey scales)."""
+    if len(points) < 2:
+        return 0.0
+    lat, lon = np.radians(np.asarray(points, dtype=np.float64)).T
+    a = np.sin(np.diff(lat) / 2) ** 2 + \
+        np.cos(lat[:-1]) * np.cos(lat[1:]) * np.sin(np.diff(lon) / 2) ** 2
+    return float(np.sum(2 * _EARTH_RADIUS_M * np.arcsin(np.minimum(1.0, np.sqrt(a)))))
 
 
 def _flown_track(contents: RecordingContents, vehicle_part: str) -> list[list[float]]:
@@ -281,8 +283,8 @@ def _flown_track(contents: RecordingContents, vehicle_part: str) -> list[list[fl
 def _flights(contents: RecordingContents) -> dict[str, FlightReview]:
     flights: dict[str, FlightReview] = {}
     for rows in contents.under(f"{schema.TELEMETRY}/{schema.ALTITUDE_M}"):
-        altitude = rows.temporal
-        if not altitude:
+        times, altitudes = rows.series()
+        if not len(times):
             continue
         vehicle = _name_of(rows, 2)
         part = rows.path.rsplit("/", 1)[-1]  # still escaped, as in every other path
@@ -290,11 +292,10 @@ def _flights(contents: RecordingContents) -> dict[str, FlightReview]:
             f"{schema.TELEMETRY}/{schema.BATTERY_PERCENT}/{part}"))
         item = _last_scalar(contents.entity(f"{schema.TELEMETRY}/{schema.CURRENT_ITEM}/{part}"))
         track = _flown_track(contents, part)
-        altitudes = [float(value) for value in rows.values(schema.COL_SCALARS)]
         flights[vehicle] = FlightReview(
-            samples=len(altitude), first_t_s=altitude[0].get(schema.TIMELINE_TIME),
-            last_t_s=altitude[-1].get(schema.TIMELINE_TIME), track_points=len(track),
-            flown_distance_m=_haversine_m(track), max_altitude_m=max(altitudes),
+            samples=len(times), first_t_s=float(times[0]), last_t_s=float(times[-1]),
+            track_points=len(track), flown_distance_m=_haversine_m(track),
+            max_altitude_m=float(altitudes.max()),
             min_battery_percent=min(battery) if battery else None,
             last_current_item=None if item is None else int(item))
     return flights

@@ -15,11 +15,13 @@ missing.rrd: no such file; pass the path of a recorded run (NAME.rrd)
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 from rerun.chunk import RrdReader
 
 from . import schema
@@ -28,14 +30,38 @@ from .errors import RecordingError
 _NS_PER_S = 1e9
 
 
-@dataclass
 class EntityRows:
-    """The rows logged to one entity path: static first (in log order), then temporal
-    rows ordered by their timeline value."""
+    """The rows logged to one entity path: static rows in log order, temporal rows ordered
+    by their timeline value. Rows are built from the chunks only when first asked for, so
+    entities the review never reads (per-sample positions, say) cost nothing."""
 
-    path: str
-    static: list[dict[str, Any]] = field(default_factory=list)
-    temporal: list[dict[str, Any]] = field(default_factory=list)
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self._chunks: list[tuple[pa.RecordBatch, frozenset[str], bool]] = []
+        self._static: list[dict[str, Any]] | None = None
+        self._temporal: list[dict[str, Any]] | None = None
+
+    def add_chunk(self, batch: pa.RecordBatch, timelines: frozenset[str], static: bool) -> None:
+        self._chunks.append((batch, timelines, static))
+        self._static = self._temporal = None
+
+    @property
+    def static(self) -> list[dict[str, Any]]:
+        if self._static is None:
+            rows = [row for batch, names, static in self._chunks if static
+                    for row in _rows_of_batch(batch, names)]
+            rows.sort(key=lambda row: row.get(schema.COL_ROW_ID) or b"")
+            self._static = rows
+        return self._static
+
+    @property
+    def temporal(self) -> list[dict[str, Any]]:
+        if self._temporal is None:
+            rows = [row for batch, names, static in self._chunks if not static
+                    for row in _rows_of_batch(batch, names)]
+            rows.sort(key=_sort_key)
+            self._temporal = rows
+        return self._temporal
 
     def latest(self) -> dict[str, Any] | None:
         """The last temporal row, else the last static row (Rerun's latest-at, at the end)."""
@@ -48,8 +74,31 @@ class EntityRows:
 
     def values(self, component: str) -> list[Any]:
         """The component's single value in each temporal row that has it, in timeline
-        order (for components logged one value per row: scalars, text, AnyValues)."""
+        order (for components logged one value per row: text, AnyValues)."""
         return [batch[0] for row in self.temporal if (batch := row.get(component))]
+
+    def series(self, component: str = schema.COL_SCALARS) -> tuple[np.ndarray, np.ndarray]:
+        """(times, values) of a one-value-per-row numeric component, in timeline order,
+        read column-wise (a telemetry series of 10^5 samples takes milliseconds). Times are
+        seconds on ``time``, else steps on ``negotiation_step``."""
+        times: list[np.ndarray] = []
+        values: list[np.ndarray] = []
+        for batch, names, static in self._chunks:
+            if static or component not in batch.schema.names:
+                continue
+            timeline = schema.TIMELINE_TIME if schema.TIMELINE_TIME in names \
+                else schema.TIMELINE_STEP
+            column = batch.column(component)
+            keep = pc.fill_null(pc.equal(pc.list_value_length(column), 1), False)
+            times.append(np.asarray(_time_values(pc.filter(batch.column(timeline), keep)),
+                                    dtype=np.float64))
+            values.append(pc.list_flatten(pc.filter(column, keep)).to_numpy(
+                zero_copy_only=False).astype(np.float64))
+        if not times:
+            return np.empty(0), np.empty(0)
+        all_times = np.concatenate(times)
+        order = np.argsort(all_times, kind="stable")
+        return all_times[order], np.concatenate(values)[order]
 
 
 @dataclass
@@ -114,7 +163,8 @@ def _time_values(column: pa.Array) -> list[float | int | None]:
     return column.to_pylist()
 
 
-def _rows_of_batch(batch: pa.RecordBatch, timeline_names: set[str]) -> list[dict[str, Any]]:
+def _rows_of_batch(batch: pa.RecordBatch,
+                   timeline_names: frozenset[str] | set[str]) -> list[dict[str, Any]]:
     columns: dict[str, list[Any]] = {}
     for index, name in enumerate(batch.schema.names):
         column = batch.column(index)
@@ -167,16 +217,14 @@ def load_recording(path: str | Path) -> RecordingContents:
         for chunk in reader.stream(store=store):
             names = set(chunk.timeline_names)
             timelines |= names
-            rows = entities.setdefault(chunk.entity_path, EntityRows(chunk.entity_path))
-            target = rows.static if chunk.is_static else rows.temporal
-            target.extend(_rows_of_batch(chunk.to_record_batch(), names))
+            rows = entities.get(chunk.entity_path)
+            if rows is None:
+                rows = entities[chunk.entity_path] = EntityRows(chunk.entity_path)
+            rows.add_chunk(chunk.to_record_batch(), frozenset(names), chunk.is_static)
         views = _blueprint_views(reader)
     except RuntimeError as error:
         raise RecordingError(f"{file_path}: the Rerun file is damaged "
                              f"({str(error).splitlines()[0]})") from None
-    for rows in entities.values():
-        rows.static.sort(key=lambda row: row.get(schema.COL_ROW_ID) or b"")
-        rows.temporal.sort(key=_sort_key)
     return RecordingContents(path=file_path, application_id=store.application_id,
                              recording_id=store.recording_id, entities=entities,
                              timelines=timelines, blueprint_views=views,

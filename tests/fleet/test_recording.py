@@ -265,8 +265,8 @@ def test_concurrent_callers(tmp_path):
 
 
 def test_telemetry_call_stays_cheap(tmp_path):
-    """Guard against un-batched logging (~350 us a sample when measured): a telemetry
-    sample costs ~10 us measured by python -m fleet.recording.overhead; 20x headroom."""
+    """Guard against un-batched logging: a telemetry call costs ~10 us as batched
+    (python -m fleet.recording.overhead) and ~1.2 ms with batch_rows=1; 20x headroom."""
     with Recorder(tmp_path / "cheap.rrd") as recorder:
         recorder.log_run_info("run", "cheap", [{"name": "a"}], 1, "ground")
         for sample in range(3000):
