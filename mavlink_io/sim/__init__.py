@@ -1,0 +1,35 @@
+"""The simulated vehicle: a real MAVLink endpoint on loopback sockets that behaves like
+an ArduPilot or PX4 autopilot and flies its mission kinematically.
+
+Example:
+    >>> from mavlink_io.sim import SimVehicle, SimVehicleConfig
+    >>> with SimVehicle(SimVehicleConfig(system_id=1, autopilot="ardupilot",
+    ...                                  time_scale=50.0)) as sim:
+    ...     sim.faults.loss_rate = 0.1  # settable while it runs
+    ...     sim.state.mode
+    'STABILIZE'
+
+Modules: :mod:`~mavlink_io.sim.vehicle` (kinematic model), ``flight_plan`` (items as
+segments), ``endpoint`` (sockets, peers), ``mission_server``, ``commands``,
+``telemetry``, ``faults``, ``simvehicle`` (the composition), ``fleet`` (many vehicles).
+"""
+
+from mavlink_io.sim.config import (
+    DEFAULT_HOME,
+    MissionServerSettings,
+    SimConfigError,
+    SimVehicleConfig,
+    TelemetryRates,
+)
+from mavlink_io.sim.endpoint import EndpointError
+from mavlink_io.sim.faults import RADIO_57600_BYTES_S, FaultConfigError, Faults, LinkImpairment
+from mavlink_io.sim.fleet import SimFleet
+from mavlink_io.sim.simvehicle import SimEvent, SimState, SimVehicle
+from mavlink_io.sim.vehicle import Behaviour, LandedState, MissionState, TrackPoint
+
+__all__ = [
+    "DEFAULT_HOME", "RADIO_57600_BYTES_S", "Behaviour", "EndpointError", "FaultConfigError",
+    "Faults", "LandedState", "LinkImpairment", "MissionServerSettings", "MissionState",
+    "SimConfigError", "SimEvent", "SimFleet", "SimState", "SimVehicle", "SimVehicleConfig",
+    "TelemetryRates", "TrackPoint",
+]

@@ -1,0 +1,193 @@
+"""Settings of a simulated vehicle: airframe, sockets, telemetry rates, mission server.
+
+Everything is a frozen dataclass checked on construction, so a bad value fails at once
+with one line naming it.
+
+Example:
+    >>> cfg = SimVehicleConfig(system_id=3, autopilot="px4", time_scale=50.0)
+    >>> cfg.mission_server_settings().item_request_timeout_s  # PX4 re-requests after 250 ms
+    0.25
+    >>> try:
+    ...     SimVehicleConfig(system_id=0)
+    ... except SimConfigError as exc:
+    ...     print(exc)
+    system_id must be 1..255, got 0
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Literal
+
+from mavlink_io.autopilots import autopilot_named
+from mavlink_io.sim.vehicle import VehicleParams
+from mavlink_io.types import MavlinkIoError
+
+
+class SimConfigError(MavlinkIoError, ValueError):
+    """A simulator setting out of range (names the setting and what is accepted)."""
+
+
+@dataclass(frozen=True)
+class TelemetryRates:
+    """Stream rates in Hz (wall clock; 0 turns a stream off). A ground station can change
+    them at run time with MAV_CMD_SET_MESSAGE_INTERVAL."""
+
+    heartbeat_hz: float = 1.0
+    global_position_int_hz: float = 4.0
+    attitude_hz: float = 4.0
+    vfr_hud_hz: float = 2.0
+    sys_status_hz: float = 1.0
+    battery_status_hz: float = 1.0
+    gps_raw_int_hz: float = 1.0
+    extended_sys_state_hz: float = 1.0
+    mission_current_hz: float = 1.0
+    home_position_hz: float = 0.2
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (value >= 0 and math.isfinite(value)):
+                raise SimConfigError(f"telemetry {f.name} must be >= 0 Hz, got {value}")
+
+    @classmethod
+    def quiet(cls) -> TelemetryRates:
+        """Heartbeat only: for benchmarks that time transfers over a narrow link."""
+        return cls(**{f.name: 0.0 for f in fields(cls)} | {"heartbeat_hz": 1.0})
+
+    def by_message(self) -> dict[str, float]:
+        """``{"HEARTBEAT": 1.0, "GLOBAL_POSITION_INT": 4.0, ...}``."""
+        return {f.name.removesuffix("_hz").upper(): getattr(self, f.name) for f in fields(self)}
+
+
+RequestStyle = Literal["int", "legacy", "mixed"]
+
+
+@dataclass(frozen=True)
+class MissionServerSettings:
+    """How the vehicle plays the server side of the mission protocol.
+
+    ``request_style``: ask for items with MISSION_REQUEST_INT, the legacy MISSION_REQUEST
+    (older ArduPilot sends it; clients must answer with MISSION_ITEM_INT anyway), or
+    ``"mixed"`` (legacy for odd sequence numbers). ``nack_out_of_sequence``: answer an
+    item *ahead* of the one requested with MAV_MISSION_INVALID_SEQUENCE, as ArduPilot
+    does (an item behind is a duplicate and is always ignored). Capacities count every
+    item of the list as the vehicle numbers it (ArduPilot's home slot included).
+    """
+
+    request_style: RequestStyle = "int"
+    item_request_timeout_s: float = 1.0
+    transfer_timeout_s: float = 8.0
+    nack_out_of_sequence: bool = False
+    mission_capacity: int = 700
+    fence_capacity: int = 256
+    rally_capacity: int = 50
+    deny_upload_while_flying: bool = False
+    supported_commands: frozenset[int] | None = None  # None: every command is accepted
+
+    def __post_init__(self) -> None:
+        if self.request_style not in ("int", "legacy", "mixed"):
+            raise SimConfigError(f"request_style must be 'int', 'legacy' or 'mixed', "
+                                 f"got {self.request_style!r}")
+        for name in ("item_request_timeout_s", "transfer_timeout_s"):
+            value = getattr(self, name)
+            if not (value > 0 and math.isfinite(value)):
+                raise SimConfigError(f"{name} must be > 0 seconds, got {value}")
+        for name in ("mission_capacity", "fence_capacity", "rally_capacity"):
+            value = getattr(self, name)
+            if not 0 <= value <= 65535:
+                raise SimConfigError(f"{name} must be 0..65535 items, got {value}")
+
+    @classmethod
+    def for_autopilot(cls, autopilot: str) -> MissionServerSettings:
+        """The firmware's own timings: ArduPilot re-requests after 1 s and gives up after
+        8 s; PX4 re-requests after 250 ms and gives up after 5 s."""
+        ap = autopilot_named(autopilot)
+        if ap.name == "px4":
+            return cls(item_request_timeout_s=0.25, transfer_timeout_s=5.0,
+                       mission_capacity=ap.default_mission_capacity)
+        return cls(item_request_timeout_s=1.0, transfer_timeout_s=8.0, nack_out_of_sequence=True,
+                   mission_capacity=ap.default_mission_capacity)
+
+
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)  # PX4 SITL's Zurich field (lat, lon deg, AMSL m)
+
+
+@dataclass(frozen=True)
+class SimVehicleConfig:
+    """One simulated vehicle. ``udp_port=0``/``tcp_port=0`` pick a free port; ``None``
+    turns that server off. ``udp_targets`` are listening ground stations to send to
+    (what SITL does toward 14550). ``time_scale`` speeds up flight and battery drain,
+    not the protocol's timers or telemetry rates."""
+
+    system_id: int = 1
+    component_id: int = 1
+    autopilot: str = "ardupilot"
+    vehicle_type: int = 2  # MAV_TYPE_QUADROTOR
+    home: tuple[float, float, float] = DEFAULT_HOME
+    cruise_speed_m_s: float = 10.0
+    climb_rate_m_s: float = 3.0
+    descent_rate_m_s: float = 1.5
+    takeoff_altitude_m: float = 10.0
+    rtl_altitude_m: float = 15.0
+    battery_endurance_s: float = 1800.0
+    battery_failsafe_fraction: float = 0.1
+    mission_end: Literal["land", "hold", "rtl"] = "land"
+    time_scale: float = 1.0
+    physics_rate_hz: float = 50.0
+    track_interval_s: float = 1.0
+    bind_host: str = "127.0.0.1"
+    udp_port: int | None = 0
+    tcp_port: int | None = None
+    udp_targets: tuple[tuple[str, int], ...] = ()
+    peer_timeout_s: float = 10.0
+    telemetry: TelemetryRates = TelemetryRates()
+    mission_server: MissionServerSettings | None = None  # None: the autopilot's defaults
+    signing_key: bytes | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.system_id <= 255:
+            raise SimConfigError(f"system_id must be 1..255, got {self.system_id}")
+        if not 1 <= self.component_id <= 255:
+            raise SimConfigError(f"component_id must be 1..255, got {self.component_id}")
+        autopilot_named(self.autopilot)  # raises a one-line error naming the choices
+        if len(self.home) != 3:
+            raise SimConfigError(f"home must be (latitude_deg, longitude_deg, altitude_m), "
+                                 f"got {self.home!r}")
+        lat, lon, alt = self.home
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180 and math.isfinite(alt)):
+            raise SimConfigError(f"home {self.home!r} is not a position: latitude -90..90, "
+                                 "longitude -180..180 degrees, altitude in metres")
+        for name in ("time_scale", "physics_rate_hz", "peer_timeout_s"):
+            value = getattr(self, name)
+            if not (value > 0 and math.isfinite(value)):
+                raise SimConfigError(f"{name} must be > 0, got {value}")
+        if self.udp_port is None and self.tcp_port is None and not self.udp_targets:
+            raise SimConfigError("the vehicle needs a socket: set udp_port, tcp_port "
+                                 "(0 = any free port) or udp_targets")
+        if self.signing_key is not None and len(self.signing_key) != 32:
+            raise SimConfigError(f"signing_key must be 32 bytes, got {len(self.signing_key)}")
+        try:
+            self.vehicle_params()
+        except ValueError as exc:
+            raise SimConfigError(str(exc)) from None
+
+    def vehicle_params(self) -> VehicleParams:
+        return VehicleParams(
+            cruise_speed_m_s=self.cruise_speed_m_s, climb_rate_m_s=self.climb_rate_m_s,
+            descent_rate_m_s=self.descent_rate_m_s, takeoff_altitude_m=self.takeoff_altitude_m,
+            rtl_altitude_m=self.rtl_altitude_m, battery_endurance_s=self.battery_endurance_s,
+            battery_failsafe_fraction=self.battery_failsafe_fraction,
+            mission_end=self.mission_end,
+            home_slot=autopilot_named(self.autopilot).mission_home_at_seq0,
+            track_interval_s=self.track_interval_s,
+        )
+
+    def mission_server_settings(self) -> MissionServerSettings:
+        return self.mission_server or MissionServerSettings.for_autopilot(self.autopilot)
+
+    def with_changes(self, **changes: object) -> SimVehicleConfig:
+        """A copy with some fields changed (``SimFleet`` derives vehicles this way)."""
+        return replace(self, **changes)  # type: ignore[arg-type]

@@ -1,0 +1,123 @@
+"""What flying one mission item means, as straight segments for the kinematic model.
+
+A NAV_WAYPOINT is "go there, then hold param1 seconds"; a NAV_TAKEOFF is a vertical
+climb; NAV_LAND descends (after flying to its position, if it has one); NAV_RETURN_TO_
+LAUNCH climbs to the return altitude, flies home and descends. DO_CHANGE_SPEED and
+DO_JUMP take no time. A latitude/longitude of exactly 0/0 means "where the vehicle is",
+as ArduPilot reads it.
+
+Example:
+    >>> from mavlink_io.types import MissionItem
+    >>> plan = plan_item(MissionItem(1, 16, param1=5.0, latitude_e7=470010000,
+    ...                              longitude_e7=80000000, altitude_m=30.0),
+    ...                  here=(47.0, 8.0, 0.0), home=(47.0, 8.0, 400.0),
+    ...                  takeoff_altitude_m=10.0, rtl_altitude_m=15.0)
+    >>> [s.kind.value for s in plan.segments]  # on the ground: climb first
+    ['climb', 'goto', 'hold']
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from mavlink_io.types import MissionItem
+from mavlink_io.wire import const
+
+NAV_WAYPOINT = const("MAV_CMD_NAV_WAYPOINT")
+NAV_LOITER_UNLIM = const("MAV_CMD_NAV_LOITER_UNLIM")
+NAV_LOITER_TURNS = const("MAV_CMD_NAV_LOITER_TURNS")
+NAV_LOITER_TIME = const("MAV_CMD_NAV_LOITER_TIME")
+NAV_RETURN_TO_LAUNCH = const("MAV_CMD_NAV_RETURN_TO_LAUNCH")
+NAV_LAND = const("MAV_CMD_NAV_LAND")
+NAV_TAKEOFF = const("MAV_CMD_NAV_TAKEOFF")
+NAV_DELAY = const("MAV_CMD_NAV_DELAY")
+DO_JUMP = const("MAV_CMD_DO_JUMP")
+DO_CHANGE_SPEED = const("MAV_CMD_DO_CHANGE_SPEED")
+
+_AMSL_FRAMES = frozenset({const("MAV_FRAME_GLOBAL"), const("MAV_FRAME_GLOBAL_INT")})
+_POSITION_ITEMS = frozenset({NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME})
+
+
+class SegmentKind(Enum):
+    CLIMB = "climb"  # vertical, to an altitude above home
+    GOTO = "goto"  # straight line in 3-D at cruise speed (climb/descent rate capped)
+    DESCEND = "descend"  # vertical, down to the ground: the vehicle lands
+    HOLD = "hold"  # stay put for a while, or forever (duration None)
+
+
+@dataclass
+class Segment:
+    kind: SegmentKind
+    latitude_deg: float = 0.0
+    longitude_deg: float = 0.0
+    relative_altitude_m: float = 0.0
+    duration_s: float | None = None  # HOLD only
+    elapsed_s: float = 0.0  # HOLD only: how much of it has been spent
+
+
+@dataclass(frozen=True)
+class ItemPlan:
+    segments: tuple[Segment, ...] = ()
+    is_nav: bool = False  # reported with MISSION_ITEM_REACHED when its segments are done
+    lands: bool = False  # the vehicle is on the ground (and the mission over) after it
+    speed_m_s: float | None = None  # a new cruise speed, from here on
+    jump_to: tuple[int, int] | None = None  # DO_JUMP: (target seq, repeats; -1 = forever)
+
+
+def relative_altitude_m(item: MissionItem, home_amsl_m: float) -> float:
+    """An item's altitude above home, whatever frame it is given in (terrain frames are
+    taken as above-home: the simulated world is flat)."""
+    if item.frame in _AMSL_FRAMES:
+        return item.altitude_m - home_amsl_m
+    return item.altitude_m
+
+
+def plan_item(item: MissionItem, here: tuple[float, float, float],
+              home: tuple[float, float, float], takeoff_altitude_m: float,
+              rtl_altitude_m: float) -> ItemPlan:
+    """The segments that fly ``item`` from ``here`` = (lat, lon, metres above home)."""
+    lat, lon, alt = here
+    cmd = item.command
+    if item.latitude_e7 == 0 and item.longitude_e7 == 0:
+        target_lat, target_lon = lat, lon
+    else:
+        target_lat, target_lon = item.latitude_e7 * 1e-7, item.longitude_e7 * 1e-7
+    target_alt = max(0.0, relative_altitude_m(item, home[2]))
+    on_ground = alt < 0.05
+
+    if cmd in _POSITION_ITEMS:
+        segments: list[Segment] = []
+        if on_ground:
+            segments.append(Segment(SegmentKind.CLIMB, lat, lon, max(target_alt, 1.0)))
+        segments.append(Segment(SegmentKind.GOTO, target_lat, target_lon, target_alt))
+        if cmd == NAV_LOITER_UNLIM:
+            segments.append(Segment(SegmentKind.HOLD, duration_s=None))
+        elif cmd in (NAV_WAYPOINT, NAV_LOITER_TIME) and item.param1 > 0:
+            segments.append(Segment(SegmentKind.HOLD, duration_s=float(item.param1)))
+        return ItemPlan(tuple(segments), is_nav=True)
+    if cmd == NAV_TAKEOFF:
+        climb_to = target_alt if target_alt > 0 else takeoff_altitude_m
+        return ItemPlan((Segment(SegmentKind.CLIMB, lat, lon, max(climb_to, alt)),), is_nav=True)
+    if cmd == NAV_LAND:
+        segments = []
+        if (target_lat, target_lon) != (lat, lon) and not on_ground:
+            segments.append(Segment(SegmentKind.GOTO, target_lat, target_lon, alt))
+        segments.append(Segment(SegmentKind.DESCEND, target_lat, target_lon, 0.0))
+        return ItemPlan(tuple(segments), is_nav=True, lands=True)
+    if cmd == NAV_RETURN_TO_LAUNCH:
+        if on_ground:
+            return ItemPlan((), is_nav=True, lands=True)
+        climb_to = max(alt, rtl_altitude_m)
+        return ItemPlan((Segment(SegmentKind.CLIMB, lat, lon, climb_to),
+                         Segment(SegmentKind.GOTO, home[0], home[1], climb_to),
+                         Segment(SegmentKind.DESCEND, home[0], home[1], 0.0)),
+                        is_nav=True, lands=True)
+    if cmd == NAV_DELAY:
+        wait_s = float(item.param1) if item.param1 > 0 else 0.0
+        return ItemPlan((Segment(SegmentKind.HOLD, duration_s=wait_s),), is_nav=True)
+    if cmd == DO_CHANGE_SPEED:
+        return ItemPlan(speed_m_s=float(item.param2) if item.param2 > 0 else None)
+    if cmd == DO_JUMP:
+        return ItemPlan(jump_to=(int(item.param1), int(item.param2)))
+    return ItemPlan()  # other DO_/CONDITION_ items: nothing to fly

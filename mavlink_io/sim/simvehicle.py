@@ -1,0 +1,517 @@
+"""One simulated vehicle: a real MAVLink endpoint on loopback that flies its mission.
+
+A background thread runs a small reactor: it waits on the sockets until the next timer
+(physics tick, telemetry stream, mission re-request, delayed frame), then handles what
+arrived, advances the kinematic model by the elapsed wall time × ``time_scale``, and
+sends what is due. Everything runs under one lock, so the Python API (``state``,
+``faults``, ``set_mission``...) is safe from any thread.
+
+Routing is an autopilot's: a message addressed to this vehicle is handled here; one for
+another system (or a component of ours behind another link, like a companion computer)
+is forwarded to the peers where that system was seen; a broadcast is handled and also
+forwarded to every other peer. Frames keep their bytes (and signatures) when forwarded.
+
+Example:
+    >>> from mavlink_io.sim import SimVehicle, SimVehicleConfig
+    >>> with SimVehicle(SimVehicleConfig(system_id=7, autopilot="px4")) as sim:
+    ...     sim.connection_string.startswith("udpout:127.0.0.1:")
+    ...     sim.state.mode, sim.state.armed
+    True
+    ('POSCTL', False)
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
+
+from mavlink_io.autopilots import FlightIntent, UnknownModeError, autopilot_named
+from mavlink_io.sim import telemetry
+from mavlink_io.sim.commands import CommandHandler
+from mavlink_io.sim.config import SimVehicleConfig
+from mavlink_io.sim.endpoint import Peer, SimEndpoint
+from mavlink_io.sim.faults import DeathRequest, Faults, ImpairedChannel, RebootRequest
+from mavlink_io.sim.mission_server import MissionServer
+from mavlink_io.sim.modes import behaviour_for_mode, mode_for_behaviour
+from mavlink_io.sim.vehicle import (
+    Behaviour,
+    TrackPoint,
+    VehicleEvent,
+    VehicleModel,
+    VehicleState,
+)
+from mavlink_io.types import MissionItem, MissionType
+from mavlink_io.wire import CodecStats, Message, SigningConfig, const
+
+_SEVERITY_INFO = const("MAV_SEVERITY_INFO")
+_SEVERITY_WARNING = const("MAV_SEVERITY_WARNING")
+_SEVERITY_CRITICAL = const("MAV_SEVERITY_CRITICAL")
+_MAX_WAIT_S = 0.1  # the reactor looks at its timers at least this often
+
+
+@dataclass(frozen=True)
+class SimState(VehicleState):
+    """Everything about the vehicle at one moment (model state plus firmware facts)."""
+
+    system_id: int
+    autopilot: str
+    mode: str
+    mission: tuple[MissionItem, ...]  # as a download returns it (ArduPilot: home at seq 0)
+    fence: tuple[MissionItem, ...]
+    rally: tuple[MissionItem, ...]
+    alive: bool  # False once it died silently
+    failsafe: str | None
+    rebooting: bool
+    peer_count: int
+
+
+@dataclass(frozen=True)
+class SimEvent:
+    """A line of the vehicle's log: ``wall_s`` since start, ``sim_s`` simulated time."""
+
+    wall_s: float
+    sim_s: float
+    kind: str
+    detail: str = ""
+
+
+class SimVehicle:
+    """A simulated autopilot. Use as a context manager, or ``start()`` / ``close()``."""
+
+    def __init__(self, config: SimVehicleConfig | None = None) -> None:
+        self.config = config = config or SimVehicleConfig()
+        self.autopilot = autopilot_named(config.autopilot)
+        self.faults = Faults(config.seed)
+        if config.signing_key is not None:
+            self.faults.require_signing(config.signing_key)
+        self._lock = threading.RLock()
+        self._cond = threading.Condition(self._lock)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.model = VehicleModel(config.vehicle_params(), config.home)
+        self.mode_name = self._initial_mode()
+        self._endpoint = SimEndpoint(
+            config.system_id, config.component_id, bind_host=config.bind_host,
+            udp_port=config.udp_port, tcp_port=config.tcp_port, udp_targets=config.udp_targets,
+            peer_timeout_s=config.peer_timeout_s)
+        self._in = ImpairedChannel(config.seed, "in")
+        self._out = ImpairedChannel(config.seed, "out")
+        self._mission = MissionServer(config.mission_server_settings(), self.model,
+                                      send=self.send, broadcast=self.broadcast,
+                                      on_current_changed=self.mission_current_changed,
+                                      on_item=self._on_upload_item)
+        self._commands = CommandHandler(self, self.autopilot, config.vehicle_type)
+        now = time.monotonic()
+        self._started_s = now
+        self._boot_s = now
+        self._now_s = now
+        self._telemetry = telemetry.TelemetryScheduler(config.telemetry, now)
+        self._last_physics_s = now
+        self._next_physics_s = now
+        self._dead = False
+        self._failsafe: str | None = None
+        self._down_until_s = 0.0
+        self._boot_text_due = True
+        self._signing_version = -1
+        self._pending_targets: list[tuple[str, int]] = []
+        self._events: deque[SimEvent] = deque(maxlen=5000)
+        self.errors: list[str] = []  # handler exceptions: a bug if ever non-empty
+
+    # --- lifecycle --------------------------------------------------------------------
+
+    def start(self) -> SimVehicle:
+        if self._thread is not None:
+            return self
+        self._endpoint.open()
+        self._apply_signing()
+        self._thread = threading.Thread(target=self._run, daemon=True,
+                                        name=f"sim-vehicle-{self.config.system_id}")
+        self._thread.start()
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+        self._endpoint.wake()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
+        with self._lock:
+            self._endpoint.close()
+
+    def __enter__(self) -> SimVehicle:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- addresses --------------------------------------------------------------------
+
+    @property
+    def system_id(self) -> int:
+        return self.config.system_id
+
+    @property
+    def udp_port(self) -> int | None:
+        return self._endpoint.udp_port
+
+    @property
+    def tcp_port(self) -> int | None:
+        return self._endpoint.tcp_port
+
+    @property
+    def udp_connection_string(self) -> str | None:
+        """``udpout:HOST:PORT``: what a client passes to talk to this vehicle over UDP."""
+        port = self._endpoint.udp_port
+        return None if port is None else f"udpout:{self.config.bind_host}:{port}"
+
+    @property
+    def tcp_connection_string(self) -> str | None:
+        port = self._endpoint.tcp_port
+        return None if port is None else f"tcp:{self.config.bind_host}:{port}"
+
+    @property
+    def connection_string(self) -> str:
+        """The UDP connection string, or the TCP one when there is no UDP server."""
+        s = self.udp_connection_string or self.tcp_connection_string
+        if s is None:
+            raise RuntimeError("the vehicle only sends to UDP targets; connect with udpin there")
+        return s
+
+    def add_udp_target(self, host: str, port: int) -> None:
+        """Also send to a ground station listening on ``udpin:HOST:PORT`` (like SITL -> 14550)."""
+        with self._lock:
+            self._pending_targets.append((host, port))
+        self._endpoint.wake()
+
+    # --- Python-side access -----------------------------------------------------------
+
+    @property
+    def state(self) -> SimState:
+        with self._lock:
+            return self._snapshot()
+
+    def track(self) -> list[TrackPoint]:
+        """The flown track: positions over simulated time, with every waypoint in it."""
+        with self._lock:
+            return self.model.track
+
+    def events(self) -> list[SimEvent]:
+        with self._lock:
+            return list(self._events)
+
+    def mission(self, mission_type: MissionType = MissionType.MISSION) -> list[MissionItem]:
+        """A list as a download returns it (vehicle numbering)."""
+        with self._lock:
+            return self._mission.items(mission_type)
+
+    def set_mission(self, items: Sequence[MissionItem],
+                    mission_type: MissionType = MissionType.MISSION) -> None:
+        """Load a list directly, numbered as the vehicle numbers it (for a user's list on
+        ArduPilot, ``sim.autopilot.to_vehicle_list(items, MissionType.MISSION)`` adds the
+        home slot)."""
+        with self._lock:
+            self._mission.set_items(mission_type, list(items))
+            if mission_type is MissionType.MISSION:
+                self.mission_current_changed()
+
+    def link_stats(self) -> CodecStats:
+        """Frames and rejections (bad CRC, unsigned, bad signature, replay) over all peers."""
+        with self._lock:
+            return self._endpoint.stats()
+
+    def peers(self) -> list[str]:
+        with self._lock:
+            return [p.label for p in self._endpoint.peers()]
+
+    def wait_for(self, predicate: Callable[[SimState], bool], timeout_s: float) -> bool:
+        """Block until ``predicate(state)`` holds (True) or ``timeout_s`` passes (False)."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while True:
+                if predicate(self._snapshot()):
+                    return True
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._cond.wait(min(remaining, _MAX_WAIT_S))
+
+    # --- what commands and the mission server call (under the lock) -------------------
+
+    def set_mode(self, name: str) -> None:
+        behaviour = behaviour_for_mode(self.autopilot, name, self.config.vehicle_type)
+        self.model.set_behaviour(behaviour)
+        if name != self.mode_name:
+            self._log("mode", f"{self.mode_name} -> {name}")
+        self.mode_name = name
+        self.send_telemetry(None, "HEARTBEAT")
+
+    def mode_name_for(self, intent: FlightIntent) -> str:
+        try:
+            return self.autopilot.mode_name_for(intent, self.config.vehicle_type)
+        except UnknownModeError:
+            return self._initial_mode()
+
+    def send(self, peer: Peer | None, msg: Message) -> None:
+        """Send to one peer (``None``: to all)."""
+        if peer is None:
+            self.broadcast(msg)
+            return
+        if self._silent(self._now_s):
+            return
+        self._transmit(peer, peer.codec.encode(msg))
+
+    def broadcast(self, msg: Message) -> None:
+        if self._silent(self._now_s):
+            return
+        for peer in self._endpoint.peers():
+            self._transmit(peer, peer.codec.encode(msg))
+
+    def send_telemetry(self, peer: Peer | None, name: str) -> None:
+        self.send(peer, telemetry.build(name, self.model.state(), self._context()))
+
+    def set_message_interval(self, msg_id: int, interval_us: float) -> bool:
+        return self._telemetry.set_interval_us(msg_id, interval_us, self._now_s)
+
+    def mission_current_changed(self) -> None:
+        self.send_telemetry(None, "MISSION_CURRENT")
+
+    def text(self, severity: int, text: str) -> None:
+        self._log("text", text)
+        self.broadcast(telemetry.status_text(severity, text))
+
+    # --- reactor ----------------------------------------------------------------------
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            with self._lock:
+                now = time.monotonic()
+                wait_s = min(self._next_deadline_s(), now + _MAX_WAIT_S) - now
+            ready = self._endpoint.wait(max(0.0, wait_s))
+            with self._lock:
+                self._now_s = time.monotonic()
+                try:
+                    self._tick(self._endpoint.read(ready, self._now_s), self._now_s)
+                except Exception as exc:  # noqa: BLE001 - the vehicle must outlive any bug
+                    self._record_error("tick", exc)
+                self._cond.notify_all()
+
+    def _next_deadline_s(self) -> float:
+        times = [self._next_physics_s, self._in.next_due_s(), self._out.next_due_s(),
+                 self._telemetry.next_due_s(), self._mission.next_deadline_s()]
+        return min(t for t in times if t is not None)
+
+    def _tick(self, received: list[tuple[Peer, Message]], now: float) -> None:
+        for host, port in self._pending_targets:
+            self._endpoint.add_udp_target(host, port)
+        self._pending_targets.clear()
+        self._apply_signing()
+        for peer, msg in received:
+            self._receive(peer, msg, now)
+        for peer, msg in self._in.due(now):
+            self._dispatch_safely(peer, msg, now)
+        if now >= self._next_physics_s:
+            dt_s = now - self._last_physics_s
+            self._last_physics_s = now
+            self._next_physics_s = now + 1.0 / self.config.physics_rate_hz
+            self._physics(dt_s * self.config.time_scale)
+        reboot = self.faults.take_reboot()
+        if reboot is not None:
+            self._reboot(reboot, now)
+        death = self.faults.take_death()
+        if death is not None:
+            self._die(death)
+        due = self._telemetry.due(now)
+        if not self._silent(now):
+            if self._boot_text_due:
+                self._boot_text_due = False
+                self.text(_SEVERITY_INFO, f"{self.autopilot.name} simulator ready")
+            if due:
+                state, ctx = self.model.state(), self._context()
+                for name in due:
+                    self.broadcast(telemetry.build(name, state, ctx))
+            self._mission.update(now)
+        self._endpoint.expire(now)
+        for peer, frame in self._out.due(now):
+            if not self._silent(now):
+                self._endpoint.send(peer, frame)
+
+    def _silent(self, now: float) -> bool:
+        return self._dead or now < self._down_until_s or self.faults.in_outage(now)
+
+    def _receive(self, peer: Peer, msg: Message, now: float) -> None:
+        if self._silent(now):
+            return
+        impairment = self.faults.impairment("in")
+        for p, m in self._in.submit(now, impairment, len(msg.get_msgbuf()), (peer, msg)):
+            self._dispatch_safely(p, m, now)
+
+    def _transmit(self, peer: Peer, frame: bytes) -> None:
+        impairment = self.faults.impairment("out")
+        for p, f in self._out.submit(self._now_s, impairment, len(frame), (peer, frame)):
+            self._endpoint.send(p, f)
+
+    def _dispatch_safely(self, peer: Peer, msg: Message, now: float) -> None:
+        try:
+            self._dispatch(peer, msg, now)
+        except Exception as exc:  # noqa: BLE001 - one bad message must not stop the vehicle
+            self._record_error(msg.get_type(), exc)
+
+    def _dispatch(self, peer: Peer, msg: Message, now: float) -> None:
+        me = (self.config.system_id, self.config.component_id)
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if src == me:
+            return  # our own frame come back round a loop
+        peer.routes.add(src)
+        target_system = int(getattr(msg, "target_system", 0) or 0)
+        target_component = int(getattr(msg, "target_component", 0) or 0)
+        local = False
+        if target_system == 0:
+            local = True
+            self._forward(peer, msg, lambda p: True)
+        elif target_system == me[0]:
+            if target_component in (0, me[1]):
+                local = True
+            if target_component == 0:
+                self._forward(peer, msg, lambda p: any(s == me[0] for s, _ in p.routes))
+            elif target_component != me[1]:
+                self._forward(peer, msg, lambda p: (me[0], target_component) in p.routes)
+        else:
+            self._forward(peer, msg, lambda p: any(s == target_system for s, _ in p.routes))
+        if local:
+            self._handle_local(peer, msg, src, now)
+
+    def _forward(self, source: Peer, msg: Message, wanted: Callable[[Peer], bool]) -> None:
+        frame = None
+        for peer in self._endpoint.peers():
+            if peer is not source and wanted(peer):
+                frame = frame or bytes(msg.get_msgbuf())
+                self._transmit(peer, frame)
+
+    def _handle_local(self, peer: Peer, msg: Message, src: tuple[int, int], now: float) -> None:
+        if self._mission.handle(peer, msg, src, now):
+            return
+        self._commands.handle(peer, msg, src, now)
+
+    # --- flight -----------------------------------------------------------------------
+
+    def _physics(self, dt_sim_s: float) -> None:
+        if self._dead or self._now_s < self._down_until_s:
+            return
+        for event in self.model.step(dt_sim_s):
+            self._on_vehicle_event(event)
+
+    def _on_vehicle_event(self, ev: VehicleEvent) -> None:
+        if ev.kind == "current_changed":
+            self._log("current", str(ev.seq))
+            self.mission_current_changed()
+            death = self.faults.take_death(current_seq=ev.seq)
+            if death is not None:
+                self._die(death)
+        elif ev.kind == "item_reached":
+            self._log("reached", str(ev.seq))
+            self.broadcast(telemetry.item_reached(ev.seq or 0))
+        elif ev.kind == "behaviour_changed" and ev.behaviour is not None:
+            name = mode_for_behaviour(self.autopilot, ev.behaviour, self.config.vehicle_type)
+            self._log("mode", f"{self.mode_name} -> {name}")
+            self.mode_name = name
+            self.send_telemetry(None, "HEARTBEAT")
+        elif ev.kind == "mission_complete":
+            self.text(_SEVERITY_INFO, "Mission complete")
+        elif ev.kind in ("landed", "disarmed"):
+            self._log(ev.kind)
+            self.send_telemetry(None, "HEARTBEAT")
+        elif ev.kind == "text":
+            severe = ev.text.startswith("Failsafe")
+            self.text(_SEVERITY_CRITICAL if severe else _SEVERITY_WARNING, ev.text)
+
+    # --- faults -----------------------------------------------------------------------
+
+    def _apply_signing(self) -> None:
+        version, req = self.faults.signing()
+        if version == self._signing_version:
+            return
+        self._signing_version = version
+        self._endpoint.set_signing(None if req is None else SigningConfig(
+            secret_key=req.secret_key, link_id=0, sign_outgoing=True,
+            allow_unsigned_ids=req.allow_unsigned_ids))
+        self._log("signing", "required" if req is not None else "off")
+
+    def _on_upload_item(self, mission_type: MissionType, seq: int) -> None:
+        req = self.faults.take_reboot(upload_seq=seq)
+        if req is not None:
+            self._reboot(req, self._now_s)
+
+    def _reboot(self, req: RebootRequest, now: float) -> None:
+        self._log("reboot", "mission kept" if req.keep_mission else "mission lost")
+        self.model.reset(req.keep_mission)
+        self._mission.reset(keep_lists=req.keep_mission)
+        self._endpoint.forget_peers()
+        self._in.clear()
+        self._out.clear()
+        self._down_until_s = now + req.down_s
+        self._boot_s = self._down_until_s
+        self._telemetry.reset(self._down_until_s)
+        self._failsafe = None
+        self._boot_text_due = True
+        self.mode_name = self._initial_mode()
+
+    def _die(self, req: DeathRequest) -> None:
+        if req.mode == "silent":
+            self._log("died", f"silent: {req.reason}")
+            self._dead = True
+            self._in.clear()
+            self._out.clear()
+            return
+        self._log("died", f"failsafe: {req.reason}")
+        self._failsafe = req.reason
+        self.model.failsafe(req.reason, Behaviour.LAND)
+
+    # --- helpers ----------------------------------------------------------------------
+
+    def _initial_mode(self) -> str:
+        return mode_for_behaviour(self.autopilot, Behaviour.MANUAL, self.config.vehicle_type)
+
+    def _context(self) -> telemetry.TelemetryContext:
+        s = self.model.state()
+        base, custom = self.autopilot.encode_mode(self.mode_name, self.config.vehicle_type)
+        if s.armed:
+            base |= const("MAV_MODE_FLAG_SAFETY_ARMED")
+        if self._failsafe is not None:
+            status = const("MAV_STATE_CRITICAL")
+        else:
+            status = const("MAV_STATE_ACTIVE") if s.armed else const("MAV_STATE_STANDBY")
+        return telemetry.TelemetryContext(
+            autopilot_name=self.autopilot.name, mav_autopilot=self.autopilot.mav_autopilot,
+            vehicle_type=self.config.vehicle_type, base_mode=base, custom_mode=custom,
+            system_status=status, in_mission_mode=s.behaviour is Behaviour.MISSION,
+            time_boot_s=max(0.0, self._now_s - self._boot_s), system_id=self.config.system_id,
+            battery_cells=self.model.params.battery_cells,
+            battery_endurance_s=self.model.params.battery_endurance_s)
+
+    def _snapshot(self) -> SimState:
+        v = self.model.state()
+        base = {f.name: getattr(v, f.name) for f in fields(VehicleState)}
+        return SimState(
+            **base, system_id=self.config.system_id, autopilot=self.autopilot.name,
+            mode=self.mode_name, mission=tuple(self._mission.items(MissionType.MISSION)),
+            fence=tuple(self._mission.items(MissionType.FENCE)),
+            rally=tuple(self._mission.items(MissionType.RALLY)), alive=not self._dead,
+            failsafe=self._failsafe, rebooting=time.monotonic() < self._down_until_s,
+            peer_count=len(self._endpoint.peers()))
+
+    def _log(self, kind: str, detail: str = "") -> None:
+        self._events.append(SimEvent(self._now_s - self._started_s, self.model.state().sim_time_s,
+                                     kind, detail))
+
+    def _record_error(self, where: str, exc: BaseException) -> None:
+        if len(self.errors) < 100:
+            self.errors.append(f"{where}: {type(exc).__name__}: {exc}")
+        self._log("error", f"{where}: {exc}")
+
+    def __repr__(self) -> str:
+        return (f"<SimVehicle {self.config.system_id} {self.autopilot.name} "
+                f"{self.udp_connection_string or self.tcp_connection_string}>")
+
