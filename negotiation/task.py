@@ -247,6 +247,22 @@ class Task(ABC):
         """
         return np.empty((0, self.param_count))
 
+    def place_within(
+        self,
+        region: FloatArray,
+        max_dim: float,
+        others: FloatArray,
+        position_m: Sequence[float] | None,
+    ) -> FloatArray | None:
+        """A claim of ``dim ≤ max_dim`` inside the free ``region`` (one claim, ``(k,)``),
+        placed so that what it leaves of the region stays usable by the neighbours;
+        ``None`` (the default) lets the agent search a placement instead.
+
+        Used by an agent that accepts before the end of a round: it keeps only its
+        target's size, and the rest of the free region must not become a dead end.
+        """
+        return None
+
     # --- whole-subdivision measures ---------------------------------------------------
     def global_coverage(self, claims: FloatArray) -> float:
         """SPEC's ``G = Σ_r f(x_r) − ½ Σ_i Σ_{j≠i} g(T(x_i) ∩ T(x_j))`` for ``R`` claims."""
@@ -326,8 +342,9 @@ class Valuation:
     """Agent ``i``'s private valuation ``g_i`` (SPEC §1), vectorised over claims.
 
     ``g_i(S) = w_r g(S)/D + w_s dim(S)/D − w_d dist(pos_i, site(S))/L − Σ_c w_c C_c(S)
-    − w_o Σ_j dim(S ∩ S_j)/D − w_out dim(S \\ T)/D`` with ``D = dim(T)`` and
-    ``L = task.distance_scale_m``. Private: position, constraints and weights stay here.
+    − w_o dim(S ∩ ∪_j S_j)/D − w_out dim(S \\ T)/D`` with ``D = dim(T)`` and
+    ``L = task.distance_scale_m``: the others' claims are merged into one coalition
+    opponent (SPEC §3), so for two parties the overlap term is exactly SPEC's. Private: position, constraints and weights stay here.
 
     >>> import numpy as np
     >>> from negotiation.task import Valuation
@@ -357,10 +374,31 @@ class Valuation:
             value = value - w.distance * distance / task.distance_scale_m
         value = value - self.constraint_cost(claims)
         if len(others):
-            value = value - w.overlap * task.overlaps(claims, others).sum(axis=1) * scale
+            # The others act as one coalition opponent (SPEC §3): the overlap term is
+            # dim(S ∩ ∪_j S_j), which for two parties is SPEC's Σ_j dim(S ∩ S_j).
+            value = value - w.overlap * task.covered_by(claims, others) * scale
         if w.outside:
             value = value - w.outside * task.outside(claims) * scale
         return value
+
+    def counteroffer_values(
+        self, claims: FloatArray, others: FloatArray, target_share: float
+    ) -> FloatArray:
+        """Objective of a counteroffer: ``g_i`` with its size reward replaced by tracking.
+
+        SPEC §2: a counteroffer aims at about ``δ`` times the previous claim's size while
+        reducing overlap. So the reward and size terms (which would make the claim grow
+        into the others) are swapped for ``−w_size_excess · |dim(S)/D − target_share|``;
+        overlap, distance, constraints and the outside part keep their weights.
+        ``size_excess`` exceeds ``overlap``, so the claim does not shrink below the target
+        merely to avoid overlap, but a hard constraint (weight ≫) still wins.
+        """
+        task, w = self.task, self.weights
+        claims = as_claims(claims, task.param_count)
+        scale = 1.0 / task.dim_total
+        size_terms = (w.reward * task.rewards(claims) + w.size * task.dims(claims)) * scale
+        tracking = np.abs(task.dims(claims) * scale - target_share)
+        return self.values(claims, others) - size_terms - w.size_excess * tracking
 
     def constraint_cost(self, claims: FloatArray) -> FloatArray:
         """``C_i``: the weighted sum of constraint violations per claim."""

@@ -1,0 +1,487 @@
+"""A negotiating agent: a state machine that consumes and produces messages.
+
+One :class:`NegotiationAgent` per participant. It never blocks and never talks to a
+transport: ``handle(message, now_s)`` and ``poll(now_s)`` return the messages to
+broadcast. The in-process runner (:mod:`negotiation.runner`) drives a set of them; an
+on-board process feeds one agent messages decoded from bytes
+(:func:`negotiation.messages.decode`) and sends what it returns.
+
+Protocol (SPEC §2-3, the paper's Fig. 3, generalised to N parties by rounds):
+
+* ``Start`` → every participant answers ``OkToNegotiate`` (or withdraws on a task
+  mismatch) → the starter makes the first offer (step 1). Turns then go round the
+  participants in ``Start`` order; every move is an ``Offer`` or an ``Accept`` and is
+  broadcast, so each agent knows every claim.
+* An agent's move (its *turn*): (1) estimate each other's discount factor from the sizes
+  of its successive offers (median per-turn ratio); (2) predict its own equilibrium share
+  from :func:`negotiation.equilibrium.equilibrium_shares` and set its target to
+  ``max(δ · previous target, predicted share)`` (time pressure, but never below what
+  the theory says it can expect; the floor lapses ``floor_grace_rounds`` after the turn
+  by which everyone should have reached theirs); (3) search its best claim given the
+  union of the others' claims (the coalition opponent); if the share it leaves this
+  agent alone is within ``accept_tolerance`` of the target it **accepts** and takes that
+  claim; (4) otherwise it **counteroffers**: a claim of at most ``target · dim(T)``
+  searched to maximise ``g_i`` (hence to reduce overlap), warm-started from its previous
+  counteroffer. The first move of every agent claims the maximum possible for it,
+  ignoring the others (both claim everything first).
+* Agreement: an offer followed by accepts from all other participants (for two parties,
+  the responder accepting closes, as in Fig. 3; for N, a full round of satisfied agents).
+  After ``max_steps`` moves without it the outcome is ``STEP_LIMIT``.
+* A participant that stays silent on its turn for ``timeout_s`` is dropped (the next in
+  turn broadcasts ``Withdraw(reason=TIMEOUT)``); its claim is forgotten and the others
+  go on with the whole task. Fewer than two participants left: ``FAILED``.
+
+Only claims (parameter vectors) leave an agent; its discount factor, target, position
+and constraints stay inside.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from enum import Enum
+
+import numpy as np
+
+from negotiation.equilibrium import equilibrium_shares
+from negotiation.errors import NegotiationInputError
+from negotiation.events import AgentDecision, AgentDropped, Observer, Outcome
+from negotiation.messages import (
+    Accept,
+    Message,
+    Offer,
+    OkToNegotiate,
+    Start,
+    Withdraw,
+    WithdrawReason,
+)
+from negotiation.search import EvolutionSearch, SearchMemory
+from negotiation.settings import NegotiationSettings
+from negotiation.task import Task, Valuation, as_claims
+
+# Ratios of successive offer sizes at or above this are "not shrinking" (a constrained
+# claim, a floor reached, float32 noise) and say nothing about the discount factor.
+_SHRINK_RATIO_MAX = 1.0 - 1e-5
+
+
+# Estimates below this are clipped: no sensible agent concedes 90 % per turn.
+_DISCOUNT_ESTIMATE_MIN = 0.1
+
+
+class AgentState(Enum):
+    """Where the agent is in the protocol."""
+
+    IDLE = "idle"
+    STARTING = "starting"
+    NEGOTIATING = "negotiating"
+    DONE = "done"
+
+
+def check_discount_factor(value: float, who: str) -> float:
+    """``value`` as a float if it is in (0, 1], else a NegotiationInputError naming ``who``."""
+    value = float(value)
+    if not (np.isfinite(value) and 0.0 < value <= 1.0):
+        raise NegotiationInputError(
+            f"discount factor {value} of {who} is outside (0, 1]; use e.g. 0.95 (1 = no "
+            "time pressure)"
+        )
+    return value
+
+
+class NegotiationAgent:
+    """One participant. See the module docstring for the protocol.
+
+    ``agent_id`` (0..65535) identifies it on the wire; ``task`` is the shared public task;
+    ``valuation`` its private ``g_i``; ``discount_factor`` its private ``δ`` in (0, 1].
+
+    Example (two agents on a toy task, messages passed by hand)::
+
+        a = NegotiationAgent(1, task, Valuation(task), 0.9, settings)
+        b = NegotiationAgent(2, task, Valuation(task), 0.9, settings)
+        out = a.start([1, 2])              # [Start]
+        out = b.handle(out[0])             # [OkToNegotiate]
+        out = a.handle(out[0])             # [Offer(step=1)]
+        ...                                # until a.state is AgentState.DONE
+    """
+
+    def __init__(
+        self,
+        agent_id: int,
+        task: Task,
+        valuation: Valuation,
+        discount_factor: float,
+        settings: NegotiationSettings | None = None,
+        observer: Observer | None = None,
+    ) -> None:
+        if not 0 <= int(agent_id) <= 0xFFFF:
+            raise NegotiationInputError(f"agent id {agent_id} must be in 0..65535")
+        if valuation.task is not task:
+            raise NegotiationInputError(
+                f"agent {agent_id}'s valuation was built for another task object"
+            )
+        self.agent_id = int(agent_id)
+        self.task = task
+        self.valuation = valuation
+        self.discount_factor = check_discount_factor(discount_factor, f"agent {agent_id}")
+        self.settings = settings or NegotiationSettings()
+        self.observer = observer
+        self.rng = np.random.default_rng([self.settings.seed, self.agent_id])
+        lower, upper = task.param_bounds()
+        self._search = EvolutionSearch(
+            lower,
+            upper,
+            self.rng,
+            parents=self.settings.parents,
+            offspring=self.settings.offspring,
+            generations=self.settings.generations,
+            restart_step=self.settings.restart_step,
+        )
+        self._limit_supported = task.limit_dim(task.whole_claim()[None, :], 1.0) is not None
+        self.state = AgentState.IDLE
+        self.outcome: Outcome | None = None
+        self.negotiation_id: int | None = None
+        self.order: list[int] = []
+        self.dropped: list[int] = []
+        self.claims: dict[int, np.ndarray] = {}
+        self.last_step = 0
+        self.max_steps = self.settings.max_steps
+        self.target_share = 1.0
+        self.predicted_share: float | None = None
+        self._holder = 0
+        self._accepts_in_row = 0
+        self._offer_seen = False
+        self._offers: dict[int, list[tuple[int, float]]] = {}
+        self._turn = 0
+        self._oks: set[int] = set()
+        self._last_heard_s = 0.0
+        self._memory_left: SearchMemory | None = None
+        self._memory_offer: SearchMemory | None = None
+
+    # --- public driving interface -------------------------------------------------------
+    def start(self, participants: Sequence[int], now_s: float = 0.0) -> list[Message]:
+        """Open a negotiation as its starter; ``participants`` is the turn order, self first."""
+        participants = [int(p) for p in participants]
+        if not participants or participants[0] != self.agent_id:
+            raise NegotiationInputError(
+                f"the starter {self.agent_id} must be first in the participants {participants}"
+            )
+        if self.state is not AgentState.IDLE:
+            raise NegotiationInputError(f"agent {self.agent_id} already negotiates")
+        message = Start(
+            self.settings.negotiation_id,
+            self.agent_id,
+            tuple(participants),
+            self.task.digest(),
+            self.settings.max_steps,
+        )
+        self._open(message, now_s)
+        self.state = AgentState.STARTING
+        self._oks = {self.agent_id}
+        return [message]
+
+    def handle(self, message: Message, now_s: float = 0.0) -> list[Message]:
+        """Consume one received message; return the messages to broadcast in answer."""
+        if self.state is AgentState.DONE:
+            return []
+        if isinstance(message, Start):
+            return self._on_start(message, now_s)
+        if message.negotiation_id != self.negotiation_id or message.sender == self.agent_id:
+            return []
+        if message.sender not in self.order:
+            return []
+        self._last_heard_s = now_s
+        if isinstance(message, OkToNegotiate):
+            if self.state is AgentState.STARTING:
+                self._oks.add(message.sender)
+                if self._oks >= set(self.order):
+                    return self._begin(now_s)
+            return []
+        if isinstance(message, Withdraw):
+            return self._drop(message.subject, message.reason, now_s, announce=False)
+        if self.state is not AgentState.NEGOTIATING:
+            return []
+        expected = self.order[self._holder]
+        if message.sender != expected or message.step != self.last_step + 1:
+            return []  # out of turn or a stale duplicate: ignored (see module docstring)
+        self._record(message)
+        return self._act_if_my_turn(now_s)
+
+    def poll(self, now_s: float) -> list[Message]:
+        """Check timeouts at time ``now_s``; return messages to broadcast (drops, a move)."""
+        timeout = self.settings.timeout_s
+        if self.state is AgentState.STARTING and now_s - self._last_heard_s > timeout:
+            out: list[Message] = []
+            for silent in [p for p in self.order if p not in self._oks]:
+                out += self._drop(silent, WithdrawReason.TIMEOUT, now_s, announce=True)
+            if self.state is AgentState.STARTING:
+                out += self._begin(now_s)
+            return out
+        if self.state is not AgentState.NEGOTIATING:
+            return []
+        holder = self.order[self._holder]
+        if holder == self.agent_id:
+            return []
+        limit = timeout * (2.0 if self.last_step == 0 else 1.0)
+        if now_s - self._last_heard_s > limit:
+            return self._drop(holder, WithdrawReason.TIMEOUT, now_s, announce=True)
+        return []
+
+    def withdraw(self) -> list[Message]:
+        """Leave the negotiation voluntarily; returns the ``Withdraw`` to broadcast."""
+        if self.negotiation_id is None or self.state is AgentState.DONE:
+            return []
+        message = Withdraw(
+            self.negotiation_id, self.agent_id, self.last_step, self.agent_id,
+            WithdrawReason.VOLUNTARY,
+        )
+        self.state, self.outcome = AgentState.DONE, Outcome.FAILED
+        return [message]
+
+    @property
+    def participants(self) -> tuple[int, ...]:
+        """The participants still in the negotiation, in turn order."""
+        return tuple(self.order)
+
+    def agreed_claims(self) -> dict[int, np.ndarray]:
+        """Latest claim of every remaining participant (the agreement once ``AGREED``)."""
+        return {p: self.claims[p].copy() for p in self.order if p in self.claims}
+
+    # --- protocol internals ---------------------------------------------------------------
+    def _open(self, start: Start, now_s: float) -> None:
+        self.negotiation_id = start.negotiation_id
+        self.order = list(start.participants)
+        self.max_steps = start.max_steps
+        self._offers = {p: [] for p in self.order}
+        self._last_heard_s = now_s
+        self.last_step = 0
+        self._holder = 0
+
+    def _on_start(self, message: Start, now_s: float) -> list[Message]:
+        if self.state is not AgentState.IDLE or self.agent_id not in message.participants:
+            return []
+        self._open(message, now_s)
+        if message.task_digest != self.task.digest():
+            self.state, self.outcome = AgentState.DONE, Outcome.FAILED
+            return [
+                Withdraw(
+                    message.negotiation_id, self.agent_id, 0, self.agent_id,
+                    WithdrawReason.TASK_MISMATCH,
+                )
+            ]
+        self.state = AgentState.NEGOTIATING
+        return [OkToNegotiate(message.negotiation_id, self.agent_id)]
+
+    def _begin(self, now_s: float) -> list[Message]:
+        self.state = AgentState.NEGOTIATING
+        return self._act_if_my_turn(now_s)
+
+    def _finish(self, outcome: Outcome) -> None:
+        self.state, self.outcome = AgentState.DONE, outcome
+
+    def _record(self, message: Offer | Accept) -> None:
+        """Apply one move (own or received) to the shared view of the negotiation."""
+        params = np.asarray(message.params, dtype=float)
+        self.claims[message.sender] = params
+        self.last_step = message.step
+        if isinstance(message, Offer):
+            self._accepts_in_row = 0
+            self._offer_seen = True
+            size = float(self.task.dims(params[None, :])[0]) / self.task.dim_total
+            self._offers.setdefault(message.sender, []).append((message.turn, size))
+        else:
+            self._accepts_in_row += 1
+        if self._offer_seen and self._accepts_in_row >= len(self.order) - 1:
+            self._finish(Outcome.AGREED)
+            return
+        if message.step >= self.max_steps:
+            self._finish(Outcome.STEP_LIMIT)
+            return
+        self._holder = (self.order.index(message.sender) + 1) % len(self.order)
+
+    def _drop(
+        self, subject: int, reason: WithdrawReason, now_s: float, announce: bool
+    ) -> list[Message]:
+        if subject not in self.order:
+            return []
+        index = self.order.index(subject)
+        was_holder = index == self._holder
+        self.order.remove(subject)
+        self.dropped.append(subject)
+        self.claims.pop(subject, None)
+        self._oks.discard(subject)
+        self._accepts_in_row = 0
+        self._last_heard_s = now_s
+        if index < self._holder:
+            self._holder -= 1
+        elif was_holder:
+            self._holder = index % max(len(self.order), 1)
+        self._emit(AgentDropped(self.last_step, self.agent_id, subject, reason.name.lower()))
+        if subject == self.agent_id or len(self.order) < 2:
+            self._finish(Outcome.FAILED)
+            return []
+        out: list[Message] = []
+        is_next = self.order[self._holder] == self.agent_id
+        if announce and (is_next or self.state is AgentState.STARTING):
+            out.append(
+                Withdraw(self.negotiation_id or 0, self.agent_id, self.last_step, subject, reason)
+            )
+        if self.state is AgentState.NEGOTIATING and was_holder:
+            out += self._act_if_my_turn(now_s)
+        return out
+
+    def _act_if_my_turn(self, now_s: float) -> list[Message]:
+        if self.state is not AgentState.NEGOTIATING or self.order[self._holder] != self.agent_id:
+            return []
+        move = self._move()
+        self._record(move)
+        self._last_heard_s = now_s
+        return [move]
+
+    # --- the two levels: protocol (targets) and proposals (search) --------------------------
+    def estimated_discount(self, participant: int) -> float | None:
+        """Estimate of ``participant``'s δ: median per-turn ratio of its shrinking offers.
+
+        With fewer than three shrinking ratios the smallest is used: the one ratio that
+        is not a pure ``δ`` step (the step onto its floor) is always the largest.
+        """
+        history = self._offers.get(participant, [])
+        ratios = []
+        for (turn_a, size_a), (turn_b, size_b) in zip(history, history[1:], strict=False):
+            if turn_b > turn_a and size_a > 0 and size_b < size_a * _SHRINK_RATIO_MAX:
+                ratios.append((size_b / size_a) ** (1.0 / (turn_b - turn_a)))
+        if not ratios:
+            return None
+        estimate = float(np.median(ratios)) if len(ratios) >= 3 else float(min(ratios))
+        # A collapsed offer (a claim squeezed to nothing) is no evidence of impatience.
+        return min(1.0, max(estimate, _DISCOUNT_ESTIMATE_MIN))
+
+    def _floor(self) -> tuple[float | None, tuple[tuple[int, float], ...]]:
+        """Own predicted equilibrium share (None if it has lapsed) and the δ estimates."""
+        estimates = {p: self.estimated_discount(p) for p in self.order if p != self.agent_id}
+        known = [d for d in estimates.values() if d is not None]
+        if not known:
+            self.predicted_share = None
+            return None, ()
+        # Participants that never shrank twice (accepted early, or constrained) are
+        # assumed as patient as the typical estimate, own factor included.
+        fill = float(np.median(known + [self.discount_factor]))
+        deltas = [
+            self.discount_factor if p == self.agent_id else (estimates[p] or fill)
+            for p in self.order
+        ]
+        shares = equilibrium_shares(deltas)
+        mine = float(shares[self.order.index(self.agent_id)])
+        self.predicted_share = mine
+        # Turn by which every participant should have discounted 1 down to its share.
+        reach = [
+            np.log(max(s, 1e-12)) / np.log(d) for s, d in zip(shares, deltas, strict=True)
+            if d < 1.0
+        ]
+        due = max(reach, default=0.0) + self.settings.floor_grace_rounds
+        pairs = tuple((p, float(d)) for p, d in estimates.items() if d is not None)
+        return (mine if self._turn <= due else None), pairs
+
+    def _others(self) -> np.ndarray:
+        rows = [self.claims[p] for p in self.order if p != self.agent_id and p in self.claims]
+        if not rows:
+            return np.empty((0, self.task.param_count))
+        return np.vstack(rows)
+
+    def _move(self) -> Offer | Accept:
+        task, valuation, settings = self.task, self.valuation, self.settings
+        step = self.last_step + 1
+        others = self._others()
+        position = valuation.position_m
+        if self._turn == 0:
+            floor, estimates = None, ()
+            target = 1.0
+        else:
+            floor, estimates = self._floor()
+            target = max(self.discount_factor * self.target_share, floor or 0.0)
+        own = self.claims.get(self.agent_id, task.whole_claim())
+        share_left = 0.0
+        left_claim = None
+        if len(others):
+            left = self._search.maximise(
+                lambda c: valuation.values(c, others),
+                own,
+                memory=self._memory_left,
+                extra=task.suggestions(others, None, position),
+                project=task.canonical,
+            )
+            self._memory_left = left.memory
+            left_claim = left.best
+            if valuation.feasible(left_claim[None, :])[0]:
+                share_left = float(valuation.exclusive_shares(left_claim[None, :], others)[0])
+        self.target_share = target
+        if left_claim is not None and share_left >= target - settings.accept_tolerance:
+            closing = self._offer_seen and self._accepts_in_row >= len(self.order) - 2
+            claim = left_claim if closing else self._fit_target(target, others, left_claim)
+            move: Offer | Accept = Accept(
+                self.negotiation_id or 0, self.agent_id, step, self._turn, self.last_step,
+                tuple(claim),
+            )
+        else:
+            move = Offer(
+                self.negotiation_id or 0, self.agent_id, step, self._turn,
+                tuple(self._counteroffer(target, others, left_claim)),
+            )
+        self._emit(
+            AgentDecision(
+                step, self.agent_id, "accept" if isinstance(move, Accept) else "offer",
+                move.params,
+                float(task.dims(np.asarray(move.params)[None, :])[0]) / task.dim_total,
+                share_left, target, self.predicted_share, estimates,
+            )
+        )
+        self._turn += 1
+        return move
+
+    def _fit_target(
+        self, target: float, others: np.ndarray, left_claim: np.ndarray
+    ) -> np.ndarray:
+        """An accepting agent's claim while others still have to move: its target's size,
+        placed inside the free part it found (so it grabs no more than it asked for)."""
+        task, valuation = self.task, self.valuation
+        placed = task.place_within(
+            left_claim, target * task.dim_total, others, valuation.position_m
+        )
+        if placed is None:
+            placed = self._counteroffer(target, others, left_claim)
+        placed = task.canonical(placed)[0]
+        exclusive = valuation.exclusive_shares(placed[None, :], others)[0]
+        ok = exclusive >= target - self.settings.accept_tolerance
+        if ok and valuation.feasible(placed[None, :])[0]:
+            return placed
+        return left_claim
+
+    def _counteroffer(
+        self, target: float, others: np.ndarray, left_claim: np.ndarray | None
+    ) -> np.ndarray:
+        """Best claim of size at most ``target · dim(T)`` (the first one ignores the others)."""
+        task, valuation = self.task, self.valuation
+        versus = others if self._turn > 0 else np.empty((0, task.param_count))
+        max_dim = target * task.dim_total
+
+        def objective(claims: np.ndarray) -> np.ndarray:
+            return valuation.counteroffer_values(claims, versus, target)
+
+        if self._limit_supported:
+
+            def project(claims: np.ndarray) -> np.ndarray:
+                return task.canonical(task.limit_dim(task.canonical(claims), max_dim))
+        else:
+            project = task.canonical
+
+        extra = [task.suggestions(versus, max_dim, valuation.position_m)]
+        if left_claim is not None:
+            extra.append(left_claim[None, :])
+        own = self.claims.get(self.agent_id, task.whole_claim())
+        result = self._search.maximise(
+            objective, own, memory=self._memory_offer, extra=np.vstack(extra), project=project
+        )
+        self._memory_offer = result.memory
+        return as_claims(result.best, task.param_count)[0]
+
+    def _emit(self, event: object) -> None:
+        if self.observer is not None:
+            self.observer(event)  # type: ignore[arg-type]

@@ -1,0 +1,81 @@
+"""Private constraints of an area-survey agent: no-fly zones and flight capacity.
+
+Both live inside the agent's :class:`negotiation.task.Valuation` and never reach a
+message: the other agents only ever see the claims that result.
+
+    >>> from shapely.geometry import box
+    >>> from negotiation.tasks.area import AreaSurveyTask
+    >>> task = AreaSurveyTask(box(0, 0, 100, 10))
+    >>> zone = ForbiddenZone(task, box(40, 0, 50, 10))
+    >>> zone.violations(np.array([[0.0, 0.39], [0.0, 0.45]])).round(3).tolist()
+    [0.0, 0.05]
+    >>> FlightCapacity(task, capacity_m2=300.0).violations(np.array([[0.0, 0.5]])).tolist()
+    [0.2]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from negotiation.errors import NegotiationInputError
+from negotiation.tasks.area import AreaSurveyTask, validate_area
+
+
+class ForbiddenZone:
+    """A no-fly zone: any claim whose strip includes part of it is refused (hard).
+
+    The violation is the length (in area fraction) of the claim's overlap with the
+    zone's sweep-axis spans: zero exactly when the strip misses the zone, and growing
+    with how far the claim reaches into it, which gives the search a slope to follow.
+    """
+
+    def __init__(
+        self, task: AreaSurveyTask, zone: BaseGeometry, weight: float = 50.0,
+        name: str = "forbidden zone",
+    ) -> None:
+        zone = validate_area(zone, what=name)
+        uncovered = shapely.difference(task.area, zone).area
+        if uncovered <= 1e-9 * task.dim_total:
+            raise NegotiationInputError(
+                f"the {name} covers the whole survey area; the agent could claim nothing. "
+                "Remove the agent or shrink the zone"
+            )
+        self.task = task
+        self.zone = zone
+        self.spans = task.fraction_spans(zone)
+        self.weight = float(weight)
+        self.hard = True
+
+    def violations(self, claims: np.ndarray) -> np.ndarray:
+        """Fraction-length of each claim's overlap with the zone's spans."""
+        c = self.task.canonical(claims)
+        if len(self.spans) == 0:
+            return np.zeros(c.shape[0])
+        lo = np.maximum(c[:, None, 0], self.spans[None, :, 0])
+        hi = np.minimum(c[:, None, 1], self.spans[None, :, 1])
+        return np.clip(hi - lo, 0.0, None).sum(axis=1)
+
+
+class FlightCapacity:
+    """Soft limit: the area a vehicle can cover in one flight, ``speed × swath × endurance``.
+
+    Violation: the claim's area beyond that capacity, as a fraction of T. With the default
+    weight (4, above the reward + size gain of 2) claiming past the capacity lowers
+    ``g_i``, so a slow, short-endurance vehicle does not take a share it cannot fly.
+    """
+
+    def __init__(self, task: AreaSurveyTask, capacity_m2: float, weight: float = 4.0) -> None:
+        if not (np.isfinite(capacity_m2) and capacity_m2 > 0):
+            raise NegotiationInputError(
+                f"flight capacity {capacity_m2} m² must be positive (speed × swath × endurance)"
+            )
+        self.task = task
+        self.capacity_m2 = float(capacity_m2)
+        self.weight = float(weight)
+        self.hard = False
+
+    def violations(self, claims: np.ndarray) -> np.ndarray:
+        excess = self.task.dims(claims) - self.capacity_m2
+        return np.clip(excess, 0.0, None) / self.task.dim_total
