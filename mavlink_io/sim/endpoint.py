@@ -58,6 +58,7 @@ class Peer:
     tx: bytearray = field(default_factory=bytearray)
     last_heard_s: float = 0.0
     routes: set[tuple[int, int]] = field(default_factory=set)  # (system, component) seen here
+    greeted: bool = False  # the owner has sent this peer its first heartbeat
 
     @property
     def label(self) -> str:
@@ -187,6 +188,7 @@ class SimEndpoint:
                 peer.codec = self._new_codec()
                 peer.routes.clear()
                 peer.tx.clear()
+                peer.greeted = False
             else:
                 self._drop_peer(peer)
 

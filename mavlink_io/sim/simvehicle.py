@@ -365,6 +365,11 @@ class SimVehicle:
         if src == me:
             return  # our own frame come back round a loop
         peer.routes.add(src)
+        if not peer.greeted:
+            # Answer a newcomer at once rather than at the next heartbeat tick: ground
+            # stations discover the vehicle a second sooner.
+            peer.greeted = True
+            self.send_telemetry(peer, "HEARTBEAT")
         target_system = int(getattr(msg, "target_system", 0) or 0)
         target_component = int(getattr(msg, "target_component", 0) or 0)
         local = False

@@ -101,14 +101,15 @@ class MiniGcs:
 
     def recv(self, types: str | Iterable[str], timeout_s: float = 2.0,
              where: Callable[[Message], bool] = lambda m: True) -> Message | None:
-        """The next message of one of ``types`` matching ``where`` (older others are kept)."""
+        """The next message of one of ``types`` matching ``where`` (taken out of the inbox;
+        the others stay for later calls)."""
         wanted = {types} if isinstance(types, str) else set(types)
         deadline = time.monotonic() + timeout_s
         with self._cond:
             while True:
                 for i, m in enumerate(self.inbox):
                     if m.get_type() in wanted and where(m):
-                        del self.inbox[: i + 1]
+                        del self.inbox[i]
                         return m
                 left = deadline - time.monotonic()
                 if left <= 0:
