@@ -376,7 +376,10 @@ class NegotiationAgent:
             np.log(max(s, 1e-12)) / np.log(d) for s, d in zip(shares, deltas, strict=True)
             if d < 1.0
         ]
-        due = max(reach, default=0.0) + self.settings.floor_grace_rounds
+        # Sliding N claims into a tiling takes up to ~N/2 more rounds (one neighbour moves
+        # per turn), hence the grace grows with the team.
+        grace = self.settings.floor_grace_rounds + 0.5 * len(self.order)
+        due = max(reach, default=0.0) + grace
         pairs = tuple((p, float(d)) for p, d in estimates.items() if d is not None)
         return (mine if self._turn <= due else None), pairs
 

@@ -98,10 +98,36 @@ def equilibrium_shares(discount_factors: Sequence[float]) -> np.ndarray:
     return shares / shares.sum()
 
 
+def _solve_rates(shares: np.ndarray, pressure: float, iterations: int,
+                 tolerance: float) -> np.ndarray | None:
+    """Rates ``r_j = −ln δ_j`` reproducing ``shares`` at overall pressure, or None."""
+    count = shares.size
+    # Patient-limit start: share_j ∝ 1 / r_j, with r = pressure for the equal share.
+    rates = pressure / (count * shares)
+    scale = np.exp(np.log(rates).mean())
+    for _ in range(iterations):
+        achieved = equilibrium_shares(np.exp(-rates))
+        if np.max(np.abs(achieved - shares)) < tolerance:
+            return rates
+        # Getting too much means being too patient: raise the rate in proportion, then
+        # restore the overall time pressure (the iteration would otherwise drift in
+        # scale, the one direction the shares do not pin down).
+        rates = rates * (achieved / shares)
+        rates = rates * (scale / np.exp(np.log(rates).mean()))
+        if np.max(rates) > _MAX_RATE:
+            # A proposer's advantage the others cannot out-wait at this pressure.
+            return None
+    return None
+
+
+# δ = e^-3 ≈ 0.05: conceding 95 % per turn is no longer a negotiation.
+_MAX_RATE = 3.0
+
+
 def discount_factors_for_shares(
     target_shares: Sequence[float],
     rounds_to_agree: float = 12.0,
-    iterations: int = 200,
+    iterations: int = 300,
     tolerance: float = 1e-10,
 ) -> np.ndarray:
     """Discount factors whose equilibrium (:func:`equilibrium_shares`) gives the targets.
@@ -109,7 +135,9 @@ def discount_factors_for_shares(
     ``target_shares`` are in proposing order and must be positive and sum to 1. The
     family of solutions has one free scale, the time pressure: it is fixed so that in
     the patient limit an agent with the equal share ``1/N`` would need about
-    ``rounds_to_agree`` of its own turns to discount a claim of 1 down to ``1/N``.
+    ``rounds_to_agree`` of its own turns to discount a claim of 1 down to ``1/N``. When
+    the first proposer's advantage cannot be compensated at that pressure, the pressure
+    is relaxed (×1.5 rounds at a time) until it can.
 
     >>> deltas = discount_factors_for_shares([0.2, 0.3, 0.5])
     >>> [round(float(s), 6) for s in equilibrium_shares(deltas)]
@@ -127,23 +155,13 @@ def discount_factors_for_shares(
         raise NegotiationInputError(f"target shares sum to {shares.sum():.6f}, not 1")
     if not rounds_to_agree > 0:
         raise NegotiationInputError(f"rounds_to_agree={rounds_to_agree} must be positive")
-    count = shares.size
-    pressure = np.log(count) / rounds_to_agree
-    # Patient-limit start: share_j ∝ 1 / r_j, with r = pressure for the equal share.
-    rates = pressure / (count * shares)
-    scale = np.exp(np.log(rates).mean())
-    for _ in range(iterations):
-        achieved = equilibrium_shares(np.exp(-rates))
-        if np.max(np.abs(achieved - shares)) < tolerance:
-            break
-        # Getting too much means being too patient: raise the rate in proportion, then
-        # restore the overall time pressure (the iteration would otherwise drift in
-        # scale, the one direction the shares do not pin down).
-        rates = rates * (achieved / shares)
-        rates = rates * (scale / np.exp(np.log(rates).mean()))
-    else:
-        raise NegotiationInputError(
-            f"no discount factors reproduce shares {np.round(shares, 4).tolist()} within "
-            f"{tolerance}; raise rounds_to_agree (less time pressure)"
-        )
-    return np.exp(-rates)
+    rounds = float(rounds_to_agree)
+    for _ in range(12):
+        rates = _solve_rates(shares, np.log(shares.size) / rounds, iterations, tolerance)
+        if rates is not None:
+            return np.exp(-rates)
+        rounds *= 1.5
+    raise NegotiationInputError(
+        f"no discount factors reproduce shares {np.round(shares, 4).tolist()}; the shares "
+        "are too uneven for the protocol's time pressure"
+    )
