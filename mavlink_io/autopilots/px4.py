@@ -87,6 +87,7 @@ class PX4(Autopilot):
     name = "px4"
     mav_autopilot = MAV_AUTOPILOT_PX4
     mission_home_at_seq0 = False
+    final_item_resend_ok = True
     default_mission_capacity = 2000  # dataman on SD holds far more; a safe common default
 
     def mode_names(self, vehicle_type: int) -> list[str]:

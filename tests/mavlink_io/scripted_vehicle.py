@@ -24,7 +24,7 @@ class Script:
     ignore_counts: int = 0  # MISSION_COUNTs to ignore before answering
     legacy_requests: bool = False  # MISSION_REQUEST instead of MISSION_REQUEST_INT
     duplicate_request_frames: frozenset[int] = frozenset()  # seqs whose request frame goes twice
-    rerequest_seqs: frozenset[int] = frozenset()  # seqs requested again after they arrived
+    lose_first_arrival: frozenset[int] = frozenset()  # items whose first copy is "lost"
     count_ack: int | None = None  # answer MISSION_COUNT with this MISSION_ACK result
     error_at_item: tuple[int, int] | None = None  # (seq, result): ack error on that item
     drop_final_ack: bool = False
@@ -136,7 +136,7 @@ class ScriptedVehicle:
                 self._ack(msg.mission_type, s.count_ack)
                 return
             self._upload = {"type": msg.mission_type, "count": msg.count, "next": 0,
-                            "items": [], "asked_at": 0.0, "rerequested": set()}
+                            "items": [], "asked_at": 0.0, "lost": set()}
             if msg.count == 0:
                 self.lists[msg.mission_type] = []
                 self._upload = None
@@ -151,11 +151,10 @@ class ScriptedVehicle:
                 self._upload = None
                 self._ack(msg.mission_type, s.error_at_item[1])
                 return
+            if msg.seq in s.lose_first_arrival and msg.seq not in up["lost"]:
+                up["lost"].add(msg.seq)
+                return  # as if lost on the way: the re-request timer asks again
             up["items"].append(item_from_message(msg))
-            if msg.seq in s.rerequest_seqs and msg.seq not in up["rerequested"]:
-                up["rerequested"].add(msg.seq)
-                self._request(up["type"], msg.seq)  # ask again for what we already have
-                return
             up["next"] += 1
             if s.stray_messages and up["next"] == 2:
                 self.send("MISSION_REQUEST_INT", target_system=255, target_component=190,

@@ -63,13 +63,38 @@ def test_legacy_request_is_answered_with_item_int(gcs):
 
 
 def test_rerequested_items_resent_and_duplicated_frames_answered_once(gcs):
-    script = Script(rerequest_seqs=frozenset({2, 5}), duplicate_request_frames=frozenset({3, 7}))
+    script = Script(lose_first_arrival=frozenset({2, 5}),
+                    duplicate_request_frames=frozenset({3, 7}))
+    no_early = TransferConfig(count_timeout_s=0.1, item_timeout_s=0.3, early_resend=False)
     with vehicle_for(gcs, script) as sv:
         v = gcs.wait_for_vehicle(1, timeout_s=3)
-        report = v.mission.upload(waypoints(10), verify=False)
+        report = v.mission.upload(waypoints(10), verify=False, config=no_early)
         sent = [m.seq for m in sv.received if m.get_type() == "MISSION_ITEM_INT"]
         assert sorted(sent) == sorted([*range(10), 2, 5])  # 3 and 7 once each
         assert report.upload.items_resent == 2 and report.upload.ignored_messages >= 2
+        assert report.upload.resends == 0
+
+
+@pytest.mark.parametrize("lost", [{3}, {0, 9}])
+def test_lost_items_are_resent_early_without_waiting_for_the_vehicle(gcs, lost):
+    # The vehicle would re-request only after 5 s; the early re-send recovers at once.
+    script = Script(lose_first_arrival=frozenset(lost), rerequest_after_s=5.0)
+    with vehicle_for(gcs, script) as sv:  # PX4-like: the last item may be re-sent too
+        v = gcs.wait_for_vehicle(1, timeout_s=3)
+        t0 = time.monotonic()
+        report = v.mission.upload(waypoints(10))
+        assert report.verified and time.monotonic() - t0 < 1.0
+        assert report.upload.resends >= len(lost) and len(sv.lists[0]) == 10
+
+
+def test_last_item_not_resent_unasked_to_ardupilot(gcs):
+    script = Script(drop_final_ack=True, rerequest_after_s=5.0)
+    with vehicle_for(gcs, script, autopilot=3) as sv:
+        v = gcs.wait_for_vehicle(1, timeout_s=3)
+        report = v.mission.upload(waypoints(4))
+        assert report.upload.ack_missing and report.verified
+        last = [m for m in sv.received if m.get_type() == "MISSION_ITEM_INT" and m.seq == 4]
+        assert len(last) == 1
 
 
 def test_stray_messages_of_other_types_are_ignored(gcs):

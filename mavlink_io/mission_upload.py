@@ -1,0 +1,226 @@
+"""Mission upload, client side: driven by the vehicle's requests, never idle on a loss.
+
+We send MISSION_COUNT (again, at the measured round-trip pace, until the first request
+comes), then answer every MISSION_REQUEST_INT and legacy MISSION_REQUEST with the
+MISSION_ITEM_INT asked for, until the final MISSION_ACK. Losses are not waited out:
+
+- the newest item is re-sent unasked when the next request is late by the RTT-derived
+  retry interval (doubling on each repeat, as TCP does). Autopilots ignore a duplicate
+  of the item just received (ArduPilot answers it with MAV_MISSION_INVALID_SEQUENCE and
+  carries on, which we tolerate). The *last* item is re-sent only to autopilots that
+  take a late repeat (PX4); otherwise a missing final ACK is settled by the read-back.
+- a re-request is answered, except when it crosses our answer to the same request
+  (it comes within half a retry interval of it), and a frame the link duplicated (same
+  MAVLink header sequence number) is answered once: otherwise one duplicate would make
+  every later item go twice.
+- other-type and stale messages are ignored.
+
+Example (``vehicle`` from a GroundStation)::
+
+    stats = upload_items(vehicle, items, MissionType.MISSION, vehicle.autopilot)
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Sequence
+
+from mavlink_io.autopilots import Autopilot
+from mavlink_io.mission_items import check_items, item_to_fields
+from mavlink_io.ports import MessagePort, RttEstimator
+from mavlink_io.transfer_common import (
+    UPLOAD_TYPES,
+    ProgressCallback,
+    TransferConfig,
+    TransferProgress,
+    TransferStats,
+    ack_error,
+    check_cancel,
+    from_vehicle,
+)
+from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
+from mavlink_io.wire import Message
+
+
+def upload_items(
+    port: MessagePort,
+    items: Sequence[MissionItem],
+    mission_type: MissionType,
+    autopilot: Autopilot,
+    *,
+    config: TransferConfig | None = None,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+    home: MissionItem | None = None,
+    rtt: RttEstimator | None = None,
+) -> TransferStats:
+    """Upload ``items`` (user items, numbered from 0) as the vehicle's ``mission_type`` list.
+
+    The autopilot module adds ArduPilot's home slot. Raises :class:`MissionError` with
+    the vehicle's MISSION_ACK code, TIMEOUT, or OPERATION_CANCELLED.
+    """
+    cfg = config or TransferConfig()
+    check_items(items, mission_type)
+    wire_items = autopilot.to_vehicle_list(list(items), mission_type, home)
+    upload = _Upload(port, wire_items, len(items), mission_type, autopilot, cfg, progress,
+                     cancel, rtt or RttEstimator(cfg.count_timeout_s, cfg.min_retry_s,
+                                                 cfg.item_timeout_s))
+    return upload.run()
+
+
+class _Upload:
+    def __init__(self, port: MessagePort, wire_items: list[MissionItem], user_count: int,
+                 mission_type: MissionType, autopilot: Autopilot, cfg: TransferConfig,
+                 progress: ProgressCallback | None, cancel: threading.Event | None,
+                 rtt: RttEstimator) -> None:
+        self.port, self.items, self.user_count = port, wire_items, user_count
+        self.mission_type, self.autopilot, self.cfg = mission_type, autopilot, cfg
+        self.progress, self.cancel, self.rtt = progress, cancel, rtt
+        self.total = len(wire_items)
+        self.what = (f"uploading {user_count} {mission_type.name.lower()} items to vehicle "
+                     f"{port.system_id}")
+        self.highest_sent = -1
+        self.requested = False
+        self.sent_at: dict[int, float] = {}
+        self.newest_resent = False  # Karn: no RTT sample from an item sent twice
+        self.last_request_key: tuple[int, int] | None = None
+        self.invalid_sequence_seen = False
+        self.retries = 0
+        self.resends = self.items_resent = self.ignored = 0
+
+    # --- sending ------------------------------------------------------------------------
+
+    def _send_count(self) -> None:
+        self.port.send("MISSION_COUNT", target_system=self.port.system_id,
+                       target_component=self.port.component_id, count=self.total,
+                       mission_type=int(self.mission_type))
+
+    def _send_item(self, seq: int, now: float) -> None:
+        self.port.send("MISSION_ITEM_INT", **item_to_fields(
+            self.items[seq], self.port.system_id, self.port.component_id))
+        self.sent_at[seq] = now
+
+    def _early_resend_allowed(self) -> bool:
+        if not self.cfg.early_resend or self.highest_sent < 0:
+            return False
+        return self.highest_sent < self.total - 1 or self.autopilot.final_item_resend_ok
+
+    def _report(self, done: int) -> None:
+        if self.progress:
+            self.progress(TransferProgress("upload", min(max(done, 0), self.user_count),
+                                           self.user_count))
+
+    def _stats(self, start: float, ack_missing: bool = False) -> TransferStats:
+        return TransferStats(self.user_count, time.monotonic() - start, self.resends,
+                             self.items_resent, self.ignored, ack_missing)
+
+    # --- the loop -----------------------------------------------------------------------
+
+    def run(self) -> TransferStats:
+        cfg, port = self.cfg, self.port
+        start = time.monotonic()
+        self._report(0)
+        with port.subscribe(*UPLOAD_TYPES, accept=from_vehicle(port)) as sub:
+            self._send_count()
+            rto = self.rtt.retry_after_s
+            progress_at = start
+            next_resend_at: float | None = start + min(rto, cfg.count_timeout_s)
+            while True:
+                check_cancel(self.cancel, port, self.mission_type, self.what)
+                if not self.requested:
+                    phase_timeout = cfg.count_timeout_s
+                elif self.highest_sent == self.total - 1:
+                    phase_timeout = cfg.ack_timeout_s
+                else:
+                    phase_timeout = cfg.item_timeout_s
+                phase_deadline = progress_at + phase_timeout
+                wake = min(phase_deadline, next_resend_at if next_resend_at else math.inf)
+                if self.cancel is not None:
+                    wake = min(wake, time.monotonic() + 0.1)
+                msg = sub.get_until(wake)
+                now = time.monotonic()
+                if msg is None:
+                    if now >= phase_deadline:
+                        if self.requested and self.highest_sent == self.total - 1:
+                            # The last item went out and no ACK came (it, or the item, was
+                            # lost): the read-back decides whether the upload took.
+                            return self._stats(start, ack_missing=True)
+                        self.retries += 1
+                        if self.retries > cfg.max_retries:
+                            result = MissionResult.INVALID_SEQUENCE if \
+                                self.invalid_sequence_seen else MissionResult.TIMEOUT
+                            raise MissionError(result, f"{self.what} (no answer after "
+                                               f"{cfg.max_retries} retries)")
+                        progress_at = now
+                        if not self.requested:
+                            self._send_count()
+                            self.resends += 1
+                            next_resend_at = now + min(rto, cfg.count_timeout_s)
+                        continue
+                    if next_resend_at is not None and now >= next_resend_at:
+                        if not self.requested:
+                            self._send_count()
+                        else:
+                            self._send_item(self.highest_sent, now)
+                            self.newest_resent = True
+                        self.resends += 1
+                        rto = min(2 * rto, cfg.item_timeout_s)
+                        next_resend_at = now + rto
+                        if self.requested and not self._early_resend_allowed():
+                            next_resend_at = None
+                    continue
+                outcome = self._on_message(msg, now)
+                if outcome == "done":
+                    self._report(self.user_count)
+                    return self._stats(start)
+                if outcome == "new":
+                    progress_at = now
+                    rto = self.rtt.retry_after_s
+                    next_resend_at = now + rto if self._early_resend_allowed() else None
+
+    def _on_message(self, msg: Message, now: float) -> str:
+        """Handle one vehicle message: "done", "new" (a new item went out) or ""."""
+        if getattr(msg, "mission_type", 0) != int(self.mission_type):
+            self.ignored += 1
+            return ""
+        if msg.get_type() == "MISSION_ACK":
+            return self._on_ack(msg)
+        seq = msg.seq
+        key = (msg.get_seq(), seq)
+        if key == self.last_request_key or seq >= self.total or seq > self.highest_sent + 1:
+            self.ignored += 1  # a link duplicate, or a request outside the list
+            return ""
+        self.last_request_key = key
+        self.requested = True
+        if seq <= self.highest_sent:
+            if now - self.sent_at.get(seq, -math.inf) < 0.5 * self.rtt.retry_after_s:
+                self.ignored += 1  # crossed our answer (or early re-send) on the way
+                return ""
+            self.items_resent += 1
+            self._send_item(seq, now)
+            if seq == self.highest_sent:
+                self.newest_resent = True
+            return ""
+        if self.highest_sent >= 0 and not self.newest_resent:
+            self.rtt.sample(now - self.sent_at[self.highest_sent])
+        self.highest_sent = seq
+        self.newest_resent = False
+        self.retries = 0
+        self._send_item(seq, now)
+        self._report(self.autopilot.user_seq(seq, self.mission_type) + 1)
+        return "new"
+
+    def _on_ack(self, ack: Message) -> str:
+        if ack.type == MissionResult.ACCEPTED:
+            if self.highest_sent == self.total - 1:
+                return "done"
+            self.ignored += 1  # a stale ACK from an earlier transaction
+            return ""
+        if ack.type == MissionResult.INVALID_SEQUENCE and self.requested:
+            # ArduPilot's answer to a duplicate item (our early re-send, or a duplicated
+            # request answered twice); it keeps requesting, so go on.
+            self.invalid_sequence_seen = True
+            return ""
+        raise ack_error(ack, self.what)

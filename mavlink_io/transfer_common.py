@@ -1,0 +1,95 @@
+"""What mission uploads and downloads share: configuration, progress, results, filters.
+
+Defaults follow MAVSDK (0.5 s to resend the count) and QGroundControl (1.5 s per item,
+5 retries); all are in :class:`TransferConfig`.
+
+Example:
+    >>> TransferConfig(item_timeout_s=3.0).max_retries
+    5
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from mavlink_io.ports import MessagePort
+from mavlink_io.types import MissionError, MissionResult, MissionType
+from mavlink_io.wire import Message
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """Timeouts and retries for mission transfers (seconds; counts)."""
+
+    count_timeout_s: float = 0.5  # resend MISSION_COUNT / REQUEST_LIST / CLEAR_ALL after this
+    item_timeout_s: float = 1.5  # no progress for this long is one retry used up
+    ack_timeout_s: float = 1.5  # after the last item, wait this long for the MISSION_ACK
+    max_retries: int = 5
+    min_retry_s: float = 0.005  # floor of the RTT-derived early resend / re-request interval
+    early_resend: bool = True  # re-send an unanswered item after the RTT-derived interval
+
+    def __post_init__(self) -> None:
+        for name in ("count_timeout_s", "item_timeout_s", "ack_timeout_s", "min_retry_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"TransferConfig.{name} must be > 0, got {getattr(self, name)}")
+        if self.max_retries < 0:
+            raise ValueError(f"TransferConfig.max_retries must be >= 0, got {self.max_retries}")
+
+
+@dataclass(frozen=True)
+class TransferProgress:
+    """Where a transfer is: ``phase`` is "upload", "download" or "verify"."""
+
+    phase: str
+    items_done: int
+    items_total: int
+
+
+ProgressCallback = Callable[[TransferProgress], None]
+
+
+@dataclass(frozen=True)
+class TransferStats:
+    """What a finished transfer took: time, and the messages re-sent or ignored."""
+
+    items: int
+    duration_s: float
+    resends: int  # what we re-sent unasked: counts, request-lists, re-requests, early items
+    items_resent: int  # items the vehicle asked for again
+    ignored_messages: int  # stale, duplicate or other-type messages
+    ack_missing: bool = False  # final ACK never came (upload then verified by read-back)
+
+
+UPLOAD_TYPES = ("MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK")
+DOWNLOAD_TYPES = ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_ACK")
+
+
+def from_vehicle(port: MessagePort) -> Callable[[Message], bool]:
+    """Only the vehicle's autopilot component, and only messages meant for us (or anyone)."""
+    sysid, compid = port.system_id, port.component_id
+
+    def accept(msg: Message) -> bool:
+        if msg.get_srcSystem() != sysid or msg.get_srcComponent() != compid:
+            return False
+        target = getattr(msg, "target_system", 0)
+        return target in (0, getattr(port, "own_system_id", target))
+
+    return accept
+
+
+def check_cancel(cancel: threading.Event | None, port: MessagePort, mission_type: MissionType,
+                  what: str) -> None:
+    if cancel is not None and cancel.is_set():
+        port.send("MISSION_ACK", target_system=port.system_id, target_component=port.component_id,
+                  type=int(MissionResult.OPERATION_CANCELLED), mission_type=int(mission_type))
+        raise MissionError(MissionResult.OPERATION_CANCELLED, what)
+
+
+def ack_error(ack: Message, what: str) -> MissionError:
+    try:
+        result = MissionResult(ack.type)
+    except ValueError:
+        result = MissionResult.ERROR
+    return MissionError(result, what)
