@@ -31,7 +31,7 @@ from typing import Protocol
 import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
-from shapely.ops import linemerge, polygonize
+from shapely.ops import polygonize
 
 from missions.coverage.errors import UncoverableAreaError
 from missions.coverage.geometry import from_sweep_frame, rings_of, to_sweep_frame
@@ -45,9 +45,14 @@ class Decomposition(Protocol):
 
 @dataclass(frozen=True)
 class CriticalVertex:
-    """A split/merge event in the sweep frame: where a cut along x must go."""
+    """A split/merge event in the sweep frame: where a cut along x must go.
 
-    x_m: float
+    A flat run of boundary parallel to the passes is one event spanning
+    ``x_low_m``..``x_high_m``; a single vertex has both equal.
+    """
+
+    x_low_m: float
+    x_high_m: float
     y_m: float
 
 
@@ -93,30 +98,28 @@ def critical_vertices(polygon_sweep: Polygon) -> list[CriticalVertex]:
             # Probe the middle of the flat (or the vertex) a hair across the sweep.
             probe_x = 0.5 * (xs[0] + xs[1]) if len(run) > 1 else xs[0]
             if prepared.contains(Point(probe_x, y_run + direction * step)):
-                events.append(CriticalVertex(float(probe_x), float(y_run)))
+                events.append(CriticalVertex(float(xs.min()), float(xs.max()), float(y_run)))
     return events
 
 
 def _cut_through(polygon_sweep: Polygon, event: CriticalVertex) -> LineString | None:
+    """The cut along x through ``event``, from the boundary on one side to the other."""
     minx, _, maxx, _ = polygon_sweep.bounds
     line = LineString([(minx - 1.0, event.y_m), (maxx + 1.0, event.y_m)])
     pieces = polygon_sweep.intersection(line)
     lines = [g for g in getattr(pieces, "geoms", [pieces]) if g.geom_type == "LineString"]
-    if not lines:
-        return None
-    merged = linemerge(lines) if len(lines) > 1 else lines[0]
-    candidates = list(getattr(merged, "geoms", [merged]))
-    where = Point(event.x_m, event.y_m)
     step = _probe_step_m(polygon_sweep)
-    touching = [piece for piece in candidates if piece.distance(where) <= step]
+    where = LineString([(event.x_low_m, event.y_m), (event.x_high_m + 1e-12, event.y_m)])
+    touching = [piece for piece in lines if piece.distance(where) <= step]
     if not touching:
         return None
-    # The cut's ends were computed by intersection and may stop a rounding error short
-    # of the boundary; overshooting by a hair lets the noding split the boundary there
-    # (the overshoot dangles outside and polygonize drops it).
-    (x0, y0), (x1, y1) = touching[0].coords[0], touching[0].coords[-1]
-    left, right = (x0, x1) if x0 <= x1 else (x1, x0)
-    return LineString([(left - step, y0), (right + step, y1)])
+    # A flat may sit a rounding error inside its hole, so the pieces either side of it
+    # need not meet: the cut spans them and the flat. Its ends were computed by
+    # intersection and may stop a hair short of the boundary; overshooting by a hair
+    # lets the noding split the boundary there (the overshoot dangles outside and
+    # polygonize drops it).
+    xs = [x for piece in touching for x, _ in piece.coords] + [event.x_low_m, event.x_high_m]
+    return LineString([(min(xs) - step, event.y_m), (max(xs) + step, event.y_m)])
 
 
 def is_sweepable(polygon: Polygon, sweep_angle_deg: float) -> bool:

@@ -35,8 +35,10 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Polygon
+from shapely.geometry.base import BaseGeometry
 
 from missions.coverage.cell_paths import LegKind
+from missions.coverage.errors import UncoverableAreaError
 from missions.coverage.geometry import (
     GEOMETRY_TOLERANCE_M,
     holes_of,
@@ -47,6 +49,9 @@ from missions.coverage.turns import Pose, TurnModel
 
 SHARP_CORNER_DEG = 10.0
 """A multicopter flies through gentler corners without braking to a stop."""
+
+GRID_M = 1e-6
+"""Precision grid of the fallback coverage overlay (1 µm)."""
 
 SAMPLE_STEP_M = 0.5
 """Spacing of the points sampled along turn arcs, for coverage and outside lengths."""
@@ -156,14 +161,79 @@ def _corner_count(points: np.ndarray) -> int:
 def covered_fraction(
     footprint_paths: list[np.ndarray], area: Polygon | MultiPolygon, swath_width_m: float
 ) -> float:
-    """Share of ``area`` within half a swath of the camera-on paths (flat ends)."""
-    lines = [LineString(path) for path in footprint_paths if len(path) >= 2]
-    if not lines or area.area <= 0.0:
+    """Share of ``area`` within half a swath of the camera-on paths (flat ends, round joins).
+
+    Each path is buffered in runs split where it doubles back (a spur's tip), with a
+    disc at each split: GEOS's buffer of a line that retraces itself can be invalid.
+    """
+    if area.area <= 0.0:
         return 0.0
-    footprint = shapely.union_all(
-        [line.buffer(0.5 * swath_width_m, cap_style="flat", join_style="round") for line in lines]
+    half = 0.5 * swath_width_m
+    pieces = []
+    for path in footprint_paths:
+        steps = np.diff(path, axis=0)
+        keep = np.concatenate([[True], np.hypot(*steps.T) > GEOMETRY_TOLERANCE_M])
+        path = path[keep]
+        if len(path) < 2:
+            continue
+        headings = np.arctan2(*np.diff(path, axis=0).T[::-1])
+        turn = np.abs((np.diff(headings) + math.pi) % (2.0 * math.pi) - math.pi)
+        splits = np.nonzero(turn > math.radians(150.0))[0] + 1
+        bounds = [0, *splits.tolist(), len(path) - 1]
+        for first, last in zip(bounds[:-1], bounds[1:], strict=True):
+            run = LineString(path[first : last + 1])
+            pieces.append(run.buffer(half, cap_style="flat", join_style="round"))
+        pieces.extend(shapely.buffer(shapely.points(path[splits]), half))
+    if not pieces:
+        return 0.0
+    footprint = robust_union(pieces)
+    try:
+        covered = footprint.intersection(area)
+    except shapely.errors.GEOSException:
+        covered = shapely.intersection(shapely.make_valid(footprint), area, grid_size=GRID_M)
+    return min(1.0, float(covered.area / area.area))
+
+
+def robust_union(polygons: list[BaseGeometry]) -> BaseGeometry:
+    """Union of ``polygons``, checked: every input's interior point must be in the result.
+
+    GEOS 3.14's cascaded union was seen dropping a whole rectangle from a set of pass
+    footprints, and its snap-rounded variant raising on others; each method is tried in
+    turn until one gives a valid union that covers every input.
+    """
+    probes = shapely.points([shapely.get_coordinates(p.representative_point())[0] for p in polygons])
+
+    def attempts():
+        yield lambda: shapely.union_all(polygons)
+        yield lambda: shapely.union_all(polygons, grid_size=GRID_M)
+        yield lambda: _pairwise_union(polygons)
+
+    last_error: Exception | None = None
+    for attempt in attempts():
+        try:
+            union = attempt()
+        except shapely.errors.GEOSException as error:
+            last_error = error
+            continue
+        if union.is_valid and bool(np.all(shapely.covers(union, probes))):
+            return union
+    raise UncoverableAreaError(
+        f"the coverage footprint could not be computed ({last_error or 'inconsistent union'}); "
+        "simplify the area outline"
     )
-    return min(1.0, float(footprint.intersection(area).area / area.area))
+
+
+def _pairwise_union(polygons: list[BaseGeometry]) -> BaseGeometry:
+    """Union by merging neighbours level by level, repairing any invalid intermediate."""
+    level = [shapely.make_valid(p) for p in polygons]
+    while len(level) > 1:
+        merged = []
+        for index in range(0, len(level) - 1, 2):
+            merged.append(shapely.make_valid(level[index].union(level[index + 1])))
+        if len(level) % 2:
+            merged.append(level[-1])
+        level = merged
+    return level[0]
 
 
 def estimate(

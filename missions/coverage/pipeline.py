@@ -32,7 +32,11 @@ from shapely.validation import explain_validity
 
 from missions.coverage.build import MissionEnd, build_items, count_items
 from missions.coverage.cell_paths import LegKind
-from missions.coverage.decomposition import BoustrophedonDecomposition, Decomposition
+from missions.coverage.decomposition import (
+    BoustrophedonDecomposition,
+    Decomposition,
+    is_sweepable,
+)
 from missions.coverage.errors import (
     MissionTooLongError,
     PlanningInputError,
@@ -117,6 +121,10 @@ def _sweeps_for(
 ) -> tuple[list[CellSweep], float]:
     """The cells' passes for one decomposition angle, and the heuristic score."""
     cells = decomposition.decompose(part, angle_deg)
+    if not all(is_sweepable(cell, angle_deg) for cell in cells):
+        # A decomposition that left a cell unsweepable (rounding on a degenerate shape)
+        # is no candidate: passes through such a cell could cross a hole.
+        return [], math.inf
     sweeps = []
     score = 0.0
     for cell in cells:
@@ -165,7 +173,13 @@ def plan_cells(
             ),
             key=lambda pair: pair[1],
         )
-        per_part.append([sweeps for sweeps, _ in scored[:ROUTED_CANDIDATES]])
+        usable = [sweeps for sweeps, score in scored if math.isfinite(score)]
+        if not usable:
+            raise UncoverableAreaError(
+                "the area could not be split into cells sweepable with straight passes; "
+                "simplify its outline (remove near-duplicate or collinear vertices)"
+            )
+        per_part.append(usable[:ROUTED_CANDIDATES])
 
     def route_for(choice: list[list[CellSweep]]) -> Route:
         sweeps = [sweep for part in choice for sweep in part]

@@ -94,13 +94,11 @@ def flown_length_m(path: CellPath, turns: TurnModel) -> float:
     """Length of a cell path as flown: passes straight, connections by the turn model."""
     if turns.min_turn_radius_m == 0.0:
         return path.length_m
-    total = 0.0
-    poses = pass_poses(path)
-    for start, end in poses:
-        total += math.hypot(end[0] - start[0], end[1] - start[1])
-    for (_, end), (start, _) in zip(poses[:-1], poses[1:], strict=True):
-        total += turns.length_m(end, start)
-    return total
+    poses = np.array(pass_poses(path), dtype=float).reshape(-1, 2, 3)
+    straight = float(np.sum(np.hypot(*(poses[:, 1, :2] - poses[:, 0, :2]).T)))
+    if len(poses) < 2:
+        return straight
+    return straight + float(np.sum(turns.lengths_m(poses[:-1, 1], poses[1:, 0])))
 
 
 def pass_poses(path: CellPath) -> list[tuple[Pose, Pose]]:

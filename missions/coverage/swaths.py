@@ -114,20 +114,17 @@ class ParallelSwaths:
 def boustrophedon_cost_m(sweep: CellSweep, turns: TurnModel) -> float:
     """Length of the cell's snake path: passes plus pass-to-pass connections."""
     count = sweep.pass_count
-    if count == 0:
-        return 0.0
-    total = sweep.pass_length_m
-    for index in range(count - 1):
-        # Pass i ends on the right when i is even (first pass left to right).
-        right = index % 2 == 0
-        x_end = sweep.x_right_m[index] if right else sweep.x_left_m[index]
-        x_next = sweep.x_right_m[index + 1] if right else sweep.x_left_m[index + 1]
-        heading = 0.0 if right else math.pi
-        total += turns.length_m(
-            (float(x_end), float(sweep.ys_m[index]), heading),
-            (float(x_next), float(sweep.ys_m[index + 1]), heading + math.pi),
-        )
-    return total
+    if count < 2:
+        return sweep.pass_length_m
+    index = np.arange(count - 1)
+    # Pass i ends on the right when i is even (first pass left to right).
+    right = index % 2 == 0
+    x_end = np.where(right, sweep.x_right_m[:-1], sweep.x_left_m[:-1])
+    x_next = np.where(right, sweep.x_right_m[1:], sweep.x_left_m[1:])
+    heading = np.where(right, 0.0, math.pi)
+    ends = np.column_stack((x_end, sweep.ys_m[:-1], heading))
+    starts = np.column_stack((x_next, sweep.ys_m[1:], heading + math.pi))
+    return sweep.pass_length_m + float(np.sum(turns.lengths_m(ends, starts)))
 
 
 class SweepAngleChooser(Protocol):

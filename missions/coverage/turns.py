@@ -55,6 +55,10 @@ class TurnModel(Protocol):
         """Points ``(n, 2)`` along the connection, both ends included."""
         ...
 
+    def lengths_m(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """:meth:`length_m` for ``(n, 3)`` arrays of poses."""
+        ...
+
 
 @dataclass(frozen=True)
 class PointTurns:
@@ -69,6 +73,10 @@ class PointTurns:
 
     def sample(self, start: Pose, end: Pose, step_m: float) -> np.ndarray:
         return np.array([[start[0], start[1]], [end[0], end[1]]], dtype=float)
+
+    def lengths_m(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        starts, ends = np.asarray(starts, dtype=float), np.asarray(ends, dtype=float)
+        return np.hypot(ends[:, 0] - starts[:, 0], ends[:, 1] - starts[:, 1])
 
 
 @dataclass(frozen=True)
@@ -131,6 +139,54 @@ def shortest_dubins_word(start: Pose, end: Pose, radius_m: float) -> DubinsWord:
     return DubinsWord(letters, (t * radius_m, p * radius_m, q * radius_m))
 
 
+def dubins_lengths_m(starts: np.ndarray, ends: np.ndarray, radius_m: float) -> np.ndarray:
+    """Shortest Dubins lengths for many pose pairs at once: ``(n, 3)`` arrays in, ``(n,)`` out.
+
+    The same six words as :func:`shortest_dubins_word`, vectorised (the sweep-angle and
+    route searches score thousands of turns).
+    """
+    starts = np.asarray(starts, dtype=float).reshape(-1, 3)
+    ends = np.asarray(ends, dtype=float).reshape(-1, 3)
+    dx, dy = ends[:, 0] - starts[:, 0], ends[:, 1] - starts[:, 1]
+    d = np.hypot(dx, dy) / radius_m
+    theta = np.where(d > 0.0, np.arctan2(dy, dx), 0.0)
+    alpha = np.mod(starts[:, 2] - theta, _TWO_PI)
+    beta = np.mod(ends[:, 2] - theta, _TWO_PI)
+    sa, sb, ca, cb = np.sin(alpha), np.sin(beta), np.cos(alpha), np.cos(beta)
+    cab = np.cos(alpha - beta)
+    best = np.full(len(d), np.inf)
+    with np.errstate(invalid="ignore"):
+        p_sq = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb)
+        angle = np.arctan2(cb - ca, d + sa - sb)
+        total = np.mod(angle - alpha, _TWO_PI) + np.sqrt(p_sq) + np.mod(beta - angle, _TWO_PI)
+        best = np.where(p_sq >= 0.0, np.minimum(best, total), best)
+        p_sq = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa)
+        angle = np.arctan2(ca - cb, d - sa + sb)
+        total = np.mod(alpha - angle, _TWO_PI) + np.sqrt(p_sq) + np.mod(angle - beta, _TWO_PI)
+        best = np.where(p_sq >= 0.0, np.minimum(best, total), best)
+        p_sq = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb)
+        p = np.sqrt(p_sq)
+        angle = np.arctan2(-ca - cb, d + sa + sb) - np.arctan2(-2.0, p)
+        total = np.mod(angle - alpha, _TWO_PI) + p + np.mod(angle - beta, _TWO_PI)
+        best = np.where(p_sq >= 0.0, np.minimum(best, total), best)
+        p_sq = d * d - 2.0 + 2.0 * cab - 2.0 * d * (sa + sb)
+        p = np.sqrt(p_sq)
+        angle = np.arctan2(ca + cb, d - sa - sb) - np.arctan2(2.0, p)
+        total = np.mod(alpha - angle, _TWO_PI) + p + np.mod(beta - angle, _TWO_PI)
+        best = np.where(p_sq >= 0.0, np.minimum(best, total), best)
+        cos_p = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0
+        p = np.mod(_TWO_PI - np.arccos(cos_p), _TWO_PI)
+        t = np.mod(alpha - np.arctan2(ca - cb, d - sa + sb) + p / 2.0, _TWO_PI)
+        total = t + p + np.mod(alpha - beta - t + p, _TWO_PI)
+        best = np.where(np.abs(cos_p) <= 1.0, np.minimum(best, total), best)
+        cos_p = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0
+        p = np.mod(_TWO_PI - np.arccos(cos_p), _TWO_PI)
+        t = np.mod(-alpha - np.arctan2(ca - cb, d + sa - sb) + p / 2.0, _TWO_PI)
+        total = t + p + np.mod(beta - alpha - t + p, _TWO_PI)
+        best = np.where(np.abs(cos_p) <= 1.0, np.minimum(best, total), best)
+    return best * radius_m
+
+
 def _advance(pose: Pose, letter: str, length_m: float, radius_m: float) -> Pose:
     x, y, heading = pose
     if letter == "S":
@@ -184,6 +240,9 @@ class DubinsTurns:
 
     def sample(self, start: Pose, end: Pose, step_m: float) -> np.ndarray:
         return sample_dubins(start, self.word(start, end), self.min_turn_radius_m, step_m)
+
+    def lengths_m(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        return dubins_lengths_m(starts, ends, self.min_turn_radius_m)
 
 
 def turn_model_for(min_turn_radius_m: float) -> TurnModel:
