@@ -42,7 +42,6 @@ from enum import Enum
 
 import numpy as np
 
-from negotiation.equilibrium import equilibrium_shares
 from negotiation.errors import NegotiationInputError
 from negotiation.events import AgentDecision, AgentDropped, Observer, Outcome
 from negotiation.messages import (
@@ -54,6 +53,7 @@ from negotiation.messages import (
     Withdraw,
     WithdrawReason,
 )
+from negotiation.opponents import OpponentModel
 from negotiation.search import EvolutionSearch, SearchMemory
 from negotiation.settings import NegotiationSettings
 from negotiation.task import Task, Valuation, as_claims
@@ -149,7 +149,9 @@ class NegotiationAgent:
         self._holder = 0
         self._accepts_in_row = 0
         self._offer_seen = False
-        self._offers: dict[int, list[tuple[int, float]]] = {}
+        self._model = OpponentModel(
+            self.agent_id, self.discount_factor, self.settings.floor_grace_rounds
+        )
         self._turn = 0
         self._oks: set[int] = set()
         self._last_heard_s = 0.0
@@ -250,7 +252,6 @@ class NegotiationAgent:
         self.negotiation_id = start.negotiation_id
         self.order = list(start.participants)
         self.max_steps = start.max_steps
-        self._offers = {p: [] for p in self.order}
         self._last_heard_s = now_s
         self.last_step = 0
         self._holder = 0
@@ -286,7 +287,7 @@ class NegotiationAgent:
             self._accepts_in_row = 0
             self._offer_seen = True
             size = float(self.task.dims(params[None, :])[0]) / self.task.dim_total
-            self._offers.setdefault(message.sender, []).append((message.turn, size))
+            self._model.record_offer(message.sender, message.turn, size)
         else:
             self._accepts_in_row += 1
         if self._offer_seen and self._accepts_in_row >= len(self.order) - 1:
@@ -307,6 +308,7 @@ class NegotiationAgent:
         self.order.remove(subject)
         self.dropped.append(subject)
         self.claims.pop(subject, None)
+        self._model.forget(subject)
         self._oks.discard(subject)
         self._accepts_in_row = 0
         self._last_heard_s = now_s
@@ -338,50 +340,8 @@ class NegotiationAgent:
 
     # --- the two levels: protocol (targets) and proposals (search) --------------------------
     def estimated_discount(self, participant: int) -> float | None:
-        """Estimate of ``participant``'s δ: median per-turn ratio of its shrinking offers.
-
-        With fewer than three shrinking ratios the smallest is used: the one ratio that
-        is not a pure ``δ`` step (the step onto its floor) is always the largest.
-        """
-        history = self._offers.get(participant, [])
-        ratios = []
-        for (turn_a, size_a), (turn_b, size_b) in zip(history, history[1:], strict=False):
-            if turn_b > turn_a and size_a > 0 and size_b < size_a * _SHRINK_RATIO_MAX:
-                ratios.append((size_b / size_a) ** (1.0 / (turn_b - turn_a)))
-        if not ratios:
-            return None
-        estimate = float(np.median(ratios)) if len(ratios) >= 3 else float(min(ratios))
-        # A collapsed offer (a claim squeezed to nothing) is no evidence of impatience.
-        return min(1.0, max(estimate, _DISCOUNT_ESTIMATE_MIN))
-
-    def _floor(self) -> tuple[float | None, tuple[tuple[int, float], ...]]:
-        """Own predicted equilibrium share (None if it has lapsed) and the δ estimates."""
-        estimates = {p: self.estimated_discount(p) for p in self.order if p != self.agent_id}
-        known = [d for d in estimates.values() if d is not None]
-        if not known:
-            self.predicted_share = None
-            return None, ()
-        # Participants that never shrank twice (accepted early, or constrained) are
-        # assumed as patient as the typical estimate, own factor included.
-        fill = float(np.median(known + [self.discount_factor]))
-        deltas = [
-            self.discount_factor if p == self.agent_id else (estimates[p] or fill)
-            for p in self.order
-        ]
-        shares = equilibrium_shares(deltas)
-        mine = float(shares[self.order.index(self.agent_id)])
-        self.predicted_share = mine
-        # Turn by which every participant should have discounted 1 down to its share.
-        reach = [
-            np.log(max(s, 1e-12)) / np.log(d) for s, d in zip(shares, deltas, strict=True)
-            if d < 1.0
-        ]
-        # Sliding N claims into a tiling takes up to ~N/2 more rounds (one neighbour moves
-        # per turn), hence the grace grows with the team.
-        grace = self.settings.floor_grace_rounds + 0.5 * len(self.order)
-        due = max(reach, default=0.0) + grace
-        pairs = tuple((p, float(d)) for p, d in estimates.items() if d is not None)
-        return (mine if self._turn <= due else None), pairs
+        """This agent's estimate of ``participant``'s δ (None before it shrank twice)."""
+        return self._model.estimate(participant)
 
     def _others(self) -> np.ndarray:
         rows = [self.claims[p] for p in self.order if p != self.agent_id and p in self.claims]
@@ -398,7 +358,7 @@ class NegotiationAgent:
             floor, estimates = None, ()
             target = 1.0
         else:
-            floor, estimates = self._floor()
+            floor, self.predicted_share, estimates = self._model.floor(self.order, self._turn)
             target = max(self.discount_factor * self.target_share, floor or 0.0)
         own = self.claims.get(self.agent_id, task.whole_claim())
         share_left = 0.0

@@ -255,7 +255,7 @@ def negotiate_area(
         dropped=tuple(names[i] for i in result.dropped),
         claims={n: (float(c[0]), float(c[1])) for n, c in claims.items()},
         sub_areas=sub_areas,
-        shares={n: float((c[1] - c[0])) for n, c in claims.items()},
+        shares={n: float(c[1] - c[0]) for n, c in claims.items()},
         repaired_shares={n: a / dim_total for n, a in areas.items()},
         predicted_shares={n: float(v) for n, v in predicted.items()},
         capability_shares={

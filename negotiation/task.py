@@ -141,8 +141,13 @@ class Task(ABC):
 
     Every array-valued method is vectorised over candidate claims: ``claims`` has shape
     ``(n, k)``, ``others`` shape ``(m, k)`` (the other agents' current claims, possibly
-    ``m = 0``). Implementations must not keep per-call mutable state (agents share one
-    task object in-process).
+    ``m = 0``). The measure methods (``dims``, ``overlaps``, ``rewards``,
+    ``overlap_rewards``, ``outside``, ``covered_by``, ``start_distances_m``, and
+    constraints' ``violations``) may assume their claims are canonical: the protocol and
+    :class:`Valuation` pass everything through :meth:`canonical` once, because these
+    run on every candidate of every search generation. Implementations must keep no
+    state that changes an answer (agents share one task object in-process; pure caches
+    are fine).
     """
 
     #: Short identifier of the kind, e.g. ``"area"``; also enters :meth:`digest`.
@@ -365,10 +370,14 @@ class Valuation:
 
     def values(self, claims: FloatArray, others: FloatArray) -> FloatArray:
         """``g_i`` of each candidate claim given the others' claims, shape ``(n,)``."""
+        return self._values(self.task.canonical(claims), others)[0]
+
+    def _values(self, claims: FloatArray, others: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``g_i`` and ``dim`` of already canonical claims (``dim`` is reused by callers)."""
         task, w = self.task, self.weights
-        claims = as_claims(claims, task.param_count)
         scale = 1.0 / task.dim_total
-        value = (w.reward * task.rewards(claims) + w.size * task.dims(claims)) * scale
+        dims = task.dims(claims)
+        value = (w.reward * task.rewards(claims) + w.size * dims) * scale
         if w.distance and self.position_m is not None:
             distance = task.start_distances_m(claims, self.position_m)
             value = value - w.distance * distance / task.distance_scale_m
@@ -379,7 +388,7 @@ class Valuation:
             value = value - w.overlap * task.covered_by(claims, others) * scale
         if w.outside:
             value = value - w.outside * task.outside(claims) * scale
-        return value
+        return value, dims
 
     def counteroffer_values(
         self, claims: FloatArray, others: FloatArray, target_share: float
@@ -394,11 +403,12 @@ class Valuation:
         merely to avoid overlap, but a hard constraint (weight ≫) still wins.
         """
         task, w = self.task, self.weights
-        claims = as_claims(claims, task.param_count)
+        claims = task.canonical(claims)
         scale = 1.0 / task.dim_total
-        size_terms = (w.reward * task.rewards(claims) + w.size * task.dims(claims)) * scale
-        tracking = np.abs(task.dims(claims) * scale - target_share)
-        return self.values(claims, others) - size_terms - w.size_excess * tracking
+        value, dims = self._values(claims, others)
+        size_terms = (w.reward * task.rewards(claims) + w.size * dims) * scale
+        tracking = np.abs(dims * scale - target_share)
+        return value - size_terms - w.size_excess * tracking
 
     def constraint_cost(self, claims: FloatArray) -> FloatArray:
         """``C_i``: the weighted sum of constraint violations per claim."""

@@ -49,6 +49,12 @@ from negotiation.tasks.sweep import SweepProfile, long_axis_angle
 AreaGeometry = Polygon | MultiPolygon
 
 
+def _rows(claims: np.ndarray) -> np.ndarray:
+    """Claims as ``(n, 2)`` rows, trusted canonical (see Task: measure methods may)."""
+    c = np.asarray(claims, dtype=float)
+    return c.reshape(1, 2) if c.ndim == 1 else c
+
+
 def validate_area(area: object, what: str = "survey area") -> AreaGeometry:
     """``area`` if it is a non-empty, valid, positive-area Polygon/MultiPolygon; else a
     NegotiationInputError saying what is wrong and how to fix it."""
@@ -92,6 +98,10 @@ class AreaSurveyTask(Task):
         self._v_range = (float(v.min()), float(v.max()))
         self._lower = np.zeros(2)
         self._upper = np.ones(2)
+        # Pure caches (same answer with or without them): see _merged / _position_u.
+        self._merged_key: bytes | None = None
+        self._merged_value = np.empty((0, 2))
+        self._position_cache: dict[tuple[float, float], float] = {}
 
     # --- parameter space ----------------------------------------------------------------
     def param_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -99,8 +109,27 @@ class AreaSurveyTask(Task):
 
     def canonical(self, claims: np.ndarray) -> np.ndarray:
         """Clip to [0, 1] and order each interval's ends."""
-        c = np.clip(as_claims(claims, 2), 0.0, 1.0)
-        return np.sort(c, axis=1)
+        c = as_claims(claims, 2)
+        # Plain ufuncs: this runs on every candidate of every search generation.
+        low = np.minimum(np.maximum(np.minimum(c[:, 0], c[:, 1]), 0.0), 1.0)
+        high = np.minimum(np.maximum(np.maximum(c[:, 0], c[:, 1]), 0.0), 1.0)
+        return np.column_stack([low, high])
+
+    def _merged(self, others: np.ndarray) -> np.ndarray:
+        """Union of the others' claims; memoised for the last ``others`` seen, because a
+        search scores every generation against the same others."""
+        key = np.ascontiguousarray(others, dtype=float).tobytes()
+        if self._merged_key != key:
+            self._merged_key = key
+            self._merged_value = merge_intervals(self.canonical(others))
+        return self._merged_value
+
+    def _position_u(self, position_m: Sequence[float]) -> float:
+        key = (float(position_m[0]), float(position_m[1]))
+        if key not in self._position_cache:
+            uv = self.profile.to_sweep(np.asarray(key, dtype=float)[None, :])
+            self._position_cache[key] = float(uv[0, 0])
+        return self._position_cache[key]
 
     def whole_claim(self) -> np.ndarray:
         return np.array([0.0, 1.0])
@@ -117,22 +146,22 @@ class AreaSurveyTask(Task):
 
     # --- measures -----------------------------------------------------------------------
     def dims(self, claims: np.ndarray) -> np.ndarray:
-        c = self.canonical(claims)
+        c = _rows(claims)
         return (c[:, 1] - c[:, 0]) * self._dim_total
 
     def overlaps(self, claims: np.ndarray, others: np.ndarray) -> np.ndarray:
-        c = self.canonical(claims)
-        o = self.canonical(others) if len(others) else np.empty((0, 2))
+        c = _rows(claims)
+        o = _rows(others) if len(others) else np.empty((0, 2))
         lo = np.maximum(c[:, None, 0], o[None, :, 0])
         hi = np.minimum(c[:, None, 1], o[None, :, 1])
         return np.clip(hi - lo, 0.0, None) * self._dim_total
 
     def covered_by(self, claims: np.ndarray, others: np.ndarray) -> np.ndarray:
         """Exact ``dim(S ∩ ∪ others)``: the others' intervals are merged first."""
-        c = self.canonical(claims)
+        c = _rows(claims)
         if len(others) == 0:
             return np.zeros(c.shape[0])
-        merged = merge_intervals(self.canonical(others))
+        merged = self._merged(others)
         lo = np.maximum(c[:, None, 0], merged[None, :, 0])
         hi = np.minimum(c[:, None, 1], merged[None, :, 1])
         return np.clip(hi - lo, 0.0, None).sum(axis=1) * self._dim_total
@@ -144,10 +173,10 @@ class AreaSurveyTask(Task):
         otherwise, so it cannot change which strip is nearer; it is left out to keep the
         term vectorised without geometry.
         """
-        c = self.canonical(claims)
+        c = _rows(claims)
         u = self.profile.u_at_fraction(c.reshape(-1)).reshape(-1, 2)
-        p = float(self.profile.to_sweep(np.asarray(position_m, dtype=float)[None, :2])[0, 0])
-        return np.maximum.reduce([u[:, 0] - p, p - u[:, 1], np.zeros(len(u))])
+        p = self._position_u(position_m)
+        return np.maximum(np.maximum(u[:, 0] - p, p - u[:, 1]), 0.0)
 
     def uncovered(self, claims: np.ndarray) -> float:
         merged = merge_intervals(self.canonical(claims))
@@ -230,7 +259,7 @@ class AreaSurveyTask(Task):
         """The parts of [0, 1] no other claim covers, as ``(g, 2)`` intervals."""
         if len(others) == 0:
             return np.array([[0.0, 1.0]])
-        merged = merge_intervals(self.canonical(others))
+        merged = self._merged(others)
         edges = np.concatenate([[0.0], merged.reshape(-1), [1.0]]).reshape(-1, 2)
         return edges[edges[:, 1] - edges[:, 0] > 0.0]
 

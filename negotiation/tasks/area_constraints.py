@@ -50,7 +50,7 @@ class ForbiddenZone:
 
     def violations(self, claims: np.ndarray) -> np.ndarray:
         """Fraction-length of each claim's overlap with the zone's spans."""
-        c = self.task.canonical(claims)
+        c = np.asarray(claims, dtype=float).reshape(-1, 2)  # canonical, as Task promises
         if len(self.spans) == 0:
             return np.zeros(c.shape[0])
         lo = np.maximum(c[:, None, 0], self.spans[None, :, 0])
