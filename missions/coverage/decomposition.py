@@ -45,15 +45,19 @@ class Decomposition(Protocol):
 
 @dataclass(frozen=True)
 class CriticalVertex:
-    """A split/merge event in the sweep frame: where a cut along x must go.
+    """A split/merge event in the sweep frame: where cuts along x must start.
 
-    A flat run of boundary parallel to the passes is one event spanning
-    ``x_low_m``..``x_high_m``; a single vertex has both equal.
+    A flat run of boundary parallel to the passes is one event from its left vertex
+    to its right vertex; a single vertex has both equal. The coordinates are the
+    polygon's own vertices, so cuts end exactly on them.
     """
 
-    x_low_m: float
-    x_high_m: float
-    y_m: float
+    left_xy: tuple[float, float]
+    right_xy: tuple[float, float]
+
+    @property
+    def y_m(self) -> float:
+        return 0.5 * (self.left_xy[1] + self.right_xy[1])
 
 
 def _probe_step_m(polygon: Polygon) -> float:
@@ -98,28 +102,38 @@ def critical_vertices(polygon_sweep: Polygon) -> list[CriticalVertex]:
             # Probe the middle of the flat (or the vertex) a hair across the sweep.
             probe_x = 0.5 * (xs[0] + xs[1]) if len(run) > 1 else xs[0]
             if prepared.contains(Point(probe_x, y_run + direction * step)):
-                events.append(CriticalVertex(float(xs.min()), float(xs.max()), float(y_run)))
+                left, right = ring[run[int(np.argmin(xs))]], ring[run[int(np.argmax(xs))]]
+                events.append(
+                    CriticalVertex((float(left[0]), float(left[1])), (float(right[0]), float(right[1])))
+                )
     return events
 
 
-def _cut_through(polygon_sweep: Polygon, event: CriticalVertex) -> LineString | None:
-    """The cut along x through ``event``, from the boundary on one side to the other."""
+def _cuts_through(polygon_sweep: Polygon, event: CriticalVertex) -> list[LineString]:
+    """The cuts along x from ``event`` to the boundary on its left and on its right.
+
+    Each cut ends exactly on the event's vertex, never along the flat itself: a cut
+    laid over a flat a rounding error away from it would leave a zero-width sliver in
+    the cell. The far ends overshoot the boundary by a hair so that the noding splits
+    the boundary there (the overshoot dangles outside and polygonize drops it).
+    """
     minx, _, maxx, _ = polygon_sweep.bounds
-    line = LineString([(minx - 1.0, event.y_m), (maxx + 1.0, event.y_m)])
-    pieces = polygon_sweep.intersection(line)
-    lines = [g for g in getattr(pieces, "geoms", [pieces]) if g.geom_type == "LineString"]
     step = _probe_step_m(polygon_sweep)
-    where = LineString([(event.x_low_m, event.y_m), (event.x_high_m + 1e-12, event.y_m)])
-    touching = [piece for piece in lines if piece.distance(where) <= step]
-    if not touching:
-        return None
-    # A flat may sit a rounding error inside its hole, so the pieces either side of it
-    # need not meet: the cut spans them and the flat. Its ends were computed by
-    # intersection and may stop a hair short of the boundary; overshooting by a hair
-    # lets the noding split the boundary there (the overshoot dangles outside and
-    # polygonize drops it).
-    xs = [x for piece in touching for x, _ in piece.coords] + [event.x_low_m, event.x_high_m]
-    return LineString([(min(xs) - step, event.y_m), (max(xs) + step, event.y_m)])
+    (x_left, y_left), (x_right, y_right) = event.left_xy, event.right_xy
+    cuts: list[LineString] = []
+    for y, x_from, sign in ((y_left, x_left, -1.0), (y_right, x_right, 1.0)):
+        ray_end = minx - 1.0 if sign < 0 else maxx + 1.0
+        ray = LineString([(x_from + sign * step, y), (ray_end, y)])
+        pieces = polygon_sweep.intersection(ray)
+        lines = [g for g in getattr(pieces, "geoms", [pieces]) if g.geom_type == "LineString"]
+        start = Point(x_from + sign * step, y)
+        touching = [piece for piece in lines if piece.distance(start) <= step]
+        if not touching:
+            continue
+        xs = [x for x, _ in touching[0].coords]
+        far = (min(xs) - step) if sign < 0 else (max(xs) + step)
+        cuts.append(LineString([(x_from, y), (far, y)]))
+    return cuts
 
 
 def is_sweepable(polygon: Polygon, sweep_angle_deg: float) -> bool:
@@ -140,7 +154,7 @@ class BoustrophedonDecomposition:
         events = critical_vertices(area_sweep)
         if not events:
             return [area]
-        cuts = [cut for cut in (_cut_through(area_sweep, e) for e in events) if cut is not None]
+        cuts = [cut for event in events for cut in _cuts_through(area_sweep, event)]
         noded = shapely.union_all([area_sweep.boundary, *cuts])
         shapely.prepare(area_sweep)
         minimum_area = 1e-9 * area_sweep.area
@@ -149,6 +163,11 @@ class BoustrophedonDecomposition:
             for face in polygonize(noded)
             if face.area > minimum_area and area_sweep.contains(face.representative_point())
         ]
+        if abs(sum(cell.area for cell in cells_sweep) - area_sweep.area) > 1e-6 * area_sweep.area:
+            raise UncoverableAreaError(
+                f"the decomposition at {sweep_angle_deg:.2f}° lost part of the area (degenerate "
+                "geometry); simplify the outline or give another sweep angle"
+            )
         # Rotating back keeps the cells exactly where the area is, up to rounding.
         return [from_sweep_frame(cell, sweep_angle_deg) for cell in cells_sweep]
 

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
+from shapely.geometry.base import BaseGeometry
 from shapely.validation import explain_validity
 
 from missions.coverage.build import MissionEnd, build_items, count_items
@@ -44,7 +45,7 @@ from missions.coverage.errors import (
     UncoverableAreaError,
 )
 from missions.coverage.estimates import estimate
-from missions.coverage.geometry import edge_directions_deg, polygons_of
+from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, edge_directions_deg, polygons_of
 from missions.coverage.route import Route, plan_route
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.swaths import (
@@ -120,16 +121,23 @@ def _sweeps_for(
     turns: TurnModel,
 ) -> tuple[list[CellSweep], float]:
     """The cells' passes for one decomposition angle, and the heuristic score."""
-    cells = decomposition.decompose(part, angle_deg)
-    if not all(is_sweepable(cell, angle_deg) for cell in cells):
+    try:
+        cells = decomposition.decompose(part, angle_deg)
+    except UncoverableAreaError:
+        return [], math.inf
+    if not all(cell.is_valid and is_sweepable(cell, angle_deg) for cell in cells):
         # A decomposition that left a cell unsweepable (rounding on a degenerate shape)
         # is no candidate: passes through such a cell could cross a hole.
         return [], math.inf
+    part_slack = part.buffer(GEOMETRY_TOLERANCE_M)
+    shapely.prepare(part_slack)
     sweeps = []
     score = 0.0
     for cell in cells:
         cell_angle = chooser.choose(cell, swath_width_m, angle_deg, turns)
         sweep = generator.generate(cell, swath_width_m, cell_angle)
+        if not _passes_inside(sweep, part_slack):
+            return [], math.inf
         sweeps.append(sweep)
         score += boustrophedon_cost_m(sweep, turns)
     if len(cells) > 1:
@@ -138,6 +146,16 @@ def _sweeps_for(
         ]
         score += (len(cells) - 1) * 0.5 * float(np.mean(diagonals))
     return sweeps, score
+
+
+def _passes_inside(sweep: CellSweep, region: BaseGeometry) -> bool:
+    """Whether every pass of ``sweep`` lies in ``region`` (the last guard of the floor)."""
+    if sweep.pass_count == 0:
+        return True
+    starts = sweep.to_local(np.column_stack((sweep.x_left_m, sweep.ys_m)))
+    ends = sweep.to_local(np.column_stack((sweep.x_right_m, sweep.ys_m)))
+    segments = shapely.linestrings(np.stack([starts, ends], axis=1))
+    return bool(np.all(shapely.covers(region, segments)))
 
 
 def plan_cells(
