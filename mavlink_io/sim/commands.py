@@ -141,9 +141,11 @@ class CommandHandler:
                 if p.p1 >= 0.5:
                     model.arm()
                 else:
-                    model.disarm(force=round(p.p2) == FORCE_DISARM_MAGIC)
+                    model.disarm(force=_whole(p.p2) == FORCE_DISARM_MAGIC)
                 return ACCEPTED
             if command == CMD_SET_MODE:
+                if not all(math.isfinite(v) for v in (p.p1, p.p2, p.p3)):
+                    return DENIED  # NaN is "no value": there is no mode in it
                 try:
                     name = self._ap.mode_from_command(p.p1, p.p2, p.p3, self._vehicle_type)
                 except UnknownModeError as exc:
@@ -153,12 +155,16 @@ class CommandHandler:
             if command == CMD_TAKEOFF:
                 return self._takeoff(p.p7)
             if command == CMD_MISSION_START:
-                if p.p1 >= 1:
-                    model.set_current(int(p.p1))
+                first = _whole(p.p1)
+                if first is not None and first >= 1:
+                    model.set_current(first)
                 self._t.set_mode(self._t.mode_name_for(FlightIntent.MISSION))
                 return ACCEPTED
             if command == CMD_SET_MISSION_CURRENT:
-                model.set_current(int(p.p1))
+                seq = _whole(p.p1)
+                if seq is None:
+                    return DENIED
+                model.set_current(seq)
                 return ACCEPTED
             if command == CMD_RTL:
                 return self._switch(self._t.mode_name_for(FlightIntent.RETURN), known=True)
@@ -168,14 +174,16 @@ class CommandHandler:
                 intent = FlightIntent.MISSION if p.p1 >= 0.5 else FlightIntent.HOLD
                 return self._switch(self._t.mode_name_for(intent), known=True)
             if command == CMD_CHANGE_SPEED:
-                if p.p2 > 0:
+                if math.isfinite(p.p2) and p.p2 > 0:
                     model.set_speed(p.p2)
                 return ACCEPTED
             if command == CMD_SET_HOME:
                 return self._set_home(p)
             if command == CMD_SET_MESSAGE_INTERVAL:
-                ok = self._t.set_message_interval(int(p.p1), p.p2)
-                return ACCEPTED if ok else UNSUPPORTED
+                msg_id = _whole(p.p1)
+                if msg_id is None or not math.isfinite(p.p2):
+                    return DENIED
+                return ACCEPTED if self._t.set_message_interval(msg_id, p.p2) else UNSUPPORTED
             if command in (CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES, CMD_GET_HOME_POSITION):
                 name = self._requested(command, p)
                 return ACCEPTED if name is not None else UNSUPPORTED
@@ -201,7 +209,8 @@ class CommandHandler:
             return "AUTOPILOT_VERSION"
         if command == CMD_GET_HOME_POSITION:
             return "HOME_POSITION"
-        return _REQUESTABLE.get(int(p.p1)) if math.isfinite(p.p1) else None
+        msg_id = _whole(p.p1)
+        return None if msg_id is None else _REQUESTABLE.get(msg_id)
 
     def _switch(self, name: str, known: bool) -> int:
         if not known:
@@ -242,3 +251,8 @@ class CommandHandler:
         else:
             return DENIED
         return ACCEPTED
+
+
+def _whole(value: float) -> int | None:
+    """A float parameter as an integer; None for NaN and infinities ("no value")."""
+    return round(value) if math.isfinite(value) else None

@@ -56,6 +56,10 @@ class TelemetryRates:
         """Heartbeat only: for benchmarks that time transfers over a narrow link."""
         return cls(**{f.name: 0.0 for f in fields(cls)} | {"heartbeat_hz": 1.0})
 
+    def with_changes(self, **rates_hz: float) -> TelemetryRates:
+        """A copy with some rates changed, e.g. ``with_changes(heartbeat_hz=10)``."""
+        return replace(self, **rates_hz)
+
     def by_message(self) -> dict[str, float]:
         """``{"HEARTBEAT": 1.0, "GLOBAL_POSITION_INT": 4.0, ...}``."""
         return {f.name.removesuffix("_hz").upper(): getattr(self, f.name) for f in fields(self)}
@@ -72,14 +76,18 @@ class MissionServerSettings:
     (older ArduPilot sends it; clients must answer with MISSION_ITEM_INT anyway), or
     ``"mixed"`` (legacy for odd sequence numbers). ``nack_out_of_sequence``: answer an
     item *ahead* of the one requested with MAV_MISSION_INVALID_SEQUENCE, as ArduPilot
-    does (an item behind is a duplicate and is always ignored). Capacities count every
-    item of the list as the vehicle numbers it (ArduPilot's home slot included).
+    does (an item behind is a duplicate and is always ignored). ``rerequest_on_retry``:
+    when the client re-sends the item before the one requested (it never saw our
+    request), ask again at once instead of waiting for the item timeout as the firmware
+    does. Capacities count every item of the list as the vehicle numbers it
+    (ArduPilot's home slot included).
     """
 
     request_style: RequestStyle = "int"
     item_request_timeout_s: float = 1.0
     transfer_timeout_s: float = 8.0
     nack_out_of_sequence: bool = False
+    rerequest_on_retry: bool = True
     mission_capacity: int = 700
     fence_capacity: int = 256
     rally_capacity: int = 50

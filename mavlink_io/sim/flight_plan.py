@@ -18,6 +18,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
 
@@ -119,5 +120,7 @@ def plan_item(item: MissionItem, here: tuple[float, float, float],
     if cmd == DO_CHANGE_SPEED:
         return ItemPlan(speed_m_s=float(item.param2) if item.param2 > 0 else None)
     if cmd == DO_JUMP:
-        return ItemPlan(jump_to=(int(item.param1), int(item.param2)))
+        if not (math.isfinite(item.param1) and math.isfinite(item.param2)):
+            return ItemPlan()  # a jump to nowhere: skipped
+        return ItemPlan(jump_to=(round(item.param1), round(item.param2)))
     return ItemPlan()  # other DO_/CONDITION_ items: nothing to fly

@@ -34,6 +34,7 @@ Example (no sockets: ``send`` just collects the replies):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -55,6 +56,7 @@ _GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 _MISSION_TYPES = {0: MissionType.MISSION, 1: MissionType.FENCE, 2: MissionType.RALLY}
 
 Send = Callable[[Any, Message], None]
+_RETRY_GUARD_S = 0.01
 
 
 @dataclass
@@ -228,13 +230,19 @@ class MissionServer:
             self._ack(peer, src, MissionResult.DENIED, mtype)
             return
         if msg.seq < up.next_seq:
-            return  # a duplicate of an item we have
+            # A duplicate. If it is the item just before the one we asked for, and our
+            # request is not brand new (a duplicated frame arrives within a millisecond),
+            # the client is retrying because our request was lost: ask again now.
+            if (self.settings.rerequest_on_retry and msg.seq == up.next_seq - 1
+                    and now_s - up.last_request_s > _RETRY_GUARD_S):
+                self._request(up, now_s)
+            return
         if msg.seq > up.next_seq:
             if self.settings.nack_out_of_sequence:
                 self._ack(peer, src, MissionResult.INVALID_SEQUENCE, mtype)
             return
         item = _item_from_message(msg, mtype)
-        result = self._check(item, mtype)
+        result = self._check(item, mtype) if item is not None else MissionResult.INVALID_PARAM5_X
         if result is not MissionResult.ACCEPTED:
             del self._uploads[mtype]
             self.uploads_failed += 1
@@ -277,6 +285,8 @@ class MissionServer:
         if cmd in _POSITIONED:
             if item.frame not in _GLOBAL_FRAMES:
                 return MissionResult.UNSUPPORTED_FRAME
+            if not math.isfinite(item.altitude_m) and mtype is not MissionType.FENCE:
+                return MissionResult.INVALID_PARAM7
             if abs(item.latitude_e7) > 900_000_000:
                 return MissionResult.INVALID_PARAM5_X
             if abs(item.longitude_e7) > 1_800_000_000:
@@ -352,8 +362,11 @@ class MissionServer:
                                        mission_type=int(mission_type)))
 
 
-def _item_from_message(msg: Message, mtype: MissionType) -> MissionItem:
+def _item_from_message(msg: Message, mtype: MissionType) -> MissionItem | None:
+    """The item a MISSION_ITEM(_INT) carries; None when its position is not a number."""
     if msg.get_type() == "MISSION_ITEM":
+        if not (math.isfinite(msg.x) and math.isfinite(msg.y)):
+            return None
         lat_e7, lon_e7 = round(msg.x * 1e7), round(msg.y * 1e7)  # legacy: degrees as floats
     else:
         lat_e7, lon_e7 = msg.x, msg.y

@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from mavlink_io.autopilots import FlightIntent
 from mavlink_io.sim import SimVehicle, SimVehicleConfig, TelemetryRates
 from mavlink_io.types import MissionItem, MissionType
 from mavlink_io.wire import MavCodec, Message, SigningConfig
@@ -45,6 +46,7 @@ class MiniGcs:
         self._cond = threading.Condition()
         self.inbox: list[Message] = []
         self.history: list[Message] = []
+        self.raw: list[bytes] = []  # what arrived, as received (datagrams or TCP chunks)
         self._stop = threading.Event()
         self._rx = threading.Thread(target=self._receive, daemon=True)
         self._rx.start()
@@ -93,6 +95,7 @@ class MiniGcs:
                 if self._stop.is_set():
                     return
                 continue
+            self.raw.append(data)
             if msgs:
                 with self._cond:
                     self.inbox.extend(msgs)
@@ -190,11 +193,12 @@ class MiniGcs:
         for _ in range(retries):
             self.send("MISSION_REQUEST_LIST", target_system=target, target_component=1,
                       mission_type=mission_type)
-            count_msg = self.recv(("MISSION_COUNT", "MISSION_ACK"), timeout_s,
+            # Only the COUNT: a stray ACK may be a duplicate from the last transfer.
+            count_msg = self.recv("MISSION_COUNT", timeout_s,
                                   lambda m: m.mission_type == mission_type)
             if count_msg is not None:
                 break
-        if count_msg is None or count_msg.get_type() == "MISSION_ACK":
+        if count_msg is None:
             return None
         out: list[Message] = []
         for seq in range(count_msg.count):
@@ -233,7 +237,8 @@ def quiet_config(**changes: Any) -> SimVehicleConfig:
                            sys_status_hz=0.0, battery_status_hz=0.0, gps_raw_int_hz=0.0,
                            extended_sys_state_hz=0.0, mission_current_hz=1.0,
                            home_position_hz=0.0)
-    return SimVehicleConfig(telemetry=rates, **changes)
+    changes.setdefault("telemetry", rates)
+    return SimVehicleConfig(**changes)
 
 
 # --- tests of the plumbing ------------------------------------------------------------
@@ -275,3 +280,11 @@ def test_close_leaves_no_threads_or_sockets() -> None:
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.bind(("127.0.0.1", port))
     s.close()
+
+
+def start_mission(gcs: MiniGcs, sim: SimVehicle) -> None:
+    """Arm and switch to the flavour's mission mode over the wire (what a GCS does)."""
+    mode = sim.autopilot.mode_name_for(FlightIntent.MISSION, sim.config.vehicle_type)
+    cmd = sim.autopilot.set_mode_command(mode, sim.config.vehicle_type)
+    assert gcs.command(176, cmd.param1, cmd.param2, cmd.param3, target=sim.system_id) == 0
+    assert gcs.command(400, 1.0, target=sim.system_id) == 0
