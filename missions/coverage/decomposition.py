@@ -104,7 +104,9 @@ def critical_vertices(polygon_sweep: Polygon) -> list[CriticalVertex]:
             if prepared.contains(Point(probe_x, y_run + direction * step)):
                 left, right = ring[run[int(np.argmin(xs))]], ring[run[int(np.argmax(xs))]]
                 events.append(
-                    CriticalVertex((float(left[0]), float(left[1])), (float(right[0]), float(right[1])))
+                    CriticalVertex(
+                        (float(left[0]), float(left[1])), (float(right[0]), float(right[1]))
+                    )
                 )
     return events
 

@@ -201,7 +201,9 @@ def robust_union(polygons: list[BaseGeometry]) -> BaseGeometry:
     footprints, and its snap-rounded variant raising on others; each method is tried in
     turn until one gives a valid union that covers every input.
     """
-    probes = shapely.points([shapely.get_coordinates(p.representative_point())[0] for p in polygons])
+    probes = shapely.points(
+        [shapely.get_coordinates(p.representative_point())[0] for p in polygons]
+    )
 
     def attempts():
         yield lambda: shapely.union_all(polygons)

@@ -85,15 +85,15 @@ def _check_area(area_m: object) -> Polygon | MultiPolygon:
             f"the area must be a shapely Polygon or MultiPolygon in local metres, got "
             f"{type(area_m).__name__}"
         )
-    if area_m.is_empty or area_m.area <= 0.0:
-        raise InvalidPolygonError(
-            "the area is empty or has no surface; give a polygon with a positive area"
-        )
+    if area_m.is_empty:
+        raise InvalidPolygonError("the area is empty; give a polygon with a positive area")
     if not area_m.is_valid:
         raise InvalidPolygonError(
             f"the area is not a valid polygon ({explain_validity(area_m)}); "
             "fix self-intersections or holes outside the outline"
         )
+    if area_m.area <= 0.0:
+        raise InvalidPolygonError("the area has no surface; give a polygon with a positive area")
     return area_m
 
 

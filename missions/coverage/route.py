@@ -35,6 +35,7 @@ import numpy as np
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
 from missions.coverage.cell_paths import CellPath, LegKind, PointRole, build_cell_path
+from missions.coverage.errors import UncoverableAreaError
 from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, holes_of, polyline_length_m
 from missions.coverage.ordering import VARIANTS, order_cells
 from missions.coverage.swaths import CellSweep
@@ -151,13 +152,15 @@ def plan_route(
         points.extend([path.entry_m, path.exit_m])
     start_inside = area.buffer(GEOMETRY_TOLERANCE_M).covers(Point(start_m))
     needs_outside = isinstance(area, MultiPolygon) and len(area.geoms) > 1
-    graph = VisibilityGraph(
-        area, points, allow_outside=needs_outside or not start_inside, inset_m=inset_m
-    )
+    # Turnaround points lie outside the area by request: the graph must reach them.
+    allow_outside = needs_outside or not start_inside or turnaround_m > 0.0
+    graph = VisibilityGraph(area, points, allow_outside=allow_outside, inset_m=inset_m)
     distance = graph.distances()
     entry = 1 + 2 * np.arange(len(variants))
     exit_ = entry + 1
-    start_cost = distance[0, entry]
+    # A hair of the start leg's length breaks ties toward the entry nearest the start
+    # (a round trip often costs the same entered from either end).
+    start_cost = distance[0, entry] * (1.0 + 1e-9)
     end_cost = distance[exit_, 0]
     transit_cost = distance[np.ix_(exit_, entry)]
     inner_cost = np.array([flown_length_m(path, turns) for path in variants])
@@ -166,8 +169,19 @@ def plan_route(
         block = slice(cell * VARIANTS, (cell + 1) * VARIANTS)
         transit_cost[block, block] = np.inf
     order = order_cells(start_cost, transit_cost, end_cost, inner_cost)
+    legs = list(
+        zip([0, *(int(exit_[n]) for n in order)], [*(int(entry[n]) for n in order), 0], strict=True)
+    )
+    if any(not np.isfinite(distance[a, b]) for a, b in legs):
+        raise UncoverableAreaError(
+            "some cells cannot be reached from the others without crossing a hole or leaving "
+            "the area; check that the area is one connected piece around its holes"
+        )
 
-    builder = _RouteBuilder(area)
+    # Outside the area a transit is either unavoidable (LINK) or reaching a requested
+    # turnaround point; with turnarounds the start and parts are judged as LINK first.
+    outside_kind = LegKind.LINK if (needs_outside or not start_inside) else LegKind.TURNAROUND
+    builder = _RouteBuilder(area, outside_kind)
     builder.add_point(np.asarray(start_m, dtype=float), PointRole.START)
     spans: list[tuple[int, int]] = []
     previous_point = 0
@@ -190,8 +204,9 @@ def plan_route(
 class _RouteBuilder:
     """Appends transits and cell paths, labelling every leg."""
 
-    def __init__(self, area: Polygon | MultiPolygon) -> None:
+    def __init__(self, area: Polygon | MultiPolygon, outside_kind: LegKind) -> None:
         self.area_slack = area.buffer(GEOMETRY_TOLERANCE_M)
+        self.outside_kind = outside_kind
         self.points: list[np.ndarray] = []
         self.roles: list[PointRole] = []
         self.kinds: list[LegKind] = []
@@ -209,7 +224,7 @@ class _RouteBuilder:
             last = index == len(corners) - 1
             leg = LineString([corners[index - 1], corner])
             inside = leg.length == 0.0 or self.area_slack.covers(leg)
-            kind = LegKind.TRANSIT if inside else LegKind.LINK
+            kind = LegKind.TRANSIT if inside else self.outside_kind
             if last and end_role is None:
                 # The target is a cell entry; add_cell appends it with its own role.
                 self._pending_kind = kind
