@@ -3,8 +3,9 @@
 Each command gets one COMMAND_ACK with a MAV_RESULT: ACCEPTED, FAILED with a STATUSTEXT
 saying why (not armed, no mission, already flying), DENIED for parameters that make no
 sense (an unknown mode), UNSUPPORTED for commands the simulator does not implement.
-The same command repeated within a second (a retry whose ACK was lost, or a duplicated
-frame) is answered with the first result and not executed twice.
+A frame that arrives twice within a second (the link duplicated it: same sequence
+number, same content) is answered with the first result, not executed twice; a retry
+is a new frame and is executed again, as autopilots do.
 
 Flavour differences come from :mod:`mavlink_io.autopilots`: how a mode is encoded in
 DO_SET_MODE, and how NAV_TAKEOFF's altitude is meant (PX4: above mean sea level; a NaN
@@ -116,7 +117,9 @@ class CommandHandler:
             return True
         else:
             return False
-        key = (src, command, params)
+        # The same frame twice (same sequence number) is a duplicate on the link, not a
+        # new request: answer it as before rather than act twice.
+        key = (src, msg.get_seq(), command, params)
         recent = self._recent
         if recent is not None and recent.key == key and now_s - recent.at_s < _REPEAT_WINDOW_S:
             self._ack(peer, src, command, recent.result)

@@ -26,7 +26,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 from mavlink_io.autopilots import FlightIntent, UnknownModeError, autopilot_named
 from mavlink_io.sim import telemetry
@@ -275,8 +275,13 @@ class SimVehicle:
     def set_message_interval(self, msg_id: int, interval_us: float) -> bool:
         return self._telemetry.set_interval_us(msg_id, interval_us, self._now_s)
 
-    def mission_current_changed(self) -> None:
-        self.send_telemetry(None, "MISSION_CURRENT")
+    def mission_current_changed(self, seq: int | None = None) -> None:
+        """Send MISSION_CURRENT now (``seq``: the item that became current, when the
+        model has already moved past it within the same step)."""
+        state = self.model.state()
+        if seq is not None:
+            state = replace(state, mission_seq=seq)
+        self.broadcast(telemetry.build("MISSION_CURRENT", state, self._context()))
 
     def text(self, severity: int, text: str) -> None:
         self._log("text", text)
@@ -411,7 +416,7 @@ class SimVehicle:
     def _on_vehicle_event(self, ev: VehicleEvent) -> None:
         if ev.kind == "current_changed":
             self._log("current", str(ev.seq))
-            self.mission_current_changed()
+            self.mission_current_changed(ev.seq)
             death = self.faults.take_death(current_seq=ev.seq)
             if death is not None:
                 self._die(death)

@@ -334,8 +334,11 @@ class VehicleModel:
 
     def step(self, dt_s: float) -> list[VehicleEvent]:
         """Advance ``dt_s`` simulated seconds; the events that happened, in order."""
-        events, self._pending = self._pending, []
+        # One list for the whole step, in order: what commands queued since the last step,
+        # then what happens now (plans append through self._pending as well).
+        events = self._pending
         if dt_s <= 0:
+            self._pending = []
             return events
         was_airborne = self.airborne
         self._motion = _Motion()
@@ -371,7 +374,6 @@ class VehicleModel:
             self._check_battery(events)
         if moved_any:
             self._record_track(force=False)
-        events.extend(self._pending)
         self._pending = []
         return events
 

@@ -1,0 +1,178 @@
+"""Flying, commands, telemetry and routing over the wire; many vehicles at once."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+from test_sim_support import MiniGcs, quiet_config, start_mission, survey_items
+
+from mavlink_io.autopilots import FlightIntent
+from mavlink_io.sim import MissionServerSettings, SimFleet, SimVehicle, TelemetryRates
+from mavlink_io.sim.geo import offset_m
+from mavlink_io.types import MissionResult, MissionType
+from mavlink_io.wire import message_id
+
+ARMED_FLAG = 128
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_survey_is_flown_and_reported_like_an_autopilot(flavour: str) -> None:
+    rates = TelemetryRates.quiet().with_changes(global_position_int_hz=20.0)
+    with SimVehicle(quiet_config(autopilot=flavour, time_scale=100.0, telemetry=rates)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        user_items = survey_items(20, sim.config.home)
+        items = sim.autopilot.to_vehicle_list(user_items, MissionType.MISSION)
+        assert gcs.upload(items) == MissionResult.ACCEPTED
+        start_mission(gcs, sim)
+        assert gcs.recv("HEARTBEAT", 2.0, lambda m: m.base_mode & ARMED_FLAG) is not None
+        assert sim.wait_for(lambda s: not s.armed, 10.0), sim.state
+        time.sleep(0.1)
+        reached = [m.seq for m in gcs.history if m.get_type() == "MISSION_ITEM_REACHED"]
+        first = sim.autopilot.vehicle_seq(0)
+        assert reached == list(range(first, first + len(user_items)))
+        currents = {m.seq for m in gcs.history if m.get_type() == "MISSION_CURRENT"}
+        assert set(range(first, first + len(user_items))) <= currents
+        positions = [m for m in gcs.history if m.get_type() == "GLOBAL_POSITION_INT"]
+        assert max(p.relative_alt for p in positions) == pytest.approx(30_000, abs=50)
+        # Every waypoint is a corner of the recorded track, at the mission altitude.
+        track = sim.track()
+        for item in user_items:
+            assert min(math.hypot(*offset_m(p.latitude_deg, p.longitude_deg,
+                                            item.latitude_e7 * 1e-7, item.longitude_e7 * 1e-7))
+                       for p in track) < 0.01
+        state = sim.state
+        assert state.relative_altitude_m == 0.0 and state.battery_fraction < 1.0
+        assert state.mission_state.value == "complete"
+        mode = sim.autopilot.mode_name_for(FlightIntent.LAND, 2)
+        assert state.mode == mode  # the mission ended without a land item: it landed
+        assert sim.errors == []
+
+
+def test_guided_takeoff_then_return_to_launch_on_ardupilot() -> None:
+    with SimVehicle(quiet_config(time_scale=50.0)) as sim, MiniGcs(sim.connection_string) as gcs:
+        ap = sim.autopilot
+        assert gcs.command(400, 1.0) == 0  # arm
+        assert gcs.command(22, 0, 0, 0, 0, 0, 0, 12.0) == 4  # not in GUIDED: FAILED
+        assert gcs.recv("STATUSTEXT", where=lambda m: "GUIDED" in m.text) is not None
+        guided = ap.set_mode_command("GUIDED", 2)
+        assert gcs.command(176, guided.param1, guided.param2) == 0
+        assert gcs.command(22, 0, 0, 0, 0, 0, 0, 12.0) == 0
+        assert sim.wait_for(lambda s: s.relative_altitude_m == pytest.approx(12.0), 5.0)
+        assert gcs.command(400, 0.0) == 4  # no disarm in flight without force
+        assert gcs.command(20) == 0  # RTL
+        hb = gcs.recv("HEARTBEAT", 2.0, lambda m: ap.decode_mode(m.base_mode, m.custom_mode, 2)
+                      == "RTL")
+        assert hb is not None
+        assert sim.wait_for(lambda s: not s.armed, 10.0)
+        state = sim.state
+        assert (state.latitude_deg, state.longitude_deg) == pytest.approx(sim.config.home[:2])
+        assert max(p.relative_altitude_m for p in sim.track()) == pytest.approx(15.0)  # RTL_ALT
+
+
+def test_px4_takeoff_mode_uses_amsl_altitude_and_then_holds() -> None:
+    with SimVehicle(quiet_config(autopilot="px4", time_scale=50.0)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        home_amsl = sim.config.home[2]
+        assert gcs.command(400, 1.0) == 0
+        assert gcs.command(22, 0, 0, 0, math.nan, math.nan, math.nan, home_amsl + 8.0) == 0
+        assert sim.state.mode == "TAKEOFF"
+        assert sim.wait_for(lambda s: s.mode == "LOITER", 5.0)
+        assert sim.state.relative_altitude_m == pytest.approx(8.0)
+        assert gcs.command(21) == 0  # NAV_LAND
+        assert sim.wait_for(lambda s: not s.armed, 10.0)
+
+
+def test_mission_mode_needs_a_mission_and_uploads_can_be_denied_in_flight() -> None:
+    settings = MissionServerSettings(deny_upload_while_flying=True)
+    with SimVehicle(quiet_config(autopilot="px4", time_scale=10.0,
+                                 mission_server=settings)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        mission = sim.autopilot.set_mode_command("MISSION", 2)
+        assert gcs.command(176, mission.param1, mission.param2, mission.param3) == 4
+        assert gcs.recv("STATUSTEXT", where=lambda m: "no mission" in m.text) is not None
+        assert gcs.command(300) == 4  # MISSION_START: FAILED as well
+        items = survey_items(10, sim.config.home)
+        assert gcs.upload(items) == MissionResult.ACCEPTED
+        assert gcs.command(300) == 0
+        assert gcs.command(400, 1.0) == 0
+        assert sim.wait_for(lambda s: s.relative_altitude_m > 5, 5.0)
+        assert gcs.upload(items[:3]) == MissionResult.DENIED
+        assert gcs.command(193, 0.0) == 0  # pause: hold where it is
+        assert sim.wait_for(lambda s: s.mode == "LOITER" and s.ground_speed_m_s == 0, 2.0)
+        assert gcs.command(400, 0.0, 21196.0) == 0  # forced disarm
+
+
+def test_telemetry_content_and_message_intervals() -> None:
+    every_stream = TelemetryRates().with_changes(home_position_hz=2.0)
+    with SimVehicle(quiet_config(telemetry=every_stream)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        home = sim.config.home
+        names = ["GLOBAL_POSITION_INT", "ATTITUDE", "VFR_HUD", "SYS_STATUS", "BATTERY_STATUS",
+                 "GPS_RAW_INT", "EXTENDED_SYS_STATE", "HOME_POSITION", "MISSION_CURRENT"]
+        got = {n: gcs.recv(n, 6.0) for n in names}
+        assert all(got.values()), [n for n, m in got.items() if m is None]
+        pos = got["GLOBAL_POSITION_INT"]
+        assert (pos.lat, pos.lon, pos.alt) == (round(home[0] * 1e7), round(home[1] * 1e7),
+                                               round(home[2] * 1000))
+        assert got["HOME_POSITION"].latitude == round(home[0] * 1e7)
+        assert got["SYS_STATUS"].battery_remaining == 100
+        assert got["BATTERY_STATUS"].voltages[0] == 4200
+        assert got["EXTENDED_SYS_STATE"].landed_state == 1  # on the ground
+        assert gcs.command(512, float(message_id("AUTOPILOT_VERSION"))) == 0
+        version = gcs.recv("AUTOPILOT_VERSION")
+        assert version is not None and version.capabilities & 4  # MISSION_INT
+        # SET_MESSAGE_INTERVAL: 20 Hz position, then off.
+        assert gcs.command(511, float(message_id("GLOBAL_POSITION_INT")), 50_000.0) == 0
+        time.sleep(0.1)
+        gcs.drain()
+        time.sleep(0.5)
+        count = sum(1 for m in gcs.inbox if m.get_type() == "GLOBAL_POSITION_INT")
+        assert 7 <= count <= 13
+        assert gcs.command(511, float(message_id("GLOBAL_POSITION_INT")), -1.0) == 0
+        time.sleep(0.05)
+        gcs.drain()
+        assert gcs.recv("GLOBAL_POSITION_INT", 0.6) is None
+        assert gcs.command(511, float(message_id("COMMAND_ACK")), 1000.0) == 3  # not a stream
+
+
+def test_routes_tunnel_between_ground_station_and_companion() -> None:
+    with SimVehicle(quiet_config(tcp_port=0)) as sim, MiniGcs(sim.connection_string) as gcs, \
+            MiniGcs(sim.tcp_connection_string, system_id=1, component_id=191) as companion:
+        assert gcs.wait_heartbeat() is not None and companion.wait_heartbeat() is not None
+        payload = list(b"negotiation offer 1".ljust(128, b"\0"))
+        companion.send("TUNNEL", target_system=255, target_component=190, payload_type=42000,
+                       payload_length=19, payload=payload)
+        tunnel = gcs.recv("TUNNEL")
+        assert tunnel is not None and (tunnel.get_srcSystem(), tunnel.get_srcComponent()) == (1, 191)
+        assert bytes(tunnel.payload[:19]) == b"negotiation offer 1"
+        gcs.send("TUNNEL", target_system=1, target_component=191, payload_type=42000,
+                 payload_length=3, payload=list(b"ack".ljust(128, b"\0")))
+        back = companion.recv("TUNNEL")
+        assert back is not None and back.get_srcSystem() == 255
+        # Broadcasts reach the other side; messages for unknown systems reach nobody.
+        assert gcs.recv("HEARTBEAT", 2.0, lambda m: m.get_srcComponent() == 191) is not None
+        companion.send("TUNNEL", target_system=42, target_component=0, payload_type=42000,
+                       payload_length=1, payload=[1] * 128)
+        assert gcs.recv("TUNNEL", 0.3) is None
+        assert sim.errors == []
+
+
+def test_fleet_behind_one_shared_port() -> None:
+    base = quiet_config()
+    with SimFleet.spawn(3, base, autopilots=["ardupilot", "px4"], shared_udp_port=0) as fleet:
+        assert [v.autopilot.name for v in fleet] == ["ardupilot", "px4", "ardupilot"]
+        with MiniGcs(fleet.shared_connection_string) as gcs:
+            for sysid in (1, 2, 3):
+                assert gcs.wait_heartbeat(system_id=sysid) is not None
+            items = survey_items(5, fleet[2].config.home)
+            assert gcs.upload(items, target=2) == MissionResult.ACCEPTED
+            assert len(fleet[2].state.mission) == 5
+            assert fleet[1].state.mission == () and fleet[3].state.mission == ()
+            assert gcs.command(400, 1.0, target=3) == 0
+            assert fleet.wait_all(lambda s: s.armed == (s.system_id == 3), 2.0)
+        homes = [v.config.home for v in fleet]
+        assert offset_m(*homes[0][:2], *homes[1][:2])[1] == pytest.approx(20.0, abs=0.01)
+        with MiniGcs(fleet.connection_strings[1]) as own:
+            assert own.wait_heartbeat(system_id=1) is not None
