@@ -155,6 +155,7 @@ class NegotiationAgent:
         self._turn = 0
         self._oks: set[int] = set()
         self._last_heard_s = 0.0
+        self._seen_others: np.ndarray | None = None
         self._memory_left: SearchMemory | None = None
         self._memory_offer: SearchMemory | None = None
 
@@ -343,6 +344,14 @@ class NegotiationAgent:
         """This agent's estimate of ``participant``'s δ (None before it shrank twice)."""
         return self._model.estimate(participant)
 
+    def _others_moved(self, others: np.ndarray) -> bool:
+        """Did any other claim change since this agent's previous turn? (and remember)"""
+        moved = self._seen_others is None or self._seen_others.shape != others.shape or bool(
+            np.any(np.abs(self._seen_others - others) > 1e-7)
+        )
+        self._seen_others = others.copy()
+        return moved
+
     def _others(self) -> np.ndarray:
         rows = [self.claims[p] for p in self.order if p != self.agent_id and p in self.claims]
         if not rows:
@@ -358,7 +367,9 @@ class NegotiationAgent:
             floor, estimates = None, ()
             target = 1.0
         else:
-            floor, self.predicted_share, estimates = self._model.floor(self.order, self._turn)
+            floor, self.predicted_share, estimates = self._model.floor(
+                self.order, self._turn, self._others_moved(others)
+            )
             target = max(self.discount_factor * self.target_share, floor or 0.0)
         own = self.claims.get(self.agent_id, task.whole_claim())
         share_left = 0.0

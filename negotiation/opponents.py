@@ -25,8 +25,10 @@ import numpy as np
 from negotiation.equilibrium import equilibrium_shares
 
 # Ratios of successive offer sizes at or above this are "not shrinking" (a constrained
-# claim, a floor reached, float32 noise) and say nothing about the discount factor.
-_SHRINK_RATIO_MAX = 1.0 - 1e-5
+# claim, a floor reached, a search that found a claim a little off its target size) and
+# say nothing about the discount factor. Agents more patient than 0.99 per turn are
+# therefore never estimated; they get the fill-in value (see floor()).
+_SHRINK_RATIO_MAX = 0.99
 # Estimates below this are clipped: no sensible agent concedes 90 % per turn, and a
 # claim squeezed to nothing is no evidence of impatience.
 _DISCOUNT_ESTIMATE_MIN = 0.1
@@ -50,32 +52,58 @@ class OpponentModel:
         self._offers.pop(participant, None)
 
     def estimate(self, participant: int) -> float | None:
-        """``participant``'s δ: median per-turn ratio of its shrinking offers, or None.
+        """``participant``'s δ from the per-turn ratios of its shrinking offers, or None.
 
-        With fewer than three shrinking ratios the smallest is used: the one ratio that
-        is not a pure ``δ`` step (the step onto its floor) is always the largest.
+        An unconstrained agent shrinks by exactly ``δ`` every turn until its floor. A
+        ratio is *clean* when the step before it also shrank (or it starts from a first
+        claim on everything): the first shrink after a plateau (a capped claim, a
+        constraint) starts from an arbitrary size and says little. The true value is
+        the ratio that repeats, so the most common clean ratio (binned to 1e-3) is
+        taken when one repeats; otherwise the smallest clean ratio (the other clean
+        ones are steps onto a floor or a floor drifting as estimates improve, all
+        larger than ``δ``); without clean ratios, the median of three or more shrinking
+        ratios, or the smallest of fewer.
         """
         history = self._offers.get(participant, [])
-        ratios = []
+        ratios, clean = [], []
+        shrinking_before = bool(history) and history[0][1] >= 1.0 - 1e-6
         for (turn_a, size_a), (turn_b, size_b) in zip(history, history[1:], strict=False):
-            if turn_b > turn_a and size_a > 0 and size_b < size_a * _SHRINK_RATIO_MAX:
-                ratios.append((size_b / size_a) ** (1.0 / (turn_b - turn_a)))
+            shrinks = turn_b > turn_a and size_a > 0 and size_b < size_a * _SHRINK_RATIO_MAX
+            if shrinks:
+                ratio = (size_b / size_a) ** (1.0 / (turn_b - turn_a))
+                ratios.append(ratio)
+                if shrinking_before:
+                    clean.append(ratio)
+            shrinking_before = shrinks
         if not ratios:
             return None
-        estimate = float(np.median(ratios)) if len(ratios) >= 3 else float(min(ratios))
+        values = np.asarray(clean)
+        bins, counts = np.unique(np.round(values, 3), return_counts=True)
+        if values.size and counts.max() >= 2:
+            common = bins[np.argmax(counts)]  # first (smallest) bin among equals
+            estimate = float(values[np.round(values, 3) == common].mean())
+        elif values.size:
+            estimate = float(values.min())
+        elif len(ratios) >= 3:
+            estimate = float(np.median(ratios))
+        else:
+            estimate = float(min(ratios))
         return min(1.0, max(estimate, _DISCOUNT_ESTIMATE_MIN))
 
     def floor(
-        self, order: Sequence[int], own_turn: int
+        self, order: Sequence[int], own_turn: int, others_moved: bool = False
     ) -> tuple[float | None, float | None, tuple[tuple[int, float], ...]]:
         """``(floor, predicted share, estimates)`` for the current turn order.
 
         ``predicted`` is the own equilibrium share with the estimates (``None`` before
-        any estimate exists). ``floor`` equals it until it lapses: ``grace_rounds`` +
-        N/2 own turns after the turn by which every participant should have discounted
-        1 down to its predicted share (then the estimates were wrong, and holding out
-        would only run into the step limit). Sliding N claims into a tiling takes up to
-        ~N/2 extra rounds, one neighbour moving per turn, hence the N/2.
+        any estimate exists). ``floor`` equals it until it lapses, ``grace_rounds`` own
+        turns after the turn ``t*`` by which every participant should have discounted 1
+        down to its predicted share: then either the estimates were wrong or the claims
+        are still sliding into place. Sliding N claims into a tiling moves one neighbour
+        per turn and can take up to N rounds, so while ``others_moved`` (some other
+        claim changed since this agent's previous turn) the floor holds on up to
+        ``t* + grace_rounds + N``; a configuration that stopped moving lets it lapse at
+        once (holding out would only run into the step limit).
         """
         estimates = {p: self.estimate(p) for p in order if p != self.own_id}
         known = [d for d in estimates.values() if d is not None]
@@ -93,6 +121,7 @@ class OpponentModel:
             np.log(max(s, 1e-12)) / np.log(d) for s, d in zip(shares, deltas, strict=True)
             if d < 1.0
         ]
-        due = max(reach, default=0.0) + self.grace_rounds + 0.5 * len(order)
+        due = max(reach, default=0.0) + self.grace_rounds
+        holds = own_turn <= due or (others_moved and own_turn <= due + len(order))
         pairs = tuple((p, float(d)) for p, d in estimates.items() if d is not None)
-        return (mine if own_turn <= due else None), mine, pairs
+        return (mine if holds else None), mine, pairs

@@ -167,16 +167,18 @@ class AreaSurveyTask(Task):
         return np.clip(hi - lo, 0.0, None).sum(axis=1) * self._dim_total
 
     def start_distances_m(self, claims: np.ndarray, position_m: Sequence[float]) -> np.ndarray:
-        """Distance along the sweep axis from the position to the strip (0 if over it).
+        """Distance along the sweep axis from the position to the strip's middle.
 
-        The across-axis offset is the same for every strip of a convex area and nearly so
-        otherwise, so it cannot change which strip is nearer; it is left out to keep the
-        term vectorised without geometry.
+        The middle, not the nearer edge: with the nearer edge every placement covering
+        the agent's position costs the same, and the plateau lets the search park a claim
+        anywhere on it, leaving uncovered slivers at the area's ends. The middle is
+        strictly increasing in the displacement, so ties resolve toward the agent. The
+        across-axis offset is the same for every strip of a convex area and nearly so
+        otherwise; it is left out to keep the term vectorised without geometry.
         """
         c = _rows(claims)
         u = self.profile.u_at_fraction(c.reshape(-1)).reshape(-1, 2)
-        p = self._position_u(position_m)
-        return np.maximum(np.maximum(u[:, 0] - p, p - u[:, 1]), 0.0)
+        return np.abs(0.5 * (u[:, 0] + u[:, 1]) - self._position_u(position_m))
 
     def uncovered(self, claims: np.ndarray) -> float:
         merged = merge_intervals(self.canonical(claims))

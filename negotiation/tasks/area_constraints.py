@@ -61,12 +61,14 @@ class ForbiddenZone:
 class FlightCapacity:
     """Soft limit: the area a vehicle can cover in one flight, ``speed × swath × endurance``.
 
-    Violation: the claim's area beyond that capacity, as a fraction of T. With the default
-    weight (4, above the reward + size gain of 2) claiming past the capacity lowers
-    ``g_i``, so a slow, short-endurance vehicle does not take a share it cannot fly.
+    Violation: the claim's area beyond that capacity, as a fraction of T. The default
+    weight (16) exceeds the reward + size gain (2) and also the counteroffer's size
+    tracking plus overlap (8 + 4): claiming past the capacity always lowers ``g_i``, so a
+    slow, short-endurance vehicle neither takes nor offers a share it cannot fly. It is
+    soft only in that it never blocks an accept.
     """
 
-    def __init__(self, task: AreaSurveyTask, capacity_m2: float, weight: float = 4.0) -> None:
+    def __init__(self, task: AreaSurveyTask, capacity_m2: float, weight: float = 16.0) -> None:
         if not (np.isfinite(capacity_m2) and capacity_m2 > 0):
             raise NegotiationInputError(
                 f"flight capacity {capacity_m2} m² must be positive (speed × swath × endurance)"
