@@ -5,8 +5,9 @@ the obstacle polygons (local metres) *inflated* by a clearance, as plain edge ar
 that the hot path of a relay valuation (hundreds of calls per negotiation) runs on a
 handful of numpy operations and never calls shapely:
 
-* :meth:`ObstacleField.blocked` — does segment ``p → q`` cross an (inflated) obstacle?
-  (proper edge crossings; an endpoint inside an obstacle is caught by ``inside``);
+* :meth:`ObstacleField.blocked` — does segment ``p → q`` cross or touch an (inflated)
+  obstacle's outline? (a segment wholly inside an obstacle is caught by ``inside`` of its
+  ends);
 * :meth:`ObstacleField.inside` — is a point inside an (inflated) obstacle? (ray casting,
   holes included: the crossing parity is taken per polygon);
 * :meth:`ObstacleField.route` — the shortest obstacle-free polyline between two points
@@ -52,9 +53,9 @@ def validate_obstacles(obstacles: Sequence[BaseGeometry]) -> list[Polygon]:
                 f"relay obstacle {index} must be a shapely Polygon or MultiPolygon in local "
                 f"metres, got {type(obstacle).__name__}"
             )
-        if obstacle.is_empty or not obstacle.area > 0.0:
+        if obstacle.is_empty:
             raise NegotiationInputError(
-                f"relay obstacle {index} is empty or has zero area; drop it or give its outline"
+                f"relay obstacle {index} is empty; drop it or give its outline"
             )
         if not np.all(np.isfinite(shapely.get_coordinates(obstacle))):
             raise NegotiationInputError(f"relay obstacle {index} has non-finite coordinates")
@@ -62,6 +63,10 @@ def validate_obstacles(obstacles: Sequence[BaseGeometry]) -> list[Polygon]:
             raise NegotiationInputError(
                 f"relay obstacle {index} is not a valid polygon "
                 f"({shapely.is_valid_reason(obstacle)}); repair it, e.g. with shapely.make_valid"
+            )
+        if not obstacle.area > 0.0:
+            raise NegotiationInputError(
+                f"relay obstacle {index} has zero area; drop it or give its outline"
             )
         polygons.extend(shapely.get_parts(obstacle))
     return polygons
@@ -121,13 +126,14 @@ class ObstacleField:
         p = p.reshape(-1, 1, 2)
         r = q.reshape(-1, 1, 2) - p
         ap = self._a[None] - p  # edge start relative to the segment start, (S, E, 2)
-        # Proper intersection: the edge's ends lie strictly on both sides of the segment's
-        # line, and the segment's ends strictly on both sides of the edge's line.
+        # The edge's ends lie on both sides of the segment's line, and the segment's ends
+        # on both sides of the edge's line. Touching (a zero) counts as blocked: a link
+        # that grazes a corner exactly is not trusted.
         s1 = _cross(r[..., 0], r[..., 1], ap[..., 0], ap[..., 1])
         s2 = s1 + _cross(r[..., 0], r[..., 1], self._d[None, :, 0], self._d[None, :, 1])
         t1 = _cross(self._d[None, :, 0], self._d[None, :, 1], -ap[..., 0], -ap[..., 1])
         t2 = t1 + _cross(self._d[None, :, 0], self._d[None, :, 1], r[..., 0], r[..., 1])
-        hit = (s1 * s2 < 0.0) & (t1 * t2 < 0.0)
+        hit = (s1 * s2 <= 0.0) & (t1 * t2 <= 0.0)
         return hit.any(axis=1).reshape(shape)
 
     def blocked_pairs(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -145,7 +151,7 @@ class ObstacleField:
         s2 = s1 + (rx * dy - ry * dx)
         t1 = (dy * ax - dx * ay)[:, None, :]
         t2 = t1 + (dx * ry - dy * rx)
-        return ((s1 * s2 < 0.0) & (t1 * t2 < 0.0)).any(axis=2)
+        return ((s1 * s2 <= 0.0) & (t1 * t2 <= 0.0)).any(axis=2)
 
     def inside(self, points: np.ndarray) -> np.ndarray:
         """Per point (array ``(..., 2)``): is it inside an inflated obstacle?"""
