@@ -1,0 +1,266 @@
+"""The CLI's commands: each takes the parsed arguments and returns an exit code."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+import time
+from pathlib import Path
+
+from fleet.cli import (
+    EXIT_INCOMPLETE,
+    EXIT_OK,
+    EXIT_UPLOAD,
+    CliError,
+    print_json,
+)
+from fleet.config import ConfigError, FleetConfig, load_fleet
+from fleet.console import TerminalConsole
+from fleet.planning import (
+    load_survey,
+    negotiate_ground,
+    plan_missions,
+    plan_summary,
+    starts_from_config,
+    write_plan_files,
+)
+from fleet.recorder_bridge import RunRecorder
+from fleet.recording import Recorder, format_review, open_viewer, read_run
+from fleet.run import FleetRun, RunOptions
+from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
+
+DEMO_FLEET = Path(__file__).parent / "data" / "demo_fleet.toml"
+COVERAGE_FLOOR = 0.995
+
+
+def _out_folder(config: FleetConfig, out: str | None) -> Path:
+    return Path(out) if out is not None else config.output_folder
+
+
+def _sim_options(args: argparse.Namespace, position_rate_hz: float | None = None) -> SimOptions:
+    for name in ("loss", "duplicate", "reorder"):
+        value = getattr(args, name, 0.0)
+        if not 0.0 <= value < 1.0:
+            raise CliError(3, f"--{name} must be a fraction in [0, 1), got {value}")
+    if not args.time_scale > 0:
+        raise CliError(3, f"--time-scale must be > 0, got {args.time_scale}")
+    rate = position_rate_hz or max(4.0, min(50.0, 2.0 * args.time_scale))
+    return SimOptions(time_scale=args.time_scale, loss_rate=getattr(args, "loss", 0.0),
+                      latency_s=getattr(args, "latency", 0.0),
+                      duplicate_rate=getattr(args, "duplicate", 0.0),
+                      reorder_rate=getattr(args, "reorder", 0.0),
+                      bandwidth_bytes_s=getattr(args, "bandwidth", None),
+                      seed=getattr(args, "seed", 0), position_rate_hz=rate)
+
+
+def _homes(config: FleetConfig) -> dict[str, tuple[float, float]]:
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    return {n: (p.latitude_deg, p.longitude_deg) for n, p in starts.items()}
+
+
+# --- fleet sim ---------------------------------------------------------------------------
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    config = load_fleet(args.fleet_file)
+    fleet = simulated_fleet(config, _homes(config), _sim_options(args))
+    with fleet:
+        for v, sim in zip(config.vehicles, fleet.vehicles, strict=True):
+            print(f"{v.name}: system {sim.system_id} ({v.autopilot}) serving "
+                  f"{sim.connection_string}", flush=True)
+        print("simulated vehicles running; Ctrl-C to stop", file=sys.stderr, flush=True)
+        deadline = None if args.duration is None else time.monotonic() + args.duration
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.2)
+    return EXIT_OK
+
+
+# --- fleet plan --------------------------------------------------------------------------
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    config = load_fleet(args.fleet_file)
+    out = _out_folder(config, args.out)
+    console = TerminalConsole(quiet=args.json)
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    if args.live:
+        starts.update(_live_starts(config, console))
+    out.mkdir(parents=True, exist_ok=True)
+    rrd = out / "plan.rrd"
+    with Recorder(rrd) as recorder:
+        rec = RunRecorder(recorder)
+        rec.survey(config, survey, kind="plan")
+        names = [v.name for v in config.vehicles]
+        if config.negotiation.mode == "onboard":
+            console.line("note: `fleet plan` negotiates at the ground station (the same "
+                         "agreement as on board for the same seed); use `fleet run` to "
+                         "negotiate on board")
+        agreement = negotiate_ground(config, survey, starts,
+                                     observer=rec.negotiation_observer(names))
+        plan = plan_missions(config, survey, agreement, starts)
+        rec.plan(config, plan, 0.0)
+        files = write_plan_files(config, plan, out)
+        summary = plan_summary(plan)
+        summary["files"] = [str(f) for f in files] + [str(rrd)]
+        rec.summary({k: v for k, v in summary.items() if k != "vehicles"})
+    if args.json:
+        print_json(summary)
+    else:
+        _print_plan(summary, console)
+    return EXIT_OK
+
+
+def _print_plan(summary: dict, console: TerminalConsole) -> None:
+    console.line(f"negotiation {summary['outcome']} in {summary['steps']} steps, "
+                 f"G/dim(T) {summary['G_over_dim_T']:.4f} (after repair "
+                 f"{summary['G_repaired_over_dim_T']:.6f})")
+    for v in summary["vehicles"]:
+        console.line(f"  {v['name']:>10}: share {v['share']:.3f} (predicted "
+                     f"{v['predicted_share']:.3f}, capability {v['capability_share']:.3f}), "
+                     f"{v['items']} items, {v['path_length_m']:.0f} m, "
+                     f"{v['flight_time_s'] / 60:.1f} min")
+    console.line(f"makespan {summary['makespan_s'] / 60:.1f} min")
+    for f in summary.get("files", []):
+        console.line(f"  wrote {f}")
+
+
+def _live_starts(config: FleetConfig, console: TerminalConsole) -> dict:
+    from mavlink_io.gcs import GroundStation
+    from mavlink_io.wire import SigningConfig
+    from missions.geodesy import GeoPoint
+
+    key = config.signing_key()
+    found = {}
+    conns = list(dict.fromkeys(v.connection for v in config.vehicles))
+    with GroundStation(conns, signing=SigningConfig(key) if key else None) as gcs:
+        for v in config.vehicles:
+            try:
+                vehicle = gcs.wait_for_vehicle(v.system_id, timeout_s=10.0)
+            except Exception as exc:  # noqa: BLE001 - reported as one line below
+                raise CliError(4, f"{v.name}: no heartbeat on {v.connection} ({exc})") from None
+            if vehicle.telemetry.wait_for(lambda t: t.position is not None, 10.0):
+                p = vehicle.telemetry.position
+                found[v.name] = GeoPoint(p.latitude_deg, p.longitude_deg)
+                console.line(f"{v.name}: live position {p.latitude_deg:.6f}, "
+                             f"{p.longitude_deg:.6f}")
+    return found
+
+
+# --- fleet run ---------------------------------------------------------------------------
+
+def cmd_run(args: argparse.Namespace) -> int:
+    config = load_fleet(args.fleet_file)
+    out = _out_folder(config, args.out)
+    options = RunOptions(start=args.start, connect_timeout_s=args.connect_timeout,
+                         survey_timeout_s=args.survey_timeout)
+    summary = run_and_record(config, out, options, TerminalConsole(quiet=args.json), "run")
+    if args.json:
+        print_json(summary)
+    return _run_exit_code(summary, args.start)
+
+
+def run_and_record(config: FleetConfig, out: Path, options: RunOptions,
+                   console: TerminalConsole, kind: str) -> dict:
+    """One recorded run; writes missions, partition and ``KIND.rrd`` into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    rrd = out / f"{kind}.rrd"
+    with Recorder(rrd) as recorder:
+        rec = RunRecorder(recorder)
+        run = FleetRun(config, rec, console, options)
+        result = run.run()
+        summary = result.summary()
+        if result.plan is not None:
+            summary["plan"] = plan_summary(result.plan, [r.name for r in result.vehicles.values()
+                                                         if r.left_out])
+            summary["files"] = [str(f) for f in write_plan_files(config, result.plan, out)]
+        summary["recording"] = str(rrd)
+        rec.summary({k: v for k, v in summary.items() if k not in ("vehicles", "plan", "events")}
+                    | {"left_out": [r.name for r in result.vehicles.values() if r.left_out]})
+    return summary
+
+
+def _run_exit_code(summary: dict, started: bool) -> int:
+    if not summary["all_verified"]:
+        return EXIT_UPLOAD
+    if started:
+        covered = summary.get("covered_fraction")
+        if covered is None or covered < COVERAGE_FLOOR:
+            return EXIT_INCOMPLETE
+    return EXIT_OK
+
+
+# --- fleet agent -------------------------------------------------------------------------
+
+def cmd_agent(args: argparse.Namespace) -> int:
+    from fleet.onboard.agent_process import run_agent
+
+    config = load_fleet(args.fleet_file)
+    config.vehicle(args.vehicle)
+    out = config.output_folder
+    out.mkdir(parents=True, exist_ok=True)
+    with Recorder(out / f"agent-{args.vehicle}.rrd") as recorder:
+        rec = RunRecorder(recorder)
+        survey = load_survey(config)
+        rec.survey(config, survey, kind="agent", mode="onboard",
+                   private_zones_of=[args.vehicle])
+        outcome = run_agent(config, args.vehicle, args.connect, timeout_s=args.timeout,
+                            observer=rec.negotiation_observer([v.name for v in config.vehicles]))
+        values = outcome.to_dict() if hasattr(outcome, "to_dict") else dict(vars(outcome))
+        rec.summary({k: v for k, v in values.items() if isinstance(v, str | int | float | bool)})
+    if args.json:
+        print_json(values)
+    else:
+        print(f"{args.vehicle}: {values.get('status')}", flush=True)
+    return EXIT_OK if str(values.get("status")) in ("agreed", "AgentStatus.AGREED") else 5
+
+
+# --- fleet review ------------------------------------------------------------------------
+
+def cmd_review(args: argparse.Namespace) -> int:
+    review = read_run(args.recording)
+    if args.json:
+        print_json(review.to_json() if not isinstance(review.to_json(), str)
+                   else json.loads(review.to_json()))
+    else:
+        print(format_review(review))
+    if args.open or args.web:
+        open_viewer(args.recording, web=args.web)
+    return EXIT_OK
+
+
+# --- fleet demo --------------------------------------------------------------------------
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    started = time.monotonic()
+    config = load_fleet(DEMO_FLEET)
+    out = Path(args.out)
+    config = with_free_ports(config)
+    sims = simulated_fleet(config, _homes(config), _sim_options(args))
+    console = TerminalConsole(quiet=args.json)
+    console.line(f"demo: {len(config.vehicles)} simulated vehicles "
+                 f"({', '.join(v.name for v in config.vehicles)}), time scale "
+                 f"{args.time_scale:g}x")
+    with sims:
+        options = RunOptions(start=True, connect_timeout_s=10.0, survey_timeout_s=120.0,
+                             lost_after_s=3.0, kind="demo")
+        summary = run_and_record(config, out / "demo-run", options, console, "demo")
+    rrd_in_run = Path(summary["recording"])
+    final = out / "demo.rrd"
+    with contextlib.suppress(FileNotFoundError):
+        final.unlink()
+    rrd_in_run.replace(final)
+    review = read_run(final)
+    if args.json:
+        data = review.to_json()
+        print_json(json.loads(data) if isinstance(data, str) else data)
+    else:
+        print(format_review(review))
+        print(f"\ndemo finished in {time.monotonic() - started:.1f} s; recording: {final} "
+              f"(open it with: fleet review {final} --open)")
+    return _run_exit_code(summary, True)
+
+
+__all__ = ["ConfigError", "cmd_agent", "cmd_demo", "cmd_plan", "cmd_review", "cmd_run",
+           "cmd_sim"]

@@ -1,0 +1,151 @@
+"""Domain values (survey, agreement, missions, telemetry) to the Recorder's plain values.
+
+The recorder (:mod:`fleet.recording`) knows nothing of the other packages; this module
+converts at the edge, and keeps the cost of a call small (the run's hot loop calls
+:meth:`RunRecorder.telemetry` at the telemetry rate).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+from shapely.geometry.base import BaseGeometry
+
+from fleet.config import FleetConfig
+from fleet.planning import FleetPlan, Survey
+from fleet.recording import Recorder
+from missions.geodesy import GeoPolygon, LocalFrame
+from missions.mission import SurveyMission
+from negotiation.events import (
+    AgentDecision,
+    AgentDropped,
+    NegotiationEnded,
+    NegotiationEvent,
+    StepSummary,
+)
+
+
+def _ring(points: Sequence) -> list[tuple[float, float]]:
+    return [(p.latitude_deg, p.longitude_deg) for p in points]
+
+
+def _polygons(polys: Sequence[GeoPolygon]) -> list[list[tuple[float, float]]]:
+    """Every ring (exteriors and holes) of ``polys``, as the recorder's map draws them."""
+    return [_ring(r) for p in polys for r in (p.exterior, *p.holes)]
+
+
+class RunRecorder:
+    """The run's recording, in the run's own terms. ``recorder=None`` records nothing."""
+
+    def __init__(self, recorder: Recorder | None) -> None:
+        self.recorder = recorder
+        self.frame: LocalFrame | None = None
+
+    def survey(self, config: FleetConfig, survey: Survey, *, mode: str | None = None,
+               kind: str = "run", private_zones_of: Sequence[str] | None = None) -> None:
+        """The run's header, the area, and the no-fly zones this process may know."""
+        self.frame = survey.frame
+        rec = self.recorder
+        if rec is None:
+            return
+        rec.log_run_info(kind, config.path.stem, [
+            {"name": v.name, "connection": v.connection, "autopilot": v.autopilot,
+             "cruise_speed_m_s": v.cruise_speed_m_s, "endurance_s": v.endurance_s}
+            for v in config.vehicles], config.negotiation.seed, mode or config.negotiation.mode)
+        for poly in survey.area_geo:
+            rec.log_area(_ring(poly.exterior), [_ring(h) for h in poly.holes])
+        for name, zones in survey.no_fly_geo.items():
+            if private_zones_of is not None and name not in private_zones_of:
+                continue
+            for z in zones:
+                rec.log_no_fly_zone(name, _ring(z.exterior))
+
+    def negotiation_observer(self, agreement_names: Sequence[str],
+                             ids: dict[int, str] | None = None
+                             ) -> Callable[[NegotiationEvent], None] | None:
+        """An observer recording every step (agent ``k`` is ``agreement_names[k-1]``)."""
+        rec = self.recorder
+        if rec is None:
+            return None
+        names = ids or {i + 1: n for i, n in enumerate(agreement_names)}
+        predicted: dict[str, float] = {}
+        step_offset = {"n": 0}
+
+        def observe(event: NegotiationEvent) -> None:
+            if isinstance(event, AgentDecision):
+                if event.predicted_share is not None:
+                    predicted[names.get(event.agent_id, str(event.agent_id))] = \
+                        float(event.predicted_share)
+            elif isinstance(event, StepSummary):
+                dim = event.dim_total or 1.0
+                shares = {names.get(i, str(i)): float(s) for i, s in event.shares}
+                rec.log_negotiation_step(
+                    event.step, names.get(event.agent_id, str(event.agent_id)), shares,
+                    dict(predicted), min(1.0, max(0.0, event.global_coverage / dim)),
+                    min(1.0, max(0.0, event.overlap / dim)),
+                    min(1.0, max(0.0, event.uncovered / dim)), event.action)
+            elif isinstance(event, AgentDropped):
+                rec.log_event(0.0, "warning", f"negotiation: agent "
+                              f"{names.get(event.subject, event.subject)} dropped "
+                              f"({event.reason})")
+            elif isinstance(event, NegotiationEnded):
+                step_offset["n"] = event.steps
+
+        return observe
+
+    def plan(self, config: FleetConfig, plan: FleetPlan, t_s: float) -> None:
+        rec = self.recorder
+        if rec is None:
+            return
+        a = plan.agreement
+        rec.log_agreement(dict(a.repaired_shares), dict(a.predicted_shares),
+                          dict(a.capability_shares), a.steps, a.outcome.value, t_s=t_s)
+        for name, vp in plan.vehicles.items():
+            rec.log_sub_area(name, _polygons(vp.sub_area_geo), t_s=t_s)
+            self._mission(name, vp.mission, plan.survey.frame, t_s)
+
+    def _mission(self, name: str, mission: SurveyMission, frame: LocalFrame, t_s: float) -> None:
+        rec = self.recorder
+        assert rec is not None
+        alt = mission.altitude_m
+        pts = frame.points_to_geodetic(mission.waypoints_m)
+        rec.log_mission(name, [(p.latitude_deg, p.longitude_deg, alt) for p in pts],
+                        len(mission.items), mission.estimates.path_length_m,
+                        mission.estimates.flight_time_s, t_s=t_s)
+
+    def extended_mission(self, name: str, piece: BaseGeometry, survey: Survey,
+                         mission: SurveyMission, t_s: float) -> None:
+        rec = self.recorder
+        if rec is None:
+            return
+        rec.log_sub_area(name, _polygons(survey.frame.geometry_to_geodetic(piece)), t_s=t_s)
+        self._mission(name, mission, survey.frame, t_s)
+
+    def upload_progress(self, name: str, sent: int, total: int, t_s: float) -> None:
+        if self.recorder is not None:
+            self.recorder.log_upload_progress(name, sent, total, t_s)
+
+    def upload_result(self, name: str, verified: bool, attempts: int, error: str | None,
+                      t_s: float) -> None:
+        if self.recorder is not None:
+            self.recorder.log_upload_result(name, verified, attempts, error, t_s)
+
+    def telemetry(self, name: str, t_s: float, latitude_deg: float, longitude_deg: float,
+                  relative_altitude_m: float, ground_speed_m_s: float,
+                  battery_percent: float | None, current_item: int | None) -> None:
+        if self.recorder is not None:
+            self.recorder.log_telemetry(name, t_s, latitude_deg, longitude_deg,
+                                        relative_altitude_m, ground_speed_m_s, battery_percent,
+                                        current_item)
+
+    def event(self, t_s: float, level: str, text: str) -> None:
+        if self.recorder is not None:
+            self.recorder.log_event(t_s, level, text)
+
+    def coverage(self, t_s: float, fraction: float) -> None:
+        if self.recorder is not None:
+            self.recorder.log_coverage(t_s, min(1.0, max(0.0, fraction)))
+
+    def summary(self, values: dict) -> None:
+        if self.recorder is not None:
+            self.recorder.log_summary(values)
