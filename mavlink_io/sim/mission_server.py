@@ -51,12 +51,21 @@ _FENCE_VERTEX_COMMANDS = frozenset({const("MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCL
                                     const("MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION")})
 _RALLY_COMMANDS = frozenset({const("MAV_CMD_NAV_RALLY_POINT")})
 # Commands that carry a position in x/y/z, so their frame must be a global one.
-_POSITIONED = frozenset({16, 17, 18, 19, 20, 21, 22, 31}) | _FENCE_COMMANDS | _RALLY_COMMANDS
+# RTL (20) carries no position: ground stations send it in MAV_FRAME_MISSION.
+_POSITIONED = frozenset({16, 17, 18, 19, 21, 22, 31}) | _FENCE_COMMANDS | _RALLY_COMMANDS
 _GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 _MISSION_TYPES = {0: MissionType.MISSION, 1: MissionType.FENCE, 2: MissionType.RALLY}
 
 Send = Callable[[Any, Message], None]
-_RETRY_GUARD_S = 0.01
+_HANDLERS = {
+    "MISSION_COUNT": "_on_count", "MISSION_ITEM_INT": "_on_item_msg",
+    "MISSION_ITEM": "_on_item_msg", "MISSION_REQUEST_LIST": "_on_request_list",
+    "MISSION_REQUEST_INT": "_on_request", "MISSION_REQUEST": "_on_request",
+    "MISSION_CLEAR_ALL": "_on_clear", "MISSION_SET_CURRENT": "_on_set_current",
+    "MISSION_ACK": "",
+}
+_RETRY_GUARD_S = 0.01  # before the client's answer time is known
+_MIN_RETRY_GUARD_S = 0.001
 
 
 @dataclass
@@ -68,10 +77,21 @@ class _Upload:
     items: list[MissionItem] = field(default_factory=list)
     last_request_s: float = 0.0
     last_receive_s: float = 0.0
+    answer_s: float | None = None  # smoothed time from our request to the client's item
 
     @property
     def next_seq(self) -> int:
         return len(self.items)
+
+    def note_answer(self, now_s: float) -> None:
+        sample = now_s - self.last_request_s
+        self.answer_s = sample if self.answer_s is None else 0.8 * self.answer_s + 0.2 * sample
+        self.last_receive_s = now_s
+
+    def retry_guard_s(self, settings: MissionServerSettings) -> float:
+        """How long after a request a repeated item counts as the client's retry."""
+        typical = _RETRY_GUARD_S if self.answer_s is None else 3.0 * self.answer_s
+        return min(max(typical, _MIN_RETRY_GUARD_S), 0.5 * settings.item_request_timeout_s)
 
 
 @dataclass(frozen=True)
@@ -105,6 +125,8 @@ class MissionServer:
         self._completed: dict[MissionType, _Completed] = {}
         self.uploads_completed = 0
         self.uploads_failed = 0
+        self.rerequests_on_timeout = 0  # item requests repeated by our timer
+        self.rerequests_on_retry = 0  # ... and because the client repeated an item
 
     # --- storage ----------------------------------------------------------------------
 
@@ -116,6 +138,19 @@ class MissionServer:
                 items[0] = self._home_item()
             return items
         return list(self._lists[mission_type])
+
+    def count(self, mission_type: MissionType) -> int:
+        if mission_type is MissionType.MISSION:
+            return self._model.mission_count
+        return len(self._lists[mission_type])
+
+    def item(self, mission_type: MissionType, seq: int) -> MissionItem:
+        """Item ``seq`` as a download returns it (``0 <= seq < count``)."""
+        if mission_type is MissionType.MISSION:
+            if seq == 0 and self._model.params.home_slot:
+                return self._home_item()
+            return self._model.mission_item(seq)
+        return self._lists[mission_type][seq]
 
     def set_items(self, mission_type: MissionType, items: list[MissionItem]) -> None:
         """Replace a list directly (what a completed upload does)."""
@@ -149,21 +184,11 @@ class MissionServer:
     def handle(self, peer: Any, msg: Message, src: tuple[int, int], now_s: float) -> bool:
         """Handle a mission-protocol message addressed to this vehicle; False if it is
         not one."""
-        kind = msg.get_type()
-        handler = {
-            "MISSION_COUNT": self._on_count,
-            "MISSION_ITEM_INT": self._on_item_msg,
-            "MISSION_ITEM": self._on_item_msg,
-            "MISSION_REQUEST_LIST": self._on_request_list,
-            "MISSION_REQUEST_INT": self._on_request,
-            "MISSION_REQUEST": self._on_request,
-            "MISSION_CLEAR_ALL": self._on_clear,
-            "MISSION_SET_CURRENT": self._on_set_current,
-            "MISSION_ACK": lambda *_: None,  # the end of a download: nothing to do
-        }.get(kind)
-        if handler is None:
+        name = _HANDLERS.get(msg.get_type())
+        if name is None:
             return False
-        handler(peer, msg, src, now_s)
+        if name:  # MISSION_ACK (the end of a download) needs nothing
+            getattr(self, name)(peer, msg, src, now_s)
         return True
 
     def update(self, now_s: float) -> None:
@@ -174,6 +199,7 @@ class MissionServer:
                 self.uploads_failed += 1
                 self._ack(up.peer, up.partner, MissionResult.OPERATION_CANCELLED, mtype)
             elif now_s - up.last_request_s > self.settings.item_request_timeout_s:
+                self.rerequests_on_timeout += 1
                 self._request(up, now_s)
 
     def next_deadline_s(self) -> float | None:
@@ -199,7 +225,7 @@ class MissionServer:
                 return
             del self._uploads[mtype]  # the same client starts over with another list
         if (self.settings.deny_upload_while_flying and mtype is MissionType.MISSION
-                and self._model.state().armed and self._model.airborne):
+                and self._model.armed and self._model.airborne):
             self._ack(peer, src, MissionResult.DENIED, mtype)
             return
         if msg.count > self._capacity(mtype):
@@ -230,11 +256,12 @@ class MissionServer:
             self._ack(peer, src, MissionResult.DENIED, mtype)
             return
         if msg.seq < up.next_seq:
-            # A duplicate. If it is the item just before the one we asked for, and our
-            # request is not brand new (a duplicated frame arrives within a millisecond),
-            # the client is retrying because our request was lost: ask again now.
+            # A duplicate. If it is the item just before the one we asked for and comes
+            # well after our request (later than the client usually answers, so not a
+            # copy made by the link), the client is retrying: our request was lost.
             if (self.settings.rerequest_on_retry and msg.seq == up.next_seq - 1
-                    and now_s - up.last_request_s > _RETRY_GUARD_S):
+                    and now_s - up.last_request_s > up.retry_guard_s(self.settings)):
+                self.rerequests_on_retry += 1
                 self._request(up, now_s)
             return
         if msg.seq > up.next_seq:
@@ -249,7 +276,7 @@ class MissionServer:
             self._ack(peer, src, result, mtype)
             return
         up.items.append(item)
-        up.last_receive_s = now_s
+        up.note_answer(now_s)
         if self._on_item is not None:
             self._on_item(mtype, item.seq)
             if self._uploads.get(mtype) is not up:
@@ -302,7 +329,7 @@ class MissionServer:
             self._ack(peer, src, MissionResult.DENIED, mtype)  # mid-upload: nothing to read yet
             return
         self._send(peer, build_message("MISSION_COUNT", target_system=src[0],
-                                       target_component=src[1], count=len(self.items(mtype)),
+                                       target_component=src[1], count=self.count(mtype),
                                        mission_type=int(mtype)))
 
     def _on_request(self, peer: Any, msg: Message, src: tuple[int, int], now_s: float) -> None:
@@ -313,12 +340,11 @@ class MissionServer:
         if mtype in self._uploads:
             self._ack(peer, src, MissionResult.DENIED, mtype)
             return
-        items = self.items(mtype)
-        if not 0 <= msg.seq < len(items):
+        if not 0 <= msg.seq < self.count(mtype):
             self._ack(peer, src, MissionResult.INVALID_SEQUENCE, mtype)
             return
-        item = items[msg.seq]
-        current = mtype is MissionType.MISSION and item.seq == self._model.state().mission_seq
+        item = self.item(mtype, msg.seq)
+        current = mtype is MissionType.MISSION and msg.seq == self._model.mission_seq
         legacy = msg.get_type() == "MISSION_REQUEST"
         self._send(peer, _item_message(item, src, current, legacy))
 
