@@ -212,7 +212,7 @@ class PushValuation(Valuation):
         push_point_m: float,
         max_force_n: float,
         effort_weight: float = 1.0,
-        crowding_weight: float = 0.1,
+        crowding_weight: float = 0.3,
         weights: ValuationWeights | None = None,
     ) -> None:
         if not isinstance(task, PushTask):
