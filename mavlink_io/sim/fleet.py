@@ -47,9 +47,10 @@ class SimFleet:
     def spawn(cls, count: int, base: SimVehicleConfig | None = None, first_system_id: int = 1,
               spacing_m: float = 20.0, autopilots: Sequence[str] | None = None,
               shared_udp_port: int | None = None) -> SimFleet:
-        """``count`` vehicles like ``base``: system ids from ``first_system_id``, homes
-        ``spacing_m`` apart eastward, seeds ``base.seed + i``, autopilots cycling through
-        ``autopilots`` (e.g. ``["ardupilot", "px4"]``)."""
+        """``count`` vehicles like ``base``: system ids from ``first_system_id``; vehicle
+        ``k`` has its home ``(k - 1) * spacing_m`` east of ``base.home`` and seed
+        ``base.seed + k - 1`` (so fleets split over processes agree); autopilots cycle
+        through ``autopilots`` (e.g. ``["ardupilot", "px4"]``)."""
         if not 1 <= count <= 255 or first_system_id + count - 1 > 255:
             raise SimConfigError(f"cannot number {count} vehicles from system id {first_system_id}"
                                  " within 1..255")
@@ -57,9 +58,10 @@ class SimFleet:
         lat, lon, alt = base.home
         configs = []
         for i in range(count):
-            home_lat, home_lon = geo.moved_deg(lat, lon, 0.0, i * spacing_m)
-            changes: dict[str, object] = dict(system_id=first_system_id + i,
-                                              home=(home_lat, home_lon, alt), seed=base.seed + i)
+            sysid = first_system_id + i
+            home_lat, home_lon = geo.moved_deg(lat, lon, 0.0, (sysid - 1) * spacing_m)
+            changes: dict[str, object] = dict(system_id=sysid, home=(home_lat, home_lon, alt),
+                                              seed=base.seed + sysid - 1)
             if autopilots:
                 changes["autopilot"] = autopilots[i % len(autopilots)]
             configs.append(base.with_changes(**changes))

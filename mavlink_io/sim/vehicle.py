@@ -214,6 +214,22 @@ class VehicleModel:
         return list(self._mission)
 
     @property
+    def mission_count(self) -> int:
+        return len(self._mission)
+
+    @property
+    def mission_seq(self) -> int:
+        return self._seq
+
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    def mission_item(self, seq: int) -> MissionItem:
+        """One stored item without copying the list (downloads ask for them one by one)."""
+        return self._mission[seq]
+
+    @property
     def track(self) -> list[TrackPoint]:
         return list(self._track)
 

@@ -176,3 +176,17 @@ def test_fleet_behind_one_shared_port() -> None:
         assert offset_m(*homes[0][:2], *homes[1][:2])[1] == pytest.approx(20.0, abs=0.01)
         with MiniGcs(fleet.connection_strings[1]) as own:
             assert own.wait_heartbeat(system_id=1) is not None
+
+
+def test_fleet_in_child_processes_starts_answers_and_stops() -> None:
+    from mavlink_io.sim.process import SimFleetProcess
+
+    fleet = SimFleetProcess(2, autopilots=["ardupilot", "px4"], process_per_vehicle=True)
+    with fleet:
+        assert sorted(fleet.connection_strings) == [1, 2]
+        for sysid, connection in fleet.connection_strings.items():
+            with MiniGcs(connection) as gcs:
+                hb = gcs.wait_heartbeat(system_id=sysid)
+                assert hb is not None and hb.autopilot == (3 if sysid == 1 else 12)
+        procs = list(fleet._procs)
+    assert all(p.returncode == 0 for p in procs)  # each child exited cleanly on stdin EOF
