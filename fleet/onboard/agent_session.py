@@ -283,6 +283,10 @@ class AgentSession:
                 if end.final_part is not None and ok:
                     end.final_part = (message.low, message.high)
                 self._send_control(self._ground, self._session_id, Verdict(ok))
+        agent = self._agent
+        if agent is not None:  # nobody waits for what we still owe the participants dropped
+            for agent_id in agent.dropped:
+                self.tunnel.cancel(Address(self._order[agent_id - 1], ONBOARD_COMPONENT_ID))
         self.tunnel.flush(min(2.0, timeout_s))
         end.wall_time_s = self._now()
         return end

@@ -253,6 +253,9 @@ class OnboardCoordinator:
         left_out = tuple(n for n in names if n not in joined and n not in refused)
         for name in left_out:
             _log.warning("vehicle %s never answered the invitation; going on without it", name)
+        for name in names:
+            if name not in joined:
+                self.tunnel.cancel(self._address(name))
         view = _GroundView(self.task, emit)
         reports: dict[str, Report] = {}
         if len(order) >= 2:

@@ -282,6 +282,20 @@ class TunnelEndpoint:
                 self._changed.wait(min(left, 0.05))
         return True
 
+    def cancel(self, to: Address) -> int:
+        """Stop resending to ``to`` (a peer given up on); returns the messages dropped.
+
+        They count as abandoned; a later message to ``to`` tells it not to wait for them.
+        """
+        with self._changed:
+            keys = [key for key in self._outgoing if key[0] == to]
+            for key in keys:
+                del self._outgoing[key]
+                self._abandoned.append(key)
+            self._stats.messages_abandoned += len(keys)
+            self._changed.notify_all()
+        return len(keys)
+
     def abandoned(self) -> list[tuple[Address, int, int]]:
         """``(peer, session, sequence)`` of every message given up after the resend budget."""
         with self._lock:

@@ -1,0 +1,203 @@
+"""On-board negotiation end to end: agents in threads, each on its own loopback link to the
+ground station (through a capturing, optionally lossy UDP relay), the ground routing
+their TUNNEL frames. Compared with the ground mode on the same fleet file."""
+
+from __future__ import annotations
+
+import contextlib
+import struct
+from collections.abc import Iterator
+
+import pytest
+from onboard_support import (
+    AgentThreads,
+    LossyUdpProxy,
+    assert_same_agreement,
+    find_patterns,
+    ground_agreement,
+    private_patterns,
+    write_fleet,
+    zone_vertices_deg,
+)
+
+from fleet.onboard import AgentStatus, negotiate_onboard
+from fleet.onboard.errors import OnboardSetupError
+from fleet.onboard.frames import TUNNEL_PAYLOAD_TYPE
+from mavlink_io.links import Link, open_link
+from mavlink_io.signing import signing_for_link
+from mavlink_io.wire import MavCodec, SigningConfig, frame_signed
+
+NAMES = ("hexa", "quad", "wing")
+
+
+@contextlib.contextmanager
+def ground_station(count: int, *, loss: float = 0.0, signing: SigningConfig | None = None
+                   ) -> Iterator[tuple[list[Link], list[LossyUdpProxy]]]:
+    """One udpin link per vehicle on the ground, each reached through its own relay."""
+    links = [open_link("udpin:127.0.0.1:0", signing=signing) for _ in range(count)]
+    proxies = [LossyUdpProxy(link.local_port, loss=loss, seed=11 + i)
+               for i, link in enumerate(links)]
+    try:
+        yield links, proxies
+    finally:
+        for proxy in proxies:
+            proxy.close()
+        for link in links:
+            link.close()
+
+
+def test_same_seed_gives_the_same_agreement_as_ground_mode(tmp_path):
+    config = write_fleet(tmp_path, seed=7)
+    with ground_station(3) as (links, proxies), \
+            AgentThreads(config, {n: p.connection for n, p in zip(NAMES, proxies, strict=True)}
+                         ) as agents:
+        result = negotiate_onboard(config, links, join_timeout_s=5.0)
+        outcomes = agents.join()
+    ground = ground_agreement(config)
+    assert result.agreement.outcome.value == "agreed"
+    assert_same_agreement(result.agreement, ground)
+    assert result.joined == NAMES and result.left_out == () and result.consistent
+    assert result.missing_reports == () and result.unverified == ()
+    for name, outcome in outcomes.items():
+        assert outcome.status is AgentStatus.AGREED and outcome.exit_code == 0
+        assert outcome.claims == {n: tuple(c) for n, c in ground.claims.items()}, name
+        assert outcome.session_id == result.session_id
+        low, high = outcome.final_part
+        assert abs((high - low) - ground.repaired_shares[name]) < 1e-9
+    # Another turn order negotiates differently (the comparison above is not vacuous).
+    assert ground_agreement(config, ["wing", "quad", "hexa"]).claims != ground.claims
+
+
+@pytest.mark.slow
+def test_converges_over_links_losing_ten_percent_both_ways(tmp_path):
+    config = write_fleet(tmp_path, seed=7)
+    with ground_station(3, loss=0.10) as (links, proxies), \
+            AgentThreads(config, {n: p.connection for n, p in zip(NAMES, proxies, strict=True)}
+                         ) as agents:
+        result = negotiate_onboard(config, links, join_timeout_s=5.0)
+        outcomes = agents.join()
+    assert_same_agreement(result.agreement, ground_agreement(config))
+    assert all(p.dropped > 0 for p in proxies)  # the loss really happened...
+    retransmissions = sum(o.tunnel.retransmissions for o in outcomes.values())
+    assert retransmissions > 0  # ...and was repaired by resending
+    assert sum(o.tunnel.duplicates for o in outcomes.values()) > 0  # lost ACKs
+    assert all(o.tunnel.messages_abandoned == 0 for o in outcomes.values())
+    assert {o.status for o in outcomes.values()} == {AgentStatus.AGREED}
+
+
+def test_signed_fleet_signs_every_frame_and_no_private_byte_crosses(tmp_path):
+    key = bytes(range(32))
+    config = write_fleet(tmp_path, signing_key=key)
+    with ground_station(3, signing=signing_for_link(key)) as (links, proxies), \
+            AgentThreads(config, {n: p.connection for n, p in zip(NAMES, proxies, strict=True)}
+                         ) as agents:
+        result = negotiate_onboard(config, links, join_timeout_s=5.0)
+        agents.join()
+    assert_same_agreement(result.agreement, ground_agreement(config))
+    datagrams = [d for p in proxies for d in p.captured]
+    checker = MavCodec(254, 1, SigningConfig(key))
+    tunnels = 0
+    for datagram in datagrams:
+        assert frame_signed(datagram), datagram[:12].hex()
+        for message in checker.decode_datagram(datagram):
+            tunnels += message.get_type() == "TUNNEL"
+    assert tunnels > 100 and checker.stats.bad_signature_rejected == 0
+    # The wing's no-fly zone, its position and its flight limit never left it.
+    patterns = private_patterns(config, "wing")
+    assert len(patterns) > 50
+    assert find_patterns(datagrams, patterns) == []
+    # Positive control: the same search finds a zone vertex planted in a TUNNEL payload.
+    latitude_deg = zone_vertices_deg(config, "wing")[0, 0]
+    planted = MavCodec(3, 191).encode(MavCodec(3, 191).build(
+        "TUNNEL", target_system=1, target_component=191, payload_type=TUNNEL_PAYLOAD_TYPE,
+        payload_length=8, payload=list(struct.pack("<d", latitude_deg).ljust(128, b"\0"))))
+    assert find_patterns([planted], patterns) != []
+
+
+def test_an_unsigned_agent_cannot_take_part_in_a_signed_fleet(tmp_path):
+    key = bytes(range(32))
+    signed = write_fleet(tmp_path, signing_key=key, agent_timeout_s=1.0)
+    (tmp_path / "plain").mkdir()
+    unsigned = write_fleet(tmp_path / "plain", agent_timeout_s=1.0)  # same fleet, no key
+    with ground_station(3, signing=signing_for_link(key)) as (links, proxies), \
+            AgentThreads(signed, {n: p.connection for n, p in
+                                  zip(NAMES[:2], proxies[:2], strict=True)}) as agents, \
+            AgentThreads(unsigned, {"wing": proxies[2].connection}, timeout_s=2.0) as intruder:
+        result = negotiate_onboard(signed, links, join_timeout_s=1.5)
+        agents.join()
+        (wing,) = intruder.join().values()
+    assert result.left_out == ("wing",) and result.joined == ("hexa", "quad")
+    assert links[2].stats.unsigned_rejected > 0
+    assert wing.status is AgentStatus.NO_SESSION  # it never heard the signed invitation
+    assert_same_agreement(result.agreement, ground_agreement(signed, ["hexa", "quad"]))
+
+
+def test_a_vehicle_that_never_answers_is_left_out_and_the_rest_divide_the_area(tmp_path):
+    config = write_fleet(tmp_path)
+    with ground_station(3) as (links, proxies), \
+            AgentThreads(config, {"hexa": proxies[0].connection,
+                                  "wing": proxies[2].connection}) as agents:
+        result = negotiate_onboard(config, links, join_timeout_s=1.0)
+        outcomes = agents.join()
+    assert result.invited == NAMES and result.left_out == ("quad",)
+    assert result.joined == ("hexa", "wing")
+    assert "quad: left out" in result.summary()
+    agreement = result.agreement
+    assert agreement.outcome.value == "agreed"
+    assert abs(sum(agreement.repaired_shares.values()) - 1.0) < 1e-9  # the whole area
+    assert_same_agreement(agreement, ground_agreement(config, ["hexa", "wing"]))
+    assert {o.status for o in outcomes.values()} == {AgentStatus.AGREED}
+
+
+def test_an_agent_with_another_survey_area_refuses(tmp_path):
+    config = write_fleet(tmp_path, agent_timeout_s=1.0)
+    other_area = tmp_path / "other.geojson"
+    other_area.write_text('{"type": "Polygon", "coordinates": [[[-3.75, 40.45], '
+                          '[-3.74, 40.45], [-3.74, 40.455], [-3.75, 40.45]]]}')
+    (tmp_path / "other").mkdir()
+    other = write_fleet(tmp_path / "other", area=other_area, agent_timeout_s=1.0)
+    with ground_station(3) as (links, proxies), \
+            AgentThreads(config, {"hexa": proxies[0].connection,
+                                  "quad": proxies[1].connection}) as agents, \
+            AgentThreads(other, {"wing": proxies[2].connection}) as stranger:
+        result = negotiate_onboard(config, links, join_timeout_s=3.0)
+        agents.join()
+        (wing,) = stranger.join().values()
+    assert result.refused == {"wing": "task mismatch"} and result.left_out == ()
+    assert wing.status is AgentStatus.REFUSED and wing.exit_code == 6
+    assert result.agreement.names == ("hexa", "quad")
+
+
+@pytest.mark.slow
+def test_an_agent_silent_in_mid_negotiation_is_dropped_and_the_rest_agree(tmp_path):
+    config = write_fleet(tmp_path, agent_timeout_s=1.0)
+    with ground_station(3) as (links, proxies):
+        quad = proxies[1]
+        steps_seen: list[int] = []
+
+        def cut_quad_after_step_six(event) -> None:
+            step = getattr(event, "step", None)
+            if type(event).__name__ == "StepSummary":
+                steps_seen.append(step)
+                if step >= 6:
+                    quad.blackhole.set()
+
+        with AgentThreads(config, {n: p.connection for n, p in
+                                   zip(NAMES, proxies, strict=True)}, timeout_s=5.0) as agents:
+            result = negotiate_onboard(config, links, join_timeout_s=3.0,
+                                       observer=cut_quad_after_step_six)
+            outcomes = agents.join()
+    agreement = result.agreement
+    assert agreement.outcome.value == "agreed" and agreement.dropped == ("quad",)
+    assert set(agreement.sub_areas) == {"hexa", "wing"}
+    assert abs(sum(agreement.repaired_shares.values()) - 1.0) < 1e-9
+    assert outcomes["hexa"].status is AgentStatus.AGREED
+    assert outcomes["quad"].status is not AgentStatus.AGREED
+    assert max(steps_seen) > 6
+
+
+def test_links_must_be_signed_when_the_fleet_is(tmp_path):
+    config = write_fleet(tmp_path, signing_key=bytes(32))
+    with open_link("udpin:127.0.0.1:0") as link, pytest.raises(OnboardSetupError,
+                                                             match="unsigned"):
+        negotiate_onboard(config, [link])
