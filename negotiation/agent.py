@@ -375,11 +375,12 @@ class NegotiationAgent:
         share_left = 0.0
         left_claim = None
         if len(others):
+            hints = task.suggestions(others, None, position)
             left = self._search.maximise(
                 lambda c: valuation.values(c, others),
                 own,
                 memory=self._memory_left,
-                extra=task.suggestions(others, None, position),
+                extra=self._with_repairs(hints, own),
                 project=task.canonical,
             )
             self._memory_left = left.memory
@@ -450,11 +451,17 @@ class NegotiationAgent:
         if left_claim is not None:
             extra.append(left_claim[None, :])
         own = self.claims.get(self.agent_id, task.whole_claim())
+        hints = self._with_repairs(np.vstack(extra), own)
         result = self._search.maximise(
-            objective, own, memory=self._memory_offer, extra=np.vstack(extra), project=project
+            objective, own, memory=self._memory_offer, extra=hints, project=project
         )
         self._memory_offer = result.memory
         return as_claims(result.best, task.param_count)[0]
+
+    def _with_repairs(self, hints: np.ndarray, own: np.ndarray) -> np.ndarray:
+        """Hints plus the private constraints' repairs of them and of the own claim."""
+        base = np.vstack([hints.reshape(-1, self.task.param_count), own[None, :]])
+        return np.vstack([base, self.valuation.repaired(base)])
 
     def _emit(self, event: object) -> None:
         if self.observer is not None:

@@ -24,10 +24,9 @@ import numpy as np
 
 from negotiation.equilibrium import equilibrium_shares
 
-# Ratios of successive offer sizes at or above this are "not shrinking" (a constrained
-# claim, a floor reached, a search that found a claim a little off its target size) and
-# say nothing about the discount factor. Agents more patient than 0.99 per turn are
-# therefore never estimated; they get the fill-in value (see floor()).
+# An offer at least this fraction of its predecessor's size is "not shrinking" (a capped
+# or constrained claim, a floor reached, a search that landed a little off its target)
+# and says nothing about the discount factor.
 _SHRINK_RATIO_MAX = 0.99
 # Estimates below this are clipped: no sensible agent concedes 90 % per turn, and a
 # claim squeezed to nothing is no evidence of impatience.
@@ -52,43 +51,27 @@ class OpponentModel:
         self._offers.pop(participant, None)
 
     def estimate(self, participant: int) -> float | None:
-        """``participant``'s δ from the per-turn ratios of its shrinking offers, or None.
+        """``participant``'s δ from the sizes of its shrinking offers, or None.
 
-        An unconstrained agent shrinks by exactly ``δ`` every turn until its floor. A
-        ratio is *clean* when the step before it also shrank (or it starts from a first
-        claim on everything): the first shrink after a plateau (a capped claim, a
-        constraint) starts from an arbitrary size and says little. The true value is
-        the ratio that repeats, so the most common clean ratio (binned to 1e-3) is
-        taken when one repeats; otherwise the smallest clean ratio (the other clean
-        ones are steps onto a floor or a floor drifting as estimates improve, all
-        larger than ``δ``); without clean ratios, the median of three or more shrinking
-        ratios, or the smallest of fewer.
+        Every agent's target starts at 1 on turn 0 and becomes ``max(δ·target, floor)``
+        each turn, so an offer of size ``s`` on turn ``t`` is ``δ^t`` exactly while the
+        agent is neither capped by a constraint nor held up by its floor. A capped
+        claim does not shrink (a plateau); the first offer that shrinks again is below
+        the cap, so uncapped, and from then on a floor can only make ``s^(1/t)`` larger
+        than ``δ``. Hence the estimate ``min_t s_t^(1/t)`` over the offers smaller than
+        their predecessor: exact as soon as one such offer precedes the floor, and an
+        upper bound otherwise (the agent showed nothing more).
         """
-        history = self._offers.get(participant, [])
-        ratios, clean = [], []
-        shrinking_before = bool(history) and history[0][1] >= 1.0 - 1e-6
-        for (turn_a, size_a), (turn_b, size_b) in zip(history, history[1:], strict=False):
-            shrinks = turn_b > turn_a and size_a > 0 and size_b < size_a * _SHRINK_RATIO_MAX
-            if shrinks:
-                ratio = (size_b / size_a) ** (1.0 / (turn_b - turn_a))
-                ratios.append(ratio)
-                if shrinking_before:
-                    clean.append(ratio)
-            shrinking_before = shrinks
-        if not ratios:
+        best = None
+        previous = None
+        for turn, size in self._offers.get(participant, []):
+            if previous is not None and turn >= 1 and 0.0 < size < previous * _SHRINK_RATIO_MAX:
+                candidate = size ** (1.0 / turn)
+                best = candidate if best is None else min(best, candidate)
+            previous = size
+        if best is None:
             return None
-        values = np.asarray(clean)
-        bins, counts = np.unique(np.round(values, 3), return_counts=True)
-        if values.size and counts.max() >= 2:
-            common = bins[np.argmax(counts)]  # first (smallest) bin among equals
-            estimate = float(values[np.round(values, 3) == common].mean())
-        elif values.size:
-            estimate = float(values.min())
-        elif len(ratios) >= 3:
-            estimate = float(np.median(ratios))
-        else:
-            estimate = float(min(ratios))
-        return min(1.0, max(estimate, _DISCOUNT_ESTIMATE_MIN))
+        return min(1.0, max(float(best), _DISCOUNT_ESTIMATE_MIN))
 
     def floor(
         self, order: Sequence[int], own_turn: int, others_moved: bool = False

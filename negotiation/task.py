@@ -306,6 +306,11 @@ class Constraint(Protocol):
     share units of the task (e.g. the fraction of T inside a forbidden zone). ``hard``
     constraints make a claim unacceptable whenever the violation is positive; soft ones
     only cost ``weight × violation`` in ``g_i``. Constraints never leave the agent.
+
+    A constraint may also offer ``repair(claims) -> (r, k)``: claims near the given ones
+    that satisfy it exactly (e.g. cut back to the edge of a zone). The agent adds them to
+    its search's first generation, so a constraint's boundary is found exactly instead
+    of to the search's step size. It is optional (looked up with ``getattr``).
     """
 
     weight: float
@@ -416,6 +421,19 @@ class Valuation:
         for constraint in self.constraints:
             cost = cost + constraint.weight * constraint.violations(claims)
         return cost
+
+    def repaired(self, claims: FloatArray) -> FloatArray:
+        """The constraints' ``repair`` of ``claims`` (canonical), stacked; may be empty."""
+        task = self.task
+        claims = task.canonical(claims)
+        rows = [claims]
+        for constraint in self.constraints:
+            repair = getattr(constraint, "repair", None)
+            if repair is not None:
+                fixed = [task.canonical(repair(r)) for r in rows]
+                rows += [f for f in fixed if len(f)]
+        stacked = np.vstack(rows[1:]) if len(rows) > 1 else np.empty((0, task.param_count))
+        return stacked
 
     def feasible(self, claims: FloatArray) -> np.ndarray:
         """Boolean per claim: no hard constraint violated (tolerance 1e-12 of T)."""

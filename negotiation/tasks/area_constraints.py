@@ -57,6 +57,19 @@ class ForbiddenZone:
         hi = np.minimum(c[:, None, 1], self.spans[None, :, 1])
         return np.clip(hi - lo, 0.0, None).sum(axis=1)
 
+    def repair(self, claims: np.ndarray) -> np.ndarray:
+        """Each claim that reaches into a span, cut back to either side of that span."""
+        c = np.asarray(claims, dtype=float).reshape(-1, 2)
+        out = []
+        for s0, s1 in self.spans:
+            hit = (np.minimum(c[:, 1], s1) - np.maximum(c[:, 0], s0)) > 0.0
+            for lo, hi in c[hit]:
+                if lo < s0:
+                    out.append((lo, s0))
+                if hi > s1:
+                    out.append((s1, hi))
+        return np.array(out, dtype=float).reshape(-1, 2)
+
 
 class FlightCapacity:
     """Soft limit: the area a vehicle can cover in one flight, ``speed × swath × endurance``.
@@ -81,3 +94,11 @@ class FlightCapacity:
     def violations(self, claims: np.ndarray) -> np.ndarray:
         excess = self.task.dims(claims) - self.capacity_m2
         return np.clip(excess, 0.0, None) / self.task.dim_total
+
+    def repair(self, claims: np.ndarray) -> np.ndarray:
+        """Claims larger than the capacity, cut down to it from either end."""
+        c = np.asarray(claims, dtype=float).reshape(-1, 2)
+        length = self.capacity_m2 / self.task.dim_total
+        over = c[(c[:, 1] - c[:, 0]) > length]
+        return np.vstack([np.column_stack([over[:, 0], over[:, 0] + length]),
+                          np.column_stack([over[:, 1] - length, over[:, 1]])])
