@@ -135,22 +135,40 @@ class RelayValuation(Valuation):
         self.relay_weights = weights or RelayWeights()
 
     def values(self, claims: np.ndarray, others: np.ndarray) -> np.ndarray:
+        """``g_i`` per claim. A claim that breaks a hard private constraint (a station off
+        its mast, a vehicle beyond its travel budget) is never chosen while a feasible one
+        exists, so its linking terms are not computed: it gets their lower bound (the gap
+        of the direct station-to-station hop, no margin, standing in a building). Most
+        of a station's search candidates are such claims."""
         task, w = self.relay_task, self.relay_weights
         c = task.canonical(claims)
-        links = task.links(c, others)
-        scale = w.margin_scale_m
-        margin = scale * (1.0 - np.exp(-links.margins_m / scale)).sum(axis=1)
-        travel = np.hypot(c[:, 0] - self._position[0], c[:, 1] - self._position[1])
         distance = task.dim_total
-        value = (
-            w.link * (1.0 - links.gap_m / distance)
-            + w.margin * margin / distance
-            - w.distance * travel / distance
-            - w.obstacle * links.inside
-        )
+        travel = np.hypot(c[:, 0] - self._position[0], c[:, 1] - self._position[1])
+        value = -w.distance * travel / distance
+        broken = np.zeros(len(c), dtype=bool)
         if self.constraints:
             value = value - self.constraint_cost(c)
-        return value
+            for constraint in self.constraints:
+                if constraint.hard:
+                    broken |= constraint.violations(c) > 0.0
+        if broken.all():
+            worst = w.link * (1.0 - task.direct_gap_m(others) / distance) - w.obstacle
+            return value + worst
+        rows = ~broken
+        links = task.links(c[rows] if broken.any() else c, others)
+        scale = w.margin_scale_m
+        margin = scale * (1.0 - np.exp(-links.margins_m / scale)).sum(axis=1)
+        terms = (
+            w.link * (1.0 - links.gap_m / distance)
+            + w.margin * margin / distance
+            - w.obstacle * links.inside
+        )
+        if broken.any():
+            worst = w.link * (1.0 - task.direct_gap_m(others) / distance) - w.obstacle
+            full = np.full(len(c), worst)
+            full[rows] = terms
+            terms = full
+        return value + terms
 
     def counteroffer_values(
         self, claims: np.ndarray, others: np.ndarray, target_share: float
@@ -287,16 +305,18 @@ _REPORT_UNIT_M = 1000.0
 
 
 def paper_scenario(seed: int) -> tuple[RelayTask, np.ndarray]:
-    """Fig. 7's set-up: two stations 900 m apart, a building block between them (nearer
-    the line on its north side, so the short way round is north), three vehicles starting
-    south of the line at places jittered by ``seed`` (±20 m)."""
+    """Fig. 7's set-up: two stations 900 m apart, a 240 m × 320 m building block across the
+    line between them (150 m to its north, 170 m to its south), three vehicles starting
+    south of the line at places jittered by ``seed`` (±20 m). The shortest way round is
+    north (1.08 × the station distance), the vehicles' way south 1.10 ×; the agreed
+    chains come out at about 1.15 ×, against the paper's 1.02 / 0.90 = 1.13."""
     if int(seed) < 0:
         raise NegotiationInputError(f"seed={seed} must be non-negative")
     task = RelayTask(
         (0.0, 0.0),
         (PAPER_STATION_DISTANCE_M, 0.0),
         signal_range_m=175.0,
-        obstacles=[box(330.0, -200.0, 570.0, 150.0)],
+        obstacles=[box(330.0, -170.0, 570.0, 150.0)],
         required_overlap_m=35.0,
     )
     rng = np.random.default_rng([int(seed), 7])

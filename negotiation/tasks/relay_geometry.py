@@ -102,6 +102,12 @@ class ObstacleField:
             self._a = self._b = np.empty((0, 2))
             owners = np.empty(0, dtype=int)
         self._d = self._b - self._a
+        # u × v = u · (v_y, −v_x): columns turning a point into its cross products with
+        # every edge start, edge end and edge direction (see blocked_pairs).
+        self._cross_matrix = np.hstack([
+            np.vstack([v[:, 1], -v[:, 0]]) for v in (self._a, self._b, self._d)
+        ]) if len(self._a) else np.empty((2, 0))
+        self._a_cross_b = self._a[:, 0] * self._b[:, 1] - self._a[:, 1] * self._b[:, 0]
         # dx/dy per edge for the ray test; horizontal edges never straddle a ray, so their
         # entry is never used (0 avoids a division by zero).
         flat = self._d[:, 1] == 0.0
@@ -138,20 +144,20 @@ class ObstacleField:
 
     def blocked_pairs(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
         """``blocked`` for every pair ``p[i] → q[j]`` of ``(P, 2)`` and ``(Q, 2)`` points:
-        shape ``(P, Q)`` (the valuation's hot path, so written out without copies)."""
+        shape ``(P, Q)``. The valuation's hot path, so the cross products are expanded
+        (``(q − p) × (a − p) = q×a − q×p − p×a``) and their point-edge parts computed as
+        one matrix product per side."""
         if self.empty:
             return np.zeros((len(p), len(q)), dtype=bool)
-        rx = q[None, :, 0] - p[:, None, 0]  # (P, Q)
-        ry = q[None, :, 1] - p[:, None, 1]
-        ax = self._a[None, :, 0] - p[:, None, 0]  # (P, E)
-        ay = self._a[None, :, 1] - p[:, None, 1]
-        dx, dy = self._d[:, 0], self._d[:, 1]  # (E,)
-        rx, ry = rx[..., None], ry[..., None]
-        s1 = rx * ay[:, None, :] - ry * ax[:, None, :]
-        s2 = s1 + (rx * dy - ry * dx)
-        t1 = (dy * ax - dx * ay)[:, None, :]
-        t2 = t1 + (dx * ry - dy * rx)
-        return ((s1 * s2 <= 0.0) & (t1 * t2 <= 0.0)).any(axis=2)
+        count = len(self._a)
+        pj = p @ self._cross_matrix  # p×a | p×b | p×d, (P, 3E)
+        qj = q @ self._cross_matrix
+        qp = (q[None, :, 0] * p[:, None, 1] - q[None, :, 1] * p[:, None, 0])[:, :, None]
+        s1 = qj[None, :, :count] - pj[:, None, :count] - qp
+        s2 = qj[None, :, count : 2 * count] - pj[:, None, count : 2 * count] - qp
+        t1 = self._a_cross_b - pj[:, 2 * count :]  # (b − a) × (p − a) = a×b − p×d
+        t2 = self._a_cross_b - qj[:, 2 * count :]
+        return ((s1 * s2 <= 0.0) & (t1[:, None, :] * t2[None, :, :] <= 0.0)).any(axis=2)
 
     def inside(self, points: np.ndarray) -> np.ndarray:
         """Per point (array ``(..., 2)``): is it inside an inflated obstacle?"""

@@ -284,6 +284,11 @@ class RelayTask(Task):
         self._closure_cache = (key, (nodes, is_disc, gap))
         return nodes, is_disc, gap
 
+    def direct_gap_m(self, others: np.ndarray) -> float:
+        """The chain's gap without any further claim: the worst any candidate can leave."""
+        others = np.ascontiguousarray(as_claims(others, 2), dtype=float)
+        return float(self._others_closure(others)[2][0, 1])
+
     def links(self, claims: np.ndarray, others: np.ndarray) -> RelayLinks:
         """How each (canonical) candidate claim links the stations given the others' claims.
 
