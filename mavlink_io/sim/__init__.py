@@ -24,8 +24,9 @@ from mavlink_io.sim.config import (
 from mavlink_io.sim.endpoint import EndpointError
 from mavlink_io.sim.faults import RADIO_57600_BYTES_S, FaultConfigError, Faults, LinkImpairment
 from mavlink_io.sim.fleet import SimFleet
-from mavlink_io.sim.simvehicle import SimEvent, SimState, SimVehicle
+from mavlink_io.sim.simvehicle import SimVehicle
 from mavlink_io.sim.vehicle import Behaviour, LandedState, MissionState, TrackPoint
+from mavlink_io.sim.vehicle_state import SimEvent, SimState
 
 __all__ = [
     "DEFAULT_HOME", "RADIO_57600_BYTES_S", "Behaviour", "EndpointError", "FaultConfigError",

@@ -6,10 +6,8 @@ arrived, advances the kinematic model by the elapsed wall time × ``time_scale``
 sends what is due. Everything runs under one lock, so the Python API (``state``,
 ``faults``, ``set_mission``...) is safe from any thread.
 
-Routing is an autopilot's: a message addressed to this vehicle is handled here; one for
-another system (or a component of ours behind another link, like a companion computer)
-is forwarded to the peers where that system was seen; a broadcast is handled and also
-forwarded to every other peer. Frames keep their bytes (and signatures) when forwarded.
+Sockets, link faults and routing (an autopilot's: what is addressed elsewhere is
+forwarded, a broadcast is handled and forwarded) are :mod:`mavlink_io.sim.radio`'s.
 
 Example:
     >>> from mavlink_io.sim import SimVehicle, SimVehicleConfig
@@ -26,56 +24,26 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import fields, replace
 
 from mavlink_io.autopilots import FlightIntent, UnknownModeError, autopilot_named
 from mavlink_io.sim import telemetry
 from mavlink_io.sim.commands import CommandHandler
 from mavlink_io.sim.config import SimVehicleConfig
-from mavlink_io.sim.endpoint import Peer, SimEndpoint
-from mavlink_io.sim.faults import DeathRequest, Faults, ImpairedChannel, RebootRequest
+from mavlink_io.sim.endpoint import Peer
+from mavlink_io.sim.faults import DeathRequest, Faults, RebootRequest
 from mavlink_io.sim.mission_server import MissionServer
 from mavlink_io.sim.modes import behaviour_for_mode, mode_for_behaviour
-from mavlink_io.sim.vehicle import (
-    Behaviour,
-    TrackPoint,
-    VehicleEvent,
-    VehicleModel,
-    VehicleState,
-)
+from mavlink_io.sim.radio import VehicleRadio
+from mavlink_io.sim.vehicle import Behaviour, TrackPoint, VehicleEvent, VehicleModel
+from mavlink_io.sim.vehicle_state import SimEvent, SimState, VehicleState
 from mavlink_io.types import MissionItem, MissionType
-from mavlink_io.wire import CodecStats, Message, SigningConfig, const
+from mavlink_io.wire import CodecStats, Message, const
 
 _SEVERITY_INFO = const("MAV_SEVERITY_INFO")
 _SEVERITY_WARNING = const("MAV_SEVERITY_WARNING")
 _SEVERITY_CRITICAL = const("MAV_SEVERITY_CRITICAL")
 _MAX_WAIT_S = 0.1  # the reactor looks at its timers at least this often
-
-
-@dataclass(frozen=True)
-class SimState(VehicleState):
-    """Everything about the vehicle at one moment (model state plus firmware facts)."""
-
-    system_id: int
-    autopilot: str
-    mode: str
-    mission: tuple[MissionItem, ...]  # as a download returns it (ArduPilot: home at seq 0)
-    fence: tuple[MissionItem, ...]
-    rally: tuple[MissionItem, ...]
-    alive: bool  # False once it died silently
-    failsafe: str | None
-    rebooting: bool
-    peer_count: int
-
-
-@dataclass(frozen=True)
-class SimEvent:
-    """A line of the vehicle's log: ``wall_s`` since start, ``sim_s`` simulated time."""
-
-    wall_s: float
-    sim_s: float
-    kind: str
-    detail: str = ""
 
 
 class SimVehicle:
@@ -93,12 +61,7 @@ class SimVehicle:
         self._thread: threading.Thread | None = None
         self.model = VehicleModel(config.vehicle_params(), config.home)
         self.mode_name = self._initial_mode()
-        self._endpoint = SimEndpoint(
-            config.system_id, config.component_id, bind_host=config.bind_host,
-            udp_port=config.udp_port, tcp_port=config.tcp_port, udp_targets=config.udp_targets,
-            peer_timeout_s=config.peer_timeout_s)
-        self._in = ImpairedChannel(config.seed, "in")
-        self._out = ImpairedChannel(config.seed, "out")
+        self._radio = VehicleRadio(config, self.faults, self._silent)
         self._mission = MissionServer(config.mission_server_settings(), self.model,
                                       send=self.send, broadcast=self.broadcast,
                                       on_current_changed=self.mission_current_changed,
@@ -115,7 +78,6 @@ class SimVehicle:
         self._failsafe: str | None = None
         self._down_until_s = 0.0
         self._boot_text_due = True
-        self._signing_version = -1
         self._pending_targets: list[tuple[str, int]] = []
         self._events: deque[SimEvent] = deque(maxlen=5000)
         self.errors: list[str] = []  # handler exceptions: a bug if ever non-empty
@@ -125,7 +87,7 @@ class SimVehicle:
     def start(self) -> SimVehicle:
         if self._thread is not None:
             return self
-        self._endpoint.open()
+        self._radio.open()
         self._apply_signing()
         self._thread = threading.Thread(target=self._run, daemon=True,
                                         name=f"sim-vehicle-{self.config.system_id}")
@@ -134,12 +96,12 @@ class SimVehicle:
 
     def close(self) -> None:
         self._stop.set()
-        self._endpoint.wake()
+        self._radio.endpoint.wake()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
             self._thread = None
         with self._lock:
-            self._endpoint.close()
+            self._radio.close()
 
     def __enter__(self) -> SimVehicle:
         return self.start()
@@ -155,21 +117,21 @@ class SimVehicle:
 
     @property
     def udp_port(self) -> int | None:
-        return self._endpoint.udp_port
+        return self._radio.endpoint.udp_port
 
     @property
     def tcp_port(self) -> int | None:
-        return self._endpoint.tcp_port
+        return self._radio.endpoint.tcp_port
 
     @property
     def udp_connection_string(self) -> str | None:
         """``udpout:HOST:PORT``: what a client passes to talk to this vehicle over UDP."""
-        port = self._endpoint.udp_port
+        port = self._radio.endpoint.udp_port
         return None if port is None else f"udpout:{self.config.bind_host}:{port}"
 
     @property
     def tcp_connection_string(self) -> str | None:
-        port = self._endpoint.tcp_port
+        port = self._radio.endpoint.tcp_port
         return None if port is None else f"tcp:{self.config.bind_host}:{port}"
 
     @property
@@ -184,7 +146,7 @@ class SimVehicle:
         """Also send to a ground station listening on ``udpin:HOST:PORT`` (like SITL -> 14550)."""
         with self._lock:
             self._pending_targets.append((host, port))
-        self._endpoint.wake()
+        self._radio.endpoint.wake()
 
     # --- Python-side access -----------------------------------------------------------
 
@@ -220,11 +182,11 @@ class SimVehicle:
     def link_stats(self) -> CodecStats:
         """Frames and rejections (bad CRC, unsigned, bad signature, replay) over all peers."""
         with self._lock:
-            return self._endpoint.stats()
+            return self._radio.stats()
 
     def peers(self) -> list[str]:
         with self._lock:
-            return [p.label for p in self._endpoint.peers()]
+            return [p.label for p in self._radio.peers()]
 
     def wait_for(self, predicate: Callable[[SimState], bool], timeout_s: float) -> bool:
         """Block until ``predicate(state)`` holds (True) or ``timeout_s`` passes (False)."""
@@ -257,17 +219,12 @@ class SimVehicle:
     def send(self, peer: Peer | None, msg: Message) -> None:
         """Send to one peer (``None``: to all)."""
         if peer is None:
-            self.broadcast(msg)
-            return
-        if self._silent(self._now_s):
-            return
-        self._transmit(peer, peer.codec.encode(msg))
+            self._radio.broadcast(msg)
+        else:
+            self._radio.send(peer, msg)
 
     def broadcast(self, msg: Message) -> None:
-        if self._silent(self._now_s):
-            return
-        for peer in self._endpoint.peers():
-            self._transmit(peer, peer.codec.encode(msg))
+        self._radio.broadcast(msg)
 
     def send_telemetry(self, peer: Peer | None, name: str) -> None:
         self.send(peer, telemetry.build(name, self.model.state(), self._context()))
@@ -294,28 +251,26 @@ class SimVehicle:
             with self._lock:
                 now = time.monotonic()
                 wait_s = min(self._next_deadline_s(), now + _MAX_WAIT_S) - now
-            ready = self._endpoint.wait(max(0.0, wait_s))
+            ready = self._radio.endpoint.wait(max(0.0, wait_s))
             with self._lock:
-                self._now_s = time.monotonic()
+                self._now_s = self._radio.now_s = time.monotonic()
                 try:
-                    self._tick(self._endpoint.read(ready, self._now_s), self._now_s)
+                    self._tick(ready, self._now_s)
                 except Exception as exc:  # noqa: BLE001 - the vehicle must outlive any bug
                     self._record_error("tick", exc)
                 self._cond.notify_all()
 
     def _next_deadline_s(self) -> float:
-        times = [self._next_physics_s, self._in.next_due_s(), self._out.next_due_s(),
+        times = [self._next_physics_s, self._radio.next_due_s(),
                  self._telemetry.next_due_s(), self._mission.next_deadline_s()]
         return min(t for t in times if t is not None)
 
-    def _tick(self, received: list[tuple[Peer, Message]], now: float) -> None:
+    def _tick(self, ready: list, now: float) -> None:
         for host, port in self._pending_targets:
-            self._endpoint.add_udp_target(host, port)
+            self._radio.endpoint.add_udp_target(host, port)
         self._pending_targets.clear()
         self._apply_signing()
-        for peer, msg in received:
-            self._receive(peer, msg, now)
-        for peer, msg in self._in.due(now):
+        for peer, msg in self._radio.receive(ready, now) + self._radio.due_inbound(now):
             self._dispatch_safely(peer, msg, now)
         if now >= self._next_physics_s:
             dt_s = now - self._last_physics_s
@@ -338,25 +293,11 @@ class SimVehicle:
                 for name in due:
                     self.broadcast(telemetry.build(name, state, ctx))
             self._mission.update(now)
-        self._endpoint.expire(now)
-        for peer, frame in self._out.due(now):
-            if not self._silent(now):
-                self._endpoint.send(peer, frame)
+        self._radio.endpoint.expire(now)
+        self._radio.flush(now)
 
     def _silent(self, now: float) -> bool:
         return self._dead or now < self._down_until_s or self.faults.in_outage(now)
-
-    def _receive(self, peer: Peer, msg: Message, now: float) -> None:
-        if self._silent(now):
-            return
-        impairment = self.faults.impairment("in")
-        for p, m in self._in.submit(now, impairment, len(msg.get_msgbuf()), (peer, msg)):
-            self._dispatch_safely(p, m, now)
-
-    def _transmit(self, peer: Peer, frame: bytes) -> None:
-        impairment = self.faults.impairment("out")
-        for p, f in self._out.submit(self._now_s, impairment, len(frame), (peer, frame)):
-            self._endpoint.send(p, f)
 
     def _dispatch_safely(self, peer: Peer, msg: Message, now: float) -> None:
         try:
@@ -365,40 +306,14 @@ class SimVehicle:
             self._record_error(msg.get_type(), exc)
 
     def _dispatch(self, peer: Peer, msg: Message, now: float) -> None:
-        me = (self.config.system_id, self.config.component_id)
-        src = (msg.get_srcSystem(), msg.get_srcComponent())
-        if src == me:
-            return  # our own frame come back round a loop
-        peer.routes.add(src)
+        local = self._radio.route(peer, msg)
         if not peer.greeted:
             # Answer a newcomer at once rather than at the next heartbeat tick: ground
             # stations discover the vehicle a second sooner.
             peer.greeted = True
             self.send_telemetry(peer, "HEARTBEAT")
-        target_system = int(getattr(msg, "target_system", 0) or 0)
-        target_component = int(getattr(msg, "target_component", 0) or 0)
-        local = False
-        if target_system == 0:
-            local = True
-            self._forward(peer, msg, lambda p: True)
-        elif target_system == me[0]:
-            if target_component in (0, me[1]):
-                local = True
-            if target_component == 0:
-                self._forward(peer, msg, lambda p: any(s == me[0] for s, _ in p.routes))
-            elif target_component != me[1]:
-                self._forward(peer, msg, lambda p: (me[0], target_component) in p.routes)
-        else:
-            self._forward(peer, msg, lambda p: any(s == target_system for s, _ in p.routes))
         if local:
-            self._handle_local(peer, msg, src, now)
-
-    def _forward(self, source: Peer, msg: Message, wanted: Callable[[Peer], bool]) -> None:
-        frame = None
-        for peer in self._endpoint.peers():
-            if peer is not source and wanted(peer):
-                frame = frame or bytes(msg.get_msgbuf())
-                self._transmit(peer, frame)
+            self._handle_local(peer, msg, (msg.get_srcSystem(), msg.get_srcComponent()), now)
 
     def _handle_local(self, peer: Peer, msg: Message, src: tuple[int, int], now: float) -> None:
         if self._mission.handle(peer, msg, src, now):
@@ -440,14 +355,9 @@ class SimVehicle:
     # --- faults -----------------------------------------------------------------------
 
     def _apply_signing(self) -> None:
-        version, req = self.faults.signing()
-        if version == self._signing_version:
-            return
-        self._signing_version = version
-        self._endpoint.set_signing(None if req is None else SigningConfig(
-            secret_key=req.secret_key, link_id=0, sign_outgoing=True,
-            allow_unsigned_ids=req.allow_unsigned_ids))
-        self._log("signing", "required" if req is not None else "off")
+        change = self._radio.apply_signing()
+        if change is not None:
+            self._log("signing", change)
 
     def _on_upload_item(self, mission_type: MissionType, seq: int) -> None:
         req = self.faults.take_reboot(upload_seq=seq)
@@ -458,9 +368,7 @@ class SimVehicle:
         self._log("reboot", "mission kept" if req.keep_mission else "mission lost")
         self.model.reset(req.keep_mission)
         self._mission.reset(keep_lists=req.keep_mission)
-        self._endpoint.forget_peers()
-        self._in.clear()
-        self._out.clear()
+        self._radio.reboot()
         self._down_until_s = now + req.down_s
         self._boot_s = self._down_until_s
         self._telemetry.reset(self._down_until_s)
@@ -472,8 +380,7 @@ class SimVehicle:
         if req.mode == "silent":
             self._log("died", f"silent: {req.reason}")
             self._dead = True
-            self._in.clear()
-            self._out.clear()
+            self._radio.drop_in_flight()
             return
         self._log("died", f"failsafe: {req.reason}")
         self._failsafe = req.reason
@@ -510,7 +417,7 @@ class SimVehicle:
             fence=tuple(self._mission.items(MissionType.FENCE)),
             rally=tuple(self._mission.items(MissionType.RALLY)), alive=not self._dead,
             failsafe=self._failsafe, rebooting=time.monotonic() < self._down_until_s,
-            peer_count=len(self._endpoint.peers()))
+            peer_count=len(self._radio.peers()))
 
     def _log(self, kind: str, detail: str = "") -> None:
         self._events.append(SimEvent(self._now_s - self._started_s, self.model.state().sim_time_s,
