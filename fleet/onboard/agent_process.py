@@ -21,8 +21,7 @@ among the same vehicles.
 
 From a shell (exit status: :data:`EXIT_CODES`)::
 
-    python -m fleet.onboard.agent_process fleet.toml --vehicle quad \\
-        --connect udpout:127.0.0.1:14592
+    python -m fleet.onboard fleet.toml --vehicle quad --connect udpout:127.0.0.1:14592
 """
 
 from __future__ import annotations
@@ -236,10 +235,10 @@ def _outcome(end: SessionEnd, name: str, system_id: int, stats: TunnelStats) -> 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m fleet.onboard.agent_process",
+        prog="python -m fleet.onboard",
         description="Run one vehicle's side of an on-board negotiation (on its companion "
         "computer) and exit with its outcome.",
-        epilog="example: python -m fleet.onboard.agent_process fleet.toml --vehicle quad "
+        epilog="example: python -m fleet.onboard fleet.toml --vehicle quad "
         "--connect udpout:127.0.0.1:14592",
     )
     parser.add_argument("fleet", help="the fleet file (TOML)")
@@ -273,7 +272,3 @@ def main(argv: Sequence[str] | None = None,
     else:
         print_line(outcome.summary())
     return outcome.exit_code
-
-
-if __name__ == "__main__":
-    sys.exit(main())
