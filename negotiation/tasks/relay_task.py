@@ -102,7 +102,8 @@ class RelayChain:
     ``positions_m`` runs terminal A, disc centres…, terminal B; ``members`` gives the
     claim row of each position (−1 for a terminal). Per hop: ``hop_lengths_m``,
     ``hop_overlaps_m`` (``2r − d``, NaN for a hop from or to a terminal) and
-    ``hop_clear`` (no obstacle on it). ``coverage_m`` is ``G``.
+    ``hop_clear`` (no obstacle on it). ``gap_m`` is the missing link length (a blocked
+    hop counts whole). ``coverage_m`` is ``G``.
     """
 
     positions_m: np.ndarray
@@ -354,7 +355,9 @@ class RelayTask(Task):
             hop_lengths_m=np.array([d[i, j] for i, j in hops]),
             hop_overlaps_m=np.array(overlaps),
             hop_clear=np.array([bool(clear[i, j]) for i, j in hops]),
-            gap_m=float(best[1][0]),
+            # Reported in metres of link: a blocked hop bridges nothing (its whole length
+            # is gap); the search's extra penalty for it only ranked the paths.
+            gap_m=float(sum(d[i, j] if not clear[i, j] else gap[i, j] for i, j in hops)),
             length_m=float(best[1][1]),
         )
 
