@@ -16,6 +16,7 @@ Example:
 
 from __future__ import annotations
 
+import ipaddress
 import math
 from dataclasses import dataclass, fields, replace
 from typing import Literal
@@ -119,6 +120,14 @@ class MissionServerSettings:
                    mission_capacity=ap.default_mission_capacity)
 
 
+def _is_ip(text: object) -> bool:
+    try:
+        ipaddress.ip_address(text)  # type: ignore[arg-type]
+    except ValueError:
+        return False
+    return True
+
+
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)  # PX4 SITL's Zurich field (lat, lon deg, AMSL m)
 
 
@@ -172,6 +181,19 @@ class SimVehicleConfig:
             value = getattr(self, name)
             if not (value > 0 and math.isfinite(value)):
                 raise SimConfigError(f"{name} must be > 0, got {value}")
+        for name in ("udp_port", "tcp_port"):
+            port = getattr(self, name)
+            if port is not None and not 0 <= port <= 65535:
+                raise SimConfigError(f"{name} must be 0..65535 (0 = any free port) or None, "
+                                     f"got {port}")
+        for target in self.udp_targets:
+            if (len(target) != 2 or not _is_ip(target[0]) or not isinstance(target[1], int)
+                    or not 1 <= target[1] <= 65535):
+                raise SimConfigError(f"UDP target {target!r} must be (IP address, port 1..65535),"
+                                     " e.g. ('127.0.0.1', 14550)")
+        if not _is_ip(self.bind_host):
+            raise SimConfigError(f"bind_host must be an IP address such as 127.0.0.1, "
+                                 f"got {self.bind_host!r}")
         if self.udp_port is None and self.tcp_port is None and not self.udp_targets:
             raise SimConfigError("the vehicle needs a socket: set udp_port, tcp_port "
                                  "(0 = any free port) or udp_targets")

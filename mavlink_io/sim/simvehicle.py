@@ -29,7 +29,7 @@ from dataclasses import fields, replace
 from mavlink_io.autopilots import FlightIntent, UnknownModeError, autopilot_named
 from mavlink_io.sim import telemetry
 from mavlink_io.sim.commands import CommandHandler
-from mavlink_io.sim.config import SimVehicleConfig
+from mavlink_io.sim.config import SimConfigError, SimVehicleConfig
 from mavlink_io.sim.endpoint import Peer
 from mavlink_io.sim.faults import DeathRequest, Faults, RebootRequest
 from mavlink_io.sim.mission_server import MissionServer
@@ -139,7 +139,8 @@ class SimVehicle:
         """The UDP connection string, or the TCP one when there is no UDP server."""
         s = self.udp_connection_string or self.tcp_connection_string
         if s is None:
-            raise RuntimeError("the vehicle only sends to UDP targets; connect with udpin there")
+            raise SimConfigError("this vehicle has no server socket, it only sends to its UDP "
+                                 "targets: listen there with udpin:HOST:PORT")
         return s
 
     def add_udp_target(self, host: str, port: int) -> None:

@@ -16,9 +16,11 @@ import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
+import pytest
+
 from mavlink_io.autopilots import FlightIntent
-from mavlink_io.sim import SimVehicle, SimVehicleConfig, TelemetryRates
-from mavlink_io.types import MissionItem, MissionType
+from mavlink_io.sim import EndpointError, SimVehicle, SimVehicleConfig, TelemetryRates
+from mavlink_io.types import MavlinkIoError, MissionItem, MissionType
 from mavlink_io.wire import MavCodec, Message, SigningConfig
 
 
@@ -288,3 +290,29 @@ def start_mission(gcs: MiniGcs, sim: SimVehicle) -> None:
     cmd = sim.autopilot.set_mode_command(mode, sim.config.vehicle_type)
     assert gcs.command(176, cmd.param1, cmd.param2, cmd.param3, target=sim.system_id) == 0
     assert gcs.command(400, 1.0, target=sim.system_id) == 0
+
+
+def test_bad_configuration_is_a_one_line_error() -> None:
+    cases = [
+        (dict(system_id=300), "system_id must be 1..255"),
+        (dict(autopilot="betaflight"), "unknown autopilot 'betaflight'"),
+        (dict(home=(95.0, 8.0, 0.0)), "latitude -90..90"),
+        (dict(time_scale=0.0), "time_scale must be > 0"),
+        (dict(udp_port=70000), "udp_port must be 0..65535"),
+        (dict(udp_targets=(("localhost", 14550),)), "UDP target"),
+        (dict(udp_port=None), "needs a socket"),
+        (dict(cruise_speed_m_s=-1.0), "cruise_speed_m_s must be > 0"),
+        (dict(signing_key=b"short"), "signing_key must be 32 bytes"),
+    ]
+    for changes, message in cases:
+        with pytest.raises(ValueError, match=message) as info:
+            SimVehicleConfig(**changes)
+        assert "\n" not in str(info.value)
+        assert isinstance(info.value, MavlinkIoError)
+    taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    taken.bind(("127.0.0.1", 0))
+    try:
+        with pytest.raises(EndpointError, match="pick another port"):
+            SimVehicle(SimVehicleConfig(udp_port=taken.getsockname()[1])).start()
+    finally:
+        taken.close()
