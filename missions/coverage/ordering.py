@@ -8,8 +8,9 @@ tour that flies every cell once:
 
 * up to :data:`EXACT_CELL_LIMIT` cells, exactly (dynamic programming over subsets,
   Held–Karp, vectorised over the nodes);
-* beyond, nearest-neighbour construction then 2-opt moves on the cell order, each order
-  scored with its best variants (a Viterbi pass), until no move helps.
+* beyond, nearest-neighbour construction, then 2-opt (reverse a stretch) and or-opt
+  (move one cell) moves, alternating with a Viterbi pass that re-picks every cell's
+  variant for the order found, until nothing helps.
 
 Example (two cells on a line; start at the left):
     >>> import numpy as np
@@ -100,24 +101,81 @@ def _viterbi(cell_order: list[int], start, transit, end, inner) -> tuple[float, 
 def _two_opt(start, transit, end, inner, cells: int) -> list[int]:
     # Nearest neighbour: from the start, always the cheapest next (entry + inside) node.
     unvisited = set(range(cells))
-    order: list[int] = []
+    sequence: list[int] = []
     cost_from = start
     while unvisited:
         candidates = [c * VARIANTS + v for c in sorted(unvisited) for v in range(VARIANTS)]
         node = min(candidates, key=lambda n: (cost_from[n] + inner[n], n))
-        order.append(node // VARIANTS)
+        sequence.append(node)
         unvisited.discard(node // VARIANTS)
         cost_from = transit[node]
-    best_cost, best_nodes = _viterbi(order, start, transit, end, inner)
+    for _ in range(20):
+        sequence = _reverse_segments(sequence, start, transit, end)
+        sequence = _move_cells(sequence, start, transit, end)
+        _, revised = _viterbi([node // VARIANTS for node in sequence], start, transit, end, inner)
+        if revised == sequence:
+            break
+        sequence = revised
+    return sequence
+
+
+def _reverse_segments(sequence: list[int], start, transit, end) -> list[int]:
+    """2-opt: reverse stretches of the tour while that shortens it.
+
+    Variants come in pairs flown in opposite directions (``node ^ 1``), and transit
+    costs are symmetric (exit of a to entry of b = entry of b's reverse to ... a's
+    reverse), so reversing a stretch only changes the two legs at its ends.
+    """
+    count = len(sequence)
     improved = True
-    rounds = 0
-    while improved and rounds < 50:
+    while improved:
         improved = False
-        rounds += 1
-        for i in range(cells - 1):
-            for j in range(i + 1, cells):
-                trial = order[:i] + order[i : j + 1][::-1] + order[j + 1 :]
-                cost, nodes = _viterbi(trial, start, transit, end, inner)
-                if cost < best_cost - 1e-9:
-                    order, best_cost, best_nodes, improved = trial, cost, nodes, True
-    return best_nodes
+        for i in range(count):
+            before = start[sequence[i]] if i == 0 else transit[sequence[i - 1], sequence[i]]
+            for j in range(i, count):
+                after = end[sequence[j]] if j == count - 1 else transit[sequence[j], sequence[j + 1]]
+                first, last = sequence[j] ^ 1, sequence[i] ^ 1
+                new_before = start[first] if i == 0 else transit[sequence[i - 1], first]
+                new_after = end[last] if j == count - 1 else transit[last, sequence[j + 1]]
+                if new_before + new_after < before + after - 1e-9:
+                    sequence[i : j + 1] = [node ^ 1 for node in reversed(sequence[i : j + 1])]
+                    improved = True
+                    before = start[sequence[i]] if i == 0 else transit[sequence[i - 1], sequence[i]]
+    return sequence
+
+
+def _move_cells(sequence: list[int], start, transit, end) -> list[int]:
+    """Or-opt: move single cells (either way round) to where they cost least."""
+
+    def leg(a: int | None, b: int | None) -> float:
+        if a is None and b is None:
+            return 0.0
+        if a is None:
+            return float(start[b])
+        if b is None:
+            return float(end[a])
+        return float(transit[a, b])
+
+    improved = True
+    while improved and len(sequence) > 2:
+        improved = False
+        for i in range(len(sequence)):
+            node = sequence[i]
+            prev = sequence[i - 1] if i > 0 else None
+            nxt = sequence[i + 1] if i + 1 < len(sequence) else None
+            saving = leg(prev, node) + leg(node, nxt) - leg(prev, nxt)
+            rest = sequence[:i] + sequence[i + 1 :]
+            best_gain, best_move = 1e-9, None
+            for k in range(len(rest) + 1):
+                a = rest[k - 1] if k > 0 else None
+                b = rest[k] if k < len(rest) else None
+                for candidate in (node, node ^ 1):
+                    gain = saving - (leg(a, candidate) + leg(candidate, b) - leg(a, b))
+                    if gain > best_gain:
+                        best_gain, best_move = gain, (k, candidate)
+            if best_move is not None:
+                k, candidate = best_move
+                sequence = rest[:k] + [candidate] + rest[k:]
+                improved = True
+                break
+    return sequence
