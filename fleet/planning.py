@@ -25,7 +25,9 @@ from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig, VehicleConfig
 from missions.coverage.build import MissionEnd
-from missions.coverage.pipeline import plan_survey
+from missions.coverage.errors import SwathWiderThanAreaError
+from missions.coverage.geometry import polygons_of
+from missions.coverage.pipeline import narrowest_width_m, plan_survey
 from missions.coverage.spacing import CameraSpacing, SwathSpacing
 from missions.files import (
     VehicleShapes,
@@ -219,15 +221,27 @@ def plan_missions(config: FleetConfig, survey: Survey, agreement: AreaAgreement,
 def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleConfig,
                          area_m: Polygon | MultiPolygon, start: GeoPoint) -> SurveyMission:
     """One vehicle's lawnmower over ``area_m`` (local metres), starting from ``start``."""
-    sweep = config.survey.sweep_angle_deg
-    try:
+    spacing: SwathSpacing | CameraSpacing = spacing_for(vehicle)
+    altitude = altitude_for(config, vehicle)
+
+    def plan(spacing: SwathSpacing | CameraSpacing) -> SurveyMission:
         return plan_survey(
-            area_m, spacing_for(vehicle), survey.frame.point_to_local(start), survey.frame,
-            altitude_m=altitude_for(config, vehicle), speed_m_s=vehicle.cruise_speed_m_s,
-            min_turn_radius_m=vehicle.min_turn_radius_m, sweep_angle_deg=sweep,
-            turnaround_m=vehicle.turnaround_m, end=MissionEnd(config.survey.end),
-            max_items=vehicle.max_items,
+            area_m, spacing, survey.frame.point_to_local(start), survey.frame,
+            altitude_m=altitude, speed_m_s=vehicle.cruise_speed_m_s,
+            min_turn_radius_m=vehicle.min_turn_radius_m,
+            sweep_angle_deg=config.survey.sweep_angle_deg, turnaround_m=vehicle.turnaround_m,
+            end=MissionEnd(config.survey.end), max_items=vehicle.max_items,
         )
+
+    try:
+        try:
+            return plan(spacing)
+        except SwathWiderThanAreaError:
+            # A negotiated strip (or a renegotiated remainder) narrower than the sensor's
+            # swath is still covered by passes spaced at its width: one pass suffices.
+            resolved = spacing.resolve(altitude)
+            width = max(narrowest_width_m(p) for p in polygons_of(area_m)) * 0.999
+            return plan(SwathSpacing(width, trigger_distance_m=resolved.trigger_distance_m))
     except ValueError as exc:
         raise PlanningError(f"vehicle {vehicle.name!r}: {exc}") from None
 

@@ -100,6 +100,7 @@ class VehicleRun:
     lost: bool = False
     left_out: str | None = None
     track_m: list[tuple[float, float]] = field(default_factory=list)
+    airborne: bool = False
     flown_m: float = 0.0
     missions_flown: int = 0
 
@@ -303,27 +304,35 @@ class FleetRun:
 
     def _fly(self, gcs: GroundStation) -> None:
         flying = [r for r in self.runs.values() if r.verified and r.vehicle is not None]
-        for r in flying:
-            try:
-                _start_mission(r.vehicle)
-                r.started = True
-                r.missions_flown = 1
-                self.event("info", f"{r.name}: mission started")
-            except (MavlinkIoError, ValueError) as exc:
-                self.event("error", f"{r.name}: could not start the mission: {exc}")
+        # Every position report is taken as it arrives (not polled), so fast vehicles and
+        # simulations at a high time scale still leave a dense track.
+        removers = [r.vehicle.telemetry.add_listener(self._telemetry_listener(r))
+                    for r in flying]
+        try:
+            for r in flying:
+                try:
+                    _start_mission(r.vehicle)
+                    r.started = True
+                    r.missions_flown = 1
+                    self.event("info", f"{r.name}: mission started")
+                except (MavlinkIoError, ValueError) as exc:
+                    self.event("error", f"{r.name}: could not start the mission: {exc}")
+            self._follow(flying)
+        finally:
+            for remove in removers:
+                remove()
+
+    def _follow(self, flying: list[VehicleRun]) -> None:
         deadline = time.monotonic() + self.options.survey_timeout_s
         last_cov = 0.0
-        airborne_seen: set[str] = set()
         while time.monotonic() < deadline:
             time.sleep(self.options.poll_period_s)
-            for r in flying:
-                self._sample(r, airborne_seen)
             with self._lock:
                 lost, self._lost_queue = self._lost_queue, []
             for name in lost:
                 self._handle_lost(name)
             for r in flying:
-                if r.started and not r.lost and not r.finished and r.name in airborne_seen \
+                if r.started and not r.lost and not r.finished and r.airborne \
                         and r.vehicle.telemetry.armed is False:
                     r.finished = True
                     self.event("info", f"{r.name}: landed, mission done")
@@ -335,36 +344,49 @@ class FleetRun:
         else:
             self.event("warning", "survey timeout: some vehicles were still flying")
 
-    def _sample(self, r: VehicleRun, airborne_seen: set[str]) -> None:
+    def _telemetry_listener(self, r: VehicleRun) -> Callable[[str, object], None]:
         assert r.vehicle is not None and self.survey is not None
-        t = r.vehicle.telemetry
-        pos = t.position
-        if pos is None or r.lost:
-            return
-        if t.armed:
-            airborne_seen.add(r.name)
-        x, y = self.survey.frame.to_local(pos.latitude_deg, pos.longitude_deg)
-        altitude = altitude_for(self.config, r.config)
-        if pos.relative_altitude_m >= SURVEY_ALTITUDE_FRACTION * altitude:
-            if r.track_m:
-                px, py = r.track_m[-1]
-                r.flown_m += ((x - px) ** 2 + (y - py) ** 2) ** 0.5
-            if not r.track_m or r.track_m[-1] != (x, y):
-                r.track_m.append((float(x), float(y)))
-        battery = t.battery.remaining_percent if t.battery else None
-        current = t.mission_progress.current_index if t.mission_progress else None
-        self.rec.telemetry(r.name, self.now_s(), pos.latitude_deg, pos.longitude_deg,
-                           pos.relative_altitude_m, pos.ground_speed_m_s, battery, current)
-        failsafe = any("failsafe" in s.text.lower() for s in list(t.status_texts)[-3:])
-        if failsafe and r.started and not r.finished:
-            with self._lock:
-                if r.name not in self._lost_queue:
-                    self._lost_queue.append(r.name)
+        telemetry = r.vehicle.telemetry
+        frame = self.survey.frame
+        survey_altitude_m = SURVEY_ALTITUDE_FRACTION * altitude_for(self.config, r.config)
+
+        def listener(kind: str, value: object) -> None:
+            if r.lost:
+                return
+            if kind == "status_texts":
+                if "failsafe" in getattr(value, "text", "").lower() and r.started \
+                        and not r.finished:
+                    with self._lock:
+                        if r.name not in self._lost_queue:
+                            self._lost_queue.append(r.name)
+                return
+            if kind != "position":
+                return
+            pos = value
+            if telemetry.armed:
+                r.airborne = True
+            x, y = frame.to_local(pos.latitude_deg, pos.longitude_deg)
+            point = (float(x), float(y))
+            if pos.relative_altitude_m >= survey_altitude_m and r.started:
+                with self._lock:
+                    if r.track_m:
+                        px, py = r.track_m[-1]
+                        r.flown_m += ((x - px) ** 2 + (y - py) ** 2) ** 0.5
+                    if not r.track_m or r.track_m[-1] != point:
+                        r.track_m.append(point)
+            battery = telemetry.battery.remaining_percent if telemetry.battery else None
+            progress = telemetry.mission_progress
+            current = progress.current_index if progress else None
+            self.rec.telemetry(r.name, self.now_s(), pos.latitude_deg, pos.longitude_deg,
+                               pos.relative_altitude_m, pos.ground_speed_m_s, battery, current)
+
+        return listener
 
     def _coverage(self) -> float:
         assert self.survey is not None
-        prints = [footprint(r.track_m, swath_for(self.config, r.config))
-                  for r in self.runs.values() if r.track_m]
+        with self._lock:
+            tracks = [(list(r.track_m), r.config) for r in self.runs.values() if r.track_m]
+        prints = [footprint(t, swath_for(self.config, c)) for t, c in tracks]
         return covered_fraction(self.survey.area_m, prints)
 
     def _handle_lost(self, name: str) -> None:
@@ -375,7 +397,9 @@ class FleetRun:
         self.event("warning", f"{name}: lost mid-survey (link silent or failsafe); "
                    "renegotiating the part it has not flown")
         assert self.survey is not None
-        flown = footprint(r.track_m, swath_for(self.config, r.config))
+        with self._lock:
+            track = list(r.track_m)
+        flown = footprint(track, swath_for(self.config, r.config))
         remainder = unflown_part(r.plan.sub_area_m, flown, swath_for(self.config, r.config))
         if remainder.is_empty:
             self.event("info", f"{name}: nothing left unflown")

@@ -1,0 +1,107 @@
+"""End to end against simulated vehicles on loopback: the whole run, and what goes wrong."""
+
+from __future__ import annotations
+
+import shapely
+from shapely.geometry import LineString
+
+from fleet.config import load_fleet
+from fleet.planning import load_survey, starts_from_config
+from fleet.recorder_bridge import RunRecorder
+from fleet.recording import Recorder, read_run
+from fleet.run import FleetRun, RunOptions
+from fleet.simulation import SimOptions, simulated_fleet
+from fleet_files import write_fleet
+
+import pytest
+
+pytestmark = pytest.mark.slow
+
+FAST = SimOptions(time_scale=40.0, position_rate_hz=40.0)
+
+
+def homes(config):
+    survey = load_survey(config)
+    return {n: (p.latitude_deg, p.longitude_deg)
+            for n, p in starts_from_config(config, survey).items()}
+
+
+def sim_track_m(survey, sim):
+    pts = [survey.frame.to_local(p.latitude_deg, p.longitude_deg) for p in sim.track()]
+    return [(float(x), float(y)) for x, y in pts]
+
+
+def test_full_run_flies_every_vehicle_covers_the_area_and_records_it(tmp_path):
+    config = load_fleet(write_fleet(tmp_path))
+    rrd = tmp_path / "run.rrd"
+    with simulated_fleet(config, homes(config), FAST) as sims, Recorder(rrd) as recorder:
+        run = FleetRun(config, RunRecorder(recorder),
+                       options=RunOptions(start=True, connect_timeout_s=10, lost_after_s=2,
+                                          survey_timeout_s=90))
+        result = run.run()
+        survey = run.survey
+        tracks = {v.name: sim_track_m(survey, s) for v, s in zip(config.vehicles, sims.vehicles,
+                                                                  strict=True)}
+    assert result.all_verified
+    assert all(r.verified and r.started and r.finished for r in result.vehicles.values())
+    assert result.covered_fraction is not None and result.covered_fraction >= 0.99
+    # Every sub-area mission was read back intact; the partition is exact.
+    union = shapely.union_all([vp.sub_area_m for vp in result.plan.vehicles.values()])
+    assert abs(union.area - survey.area_m.area) < 1e-6 * survey.area_m.area
+    # The vehicle with the private no-fly zone never flew into it (its own track).
+    owner = config.vehicles[-1].name
+    zone = survey.no_fly_m[owner][0]
+    assert LineString(tracks[owner]).intersection(zone).length == 0.0
+    # The recording holds the run.
+    review = read_run(rrd)
+    assert sorted(review.vehicle_names) == sorted(v.name for v in config.vehicles)
+    assert review.negotiation.messages_count > 0
+    assert review.negotiation.final_agreement is not None
+    assert sorted(review.missions) == sorted(review.vehicle_names)
+    assert all(u.verified for u in review.uploads.values()) and len(review.uploads) == 3
+    assert all(f.samples > 10 for f in review.flights.values())
+    assert review.covered_fraction is not None and review.covered_fraction >= 0.98
+    assert review.no_fly_zones == {owner: 1}
+
+
+def test_vehicle_that_never_answers_is_left_out_and_the_rest_split_the_whole_area(tmp_path):
+    config = load_fleet(write_fleet(tmp_path))
+    silent = config.vehicles[1].name
+    live = [v for v in config.vehicles if v.name != silent]
+    cfg_live = type(config)(**{**config.__dict__, "vehicles": tuple(live)})
+    with simulated_fleet(cfg_live, homes(cfg_live), FAST):
+        run = FleetRun(config, RunRecorder(None),
+                       options=RunOptions(start=False, connect_timeout_s=2.5))
+        result = run.run()
+    assert result.vehicles[silent].left_out == "never answered"
+    assert any(silent in e and "left out" in e for e in result.events)
+    assert set(result.plan.vehicles) == {v.name for v in live}
+    union = shapely.union_all([vp.sub_area_m for vp in result.plan.vehicles.values()])
+    assert abs(union.area - run.survey.area_m.area) < 1e-6 * run.survey.area_m.area
+    assert all(result.vehicles[v.name].verified for v in live)
+
+
+def test_vehicle_lost_mid_survey_has_its_remainder_flown_by_the_others(tmp_path):
+    config = load_fleet(write_fleet(tmp_path))
+    with simulated_fleet(config, homes(config), FAST) as sims:
+        victim = sims.vehicles[2]  # the wing: the largest share
+        victim.faults.kill("silent", on_mission_seq=5)
+        run = FleetRun(config, RunRecorder(None),
+                       options=RunOptions(start=True, connect_timeout_s=10, lost_after_s=1.0,
+                                          survey_timeout_s=90))
+        result = run.run()
+    lost = config.vehicles[2].name
+    assert result.vehicles[lost].lost
+    assert result.renegotiations == 1
+    assert any("resumed" in e for e in result.events)
+    assert result.covered_fraction is not None and result.covered_fraction >= 0.99
+
+
+def test_signed_fleet_uploads_and_flies(tmp_path):
+    config = load_fleet(write_fleet(tmp_path, vehicles=2, signed=True))
+    with simulated_fleet(config, homes(config), FAST) as sims:
+        run = FleetRun(config, RunRecorder(None),
+                       options=RunOptions(start=False, connect_timeout_s=10))
+        result = run.run()
+        assert all(s.link_stats().unsigned_rejected == 0 for s in sims.vehicles)
+    assert result.all_verified
