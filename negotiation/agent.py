@@ -284,11 +284,12 @@ class NegotiationAgent:
         params = np.asarray(message.params, dtype=float)
         self.claims[message.sender] = params
         self.last_step = message.step
+        claim_share = float(self.task.dims(params[None, :])[0]) / self.task.dim_total
+        self._model.record_claim(message.sender, claim_share)
         if isinstance(message, Offer):
             self._accepts_in_row = 0
             self._offer_seen = True
-            size = float(self.task.dims(params[None, :])[0]) / self.task.dim_total
-            self._model.record_offer(message.sender, message.turn, size)
+            self._model.record_offer(message.sender, message.turn, claim_share)
         else:
             self._accepts_in_row += 1
         if self._offer_seen and self._accepts_in_row >= len(self.order) - 1:

@@ -28,6 +28,10 @@ from negotiation.equilibrium import equilibrium_shares
 # or constrained claim, a floor reached, a search that landed a little off its target)
 # and says nothing about the discount factor.
 _SHRINK_RATIO_MAX = 0.99
+# Two successive claims within this relative size are a claim "held still".
+_PLATEAU_RATIO = 1e-3
+# A held claim this far (share of T) under its predicted share counts as held back.
+_HELD_BACK_MARGIN = 2e-3
 # Estimates below this are clipped: no sensible agent concedes 90 % per turn, and a
 # claim squeezed to nothing is no evidence of impatience.
 _DISCOUNT_ESTIMATE_MIN = 0.1
@@ -41,14 +45,55 @@ class OpponentModel:
         self.own_discount = own_discount
         self.grace_rounds = grace_rounds
         self._offers: dict[int, list[tuple[int, float]]] = {}
+        self._claims: dict[int, list[float]] = {}
 
     def record_offer(self, participant: int, turn: int, share: float) -> None:
         """Remember that ``participant`` offered a claim of ``share`` on its ``turn``."""
         self._offers.setdefault(participant, []).append((turn, share))
 
+    def record_claim(self, participant: int, share: float) -> None:
+        """Remember the size of ``participant``'s latest claim (offer or accept)."""
+        recent = self._claims.setdefault(participant, [])
+        recent.append(share)
+        del recent[:-2]
+
     def forget(self, participant: int) -> None:
         """Drop a participant that left."""
         self._offers.pop(participant, None)
+        self._claims.pop(participant, None)
+
+    def _plateau(self, participant: int) -> float | None:
+        """The size ``participant`` has held for its last two moves, if it held one."""
+        recent = self._claims.get(participant, [])
+        if len(recent) < 2 or recent[0] <= 0.0:
+            return None
+        return recent[1] if abs(recent[1] / recent[0] - 1.0) <= _PLATEAU_RATIO else None
+
+    def _predict(self, order: Sequence[int], deltas: Sequence[float]) -> dict[int, float]:
+        """Equilibrium shares, taking others that hold still *below* theirs at their word.
+
+        An agent whose claim stays put under its predicted share is held back by
+        something private (a capacity, a zone, a different estimate of the others): it
+        is fixed at the size it holds, and the rest of T is shared by the equilibrium of
+        the others (the same subgame formula). Without this, everyone's floors would
+        sum to less than T and leave a gap nobody claims.
+        """
+        fixed: dict[int, float] = {}
+        for _ in range(len(order)):
+            free = [p for p in order if p not in fixed]
+            rest = max(0.0, 1.0 - sum(fixed.values()))
+            free_deltas = [d for p, d in zip(order, deltas, strict=True) if p in free]
+            shares = equilibrium_shares(free_deltas) * rest if len(free) >= 2 else [rest]
+            predicted = dict(zip(free, (float(x) for x in shares), strict=True))
+            newly = {
+                p: size for p in free
+                if p != self.own_id and (size := self._plateau(p)) is not None
+                and size < predicted[p] - _HELD_BACK_MARGIN
+            }
+            if not newly:
+                break
+            fixed.update(newly)
+        return {**predicted, **fixed}
 
     def estimate(self, participant: int) -> float | None:
         """``participant``'s δ from the sizes of its shrinking offers, or None.
@@ -98,11 +143,11 @@ class OpponentModel:
         deltas = [
             self.own_discount if p == self.own_id else (estimates[p] or fill) for p in order
         ]
-        shares = equilibrium_shares(deltas)
-        mine = float(shares[list(order).index(self.own_id)])
+        predicted = self._predict(order, deltas)
+        mine = predicted[self.own_id]
         reach = [
-            np.log(max(s, 1e-12)) / np.log(d) for s, d in zip(shares, deltas, strict=True)
-            if d < 1.0
+            np.log(max(predicted[p], 1e-12)) / np.log(d)
+            for p, d in zip(order, deltas, strict=True) if d < 1.0 and p in predicted
         ]
         due = max(reach, default=0.0) + self.grace_rounds
         holds = own_turn <= due or (others_moved and own_turn <= due + len(order))

@@ -104,11 +104,14 @@ def no_fly_zone_experiment(seed: int) -> dict:
 def area_survey_experiment(agent_count: int, seed: int) -> dict:
     """Table I "Area Survey-3/-4": ``agent_count`` vehicles around the area.
 
-    Discount factors are spread by 0.004 around ``N^(−1/18)`` (0.941 for 3, 0.926 for 4
-    vehicles): the patience at which a claim of 1 discounts to the equal share ``1/N`` in
-    about 18 own turns, the pace of the paper's step counts (58 and 65 steps)."""
+    Discount factors are spread by 0.004 around ``N^(−N/S)``, ``S`` the paper's step
+    count for the row (58 and 65: 0.945 for 3, 0.918 for 4 vehicles): the patience at
+    which a claim of 1 discounts to the equal share ``1/N`` in ``S/N`` own turns, the
+    paper's pace."""
     rng = np.random.default_rng(seed)
     area = survey_polygon(PAPER_TABLE["Area Survey-3"]["dim_T"])
+    paper_steps = PAPER_TABLE[f"Area Survey-{agent_count}"]["steps"]
+    base = agent_count ** (-agent_count / paper_steps)
     minx, miny, maxx, maxy = area.bounds
     corners = [(minx, miny), (maxx, maxy), (maxx, miny), (minx, maxy),
                ((minx + maxx) / 2, miny), ((minx + maxx) / 2, maxy)]
@@ -116,7 +119,7 @@ def area_survey_experiment(agent_count: int, seed: int) -> dict:
         AreaAgentSpec(
             f"vehicle-{k + 1}", _jitter(rng, corners[k % len(corners)]), _SPEED_M_S,
             _ENDURANCE_S, _SWATH_M,
-            discount_factor=agent_count ** (-1.0 / 18.0) + 0.004 * (k - (agent_count - 1) / 2),
+            discount_factor=base + 0.004 * (k - (agent_count - 1) / 2),
         )
         for k in range(agent_count)
     ]

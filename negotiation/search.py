@@ -95,7 +95,13 @@ class EvolutionSearch:
         self.target_success = target_success
 
     def _clip(self, claims: np.ndarray) -> np.ndarray:
-        return np.clip(claims, self.lower, self.upper)
+        return np.minimum(np.maximum(claims, self.lower), self.upper)
+
+    def _recombine(self, population: np.ndarray, ranking: np.ndarray) -> np.ndarray:
+        """Intermediate recombination: the mean of the μ best (the best itself for μ = 1)."""
+        if self.parents == 1:
+            return population[ranking[0]].copy()
+        return population[ranking[: self.parents]].mean(axis=0)
 
     def maximise(
         self,
@@ -121,7 +127,7 @@ class EvolutionSearch:
         evaluations = len(candidates)
         order = np.argsort(-values, kind="stable")
         best, best_value = candidates[order[0]].copy(), float(values[order[0]])
-        parent = candidates[order[: self.parents]].mean(axis=0)
+        parent = self._recombine(candidates, order)
         parent_value = best_value
         for _ in range(self.generations):
             if np.all(step < self.min_step * self.span):
@@ -132,10 +138,10 @@ class EvolutionSearch:
             evaluations += self.offspring
             ranked = np.argsort(-child_values, kind="stable")
             top_value = float(child_values[ranked[0]])
-            success = float(np.mean(child_values > parent_value))
+            success = np.count_nonzero(child_values > parent_value) / self.offspring
             step = step * np.exp((success - self.target_success) / (1.0 - self.target_success))
             step = np.minimum(step, self.span)
-            parent = children[ranked[: self.parents]].mean(axis=0)
+            parent = self._recombine(children, ranked)
             parent_value = top_value
             if top_value > best_value:
                 best, best_value = children[ranked[0]].copy(), top_value

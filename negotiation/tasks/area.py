@@ -111,9 +111,9 @@ class AreaSurveyTask(Task):
         """Clip to [0, 1] and order each interval's ends."""
         c = as_claims(claims, 2)
         # Plain ufuncs: this runs on every candidate of every search generation.
-        low = np.minimum(np.maximum(np.minimum(c[:, 0], c[:, 1]), 0.0), 1.0)
-        high = np.minimum(np.maximum(np.maximum(c[:, 0], c[:, 1]), 0.0), 1.0)
-        return np.column_stack([low, high])
+        c = np.minimum(np.maximum(c, 0.0), 1.0)
+        c.sort(axis=1)
+        return c
 
     def _merged(self, others: np.ndarray) -> np.ndarray:
         """Union of the others' claims; memoised for the last ``others`` seen, because a
@@ -154,7 +154,7 @@ class AreaSurveyTask(Task):
         o = _rows(others) if len(others) else np.empty((0, 2))
         lo = np.maximum(c[:, None, 0], o[None, :, 0])
         hi = np.minimum(c[:, None, 1], o[None, :, 1])
-        return np.clip(hi - lo, 0.0, None) * self._dim_total
+        return np.maximum(hi - lo, 0.0) * self._dim_total
 
     def covered_by(self, claims: np.ndarray, others: np.ndarray) -> np.ndarray:
         """Exact ``dim(S ∩ ∪ others)``: the others' intervals are merged first."""
@@ -164,7 +164,7 @@ class AreaSurveyTask(Task):
         merged = self._merged(others)
         lo = np.maximum(c[:, None, 0], merged[None, :, 0])
         hi = np.minimum(c[:, None, 1], merged[None, :, 1])
-        return np.clip(hi - lo, 0.0, None).sum(axis=1) * self._dim_total
+        return np.maximum(hi - lo, 0.0).sum(axis=1) * self._dim_total
 
     def start_distances_m(self, claims: np.ndarray, position_m: Sequence[float]) -> np.ndarray:
         """Distance along the sweep axis from the position to the strip's middle.

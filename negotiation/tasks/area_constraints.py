@@ -55,7 +55,7 @@ class ForbiddenZone:
             return np.zeros(c.shape[0])
         lo = np.maximum(c[:, None, 0], self.spans[None, :, 0])
         hi = np.minimum(c[:, None, 1], self.spans[None, :, 1])
-        return np.clip(hi - lo, 0.0, None).sum(axis=1)
+        return np.maximum(hi - lo, 0.0).sum(axis=1)
 
     def repair(self, claims: np.ndarray) -> np.ndarray:
         """Each claim that reaches into a span, cut back to either side of that span."""
@@ -93,7 +93,7 @@ class FlightCapacity:
 
     def violations(self, claims: np.ndarray) -> np.ndarray:
         excess = self.task.dims(claims) - self.capacity_m2
-        return np.clip(excess, 0.0, None) / self.task.dim_total
+        return np.maximum(excess, 0.0) / self.task.dim_total
 
     def repair(self, claims: np.ndarray) -> np.ndarray:
         """Claims larger than the capacity, cut down to it from either end."""

@@ -141,8 +141,9 @@ class SweepProfile:
 
     def area_below(self, u: np.ndarray) -> np.ndarray:
         """``A(u)``: area of the geometry with sweep coordinate ≤ ``u``."""
-        u = np.clip(np.asarray(u, dtype=float), self._breaks[0], self._breaks[-1])
-        k = np.clip(np.searchsorted(self._breaks, u, side="right") - 1, 0, self._a.size - 1)
+        u = np.minimum(np.maximum(np.asarray(u, dtype=float), self._breaks[0]), self._breaks[-1])
+        k = np.searchsorted(self._breaks, u, side="right") - 1
+        k = np.minimum(np.maximum(k, 0), self._a.size - 1)
         h = u - self._breaks[k]
         return self._cumulative[k] + self._a[k] * h + 0.5 * self._b[k] * h * h
 
@@ -152,19 +153,21 @@ class SweepProfile:
 
     def u_at_fraction(self, fraction: np.ndarray | Iterable[float]) -> np.ndarray:
         """The cut ``u`` with ``A(u) = fraction · A_total`` (fractions clipped to [0, 1])."""
-        f = np.clip(np.asarray(fraction, dtype=float), 0.0, 1.0)
+        # np.minimum/np.maximum, not np.clip: this runs for every scored candidate and
+        # np.clip's dispatch costs more than the arithmetic on a few numbers.
+        f = np.minimum(np.maximum(np.asarray(fraction, dtype=float), 0.0), 1.0)
         area = f * self.total_area
         k = np.searchsorted(self._cumulative, area, side="right") - 1
-        k = np.clip(k, 0, self._a.size - 1)
+        k = np.minimum(np.maximum(k, 0), self._a.size - 1)
         c = area - self._cumulative[k]
         a, b = self._a[k], self._b[k]
-        root = np.sqrt(np.clip(a * a + 2.0 * b * c, 0.0, None))
+        root = np.sqrt(np.maximum(a * a + 2.0 * b * c, 0.0))
         denominator = a + root
         # Stable root of b h²/2 + a h − c = 0; a zero-width slab contributes h = 0.
         safe = np.where(denominator > 0.0, denominator, 1.0)
         h = np.where(denominator > 0.0, 2.0 * c / safe, 0.0)
         width = self._breaks[k + 1] - self._breaks[k]
-        return self._breaks[k] + np.clip(h, 0.0, width)
+        return self._breaks[k] + np.minimum(np.maximum(h, 0.0), width)
 
 
 def long_axis_angle(geometry: Polygon | MultiPolygon) -> float:
