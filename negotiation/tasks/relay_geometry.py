@@ -170,6 +170,8 @@ class ObstacleField:
         straddle = (self._a[:, 1] > py) != (self._b[:, 1] > py)
         x_at = self._a[:, 0] + (py - self._a[:, 1]) * self._inverse_slope
         crossing = straddle & (pts[:, 0:1] < x_at)
+        if self._membership.shape[1] == 1:  # one obstacle: the common case, kept short
+            return (np.count_nonzero(crossing, axis=1) % 2 == 1).reshape(shape)
         counts = crossing.astype(float) @ self._membership
         return (np.mod(counts, 2.0) > 0.5).any(axis=1).reshape(shape)
 
