@@ -182,7 +182,8 @@ def run_agent(
 
     ``timeout_s`` bounds the wait for the ground station to open a session (``None``:
     wait until ``stop`` is set). The vehicle's position is ``position_deg``, else the
-    fleet file's ``start``, else the vehicle's own GLOBAL_POSITION_INT on the link.
+    fleet file's ``start``, else the vehicle's own GLOBAL_POSITION_INT on the link,
+    else :func:`fleet.planning.default_start` (as the ground's plan would place it).
     ``observer`` receives the negotiation's events as this agent sees them (its own
     decisions, the steps, drops), for an on-board recording.
 
@@ -208,12 +209,10 @@ def run_agent(
                     return setup.to_local(*position_deg)
                 if vehicle.start_deg is not None:
                     return None  # the spec reads the fleet file's start itself
-                live = watch.wait(config.negotiation.agent_timeout_s)
-                if live is None:
-                    raise OnboardSetupError(
-                        f"vehicle {vehicle.name!r} has no start position in {config.path} and "
-                        f"reported none on {connection}; give start = [lat, lon]")
-                return setup.to_local(*live)
+                # No start in the file: the vehicle's own position, if it reports one
+                # soon; else where the ground's plan would put it (default_start).
+                live = watch.wait(min(3.0, config.negotiation.agent_timeout_s))
+                return None if live is None else setup.to_local(*live)
 
             session = AgentSession(config, vehicle.name, system_id, setup, task, tunnel,
                                    observer=observer, position_m=position_m,

@@ -22,10 +22,10 @@ import numpy as np
 
 from fleet.config import FleetConfig, load_fleet
 from fleet.onboard import AgentOutcome, run_agent
-from fleet.onboard.survey_setup import area_agent_specs, survey_setup
+from fleet.onboard.survey_setup import survey_setup
+from fleet.planning import load_survey, negotiate_ground, starts_from_config
 from missions.files import read_area
-from negotiation.area_survey import AreaAgreement, negotiate_area
-from negotiation.settings import NegotiationSettings
+from negotiation.area_survey import AreaAgreement
 
 DEMO = files("fleet") / "data"
 
@@ -68,13 +68,9 @@ def write_fleet(folder: Path, *, seed: int = 7, agent_timeout_s: float = 10.0,
 
 
 def ground_agreement(config: FleetConfig, names: Sequence[str] | None = None) -> AreaAgreement:
-    """What the ground mode negotiates for the same fleet file (the reference)."""
-    setup = survey_setup(config)
-    n = config.negotiation
-    settings = NegotiationSettings(max_steps=n.max_steps, timeout_s=n.agent_timeout_s,
-                                   seed=n.seed)
-    return negotiate_area(setup.area_m, area_agent_specs(config, setup, names), settings,
-                          sweep_angle_rad=setup.sweep_angle_rad)
+    """What the ground mode (``fleet plan`` / ``fleet run``) negotiates for the same file."""
+    survey = load_survey(config)
+    return negotiate_ground(config, survey, starts_from_config(config, survey), names=names)
 
 
 def assert_same_agreement(onboard: AreaAgreement, ground: AreaAgreement) -> None:
