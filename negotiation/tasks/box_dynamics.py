@@ -4,7 +4,7 @@ The box turns about its centre (its translation is not modelled: only its headin
 matters to the task). With ``I`` the yaw inertia, ``b`` the viscous floor damping and
 ``τ_c`` the Coulomb (dry) friction torque::
 
-    I · ω' = τ − b · ω − τ_c · sign(ω)        (and ω stays 0 while |τ| ≤ τ_c: stiction)
+    I · ω' = τ − b · ω − τ_c · sign(ω)      (ω stays 0 while |τ| ≤ τ_c: stiction)
 
 :meth:`BoxModel.advance` integrates this (semi-implicit Euler, small steps) for a constant
 applied torque. :meth:`BoxModel.torque_demand` is the public planner both robots run at

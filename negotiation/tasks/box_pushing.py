@@ -230,7 +230,8 @@ def simulate_box_pushing(
             agents = push_agents(task, rover, legged, points[ROVER_ID], points[LEGGED_ID],
                                  settings, legged_starts)
             result = run_negotiation(agents, observer=observer, record_steps=observer is not None)
-            steps, outcome, messages = result.steps, result.outcome.value, messages + result.messages
+            steps, outcome = result.steps, result.outcome.value
+            messages += result.messages
             for agent_id, claim in result.claims.items():
                 points[agent_id] = float(claim[0])
                 forces[agent_id] = float(claim[1])

@@ -280,15 +280,19 @@ def negotiate_relay(
     settings: NegotiationSettings | None = None,
     observer: Observer | None = None,
     record_steps: bool = False,
-    **agent_options: object,
+    station_discount: float = 0.99,
+    vehicle_discounts: Sequence[float] | None = None,
+    vehicle_constraints: Mapping[int, Sequence[Constraint]] | None = None,
+    weights: RelayWeights | None = None,
 ) -> RelayOutcome:
-    """Run one relay negotiation (see :func:`relay_agents` for ``agent_options``).
+    """Run one relay negotiation (the agents of :func:`relay_agents`).
 
     ``settings`` defaults to the core's with ``seed``; ``record_steps`` adds the per-step
     ``StepSummary`` (G, gap) to the events, at some cost in time.
     """
     settings = settings or NegotiationSettings(seed=seed)
-    agents = relay_agents(task, vehicle_starts_m, settings, **agent_options)  # type: ignore[arg-type]
+    agents = relay_agents(task, vehicle_starts_m, settings, station_discount,
+                          vehicle_discounts, vehicle_constraints, weights)
     result = run_negotiation(agents, observer=observer, record_steps=record_steps)
     positions = {i: np.asarray(c, dtype=float) for i, c in result.claims.items()}
     if positions:

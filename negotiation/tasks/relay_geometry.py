@@ -111,7 +111,8 @@ class ObstacleField:
         # dx/dy per edge for the ray test; horizontal edges never straddle a ray, so their
         # entry is never used (0 avoids a division by zero).
         flat = self._d[:, 1] == 0.0
-        self._inverse_slope = np.where(flat, 0.0, self._d[:, 0] / np.where(flat, 1.0, self._d[:, 1]))
+        rise = np.where(flat, 1.0, self._d[:, 1])
+        self._inverse_slope = np.where(flat, 0.0, self._d[:, 0] / rise)
         # (E, P) membership: the parity of ray crossings is counted per polygon, so a
         # point inside a hole of one obstacle is outside it.
         self._membership = np.zeros((len(owners), len(self.inflated)))

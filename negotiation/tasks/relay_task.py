@@ -9,10 +9,11 @@ position it commits to, so a claim is ``x = (x_m, y_m)`` in local metres. Buildi
 How the stations take part. The paper has five negotiators: the two stations and three
 vehicles. A station is an ordinary agent whose private constraint
 :class:`negotiation.tasks.relay.FixedSite` pins its claim to its mast (any other position
-is infeasible), so its offers are always its own circle; it accepts once the chain through the vehicles' circles links it to the
-other station. The task's two *terminals* are the stations' positions; a terminal is
-reached only through a disc (the gap from a terminal to a disc is the full distance to
-its centre), so without the stations' own claims nothing is linked.
+is infeasible), so its offers are always its own circle; it accepts once the chain
+through the vehicles' circles links it to the other station. The task's two *terminals*
+are the stations' positions; a terminal is reached only through a disc (the gap from a
+terminal to a disc is the full distance to its centre), so without the stations' own
+claims nothing is linked.
 
 Links, gaps and the share. Two discs are *linked* when their overlap along the line of
 centres (``2r − d``) is at least ``required_overlap_m`` and the segment between their
@@ -25,13 +26,16 @@ few nodes). An agent's share, compared with its target by the protocol, is the *
 fraction* ``1 − gap/dim(T)``: 1 for a linked chain. The relay is cooperative, so every
 agent's share is the same number and the first configuration that links the stations
 is accepted by all (that is why the paper's row needs only 9 steps where the area rows
-need 28-65). Under time pressure an unlinkable configuration is eventually accepted at
+need 28-65; ours needs about 11, because the core's first claims ignore the others, so
+the vehicles' first round is spent claiming places that see both stations). Under time
+pressure an unlinkable configuration is eventually accepted at
 the best bridged fraction, so the negotiation ends either way.
 
-``g_i`` (:class:`negotiation.tasks.relay.RelayValuation`): ``w_link · (1 − gap/D) + w_margin · Σ ρ(margin)/D −
-w_dist · |x − pos_i|/D − w_obstacle · [x inside a building] − C_i`` with ``ρ`` a saturating
-concave reward of the overlap beyond the requirement with its two path neighbours
-(concave, so the vehicles spread the slack evenly). A claim's *size* is fixed by the
+``g_i`` (:class:`negotiation.tasks.relay.RelayValuation`):
+``w_link (1 − gap/D) + w_margin Σ ρ(margin)/D − w_dist |x − pos_i|/D − w_obstacle [x in
+a building] − C_i`` with ``ρ`` a saturating concave reward of the overlap beyond the
+requirement with its two path neighbours (concave, so the vehicles spread the slack
+evenly). A claim's *size* is fixed by the
 radio: ``dim(T(x)) = 2r`` minus the part of its extent beyond the stations along ``A → B``
 (the stations' outer halves lie outside ``T``); time pressure acts on the acceptance
 target, not on the claim.
