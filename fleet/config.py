@@ -32,6 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mavlink_io.connection_strings import parse_connection_string
+
 
 class ConfigError(ValueError):
     """A fleet file that cannot be used, with the file and line that say why."""
@@ -391,9 +393,14 @@ def _vehicle(r: _Reader) -> VehicleConfig:
         if not -90 <= lat <= 90 or not -180 <= lon <= 180:
             raise r.fail("start", f"[{lat}, {lon}] is not a valid [latitude_deg, longitude_deg]")
         start = (lat, lon)
+    connection = r.string("connection", required=True) or ""
+    try:
+        parse_connection_string(connection)
+    except ValueError as exc:
+        raise r.fail("connection", str(exc)) from None
     v = VehicleConfig(
         name=name,
-        connection=r.string("connection", required=True) or "",
+        connection=connection,
         cruise_speed_m_s=r.number("cruise_speed_m_s", required=True, minimum=0,
                                   exclusive_minimum=True, maximum=150),
         endurance_s=r.number("endurance_s", required=True, minimum=0, exclusive_minimum=True),

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import pytest
 import shapely
+from fleet_files import write_fleet
 from shapely.geometry import LineString
 
 from fleet.config import load_fleet
@@ -11,9 +13,6 @@ from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, read_run
 from fleet.run import FleetRun, RunOptions
 from fleet.simulation import SimOptions, simulated_fleet
-from fleet_files import write_fleet
-
-import pytest
 
 pytestmark = pytest.mark.slow
 
