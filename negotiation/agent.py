@@ -54,9 +54,9 @@ from negotiation.messages import (
     WithdrawReason,
 )
 from negotiation.opponents import OpponentModel
-from negotiation.search import EvolutionSearch, SearchMemory
+from negotiation.proposals import ProposalLevel
 from negotiation.settings import NegotiationSettings
-from negotiation.task import Task, Valuation, as_claims
+from negotiation.task import Task, Valuation
 
 # Ratios of successive offer sizes at or above this are "not shrinking" (a constrained
 # claim, a floor reached, float32 noise) and say nothing about the discount factor.
@@ -125,17 +125,7 @@ class NegotiationAgent:
         self.settings = settings or NegotiationSettings()
         self.observer = observer
         self.rng = np.random.default_rng([self.settings.seed, self.agent_id])
-        lower, upper = task.param_bounds()
-        self._search = EvolutionSearch(
-            lower,
-            upper,
-            self.rng,
-            parents=self.settings.parents,
-            offspring=self.settings.offspring,
-            generations=self.settings.generations,
-            restart_step=self.settings.restart_step,
-        )
-        self._limit_supported = task.limit_dim(task.whole_claim()[None, :], 1.0) is not None
+        self._proposals = ProposalLevel(task, valuation, self.settings, self.rng)
         self.state = AgentState.IDLE
         self.outcome: Outcome | None = None
         self.negotiation_id: int | None = None
@@ -156,8 +146,6 @@ class NegotiationAgent:
         self._oks: set[int] = set()
         self._last_heard_s = 0.0
         self._seen_others: np.ndarray | None = None
-        self._memory_left: SearchMemory | None = None
-        self._memory_offer: SearchMemory | None = None
 
     # --- public driving interface -------------------------------------------------------
     def start(self, participants: Sequence[int], now_s: float = 0.0) -> list[Message]:
@@ -360,12 +348,11 @@ class NegotiationAgent:
         return np.vstack(rows)
 
     def _move(self) -> Offer | Accept:
-        task, valuation, settings = self.task, self.valuation, self.settings
+        task, settings = self.task, self.settings
         step = self.last_step + 1
         others = self._others()
-        position = valuation.position_m
         if self._turn == 0:
-            floor, estimates = None, ()
+            estimates: tuple[tuple[int, float], ...] = ()
             target = 1.0
         else:
             floor, self.predicted_share, estimates = self._model.floor(
@@ -373,34 +360,24 @@ class NegotiationAgent:
             )
             target = max(self.discount_factor * self.target_share, floor or 0.0)
         own = self.claims.get(self.agent_id, task.whole_claim())
-        share_left = 0.0
-        left_claim = None
+        share_left, left_claim = 0.0, None
         if len(others):
-            hints = task.suggestions(others, None, position)
-            left = self._search.maximise(
-                lambda c: valuation.values(c, others),
-                own,
-                memory=self._memory_left,
-                extra=self._with_repairs(hints, own),
-                project=task.canonical,
-            )
-            self._memory_left = left.memory
-            left_claim = left.best
-            if valuation.feasible(left_claim[None, :])[0]:
-                share_left = float(valuation.exclusive_shares(left_claim[None, :], others)[0])
+            left_claim, share_left = self._proposals.best_left(others, own)
         self.target_share = target
         if left_claim is not None and share_left >= target - settings.accept_tolerance:
             closing = self._offer_seen and self._accepts_in_row >= len(self.order) - 2
-            claim = left_claim if closing else self._fit_target(target, others, left_claim)
+            claim = left_claim if closing else self._proposals.fit_target(
+                target, others, own, left_claim
+            )
             move: Offer | Accept = Accept(
                 self.negotiation_id or 0, self.agent_id, step, self._turn, self.last_step,
                 tuple(claim),
             )
         else:
-            move = Offer(
-                self.negotiation_id or 0, self.agent_id, step, self._turn,
-                tuple(self._counteroffer(target, others, left_claim)),
-            )
+            # The first claim is the maximum possible for this agent: it ignores the others.
+            versus = others if self._turn > 0 else np.empty((0, task.param_count))
+            claim = self._proposals.counteroffer(target, versus, own, left_claim)
+            move = Offer(self.negotiation_id or 0, self.agent_id, step, self._turn, tuple(claim))
         self._emit(
             AgentDecision(
                 step, self.agent_id, "accept" if isinstance(move, Accept) else "offer",
@@ -411,58 +388,6 @@ class NegotiationAgent:
         )
         self._turn += 1
         return move
-
-    def _fit_target(
-        self, target: float, others: np.ndarray, left_claim: np.ndarray
-    ) -> np.ndarray:
-        """An accepting agent's claim while others still have to move: its target's size,
-        placed inside the free part it found (so it grabs no more than it asked for)."""
-        task, valuation = self.task, self.valuation
-        placed = task.place_within(
-            left_claim, target * task.dim_total, others, valuation.position_m
-        )
-        if placed is None:
-            placed = self._counteroffer(target, others, left_claim)
-        placed = task.canonical(placed)[0]
-        exclusive = valuation.exclusive_shares(placed[None, :], others)[0]
-        ok = exclusive >= target - self.settings.accept_tolerance
-        if ok and valuation.feasible(placed[None, :])[0]:
-            return placed
-        return left_claim
-
-    def _counteroffer(
-        self, target: float, others: np.ndarray, left_claim: np.ndarray | None
-    ) -> np.ndarray:
-        """Best claim of size at most ``target · dim(T)`` (the first one ignores the others)."""
-        task, valuation = self.task, self.valuation
-        versus = others if self._turn > 0 else np.empty((0, task.param_count))
-        max_dim = target * task.dim_total
-
-        def objective(claims: np.ndarray) -> np.ndarray:
-            return valuation.counteroffer_values(claims, versus, target)
-
-        if self._limit_supported:
-
-            def project(claims: np.ndarray) -> np.ndarray:
-                return task.canonical(task.limit_dim(task.canonical(claims), max_dim))
-        else:
-            project = task.canonical
-
-        extra = [task.suggestions(versus, max_dim, valuation.position_m)]
-        if left_claim is not None:
-            extra.append(left_claim[None, :])
-        own = self.claims.get(self.agent_id, task.whole_claim())
-        hints = self._with_repairs(np.vstack(extra), own)
-        result = self._search.maximise(
-            objective, own, memory=self._memory_offer, extra=hints, project=project
-        )
-        self._memory_offer = result.memory
-        return as_claims(result.best, task.param_count)[0]
-
-    def _with_repairs(self, hints: np.ndarray, own: np.ndarray) -> np.ndarray:
-        """Hints plus the private constraints' repairs of them and of the own claim."""
-        base = np.vstack([hints.reshape(-1, self.task.param_count), own[None, :]])
-        return np.vstack([base, self.valuation.repaired(base)])
 
     def _emit(self, event: object) -> None:
         if self.observer is not None:

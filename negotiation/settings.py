@@ -39,7 +39,7 @@ class NegotiationSettings:
     seed: int = 0
     parents: int = 1
     offspring: int = 6
-    generations: int = 6
+    generations: int = 4
     restart_step: float = 0.05
     accept_tolerance: float = 1e-3
     floor_grace_rounds: float = 2.0
