@@ -235,6 +235,10 @@ def build_cell_path(
     points: list[np.ndarray] = []
     roles: list[PointRole] = []
     kinds: list[LegKind] = []
+    free_slack = None
+    if not follow_boundary and free_space is not None:
+        free_slack = free_space.buffer(GEOMETRY_TOLERANCE_M)
+        shapely.prepare(free_slack)
 
     def emit(point: np.ndarray, role: PointRole, kind: LegKind | None) -> None:
         if points:
@@ -286,11 +290,11 @@ def build_cell_path(
         s_from, s_to = float(s_ends[i]), float(s_starts[i + 1])
         forward = not ring.forward_contains(s_from, s_to, float(s_starts[i]))
         walk = ring.arc(s_from, s_to, forward)
-        if not follow_boundary and len(walk) and free_space is not None:
+        if len(walk) and free_slack is not None:
             chord = LineString(
                 [sweep.to_local(end[None, :])[0], sweep.to_local(starts[i + 1][None, :])[0]]
             )
-            if free_space.buffer(GEOMETRY_TOLERANCE_M).covers(chord):
+            if free_slack is not None and free_slack.covers(chord):
                 walk = walk[:0]
         for vertex in walk:
             emit(vertex, PointRole.BOUNDARY, LegKind.CONNECTION)

@@ -343,6 +343,11 @@ def plan_survey(
             fixed_wing=radius > 0.0,
         )
         home = frame.point_to_geodetic(start[0], start[1])
+        if max_items is not None and len(items) > max_items:
+            raise MissionTooLongError(
+                f"the mission needs {len(items)} items but the vehicle holds {max_items}; split "
+                "the area, widen the swath, or give the vehicle's real capacity"
+            )
     passes = tuple(
         (
             (float(path.points_m[i, 0]), float(path.points_m[i, 1])),

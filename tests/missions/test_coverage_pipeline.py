@@ -105,7 +105,7 @@ def test_multipolygon_parts_are_all_covered():
 def test_fixed_sweep_angle_is_obeyed():
     survey = _plan(RECTANGLE, sweep_angle_deg=90.0)
     assert survey.estimates.passes == 20
-    for (x0, y0), (x1, y1) in survey.passes_m:
+    for (x0, _), (x1, _) in survey.passes_m:
         assert x0 == pytest.approx(x1)
 
 

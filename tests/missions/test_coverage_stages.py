@@ -201,7 +201,7 @@ def _tour_cost(nodes, start, transit, end, inner):
     return (
         start[nodes[0]]
         + sum(inner[n] for n in nodes)
-        + sum(transit[a, b] for a, b in zip(nodes, nodes[1:]))
+        + sum(transit[a, b] for a, b in zip(nodes[:-1], nodes[1:], strict=True))
         + end[nodes[-1]]
     )
 
