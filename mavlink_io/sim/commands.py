@@ -45,6 +45,8 @@ CMD_REQUEST_MESSAGE = const("MAV_CMD_REQUEST_MESSAGE")
 CMD_REQUEST_CAPABILITIES = const("MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES")
 CMD_GET_HOME_POSITION = const("MAV_CMD_GET_HOME_POSITION")
 FORCE_DISARM_MAGIC = 21196  # param2 of ARM_DISARM that disarms even in flight
+MAX_ALTITUDE_M = 10_000.0  # takeoff and home altitudes beyond this are refused
+MAX_SPEED_M_S = 150.0
 
 _REQUESTABLE = {message_id(name): name for name in ON_REQUEST}
 _REPEAT_WINDOW_S = 1.0
@@ -178,6 +180,8 @@ class CommandHandler:
                 return self._switch(self._t.mode_name_for(intent), known=True)
             if command == CMD_CHANGE_SPEED:
                 if math.isfinite(p.p2) and p.p2 > 0:
+                    if p.p2 > MAX_SPEED_M_S:
+                        return DENIED
                     model.set_speed(p.p2)
                 return ACCEPTED
             if command == CMD_SET_HOME:
@@ -237,6 +241,9 @@ class CommandHandler:
             # The autopilot module says how param7 is meant (PX4: AMSL): undo its offset.
             offset = self._ap.takeoff_altitude_param_m(0.0, model.home[2])
             relative_m = param7 - (offset if math.isfinite(offset) else 0.0)
+            if not 0 < relative_m <= MAX_ALTITUDE_M:
+                raise VehicleRefused(f"takeoff altitude {relative_m:.1f} m above home is out of "
+                                     f"range (0..{MAX_ALTITUDE_M:.0f} m)")
         if takeoff_is_own_mode(self._ap, self._vehicle_type):
             self._t.set_mode(self._t.mode_name_for(FlightIntent.TAKEOFF))
         elif self._t.mode_name_for(FlightIntent.GUIDED) != self._t.mode_name:
@@ -249,7 +256,7 @@ class CommandHandler:
         s = model.state()
         if p.p1 >= 0.5:
             model.set_home(s.latitude_deg, s.longitude_deg, s.altitude_amsl_m)
-        elif -90 <= p.p5 <= 90 and -180 <= p.p6 <= 180 and math.isfinite(p.p7):
+        elif -90 <= p.p5 <= 90 and -180 <= p.p6 <= 180 and abs(p.p7) <= MAX_ALTITUDE_M:
             model.set_home(p.p5, p.p6, p.p7)
         else:
             return DENIED

@@ -84,7 +84,7 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message:
     if name == "GLOBAL_POSITION_INT":
         return build_message(
             "GLOBAL_POSITION_INT", time_boot_ms=boot_ms, lat=lat_e7, lon=lon_e7,
-            alt=round(s.altitude_amsl_m * 1000), relative_alt=round(s.relative_altitude_m * 1000),
+            alt=_i32(s.altitude_amsl_m * 1000), relative_alt=_i32(s.relative_altitude_m * 1000),
             vx=_i16(s.velocity_north_m_s * 100), vy=_i16(s.velocity_east_m_s * 100),
             vz=_i16(-s.climb_rate_m_s * 100), hdg=round(s.heading_deg * 100) % 36000)
     if name == "ATTITUDE":
@@ -101,7 +101,7 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message:
             "SYS_STATUS", onboard_control_sensors_present=_SENSORS,
             onboard_control_sensors_enabled=_SENSORS, onboard_control_sensors_health=_SENSORS,
             load=250, voltage_battery=round(s.battery_voltage_v * 1000),
-            current_battery=round(s.battery_current_a * 100), battery_remaining=percent,
+            current_battery=_i16(s.battery_current_a * 100), battery_remaining=percent,
             drop_rate_comm=0, errors_comm=0, errors_count1=0, errors_count2=0, errors_count3=0,
             errors_count4=0, onboard_control_sensors_present_extended=0,
             onboard_control_sensors_enabled_extended=0, onboard_control_sensors_health_extended=0)
@@ -112,17 +112,18 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message:
         return build_message(
             "BATTERY_STATUS", id=0, battery_function=const("MAV_BATTERY_FUNCTION_ALL"),
             type=const("MAV_BATTERY_TYPE_LIPO"), temperature=0x7FFF, voltages=cells,
-            current_battery=round(s.battery_current_a * 100),
-            current_consumed=round(s.battery_consumed_mah), energy_consumed=-1,
+            current_battery=_i16(s.battery_current_a * 100),
+            current_consumed=_i32(s.battery_consumed_mah), energy_consumed=-1,
             battery_remaining=percent,
             time_remaining=round(s.battery_fraction * ctx.battery_endurance_s),
             charge_state=charge_state, voltages_ext=[0, 0, 0, 0], mode=0, fault_bitmask=0)
     if name == "GPS_RAW_INT":
         return build_message(
             "GPS_RAW_INT", time_usec=int(ctx.time_boot_s * 1e6), fix_type=3, lat=lat_e7,
-            lon=lon_e7, alt=round(s.altitude_amsl_m * 1000), eph=70, epv=110,
-            vel=round(s.ground_speed_m_s * 100), cog=round(s.heading_deg * 100) % 36000,
-            satellites_visible=16, alt_ellipsoid=round(s.altitude_amsl_m * 1000), h_acc=400,
+            lon=lon_e7, alt=_i32(s.altitude_amsl_m * 1000), eph=70, epv=110,
+            vel=min(0xFFFE, round(s.ground_speed_m_s * 100)),
+            cog=round(s.heading_deg * 100) % 36000, satellites_visible=16,
+            alt_ellipsoid=_i32(s.altitude_amsl_m * 1000), h_acc=400,
             v_acc=700, vel_acc=150, hdg_acc=0, yaw=0)
     if name == "EXTENDED_SYS_STATE":
         return build_message("EXTENDED_SYS_STATE", vtol_state=0, landed_state=_LANDED[s.landed_state])
@@ -134,7 +135,7 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message:
         return build_message(
             "HOME_POSITION", latitude=round(s.home_latitude_deg * 1e7),
             longitude=round(s.home_longitude_deg * 1e7),
-            altitude=round(s.home_altitude_amsl_m * 1000), x=0.0, y=0.0, z=0.0,
+            altitude=_i32(s.home_altitude_amsl_m * 1000), x=0.0, y=0.0, z=0.0,
             q=[1.0, 0.0, 0.0, 0.0], approach_x=0.0, approach_y=0.0, approach_z=0.0,
             time_usec=int(ctx.time_boot_s * 1e6))
     if name == "AUTOPILOT_VERSION":
@@ -160,6 +161,12 @@ def item_reached(seq: int) -> Message:
 
 def _i16(value: float) -> int:
     return max(-32768, min(32767, round(value)))
+
+
+def _i32(value: float) -> int:
+    # A field's range, not the model's, bounds what is sent (a vehicle 3000 km up is a
+    # test's doing, and must not make a message unencodable).
+    return max(-(1 << 31), min((1 << 31) - 1, round(value)))
 
 
 class TelemetryScheduler:

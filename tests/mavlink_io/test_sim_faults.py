@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import random
 import socket
@@ -260,3 +261,60 @@ def test_mission_server_answers_odd_but_wellformed_requests() -> None:
         gcs.send("SET_MODE", target_system=1, base_mode=255, custom_mode=0xFFFFFFFF)
         assert gcs.recv("COMMAND_ACK", where=lambda m: m.command == 176).result == 2
         assert sim.errors == []
+
+
+def test_random_wellformed_messages_never_raise() -> None:
+    """Every message the simulator acts on, with random field values (NaN and infinities
+    for floats, any value of the wire type for integers), from several sources."""
+    rng = random.Random(5)
+
+    def f() -> float:
+        return rng.choice([math.nan, math.inf, -math.inf, 0.0, -1.0, 1e9,
+                           rng.uniform(-1000, 1000)])
+
+    def u(bits: int) -> int:
+        return rng.choice([0, 1, (1 << bits) - 1, rng.randrange(1 << bits)])
+
+    def i32() -> int:
+        return rng.choice([0, -(1 << 31), (1 << 31) - 1, rng.randrange(-(1 << 31), 1 << 31)])
+
+    def item(name: str) -> dict:
+        xy = (f(), f()) if name == "MISSION_ITEM" else (i32(), i32())
+        return dict(seq=u(16), frame=u(8), command=rng.choice([16, 20, 21, 22, 177, 178,
+                                                                5001, 5100, u(16)]),
+                    current=u(8), autocontinue=u(8), param1=f(), param2=f(), param3=f(),
+                    param4=f(), x=xy[0], y=xy[1], z=f(), mission_type=rng.choice([0, 1, 2, u(8)]))
+
+    makers = {
+        "MISSION_COUNT": lambda: dict(count=rng.choice([0, 1, 3, u(16)]),
+                                      mission_type=rng.choice([0, 1, 2, 255, u(8)])),
+        "MISSION_ITEM_INT": lambda: item("MISSION_ITEM_INT"),
+        "MISSION_ITEM": lambda: item("MISSION_ITEM"),
+        "MISSION_REQUEST_INT": lambda: dict(seq=u(16), mission_type=u(8)),
+        "MISSION_REQUEST": lambda: dict(seq=u(16), mission_type=u(8)),
+        "MISSION_REQUEST_LIST": lambda: dict(mission_type=u(8)),
+        "MISSION_CLEAR_ALL": lambda: dict(mission_type=rng.choice([0, 255, u(8)])),
+        "MISSION_SET_CURRENT": lambda: dict(seq=u(16)),
+        "MISSION_ACK": lambda: dict(type=u(8), mission_type=u(8)),
+        "COMMAND_LONG": lambda: dict(command=rng.choice([20, 21, 22, 176, 178, 179, 193, 224,
+                                                         300, 400, 410, 511, 512, 520, u(16)]),
+                                     confirmation=u(8), param1=f(), param2=f(), param3=f(),
+                                     param4=f(), param5=f(), param6=f(), param7=f()),
+        "COMMAND_INT": lambda: dict(frame=u(8), command=rng.choice([22, 176, 179, 300, u(16)]),
+                                    current=u(8), autocontinue=u(8), param1=f(), param2=f(),
+                                    param3=f(), param4=f(), x=i32(), y=i32(), z=f()),
+    }
+    with SimVehicle(quiet_config(time_scale=50.0)) as sim, MiniGcs(sim.connection_string) as gcs, \
+            MiniGcs(sim.connection_string, system_id=77, component_id=1) as other:
+        for n in range(600):
+            name = rng.choice(sorted(makers))
+            sender = gcs if n % 3 else other
+            sender.send(name, target_system=1, target_component=rng.choice([0, 1]),
+                        **makers[name]())
+            if n % 50 == 0:
+                sender.send("SET_MODE", target_system=1, base_mode=u(8), custom_mode=u(32))
+        time.sleep(0.3)
+        assert sim.errors == []
+        assert sim.link_stats().frames_in >= 600  # they all arrived and were looked at
+        gcs.drain()
+        assert gcs.command(512, 242.0) == 0  # still answering
