@@ -271,7 +271,8 @@ class SimVehicle:
             self._radio.endpoint.add_udp_target(host, port)
         self._pending_targets.clear()
         self._apply_signing()
-        for peer, msg in self._radio.receive(ready, now) + self._radio.due_inbound(now):
+        # Frames held back by latency came in earlier than what just arrived: them first.
+        for peer, msg in self._radio.due_inbound(now) + self._radio.receive(ready, now):
             self._dispatch_safely(peer, msg, now)
         if now >= self._next_physics_s:
             dt_s = now - self._last_physics_s
