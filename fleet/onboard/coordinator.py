@@ -246,9 +246,8 @@ class OnboardCoordinator:
 
         invitation = Open(tuple(self.system_ids[n] for n in names), self.task.digest(),
                           settings.seed, settings.max_steps, timeout_s)
-        for name in names:
-            self._send(self._address(name), session, invitation)
-        joined, refused, early = self._collect_joins(names, session, join_timeout_s)
+        joined, refused, early = self._collect_joins(names, session, invitation,
+                                                     join_timeout_s)
         order = [n for n in names if n in joined]
         left_out = tuple(n for n in names if n not in joined and n not in refused)
         for name in left_out:
@@ -299,13 +298,21 @@ class OnboardCoordinator:
             raise OnboardSetupError("no participants: name at least two vehicles")
         return names
 
-    def _collect_joins(self, names: list[str], session: int, timeout_s: float
-                       ) -> tuple[set[str], dict[str, str], list[Delivery]]:
+    def _collect_joins(self, names: list[str], session: int, invitation: Open,
+                       timeout_s: float) -> tuple[set[str], dict[str, str], list[Delivery]]:
+        """Invite every vehicle and wait for the answers. An invitation given up after the
+        resend budget (an agent still booting) is sent again while the window lasts."""
         joined: set[str] = set()
         refused: dict[str, str] = {}
         early: list[Delivery] = []
+        pending = {name: self._send(self._address(name), session, invitation)
+                   for name in names}
         deadline = time.monotonic() + timeout_s
         while len(joined) + len(refused) < len(names) and time.monotonic() < deadline:
+            given_up = set(self.tunnel.abandoned())
+            for name, sequence in list(pending.items()):
+                if (self._address(name), session, sequence) in given_up:
+                    pending[name] = self._send(self._address(name), session, invitation)
             delivery = self.tunnel.receive(0.05)
             if delivery is None or delivery.session_id != session:
                 continue
@@ -323,6 +330,8 @@ class OnboardCoordinator:
                     refused[name] = "its survey area differs"
             elif isinstance(message, Refuse):
                 refused[name] = message.reason.name.lower().replace("_", " ")
+            if name in joined or name in refused:
+                pending.pop(name, None)
         return joined, refused, early
 
     def _collect_reports(self, order: list[str], session: int, view: _GroundView,
@@ -444,8 +453,8 @@ class OnboardCoordinator:
                 return name
         return None
 
-    def _send(self, to: Address, session: int, message: ControlMessage) -> None:
-        self.tunnel.send(to, session, encode_control(message), control=True)
+    def _send(self, to: Address, session: int, message: ControlMessage) -> int:
+        return self.tunnel.send(to, session, encode_control(message), control=True)
 
     def _control(self, delivery: Delivery) -> ControlMessage | None:
         try:

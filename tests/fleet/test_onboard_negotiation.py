@@ -4,8 +4,10 @@ their TUNNEL frames. Compared with the ground mode on the same fleet file."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import struct
+import time
 from collections.abc import Iterator
 
 import pytest
@@ -24,6 +26,7 @@ from fleet.onboard import AgentStatus, negotiate_onboard
 from fleet.onboard.errors import OnboardSetupError
 from fleet.onboard.frames import TUNNEL_PAYLOAD_TYPE
 from fleet.onboard.survey_setup import area_agent_spec, survey_setup
+from fleet.onboard.tunnel import RetransmitPolicy
 from fleet.planning import agent_specs, load_survey, starts_from_config
 from mavlink_io.links import Link, open_link
 from mavlink_io.signing import signing_for_link
@@ -220,3 +223,20 @@ def test_agents_build_the_ground_modes_public_task_without_reading_other_zones(t
         assert all(a.equals_exact(b, 0.0) for a, b in
                    zip(own.forbidden_zones, ground_spec.forbidden_zones, strict=True))
         assert public.forbidden_zones == () and public.discount_factor is None
+
+
+def test_an_agent_that_boots_after_its_invitation_was_given_up_still_joins(tmp_path):
+    config = write_fleet(tmp_path)
+    impatient = RetransmitPolicy(first_timeout_s=0.05, min_timeout_s=0.02, max_timeout_s=0.05,
+                                 max_sends=3)
+    with ground_station(3) as (links, proxies), \
+            concurrent.futures.ThreadPoolExecutor(1) as pool:
+        future = pool.submit(negotiate_onboard, config, links, join_timeout_s=5.0,
+                             policy=impatient)
+        time.sleep(0.6)  # every invitation has been given up by now
+        with AgentThreads(config, {n: p.connection for n, p in
+                                   zip(NAMES, proxies, strict=True)}) as agents:
+            result = future.result(timeout=30)
+            agents.join()
+    assert result.joined == NAMES and result.tunnel.messages_abandoned >= 3
+    assert_same_agreement(result.agreement, ground_agreement(config))
