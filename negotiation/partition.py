@@ -32,6 +32,9 @@ import numpy as np
 from negotiation.errors import PartitionError
 
 _EMPTY = 1e-12
+# Claims crossed the wire as float32: an end cut flush against a span may sit ~1e-7
+# inside it. That is rounding, and the cut is moved to the span's edge below.
+_ROUNDING = 1e-6
 
 
 def _fmt(values: np.ndarray) -> str:
@@ -57,7 +60,7 @@ def repair_intervals(
     ]
     for i in range(count):
         for span in spans[i]:
-            if min(claims[i, 1], span[1]) - max(claims[i, 0], span[0]) > 1e-9:
+            if min(claims[i, 1], span[1]) - max(claims[i, 0], span[0]) > _ROUNDING:
                 raise PartitionError(
                     f"agent #{i}'s agreed claim {_fmt(claims[i])} itself includes its "
                     f"forbidden span {_fmt(span)}; the agreement is infeasible for it (was "
@@ -80,7 +83,7 @@ def repair_intervals(
             for span in spans[agent]:
                 if min(high, span[1]) - max(low, span[0]) <= 1e-12:
                     continue
-                if span[1] <= claims[agent, 0] + 1e-9:
+                if span[1] <= claims[agent, 0] + _ROUNDING:
                     cuts[position] = max(low, span[1])
                 else:
                     cuts[position + 1] = min(high, span[0])

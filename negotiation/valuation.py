@@ -24,6 +24,10 @@ from negotiation.errors import NegotiationInputError
 if TYPE_CHECKING:
     from negotiation.task import Task
 
+# What float32 transport can do to a claim parameter near 1 (2^-23 ≈ 1.2e-7, doubled
+# for the two ends): violations this small are rounding, not a claim on a zone.
+_FLOAT32_SLACK = 1e-7
+
 
 @runtime_checkable
 class Constraint(Protocol):
@@ -163,11 +167,15 @@ class Valuation:
         return stacked
 
     def feasible(self, claims: FloatArray) -> np.ndarray:
-        """Boolean per claim: no hard constraint violated (tolerance 1e-12 of T)."""
+        """Boolean per claim: no hard constraint violated.
+
+        Tolerance 1e-7 (share of T): claims cross the wire as float32, which can move a
+        claim's end by ~6e-8 into a zone it was cut flush against.
+        """
         ok = np.ones(claims.shape[0], dtype=bool)
         for constraint in self.constraints:
             if constraint.hard:
-                ok &= constraint.violations(claims) <= 1e-12
+                ok &= constraint.violations(claims) <= _FLOAT32_SLACK
         return ok
 
     def exclusive_shares(self, claims: FloatArray, others: FloatArray) -> FloatArray:

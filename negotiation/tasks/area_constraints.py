@@ -22,6 +22,10 @@ from shapely.geometry.base import BaseGeometry
 from negotiation.errors import NegotiationInputError
 from negotiation.tasks.area import AreaSurveyTask, validate_area
 
+# Zone repairs stop this far (share of T) short of a span: float32 transport moves a
+# claim end by up to ~6e-8, which must not carry it back into the zone.
+_MARGIN = 1e-6
+
 
 class ForbiddenZone:
     """A no-fly zone: any claim whose strip includes part of it is refused (hard).
@@ -58,16 +62,17 @@ class ForbiddenZone:
         return np.maximum(hi - lo, 0.0).sum(axis=1)
 
     def repair(self, claims: np.ndarray) -> np.ndarray:
-        """Each claim that reaches into a span, cut back to either side of that span."""
+        """Each claim that reaches into a span, cut back to either side of that span
+        (with a 1e-6 margin, so that float32 transport cannot round it back in)."""
         c = np.asarray(claims, dtype=float).reshape(-1, 2)
         out = []
         for s0, s1 in self.spans:
             hit = (np.minimum(c[:, 1], s1) - np.maximum(c[:, 0], s0)) > 0.0
             for lo, hi in c[hit]:
-                if lo < s0:
-                    out.append((lo, s0))
-                if hi > s1:
-                    out.append((s1, hi))
+                if lo < s0 - _MARGIN:
+                    out.append((lo, s0 - _MARGIN))
+                if hi > s1 + _MARGIN:
+                    out.append((s1 + _MARGIN, hi))
         return np.array(out, dtype=float).reshape(-1, 2)
 
 

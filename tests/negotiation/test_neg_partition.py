@@ -80,3 +80,13 @@ def test_repair_always_returns_a_tiling(raw):
     ordered = active[np.argsort(active[:, 0])]
     assert ordered[0, 0] == 0.0 and ordered[-1, 1] == 1.0
     assert np.allclose(ordered[1:, 0], ordered[:-1, 1])
+
+
+def test_float32_rounding_into_a_span_is_not_a_violation():
+    """Claims cross the wire as float32: an end cut flush against a zone may land 5e-8
+    inside it. The repair must not call that infeasible, and must cut at the span."""
+    span_end = 0.18493396043777466
+    claims = np.array([[0.0, span_end], [span_end - 5e-8, 1.0]])
+    fixed = repair_intervals(claims, [None, np.array([[0.0411, span_end]])])
+    assert fixed[1, 0] == pytest.approx(span_end, abs=1e-15)
+    assert fixed[0, 1] == fixed[1, 0]
