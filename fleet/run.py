@@ -198,19 +198,30 @@ class FleetRun:
                          self.now_s(), all_verified)
 
     def _connect(self, gcs: GroundStation, connections: list[str]) -> None:
+        """Wait for every vehicle at once (one slow or absent vehicle must not eat the
+        others' time): heartbeat first, then a position."""
         deadline = time.monotonic() + self.options.connect_timeout_s
         links = dict(zip(connections, gcs.links, strict=True))
+        found: dict[str, Vehicle] = {}
         claimed: set[int] = set()
-        for r in self.runs.values():
-            vehicle = self._find_vehicle(gcs, r.config, links[r.config.connection], claimed,
-                                         deadline)
-            if vehicle is None:
-                r.left_out = "never answered"
-                self.event("warning", f"{r.name}: no heartbeat within "
-                           f"{self.options.connect_timeout_s:g} s; left out of the survey")
-                continue
-            claimed.add(vehicle.system_id)
-            remaining = max(0.5, deadline - time.monotonic())
+        pending = list(self.runs.values())
+        while pending and time.monotonic() < deadline:
+            for r in list(pending):
+                vehicle = self._match(gcs, r.config, links[r.config.connection], claimed)
+                if vehicle is not None:
+                    claimed.add(vehicle.system_id)
+                    found[r.name] = vehicle
+                    pending.remove(r)
+            if pending:
+                time.sleep(0.05)
+        for r in pending:
+            r.left_out = "never answered"
+            self.event("warning", f"{r.name}: no heartbeat within "
+                       f"{self.options.connect_timeout_s:g} s; left out of the survey")
+        position_deadline = max(deadline, time.monotonic() + 2.0)
+        for name, vehicle in found.items():
+            r = self.runs[name]
+            remaining = max(0.1, position_deadline - time.monotonic())
             if not vehicle.telemetry.wait_for(lambda t: t.position is not None, remaining):
                 r.left_out = "no position"
                 self.event("warning", f"{r.name}: no position within the connect timeout; "
@@ -223,17 +234,17 @@ class FleetRun:
             self.console.line(f"{r.name}: system {vehicle.system_id} ({vehicle.autopilot.name}) "
                               f"at {pos.latitude_deg:.6f}, {pos.longitude_deg:.6f}")
 
-    def _find_vehicle(self, gcs: GroundStation, vc: VehicleConfig, link: object,
-                      claimed: set[int], deadline: float) -> Vehicle | None:
-        while time.monotonic() < deadline:
-            for v in list(gcs.vehicles.values()):
-                if v.system_id in claimed:
-                    continue
-                if vc.system_id is not None and v.system_id == vc.system_id:
-                    return v
-                if vc.system_id is None and v.link is link:
-                    return v
-            time.sleep(0.05)
+    @staticmethod
+    def _match(gcs: GroundStation, vc: VehicleConfig, link: object,
+               claimed: set[int]) -> Vehicle | None:
+        """The discovered vehicle that is ``vc``: by system id, else the one on its link."""
+        for v in list(gcs.vehicles.values()):
+            if v.system_id in claimed:
+                continue
+            if vc.system_id is not None and v.system_id == vc.system_id:
+                return v
+            if vc.system_id is None and v.link is link:
+                return v
         return None
 
     def _negotiate_and_plan(self, names: list[str]) -> None:
