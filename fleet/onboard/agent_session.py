@@ -34,6 +34,7 @@ from fleet.onboard.errors import OnboardSetupError, TunnelFormatError
 from fleet.onboard.ordering import CausalFeed
 from fleet.onboard.survey_setup import SurveySetup, area_agent_spec, vehicle_system_ids
 from fleet.onboard.tunnel import ONBOARD_COMPONENT_ID, Address, Delivery, TunnelEndpoint
+from fleet.onboard.views import step_summary
 from negotiation.agent import AgentState, NegotiationAgent
 from negotiation.area_survey import build_area_agent, team_discount_factors
 from negotiation.errors import MessageDecodeError, NegotiationInputError, PartitionError
@@ -43,7 +44,6 @@ from negotiation.events import (
     NegotiationStarted,
     Observer,
     Outcome,
-    StepSummary,
 )
 from negotiation.messages import Accept, Message, Offer, Withdraw, decode, encode
 from negotiation.partition import repair_intervals
@@ -68,20 +68,6 @@ class SessionEnd:
     claims: dict[str, tuple[float, ...]] = field(default_factory=dict)
     final_part: tuple[float, ...] | None = None
     wall_time_s: float = 0.0
-
-
-def step_summary(task: AreaSurveyTask, claims: dict[int, np.ndarray], message: Offer | Accept
-                 ) -> StepSummary:
-    """The whole configuration after one move, as the in-process runner reports it."""
-    ids = list(claims)
-    matrix = np.vstack([claims[i] for i in ids])
-    shares = task.dims(matrix) / task.dim_total
-    return StepSummary(
-        step=message.step, agent_id=message.sender,
-        action="offer" if isinstance(message, Offer) else "accept",
-        shares=tuple((i, float(s)) for i, s in zip(ids, shares, strict=True)),
-        global_coverage=task.global_coverage(matrix), overlap=task.total_overlap(matrix),
-        uncovered=task.uncovered(matrix), dim_total=task.dim_total)
 
 
 class AgentSession:

@@ -28,12 +28,10 @@ import logging
 import secrets
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from fleet.config import FleetConfig
-from fleet.onboard.agent_session import step_summary
 from fleet.onboard.agreement import area_agreement, parts_to_check, repaired_parts
 from fleet.onboard.control import (
     Close,
@@ -49,7 +47,7 @@ from fleet.onboard.control import (
     encode_control,
 )
 from fleet.onboard.errors import OnboardSetupError, TunnelFormatError
-from fleet.onboard.ordering import CausalFeed
+from fleet.onboard.results import OnboardResult, Settled
 from fleet.onboard.survey_setup import area_agent_spec, survey_setup, vehicle_system_ids
 from fleet.onboard.tunnel import (
     ONBOARD_COMPONENT_ID,
@@ -57,12 +55,12 @@ from fleet.onboard.tunnel import (
     Delivery,
     RetransmitPolicy,
     TunnelEndpoint,
-    TunnelStats,
 )
+from fleet.onboard.views import GroundView
 from mavlink_io.gcs import GroundStation
 from mavlink_io.links import Link
 from mavlink_io.router import Router
-from negotiation.area_survey import AreaAgentSpec, AreaAgreement, team_discount_factors
+from negotiation.area_survey import AreaAgentSpec, team_discount_factors
 from negotiation.errors import MessageDecodeError, PartitionError
 from negotiation.events import (
     NegotiationEnded,
@@ -71,91 +69,9 @@ from negotiation.events import (
     Observer,
     Outcome,
 )
-from negotiation.messages import Accept, Message, Offer, Withdraw, decode
-from negotiation.tasks.area import AreaSurveyTask
+from negotiation.messages import decode
 
 _log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class OnboardResult:
-    """An on-board negotiation's end, as the ground station saw it.
-
-    ``agreement`` is what :func:`negotiate_area` returns in ground mode for the vehicles
-    in ``agreement.names`` (those that joined). ``left_out`` never answered the
-    invitation within the join timeout; ``refused`` declined it (vehicle -> reason);
-    ``missing_reports`` took part but never reported the end; ``unverified`` are the
-    vehicles whose part grew in the repair and which never confirmed it clear of their
-    zones; ``consistent`` says every report of a remaining participant agreed with the
-    one used.
-    """
-
-    agreement: AreaAgreement
-    session_id: int
-    invited: tuple[str, ...]
-    joined: tuple[str, ...]
-    left_out: tuple[str, ...]
-    refused: dict[str, str]
-    missing_reports: tuple[str, ...]
-    unverified: tuple[str, ...]
-    consistent: bool
-    reports: dict[str, Report] = field(repr=False)
-    tunnel: TunnelStats = field(repr=False)
-
-    def summary(self) -> str:
-        """A few lines for a terminal: outcome, shares, and who was left out and why."""
-        a = self.agreement
-        lines = [f"on-board negotiation (session {self.session_id}): {a.outcome.value} after "
-                 f"{a.steps} steps, G = {a.coverage_ratio:.3f} of the area"]
-        for name in a.names:
-            share = a.repaired_shares.get(name)
-            lines.append(f"  {name}: " + (f"{share:.3f} of the area" if share is not None
-                                          else "no part"))
-        for name in self.left_out:
-            lines.append(f"  {name}: left out, its agent never answered; the others divided "
-                         "the whole area")
-        for name, reason in self.refused.items():
-            lines.append(f"  {name}: refused ({reason})")
-        for name in a.dropped:
-            lines.append(f"  {name}: dropped during the negotiation (went silent)")
-        return "\n".join(lines)
-
-
-@dataclass
-class _Settled:
-    """The end as the ground settles it (see :meth:`OnboardCoordinator._settle`)."""
-
-    outcome: Outcome
-    steps: int | None
-    remaining: list[str]
-    dropped: list[str]
-    claims: dict[str, tuple[float, ...]]
-    parts: dict[str, np.ndarray]
-    missing: tuple[str, ...]
-    unverified: tuple[str, ...]
-    consistent: bool
-
-
-class _GroundView:
-    """The moves as the agents copied them, replayed in step order for the events."""
-
-    def __init__(self, task: AreaSurveyTask, emit: Observer) -> None:
-        self.task = task
-        self.step = 0
-        self.messages = 0
-        self.wire_bytes = 0
-        self._claims: dict[int, np.ndarray] = {}
-        self._emit = emit
-        self.feed = CausalFeed(self._apply, lambda: self.step)
-
-    def _apply(self, message: Message, now_s: float) -> list[Message]:
-        if isinstance(message, Offer | Accept) and message.step == self.step + 1:
-            self.step = message.step
-            self._claims[message.sender] = np.asarray(message.params, dtype=float)
-            self._emit(step_summary(self.task, self._claims, message))
-        elif isinstance(message, Withdraw):
-            self._claims.pop(message.subject, None)
-        return []
 
 
 class OnboardCoordinator:
@@ -255,7 +171,7 @@ class OnboardCoordinator:
         for name in names:
             if name not in joined:
                 self.tunnel.cancel(self._address(name))
-        view = _GroundView(self.task, emit)
+        view = GroundView(self.task, emit)
         reports: dict[str, Report] = {}
         if len(order) >= 2:
             go = Go(tuple(self.system_ids[n] for n in order))
@@ -334,7 +250,7 @@ class OnboardCoordinator:
                 pending.pop(name, None)
         return joined, refused, early
 
-    def _collect_reports(self, order: list[str], session: int, view: _GroundView,
+    def _collect_reports(self, order: list[str], session: int, view: GroundView,
                          stall_timeout_s: float) -> dict[str, Report]:
         reports: dict[str, Report] = {}
         last_heard = time.monotonic()
@@ -363,7 +279,7 @@ class OnboardCoordinator:
             return False
         return all(order[i - 1] in reports for i in viewer.participants)
 
-    def _observe(self, delivery: Delivery, order: list[str], view: _GroundView) -> None:
+    def _observe(self, delivery: Delivery, order: list[str], view: GroundView) -> None:
         try:
             message = decode(delivery.data)
         except MessageDecodeError as exc:
@@ -377,14 +293,14 @@ class OnboardCoordinator:
         view.feed.push(message, 0.0)
 
     def _settle(self, order: list[str], reports: dict[str, Report], session: int,
-                timeout_s: float) -> _Settled:
+                timeout_s: float) -> Settled:
         """From the reports to the parts: the viewer's claims, the merged repair, and the
         check of every part that grew (raises PartitionError if a zone forbids one)."""
         viewer = _viewer(order, reports)
         if viewer is None:
             remaining = order if len(order) == 1 else []
             claims = {n: (0.0, 1.0) for n in remaining}
-            return _Settled(Outcome.FAILED, None, remaining, [], claims,
+            return Settled(Outcome.FAILED, None, remaining, [], claims,
                             repaired_parts(remaining, claims, {}), tuple(order), (), not reports)
         remaining = [order[i - 1] for i in viewer.participants]
         claims = {order[i - 1]: params for i, params in viewer.claims}
@@ -406,7 +322,7 @@ class OnboardCoordinator:
                 "after a neighbour's zone moved their shared cut: nobody may survey what lies "
                 "between them; split the area or lift a zone")
         unverified = tuple(n for n in to_check if n not in verdicts)
-        return _Settled(viewer.outcome, viewer.steps, remaining,
+        return Settled(viewer.outcome, viewer.steps, remaining,
                         [order[i - 1] for i in viewer.dropped], claims, parts,
                         tuple(n for n in remaining if n not in reports), unverified, consistent)
 

@@ -55,10 +55,11 @@ from fleet.onboard.errors import OnboardSetupError, TunnelFormatError
 from fleet.onboard.frames import (
     TUNNEL_PAYLOAD_BYTES,
     TUNNEL_PAYLOAD_TYPE,
-    Reassembly,
     TunnelFrame,
     fragment,
 )
+from fleet.onboard.retransmit import RetransmitPolicy
+from fleet.onboard.streams import Address, Delivery, InboundStreams
 from mavlink_io.links import Link
 from mavlink_io.ports import RttEstimator
 from mavlink_io.wire import Message, frame_signed
@@ -67,74 +68,9 @@ _log = logging.getLogger(__name__)
 
 #: MAV_COMP_ID_ONBOARD_COMPUTER: the component id of an on-board agent.
 ONBOARD_COMPONENT_ID = 191
-#: A stream accepts sequences at most this far ahead of the next one it delivers; later
-#: ones go unacknowledged (their sender retries) so a flood cannot grow our buffers.
-RECEIVE_WINDOW = 1024
 
-
-@dataclass(frozen=True, order=True)
-class Address:
-    """A MAVLink component: ``(system_id, component_id)``."""
-
-    system_id: int
-    component_id: int
-
-    def __str__(self) -> str:
-        return f"{self.system_id}/{self.component_id}"
-
-
-@dataclass(frozen=True)
-class RetransmitPolicy:
-    """When to resend, and when to give up.
-
-    ``first_timeout_s`` is the retry interval before the first RTT sample of a peer;
-    afterwards it is ``2·srtt + 4·rttvar`` clamped to ``[min_timeout_s, max_timeout_s]``,
-    multiplied by ``backoff`` at every resend of the same fragment (again at most
-    ``max_timeout_s``). ``max_sends`` bounds the sends of one fragment, the first one
-    included. The defaults give up after about 10 s of silence.
-
-    >>> RetransmitPolicy(max_sends=0)
-    Traceback (most recent call last):
-    ...
-    fleet.onboard.errors.OnboardSetupError: max_sends=0 must be at least 1 (the first send)
-    """
-
-    first_timeout_s: float = 0.25
-    min_timeout_s: float = 0.05
-    max_timeout_s: float = 1.0
-    backoff: float = 2.0
-    max_sends: int = 12
-
-    def __post_init__(self) -> None:
-        if not 0 < self.min_timeout_s <= self.first_timeout_s <= self.max_timeout_s:
-            raise OnboardSetupError(
-                f"retransmit timeouts must satisfy 0 < min ({self.min_timeout_s} s) <= first "
-                f"({self.first_timeout_s} s) <= max ({self.max_timeout_s} s)")
-        if not self.backoff >= 1.0:
-            raise OnboardSetupError(f"backoff={self.backoff} must be >= 1 (2 doubles)")
-        if self.max_sends < 1:
-            raise OnboardSetupError(f"max_sends={self.max_sends} must be at least 1 (the first "
-                                    "send)")
-
-    def give_up_after_s(self) -> float:
-        """Worst-case time from the first send to giving up, without RTT samples."""
-        total, timeout = 0.0, self.first_timeout_s
-        for _ in range(self.max_sends):
-            total += timeout
-            timeout = min(self.max_timeout_s, timeout * self.backoff)
-        return total
-
-
-@dataclass(frozen=True)
-class Delivery:
-    """One message received whole, in order: who sent it, in which session."""
-
-    sender: Address
-    session_id: int
-    control: bool
-    data: bytes
-
-
+__all__ = ["ONBOARD_COMPONENT_ID", "Address", "Delivery", "RetransmitPolicy", "TunnelEndpoint",
+           "TunnelStats"]
 @dataclass
 class TunnelStats:
     """Counts of one endpoint (a snapshot from :attr:`TunnelEndpoint.stats`)."""
@@ -167,15 +103,6 @@ class _Outgoing:
     due_s: list[float]
     first_sent_s: list[float]
     unacked: set[int] = field(default_factory=set)
-
-
-@dataclass
-class _Stream:
-    """Receive side of one (sender, session) stream."""
-
-    next_sequence: int = 1
-    partial: dict[int, Reassembly] = field(default_factory=dict)
-    complete: dict[int, tuple[bool, bytes]] = field(default_factory=dict)
 
 
 class TunnelEndpoint:
@@ -214,7 +141,7 @@ class TunnelEndpoint:
         self._rtt: dict[Address, RttEstimator] = {}
         self._next_sequence: dict[tuple[Address, int], int] = {}
         self._outgoing: dict[tuple[Address, int, int], _Outgoing] = {}
-        self._streams: dict[tuple[Address, int], _Stream] = {}
+        self._inbound = InboundStreams()
         self._accepted: frozenset[int] | None = None
         self._abandoned: list[tuple[Address, int, int]] = []
         self._stats = TunnelStats()
@@ -458,61 +385,23 @@ class TunnelEndpoint:
                 self._changed.notify_all()
 
     def _on_data(self, src: Address, frame: TunnelFrame, link: Link) -> None:
-        deliveries: list[Delivery] = []
-        acknowledge = True
         with self._lock:
             if self._accepted is not None and frame.session_id not in self._accepted:
                 self._stats.stale_session_frames += 1
                 return
-            stream = self._streams.setdefault((src, frame.session_id), _Stream())
-            if frame.base_sequence > stream.next_sequence:
-                self._skip_to(src, frame.session_id, stream, frame.base_sequence, deliveries)
-                self._deliver_in_order(src, frame.session_id, stream, deliveries)
-            sequence = frame.sequence
-            if sequence >= stream.next_sequence + RECEIVE_WINDOW:
-                self._stats.out_of_window += 1
-                acknowledge = False
-            elif sequence < stream.next_sequence or sequence in stream.complete:
-                self._stats.duplicates += 1
-            else:
-                try:
-                    whole = stream.partial.get(sequence)
-                    if whole is None:
-                        whole = stream.partial[sequence] = Reassembly(frame)
-                        done = whole.complete
-                    else:
-                        done = whole.add(frame)
-                except TunnelFormatError as exc:
-                    self._stats.malformed_frames += 1
-                    acknowledge = False
-                    _log.debug("tunnel %s: %s", self.address, exc)
-                    done = False
-                if done:
-                    del stream.partial[sequence]
-                    stream.complete[sequence] = (whole.control, whole.message())
-                    self._deliver_in_order(src, frame.session_id, stream, deliveries)
+            taken = self._inbound.take(src, frame)
+            stats = self._stats
+            if taken.verdict == "duplicate":
+                stats.duplicates += 1
+            elif taken.verdict == "out_of_window":
+                stats.out_of_window += 1
+            elif taken.verdict == "malformed":
+                stats.malformed_frames += 1
+                _log.debug("tunnel %s: %s", self.address, taken.problem)
+            stats.messages_delivered += len(taken.deliveries)
             # Under the lock: with several links (several receiver threads) the order of
             # one stream's deliveries must still be its sequence order.
-            for delivery in deliveries:
+            for delivery in taken.deliveries:
                 self._inbox.put(delivery)
-        if acknowledge:
+        if taken.acknowledge:
             self._transmit(src, frame.ack(), via=link)
-
-    def _skip_to(self, src: Address, session_id: int, stream: _Stream, base: int,
-                 deliveries: list[Delivery]) -> None:
-        """The sender gave up what lies below ``base``: deliver what we hold, skip the rest."""
-        for sequence in sorted(s for s in stream.complete if s < base):
-            control, data = stream.complete.pop(sequence)
-            deliveries.append(Delivery(src, session_id, control, data))
-            self._stats.messages_delivered += 1
-        for sequence in [s for s in stream.partial if s < base]:
-            del stream.partial[sequence]
-        stream.next_sequence = base
-
-    def _deliver_in_order(self, src: Address, session_id: int, stream: _Stream,
-                          deliveries: list[Delivery]) -> None:
-        while stream.next_sequence in stream.complete:
-            control, data = stream.complete.pop(stream.next_sequence)
-            deliveries.append(Delivery(src, session_id, control, data))
-            self._stats.messages_delivered += 1
-            stream.next_sequence += 1
