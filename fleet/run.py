@@ -154,6 +154,7 @@ class FleetRun:
         self.renegotiations = 0
         self.survey: Survey | None = None
         self.plan: FleetPlan | None = None
+        self.gcs: GroundStation | None = None
         self._lost_queue: list[str] = []
         self._lock = threading.Lock()
 
@@ -174,12 +175,16 @@ class FleetRun:
         signing = SigningConfig(key) if key is not None else None
         connections = list(dict.fromkeys(v.connection for v in self.config.vehicles))
         self.survey = load_survey(self.config)
-        self.rec.survey(self.config, self.survey, kind=self.options.kind)
+        # On board, the zones are the vehicles' secrets: the station's recording leaves them out.
+        onboard = self.config.negotiation.mode == "onboard"
+        self.rec.survey(self.config, self.survey, kind=self.options.kind,
+                        private_zones_of=() if onboard else None)
         try:
             gcs = GroundStation(connections, signing=signing, lost_after_s=self.options.lost_after_s,
                                 heartbeat_period_s=0.5, route_between_links=True)
         except (ValueError, MavlinkIoError, OSError) as exc:
             raise LinkFailure(f"cannot open the vehicles' links: {exc}") from None
+        self.gcs = gcs
         with gcs:
             gcs.add_listener(self._on_vehicle_event)
             self._connect(gcs, connections)
@@ -188,7 +193,7 @@ class FleetRun:
                 raise LinkFailure("no vehicle answered; check the connection strings and that "
                                   "the vehicles (or `fleet sim`) are running")
             self._negotiate_and_plan([r.name for r in active])
-            self._upload([r for r in active if r.plan is not None])
+            self._upload([r for r in self.runs.values() if r.plan is not None])
             all_verified = all(r.verified for r in active if r.plan is not None)
             covered = None
             if self.options.start:
@@ -255,6 +260,8 @@ class FleetRun:
         if len(names) == 1:
             agreement = _single(self.survey.area_m, names[0], self.negotiate, self.config,
                                 self.survey, starts)
+        elif self.config.negotiation.mode == "onboard":
+            agreement = self._negotiate_onboard(names)
         else:
             agreement = self.negotiate(self.config, self.survey, starts, names=names,
                                        observer=self.rec.negotiation_observer(agreement_names=names))
@@ -266,6 +273,25 @@ class FleetRun:
             self.console.line(f"{name}: {vp.share:.1%} of the area, {len(vp.mission.items)} items, "
                               f"{vp.mission.estimates.path_length_m:.0f} m, "
                               f"~{vp.mission.estimates.flight_time_s / 60:.1f} min")
+
+    def _negotiate_onboard(self, names: list[str]) -> AreaAgreement:
+        """Each vehicle's agent negotiates on its companion computer (``fleet agent``);
+        the ground station opens the session and collects the agreement."""
+        from fleet.onboard.coordinator import negotiate_onboard
+
+        assert self.gcs is not None
+        result = negotiate_onboard(self.config, self.gcs, names,
+                                   observer=self.rec.negotiation_observer(names))
+        for name in result.left_out:
+            self.runs[name].left_out = "its agent never joined the negotiation"
+            self.event("warning", f"{name}: its on-board agent never answered; left out")
+        for name, reason in result.refused.items():
+            self.runs[name].left_out = f"its agent refused: {reason}"
+            self.event("warning", f"{name}: its on-board agent refused ({reason}); left out")
+        if not result.agreement.sub_areas:
+            raise PlanningError("the on-board negotiation reached no agreement; check that "
+                                "`fleet agent` runs on every vehicle's companion computer")
+        return result.agreement
 
     def _upload(self, runs: list[VehicleRun]) -> None:
         plans = {r.vehicle.system_id: to_wire_items(r.items) for r in runs if r.vehicle}
