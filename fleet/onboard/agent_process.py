@@ -113,7 +113,8 @@ class AgentOutcome:
         return (f"{self.vehicle_name}: {self.status.value} after {self.steps} steps{share}"
                 f" ({self.detail})")
 
-    def to_json(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, object]:
+        """Plain values (for JSON): the status as its string, the tunnel counts as a dict."""
         data = asdict(self)
         data["status"] = self.status.value
         return data
@@ -174,6 +175,7 @@ def run_agent(
     *,
     timeout_s: float | None = None,
     observer: Observer | None = None,
+    observer_for: Callable[[Sequence[str]], Observer | None] | None = None,
     position_deg: tuple[float, float] | None = None,
     policy: RetransmitPolicy | None = None,
     stop: threading.Event | None = None,
@@ -185,7 +187,9 @@ def run_agent(
     fleet file's ``start``, else the vehicle's own GLOBAL_POSITION_INT on the link,
     else :func:`fleet.planning.default_start` (as the ground's plan would place it).
     ``observer`` receives the negotiation's events as this agent sees them (its own
-    decisions, the steps, drops), for an on-board recording.
+    decisions, the steps, drops), for an on-board recording; agent ``k`` in them is the
+    ``k``-th vehicle of the ground's ``Go`` list, which ``observer_for(names)`` receives
+    (once known) to return the observer to use instead.
 
     Raises :class:`fleet.config.ConfigError` / :class:`OnboardSetupError` for an
     unusable fleet file and :class:`mavlink_io.links.LinkError` for a link that cannot
@@ -215,7 +219,8 @@ def run_agent(
                 return None if live is None else setup.to_local(*live)
 
             session = AgentSession(config, vehicle.name, system_id, setup, task, tunnel,
-                                   observer=observer, position_m=position_m,
+                                   observer=observer, observer_for=observer_for,
+                                   position_m=position_m,
                                    stop=stop or threading.Event())
             end = session.run(timeout_s)
             return _outcome(end, vehicle.name, system_id, tunnel.stats)
@@ -267,7 +272,7 @@ def main(argv: Sequence[str] | None = None,
         print(f"fleet agent: {exc}", file=sys.stderr)
         return EXIT_CODES[AgentStatus.FAILED]
     if args.json:
-        print_line(json.dumps(outcome.to_json() | {"run_s": time.monotonic() - began}))
+        print_line(json.dumps(outcome.to_dict() | {"run_s": time.monotonic() - began}))
     else:
         print_line(outcome.summary())
     return outcome.exit_code

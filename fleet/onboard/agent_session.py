@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,6 +83,7 @@ class AgentSession:
         tunnel: TunnelEndpoint,
         *,
         observer: Observer | None,
+        observer_for: Callable[[Sequence[str]], Observer | None] | None = None,
         position_m: Callable[[], tuple[float, float] | None],
         stop: threading.Event,
     ) -> None:
@@ -93,6 +94,7 @@ class AgentSession:
         self.task = task
         self.tunnel = tunnel
         self.observer = observer
+        self._observer_for = observer_for
         self._position_m = position_m
         self._stop = stop
         self._names = {sysid: name for name, sysid in vehicle_system_ids(config).items()}
@@ -183,6 +185,9 @@ class AgentSession:
                             position_m=self._position_m() if name == self.name else None)
             for name in names
         ]
+        if self._observer_for is not None:
+            bound = self._observer_for(tuple(names))  # agent k is names[k - 1]
+            self.observer = bound if bound is not None else self.observer
         index = names.index(self.name)
         delta = team_discount_factors(specs)[index]
         settings = NegotiationSettings(

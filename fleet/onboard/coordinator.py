@@ -27,7 +27,7 @@ import dataclasses
 import logging
 import secrets
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -73,6 +73,9 @@ from negotiation.messages import decode
 
 _log = logging.getLogger(__name__)
 
+#: Given the vehicles that take part (agent ``k`` is ``names[k - 1]``), an observer or None.
+ObserverFactory = Callable[[Sequence[str]], Observer | None]
+
 
 class OnboardCoordinator:
     """Runs on-board negotiation sessions over the ground station's links.
@@ -89,10 +92,12 @@ class OnboardCoordinator:
         *,
         route: bool | None = None,
         observer: Observer | None = None,
+        observer_for: ObserverFactory | None = None,
         policy: RetransmitPolicy | None = None,
     ) -> None:
         self.config = config
         self.observer = observer
+        self.observer_for = observer_for
         if isinstance(links, GroundStation):
             link_list = list(links.links)
             already_routed = links.router is not None
@@ -157,8 +162,8 @@ class OnboardCoordinator:
 
         def emit(event: NegotiationEvent) -> None:
             events.append(event)
-            if self.observer is not None:
-                self.observer(event)
+            for sink in sinks:
+                sink(event)
 
         invitation = Open(tuple(self.system_ids[n] for n in names), self.task.digest(),
                           settings.seed, settings.max_steps, timeout_s)
@@ -171,6 +176,11 @@ class OnboardCoordinator:
         for name in names:
             if name not in joined:
                 self.tunnel.cancel(self._address(name))
+        sinks = [self.observer] if self.observer is not None else []
+        if self.observer_for is not None and len(order) >= 2:
+            bound = self.observer_for(tuple(order))  # agent k is order[k - 1]
+            if bound is not None:
+                sinks.append(bound)
         view = GroundView(self.task, emit)
         reports: dict[str, Report] = {}
         if len(order) >= 2:
@@ -395,6 +405,7 @@ def negotiate_onboard(
     participants: Sequence[str] | None = None,
     *,
     observer: Observer | None = None,
+    observer_for: ObserverFactory | None = None,
     session_id: int | None = None,
     join_timeout_s: float | None = None,
     stall_timeout_s: float | None = None,
@@ -404,10 +415,13 @@ def negotiate_onboard(
     """Open one on-board session over ``links`` and return its :class:`OnboardResult`.
 
     ``participants`` are vehicle names in turn order (default: the fleet file's order);
-    the first one that joins starts. See :class:`OnboardCoordinator` for the rest.
+    the first one that joins starts. Events name agents by their place in the vehicles
+    that joined (agent ``k`` is ``result.joined[k - 1]``): ``observer_for(joined)`` is
+    called with those names once they are known and may return the observer to use
+    (e.g. ``RunRecorder.negotiation_observer``). See :class:`OnboardCoordinator`.
     """
     with OnboardCoordinator(config, links, route=route, observer=observer,
-                            policy=policy) as coordinator:
+                            observer_for=observer_for, policy=policy) as coordinator:
         return coordinator.negotiate(participants, session_id=session_id,
                                      join_timeout_s=join_timeout_s,
                                      stall_timeout_s=stall_timeout_s)

@@ -141,8 +141,21 @@ def test_a_vehicle_that_never_answers_is_left_out_and_the_rest_divide_the_area(t
     with ground_station(3) as (links, proxies), \
             AgentThreads(config, {"hexa": proxies[0].connection,
                                   "wing": proxies[2].connection}) as agents:
-        result = negotiate_onboard(config, links, join_timeout_s=1.0)
+        bound: list[tuple[str, ...]] = []
+        steps: list = []
+
+        def observer_for(names):
+            bound.append(tuple(names))
+            return lambda event: steps.append(event) if type(event).__name__ == \
+                "StepSummary" else None
+
+        result = negotiate_onboard(config, links, join_timeout_s=1.0,
+                                   observer_for=observer_for)
         outcomes = agents.join()
+    assert bound == [("hexa", "wing")]  # agent k of the events is bound[0][k - 1]
+    assert len(steps) == result.agreement.steps
+    assert dict(steps[-1].shares) == {1: pytest.approx(result.agreement.shares["hexa"]),
+                                      2: pytest.approx(result.agreement.shares["wing"])}
     assert result.invited == NAMES and result.left_out == ("quad",)
     assert result.joined == ("hexa", "wing")
     assert "quad: left out" in result.summary()
