@@ -341,6 +341,12 @@ class FleetRun:
 
     def _fly(self, gcs: GroundStation) -> None:
         flying = [r for r in self.runs.values() if r.verified and r.vehicle is not None]
+        for r in self.runs.values():
+            if r.plan is not None and not r.verified and flying:
+                # Never started on an unverified mission: its part goes to the others.
+                self.event("warning", f"{r.name}: not started (mission not verified); its "
+                           "sub-area is renegotiated among the verified vehicles")
+                self._reassign(r.plan.sub_area_m, flying)
         # Every position report is taken as it arrives (not polled), so fast vehicles and
         # simulations at a high time scale still leave a dense track.
         removers = [r.vehicle.telemetry.add_listener(self._telemetry_listener(r))
@@ -373,13 +379,29 @@ class FleetRun:
                         and r.vehicle.telemetry.armed is False:
                     r.finished = True
                     self.event("info", f"{r.name}: landed, mission done")
-            if time.monotonic() - last_cov > 1.0:
+            if time.monotonic() - last_cov > 2.0:
                 last_cov = time.monotonic()
-                self.rec.coverage(self.now_s(), self._coverage())
+                covered = self._coverage()
+                self.rec.coverage(self.now_s(), covered)
+                self.console.line(self._status_line(flying, covered))
             if all(r.finished or r.lost or not r.started for r in flying):
                 break
         else:
             self.event("warning", "survey timeout: some vehicles were still flying")
+
+    @staticmethod
+    def _status_line(flying: list[VehicleRun], covered: float) -> str:
+        parts = []
+        for r in flying:
+            if r.lost:
+                parts.append(f"{r.name} lost")
+            elif r.finished:
+                parts.append(f"{r.name} done")
+            else:
+                progress = r.vehicle.telemetry.mission_progress if r.vehicle else None
+                item = progress.current_index if progress is not None else 0
+                parts.append(f"{r.name} item {item}/{len(r.items)}")
+        return f"  survey {covered:6.1%} covered | " + ", ".join(parts)
 
     def _telemetry_listener(self, r: VehicleRun) -> Callable[[str, object], None]:
         assert r.vehicle is not None and self.survey is not None
@@ -502,6 +524,10 @@ class FleetRun:
         self.rec.extended_mission(s.name, piece, self.survey, extra, self.now_s())
         self.rec.upload_result(s.name, True, int(getattr(report, "attempts", 1)), None,
                                self.now_s())
+        if not s.started:
+            self.event("info", f"{s.name}: takes over {piece.area:.0f} m² before the start; "
+                       "new mission uploaded and verified")
+            return
         try:
             if s.finished:
                 s.finished = False
@@ -580,6 +606,7 @@ def _splice(old: list[PlanItem], keep: list[PlanItem], extra: list[PlanItem]) ->
     ending = [i for i in old[-2:] if i.command in _END_COMMANDS] or \
         [i for i in extra if i.command in _END_COMMANDS]
     body = [i for i in extra if i.command not in _END_COMMANDS and i.command != MavCmd.NAV_TAKEOFF]
+    keep = [i for i in keep if i.command != MavCmd.NAV_TAKEOFF]
     head = [takeoff] if takeoff is not None else []
     merged = head + keep + body + ending[-1:]
     return [i.with_seq(k) for k, i in enumerate(merged)]

@@ -104,3 +104,29 @@ def test_signed_fleet_uploads_and_flies(tmp_path):
         result = run.run()
         assert all(s.link_stats().unsigned_rejected == 0 for s in sims.vehicles)
     assert result.all_verified
+
+
+def test_vehicle_whose_upload_cannot_be_verified_is_reported_and_never_started(tmp_path):
+    from dataclasses import replace
+
+    from fleet.simulation import sim_config_for
+    from mavlink_io.sim import MissionServerSettings, SimFleet
+
+    config = load_fleet(write_fleet(tmp_path, vehicles=2))
+    h = homes(config)
+    configs = [sim_config_for(v, i, h[v.name], FAST, None) for i, v in enumerate(config.vehicles)]
+    # The second vehicle has room for 5 items only: its mission is refused (NO_SPACE).
+    configs[1] = replace(configs[1], mission_server=MissionServerSettings(mission_capacity=5))
+    with SimFleet(configs) as sims:
+        result = FleetRun(config, RunRecorder(None),
+                          options=RunOptions(start=True, connect_timeout_s=10,
+                                             survey_timeout_s=60, upload_attempts=2)).run()
+        refused = sims.vehicles[1].state
+    good, bad = (result.vehicles[v.name] for v in config.vehicles)
+    assert good.verified and good.started and good.finished
+    assert not bad.verified and not bad.started and "no space" in (bad.upload_error or "")
+    assert not refused.armed and refused.flight_time_s == 0
+    assert not result.all_verified
+    # Its part was handed to the vehicle that could fly: the whole field is still covered.
+    assert result.renegotiations == 1
+    assert result.covered_fraction is not None and result.covered_fraction >= 0.99
