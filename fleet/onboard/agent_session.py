@@ -96,6 +96,8 @@ class AgentSession:
         self.observer = observer
         self._observer_for = observer_for
         self._position_m = position_m
+        self._position_asked = False
+        self._position: tuple[float, float] | None = None
         self._stop = stop
         self._names = {sysid: name for name, sysid in vehicle_system_ids(config).items()}
         self._began = time.monotonic()
@@ -148,6 +150,12 @@ class AgentSession:
                 return self._end("refused", "the ground station's survey area differs from "
                                             f"{self.config.survey.area}; use the same area file")
             self.tunnel.accept_sessions({self._session_id})
+            problem = self._check_own_constraints()
+            if problem:
+                self._send_control(self._ground, self._session_id,
+                                   Refuse(self.system_id, RefuseReason.SETUP_FAILED))
+                self.tunnel.flush(2.0)
+                return self._end("refused", f"cannot take part: {problem}")
             self._send_control(self._ground, self._session_id,
                                Join(self.system_id, self.task.digest()))
             return message
@@ -175,6 +183,23 @@ class AgentSession:
             return self._end("aborted", "stopped before the negotiation began")
         return self._end("failed", f"the ground station never said go within {timeout_s:g} s")
 
+    def _own_position_m(self) -> tuple[float, float] | None:
+        """The position (asked once: a live one may take a moment to arrive)."""
+        if not self._position_asked:
+            self._position_asked, self._position = True, self._position_m()
+        return self._position
+
+    def _check_own_constraints(self) -> str:
+        """Build this vehicle's private valuation once before joining: a zone covering the
+        whole area, say, is a refusal now rather than a silent agent later."""
+        try:
+            spec = area_agent_spec(self.config, self.name, self.setup, private=True,
+                                   position_m=self._own_position_m())
+            build_area_agent(self.task, spec, 1, spec.discount_factor or 1.0)
+        except (OnboardSetupError, NegotiationInputError) as exc:
+            return str(exc)
+        return ""
+
     def _build_agent(self, opened: Open, go: Go) -> NegotiationAgent:
         names = [self._names[s] for s in go.participants if s in self._names]
         if len(names) != len(go.participants):
@@ -182,7 +207,7 @@ class AgentSession:
             raise OnboardSetupError(f"systems {unknown} are not vehicles of {self.config.path}")
         specs = [
             area_agent_spec(self.config, name, self.setup, private=name == self.name,
-                            position_m=self._position_m() if name == self.name else None)
+                            position_m=self._own_position_m() if name == self.name else None)
             for name in names
         ]
         if self._observer_for is not None:
@@ -211,7 +236,12 @@ class AgentSession:
             if message is not None:
                 out += feed.push(message, now)
         self._broadcast(agent, out)
+        # The agent's own timeouts only run once the negotiation has opened: without a
+        # Start (the starter failed or was cut off) give up here, and report it.
+        start_deadline = now + 3.0 * agent.settings.timeout_s
         while agent.state is not AgentState.DONE:
+            if agent.state is AgentState.IDLE and self._now() > start_deadline:
+                return None
             if self._stop.is_set():
                 self._broadcast(agent, agent.withdraw())
                 return self._end("aborted", "stopped during the negotiation")
@@ -246,7 +276,9 @@ class AgentSession:
                         tuple((i, tuple(float(v) for v in c)) for i, c in claims.items()),
                         final if final is not None else ())
         self._send_control(self._ground, self._session_id, report)
-        if agent.agent_id not in agent.participants:
+        if agent.state is AgentState.IDLE:
+            end = self._end("failed", "the starting vehicle never opened the negotiation")
+        elif agent.agent_id not in agent.participants:
             end = self._end("failed", "dropped from the negotiation by the others")
         elif outcome is Outcome.AGREED:
             end = self._end("agreed", "agreement reached")

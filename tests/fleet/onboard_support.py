@@ -39,8 +39,10 @@ _VEHICLES = [
 
 def write_fleet(folder: Path, *, seed: int = 7, agent_timeout_s: float = 10.0,
                 signing_key: bytes | None = None, area: Path | None = None,
-                names: Sequence[str] | None = None) -> FleetConfig:
-    """The demo fleet as a file in ``folder`` (absolute paths to the demo's area files)."""
+                names: Sequence[str] | None = None,
+                zones: dict[str, Path] | None = None) -> FleetConfig:
+    """The demo fleet as a file in ``folder`` (absolute paths to the demo's area files);
+    ``zones`` gives vehicles another no-fly zone file instead of the demo's."""
     area = area or Path(str(DEMO / "demo_area.geojson"))
     lines = [
         "[survey]", f'area = "{area}"', "altitude_m = 40", "",
@@ -59,8 +61,9 @@ def write_fleet(folder: Path, *, seed: int = 7, agent_timeout_s: float = 10.0,
             f"system_id = {index + 1}", f"cruise_speed_m_s = {speed}",
             f"endurance_s = {endurance}", f"swath_m = {swath}", f"start = [{lat}, {lon}]",
         ]
-        if zone is not None:
-            lines.append(f'no_fly_zones = ["{DEMO / zone}"]')
+        zone_file = (zones or {}).get(name) or (DEMO / zone if zone is not None else None)
+        if zone_file is not None:
+            lines.append(f'no_fly_zones = ["{zone_file}"]')
         lines.append("")
     path = folder / "fleet.toml"
     path.write_text("\n".join(lines))

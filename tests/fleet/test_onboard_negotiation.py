@@ -185,6 +185,24 @@ def test_an_agent_with_another_survey_area_refuses(tmp_path):
     assert result.agreement.names == ("hexa", "quad")
 
 
+def test_an_agent_whose_own_zone_forbids_everything_refuses_and_the_rest_agree(tmp_path):
+    everything = tmp_path / "everything.geojson"
+    everything.write_text('{"type": "Polygon", "coordinates": [[[-3.76, 40.44], '
+                          '[-3.73, 40.44], [-3.73, 40.46], [-3.76, 40.46], [-3.76, 40.44]]]}')
+    config = write_fleet(tmp_path, zones={"hexa": everything})
+    (tmp_path / "reference").mkdir()
+    reference = write_fleet(tmp_path / "reference", names=["quad", "wing"])
+    with ground_station(3) as (links, proxies), \
+            AgentThreads(config, {n: p.connection for n, p in zip(NAMES, proxies, strict=True)}
+                         ) as agents:
+        result = negotiate_onboard(config, links, join_timeout_s=5.0)
+        outcomes = agents.join()
+    assert result.refused == {"hexa": "setup failed"} and result.joined == ("quad", "wing")
+    assert outcomes["hexa"].status is AgentStatus.REFUSED
+    assert "covers the whole survey area" in outcomes["hexa"].detail
+    assert_same_agreement(result.agreement, ground_agreement(reference))
+
+
 @pytest.mark.slow
 def test_an_agent_silent_in_mid_negotiation_is_dropped_and_the_rest_agree(tmp_path):
     config = write_fleet(tmp_path, agent_timeout_s=1.0)
