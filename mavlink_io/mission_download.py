@@ -20,12 +20,14 @@ from mavlink_io.mission_items import item_from_message
 from mavlink_io.ports import MessagePort, RttEstimator
 from mavlink_io.transfer_common import (
     DOWNLOAD_TYPES,
+    RETRY_BACKOFF,
     ProgressCallback,
     TransferConfig,
     TransferProgress,
     TransferStats,
     ack_error,
     check_cancel,
+    count_interval,
     from_vehicle,
 )
 from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
@@ -62,26 +64,32 @@ def download_items(
 
     with port.subscribe(*DOWNLOAD_TYPES, accept=from_vehicle(port)) as sub:
         sent_at = request(None)
-        first_try = True  # RTT samples only from requests answered without a resend
         progress_at = sent_at
         retries = 0
+        pending_error: MissionError | None = None
+        backoff = 0
         while True:
             check_cancel(cancel, port, mission_type, what)
-            retry_s = cfg.count_timeout_s if count is None and rtt.samples == 0 \
-                else rtt.retry_after_s
+            if count is None:
+                retry_s = count_interval(rtt, cfg) * 2 ** backoff
+            else:
+                retry_s = rtt.retry_after_s * RETRY_BACKOFF ** backoff  # while one item is late
+            retry_s = min(retry_s, cfg.item_timeout_s)
             msg = sub.get_until(min(sent_at + retry_s, time.monotonic() + 0.1))
             now = time.monotonic()
             if msg is None:
                 if now < sent_at + retry_s:
                     continue
                 if now - progress_at > cfg.item_timeout_s:
+                    if pending_error is not None:
+                        raise pending_error
                     retries += 1
                     progress_at = now
                     if retries > cfg.max_retries:
                         raise MissionError(MissionResult.TIMEOUT, f"{what} (no answer after "
                                            f"{cfg.max_retries} retries)")
                 sent_at = request(None if count is None else len(items))
-                first_try = False
+                backoff = min(backoff + 1, 10)
                 resends += 1
                 continue
             if getattr(msg, "mission_type", 0) != int(mission_type):
@@ -92,36 +100,39 @@ def download_items(
                 if msg.type == MissionResult.ACCEPTED:
                     ignored += 1  # stale: downloads end with *our* ACK
                     continue
-                raise ack_error(msg, what)
+                # Possibly the answer to a stale message of an earlier transfer: it ends
+                # the download only if nothing else comes (see the timeout branch).
+                pending_error = ack_error(msg, what)
+                continue
             if mtype == "MISSION_COUNT":
                 if count is not None:
                     ignored += 1
                     continue
-                if first_try:
-                    rtt.sample(now - sent_at)
+                rtt.sample(now - sent_at)  # after a re-send: from the last copy, a lower bound
+                backoff = 0
                 count = msg.count
-                progress_at, retries = now, 0
+                progress_at, retries, pending_error = now, 0, None
                 if progress:
                     progress(TransferProgress(phase, 0, _user_count(autopilot, count,
                                                                      mission_type)))
                 if count == 0:
                     break
-                sent_at, first_try = request(0), True
+                sent_at = request(0)
                 continue
             if count is None or msg.seq != len(items):
                 ignored += 1  # an item before the count, a duplicate, or a late answer
                 continue
-            if first_try:
-                rtt.sample(now - sent_at)
+            rtt.sample(now - sent_at)
+            backoff = 0
             items.append(item_from_message(msg))
-            progress_at, retries = now, 0
+            progress_at, retries, pending_error = now, 0, None
             if progress:
                 done = _user_count(autopilot, len(items), mission_type)
                 progress(TransferProgress(phase, done, _user_count(autopilot, count,
                                                                     mission_type)))
             if len(items) == count:
                 break
-            sent_at, first_try = request(len(items)), True
+            sent_at = request(len(items))
         port.send("MISSION_ACK", target_system=port.system_id, target_component=port.component_id,
                   type=int(MissionResult.ACCEPTED), mission_type=int(mission_type))
     user_items, home = autopilot.from_vehicle_list(items, mission_type)

@@ -13,7 +13,10 @@ MISSION_ITEM_INT asked for, until the final MISSION_ACK. Losses are not waited o
   (it comes within half a retry interval of it), and a frame the link duplicated (same
   MAVLink header sequence number) is answered once: otherwise one duplicate would make
   every later item go twice.
-- other-type and stale messages are ignored.
+- other-type and stale messages are ignored. Mid-transfer, a MISSION_ACK with
+  MAV_MISSION_DENIED, INVALID_SEQUENCE or ERROR is most often the vehicle's answer to a
+  stale message (a late request of our previous download, a duplicate item): it fails
+  the upload only if no request follows within the phase's timeout.
 
 Example (``vehicle`` from a GroundStation)::
 
@@ -31,6 +34,7 @@ from mavlink_io.autopilots import Autopilot
 from mavlink_io.mission_items import check_items, item_to_fields
 from mavlink_io.ports import MessagePort, RttEstimator
 from mavlink_io.transfer_common import (
+    RETRY_BACKOFF,
     UPLOAD_TYPES,
     ProgressCallback,
     TransferConfig,
@@ -38,6 +42,7 @@ from mavlink_io.transfer_common import (
     TransferStats,
     ack_error,
     check_cancel,
+    count_interval,
     from_vehicle,
 )
 from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
@@ -84,9 +89,9 @@ class _Upload:
         self.highest_sent = -1
         self.requested = False
         self.sent_at: dict[int, float] = {}
-        self.newest_resent = False  # Karn: no RTT sample from an item sent twice
+        self.newest_resent = False
         self.last_request_key: tuple[int, int] | None = None
-        self.invalid_sequence_seen = False
+        self.pending_error: MissionError | None = None
         self.retries = 0
         self.resends = self.items_resent = self.ignored = 0
 
@@ -124,9 +129,11 @@ class _Upload:
         self._report(0)
         with port.subscribe(*UPLOAD_TYPES, accept=from_vehicle(port)) as sub:
             self._send_count()
-            rto = self.rtt.retry_after_s
+            count_sent_at = start
+            count_resent = False
+            rto = count_interval(self.rtt, cfg)
             progress_at = start
-            next_resend_at: float | None = start + min(rto, cfg.count_timeout_s)
+            next_resend_at: float | None = start + rto
             while True:
                 check_cancel(self.cancel, port, self.mission_type, self.what)
                 if not self.requested:
@@ -143,34 +150,38 @@ class _Upload:
                 now = time.monotonic()
                 if msg is None:
                     if now >= phase_deadline:
+                        if self.pending_error is not None:
+                            raise self.pending_error  # the vehicle meant it: it stopped
                         if self.requested and self.highest_sent == self.total - 1:
                             # The last item went out and no ACK came (it, or the item, was
                             # lost): the read-back decides whether the upload took.
                             return self._stats(start, ack_missing=True)
                         self.retries += 1
                         if self.retries > cfg.max_retries:
-                            result = MissionResult.INVALID_SEQUENCE if \
-                                self.invalid_sequence_seen else MissionResult.TIMEOUT
-                            raise MissionError(result, f"{self.what} (no answer after "
-                                               f"{cfg.max_retries} retries)")
+                            raise MissionError(MissionResult.TIMEOUT, f"{self.what} (no "
+                                               f"answer after {cfg.max_retries} retries)")
                         progress_at = now
                         if not self.requested:
                             self._send_count()
+                            count_resent = True
                             self.resends += 1
-                            next_resend_at = now + min(rto, cfg.count_timeout_s)
+                            next_resend_at = now + rto
                         continue
                     if next_resend_at is not None and now >= next_resend_at:
                         if not self.requested:
                             self._send_count()
+                            count_resent = True
                         else:
                             self._send_item(self.highest_sent, now)
                             self.newest_resent = True
                         self.resends += 1
-                        rto = min(2 * rto, cfg.item_timeout_s)
+                        rto = min(RETRY_BACKOFF * rto, cfg.item_timeout_s)
                         next_resend_at = now + rto
                         if self.requested and not self._early_resend_allowed():
                             next_resend_at = None
                     continue
+                if not self.requested and not count_resent and msg.get_type() != "MISSION_ACK":
+                    self.rtt.sample(now - count_sent_at)  # a clean sample: one count, one answer
                 outcome = self._on_message(msg, now)
                 if outcome == "done":
                     self._report(self.user_count)
@@ -203,11 +214,15 @@ class _Upload:
             if seq == self.highest_sent:
                 self.newest_resent = True
             return ""
-        if self.highest_sent >= 0 and not self.newest_resent:
+        if self.highest_sent >= 0:
+            # After a re-send the answer may be to either copy; time it from the last one,
+            # a lower bound, so that losses never inflate the estimate (the count exchange,
+            # never re-sent quickly, corrects an estimate that is too low).
             self.rtt.sample(now - self.sent_at[self.highest_sent])
         self.highest_sent = seq
         self.newest_resent = False
         self.retries = 0
+        self.pending_error = None
         self._send_item(seq, now)
         self._report(self.autopilot.user_seq(seq, self.mission_type) + 1)
         return "new"
@@ -218,9 +233,15 @@ class _Upload:
                 return "done"
             self.ignored += 1  # a stale ACK from an earlier transaction
             return ""
-        if ack.type == MissionResult.INVALID_SEQUENCE and self.requested:
-            # ArduPilot's answer to a duplicate item (our early re-send, or a duplicated
-            # request answered twice); it keeps requesting, so go on.
-            self.invalid_sequence_seen = True
+        if ack.type in _SUSPECT_MID_TRANSFER:
+            # ArduPilot answers a duplicate item with INVALID_SEQUENCE and a late request
+            # of our previous download with DENIED, PX4 a stray message with ERROR; all
+            # while carrying on with this upload. Believe it only if no request follows
+            # (within the count timeout before the first request, an item timeout after).
+            self.pending_error = ack_error(ack, self.what)
             return ""
         raise ack_error(ack, self.what)
+
+
+_SUSPECT_MID_TRANSFER = frozenset({MissionResult.DENIED, MissionResult.INVALID_SEQUENCE,
+                                   MissionResult.ERROR})

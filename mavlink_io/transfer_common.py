@@ -14,9 +14,13 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from mavlink_io.ports import MessagePort
+from mavlink_io.ports import MessagePort, RttEstimator
 from mavlink_io.types import MissionError, MissionResult, MissionType
 from mavlink_io.wire import Message
+
+# Growth of the re-send interval while one item stays unanswered. Gentler than TCP's 2:
+# on a lossy link most repeats are for a single loss, not for congestion.
+RETRY_BACKOFF = 1.5
 
 
 @dataclass(frozen=True)
@@ -27,7 +31,7 @@ class TransferConfig:
     item_timeout_s: float = 1.5  # no progress for this long is one retry used up
     ack_timeout_s: float = 1.5  # after the last item, wait this long for the MISSION_ACK
     max_retries: int = 5
-    min_retry_s: float = 0.005  # floor of the RTT-derived early resend / re-request interval
+    min_retry_s: float = 0.002  # floor of the RTT-derived early resend / re-request interval
     early_resend: bool = True  # re-send an unanswered item after the RTT-derived interval
 
     def __post_init__(self) -> None:
@@ -93,3 +97,15 @@ def ack_error(ack: Message, what: str) -> MissionError:
     except ValueError:
         result = MissionResult.ERROR
     return MissionError(result, what)
+
+
+def count_interval(rtt: RttEstimator, cfg: TransferConfig) -> float:
+    """How soon to re-send MISSION_COUNT or MISSION_REQUEST_LIST unanswered.
+
+    Slower than item re-sends (4x the retry interval, at least 50 ms), so that the
+    opening exchange is answered before any repeat and times the round trip cleanly
+    even when the estimate from earlier transfers is too low.
+    """
+    if rtt.samples == 0:
+        return cfg.count_timeout_s
+    return min(cfg.count_timeout_s, max(4 * rtt.retry_after_s, 0.05))

@@ -73,9 +73,10 @@ class Autopilot(ABC):
     mission_home_at_seq0: bool
     #: What a vehicle accepts in one mission list when nothing better is known.
     default_mission_capacity: int = 700
-    #: Whether the last item may be re-sent unasked while its ACK is awaited. PX4 (and
-    #: MAVSDK's server) answer a repeat of the last item with the ACK again or ignore
-    #: it; ArduPilot treats an item after a finished upload as an internal error.
+    #: Whether the last item may be re-sent unasked while its ACK is awaited. PX4 answers
+    #: a repeat of the last item with the ACK again (MAVSDK's server ignores it);
+    #: ArduPilot answers an item after a finished upload with MAV_MISSION_ERROR, which
+    #: would hide a lost ACCEPTED.
     final_item_resend_ok: bool = False
 
     @abstractmethod

@@ -41,7 +41,8 @@ def test_arm_rejected_then_accepted_by_mavsdk(mavsdk_vehicle):
     assert "MAV_CMD_COMPONENT_ARM_DISARM" in str(info.value)
     server.set_armable(True, True)
     vehicle.action.arm()
-    assert events[-1] == ("arm", "SUCCESS", True)
+    # MAVSDK reports on its own callback thread: the refusal may be logged after this.
+    assert wait_until(lambda: ("arm", "SUCCESS", True) in events, 2.0)
     assert wait_until(lambda: vehicle.telemetry.armed, 2.0)
 
 
@@ -52,6 +53,7 @@ def test_px4_mode_encoding_understood_by_mavsdk(mavsdk_vehicle):
     server.set_allowable_flight_modes(AllowableFlightModes(*([True] * 7)))
     vehicle.action.set_intent(FlightIntent.MISSION)
     vehicle.action.set_mode("RTL")
+    assert wait_until(lambda: len([e for e in events if e[0] == "mode"]) == 2, 2.0)
     assert [e for e in events if e[0] == "mode"] == [
         ("mode", "SUCCESS", FlightMode.MISSION), ("mode", "SUCCESS", FlightMode.RETURN_TO_LAUNCH)]
     assert wait_until(lambda: vehicle.telemetry.mode == "RTL", 2.0)
@@ -62,7 +64,7 @@ def test_takeoff_accepted_by_mavsdk(mavsdk_vehicle):
     vehicle, server, events = mavsdk_vehicle
     server.set_allow_takeoff(True)
     vehicle.action.takeoff(altitude_m=25.0)
-    assert ("takeoff", "SUCCESS", True) in events
+    assert wait_until(lambda: ("takeoff", "SUCCESS", True) in events, 2.0)
     with pytest.raises(ValueError, match="takeoff altitude must be > 0"):
         vehicle.action.takeoff(altitude_m=0.0)
 
