@@ -133,7 +133,9 @@ def _reverse_segments(sequence: list[int], start, transit, end) -> list[int]:
         for i in range(count):
             before = start[sequence[i]] if i == 0 else transit[sequence[i - 1], sequence[i]]
             for j in range(i, count):
-                after = end[sequence[j]] if j == count - 1 else transit[sequence[j], sequence[j + 1]]
+                after = (
+                    end[sequence[j]] if j == count - 1 else transit[sequence[j], sequence[j + 1]]
+                )
                 first, last = sequence[j] ^ 1, sequence[i] ^ 1
                 new_before = start[first] if i == 0 else transit[sequence[i - 1], first]
                 new_after = end[last] if j == count - 1 else transit[last, sequence[j + 1]]

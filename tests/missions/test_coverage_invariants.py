@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from shapely import affinity
@@ -29,7 +30,9 @@ SETTINGS = settings(
 
 
 @st.composite
-def star_polygons(draw, min_vertices=4, max_vertices=12, radius_m=(60.0, 250.0), min_area_m2=5000.0):
+def star_polygons(
+    draw, min_vertices=4, max_vertices=12, radius_m=(60.0, 250.0), min_area_m2=5000.0
+):
     """Simple polygons: vertices at increasing angles around a centre, random radii.
 
     Angular gaps are at least a tenth of the largest one, so that vertices are metres
@@ -39,7 +42,9 @@ def star_polygons(draw, min_vertices=4, max_vertices=12, radius_m=(60.0, 250.0),
     gaps = draw(st.lists(st.floats(1.0, 10.0), min_size=count, max_size=count))
     angles = np.cumsum(gaps) / sum(gaps) * 2.0 * math.pi
     radii = draw(st.lists(st.floats(*radius_m), min_size=count, max_size=count))
-    polygon = Polygon([(r * math.cos(a), r * math.sin(a)) for a, r in zip(angles, radii, strict=True)])
+    polygon = Polygon(
+        [(r * math.cos(a), r * math.sin(a)) for a, r in zip(angles, radii, strict=True)]
+    )
     assume(polygon.is_valid and polygon.area > min_area_m2)
     return polygon
 
@@ -50,11 +55,15 @@ def fields_with_holes(draw):
     outer = draw(star_polygons(min_vertices=5, radius_m=(220.0, 300.0)))
     area = outer
     for index in range(draw(st.integers(1, 3))):
-        hole = draw(star_polygons(min_vertices=3, max_vertices=6, radius_m=(15.0, 40.0), min_area_m2=200.0))
+        hole = draw(
+            star_polygons(min_vertices=3, max_vertices=6, radius_m=(15.0, 40.0), min_area_m2=200.0)
+        )
         # Hole centres on a ring around the middle, so that they rarely collide.
         bearing = 2.0 * math.pi * index / 3.0 + draw(st.floats(0.0, 1.0))
         distance = draw(st.floats(0.0, 110.0))
-        hole = affinity.translate(hole.convex_hull, distance * math.cos(bearing), distance * math.sin(bearing))
+        hole = affinity.translate(
+            hole.convex_hull, distance * math.cos(bearing), distance * math.sin(bearing)
+        )
         if area.buffer(-8.0).contains(hole):
             area = area.difference(hole)
     assume(area.geom_type == "Polygon" and len(area.interiors) > 0)
@@ -73,11 +82,25 @@ def orthogonal_fields(draw):
     return affinity.rotate(area, draw(st.floats(0.0, 180.0)), origin=(0, 0))
 
 
+def _points_along(points: np.ndarray, step_m: float) -> np.ndarray:
+    chunks = [points[:1]]
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        count = max(1, math.ceil(math.dist(a, b) / step_m))
+        chunks.append(a + (b - a) * (np.arange(1, count + 1) / count)[:, None])
+    return np.vstack(chunks)
+
+
 def _check_invariants(area, swath_m, radius_m):
     start = area.representative_point()
     try:
-        survey = plan_survey(area, SwathSpacing(swath_m), start_m=(start.x, start.y), altitude_m=40.0,
-                             speed_m_s=10.0, min_turn_radius_m=radius_m)
+        survey = plan_survey(
+            area,
+            SwathSpacing(swath_m),
+            start_m=(start.x, start.y),
+            altitude_m=40.0,
+            speed_m_s=10.0,
+            min_turn_radius_m=radius_m,
+        )
     except SwathWiderThanAreaError:
         assume(False)
     estimates = survey.estimates
@@ -85,9 +108,14 @@ def _check_invariants(area, swath_m, radius_m):
         assert area.distance(Point(x, y)) <= 0.1
     path = LineString(survey.waypoints_m)
     assert path.difference(area.buffer(1e-6)).length < 1e-6
+    # The same, without polygon overlay: points every 0.25 m along every leg.
+    samples = _points_along(survey.waypoints_m, step_m=0.25)
+    assert float(np.max(shapely.distance(area, shapely.points(samples)))) < 1e-6
     holes = holes_of(area)
     if not holes.is_empty:
-        legs = [LineString(survey.waypoints_m[i : i + 2]) for i in range(len(survey.waypoints_m) - 1)]
+        legs = [
+            LineString(survey.waypoints_m[i : i + 2]) for i in range(len(survey.waypoints_m) - 1)
+        ]
         assert all(leg.intersection(holes.buffer(-1e-6)).length == 0.0 for leg in legs)
     assert estimates.outside_m < 1e-6 and estimates.in_holes_m < 1e-6
     if radius_m == 0.0:
@@ -111,6 +139,7 @@ def test_star_polygons(area, swath_m, angle_deg):
     _check_invariants(affinity.rotate(area, angle_deg), swath_m, 0.0)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(area=fields_with_holes(), swath_m=st.floats(5.0, 15.0))
 def test_fields_with_holes(area, swath_m):
@@ -132,11 +161,19 @@ def test_orthogonal_fields(area, swath_m, fixed_wing):
 def test_mission_items_are_contiguous_and_land_in_the_area(area, latitude_deg, longitude_deg):
     frame = LocalFrame(GeoPoint(latitude_deg, longitude_deg))
     start = area.representative_point()
-    survey = plan_survey(area, SwathSpacing(15.0), start_m=(start.x, start.y), frame=frame,
-                         altitude_m=60.0, speed_m_s=12.0)
+    survey = plan_survey(
+        area,
+        SwathSpacing(15.0),
+        start_m=(start.x, start.y),
+        frame=frame,
+        altitude_m=60.0,
+        speed_m_s=12.0,
+    )
     assert [item.seq for item in survey.items] == list(range(len(survey.items)))
     positioned = [item for item in survey.items if item.has_position]
-    xs, ys = frame.to_local(np.array([i.latitude_deg for i in positioned]),
-                            np.array([i.longitude_deg for i in positioned]))
+    xs, ys = frame.to_local(
+        np.array([i.latitude_deg for i in positioned]),
+        np.array([i.longitude_deg for i in positioned]),
+    )
     for x, y in zip(np.atleast_1d(xs), np.atleast_1d(ys), strict=True):
         assert area.distance(Point(x, y)) <= 0.1
