@@ -31,7 +31,7 @@ from shapely import affinity
 from shapely.geometry import LineString, Polygon, box
 
 from missions.coverage import SwathSpacing, plan_survey
-from missions.coverage.estimates import covered_fraction
+from missions.coverage.footprint import covered_fraction
 from missions.coverage.geometry import length_outside_m
 from missions.mission import SurveyMission
 
@@ -92,6 +92,20 @@ def timed_plan(area, swath_m: float, radius_m: float) -> tuple[SurveyMission, fl
     return survey, statistics.median(times)
 
 
+def max_sampled_distance_m(points_m: np.ndarray, area) -> float:
+    """Largest distance from the area of points every 0.25 m along the waypoint legs.
+
+    An overlay-free cross-check of ``outside_m``/``in_holes_m`` (a point in a hole is
+    away from the area too): point-to-polygon distance needs no noding.
+    """
+    chunks = [points_m[:1]]
+    for a, b in zip(points_m[:-1], points_m[1:], strict=True):
+        count = max(1, math.ceil(math.dist(a, b) / 0.25))
+        chunks.append(a + (b - a) * (np.arange(1, count + 1) / count)[:, None])
+    samples = np.vstack(chunks)
+    return float(np.max(shapely.distance(area, shapely.points(samples))))
+
+
 def naive_bounding_lines(area: Polygon, swath_m: float, angle_deg: float) -> dict:
     """QGroundControl's method: lines across the bounding box, first to last crossing."""
     rotated = affinity.rotate(area, -angle_deg, origin=(0, 0))
@@ -113,7 +127,10 @@ def naive_bounding_lines(area: Polygon, swath_m: float, angle_deg: float) -> dic
         "passes": len(passes),
         "path_m": line.length,
         "outside_m": length_outside_m(line, area),
-        "covered_fraction": covered_fraction([path], area, swath_m),
+        # Legs alternate: pass, connection, pass, ...
+        "covered_fraction": covered_fraction(
+            [path], area, swath_m, [np.arange(len(path) - 1) % 2 == 0]
+        ),
     }
 
 
@@ -140,6 +157,10 @@ def run() -> dict:
                 "outside_m": round(max(fw.outside_m, mc.outside_m), 6),
                 "outside_m_reference": reference.get("outside_m"),
                 "in_holes_m": round(max(fw.in_holes_m, mc.in_holes_m), 6),
+                "max_sampled_distance_outside_m": max(
+                    max_sampled_distance_m(fixed_wing.waypoints_m, area),
+                    max_sampled_distance_m(copter.waypoints_m, area),
+                ),
                 "covered_fraction": round(mc.covered_fraction, 6),
                 "covered_fraction_fixed_wing": round(fw.covered_fraction, 6),
                 "turn_arcs_outside_m_fixed_wing": round(fw.turn_outside_m, 1),
@@ -169,6 +190,13 @@ def floors(rows: list[dict]) -> list[dict]:
             results.append(_floor(name, "path within 2 % of reference", row["path_m"] <= limit))
         results.append(_floor(name, "0 m of waypoint path outside", row["outside_m"] <= 1e-6))
         results.append(_floor(name, "0 m of waypoint path in holes", row["in_holes_m"] <= 1e-6))
+        results.append(
+            _floor(
+                name,
+                "sampled path points within 1 µm of the area",
+                row["max_sampled_distance_outside_m"] <= 1e-6,
+            )
+        )
         results.append(_floor(name, "covered fraction >= 99.9 %", row["covered_fraction"] >= 0.999))
         if name.startswith("1 km2"):
             results.append(_floor(name, "planned in < 0.5 s", row["plan_time_s"] < 0.5))

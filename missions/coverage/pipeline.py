@@ -46,7 +46,7 @@ from missions.coverage.errors import (
 )
 from missions.coverage.estimates import estimate
 from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, edge_directions_deg, polygons_of
-from missions.coverage.route import Route, plan_route
+from missions.coverage.route import Route, flown_length_m, plan_route
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.swaths import (
     CellSweep,
@@ -218,8 +218,6 @@ def plan_cells(
 
 
 def _route_cost(route: Route, turns: TurnModel) -> float:
-    from missions.coverage.route import flown_length_m
-
     transit = 0.0
     points = route.points_m
     for index, kind in enumerate(route.leg_kinds):

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+import shapely
 from shapely import affinity
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 
@@ -225,3 +226,28 @@ def test_flight_time_counts_the_turns():
     plane = _plan(RECTANGLE, radius_m=5.0).estimates
     assert plane.flight_time_s == pytest.approx(plane.flown_path_length_m / 10.0)
     assert plane.turn_outside_m > 0.0
+
+
+def test_covered_fraction_agrees_with_point_sampling():
+    # An overlay-free estimate: random points of the area tested against each leg's
+    # footprint (predicates only). GEOS's floating union once lost ~5 % here.
+    hole_a = box(150, 250, 400, 450)
+    hole_b = affinity.rotate(box(600, 550, 800, 750), 30.0, origin="center")
+    field = affinity.rotate(box(0, 0, 1000, 1000).difference(hole_a).difference(hole_b), 12.0)
+    survey = _plan(field, swath_m=10.0, start_m=tuple(field.representative_point().coords[0]))
+    points, kinds = survey.waypoints_m, survey.leg_kinds
+    legs = [
+        LineString(points[i : i + 2]).buffer(
+            5.0, cap_style="flat" if kind == LegKind.PASS else "round"
+        )
+        for i, kind in enumerate(kinds)
+        if kind in (LegKind.PASS, LegKind.CONNECTION)
+    ]
+    rng = np.random.default_rng(5)
+    minx, miny, maxx, maxy = field.bounds
+    samples = rng.uniform((minx, miny), (maxx, maxy), (40000, 2))
+    samples = samples[shapely.contains_xy(field, samples[:, 0], samples[:, 1])]
+    hits = shapely.STRtree(legs).query(shapely.points(samples), predicate="intersects")
+    sampled = len(np.unique(hits[0])) / len(samples)
+    assert survey.estimates.covered_fraction == pytest.approx(sampled, abs=0.003)
+    assert survey.estimates.covered_fraction >= 0.999
