@@ -11,6 +11,8 @@ from pathlib import Path
 
 from fleet.cli import (
     EXIT_INCOMPLETE,
+    EXIT_LINK,
+    EXIT_NEGOTIATION,
     EXIT_OK,
     EXIT_UPLOAD,
     CliError,
@@ -194,7 +196,7 @@ def _run_exit_code(summary: dict, started: bool) -> int:
 # --- fleet agent -------------------------------------------------------------------------
 
 def cmd_agent(args: argparse.Namespace) -> int:
-    from fleet.onboard.agent_process import run_agent
+    from fleet.onboard.agent_process import AgentStatus, run_agent
 
     config = load_fleet(args.fleet_file)
     config.vehicle(args.vehicle)
@@ -206,14 +208,18 @@ def cmd_agent(args: argparse.Namespace) -> int:
         rec.survey(config, survey, kind="agent", mode="onboard",
                    private_zones_of=[args.vehicle])
         outcome = run_agent(config, args.vehicle, args.connect, timeout_s=args.timeout,
-                            observer=rec.negotiation_observer([v.name for v in config.vehicles]))
-        values = outcome.to_dict() if hasattr(outcome, "to_dict") else dict(vars(outcome))
+                            observer_for=rec.negotiation_observer)
+        values = outcome.to_dict()
         rec.summary({k: v for k, v in values.items() if isinstance(v, str | int | float | bool)})
     if args.json:
         print_json(values)
     else:
-        print(f"{args.vehicle}: {values.get('status')}", flush=True)
-    return EXIT_OK if str(values.get("status")) in ("agreed", "AgentStatus.AGREED") else 5
+        print(outcome.summary(), flush=True)
+    # The CLI's codes: agreed 0; no ground station ever opened a session: a link failure;
+    # any other ending (step limit, dropped, left out, refused, aborted): negotiation failure.
+    if outcome.status is AgentStatus.AGREED:
+        return EXIT_OK
+    return EXIT_LINK if outcome.status is AgentStatus.NO_SESSION else EXIT_NEGOTIATION
 
 
 # --- fleet review ------------------------------------------------------------------------

@@ -199,6 +199,7 @@ class FleetRun:
             if self.options.start:
                 self._fly(gcs)
                 covered = self._coverage()
+                self.rec.coverage(self.now_s(), covered)  # the final figure, for the review
         return RunResult(self.plan, self.runs, covered, self.events, self.renegotiations,
                          self.now_s(), all_verified)
 
@@ -280,8 +281,9 @@ class FleetRun:
         from fleet.onboard.coordinator import negotiate_onboard
 
         assert self.gcs is not None
+        # Agent ids are places among the vehicles that joined, known only once they have.
         result = negotiate_onboard(self.config, self.gcs, names,
-                                   observer=self.rec.negotiation_observer(names))
+                                   observer_for=self.rec.negotiation_observer)
         for name in result.left_out:
             self.runs[name].left_out = "its agent never joined the negotiation"
             self.event("warning", f"{name}: its on-board agent never answered; left out")
