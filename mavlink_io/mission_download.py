@@ -31,6 +31,7 @@ from mavlink_io.transfer_common import (
     from_vehicle,
 )
 from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
+from mavlink_io.wire import Message
 
 
 def download_items(
@@ -47,97 +48,134 @@ def download_items(
     """Read the vehicle's ``mission_type`` list: ``(user items, home item or None, stats)``."""
     cfg = config or TransferConfig()
     rtt = rtt or RttEstimator(cfg.count_timeout_s, cfg.min_retry_s, cfg.item_timeout_s)
-    what = f"downloading the {mission_type.name.lower()} list of vehicle {port.system_id}"
-    start = time.monotonic()
-    resends = ignored = 0
-    items: list[MissionItem] = []
-    count: int | None = None
+    download = _Download(port, mission_type, autopilot, cfg, progress, cancel, rtt, phase)
+    items, stats = download.run()
+    user_items, home = autopilot.from_vehicle_list(items, mission_type)
+    return user_items, home, stats
 
-    def request(seq: int | None) -> float:
+
+class _Download:
+    """Answers arrive on the receiver thread (``_feed``), which asks for the next item at
+    once; the calling thread keeps time (re-requests, timeouts, cancel, progress)."""
+
+    def __init__(self, port: MessagePort, mission_type: MissionType, autopilot: Autopilot,
+                 cfg: TransferConfig, progress: ProgressCallback | None,
+                 cancel: threading.Event | None, rtt: RttEstimator, phase: str) -> None:
+        self.port, self.mission_type, self.autopilot, self.cfg = port, mission_type, autopilot, cfg
+        self.progress, self.cancel, self.rtt, self.phase = progress, cancel, rtt, phase
+        self.what = (f"downloading the {mission_type.name.lower()} list of vehicle "
+                     f"{port.system_id}")
+        self.items: list[MissionItem] = []
+        self.count: int | None = None
+        self.cond = threading.Condition()
+        self.finished = False
+        self.pending_error: MissionError | None = None
+        self.sent_at = self.progress_at = self.start = 0.0
+        self.backoff = 0
+        self.retries = self.resends = self.ignored = 0
+
+    def _request(self, seq: int | None) -> None:
+        port = self.port
         if seq is None:
             port.send("MISSION_REQUEST_LIST", target_system=port.system_id,
-                      target_component=port.component_id, mission_type=int(mission_type))
+                      target_component=port.component_id, mission_type=int(self.mission_type))
         else:
             port.send("MISSION_REQUEST_INT", target_system=port.system_id,
-                      target_component=port.component_id, seq=seq, mission_type=int(mission_type))
-        return time.monotonic()
+                      target_component=port.component_id, seq=seq,
+                      mission_type=int(self.mission_type))
+        self.sent_at = time.monotonic()
 
-    with port.subscribe(*DOWNLOAD_TYPES, accept=from_vehicle(port)) as sub:
-        sent_at = request(None)
-        progress_at = sent_at
-        retries = 0
-        pending_error: MissionError | None = None
-        backoff = 0
-        while True:
-            check_cancel(cancel, port, mission_type, what)
-            if count is None:
-                retry_s = count_interval(rtt, cfg) * 2 ** backoff
-            else:
-                retry_s = rtt.retry_after_s * RETRY_BACKOFF ** backoff  # while one item is late
-            retry_s = min(retry_s, cfg.item_timeout_s)
-            msg = sub.get_until(min(sent_at + retry_s, time.monotonic() + 0.1))
+    def _retry_s(self) -> float:
+        if self.count is None:
+            retry = count_interval(self.rtt, self.cfg) * 2 ** self.backoff
+        else:
+            retry = self.rtt.retry_after_s * RETRY_BACKOFF ** self.backoff  # one item late
+        return min(retry, self.cfg.item_timeout_s)
+
+    def _report(self) -> None:
+        if self.progress and self.count is not None:
+            total = _user_count(self.autopilot, self.count, self.mission_type)
+            done = _user_count(self.autopilot, len(self.items), self.mission_type)
+            self.progress(TransferProgress(self.phase, done, total))
+
+    def run(self) -> tuple[list[MissionItem], TransferStats]:
+        cfg, port = self.cfg, self.port
+        reported: tuple[int | None, int] = (None, 0)
+        with port.subscribe(*DOWNLOAD_TYPES, accept=from_vehicle(port), handler=self._feed):
+            with self.cond:
+                self.start = time.monotonic()
+                self._request(None)
+                self.progress_at = self.start
+            while True:
+                if (self.count, len(self.items)) != reported:
+                    reported = (self.count, len(self.items))
+                    self._report()
+                check_cancel(self.cancel, port, self.mission_type, self.what)
+                with self.cond:
+                    if self.finished:
+                        break
+                    now = time.monotonic()
+                    wake = self.sent_at + self._retry_s()
+                    if now < wake:
+                        self.cond.wait(min(wake - now, 0.05))
+                        continue
+                    if now - self.progress_at > cfg.item_timeout_s:
+                        if self.pending_error is not None:
+                            raise self.pending_error
+                        self.retries += 1
+                        self.progress_at = now
+                        if self.retries > cfg.max_retries:
+                            raise MissionError(MissionResult.TIMEOUT, f"{self.what} (no "
+                                               f"answer after {cfg.max_retries} retries)")
+                    self._request(None if self.count is None else len(self.items))
+                    self.backoff = min(self.backoff + 1, 10)
+                    self.resends += 1
+        port.send("MISSION_ACK", target_system=port.system_id, target_component=port.component_id,
+                  type=int(MissionResult.ACCEPTED), mission_type=int(self.mission_type))
+        self._report()
+        stats = TransferStats(_user_count(self.autopilot, len(self.items), self.mission_type),
+                              time.monotonic() - self.start, self.resends, 0, self.ignored)
+        return self.items, stats
+
+    def _feed(self, msg: Message) -> None:
+        """One message from the vehicle, on the receiver thread."""
+        with self.cond:
+            if self.finished:
+                return
+            if getattr(msg, "mission_type", 0) != int(self.mission_type):
+                self.ignored += 1
+                return
             now = time.monotonic()
-            if msg is None:
-                if now < sent_at + retry_s:
-                    continue
-                if now - progress_at > cfg.item_timeout_s:
-                    if pending_error is not None:
-                        raise pending_error
-                    retries += 1
-                    progress_at = now
-                    if retries > cfg.max_retries:
-                        raise MissionError(MissionResult.TIMEOUT, f"{what} (no answer after "
-                                           f"{cfg.max_retries} retries)")
-                sent_at = request(None if count is None else len(items))
-                backoff = min(backoff + 1, 10)
-                resends += 1
-                continue
-            if getattr(msg, "mission_type", 0) != int(mission_type):
-                ignored += 1
-                continue
             mtype = msg.get_type()
             if mtype == "MISSION_ACK":
                 if msg.type == MissionResult.ACCEPTED:
-                    ignored += 1  # stale: downloads end with *our* ACK
-                    continue
-                # Possibly the answer to a stale message of an earlier transfer: it ends
-                # the download only if nothing else comes (see the timeout branch).
-                pending_error = ack_error(msg, what)
-                continue
+                    self.ignored += 1  # stale: downloads end with *our* ACK
+                else:
+                    # Possibly the answer to a stale message of an earlier transfer: it ends
+                    # the download only if nothing else comes (see the timeout in run()).
+                    self.pending_error = ack_error(msg, self.what)
+                return
             if mtype == "MISSION_COUNT":
-                if count is not None:
-                    ignored += 1
-                    continue
-                rtt.sample(now - sent_at)  # after a re-send: from the last copy, a lower bound
-                backoff = 0
-                count = msg.count
-                progress_at, retries, pending_error = now, 0, None
-                if progress:
-                    progress(TransferProgress(phase, 0, _user_count(autopilot, count,
-                                                                     mission_type)))
-                if count == 0:
-                    break
-                sent_at = request(0)
-                continue
-            if count is None or msg.seq != len(items):
-                ignored += 1  # an item before the count, a duplicate, or a late answer
-                continue
-            rtt.sample(now - sent_at)
-            backoff = 0
-            items.append(item_from_message(msg))
-            progress_at, retries, pending_error = now, 0, None
-            if progress:
-                done = _user_count(autopilot, len(items), mission_type)
-                progress(TransferProgress(phase, done, _user_count(autopilot, count,
-                                                                    mission_type)))
-            if len(items) == count:
-                break
-            sent_at = request(len(items))
-        port.send("MISSION_ACK", target_system=port.system_id, target_component=port.component_id,
-                  type=int(MissionResult.ACCEPTED), mission_type=int(mission_type))
-    user_items, home = autopilot.from_vehicle_list(items, mission_type)
-    stats = TransferStats(len(user_items), time.monotonic() - start, resends, 0, ignored)
-    return user_items, home, stats
+                if self.count is not None:
+                    self.ignored += 1
+                    return
+                self.count = msg.count
+            elif self.count is None or msg.seq != len(self.items):
+                self.ignored += 1  # an item before the count, a duplicate, or a late answer
+                return
+            else:
+                self.items.append(item_from_message(msg))
+            # After a re-send the answer may be to either copy: timing it from the last
+            # one gives a lower bound, so losses never inflate the estimate.
+            self.rtt.sample(now - self.sent_at)
+            self.backoff = self.retries = 0
+            self.pending_error = None
+            self.progress_at = now
+            if len(self.items) == self.count:
+                self.finished = True
+                self.cond.notify_all()
+                return
+            self._request(len(self.items))
 
 
 def _user_count(autopilot: Autopilot, count: int, mission_type: MissionType) -> int:

@@ -94,6 +94,13 @@ class _Upload:
         self.pending_error: MissionError | None = None
         self.retries = 0
         self.resends = self.items_resent = self.ignored = 0
+        self.done_items = 0  # user items sent at least once (progress)
+        self.cond = threading.Condition()
+        self.outcome: TransferStats | MissionError | None = None
+        self.start = self.count_sent_at = self.progress_at = 0.0
+        self.count_resent = False
+        self.rto = 0.0
+        self.next_resend_at: float | None = None
 
     # --- sending ------------------------------------------------------------------------
 
@@ -117,79 +124,114 @@ class _Upload:
             self.progress(TransferProgress("upload", min(max(done, 0), self.user_count),
                                            self.user_count))
 
-    def _stats(self, start: float, ack_missing: bool = False) -> TransferStats:
-        return TransferStats(self.user_count, time.monotonic() - start, self.resends,
+    def _stats(self, ack_missing: bool = False) -> TransferStats:
+        return TransferStats(self.user_count, time.monotonic() - self.start, self.resends,
                              self.items_resent, self.ignored, ack_missing)
 
     # --- the loop -----------------------------------------------------------------------
+    #
+    # Requests are answered on the receiver thread (``_feed``), with no thread switch in
+    # the way; this thread only keeps time: count re-sends, early item re-sends, the
+    # phase timeouts, cancellation and progress reports.
 
     def run(self) -> TransferStats:
         cfg, port = self.cfg, self.port
-        start = time.monotonic()
+        self.start = start = time.monotonic()
         self._report(0)
-        with port.subscribe(*UPLOAD_TYPES, accept=from_vehicle(port)) as sub:
-            self._send_count()
-            count_sent_at = start
-            count_resent = False
-            rto = count_interval(self.rtt, cfg)
-            progress_at = start
-            next_resend_at: float | None = start + rto
+        reported = 0
+        with port.subscribe(*UPLOAD_TYPES, accept=from_vehicle(port), handler=self._feed):
+            with self.cond:
+                self._send_count()
+                self.count_sent_at = start
+                self.rto = count_interval(self.rtt, cfg)
+                self.progress_at = start
+                self.next_resend_at = start + self.rto
             while True:
+                if self.done_items != reported:
+                    reported = self.done_items
+                    self._report(reported)
                 check_cancel(self.cancel, port, self.mission_type, self.what)
-                if not self.requested:
-                    phase_timeout = cfg.count_timeout_s
-                elif self.highest_sent == self.total - 1:
-                    phase_timeout = cfg.ack_timeout_s
-                else:
-                    phase_timeout = cfg.item_timeout_s
-                phase_deadline = progress_at + phase_timeout
-                wake = min(phase_deadline, next_resend_at if next_resend_at else math.inf)
-                if self.cancel is not None:
-                    wake = min(wake, time.monotonic() + 0.1)
-                msg = sub.get_until(wake)
-                now = time.monotonic()
-                if msg is None:
-                    if now >= phase_deadline:
-                        if self.pending_error is not None:
-                            raise self.pending_error  # the vehicle meant it: it stopped
-                        if self.requested and self.highest_sent == self.total - 1:
-                            # The last item went out and no ACK came (it, or the item, was
-                            # lost): the read-back decides whether the upload took.
-                            return self._stats(start, ack_missing=True)
-                        self.retries += 1
-                        if self.retries > cfg.max_retries:
-                            raise MissionError(MissionResult.TIMEOUT, f"{self.what} (no "
-                                               f"answer after {cfg.max_retries} retries)")
-                        progress_at = now
-                        if not self.requested:
-                            self._send_count()
-                            count_resent = True
-                            self.resends += 1
-                            next_resend_at = now + rto
+                with self.cond:
+                    if self.outcome is not None:
+                        break
+                    now = time.monotonic()
+                    wake = min(self._phase_deadline(), self.next_resend_at or math.inf)
+                    if now >= wake:
+                        self._on_timer(now)
                         continue
-                    if next_resend_at is not None and now >= next_resend_at:
-                        if not self.requested:
-                            self._send_count()
-                            count_resent = True
-                        else:
-                            self._send_item(self.highest_sent, now)
-                            self.newest_resent = True
-                        self.resends += 1
-                        rto = min(RETRY_BACKOFF * rto, cfg.item_timeout_s)
-                        next_resend_at = now + rto
-                        if self.requested and not self._early_resend_allowed():
-                            next_resend_at = None
-                    continue
-                if not self.requested and not count_resent and msg.get_type() != "MISSION_ACK":
-                    self.rtt.sample(now - count_sent_at)  # a clean sample: one count, one answer
+                    self.cond.wait(min(wake - now, 0.05))
+        if isinstance(self.outcome, MissionError):
+            raise self.outcome
+        assert self.outcome is not None
+        if not self.outcome.ack_missing:
+            self._report(self.user_count)
+        return self.outcome
+
+    def _phase_deadline(self) -> float:
+        cfg = self.cfg
+        if not self.requested:
+            return self.progress_at + cfg.count_timeout_s
+        if self.highest_sent == self.total - 1:
+            return self.progress_at + cfg.ack_timeout_s
+        return self.progress_at + cfg.item_timeout_s
+
+    def _on_timer(self, now: float) -> None:
+        """A deadline passed (called with ``cond`` held)."""
+        cfg = self.cfg
+        if now >= self._phase_deadline():
+            if self.pending_error is not None:
+                self.outcome = self.pending_error  # the vehicle meant it: it stopped
+            elif self.requested and self.highest_sent == self.total - 1:
+                # The last item went out and no ACK came (it, or the item, was lost):
+                # the read-back decides whether the upload took.
+                self.outcome = self._stats(ack_missing=True)
+            else:
+                self.retries += 1
+                if self.retries > cfg.max_retries:
+                    self.outcome = MissionError(MissionResult.TIMEOUT, f"{self.what} (no "
+                                                f"answer after {cfg.max_retries} retries)")
+                    return
+                self.progress_at = now
+                if not self.requested:
+                    self._send_count()
+                    self.count_resent = True
+                    self.resends += 1
+                    self.next_resend_at = now + self.rto
+            return
+        if self.next_resend_at is not None and now >= self.next_resend_at:
+            if not self.requested:
+                self._send_count()
+                self.count_resent = True
+            else:
+                self._send_item(self.highest_sent, now)
+                self.newest_resent = True
+            self.resends += 1
+            self.rto = min(RETRY_BACKOFF * self.rto, cfg.item_timeout_s)
+            self.next_resend_at = now + self.rto
+            if self.requested and not self._early_resend_allowed():
+                self.next_resend_at = None
+
+    def _feed(self, msg: Message) -> None:
+        """One message from the vehicle, on the receiver thread."""
+        with self.cond:
+            if self.outcome is not None:
+                return
+            now = time.monotonic()
+            if not self.requested and not self.count_resent and msg.get_type() != "MISSION_ACK":
+                self.rtt.sample(now - self.count_sent_at)  # a clean sample: one count, one answer
+            try:
                 outcome = self._on_message(msg, now)
-                if outcome == "done":
-                    self._report(self.user_count)
-                    return self._stats(start)
-                if outcome == "new":
-                    progress_at = now
-                    rto = self.rtt.retry_after_s
-                    next_resend_at = now + rto if self._early_resend_allowed() else None
+            except MissionError as exc:
+                self.outcome = exc
+                self.cond.notify_all()
+                return
+            if outcome == "done":
+                self.outcome = self._stats()
+                self.cond.notify_all()
+            elif outcome == "new":
+                self.progress_at = now
+                self.rto = self.rtt.retry_after_s
+                self.next_resend_at = now + self.rto if self._early_resend_allowed() else None
 
     def _on_message(self, msg: Message, now: float) -> str:
         """Handle one vehicle message: "done", "new" (a new item went out) or ""."""
@@ -224,7 +266,8 @@ class _Upload:
         self.retries = 0
         self.pending_error = None
         self._send_item(seq, now)
-        self._report(self.autopilot.user_seq(seq, self.mission_type) + 1)
+        self.done_items = min(max(self.autopilot.user_seq(seq, self.mission_type) + 1, 0),
+                              self.user_count)
         return "new"
 
     def _on_ack(self, ack: Message) -> str:

@@ -29,19 +29,27 @@ MessageFilter = Callable[[Message], bool]
 
 
 class Subscription:
-    """Messages of some types, queued in arrival order until taken with :meth:`get`."""
+    """Messages of some types, queued in arrival order until taken with :meth:`get`, or
+    handed to ``handler`` at once on the receiver thread (protocol code that must answer
+    without a thread switch; it must be quick and must not block)."""
 
     def __init__(self, types: frozenset[str], accept: MessageFilter | None,
-                 on_close: Callable[[Subscription], None]) -> None:
+                 on_close: Callable[[Subscription], None],
+                 handler: Callable[[Message], None] | None = None) -> None:
         self.types = types
         self._accept = accept
+        self._handler = handler
         self._queue: queue.SimpleQueue[Message] = queue.SimpleQueue()
         self._on_close = on_close
         self._closed = False
 
     def offer(self, msg: Message) -> None:
-        """Queue ``msg`` if this subscription wants it (called by the receiver thread)."""
-        if self._accept is None or self._accept(msg):
+        """Take ``msg`` if this subscription wants it (called by the receiver thread)."""
+        if self._closed or not (self._accept is None or self._accept(msg)):
+            return
+        if self._handler is not None:
+            self._handler(msg)
+        else:
             self._queue.put(msg)
 
     def get(self, timeout_s: float) -> Message | None:
@@ -82,8 +90,9 @@ class SubscriptionTable:
         self._lock = threading.Lock()
         self._by_type: dict[str, tuple[Subscription, ...]] = {}
 
-    def subscribe(self, *types: str, accept: MessageFilter | None = None) -> Subscription:
-        sub = Subscription(frozenset(types), accept, self._remove)
+    def subscribe(self, *types: str, accept: MessageFilter | None = None,
+                  handler: Callable[[Message], None] | None = None) -> Subscription:
+        sub = Subscription(frozenset(types), accept, self._remove, handler)
         with self._lock:
             for t in sub.types:
                 self._by_type[t] = (*self._by_type.get(t, ()), sub)
@@ -114,7 +123,8 @@ class MessagePort(Protocol):
 
     def send(self, name: str, **fields: Any) -> bool: ...
 
-    def subscribe(self, *types: str, accept: MessageFilter | None = None) -> Subscription: ...
+    def subscribe(self, *types: str, accept: MessageFilter | None = None,
+                  handler: Callable[[Message], None] | None = None) -> Subscription: ...
 
 
 @dataclass

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -189,9 +189,11 @@ class Vehicle:
         link = self.link
         return link.send(link.codec.build(name, **fields), target_system=self.system_id)
 
-    def subscribe(self, *types: str, accept: MessageFilter | None = None) -> Subscription:
-        """A queue of this vehicle's messages of ``types`` (optionally filtered)."""
-        return self._subs.subscribe(*types, accept=accept)
+    def subscribe(self, *types: str, accept: MessageFilter | None = None,
+                  handler: Callable[[Message], None] | None = None) -> Subscription:
+        """A queue of this vehicle's messages of ``types`` (optionally filtered), or with
+        ``handler`` a callback on the receiver thread."""
+        return self._subs.subscribe(*types, accept=accept, handler=handler)
 
     # --- fed by the ground station -----------------------------------------------------
 
