@@ -226,45 +226,77 @@ def negotiate_area(
         repaired = {n: fixed[k] for k, n in enumerate(remaining)}
     else:
         repaired = {}
+    return assemble_agreement(
+        task, agents, deltas, outcome=result.outcome, steps=result.steps,
+        remaining=remaining, dropped=[names[i] for i in result.dropped], claims=claims,
+        repaired=repaired, wall_time_s=result.wall_time_s, messages=result.messages,
+        wire_bytes=result.wire_bytes, events=result.events)
+
+
+def assemble_agreement(
+    task: AreaSurveyTask,
+    specs: Sequence[AreaAgentSpec],
+    discount_factors: Sequence[float],
+    *,
+    outcome: Outcome,
+    steps: int,
+    remaining: Sequence[str],
+    dropped: Sequence[str],
+    claims: Mapping[str, Sequence[float]],
+    repaired: Mapping[str, np.ndarray],
+    wall_time_s: float,
+    messages: int,
+    wire_bytes: int,
+    events: list[NegotiationEvent],
+) -> AreaAgreement:
+    """The :class:`AreaAgreement` of an ended negotiation, from the agreed ``claims`` and
+    their ``repaired`` intervals (by agent name; ``remaining`` are the participants left
+    at the end, ``specs`` all agents in turn order with their ``discount_factors``).
+
+    Used by :func:`negotiate_area` and by a ground station collecting an on-board
+    negotiation, which sees only the claims, never the agents' private constraints.
+    """
+    remaining = [n for n in remaining if n in claims]
+    agreed = {n: np.asarray(claims[n], dtype=float) for n in remaining}
+    repaired = {n: np.asarray(repaired[n], dtype=float) for n in remaining if n in repaired}
     geometries = task.partition_geometries(np.vstack(list(repaired.values()))) if repaired else []
     sub_areas = dict(zip(repaired, geometries, strict=True))
     dim_total = task.dim_total
-    agreed = np.vstack(list(claims.values())) if claims else np.empty((0, 2))
-    coverage = task.global_coverage(agreed) if claims else 0.0
+    matrix = np.vstack(list(agreed.values())) if agreed else np.empty((0, 2))
+    coverage = task.global_coverage(matrix) if agreed else 0.0
     areas = {n: g.area for n, g in sub_areas.items()}
-    # Strips are separated by cut lines, so only neighbours can overlap (by rounding).
     ordered = sorted(repaired, key=lambda n: float(repaired[n][0]))
     overlap = sum(
         sub_areas[a].intersection(sub_areas[b]).area
         for a, b in zip(ordered, ordered[1:], strict=False)
         if not sub_areas[a].is_empty and not sub_areas[b].is_empty
     )
-    remaining_deltas = [deltas[ids[n] - 1] for n in remaining]
+    deltas = dict(zip((s.name for s in specs), discount_factors, strict=True))
     predicted = (
-        dict(zip(remaining, equilibrium_shares(remaining_deltas).tolist(), strict=True))
+        dict(zip(remaining, equilibrium_shares([deltas[n] for n in remaining]).tolist(),
+                 strict=True))
         if len(remaining) >= 2 else {n: 1.0 for n in remaining}
     )
-    capabilities = capability_shares([(a.speed_m_s, a.swath_m, a.endurance_s) for a in agents])
+    capabilities = capability_shares([(s.speed_m_s, s.swath_m, s.endurance_s)
+                                      for s in specs]) if specs else []
     return AreaAgreement(
-        outcome=result.outcome,
-        steps=result.steps,
-        wall_time_s=result.wall_time_s,
-        messages=result.messages,
-        wire_bytes=result.wire_bytes,
-        names=tuple(spec.name for spec in agents),
-        dropped=tuple(names[i] for i in result.dropped),
-        claims={n: (float(c[0]), float(c[1])) for n, c in claims.items()},
+        outcome=outcome,
+        steps=steps,
+        wall_time_s=wall_time_s,
+        messages=messages,
+        wire_bytes=wire_bytes,
+        names=tuple(s.name for s in specs),
+        dropped=tuple(dropped),
+        claims={n: (float(c[0]), float(c[1])) for n, c in agreed.items()},
         sub_areas=sub_areas,
-        shares={n: float(c[1] - c[0]) for n, c in claims.items()},
+        shares={n: float(c[1] - c[0]) for n, c in agreed.items()},
         repaired_shares={n: a / dim_total for n, a in areas.items()},
         predicted_shares={n: float(v) for n, v in predicted.items()},
-        capability_shares={
-            spec.name: float(s) for spec, s in zip(agents, capabilities, strict=True)
-        },
-        discount_factors={spec.name: d for spec, d in zip(agents, deltas, strict=True)},
+        capability_shares={s.name: float(v) for s, v in zip(specs, capabilities, strict=True)},
+        discount_factors=dict(deltas),
         dim_total_m2=dim_total,
         global_coverage_m2=coverage,
         global_coverage_repaired_m2=sum(areas.values()) - overlap,
         task=task,
-        events=result.events,
+        events=events,
     )

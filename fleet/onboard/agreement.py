@@ -27,11 +27,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from negotiation.area_survey import AreaAgentSpec, AreaAgreement
-from negotiation.capabilities import capability_shares
-from negotiation.equilibrium import equilibrium_shares
+from negotiation.area_survey import AreaAgentSpec, AreaAgreement, assemble_agreement
 from negotiation.errors import PartitionError
-from negotiation.events import NegotiationEvent, Outcome
 from negotiation.partition import repair_intervals
 from negotiation.tasks.area import AreaSurveyTask
 
@@ -125,63 +122,9 @@ def area_agreement(
     task: AreaSurveyTask,
     specs: Sequence[AreaAgentSpec],
     discount_factors: Sequence[float],
-    *,
-    outcome: Outcome,
-    steps: int,
-    remaining: Sequence[str],
-    dropped: Sequence[str],
-    claims: Mapping[str, Sequence[float]],
-    repaired: Mapping[str, np.ndarray],
-    wall_time_s: float,
-    messages: int,
-    wire_bytes: int,
-    events: list[NegotiationEvent],
+    **ending: object,
 ) -> AreaAgreement:
-    """An :class:`AreaAgreement` built as :func:`negotiate_area` builds it, from the claims
-    the agents reported (``specs`` in turn order, their ``discount_factors`` as far as
-    the ground knows them; ``remaining`` the participants left at the end; ``repaired``
-    their parts from :func:`repaired_parts`)."""
-    remaining = [n for n in remaining if n in claims]
-    agreed = {n: np.asarray(claims[n], dtype=float) for n in remaining}
-    repaired = {n: np.asarray(repaired[n], dtype=float) for n in remaining if n in repaired}
-    geometries = task.partition_geometries(np.vstack(list(repaired.values()))) if repaired else []
-    sub_areas = dict(zip(repaired, geometries, strict=True))
-    dim_total = task.dim_total
-    matrix = np.vstack(list(agreed.values())) if agreed else np.empty((0, 2))
-    coverage = task.global_coverage(matrix) if agreed else 0.0
-    areas = {n: g.area for n, g in sub_areas.items()}
-    ordered = sorted(repaired, key=lambda n: float(repaired[n][0]))
-    overlap = sum(
-        sub_areas[a].intersection(sub_areas[b]).area
-        for a, b in zip(ordered, ordered[1:], strict=False)
-        if not sub_areas[a].is_empty and not sub_areas[b].is_empty
-    )
-    deltas = dict(zip((s.name for s in specs), discount_factors, strict=True))
-    predicted = (
-        dict(zip(remaining, equilibrium_shares([deltas[n] for n in remaining]).tolist(),
-                 strict=True))
-        if len(remaining) >= 2 else {n: 1.0 for n in remaining}
-    )
-    capabilities = capability_shares([(s.speed_m_s, s.swath_m, s.endurance_s)
-                                      for s in specs]) if specs else []
-    return AreaAgreement(
-        outcome=outcome,
-        steps=steps,
-        wall_time_s=wall_time_s,
-        messages=messages,
-        wire_bytes=wire_bytes,
-        names=tuple(s.name for s in specs),
-        dropped=tuple(dropped),
-        claims={n: (float(c[0]), float(c[1])) for n, c in agreed.items()},
-        sub_areas=sub_areas,
-        shares={n: float(c[1] - c[0]) for n, c in agreed.items()},
-        repaired_shares={n: a / dim_total for n, a in areas.items()},
-        predicted_shares={n: float(v) for n, v in predicted.items()},
-        capability_shares={s.name: float(v) for s, v in zip(specs, capabilities, strict=True)},
-        discount_factors=dict(deltas),
-        dim_total_m2=dim_total,
-        global_coverage_m2=coverage,
-        global_coverage_repaired_m2=sum(areas.values()) - overlap,
-        task=task,
-        events=events,
-    )
+    """An :class:`AreaAgreement` built exactly as :func:`negotiate_area` builds it
+    (:func:`negotiation.area_survey.assemble_agreement`), from the claims the agents
+    reported and their parts from :func:`repaired_parts`."""
+    return assemble_agreement(task, specs, discount_factors, **ending)  # type: ignore[arg-type]
