@@ -12,6 +12,7 @@ Example (``vehicle`` from a GroundStation)::
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -73,6 +74,7 @@ class _Download:
         self.sent_at = self.progress_at = self.start = 0.0
         self.backoff = 0
         self.retries = self.resends = self.ignored = 0
+        self.waiter_wake_at = math.inf  # when the timer thread means to wake
 
     def _request(self, seq: int | None) -> None:
         port = self.port
@@ -117,7 +119,9 @@ class _Download:
                     now = time.monotonic()
                     wake = self.sent_at + self._retry_s()
                     if now < wake:
-                        self.cond.wait(min(wake - now, 0.05))
+                        self.waiter_wake_at = min(wake, now + 0.05)
+                        self.cond.wait(self.waiter_wake_at - now)
+                        self.waiter_wake_at = math.inf
                         continue
                     if now - self.progress_at > cfg.item_timeout_s:
                         if self.pending_error is not None:
@@ -176,6 +180,8 @@ class _Download:
                 self.cond.notify_all()
                 return
             self._request(len(self.items))
+            if self.sent_at + self._retry_s() < self.waiter_wake_at:
+                self.cond.notify_all()  # the timer thread sleeps past the new deadline
 
 
 def _user_count(autopilot: Autopilot, count: int, mission_type: MissionType) -> int:

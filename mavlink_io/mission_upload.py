@@ -101,6 +101,7 @@ class _Upload:
         self.count_resent = False
         self.rto = 0.0
         self.next_resend_at: float | None = None
+        self.waiter_wake_at = math.inf  # when the timer thread means to wake
 
     # --- sending ------------------------------------------------------------------------
 
@@ -159,7 +160,9 @@ class _Upload:
                     if now >= wake:
                         self._on_timer(now)
                         continue
-                    self.cond.wait(min(wake - now, 0.05))
+                    self.waiter_wake_at = min(wake, now + 0.05)
+                    self.cond.wait(self.waiter_wake_at - now)
+                    self.waiter_wake_at = math.inf
         if isinstance(self.outcome, MissionError):
             raise self.outcome
         assert self.outcome is not None
@@ -232,6 +235,8 @@ class _Upload:
                 self.progress_at = now
                 self.rto = self.rtt.retry_after_s
                 self.next_resend_at = now + self.rto if self._early_resend_allowed() else None
+                if self.next_resend_at is not None and self.next_resend_at < self.waiter_wake_at:
+                    self.cond.notify_all()  # the timer thread sleeps past the new deadline
 
     def _on_message(self, msg: Message, now: float) -> str:
         """Handle one vehicle message: "done", "new" (a new item went out) or ""."""

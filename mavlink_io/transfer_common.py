@@ -31,7 +31,7 @@ class TransferConfig:
     item_timeout_s: float = 1.5  # no progress for this long is one retry used up
     ack_timeout_s: float = 1.5  # after the last item, wait this long for the MISSION_ACK
     max_retries: int = 5
-    min_retry_s: float = 0.002  # floor of the RTT-derived early resend / re-request interval
+    min_retry_s: float = 0.001  # floor of the RTT-derived early resend / re-request interval
     early_resend: bool = True  # re-send an unanswered item after the RTT-derived interval
 
     def __post_init__(self) -> None:
