@@ -94,6 +94,12 @@ def _check_area(area_m: object) -> Polygon | MultiPolygon:
         )
     if area_m.area <= 0.0:
         raise InvalidPolygonError("the area has no surface; give a polygon with a positive area")
+    # Coordinates on a 1 nm grid: vertices a nanometre apart (or denormal numbers) carry
+    # no shape but make zero-length edges, divisions by zero in the ring walks.
+    rounded = shapely.transform(area_m, lambda coords: np.round(coords, 9))
+    cleaned = shapely.remove_repeated_points(rounded, tolerance=0.0)
+    if cleaned.is_valid and not cleaned.is_empty and cleaned.geom_type == area_m.geom_type:
+        return cleaned
     return area_m
 
 
