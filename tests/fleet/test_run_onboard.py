@@ -47,3 +47,38 @@ def test_onboard_run_agrees_like_ground_mode_and_uploads(tmp_path):
     assert sorted(outcomes) == sorted(v.name for v in config.vehicles)
     # The ground station's recording holds no private zone in on-board mode.
     assert read_run(tmp_path / "run.rrd").no_fly_zones == {}
+
+
+def test_fleet_agent_processes_and_fleet_run_in_onboard_mode(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    config = load_fleet(write_fleet(tmp_path, mode="onboard", vehicles=2))
+    survey = load_survey(config)
+    homes = {n: (p.latitude_deg, p.longitude_deg)
+             for n, p in starts_from_config(config, survey).items()}
+    with simulated_fleet(config, homes, SimOptions(time_scale=10)):
+        agents = {
+            v.name: subprocess.Popen(
+                [sys.executable, "-m", "fleet.cli", "agent", "--connect", v.connection,
+                 "--vehicle", v.name, "--timeout", "40", "--json", str(config.path)],
+                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for v in config.vehicles
+        }
+        try:
+            run = subprocess.run([sys.executable, "-m", "fleet.cli", "run", str(config.path),
+                                  "--json", "--out", str(tmp_path / "gcs")],
+                                 capture_output=True, text=True, timeout=90)
+        finally:
+            outputs = {n: p.communicate(timeout=60) for n, p in agents.items()}
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)["all_verified"]
+    for name, (out, err) in outputs.items():
+        assert agents[name].returncode == 0, err
+        assert json.loads(out)["status"] == "agreed"
+    # Each agent recorded its own side, with its own private zone only.
+    owner = config.vehicles[-1].name
+    own = read_run(config.output_folder / f"agent-{owner}.rrd")
+    other = read_run(config.output_folder / f"agent-{config.vehicles[0].name}.rrd")
+    assert own.no_fly_zones == {owner: 1} and other.no_fly_zones == {}
