@@ -4,11 +4,13 @@ We send MISSION_COUNT (again, at the measured round-trip pace, until the first r
 comes), then answer every MISSION_REQUEST_INT and legacy MISSION_REQUEST with the
 MISSION_ITEM_INT asked for, until the final MISSION_ACK. Losses are not waited out:
 
-- the newest item is re-sent unasked when the next request is late by the RTT-derived
-  retry interval (doubling on each repeat, as TCP does). Autopilots ignore a duplicate
-  of the item just received (ArduPilot answers it with MAV_MISSION_INVALID_SEQUENCE and
-  carries on, which we tolerate). The *last* item is re-sent only to autopilots that
-  take a late repeat (PX4); otherwise a missing final ACK is settled by the read-back.
+- when the next request is late by the RTT-derived retry interval (growing on each
+  repeat), the item last asked for is re-sent together with the one after it: a lost
+  item or a lost request is recovered without waiting for the vehicle's own timer.
+  Autopilots ignore a duplicate of the item just received (ArduPilot answers it with
+  MAV_MISSION_INVALID_SEQUENCE and carries on, which we tolerate) and take the next
+  item unasked. The *last* item is repeated only to autopilots that take a late repeat
+  (PX4); otherwise a missing final ACK is settled by the read-back.
 - a re-request is answered, except when it crosses our answer to the same request
   (it comes within half a retry interval of it), and a frame the link duplicated (same
   MAVLink header sequence number) is answered once: otherwise one duplicate would make
@@ -86,7 +88,8 @@ class _Upload:
         self.total = len(wire_items)
         self.what = (f"uploading {user_count} {mission_type.name.lower()} items to vehicle "
                      f"{port.system_id}")
-        self.highest_sent = -1
+        self.highest_sent = -1  # the highest item sent (possibly ahead of any request)
+        self.highest_requested = -1  # the highest item the vehicle has asked for
         self.requested = False
         self.sent_at: dict[int, float] = {}
         self.newest_resent = False
@@ -116,9 +119,27 @@ class _Upload:
         self.sent_at[seq] = now
 
     def _early_resend_allowed(self) -> bool:
-        if not self.cfg.early_resend or self.highest_sent < 0:
+        if not self.cfg.early_resend or self.highest_requested < 0:
             return False
-        return self.highest_sent < self.total - 1 or self.autopilot.final_item_resend_ok
+        return self.highest_requested < self.total - 1 or self.autopilot.final_item_resend_ok
+
+    def _early_resend(self, now: float) -> None:
+        """The next request is late: re-send the item last asked for, and the one after it.
+
+        Either the item was lost (the copy recovers it) or the vehicle's next request was
+        (the item after it is exactly what the vehicle waits for). Every autopilot takes
+        an item it has not asked for yet when it is the next one (and ignores or NACKs
+        one further ahead, which never goes out). The last item goes ahead at most once
+        to autopilots that must not see it repeated.
+        """
+        k = self.highest_requested
+        self._send_item(k, now)
+        self.newest_resent = True
+        ahead = k + 1
+        if ahead < self.total and (ahead < self.total - 1 or ahead not in self.sent_at
+                                   or self.autopilot.final_item_resend_ok):
+            self._send_item(ahead, now)
+            self.highest_sent = max(self.highest_sent, ahead)
 
     def _report(self, done: int) -> None:
         if self.progress:
@@ -206,8 +227,7 @@ class _Upload:
                 self._send_count()
                 self.count_resent = True
             else:
-                self._send_item(self.highest_sent, now)
-                self.newest_resent = True
+                self._early_resend(now)
             self.resends += 1
             self.rto = min(RETRY_BACKOFF * self.rto, cfg.item_timeout_s)
             self.next_resend_at = now + self.rto
@@ -252,25 +272,28 @@ class _Upload:
             return ""
         self.last_request_key = key
         self.requested = True
-        if seq <= self.highest_sent:
-            if now - self.sent_at.get(seq, -math.inf) < 0.5 * self.rtt.retry_after_s:
+        recently_sent = now - self.sent_at.get(seq, -math.inf) < 0.5 * self.rtt.retry_after_s
+        if seq <= self.highest_requested:
+            if recently_sent:
                 self.ignored += 1  # crossed our answer (or early re-send) on the way
                 return ""
             self.items_resent += 1
             self._send_item(seq, now)
-            if seq == self.highest_sent:
+            if seq == self.highest_requested:
                 self.newest_resent = True
             return ""
-        if self.highest_sent >= 0:
+        if self.highest_requested >= 0:
             # After a re-send the answer may be to either copy; time it from the last one,
             # a lower bound, so that losses never inflate the estimate (the count exchange,
             # never re-sent quickly, corrects an estimate that is too low).
-            self.rtt.sample(now - self.sent_at[self.highest_sent])
-        self.highest_sent = seq
+            self.rtt.sample(now - self.sent_at[self.highest_requested])
+        self.highest_requested = seq
         self.newest_resent = False
         self.retries = 0
         self.pending_error = None
-        self._send_item(seq, now)
+        if seq > self.highest_sent or not recently_sent:
+            self._send_item(seq, now)  # (not when it just went out ahead of this request)
+        self.highest_sent = max(self.highest_sent, seq)
         self.done_items = min(max(self.autopilot.user_seq(seq, self.mission_type) + 1, 0),
                               self.user_count)
         return "new"

@@ -25,6 +25,7 @@ class Script:
     legacy_requests: bool = False  # MISSION_REQUEST instead of MISSION_REQUEST_INT
     duplicate_request_frames: frozenset[int] = frozenset()  # seqs whose request frame goes twice
     lose_first_arrival: frozenset[int] = frozenset()  # items whose first copy is "lost"
+    lose_first_request: frozenset[int] = frozenset()  # requests whose first copy is "lost"
     count_ack: int | None = None  # answer MISSION_COUNT with this MISSION_ACK result
     error_at_item: tuple[int, int] | None = None  # (seq, result): ack error on that item
     drop_final_ack: bool = False
@@ -57,6 +58,7 @@ class ScriptedVehicle:
         self.cancelled = False
         self._lock = threading.Lock()
         self._upload: dict | None = None
+        self._requests_lost: set[int] = set()
         self._stop = threading.Event()
         self._threads = [threading.Thread(target=self._rx, daemon=True),
                          threading.Thread(target=self._tick, daemon=True)]
@@ -113,6 +115,11 @@ class ScriptedVehicle:
     # --- the mission server -----------------------------------------------------------
 
     def _request(self, mission_type: int, seq: int) -> None:
+        if self._upload is not None:
+            self._upload["asked_at"] = time.monotonic()
+        if seq in self.script.lose_first_request and seq not in self._requests_lost:
+            self._requests_lost.add(seq)
+            return  # as if lost on the way
         name = "MISSION_REQUEST" if self.script.legacy_requests else "MISSION_REQUEST_INT"
         frame = self.send(name, target_system=255, target_component=190, seq=seq,
                           mission_type=mission_type)

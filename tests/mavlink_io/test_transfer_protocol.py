@@ -87,6 +87,21 @@ def test_lost_items_are_resent_early_without_waiting_for_the_vehicle(gcs, lost):
         assert report.upload.resends >= len(lost) and len(sv.lists[0]) == 10
 
 
+@pytest.mark.parametrize("autopilot", [3, 12])
+def test_lost_requests_recovered_by_sending_the_next_item_ahead(gcs, autopilot):
+    # The vehicle's requests for 4, 7 and the last item vanish and it would ask again only
+    # after 5 s: the item after the one last asked for goes out early instead.
+    script = Script(lose_first_request=frozenset({4, 7, 9}), rerequest_after_s=5.0)
+    with vehicle_for(gcs, script, autopilot=autopilot) as sv:
+        v = gcs.wait_for_vehicle(1, timeout_s=3)
+        t0 = time.monotonic()
+        report = v.mission.upload(waypoints(10 if autopilot == 12 else 9))
+        assert report.verified and time.monotonic() - t0 < 1.0
+        user, _ = v.autopilot.from_vehicle_list(sv.lists[0], MissionType.MISSION)
+        assert [it.latitude_e7 for it in user] == [it.latitude_e7 for it in
+                                                    waypoints(10 if autopilot == 12 else 9)]
+
+
 def test_last_item_not_resent_unasked_to_ardupilot(gcs):
     script = Script(drop_final_ack=True, rerequest_after_s=5.0)
     with vehicle_for(gcs, script, autopilot=3) as sv:

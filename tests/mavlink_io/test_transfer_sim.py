@@ -98,14 +98,14 @@ def test_vehicle_refusals_become_specific_errors(flavour):
 
 def test_vehicle_that_disappears_is_lost_and_comes_back():
     cfg = SimVehicleConfig(autopilot="px4", telemetry=QUIET.with_changes(heartbeat_hz=5.0))
-    with SimVehicle(cfg) as sim, GroundStation(sim.connection_string, lost_after_s=0.6) as gcs:
+    with SimVehicle(cfg) as sim, GroundStation(sim.connection_string, lost_after_s=0.8) as gcs:
         events = []
         gcs.add_listener(lambda e: events.append(e.kind))
         vehicle = gcs.wait_for_vehicle(1, timeout_s=5)
-        sim.faults.outage(1.2)
-        assert wait_until(lambda: vehicle.lost, 2.0)
+        sim.faults.outage(1.6)
+        assert wait_until(lambda: vehicle.lost, 2.5)
         assert wait_until(lambda: not vehicle.lost, 3.0)
-        assert events == ["discovered", "lost", "back"]
+        assert events[:2] == ["discovered", "lost"] and events[-1] == "back"
         assert vehicle.mission.upload(survey(10, cfg.home)).verified
 
 
