@@ -99,3 +99,18 @@ def test_bad_arguments_are_clear_errors():
         GroundStation("udpin:127.0.0.1:0", heartbeat_period_s=0)
     with pytest.raises(ValueError, match="bad connection string"):
         GroundStation(["udpin:127.0.0.1:0", "udpin:nowhere"])
+
+
+def test_closing_the_station_leaves_no_threads_or_sockets():
+    import threading
+
+    before = {t.ident for t in threading.enumerate()}
+    with GroundStation(["udpin:127.0.0.1:0", "tcpin:127.0.0.1:0"], heartbeat_period_s=0.1,
+                       route_between_links=True) as gcs:
+        with ScriptedVehicle(gcs.links[0].local_port) as sv:
+            vehicle = gcs.wait_for_vehicle(1, timeout_s=3)
+            assert vehicle.mission.upload(three_items(1.0)).verified
+        links = list(gcs.links)
+    assert all(link.closed for link in links)
+    assert {t.ident for t in threading.enumerate()} <= before
+    assert sv.sock.fileno() == -1
