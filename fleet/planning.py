@@ -41,6 +41,7 @@ from missions.mission import SurveyMission
 from negotiation.area_survey import AreaAgentSpec, AreaAgreement, negotiate_area
 from negotiation.events import NegotiationEvent, Outcome
 from negotiation.settings import NegotiationSettings
+from negotiation.tasks.area import AreaSurveyTask
 
 # QGroundControl's firmwareType / vehicleType codes (MAV_AUTOPILOT / MAV_TYPE).
 _FIRMWARE_TYPE = {"ardupilot": 3, "px4": 12}
@@ -315,3 +316,16 @@ def agreement_ok(agreement: AreaAgreement) -> bool:
 
 def finite(value: float) -> bool:
     return math.isfinite(value)
+
+
+def whole_area_agreement(survey: Survey, name: str) -> AreaAgreement:
+    """The agreement when one vehicle is left: it takes the whole area (nothing to negotiate)."""
+    task = AreaSurveyTask(survey.area_m)
+    return AreaAgreement(
+        outcome=Outcome.FAILED, steps=0, wall_time_s=0.0, messages=0, wire_bytes=0,
+        names=(name,), dropped=(), claims={name: (0.0, 1.0)}, sub_areas={name: survey.area_m},
+        shares={name: 1.0}, repaired_shares={name: 1.0}, predicted_shares={name: 1.0},
+        capability_shares={name: 1.0}, discount_factors={name: 1.0},
+        dim_total_m2=task.dim_total, global_coverage_m2=task.dim_total,
+        global_coverage_repaired_m2=task.dim_total, task=task)
+

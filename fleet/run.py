@@ -18,127 +18,42 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-
-from shapely.geometry import MultiPolygon, Polygon
 
 from fleet.config import FleetConfig, VehicleConfig
 from fleet.convert import to_wire_items
-from fleet.coverage import SURVEY_ALTITUDE_FRACTION, covered_fraction, footprint, unflown_part
+from fleet.coverage import SURVEY_ALTITUDE_FRACTION, covered_fraction, footprint
 from fleet.planning import (
     FleetPlan,
     PlanningError,
     Survey,
-    VehiclePlan,
     altitude_for,
     load_survey,
     negotiate_ground,
     plan_missions,
-    plan_vehicle_mission,
     swath_for,
+    whole_area_agreement,
 )
 from fleet.recorder_bridge import RunRecorder
-from mavlink_io.autopilots import FlightIntent
+from fleet.run_state import (
+    Console,
+    LinkFailure,
+    Negotiate,
+    RunOptions,
+    RunResult,
+    UploadFailure,
+    VehicleRun,
+)
+from fleet.takeover import TakeoverMixin, start_mission
 from mavlink_io.gcs import GroundStation, VehicleEvent
 from mavlink_io.transfer_common import TransferProgress
 from mavlink_io.types import MavlinkIoError, MissionError
 from mavlink_io.vehicle import Vehicle
 from mavlink_io.wire import SigningConfig
 from missions.geodesy import GeoPoint
-from missions.items import MavCmd
-from missions.items import MissionItem as PlanItem
 from negotiation.area_survey import AreaAgreement
-from negotiation.events import Outcome
-from negotiation.tasks.area import AreaSurveyTask
-
-Negotiate = Callable[..., AreaAgreement]
 
 
-class LinkFailure(RuntimeError):
-    """No vehicle could be reached (exit code: link failure)."""
-
-
-class UploadFailure(RuntimeError):
-    """A mission could not be uploaded and verified (exit code: upload failure)."""
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    start: bool = False
-    connect_timeout_s: float = 15.0
-    lost_after_s: float = 3.0
-    upload_attempts: int = 3
-    survey_timeout_s: float = 3600.0
-    poll_period_s: float = 0.1
-    kind: str = "run"  # what the recording calls this run: run, demo
-    time_scale_hint: float = 1.0  # how much faster than real time the vehicles fly (sims)
-
-
-class Console:
-    """Where a run reports to a person (the CLI prints; tests collect)."""
-
-    def line(self, text: str) -> None:  # noqa: D102
-        pass
-
-    def progress(self, vehicle: str, sent: int, total: int) -> None:  # noqa: D102
-        pass
-
-
-@dataclass
-class VehicleRun:
-    config: VehicleConfig
-    vehicle: Vehicle | None = None
-    start: GeoPoint | None = None
-    plan: VehiclePlan | None = None
-    items: list[PlanItem] = field(default_factory=list)
-    verified: bool = False
-    attempts: int = 0
-    upload_s: float = 0.0
-    upload_error: str | None = None
-    started: bool = False
-    finished: bool = False
-    lost: bool = False
-    left_out: str | None = None
-    track_m: list[tuple[float, float]] = field(default_factory=list)
-    airborne: bool = False
-    flown_m: float = 0.0
-    missions_flown: int = 0
-
-    @property
-    def name(self) -> str:
-        return self.config.name
-
-
-@dataclass
-class RunResult:
-    plan: FleetPlan | None
-    vehicles: dict[str, VehicleRun]
-    covered_fraction: float | None
-    events: list[str]
-    renegotiations: int
-    wall_time_s: float
-    all_verified: bool
-
-    def summary(self) -> dict[str, object]:
-        return {
-            "vehicles": [
-                {"name": r.name, "system_id": r.vehicle.system_id if r.vehicle else None,
-                 "left_out": r.left_out, "verified": r.verified, "attempts": r.attempts,
-                 "upload_s": round(r.upload_s, 3), "upload_error": r.upload_error,
-                 "items": len(r.items), "started": r.started, "finished": r.finished,
-                 "lost": r.lost, "flown_m": round(r.flown_m, 1)}
-                for r in self.vehicles.values()
-            ],
-            "all_verified": self.all_verified,
-            "covered_fraction": None if self.covered_fraction is None
-            else round(self.covered_fraction, 6),
-            "renegotiations": self.renegotiations,
-            "events": self.events,
-            "wall_time_s": round(self.wall_time_s, 3),
-        }
-
-
-class FleetRun:
+class FleetRun(TakeoverMixin):
     """One run of the fleet file against live (or simulated) vehicles."""
 
     def __init__(self, config: FleetConfig, recorder: RunRecorder, console: Console | None = None,
@@ -259,8 +174,7 @@ class FleetRun:
         self.console.line(f"negotiating among {', '.join(names)} "
                           f"({self.config.negotiation.mode})")
         if len(names) == 1:
-            agreement = _single(self.survey.area_m, names[0], self.negotiate, self.config,
-                                self.survey, starts)
+            agreement = whole_area_agreement(self.survey, names[0])
         elif self.config.negotiation.mode == "onboard":
             agreement = self._negotiate_onboard(names)
         else:
@@ -311,7 +225,10 @@ class FleetRun:
             return cb
 
         started = time.monotonic()
-        results = _upload_all(self._gcs_of(runs), plans, self.options.upload_attempts, progress)
+        assert self.gcs is not None
+        results = self.gcs.upload_missions(plans, verify=True,
+                                           attempts=self.options.upload_attempts,
+                                           progress=progress)
         for sysid, result in results.items():
             r = by_id[sysid]
             if isinstance(result, MissionError):
@@ -327,11 +244,6 @@ class FleetRun:
             self.rec.upload_result(r.name, r.verified, r.attempts, r.upload_error, self.now_s())
         if not any(r.verified for r in runs):
             raise UploadFailure("no mission could be uploaded and verified; see the errors above")
-
-    def _gcs_of(self, runs: list[VehicleRun]) -> dict[int, Vehicle]:
-        return {r.vehicle.system_id: r.vehicle for r in runs if r.vehicle is not None}
-
-    # --- flying -----------------------------------------------------------------------
 
     def _on_vehicle_event(self, ev: VehicleEvent) -> None:
         if ev.kind != "lost":
@@ -356,7 +268,7 @@ class FleetRun:
         try:
             for r in flying:
                 try:
-                    _start_mission(r.vehicle)
+                    start_mission(r.vehicle)
                     r.started = True
                     r.missions_flown = 1
                     self.event("info", f"{r.name}: mission started")
@@ -449,166 +361,3 @@ class FleetRun:
             tracks = [(list(r.track_m), r.config) for r in self.runs.values() if r.track_m]
         prints = [footprint(t, swath_for(self.config, c)) for t, c in tracks]
         return covered_fraction(self.survey.area_m, prints)
-
-    def _handle_lost(self, name: str) -> None:
-        r = self.runs[name]
-        if r.lost or r.finished or not r.started or r.plan is None:
-            return
-        r.lost = True
-        self.event("warning", f"{name}: lost mid-survey (link silent or failsafe); "
-                   "renegotiating the part it has not flown")
-        assert self.survey is not None
-        with self._lock:
-            track = list(r.track_m)
-        flown = footprint(track, swath_for(self.config, r.config))
-        remainder = unflown_part(r.plan.sub_area_m, flown, swath_for(self.config, r.config))
-        if remainder.is_empty:
-            self.event("info", f"{name}: nothing left unflown")
-            return
-        survivors = [s for s in self.runs.values()
-                     if s.started and not s.lost and s.vehicle is not None]
-        if not survivors:
-            self.event("error", "no vehicle left to take over the unflown part")
-            return
-        self._reassign(remainder, survivors)
-
-    def _reassign(self, remainder: Polygon | MultiPolygon, survivors: list[VehicleRun]) -> None:
-        assert self.survey is not None
-        starts = {}
-        for s in survivors:
-            pos = s.vehicle.telemetry.position
-            starts[s.name] = GeoPoint(pos.latitude_deg, pos.longitude_deg) if pos else s.start
-        names = [s.name for s in survivors]
-        self.renegotiations += 1
-        if len(names) == 1:
-            pieces = {names[0]: remainder}
-        else:
-            try:
-                agreement = self.negotiate(
-                    self.config, self.survey, starts, area_m=remainder, names=names,
-                    observer=self.rec.negotiation_observer(agreement_names=names))
-            except (PlanningError, ValueError) as exc:
-                self.event("error", f"renegotiation failed: {exc}; giving the remainder to "
-                           f"{names[0]}")
-                pieces = {names[0]: remainder}
-            else:
-                pieces = dict(agreement.sub_areas)
-        for s in survivors:
-            piece = pieces.get(s.name)
-            if piece is None or piece.is_empty or piece.area <= 0:
-                continue
-            self._extend_mission(s, piece, starts[s.name])
-
-    def _extend_mission(self, s: VehicleRun, piece: Polygon | MultiPolygon,
-                        position: GeoPoint) -> None:
-        assert self.survey is not None and s.vehicle is not None
-        progress = s.vehicle.telemetry.mission_progress
-        current = progress.current_index if progress is not None else 0
-        keep = [] if s.finished else _remaining_survey_items(s.items, current)
-        start = _last_position(keep) or position
-        try:
-            extra = plan_vehicle_mission(self.config, self.survey, s.config, piece, start)
-        except PlanningError as exc:
-            self.event("error", f"{s.name}: cannot plan its new part: {exc}")
-            return
-        items = _splice(s.items, keep, list(extra.items))
-        wire = to_wire_items(items)
-        try:
-            report = s.vehicle.mission.upload(wire, verify=True,
-                                              attempts=self.options.upload_attempts)
-        except MissionError as exc:
-            self.event("error", f"{s.name}: new mission upload failed: {exc}")
-            return
-        if not report.verified:
-            self.event("error", f"{s.name}: new mission not verified; not resumed")
-            return
-        s.items = items
-        self.rec.extended_mission(s.name, piece, self.survey, extra, self.now_s())
-        self.rec.upload_result(s.name, True, int(getattr(report, "attempts", 1)), None,
-                               self.now_s())
-        if not s.started:
-            self.event("info", f"{s.name}: takes over {piece.area:.0f} m² before the start; "
-                       "new mission uploaded and verified")
-            return
-        try:
-            if s.finished:
-                s.finished = False
-                _start_mission(s.vehicle)
-            else:
-                s.vehicle.action.set_current_item(1)  # past the takeoff: go on where it was
-                s.vehicle.action.start_mission()
-        except (MavlinkIoError, ValueError) as exc:
-            self.event("error", f"{s.name}: could not resume: {exc}")
-            return
-        s.missions_flown += 1
-        self.event("info", f"{s.name}: new mission uploaded, verified and resumed "
-                   f"(+{piece.area:.0f} m²)")
-
-
-def _single(area_m: object, name: str, negotiate: Negotiate, config: FleetConfig,
-            survey: Survey, starts: dict) -> AreaAgreement:
-    """One vehicle left: it takes the whole area (no negotiation needed)."""
-    del negotiate, starts, config
-    task = AreaSurveyTask(survey.area_m)
-    return AreaAgreement(
-        outcome=Outcome.FAILED, steps=0, wall_time_s=0.0, messages=0, wire_bytes=0,
-        names=(name,), dropped=(), claims={name: (0.0, 1.0)}, sub_areas={name: survey.area_m},
-        shares={name: 1.0}, repaired_shares={name: 1.0}, predicted_shares={name: 1.0},
-        capability_shares={name: 1.0}, discount_factors={name: 1.0},
-        dim_total_m2=task.dim_total, global_coverage_m2=task.dim_total,
-        global_coverage_repaired_m2=task.dim_total, task=task)
-
-
-def _upload_all(vehicles: dict[int, Vehicle], plans: dict, attempts: int,
-                progress: Callable[[int], Callable[[object], None]]) -> dict:
-    import concurrent.futures
-
-    def one(sysid: int) -> object:
-        return vehicles[sysid].mission.upload(plans[sysid], verify=True, attempts=attempts,
-                                              progress=progress(sysid))
-
-    results: dict = {}
-    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, len(plans))) as pool:
-        futures = {pool.submit(one, s): s for s in plans}
-        for fut in concurrent.futures.as_completed(futures):
-            try:
-                results[futures[fut]] = fut.result()
-            except MissionError as exc:
-                results[futures[fut]] = exc
-    return results
-
-
-def _start_mission(vehicle: Vehicle) -> None:
-    """Arm and fly the uploaded mission from its first item."""
-    vehicle.action.set_intent(FlightIntent.MISSION)
-    vehicle.action.arm()
-    vehicle.action.start_mission()
-
-
-_END_COMMANDS = {MavCmd.NAV_RETURN_TO_LAUNCH, MavCmd.NAV_LAND}
-
-
-def _remaining_survey_items(items: list[PlanItem], current: int) -> list[PlanItem]:
-    """The items still to fly from ``current`` on, without the final RTL/land."""
-    rest = items[max(current, 0):]
-    return [i for i in rest if i.command not in _END_COMMANDS]
-
-
-def _last_position(items: list[PlanItem]) -> GeoPoint | None:
-    for item in reversed(items):
-        if item.command == MavCmd.NAV_WAYPOINT:
-            return GeoPoint(item.latitude_deg, item.longitude_deg)
-    return None
-
-
-def _splice(old: list[PlanItem], keep: list[PlanItem], extra: list[PlanItem]) -> list[PlanItem]:
-    """A new mission: a takeoff (completes at once when airborne), what was left of the
-    old mission, the new part's survey (without its own takeoff), then the old ending."""
-    takeoff = next((i for i in old if i.command == MavCmd.NAV_TAKEOFF), None)
-    ending = [i for i in old[-2:] if i.command in _END_COMMANDS] or \
-        [i for i in extra if i.command in _END_COMMANDS]
-    body = [i for i in extra if i.command not in _END_COMMANDS and i.command != MavCmd.NAV_TAKEOFF]
-    keep = [i for i in keep if i.command != MavCmd.NAV_TAKEOFF]
-    head = [takeoff] if takeoff is not None else []
-    merged = head + keep + body + ending[-1:]
-    return [i.with_seq(k) for k, i in enumerate(merged)]
