@@ -32,11 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fleet.config_reader import ConfigError, TableReader, TomlLines
 from mavlink_io.connection_strings import parse_connection_string
-
-
-class ConfigError(ValueError):
-    """A fleet file that cannot be used, with the file and line that say why."""
 
 
 @dataclass(frozen=True)
@@ -129,132 +126,6 @@ def read_signing_key(path: Path) -> bytes:
     )
 
 
-# ---------------------------------------------------------------------------------------
-# Line numbers: tomllib reports none for valid files, so map (table, index, key) -> line
-# by scanning the text; hand-written files use one key per line, which is what we cover.
-
-_HEADER = re.compile(r"^\s*(\[\[?)\s*([A-Za-z0-9_.\- ]+?)\s*\]\]?\s*(#.*)?$")
-_KEY = re.compile(r"^\s*([A-Za-z0-9_\-]+)\s*=")
-
-
-class _Lines:
-    def __init__(self, text: str) -> None:
-        self.where: dict[tuple[str, int, str], int] = {}
-        self.tables: dict[tuple[str, int], int] = {}
-        table, index = "", 0
-        counts: dict[str, int] = {}
-        for lineno, line in enumerate(text.splitlines(), start=1):
-            h = _HEADER.match(line)
-            if h:
-                table = h.group(2).strip()
-                if h.group(1) == "[[":
-                    index = counts.get(table, 0)
-                    counts[table] = index + 1
-                else:
-                    # [vehicles.camera] belongs to the latest [[vehicles]] entry
-                    parent = table.rsplit(".", 1)[0] if "." in table else ""
-                    index = counts[parent] - 1 if parent in counts else 0
-                self.tables.setdefault((table, index), lineno)
-                continue
-            k = _KEY.match(line)
-            if k:
-                self.where.setdefault((table, index, k.group(1)), lineno)
-
-    def line(self, table: str, index: int, key: str | None = None) -> int | None:
-        if key is not None and (table, index, key) in self.where:
-            return self.where[(table, index, key)]
-        return self.tables.get((table, index))
-
-
-class _Reader:
-    """Typed access to one TOML table with errors that name file, line and key."""
-
-    def __init__(self, path: Path, lines: _Lines, table: str, index: int, data: dict[str, Any],
-                 label: str) -> None:
-        self.path, self.lines, self.table, self.index = path, lines, table, index
-        self.data, self.label = data, label
-        self.used: set[str] = set()
-
-    def fail(self, key: str | None, message: str) -> ConfigError:
-        line = self.lines.line(self.table, self.index, key)
-        where = f"{self.path}:{line}" if line else str(self.path)
-        what = f"{self.label}.{key}" if key else self.label
-        return ConfigError(f"{where}: {what}: {message}")
-
-    def _get(self, key: str, required: bool) -> Any:
-        self.used.add(key)
-        if key not in self.data:
-            if required:
-                typo = difflib.get_close_matches(key, [k for k in self.data if k not in self.used],
-                                                 n=1)
-                if typo:
-                    raise self.fail(typo[0], f"unknown key; did you mean {key!r}?")
-                raise self.fail(None, f"missing required key {key!r}")
-            return None
-        return self.data[key]
-
-    def number(self, key: str, *, default: float | None = None, required: bool = False,
-               minimum: float | None = None, maximum: float | None = None,
-               exclusive_minimum: bool = False) -> float | None:
-        value = self._get(key, required)
-        if value is None:
-            return default
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(key, f"expected a number, got {value!r}")
-        value = float(value)
-        if minimum is not None and (value < minimum or (exclusive_minimum and value == minimum)):
-            rel = ">" if exclusive_minimum else ">="
-            raise self.fail(key, f"must be {rel} {minimum:g}, got {value:g}")
-        if maximum is not None and value > maximum:
-            raise self.fail(key, f"must be <= {maximum:g}, got {value:g}")
-        return value
-
-    def integer(self, key: str, *, default: int | None = None, required: bool = False,
-                minimum: int | None = None, maximum: int | None = None) -> int | None:
-        value = self._get(key, required)
-        if value is None:
-            return default
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"expected a whole number, got {value!r}")
-        if minimum is not None and value < minimum:
-            raise self.fail(key, f"must be >= {minimum}, got {value}")
-        if maximum is not None and value > maximum:
-            raise self.fail(key, f"must be <= {maximum}, got {value}")
-        return value
-
-    def string(self, key: str, *, default: str | None = None, required: bool = False,
-               choices: tuple[str, ...] | None = None) -> str | None:
-        value = self._get(key, required)
-        if value is None:
-            return default
-        if not isinstance(value, str) or not value.strip():
-            raise self.fail(key, f"expected a non-empty string, got {value!r}")
-        if choices is not None and value not in choices:
-            raise self.fail(key, f"must be one of {', '.join(map(repr, choices))}, got {value!r}")
-        return value
-
-    def file(self, key: str, *, required: bool = False, value: Any = None) -> Path | None:
-        raw = value if value is not None else self._get(key, required)
-        if raw is None:
-            return None
-        if not isinstance(raw, str) or not raw.strip():
-            raise self.fail(key, f"expected a file path, got {raw!r}")
-        path = Path(raw).expanduser()
-        if not path.is_absolute():
-            path = self.path.parent / path
-        if not path.is_file():
-            raise self.fail(key, f"file not found: {path}; check the path (relative paths are "
-                                 f"taken from the fleet file's folder)")
-        return path
-
-    def check_unknown(self) -> None:
-        for key in self.data:
-            if key not in self.used:
-                close = difflib.get_close_matches(key, sorted(self.used), n=1)
-                hint = f"; did you mean {close[0]!r}?" if close else ""
-                raise self.fail(key, f"unknown key{hint}")
-
-
 _TOP_LEVEL = ("survey", "negotiation", "signing", "output", "vehicles")
 
 
@@ -275,8 +146,8 @@ def load_fleet(path: str | Path) -> FleetConfig:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    lines = _Lines(text)
-    top = _Reader(path, lines, "", 0, data, "fleet file")
+    lines = TomlLines(text)
+    top = TableReader(path, lines, "", 0, data, "fleet file")
     for key in data:
         if key not in _TOP_LEVEL:
             close = difflib.get_close_matches(key, _TOP_LEVEL, n=1)
@@ -299,7 +170,7 @@ def load_fleet(path: str | Path) -> FleetConfig:
     if not isinstance(raw_vehicles, list) or not raw_vehicles:
         raise top.fail(None, "needs at least one [[vehicles]] table (two or more to negotiate)")
     vehicles = tuple(
-        _vehicle(_Reader(path, lines, "vehicles", i, v if isinstance(v, dict) else {},
+        _vehicle(TableReader(path, lines, "vehicles", i, v if isinstance(v, dict) else {},
                          f"vehicles[{i}]"))
         for i, v in enumerate(raw_vehicles)
     )
@@ -311,8 +182,8 @@ def load_fleet(path: str | Path) -> FleetConfig:
     return config
 
 
-def _table(path: Path, lines: _Lines, data: dict[str, Any], name: str,
-           required: bool = False) -> _Reader:
+def _table(path: Path, lines: TomlLines, data: dict[str, Any], name: str,
+           required: bool = False) -> TableReader:
     value = data.get(name)
     if value is None:
         if required:
@@ -321,10 +192,10 @@ def _table(path: Path, lines: _Lines, data: dict[str, Any], name: str,
     if not isinstance(value, dict):
         raise ConfigError(f"{path}:{lines.line('', 0, name) or '?'}: {name} must be a "
                           f"[{name}] table")
-    return _Reader(path, lines, name, 0, value, name)
+    return TableReader(path, lines, name, 0, value, name)
 
 
-def _survey(r: _Reader) -> SurveyConfig:
+def _survey(r: TableReader) -> SurveyConfig:
     area = r.file("area", required=True)
     assert area is not None
     s = SurveyConfig(
@@ -337,7 +208,7 @@ def _survey(r: _Reader) -> SurveyConfig:
     return s
 
 
-def _negotiation(r: _Reader) -> NegotiationConfig:
+def _negotiation(r: TableReader) -> NegotiationConfig:
     n = NegotiationConfig(
         mode=r.string("mode", default="ground", choices=("ground", "onboard")),
         seed=r.integer("seed", default=0, minimum=0),
@@ -349,7 +220,7 @@ def _negotiation(r: _Reader) -> NegotiationConfig:
     return n
 
 
-def _camera(r: _Reader) -> CameraConfig:
+def _camera(r: TableReader) -> CameraConfig:
     c = CameraConfig(
         sensor_width_mm=r.number("sensor_width_mm", required=True, minimum=0, exclusive_minimum=True),
         sensor_height_mm=r.number("sensor_height_mm", required=True, minimum=0,
@@ -364,25 +235,25 @@ def _camera(r: _Reader) -> CameraConfig:
     return c
 
 
-def _vehicle(r: _Reader) -> VehicleConfig:
+def _vehicle(r: TableReader) -> VehicleConfig:
     name = r.string("name", required=True)
     assert name is not None
     r.label = f"vehicles[{r.index}] ({name})"
-    camera_raw = r._get("camera", False)
+    camera_raw = r.raw("camera", False)
     camera = None
     if camera_raw is not None:
         if not isinstance(camera_raw, dict):
             raise r.fail("camera", "must be a table [vehicles.camera]")
-        camera = _camera(_Reader(r.path, r.lines, "vehicles.camera", r.index, camera_raw,
+        camera = _camera(TableReader(r.path, r.lines, "vehicles.camera", r.index, camera_raw,
                                  f"{r.label}.camera"))
     swath = r.number("swath_m", minimum=0.0, exclusive_minimum=True)
     if (swath is None) == (camera is None):
         raise r.fail(None, "give exactly one of swath_m or a [vehicles.camera] table")
-    zones_raw = r._get("no_fly_zones", False) or []
+    zones_raw = r.raw("no_fly_zones", False) or []
     if not isinstance(zones_raw, list):
         raise r.fail("no_fly_zones", "expected a list of file paths")
     zones = tuple(r.file("no_fly_zones", value=z) for z in zones_raw)
-    start_raw = r._get("start", False)
+    start_raw = r.raw("start", False)
     start = None
     if start_raw is not None:
         if (not isinstance(start_raw, list) or len(start_raw) != 2
@@ -422,7 +293,7 @@ def _vehicle(r: _Reader) -> VehicleConfig:
     return v
 
 
-def _check_unique(path: Path, lines: _Lines, vehicles: tuple[VehicleConfig, ...]) -> None:
+def _check_unique(path: Path, lines: TomlLines, vehicles: tuple[VehicleConfig, ...]) -> None:
     seen_names: dict[str, int] = {}
     seen_ids: dict[int, int] = {}
     for i, v in enumerate(vehicles):
