@@ -20,6 +20,7 @@ from mavlink_io.autopilots import Autopilot
 from mavlink_io.mission_items import item_from_message
 from mavlink_io.ports import MessagePort, RttEstimator
 from mavlink_io.transfer_common import (
+    DOWNLOAD_COUNT_FLOOR_S,
     DOWNLOAD_TYPES,
     RETRY_BACKOFF,
     ProgressCallback,
@@ -89,7 +90,7 @@ class _Download:
 
     def _retry_s(self) -> float:
         if self.count is None:
-            retry = count_interval(self.rtt, self.cfg) * 2 ** self.backoff
+            retry = count_interval(self.rtt, self.cfg, DOWNLOAD_COUNT_FLOOR_S) * 2 ** self.backoff
         else:
             retry = self.rtt.retry_after_s * RETRY_BACKOFF ** self.backoff  # one item late
         return min(retry, self.cfg.item_timeout_s)

@@ -31,7 +31,9 @@ class TransferConfig:
     item_timeout_s: float = 1.5  # no progress for this long is one retry used up
     ack_timeout_s: float = 1.5  # after the last item, wait this long for the MISSION_ACK
     max_retries: int = 5
-    min_retry_s: float = 0.001  # floor of the RTT-derived early resend / re-request interval
+    # Floor of the RTT-derived early resend / re-request interval. Only loopback gets
+    # near it (round trip ~0.2 ms); a repeat too early costs one duplicate message.
+    min_retry_s: float = 0.0005
     early_resend: bool = True  # re-send an unanswered item after the RTT-derived interval
 
     def __post_init__(self) -> None:
@@ -99,13 +101,21 @@ def ack_error(ack: Message, what: str) -> MissionError:
     return MissionError(result, what)
 
 
-def count_interval(rtt: RttEstimator, cfg: TransferConfig) -> float:
+UPLOAD_COUNT_FLOOR_S = 0.05
+DOWNLOAD_COUNT_FLOOR_S = 0.005
+
+
+def count_interval(rtt: RttEstimator, cfg: TransferConfig,
+                   floor_s: float = UPLOAD_COUNT_FLOOR_S) -> float:
     """How soon to re-send MISSION_COUNT or MISSION_REQUEST_LIST unanswered.
 
-    Slower than item re-sends (4x the retry interval, at least 50 ms), so that the
-    opening exchange is answered before any repeat and times the round trip cleanly
-    even when the estimate from earlier transfers is too low.
+    Slower than item re-sends (4x the retry interval, at least ``floor_s``), so that the
+    opening exchange is answered before any repeat. An upload's count exchange (50 ms
+    floor) also times the round trip cleanly when the estimate from earlier transfers
+    is too low. A download's (5 ms floor) need not: a repeated MISSION_REQUEST_LIST
+    only makes the vehicle send its count again, and after a lossy upload the verify
+    read-back otherwise waits 50 ms, 100 ms, ... for every lost list request.
     """
     if rtt.samples == 0:
         return cfg.count_timeout_s
-    return min(cfg.count_timeout_s, max(4 * rtt.retry_after_s, 0.05))
+    return min(cfg.count_timeout_s, max(4 * rtt.retry_after_s, floor_s))

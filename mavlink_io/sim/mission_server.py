@@ -65,7 +65,7 @@ _HANDLERS = {
     "MISSION_ACK": "",
 }
 _RETRY_GUARD_S = 0.01  # before the client's answer time is known
-_MIN_RETRY_GUARD_S = 0.001
+_MIN_RETRY_GUARD_S = 0.0005  # a link duplicate comes at once; a client retry later
 
 
 @dataclass
@@ -77,7 +77,11 @@ class _Upload:
     items: list[MissionItem] = field(default_factory=list)
     last_request_s: float = 0.0
     last_receive_s: float = 0.0
-    answer_s: float | None = None  # smoothed time from our request to the client's item
+    # The fastest the client has answered a request (its own processing plus the round
+    # trip). A minimum, not an average: an item that answers a request after a loss
+    # (the client's timer, then its re-send) is a slow sample that says nothing about the
+    # link, and an average inflated by them made us ignore the client's early re-sends.
+    fastest_answer_s: float | None = None
 
     @property
     def next_seq(self) -> int:
@@ -85,12 +89,19 @@ class _Upload:
 
     def note_answer(self, now_s: float) -> None:
         sample = now_s - self.last_request_s
-        self.answer_s = sample if self.answer_s is None else 0.8 * self.answer_s + 0.2 * sample
+        if self.fastest_answer_s is None or sample < self.fastest_answer_s:
+            self.fastest_answer_s = sample
         self.last_receive_s = now_s
 
     def retry_guard_s(self, settings: MissionServerSettings) -> float:
-        """How long after a request a repeated item counts as the client's retry."""
-        typical = _RETRY_GUARD_S if self.answer_s is None else 3.0 * self.answer_s
+        """How long after a request a repeated item counts as the client's retry.
+
+        A copy of the previous item sooner than twice the fastest answer is the link's
+        duplicate (or crossed our request on the way); later, the client is re-sending
+        because our request was lost.
+        """
+        typical = (_RETRY_GUARD_S if self.fastest_answer_s is None
+                   else 2.0 * self.fastest_answer_s)
         return min(max(typical, _MIN_RETRY_GUARD_S), 0.5 * settings.item_request_timeout_s)
 
 
