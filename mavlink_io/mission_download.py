@@ -17,6 +17,7 @@ import threading
 import time
 
 from mavlink_io.autopilots import Autopilot
+from mavlink_io.boot_watch import BootWatch
 from mavlink_io.mission_items import item_from_message
 from mavlink_io.ports import MessagePort, RttEstimator
 from mavlink_io.transfer_common import (
@@ -46,12 +47,21 @@ def download_items(
     cancel: threading.Event | None = None,
     rtt: RttEstimator | None = None,
     phase: str = "download",
+    boot: BootWatch | None = None,
 ) -> tuple[list[MissionItem], MissionItem | None, TransferStats]:
-    """Read the vehicle's ``mission_type`` list: ``(user items, home item or None, stats)``."""
+    """Read the vehicle's ``mission_type`` list: ``(user items, home item or None, stats)``.
+
+    Raises :class:`MissionError`: the vehicle's error, TIMEOUT, OPERATION_CANCELLED, or
+    VEHICLE_REBOOTED when ``boot`` (the vehicle's :class:`BootWatch`) sees it restart.
+    """
     cfg = config or TransferConfig()
     rtt = rtt or RttEstimator(cfg.count_timeout_s, cfg.min_retry_s, cfg.item_timeout_s)
     download = _Download(port, mission_type, autopilot, cfg, progress, cancel, rtt, phase)
-    items, stats = download.run()
+    remove = boot.on_reboot(download.on_reboot) if boot is not None else (lambda: None)
+    try:
+        items, stats = download.run()
+    finally:
+        remove()
     user_items, home = autopilot.from_vehicle_list(items, mission_type)
     return user_items, home, stats
 
@@ -72,10 +82,17 @@ class _Download:
         self.cond = threading.Condition()
         self.finished = False
         self.pending_error: MissionError | None = None
+        self.rebooted = False
         self.sent_at = self.progress_at = self.start = 0.0
         self.backoff = 0
         self.retries = self.resends = self.ignored = 0
         self.waiter_wake_at = math.inf  # when the timer thread means to wake
+
+    def on_reboot(self) -> None:
+        """The vehicle restarted (receiver thread): what it was sending may be gone."""
+        with self.cond:
+            self.rebooted = True
+            self.cond.notify_all()
 
     def _request(self, seq: int | None) -> None:
         port = self.port
@@ -117,6 +134,8 @@ class _Download:
                 with self.cond:
                     if self.finished:
                         break
+                    if self.rebooted:
+                        raise MissionError(MissionResult.VEHICLE_REBOOTED, self.what)
                     now = time.monotonic()
                     wake = self.sent_at + self._retry_s()
                     if now < wake:

@@ -33,6 +33,7 @@ import time
 from collections.abc import Sequence
 
 from mavlink_io.autopilots import Autopilot
+from mavlink_io.boot_watch import BootWatch
 from mavlink_io.mission_items import check_items, item_to_fields
 from mavlink_io.ports import MessagePort, RttEstimator
 from mavlink_io.transfer_common import (
@@ -62,11 +63,13 @@ def upload_items(
     cancel: threading.Event | None = None,
     home: MissionItem | None = None,
     rtt: RttEstimator | None = None,
+    boot: BootWatch | None = None,
 ) -> TransferStats:
     """Upload ``items`` (user items, numbered from 0) as the vehicle's ``mission_type`` list.
 
     The autopilot module adds ArduPilot's home slot. Raises :class:`MissionError` with
-    the vehicle's MISSION_ACK code, TIMEOUT, or OPERATION_CANCELLED.
+    the vehicle's MISSION_ACK code, TIMEOUT, OPERATION_CANCELLED, or VEHICLE_REBOOTED
+    when ``boot`` (the vehicle's :class:`BootWatch`) sees it restart mid-transfer.
     """
     cfg = config or TransferConfig()
     check_items(items, mission_type)
@@ -74,7 +77,13 @@ def upload_items(
     upload = _Upload(port, wire_items, len(items), mission_type, autopilot, cfg, progress,
                      cancel, rtt or RttEstimator(cfg.count_timeout_s, cfg.min_retry_s,
                                                  cfg.item_timeout_s))
-    return upload.run()
+    if boot is None:
+        return upload.run()
+    remove = boot.on_reboot(upload.on_reboot)
+    try:
+        return upload.run()
+    finally:
+        remove()
 
 
 class _Upload:
@@ -140,6 +149,13 @@ class _Upload:
                                    or self.autopilot.final_item_resend_ok):
             self._send_item(ahead, now)
             self.highest_sent = max(self.highest_sent, ahead)
+
+    def on_reboot(self) -> None:
+        """The vehicle restarted (receiver thread): it forgot this transfer, so stop now."""
+        with self.cond:
+            if self.outcome is None:
+                self.outcome = MissionError(MissionResult.VEHICLE_REBOOTED, self.what)
+                self.cond.notify_all()
 
     def _report(self, done: int) -> None:
         if self.progress:

@@ -50,6 +50,7 @@ class MissionResult(IntEnum):
     TIMEOUT = 1000
     VERIFY_MISMATCH = 1001
     PROTOCOL_ERROR = 1002
+    VEHICLE_REBOOTED = 1003
 
 
 _RESULT_TEXT: dict[MissionResult, str] = {
@@ -74,6 +75,7 @@ _RESULT_TEXT: dict[MissionResult, str] = {
     "upload",
     MissionResult.PROTOCOL_ERROR: "the vehicle broke the mission protocol; retry, or report the "
     "autopilot and version",
+    MissionResult.VEHICLE_REBOOTED: "the vehicle rebooted during the transfer; retry the upload",
 }
 for _code in range(6, 13):
     _RESULT_TEXT[MissionResult(_code)] = (

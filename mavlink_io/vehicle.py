@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from mavlink_io.autopilots import Autopilot, autopilot_for
+from mavlink_io.boot_watch import BootWatch
 from mavlink_io.commands import Action, CommandConfig, CommandSender
 from mavlink_io.links import Link
 from mavlink_io.mission_items import list_difference
@@ -77,7 +78,8 @@ class MissionList:
                config: TransferConfig | None = None, attempts: int = 1) -> UploadReport:
         """Upload ``items`` (numbered from 0; ArduPilot's home slot is added for you) and,
         with ``verify``, read them back and compare. ``attempts`` > 1 retries the whole
-        transfer after a timeout or a read-back mismatch. Raises :class:`MissionError`."""
+        transfer after a timeout, a read-back mismatch or a vehicle reboot. Raises
+        :class:`MissionError`."""
         v = self._vehicle
         cfg = config or v.transfer_config
         last_error: MissionError | None = None
@@ -87,13 +89,14 @@ class MissionList:
                 self._cancel = cancel
                 try:
                     stats = upload_items(v, items, self.mission_type, v.autopilot, config=cfg,
-                                         progress=progress, cancel=cancel, home=home, rtt=v.rtt)
+                                         progress=progress, cancel=cancel, home=home, rtt=v.rtt,
+                                         boot=v.boot)
                     verify_s = 0.0
                     if verify or stats.ack_missing:
                         t0 = time.monotonic()
                         back, _home, _ = download_items(
                             v, self.mission_type, v.autopilot, config=cfg, cancel=cancel,
-                            rtt=v.rtt, progress=progress, phase="verify")
+                            rtt=v.rtt, progress=progress, phase="verify", boot=v.boot)
                         verify_s = time.monotonic() - t0
                         diff = list_difference(_renumbered(items, self.mission_type), back)
                         if diff is not None:
@@ -105,7 +108,7 @@ class MissionList:
                                         verify_s, stats, attempt)
                 except MissionError as exc:
                     last_error = exc
-                    if exc.result not in (MissionResult.TIMEOUT, MissionResult.VERIFY_MISMATCH):
+                    if exc.result not in _RETRYABLE:
                         raise
                 finally:
                     self._cancel = None
@@ -122,7 +125,8 @@ class MissionList:
             try:
                 items, home, _ = download_items(v, self.mission_type, v.autopilot,
                                                 config=config or v.transfer_config,
-                                                progress=progress, cancel=cancel, rtt=v.rtt)
+                                                progress=progress, cancel=cancel, rtt=v.rtt,
+                                                boot=v.boot)
             finally:
                 self._cancel = None
         if home is not None:
@@ -139,6 +143,11 @@ class MissionList:
         cancel = self._cancel
         if cancel is not None:
             cancel.set()
+
+
+# What another attempt may cure: a lossy link, a read-back spoiled by it, a restart.
+_RETRYABLE = frozenset({MissionResult.TIMEOUT, MissionResult.VERIFY_MISMATCH,
+                        MissionResult.VEHICLE_REBOOTED})
 
 
 def _renumbered(items: Sequence[MissionItem], mission_type: MissionType) -> list[MissionItem]:
@@ -164,6 +173,7 @@ class Vehicle:
                                 self.transfer_config.min_retry_s,
                                 self.transfer_config.item_timeout_s)
         self.lost = False
+        self.boot = BootWatch()  # reboots seen in time_boot_ms; transfers fail on one
         self.components: set[int] = {component_id}
         self.home_item: MissionItem | None = None
         self._subs = SubscriptionTable()
@@ -204,6 +214,7 @@ class Vehicle:
                 self.link = link  # answer on the link it was last heard on
                 self.vehicle_type = msg.type
             self.telemetry.update(msg)
+            self.boot.observe(msg)
         else:
             self.components.add(msg.get_srcComponent())
         self._subs.dispatch(msg)

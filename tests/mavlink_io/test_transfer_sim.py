@@ -18,6 +18,9 @@ QUIET = TelemetryRates(global_position_int_hz=1.0, attitude_hz=0.0, vfr_hud_hz=0
                        sys_status_hz=0.0, battery_status_hz=0.0, gps_raw_int_hz=0.0,
                        extended_sys_state_hz=0.0, mission_current_hz=1.0, home_position_hz=0.0)
 FAST = TransferConfig(count_timeout_s=0.2, item_timeout_s=0.3, ack_timeout_s=0.3, max_retries=1)
+# Retries that outlast the 1 s between GLOBAL_POSITION_INTs (the reboot's evidence).
+PATIENT = TransferConfig(count_timeout_s=0.2, item_timeout_s=0.5, ack_timeout_s=0.5,
+                         max_retries=4)
 
 
 def survey(n: int, home: tuple[float, float, float]) -> list[MissionItem]:
@@ -62,18 +65,24 @@ def test_upload_verified_under_link_faults(flavour, fault):
 
 
 @pytest.mark.parametrize("flavour", FLAVOURS)
-def test_reboot_mid_upload_fails_plainly_and_a_second_attempt_succeeds(flavour):
+def test_reboot_mid_upload_is_named_and_a_second_attempt_succeeds(flavour):
     cfg = SimVehicleConfig(autopilot=flavour, telemetry=QUIET)
     with SimVehicle(cfg) as sim, GroundStation(sim.connection_string,
                                                transfer_config=FAST) as gcs:
         vehicle = gcs.wait_for_vehicle(1, timeout_s=5)
+        # A time since boot to compare with (GLOBAL_POSITION_INT carries it), well past
+        # the tolerance for reordered frames.
+        assert wait_until(lambda: (vehicle.boot.time_boot_ms or 0) > 700, 5.0)
         items = survey(40, cfg.home)
         sim.faults.reboot(keep_mission=False, down_s=0.2, on_upload_seq=15)
         with pytest.raises(MissionError) as info:
-            vehicle.mission.upload(items)
-        # The rebooted vehicle forgot the transfer and ignores the rest of it.
-        assert info.value.result is MissionResult.TIMEOUT
+            vehicle.mission.upload(items, config=PATIENT)
+        # The rebooted vehicle forgot the transfer: its time since boot starts again.
+        assert info.value.result is MissionResult.VEHICLE_REBOOTED
         assert "uploading 40 mission items to vehicle 1" in str(info.value)
+        assert "the vehicle rebooted during the transfer; retry the upload" in str(info.value)
+        assert vehicle.boot.reboots == 1
+        assert wait_until(lambda: (vehicle.boot.time_boot_ms or 0) > 700, 5.0)
         sim.faults.reboot(keep_mission=False, down_s=0.2, on_upload_seq=15)
         report = vehicle.mission.upload(items, attempts=2)
         assert report.verified and report.attempts == 2
