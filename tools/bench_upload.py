@@ -18,6 +18,7 @@ Usage::
     python tools/bench_upload.py            # a table
     python tools/bench_upload.py --json     # one JSON object (keys in the issue)
     python tools/bench_upload.py --quick    # fewer runs and items, for a smoke test
+    python tools/bench_upload.py --sections 3   # only the 20 % loss figure
 """
 
 from __future__ import annotations
@@ -234,6 +235,20 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> dict[str, objec
     items = survey_items(args.items)
     out: dict[str, object] = {"items": args.items, "runs": args.runs}
 
+    if 1 in args.sections:
+        out |= _section_loopback(args, items, say)
+    if 2 in args.sections:
+        out |= _section_concurrency(args, items, say)
+    if 3 in args.sections:
+        out |= _section_loss(args, items, say)
+    if 4 in args.sections:
+        out |= _section_radio(args, say)
+    return out
+
+
+def _section_loopback(args: argparse.Namespace, items: list[MissionItem],
+                      say: Callable[[str], None]) -> dict[str, object]:
+    out: dict[str, object] = {}
     say(f"1. {args.items} items over UDP loopback, median of {args.runs}")
     ours = ours_to_mavsdk(items, args.runs)
     theirs = mavsdk_to_sim(items, args.runs)
@@ -243,7 +258,12 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> dict[str, objec
     say(f"   ours -> MAVSDK autopilot        {_median(ours):8.3f} s")
     say(f"   MAVSDK GCS -> our simulator     {_median(theirs):8.3f} s")
     say(f"   MAVSDK GCS -> MAVSDK autopilot  {_median(theirs_ref):8.3f} s   (floor: ours <= MAVSDK)")
+    return out
 
+
+def _section_concurrency(args: argparse.Namespace, items: list[MissionItem],
+                         say: Callable[[str], None]) -> dict[str, object]:
+    out: dict[str, object] = {}
     latency_s = args.latency_ms / 1000.0
     say(f"2. verified uploads, 1 vs 8 vehicles, {args.latency_ms:g} ms each way, "
         f"median of {args.concurrency_runs}")
@@ -259,6 +279,12 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> dict[str, objec
     say(f"   loopback: 1 vehicle {_median(single_lo):7.3f} s   8 vehicles "
         f"{_median(eight_lo):7.3f} s   ratio {_median(eight_lo) / _median(single_lo):5.2f}")
 
+    return out
+
+
+def _section_loss(args: argparse.Namespace, items: list[MissionItem],
+                  say: Callable[[str], None]) -> dict[str, object]:
+    out: dict[str, object] = {}
     say(f"3. 20 % loss both ways, {args.loss_tries} verified uploads")
     clean = verified_uploads(1, items, args.concurrency_runs)
     ok, lossy = lossy_uploads(items, args.loss_tries, 0.2)
@@ -267,6 +293,11 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> dict[str, objec
     say(f"   verified {ok}/{args.loss_tries}   median {_median(lossy):7.3f} s   loss-free "
         f"{_median(clean):7.3f} s   ratio {_median(lossy) / _median(clean):5.2f}   (limit 5)")
 
+    return out
+
+
+def _section_radio(args: argparse.Namespace, say: Callable[[str], None]) -> dict[str, object]:
+    out: dict[str, object] = {}
     say("4. 57600-baud radio (simulator bandwidth cap, both ways), one verified upload")
     radio_s, bound_s, moved = radio_upload(survey_items(args.radio_items))
     out |= {"radio_s": radio_s, "radio_bytes_bound_s": bound_s, "radio_bytes": moved,
@@ -287,7 +318,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--latency-ms", type=float, default=2.0,
                    help="one-way link latency for the 1-vs-8 comparison")
     p.add_argument("--quick", action="store_true", help="3 runs, 100 items, 3 loss tries")
+    p.add_argument("--sections", default="1,2,3,4",
+                   help="which sections to run, e.g. '3' or '1,3' (default: all)")
     args = p.parse_args(argv)
+    wanted = args.sections
+    try:
+        args.sections = {int(x) for x in wanted.split(",") if x.strip()}
+    except ValueError:
+        args.sections = set()
+    if not args.sections or not args.sections <= {1, 2, 3, 4}:
+        p.error(f"--sections takes numbers 1-4 separated by commas, got {wanted!r}")
     if args.quick:
         args.runs, args.concurrency_runs, args.items = 3, 1, 100
         args.radio_items, args.loss_tries = 50, 3
