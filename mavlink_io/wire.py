@@ -37,6 +37,7 @@ Message = _dialect.MAVLink_message
 """A decoded MAVLink message (``get_type()``, ``get_srcSystem()``, fields as attributes)."""
 
 MAVLINK_SIGNATURE_BLOCK_LEN = _dialect.MAVLINK_SIGNATURE_BLOCK_LEN
+_MIN_V2_FRAME = 12  # header 10 + CRC 2, before payload and signature
 
 # 10 µs ticks between the Unix epoch and the MAVLink signing epoch (2015-01-01 00:00 UTC).
 _SIGNING_EPOCH_UNIX_S = 1420070400
@@ -281,10 +282,45 @@ class MavCodec:
         """Decode one UDP datagram: frames never span datagrams, so a partial (or garbage)
         frame left over from the previous datagram is dropped first instead of swallowing
         the good frames that follow."""
+        single = self._decode_single_frame(data)
+        if single is not None:
+            return single
         self._reset_parser()
         out = self.decode(data)
         self._reset_parser()
         return out
+
+    def _decode_single_frame(self, data: bytes | bytearray) -> list[Message] | None:
+        """The fast path for the usual datagram: exactly one whole MAVLink 2 frame.
+
+        pymavlink's byte-stream parser costs about as much as the decode itself; a
+        datagram holding one frame of the length its header announces skips it (the
+        same CRC, signature and replay checks run in ``decode``). ``None``: not such a
+        datagram, use the stream parser.
+        """
+        if len(data) < _MIN_V2_FRAME or data[0] != 0xFD:
+            return None
+        incompat = data[2]
+        if incompat & ~_dialect.MAVLINK_IFLAG_SIGNED:
+            return None  # unknown incompatibility flags: let the parser reject it
+        signature = MAVLINK_SIGNATURE_BLOCK_LEN if incompat & _dialect.MAVLINK_IFLAG_SIGNED else 0
+        if len(data) != _MIN_V2_FRAME + data[1] + signature:
+            return None
+        self.stats.bytes_in += len(data)
+        try:
+            m = self._mav.decode(bytearray(data))
+        except _dialect.MAVError as exc:
+            if "signature" not in str(exc).lower():
+                self.stats.bad_frames += 1
+            return []
+        except Exception:  # noqa: BLE001 - a garbage frame must never escape the parser
+            self.stats.bad_frames += 1
+            return []
+        if m.get_type().startswith("UNKNOWN_"):
+            self.stats.unknown_frames += 1
+            return []
+        self.stats.frames_in += 1
+        return [m]
 
     def _reset_parser(self) -> None:
         self._mav.buf = bytearray()

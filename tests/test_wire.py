@@ -72,3 +72,24 @@ def test_stream_parser_resynchronises_after_garbage():
 def test_bad_key_length_is_a_clear_error():
     with pytest.raises(ValueError, match="32 bytes"):
         SigningConfig(b"short")
+
+
+def test_single_frame_datagrams_keep_every_check():
+    """The one-frame datagram fast path still rejects what the stream parser rejects."""
+    rx = MavCodec(1, 1, SigningConfig(KEY))
+    real = MavCodec(255, 190, SigningConfig(KEY))
+    frame = heartbeat(real)
+    assert len(rx.decode_datagram(frame)) == 1
+    assert rx.decode_datagram(frame) == []  # replay
+    assert rx.decode_datagram(heartbeat(MavCodec(254, 190))) == []  # unsigned
+    forger = MavCodec(255, 190, SigningConfig(bytes(32)))
+    forger._mav.signing.timestamp += 10**12
+    assert rx.decode_datagram(heartbeat(forger)) == []  # forged, future timestamp
+    assert len(rx.decode_datagram(heartbeat(real))) == 1  # the real sender is not locked out
+    corrupt = bytearray(heartbeat(real))
+    corrupt[-14] ^= 0xFF  # a payload byte: the CRC no longer matches
+    assert rx.decode_datagram(bytes(corrupt)) == []
+    assert rx.stats.replay_rejected == 1 and rx.stats.unsigned_rejected == 1
+    assert rx.stats.bad_signature_rejected == 1 and rx.stats.bad_frames == 1
+    # Two frames in one datagram take the stream path and both arrive.
+    assert len(rx.decode_datagram(heartbeat(real) + heartbeat(real))) == 2
