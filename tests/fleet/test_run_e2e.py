@@ -130,3 +130,22 @@ def test_vehicle_whose_upload_cannot_be_verified_is_reported_and_never_started(t
     # Its part was handed to the vehicle that could fly: the whole field is still covered.
     assert result.renegotiations == 1
     assert result.covered_fraction is not None and result.covered_fraction >= 0.99
+
+
+def test_tcp_udpin_and_udpout_vehicles_in_one_fleet(tmp_path):
+    import re
+
+    from fleet_files import free_udp_port
+
+    path = write_fleet(tmp_path)
+    text = path.read_text()
+    conns = re.findall(r'connection = "(udpout:127.0.0.1:\d+)"', text)
+    text = text.replace(conns[0], f"tcp:127.0.0.1:{free_udp_port()}")
+    text = text.replace(conns[1], f"udpin:127.0.0.1:{free_udp_port()}")
+    path.write_text(text)
+    config = load_fleet(path)
+    with simulated_fleet(config, homes(config), FAST):
+        result = FleetRun(config, RunRecorder(None),
+                          options=RunOptions(start=False, connect_timeout_s=8)).run()
+    assert [v.connection.split(":")[0] for v in config.vehicles] == ["tcp", "udpin", "udpout"]
+    assert result.all_verified and all(r.left_out is None for r in result.vehicles.values())
