@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import shapely
-from shapely.geometry import MultiPolygon, Polygon
+from shapely.geometry import LineString, MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig, VehicleConfig
@@ -225,26 +225,49 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
     spacing: SwathSpacing | CameraSpacing = spacing_for(vehicle)
     altitude = altitude_for(config, vehicle)
 
-    def plan(spacing: SwathSpacing | CameraSpacing) -> SurveyMission:
+    def plan(spacing: SwathSpacing | CameraSpacing, turnaround_m: float) -> SurveyMission:
         return plan_survey(
             area_m, spacing, survey.frame.point_to_local(start), survey.frame,
             altitude_m=altitude, speed_m_s=vehicle.cruise_speed_m_s,
             min_turn_radius_m=vehicle.min_turn_radius_m,
-            sweep_angle_deg=config.survey.sweep_angle_deg, turnaround_m=vehicle.turnaround_m,
+            sweep_angle_deg=config.survey.sweep_angle_deg, turnaround_m=turnaround_m,
             end=MissionEnd(config.survey.end), max_items=vehicle.max_items,
         )
 
-    try:
+    def plan_any_width(turnaround_m: float) -> SurveyMission:
         try:
-            return plan(spacing)
+            return plan(spacing, turnaround_m)
         except SwathWiderThanAreaError:
             # A negotiated strip (or a renegotiated remainder) narrower than the sensor's
             # swath is still covered by passes spaced at its width: one pass suffices.
             resolved = spacing.resolve(altitude)
             width = max(narrowest_width_m(p) for p in polygons_of(area_m)) * 0.999
-            return plan(SwathSpacing(width, trigger_distance_m=resolved.trigger_distance_m))
+            return plan(SwathSpacing(width, trigger_distance_m=resolved.trigger_distance_m),
+                        turnaround_m)
+
+    zones = survey.no_fly_m.get(vehicle.name, ())
+    try:
+        mission = plan_any_width(vehicle.turnaround_m)
+        if vehicle.turnaround_m > 0 and _into_zones_m(mission, zones) > 0:
+            # Overshoot legs leave the sub-area and may reach the vehicle's own no-fly
+            # zone (which is not a hole of its strip): turn inside instead.
+            mission = plan_any_width(0.0)
     except ValueError as exc:
         raise PlanningError(f"vehicle {vehicle.name!r}: {exc}") from None
+    inside = _into_zones_m(mission, zones)
+    if inside > 0:
+        raise PlanningError(
+            f"vehicle {vehicle.name!r}: its path would fly {inside:.0f} m inside its own no-fly "
+            "zone (the leg from its start to its sub-area crosses it); move its start")
+    return mission
+
+
+def _into_zones_m(mission: SurveyMission, zones: Sequence[BaseGeometry]) -> float:
+    """Metres of the mission's waypoint path inside any of ``zones`` (0 when none)."""
+    if not zones or len(mission.waypoints_m) < 2:
+        return 0.0
+    path = LineString(mission.waypoints_m)
+    return sum(path.intersection(z).length for z in zones)
 
 
 def write_plan_files(config: FleetConfig, plan: FleetPlan, folder: Path) -> list[Path]:
