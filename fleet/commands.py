@@ -157,10 +157,33 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = _out_folder(config, args.out)
     options = RunOptions(start=args.start, connect_timeout_s=args.connect_timeout,
                          survey_timeout_s=args.survey_timeout)
-    summary = run_and_record(config, out, options, TerminalConsole(quiet=args.json), "run")
+    console = TerminalConsole(quiet=args.json)
+    summary = run_and_record(config, out, options, console, "run")
     if args.json:
         print_json(summary)
+    else:
+        _print_run(summary, console)
     return _run_exit_code(summary, args.start)
+
+
+def _print_run(summary: dict, console: TerminalConsole) -> None:
+    for v in summary["vehicles"]:
+        if v["left_out"]:
+            state = f"left out ({v['left_out']})"
+        elif not v["verified"]:
+            state = f"NOT verified: {v['upload_error']}"
+        else:
+            state = f"verified ({v['items']} items, {v['attempts']} attempt(s))"
+            if v["started"]:
+                state += ", lost" if v["lost"] else (", finished" if v["finished"] else
+                                                     ", still flying")
+        console.line(f"  {v['name']:>10}: {state}")
+    if summary.get("covered_fraction") is not None:
+        console.line(f"covered {summary['covered_fraction']:.2%} of the area; "
+                     f"{summary['renegotiations']} renegotiation(s)")
+    for f in summary.get("files", []):
+        console.line(f"  wrote {f}")
+    console.line(f"recording: {summary['recording']} (fleet review {summary['recording']})")
 
 
 def run_and_record(config: FleetConfig, out: Path, options: RunOptions,

@@ -32,6 +32,8 @@ class TerminalConsole(Console):
         percent = int(100 * sent / total)
         with self._lock:
             last = self._last.get(vehicle, -1)
+            if percent == last:
+                return
             # On a terminal every 5 %; in a log only the start and the end.
             step = 5 if self._tty else 100
             if percent != 100 and percent // step == last // step and last >= 0:
