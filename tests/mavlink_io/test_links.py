@@ -31,14 +31,14 @@ def collector(link):
 
 
 @pytest.mark.parametrize("text, expected", [
-    ("udpin:0.0.0.0:14550", LinkAddress("udpin", "0.0.0.0", 14550)),
+    ("udpin:127.0.0.1:14550", LinkAddress("udpin", "127.0.0.1", 14550)),
     ("udp:127.0.0.1:14550", LinkAddress("udpin", "127.0.0.1", 14550)),
-    ("udpin://0.0.0.0:14540", LinkAddress("udpin", "0.0.0.0", 14540)),
-    ("udpout:10.0.0.2:14555", LinkAddress("udpout", "10.0.0.2", 14555)),
-    ("udpout://192.168.1.12:14550", LinkAddress("udpout", "192.168.1.12", 14550)),
+    ("udpin://127.0.0.1:14540", LinkAddress("udpin", "127.0.0.1", 14540)),
+    ("udpout:127.0.0.2:14555", LinkAddress("udpout", "127.0.0.2", 14555)),
+    ("udpout://localhost:14550", LinkAddress("udpout", "localhost", 14550)),
     ("tcp:127.0.0.1:5760", LinkAddress("tcp", "127.0.0.1", 5760)),
     ("tcp://localhost:5760", LinkAddress("tcp", "localhost", 5760)),
-    ("tcpin:0.0.0.0:5760", LinkAddress("tcpin", "0.0.0.0", 5760)),
+    ("tcpin:127.0.0.1:5760", LinkAddress("tcpin", "127.0.0.1", 5760)),
     ("/dev/ttyUSB0,57600", LinkAddress("serial", device="/dev/ttyUSB0", baud_rate=57600)),
     ("/dev/ttyACM0", LinkAddress("serial", device="/dev/ttyACM0", baud_rate=115200)),
     ("COM3,57600", LinkAddress("serial", device="COM3", baud_rate=57600)),
