@@ -18,7 +18,7 @@ from fleet.cli import (
     CliError,
     print_json,
 )
-from fleet.config import ConfigError, FleetConfig, load_fleet
+from fleet.config import FleetConfig, load_fleet
 from fleet.console import TerminalConsole
 from fleet.planning import (
     load_survey,
@@ -291,5 +291,5 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return _run_exit_code(summary, True)
 
 
-__all__ = ["ConfigError", "cmd_agent", "cmd_demo", "cmd_plan", "cmd_review", "cmd_run",
+__all__ = ["cmd_agent", "cmd_demo", "cmd_plan", "cmd_review", "cmd_run",
            "cmd_sim"]

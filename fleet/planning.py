@@ -14,7 +14,6 @@ The composition of the three domain packages, without touching a vehicle:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -330,15 +329,6 @@ def plan_summary(plan: FleetPlan, dropped: Sequence[str] = ()) -> dict[str, obje
             for name, vp in plan.vehicles.items()
         ],
     }
-
-
-def agreement_ok(agreement: AreaAgreement) -> bool:
-    return agreement.outcome is Outcome.AGREED or (
-        agreement.outcome is Outcome.FAILED and len(agreement.sub_areas) == 1)
-
-
-def finite(value: float) -> bool:
-    return math.isfinite(value)
 
 
 def whole_area_agreement(survey: Survey, name: str) -> AreaAgreement:

@@ -19,7 +19,6 @@ from missions.mission import SurveyMission
 from negotiation.events import (
     AgentDecision,
     AgentDropped,
-    NegotiationEnded,
     NegotiationEvent,
     StepSummary,
 )
@@ -69,7 +68,6 @@ class RunRecorder:
             return None
         names = ids or {i + 1: n for i, n in enumerate(agreement_names)}
         predicted: dict[str, float] = {}
-        step_offset = {"n": 0}
 
         def observe(event: NegotiationEvent) -> None:
             if isinstance(event, AgentDecision):
@@ -88,8 +86,6 @@ class RunRecorder:
                 rec.log_event(0.0, "warning", f"negotiation: agent "
                               f"{names.get(event.subject, event.subject)} dropped "
                               f"({event.reason})")
-            elif isinstance(event, NegotiationEnded):
-                step_offset["n"] = event.steps
 
         return observe
 

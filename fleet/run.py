@@ -224,7 +224,6 @@ class FleetRun(TakeoverMixin):
 
             return cb
 
-        started = time.monotonic()
         assert self.gcs is not None
         results = self.gcs.upload_missions(plans, verify=True,
                                            attempts=self.options.upload_attempts,
@@ -237,8 +236,8 @@ class FleetRun(TakeoverMixin):
                 self.event("error", f"{r.name}: mission upload failed: {result}")
             else:
                 r.verified = bool(result.verified)
-                r.attempts = int(getattr(result, "attempts", 1))
-                r.upload_s = float(getattr(result, "total_s", time.monotonic() - started))
+                r.attempts = result.attempts
+                r.upload_s = result.total_s
                 if not r.verified:
                     r.upload_error = "read-back did not match"
             self.rec.upload_result(r.name, r.verified, r.attempts, r.upload_error, self.now_s())
@@ -270,7 +269,6 @@ class FleetRun(TakeoverMixin):
                 try:
                     start_mission(r.vehicle)
                     r.started = True
-                    r.missions_flown = 1
                     self.event("info", f"{r.name}: mission started")
                 except (MavlinkIoError, ValueError) as exc:
                     self.event("error", f"{r.name}: could not start the mission: {exc}")

@@ -63,7 +63,6 @@ class VehicleRun:
     track_m: list[tuple[float, float]] = field(default_factory=list)
     airborne: bool = False
     flown_m: float = 0.0
-    missions_flown: int = 0
 
     @property
     def name(self) -> str:

@@ -110,7 +110,7 @@ class TakeoverMixin:
             return
         s.items = items
         self.rec.extended_mission(s.name, piece, self.survey, extra, self.now_s())
-        self.rec.upload_result(s.name, True, int(getattr(report, "attempts", 1)), None,
+        self.rec.upload_result(s.name, True, report.attempts, None,
                                self.now_s())
         if not s.started:
             self.event("info", f"{s.name}: takes over {piece.area:.0f} m² before the start; "
@@ -126,7 +126,6 @@ class TakeoverMixin:
         except (MavlinkIoError, ValueError) as exc:
             self.event("error", f"{s.name}: could not resume: {exc}")
             return
-        s.missions_flown += 1
         self.event("info", f"{s.name}: new mission uploaded, verified and resumed "
                    f"(+{piece.area:.0f} m²)")
 
