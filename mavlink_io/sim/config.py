@@ -93,6 +93,9 @@ class MissionServerSettings:
     fence_capacity: int = 256
     rally_capacity: int = 50
     deny_upload_while_flying: bool = False
+    # Keep items as the autopilot stores them (mavlink_io/sim/storage.py: ArduPilot's
+    # zeroed params and rewritten frames, PX4's dropped params); False keeps them verbatim.
+    store_as_autopilot: bool = True
     supported_commands: frozenset[int] | None = None  # None: every command is accepted
 
     def __post_init__(self) -> None:

@@ -19,6 +19,7 @@ vehicle's current home, whatever was uploaded there.
 
 Example (no sockets: ``send`` just collects the replies):
     >>> from mavlink_io.sim.config import MissionServerSettings
+from mavlink_io.sim.storage import ardupilot_param_error, stored_item
     >>> from mavlink_io.sim.vehicle import VehicleModel, VehicleParams
     >>> from mavlink_io.wire import build_message
     >>> replies = []
@@ -40,6 +41,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mavlink_io.sim.config import MissionServerSettings
+from mavlink_io.sim.storage import ardupilot_param_error, stored_item
 from mavlink_io.sim.telemetry import status_text
 from mavlink_io.sim.vehicle import VehicleModel, VehicleRefused
 from mavlink_io.types import MissionItem, MissionResult, MissionType
@@ -123,8 +125,11 @@ class MissionServer:
     def __init__(self, settings: MissionServerSettings, model: VehicleModel, send: Send,
                  broadcast: Callable[[Message], None],
                  on_current_changed: Callable[[], None] = lambda: None,
-                 on_item: Callable[[MissionType, int], None] | None = None) -> None:
+                 on_item: Callable[[MissionType, int], None] | None = None,
+                 autopilot: str = "", vehicle_type: int = 2) -> None:
         self.settings = settings
+        self._autopilot = autopilot
+        self._vehicle_type = vehicle_type
         self._model = model
         self._send = send
         self._broadcast = broadcast
@@ -152,6 +157,10 @@ class MissionServer:
 
     def count(self, mission_type: MissionType) -> int:
         if mission_type is MissionType.MISSION:
+            if self._model.params.home_slot:
+                # AP_Mission::write_home_to_storage: a download finds home at seq 0 even
+                # when no mission was uploaded.
+                return max(1, self._model.mission_count)
             return self._model.mission_count
         return len(self._lists[mission_type])
 
@@ -241,6 +250,10 @@ class MissionServer:
             return
         if msg.count > self._capacity(mtype):
             self._ack(peer, src, MissionResult.NO_SPACE, mtype)
+            if self._autopilot == "ardupilot":
+                # GCS_MAVLink/MissionItemProtocol.cpp: handle_mission_count says why.
+                self._broadcast(status_text(const("MAV_SEVERITY_WARNING"),
+                                            f"Only {self._capacity(mtype)} items are supported"))
             return
         self._completed.pop(mtype, None)
         if msg.count == 0:
@@ -286,7 +299,7 @@ class MissionServer:
             self.uploads_failed += 1
             self._ack(peer, src, result, mtype)
             return
-        up.items.append(item)
+        up.items.append(self._stored(item, mtype))
         up.note_answer(now_s)
         if self._on_item is not None:
             self._on_item(mtype, item.seq)
@@ -303,9 +316,20 @@ class MissionServer:
         if mtype is MissionType.MISSION:
             self._on_current_changed()
 
+    def _stored(self, item: MissionItem, mtype: MissionType) -> MissionItem:
+        """What the autopilot keeps of an accepted item (see :mod:`mavlink_io.sim.storage`)."""
+        if mtype is not MissionType.MISSION or not self.settings.store_as_autopilot:
+            return item
+        return stored_item(self._autopilot, self._vehicle_type, item)
+
     def _check(self, item: MissionItem, mtype: MissionType) -> MissionResult:
         if mtype is MissionType.MISSION and item.seq == 0 and self._model.params.home_slot:
             return MissionResult.ACCEPTED  # the home slot: its contents are ignored
+        if (mtype is MissionType.MISSION and self._autopilot == "ardupilot"
+                and self.settings.store_as_autopilot):
+            bad_param = ardupilot_param_error(item)
+            if bad_param is not None:
+                return MissionResult(int(MissionResult.INVALID_PARAM1) + bad_param - 1)
         cmd = item.command
         if mtype is MissionType.MISSION:
             if cmd in _FENCE_COMMANDS or cmd in _RALLY_COMMANDS:

@@ -65,7 +65,9 @@ class SimVehicle:
         self._mission = MissionServer(config.mission_server_settings(), self.model,
                                       send=self.send, broadcast=self.broadcast,
                                       on_current_changed=self.mission_current_changed,
-                                      on_item=self._on_upload_item)
+                                      on_item=self._on_upload_item,
+                                      autopilot=self.autopilot.name,
+                                      vehicle_type=config.vehicle_type)
         self._commands = CommandHandler(self, self.autopilot, config.vehicle_type)
         now = time.monotonic()
         self._started_s = now

@@ -25,9 +25,12 @@ def test_upload_and_download_round_trip_in_both_flavours(flavour: str) -> None:
         got = gcs.download()
         assert got is not None and len(got) == len(items)
         first = 1 if flavour == "ardupilot" else 0
+        # ArduPilot returns a relative-altitude item in MAV_FRAME_GLOBAL_RELATIVE_ALT (3)
+        # whatever relative frame it was sent in (AP_Mission.cpp: mission_cmd_to_mavlink_int).
+        frame = 3 if flavour == "ardupilot" else 6
         for item, msg in list(zip(items, got, strict=True))[first:]:
             assert (msg.seq, msg.command, msg.frame, msg.x, msg.y, msg.z) == (
-                item.seq, item.command, item.frame, item.latitude_e7, item.longitude_e7,
+                item.seq, item.command, frame, item.latitude_e7, item.longitude_e7,
                 item.altitude_m)
         if flavour == "ardupilot":  # seq 0 reads back as the vehicle's home, in AMSL
             home = sim.config.home
