@@ -19,7 +19,6 @@ vehicle's current home, whatever was uploaded there.
 
 Example (no sockets: ``send`` just collects the replies):
     >>> from mavlink_io.sim.config import MissionServerSettings
-from mavlink_io.sim.storage import ardupilot_param_error, stored_item
     >>> from mavlink_io.sim.vehicle import VehicleModel, VehicleParams
     >>> from mavlink_io.wire import build_message
     >>> replies = []
@@ -41,6 +40,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mavlink_io.sim.config import MissionServerSettings
+from mavlink_io.sim.storage import ardupilot_param_error, stored_item
 from mavlink_io.sim.storage import ardupilot_param_error, stored_item
 from mavlink_io.sim.telemetry import status_text
 from mavlink_io.sim.vehicle import VehicleModel, VehicleRefused
