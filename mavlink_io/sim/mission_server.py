@@ -41,7 +41,6 @@ from typing import Any
 
 from mavlink_io.sim.config import MissionServerSettings
 from mavlink_io.sim.storage import ardupilot_param_error, stored_item
-from mavlink_io.sim.storage import ardupilot_param_error, stored_item
 from mavlink_io.sim.telemetry import status_text
 from mavlink_io.sim.vehicle import VehicleModel, VehicleRefused
 from mavlink_io.types import MissionItem, MissionResult, MissionType
