@@ -1,7 +1,8 @@
 """COMMAND_LONG / COMMAND_INT (and the legacy SET_MODE) as an autopilot answers them.
 
 Each command gets one COMMAND_ACK with a MAV_RESULT: ACCEPTED, FAILED with a STATUSTEXT
-saying why (not armed, no mission, already flying), DENIED for parameters that make no
+saying why (not armed, no mission, already flying; an arm the firmware refuses, with
+its own words and result, see :mod:`mavlink_io.sim.arming`), DENIED for parameters that make no
 sense (an unknown mode), UNSUPPORTED for commands the simulator does not implement.
 A frame that arrives twice within a second (the link duplicated it: same sequence
 number, same content) is answered with the first result, not executed twice; a retry
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from mavlink_io.autopilots import Autopilot, FlightIntent, UnknownModeError
+from mavlink_io.sim.arming import ArmRefusal
 from mavlink_io.sim.modes import takeoff_is_own_mode
 from mavlink_io.sim.telemetry import ON_REQUEST
 from mavlink_io.sim.vehicle import VehicleModel, VehicleRefused
@@ -70,6 +72,10 @@ class CommandTarget(Protocol):
     def set_message_interval(self, msg_id: int, interval_us: float) -> bool: ...
 
     def mission_current_changed(self) -> None: ...
+
+    def gps_fixed(self) -> bool: ...
+
+    def arm_refusal(self) -> ArmRefusal | None: ...
 
     def text(self, severity: int, text: str) -> None: ...
 
@@ -144,6 +150,11 @@ class CommandHandler:
         try:
             if command == CMD_ARM_DISARM:
                 if p.p1 >= 0.5:
+                    if not model.state().armed:
+                        refusal = self._t.arm_refusal()
+                        if refusal is not None:
+                            self._t.text(const("MAV_SEVERITY_CRITICAL"), refusal.text)
+                            return refusal.result
                     model.arm()
                 else:
                     model.disarm(force=_whole(p.p2) == FORCE_DISARM_MAGIC)
@@ -191,6 +202,8 @@ class CommandHandler:
                 if msg_id is None or not math.isfinite(p.p2):
                     return DENIED
                 return ACCEPTED if self._t.set_message_interval(msg_id, p.p2) else UNSUPPORTED
+            if command == CMD_GET_HOME_POSITION and not self._t.gps_fixed():
+                return FAILED  # GCS_Common.cpp: handle_command_get_home_position, no home yet
             if command in (CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES, CMD_GET_HOME_POSITION):
                 name = self._requested(command, p)
                 return ACCEPTED if name is not None else UNSUPPORTED

@@ -22,6 +22,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Literal
 
 from mavlink_io.autopilots import autopilot_named
+from mavlink_io.sim.params import ParamTable
 from mavlink_io.sim.vehicle import VehicleParams
 from mavlink_io.types import MavlinkIoError
 
@@ -45,12 +46,45 @@ class TelemetryRates:
     extended_sys_state_hz: float = 1.0
     mission_current_hz: float = 1.0
     home_position_hz: float = 0.2
+    ekf_status_report_hz: float = 0.0  # ArduPilot's estimator report (ardupilotmega dialect)
+    estimator_status_hz: float = 0.0  # PX4's
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             if not (value >= 0 and math.isfinite(value)):
                 raise SimConfigError(f"telemetry {f.name} must be >= 0 Hz, got {value}")
+
+    @classmethod
+    def stock(cls, autopilot: str, vehicle_type: int = 2) -> TelemetryRates:
+        """What the firmware streams on a link nobody has configured or asked anything of.
+
+        ArduCopter: heartbeat only: every SRn_ stream rate defaults to 0 for Copter
+        (libraries/GCS_MAVLink/GCS_MAVLink_Parameters.cpp, AP_MAV_DEFAULT_STREAM_RATE_*),
+        and HEARTBEAT is always at 1 s (GCS_Common.cpp:
+        initialise_message_intervals_from_streamrates). ArduPlane: every stream group
+        at 1 Hz (same file, the Plane defaults). PX4: its "normal" mode table
+        (src/modules/mavlink/mavlink_main.cpp: streams_mode_normal), MISSION_CURRENT from
+        the mission manager's slow repeat (mavlink_mission.cpp: MavlinkMissionManager::send).
+
+        >>> TelemetryRates.stock("ardupilot", 2).by_message()["GLOBAL_POSITION_INT"]
+        0.0
+        >>> TelemetryRates.stock("ardupilot", 1).by_message()["GLOBAL_POSITION_INT"]
+        1.0
+        >>> TelemetryRates.stock("px4").by_message()["GLOBAL_POSITION_INT"]
+        5.0
+        """
+        ap = autopilot_named(autopilot)
+        if ap.name == "px4":
+            return cls(heartbeat_hz=1.0, global_position_int_hz=5.0, attitude_hz=15.0,
+                       vfr_hud_hz=4.0, sys_status_hz=1.0, battery_status_hz=0.5,
+                       gps_raw_int_hz=5.0, extended_sys_state_hz=1.0, mission_current_hz=1.0,
+                       home_position_hz=0.5, ekf_status_report_hz=0.0, estimator_status_hz=0.5)
+        off = cls.quiet()
+        if vehicle_type in _FIXED_WING_TYPES:
+            # Every group at 1 Hz: what ArduPlane's stock SRn_ rates give.
+            return off.with_changes(**{f"{name.lower()}_hz": 1.0 for name in ARDUPILOT_STREAM_GROUPS[0]})
+        return off
 
     @classmethod
     def quiet(cls) -> TelemetryRates:
@@ -64,6 +98,23 @@ class TelemetryRates:
     def by_message(self) -> dict[str, float]:
         """``{"HEARTBEAT": 1.0, "GLOBAL_POSITION_INT": 4.0, ...}``."""
         return {f.name.removesuffix("_hz").upper(): getattr(self, f.name) for f in fields(self)}
+
+
+_FIXED_WING_TYPES = frozenset({1, 19, 20, 21, 22, 23, 24, 25})  # MAV_TYPE_FIXED_WING, VTOLs
+
+# REQUEST_DATA_STREAM's stream ids and the messages of ours in each, from ArduPilot's
+# libraries/GCS_MAVLink/GCS_MAVLink_Parameters.cpp (STREAM_*_msgs) and the id -> stream
+# switch in GCS_Param.cpp: handle_request_data_stream. 0 is MAV_DATA_STREAM_ALL.
+# HOME_POSITION and EXTENDED_SYS_STATE are in no group: only SET_MESSAGE_INTERVAL or
+# REQUEST_MESSAGE get them.
+ARDUPILOT_STREAM_GROUPS: dict[int, tuple[str, ...]] = {
+    2: ("SYS_STATUS", "MISSION_CURRENT", "GPS_RAW_INT"),  # EXTENDED_STATUS
+    6: ("GLOBAL_POSITION_INT",),  # POSITION
+    10: ("ATTITUDE",),  # EXTRA1
+    11: ("VFR_HUD",),  # EXTRA2
+    12: ("BATTERY_STATUS", "EKF_STATUS_REPORT"),  # EXTRA3
+}
+ARDUPILOT_STREAM_GROUPS[0] = tuple(n for group in ARDUPILOT_STREAM_GROUPS.values() for n in group)
 
 
 RequestStyle = Literal["int", "legacy", "mixed"]
@@ -139,7 +190,16 @@ class SimVehicleConfig:
     """One simulated vehicle. ``udp_port=0``/``tcp_port=0`` pick a free port; ``None``
     turns that server off. ``udp_targets`` are listening ground stations to send to
     (what SITL does toward 14550). ``time_scale`` speeds up flight and battery drain,
-    not the protocol's timers or telemetry rates."""
+    not the protocol's timers or telemetry rates.
+
+    ``telemetry=None`` streams what the firmware streams unasked
+    (:meth:`TelemetryRates.stock`: nothing but HEARTBEAT on ArduCopter); explicit rates
+    are a link whose stream rates were configured (ArduPilot's SRn_ parameters).
+    ``gps_fix_after_s`` (wall-clock seconds after each boot) is when the GPS gets its
+    3D fix: before it, positions read lat = lon = 0, GPS_RAW_INT has no fix, home is
+    not set, the estimator is not ready and arming is refused. ``parameters`` overrides
+    stock parameter values by name, e.g. ``(("AUTO_OPTIONS", 1.0),)``.
+    """
 
     system_id: int = 1
     component_id: int = 1
@@ -162,7 +222,9 @@ class SimVehicleConfig:
     tcp_port: int | None = None
     udp_targets: tuple[tuple[str, int], ...] = ()
     peer_timeout_s: float = 10.0
-    telemetry: TelemetryRates = TelemetryRates()
+    telemetry: TelemetryRates | None = None  # None: the firmware's stock streams
+    gps_fix_after_s: float = 1.0
+    parameters: tuple[tuple[str, float], ...] = ()
     mission_server: MissionServerSettings | None = None  # None: the autopilot's defaults
     signing_key: bytes | None = None
     seed: int = 0
@@ -180,6 +242,13 @@ class SimVehicleConfig:
         if not (-90 <= lat <= 90 and -180 <= lon <= 180 and math.isfinite(alt)):
             raise SimConfigError(f"home {self.home!r} is not a position: latitude -90..90, "
                                  "longitude -180..180 degrees, altitude in metres")
+        if not (self.gps_fix_after_s >= 0 and math.isfinite(self.gps_fix_after_s)):
+            raise SimConfigError(f"gps_fix_after_s must be >= 0 seconds, got {self.gps_fix_after_s}")
+        for entry in self.parameters:
+            if (len(entry) != 2 or not isinstance(entry[0], str)
+                    or not isinstance(entry[1], int | float) or not math.isfinite(entry[1])):
+                raise SimConfigError(f"parameter {entry!r} must be (NAME, number), "
+                                     "e.g. ('AUTO_OPTIONS', 1.0)")
         for name in ("time_scale", "physics_rate_hz", "peer_timeout_s"):
             value = getattr(self, name)
             if not (value > 0 and math.isfinite(value)):
@@ -204,6 +273,7 @@ class SimVehicleConfig:
             raise SimConfigError(f"signing_key must be 32 bytes, got {len(self.signing_key)}")
         try:
             self.vehicle_params()
+            self.param_table()
         except ValueError as exc:
             raise SimConfigError(str(exc)) from None
 
@@ -217,6 +287,18 @@ class SimVehicleConfig:
             home_slot=autopilot_named(self.autopilot).mission_home_at_seq0,
             track_interval_s=self.track_interval_s,
         )
+
+    def param_table(self) -> ParamTable:
+        """The flavour's parameters with this airframe's values and the overrides."""
+        return ParamTable.for_vehicle(
+            autopilot_named(self.autopilot).name, self.vehicle_type,
+            cruise_speed_m_s=self.cruise_speed_m_s, climb_rate_m_s=self.climb_rate_m_s,
+            descent_rate_m_s=self.descent_rate_m_s, takeoff_altitude_m=self.takeoff_altitude_m,
+            rtl_altitude_m=self.rtl_altitude_m, overrides=self.parameters)
+
+    def telemetry_rates(self) -> TelemetryRates:
+        """The rates streamed from boot: the configured ones, or the firmware's stock."""
+        return self.telemetry or TelemetryRates.stock(self.autopilot, self.vehicle_type)
 
     def mission_server_settings(self) -> MissionServerSettings:
         return self.mission_server or MissionServerSettings.for_autopilot(self.autopilot)

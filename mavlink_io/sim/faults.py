@@ -2,7 +2,8 @@
 
 :class:`Faults` holds what the test asked for: link impairments per direction (loss,
 latency, duplication, reordering, a bandwidth cap), an outage of N seconds, signing
-required, a reboot (mission kept or lost) and death (silent, or a failsafe report).
+required, a reboot (mission kept or lost), death (silent, or a failsafe report) and a
+mission stall (``stall_after_item``).
 :class:`ImpairedChannel` applies one direction's impairments to frames. Every random
 decision comes from a generator seeded from the vehicle's seed, and each frame draws the
 same three numbers whatever is enabled, so a run is reproducible frame by frame and
@@ -110,6 +111,7 @@ class _Requests:
     death: DeathRequest | None = None
     signing: SigningRequirement | None = None
     signing_version: int = 0
+    stall_after_item: int | None = None
     outage_until_s: float = 0.0
     outage_pending_s: float | None = None  # asked for from outside the vehicle's clock
     impairments: dict[str, LinkImpairment] = field(
@@ -202,6 +204,36 @@ class Faults:
         """(version, requirement): the version changes on every :meth:`require_signing`."""
         with self._lock:
             return self._r.signing_version, self._r.signing
+
+    # --- stall ------------------------------------------------------------------------
+
+    @property
+    def stall_after_item(self) -> int | None:
+        """Once mission item N has been reached, the vehicle stops advancing: item N + 1
+        becomes current (MISSION_CURRENT stays there) and is never reached; the vehicle
+        flies straight on along its heading at its altitude, still in its mission mode,
+        until a new mode (hold, RTL, ...) is commanded. As PX4 did past an out-and-back
+        spur (issue 12). One-shot: it clears when it fires. ``None``: no stall."""
+        with self._lock:
+            return self._r.stall_after_item
+
+    @stall_after_item.setter
+    def stall_after_item(self, seq: int | None) -> None:
+        if seq is not None and not (isinstance(seq, int) and seq >= 0):
+            raise FaultConfigError(f"stall_after_item must be a mission item number >= 0 "
+                                   f"or None, got {seq!r}")
+        with self._lock:
+            self._r.stall_after_item = seq
+
+    def take_stall(self, current_seq: int) -> bool:
+        """True (once) when item ``current_seq`` just became current and is the one to
+        stall on."""
+        with self._lock:
+            seq = self._r.stall_after_item
+            if seq is None or current_seq != seq + 1:
+                return False
+            self._r.stall_after_item = None
+            return True
 
     # --- reboot and death -------------------------------------------------------------
 

@@ -28,8 +28,9 @@ from dataclasses import fields, replace
 
 from mavlink_io.autopilots import FlightIntent, UnknownModeError, autopilot_named
 from mavlink_io.sim import telemetry
+from mavlink_io.sim.arming import ArmRefusal, arm_refusal
 from mavlink_io.sim.commands import CommandHandler
-from mavlink_io.sim.config import SimConfigError, SimVehicleConfig
+from mavlink_io.sim.config import ARDUPILOT_STREAM_GROUPS, SimConfigError, SimVehicleConfig
 from mavlink_io.sim.endpoint import Peer
 from mavlink_io.sim.faults import DeathRequest, Faults, RebootRequest
 from mavlink_io.sim.mission_server import MissionServer
@@ -38,7 +39,7 @@ from mavlink_io.sim.radio import VehicleRadio
 from mavlink_io.sim.vehicle import Behaviour, TrackPoint, VehicleEvent, VehicleModel
 from mavlink_io.sim.vehicle_state import SimEvent, SimState, VehicleState
 from mavlink_io.types import MissionItem, MissionType
-from mavlink_io.wire import CodecStats, Message, const
+from mavlink_io.wire import CodecStats, Message, const, message_id
 
 _SEVERITY_INFO = const("MAV_SEVERITY_INFO")
 _SEVERITY_WARNING = const("MAV_SEVERITY_WARNING")
@@ -60,6 +61,8 @@ class SimVehicle:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.model = VehicleModel(config.vehicle_params(), config.home)
+        self.params = config.param_table()
+        self.params.on_change = self._on_param_change
         self.mode_name = self._initial_mode()
         self._radio = VehicleRadio(config, self.faults, self._silent)
         self._mission = MissionServer(config.mission_server_settings(), self.model,
@@ -73,13 +76,14 @@ class SimVehicle:
         self._started_s = now
         self._boot_s = now
         self._now_s = now
-        self._telemetry = telemetry.TelemetryScheduler(config.telemetry, now)
+        self._telemetry = telemetry.TelemetryScheduler(config.telemetry_rates(), now)
         self._last_physics_s = now
         self._next_physics_s = now
         self._dead = False
         self._failsafe: str | None = None
         self._down_until_s = 0.0
         self._boot_text_due = True
+        self._fix_announced = False
         self._pending_targets: list[tuple[str, int]] = []
         self._events: deque[SimEvent] = deque(maxlen=5000)
         self.errors: list[str] = []  # handler exceptions: a bug if ever non-empty
@@ -230,7 +234,20 @@ class SimVehicle:
         self._radio.broadcast(msg)
 
     def send_telemetry(self, peer: Peer | None, name: str) -> None:
-        self.send(peer, telemetry.build(name, self.model.state(), self._context()))
+        msg = telemetry.build(name, self.model.state(), self._context())
+        if msg is not None:
+            self.send(peer, msg)
+
+    def gps_fixed(self) -> bool:
+        """Whether the GPS has its 3D fix (``gps_fix_after_s`` after the last boot)."""
+        return self._now_s >= self._boot_s + self.config.gps_fix_after_s
+
+    def arm_refusal(self) -> ArmRefusal | None:
+        """Why the firmware would refuse to arm now (:mod:`mavlink_io.sim.arming`)."""
+        names = self.params.names()
+        auto_options = int(self.params.value("AUTO_OPTIONS")) if "AUTO_OPTIONS" in names else 0
+        return arm_refusal(self.autopilot.name, self.config.vehicle_type, self.mode_name,
+                           gps_fixed=self.gps_fixed(), auto_options=auto_options)
 
     def set_message_interval(self, msg_id: int, interval_us: float) -> bool:
         return self._telemetry.set_interval_us(msg_id, interval_us, self._now_s)
@@ -241,7 +258,9 @@ class SimVehicle:
         state = self.model.state()
         if seq is not None:
             state = replace(state, mission_seq=seq)
-        self.broadcast(telemetry.build("MISSION_CURRENT", state, self._context()))
+        msg = telemetry.build("MISSION_CURRENT", state, self._context())
+        if msg is not None:
+            self.broadcast(msg)
 
     def text(self, severity: int, text: str) -> None:
         self._log("text", text)
@@ -292,10 +311,14 @@ class SimVehicle:
             if self._boot_text_due:
                 self._boot_text_due = False
                 self.text(_SEVERITY_INFO, f"{self.autopilot.name} simulator ready")
+            if not self._fix_announced and self.gps_fixed():
+                self._on_gps_fix()
             if due:
                 state, ctx = self.model.state(), self._context()
                 for name in due:
-                    self.broadcast(telemetry.build(name, state, ctx))
+                    msg = telemetry.build(name, state, ctx)
+                    if msg is not None:
+                        self.broadcast(msg)
             self._mission.update(now)
         self._radio.endpoint.expire(now)
         self._radio.flush(now)
@@ -322,7 +345,61 @@ class SimVehicle:
     def _handle_local(self, peer: Peer, msg: Message, src: tuple[int, int], now: float) -> None:
         if self._mission.handle(peer, msg, src, now):
             return
-        self._commands.handle(peer, msg, src, now)
+        if self.params.handle(peer, msg, self.send, self.broadcast):
+            return
+        kind = msg.get_type()
+        if kind == "REQUEST_DATA_STREAM":
+            self._request_data_stream(msg)
+        elif kind == "SETUP_SIGNING":
+            self._setup_signing(msg)
+        else:
+            self._commands.handle(peer, msg, src, now)
+
+    def _request_data_stream(self, msg: Message) -> None:
+        """ArduPilot's stream-group request (libraries/GCS_MAVLink/GCS_Param.cpp:
+        handle_request_data_stream): start_stop 1 sets the group to req_message_rate Hz,
+        0 stops it, anything else is ignored, as is an unknown stream id. PX4's receiver
+        has no handler for it (it answers SET_MESSAGE_INTERVAL instead)."""
+        if self.autopilot.name != "ardupilot" or msg.start_stop not in (0, 1):
+            return
+        names = ARDUPILOT_STREAM_GROUPS.get(msg.req_stream_id)
+        if names is None:
+            return
+        rate_hz = float(msg.req_message_rate) if msg.start_stop == 1 else 0.0
+        self._telemetry.set_rate_hz(names, rate_hz, self._now_s)
+
+    def _setup_signing(self, msg: Message) -> None:
+        """SETUP_SIGNING (libraries/GCS_MAVLink/GCS_Signing.cpp: handle_setup_signing):
+        refused while armed, with a text; otherwise the key is saved and used at once on
+        every link, signing what the vehicle sends and requiring signatures on what it
+        receives (RADIO_STATUS and RADIO are still taken unsigned: accept_unsigned_callback).
+        An all-zero key with a zero timestamp turns signing off (load_signing_key). No
+        ACK exists for it: the next frames show the change."""
+        if self.model.armed:
+            self.text(_SEVERITY_WARNING, "ERROR: Won't setup signing when armed")
+            return
+        key = bytes(msg.secret_key)
+        if not any(key) and msg.initial_timestamp == 0:
+            self.faults.require_signing(None)
+        else:
+            self.faults.require_signing(key, frozenset({message_id("RADIO_STATUS"),
+                                                        message_id("RADIO")}))
+        self._log("signing", "key set over SETUP_SIGNING" if any(key) else "cleared")
+
+    def _on_param_change(self, name: str, value: float) -> None:
+        setting = self.params.airframe_setting(name)
+        if setting is not None and setting[0] == "cruise_speed_m_s" and setting[1] > 0:
+            self.model.set_speed(setting[1])
+
+    def _on_gps_fix(self) -> None:
+        """The GPS has its fix: home is set where the vehicle is, and announced
+        (libraries/AP_AHRS/AP_AHRS.cpp: set_home sends HOME_POSITION)."""
+        self._fix_announced = True
+        self._log("gps", "3D fix")
+        if self.autopilot.name == "ardupilot":
+            # What ArduPilot's EKF3 says when it starts using the GPS (AP_NavEKF3).
+            self.text(_SEVERITY_INFO, "EKF3 IMU0 is using GPS")
+        self.send_telemetry(None, "HOME_POSITION")
 
     # --- flight -----------------------------------------------------------------------
 
@@ -336,6 +413,9 @@ class SimVehicle:
         if ev.kind == "current_changed":
             self._log("current", str(ev.seq))
             self.mission_current_changed(ev.seq)
+            if ev.seq is not None and self.faults.take_stall(ev.seq):
+                self._log("stall", f"item {ev.seq} will never be reached")
+                self.model.stall()
             death = self.faults.take_death(current_seq=ev.seq)
             if death is not None:
                 self._die(death)
@@ -378,6 +458,7 @@ class SimVehicle:
         self._telemetry.reset(self._down_until_s)
         self._failsafe = None
         self._boot_text_due = True
+        self._fix_announced = False
         self.mode_name = self._initial_mode()
 
     def _die(self, req: DeathRequest) -> None:
@@ -410,7 +491,11 @@ class SimVehicle:
             system_status=status, in_mission_mode=s.behaviour is Behaviour.MISSION,
             time_boot_s=max(0.0, self._now_s - self._boot_s), system_id=self.config.system_id,
             battery_cells=self.model.params.battery_cells,
-            battery_endurance_s=self.model.params.battery_endurance_s)
+            battery_endurance_s=self.model.params.battery_endurance_s,
+            # The pre-arm checks pass with the fix (ArduCopter's AUTO rule is an arm
+            # check, run only when arming, so PREARM_CHECK is healthy in AUTO too).
+            gps_fixed=self.gps_fixed(), prearm_ok=self.gps_fixed(),
+            fence_loaded=bool(self._mission.items(MissionType.FENCE)))
 
     def _snapshot(self) -> SimState:
         v = self.model.state()

@@ -38,8 +38,23 @@ _MISSION_STATE = {
     MissionState.PAUSED: const("MISSION_STATE_PAUSED"),
     MissionState.COMPLETE: const("MISSION_STATE_COMPLETE"),
 }
-# GPS, gyro, accelerometer, magnetometer, barometer, motor outputs, battery.
-_SENSORS = (0x20 | 0x01 | 0x02 | 0x04 | 0x08 | 0x8000 | 0x2000000)
+# Gyro, accelerometer, magnetometer, barometer, GPS, motor outputs, AHRS, battery: present,
+# enabled and healthy as ArduPilot reports them (libraries/GCS_MAVLink/GCS.cpp:
+# update_sensor_status_flags); GPS healthy only with a 3D fix. PREARM_CHECK is present
+# and enabled, healthy while armed or when the pre-arm checks pass (the same function;
+# MAVSDK's is_armable reads it). GEOFENCE is present and enabled only with a fence
+# loaded, and healthy unless breached (AC_Fence::sys_status_failed): a ground station
+# reads "not healthy" as a breach.
+_GPS = const("MAV_SYS_STATUS_SENSOR_GPS")
+_AHRS = const("MAV_SYS_STATUS_AHRS")
+_PREARM = const("MAV_SYS_STATUS_PREARM_CHECK")
+_GEOFENCE = const("MAV_SYS_STATUS_GEOFENCE")
+_SENSORS = (0x01 | 0x02 | 0x04 | 0x08 | _GPS | 0x8000 | _AHRS | 0x2000000)
+# EKF_STATUS_REPORT / ESTIMATOR_STATUS flags: attitude, vertical velocity and position
+# only (constant-position mode) before the fix; then horizontal velocity and position
+# too, relative, absolute and predicted (0x33F = 831, what a healthy ArduPilot EKF reads).
+ESTIMATOR_FLAGS_NO_FIX = 0x01 | 0x04 | 0x20 | 0x80
+ESTIMATOR_FLAGS_FIXED = 0x01 | 0x02 | 0x04 | 0x08 | 0x10 | 0x20 | 0x100 | 0x200
 _CAPABILITIES = (
     const("MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT") | const("MAV_PROTOCOL_CAPABILITY_MISSION_INT")
     | const("MAV_PROTOCOL_CAPABILITY_COMMAND_INT") | const("MAV_PROTOCOL_CAPABILITY_MAVLINK2")
@@ -70,12 +85,20 @@ class TelemetryContext:
     system_id: int
     battery_cells: int
     battery_endurance_s: float
+    gps_fixed: bool = True  # before the fix: no position, no home, estimator not ready
+    prearm_ok: bool = True
+    fence_loaded: bool = False
 
 
-def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message:
-    """The message ``name`` describing the vehicle now (one of :data:`ON_REQUEST`)."""
+def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message | None:
+    """The message ``name`` describing the vehicle now (one of :data:`ON_REQUEST`); None
+    when the firmware would send nothing (HOME_POSITION before home is set: ArduPilot's
+    GCS_MAVLINK::send_home_position returns early, PX4 publishes no home)."""
     boot_ms = int(ctx.time_boot_s * 1000) & 0xFFFFFFFF
-    lat_e7, lon_e7 = round(s.latitude_deg * 1e7), round(s.longitude_deg * 1e7)
+    if ctx.gps_fixed:
+        lat_e7, lon_e7 = round(s.latitude_deg * 1e7), round(s.longitude_deg * 1e7)
+    else:
+        lat_e7 = lon_e7 = 0  # no fix: the position is unknown and reads (0, 0)
     percent = max(0, min(100, round(s.battery_fraction * 100)))
     if name == "HEARTBEAT":
         return build_message("HEARTBEAT", type=ctx.vehicle_type, autopilot=ctx.mav_autopilot,
@@ -84,7 +107,7 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message:
     if name == "GLOBAL_POSITION_INT":
         return build_message(
             "GLOBAL_POSITION_INT", time_boot_ms=boot_ms, lat=lat_e7, lon=lon_e7,
-            alt=_i32(s.altitude_amsl_m * 1000), relative_alt=_i32(s.relative_altitude_m * 1000),
+            alt=_i32((s.altitude_amsl_m if ctx.gps_fixed else s.relative_altitude_m) * 1000), relative_alt=_i32(s.relative_altitude_m * 1000),
             vx=_i16(s.velocity_north_m_s * 100), vy=_i16(s.velocity_east_m_s * 100),
             vz=_i16(-s.climb_rate_m_s * 100), hdg=round(s.heading_deg * 100) % 36000)
     if name == "ATTITUDE":
@@ -97,9 +120,18 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message:
                              groundspeed=s.ground_speed_m_s, heading=round(s.heading_deg) % 360,
                              throttle=throttle, alt=s.altitude_amsl_m, climb=s.climb_rate_m_s)
     if name == "SYS_STATUS":
+        present = enabled = _SENSORS | _PREARM
+        health = _SENSORS | _GEOFENCE
+        if ctx.fence_loaded:
+            present |= _GEOFENCE
+            enabled |= _GEOFENCE
+        if not ctx.gps_fixed:
+            health &= ~_GPS
+        if ctx.prearm_ok or s.armed:
+            health |= _PREARM
         return build_message(
-            "SYS_STATUS", onboard_control_sensors_present=_SENSORS,
-            onboard_control_sensors_enabled=_SENSORS, onboard_control_sensors_health=_SENSORS,
+            "SYS_STATUS", onboard_control_sensors_present=present,
+            onboard_control_sensors_enabled=enabled, onboard_control_sensors_health=health,
             load=250, voltage_battery=round(s.battery_voltage_v * 1000),
             current_battery=_i16(s.battery_current_a * 100), battery_remaining=percent,
             drop_rate_comm=0, errors_comm=0, errors_count1=0, errors_count2=0, errors_count3=0,
@@ -119,10 +151,13 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message:
             charge_state=charge_state, voltages_ext=[0, 0, 0, 0], mode=0, fault_bitmask=0)
     if name == "GPS_RAW_INT":
         return build_message(
-            "GPS_RAW_INT", time_usec=int(ctx.time_boot_s * 1e6), fix_type=3, lat=lat_e7,
-            lon=lon_e7, alt=_i32(s.altitude_amsl_m * 1000), eph=70, epv=110,
+            "GPS_RAW_INT", time_usec=int(ctx.time_boot_s * 1e6),
+            fix_type=3 if ctx.gps_fixed else 1, lat=lat_e7,
+            lon=lon_e7, alt=_i32(s.altitude_amsl_m * 1000) if ctx.gps_fixed else 0,
+            eph=70 if ctx.gps_fixed else 0xFFFF, epv=110 if ctx.gps_fixed else 0xFFFF,
             vel=min(0xFFFE, round(s.ground_speed_m_s * 100)),
-            cog=round(s.heading_deg * 100) % 36000, satellites_visible=16,
+            cog=round(s.heading_deg * 100) % 36000,
+            satellites_visible=16 if ctx.gps_fixed else 3,
             alt_ellipsoid=_i32(s.altitude_amsl_m * 1000), h_acc=400,
             v_acc=700, vel_acc=150, hdg_acc=0, yaw=0)
     if name == "EXTENDED_SYS_STATE":
@@ -131,7 +166,25 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message:
         mode = 1 if ctx.in_mission_mode else (2 if s.mission_state is MissionState.PAUSED else 0)
         return build_message("MISSION_CURRENT", seq=s.mission_seq, total=s.mission_count,
                              mission_state=_MISSION_STATE[s.mission_state], mission_mode=mode)
+    if name == "EKF_STATUS_REPORT":
+        ok = ctx.gps_fixed
+        return build_message(
+            "EKF_STATUS_REPORT",
+            flags=ESTIMATOR_FLAGS_FIXED if ok else ESTIMATOR_FLAGS_NO_FIX,
+            velocity_variance=0.02 if ok else 0.0, pos_horiz_variance=0.01 if ok else 0.0,
+            pos_vert_variance=0.02, compass_variance=0.01, terrain_alt_variance=0.0,
+            airspeed_variance=0.0)
+    if name == "ESTIMATOR_STATUS":
+        ok = ctx.gps_fixed
+        return build_message(
+            "ESTIMATOR_STATUS", time_usec=int(ctx.time_boot_s * 1e6),
+            flags=ESTIMATOR_FLAGS_FIXED if ok else ESTIMATOR_FLAGS_NO_FIX,
+            vel_ratio=0.1, pos_horiz_ratio=0.1 if ok else 0.0, pos_vert_ratio=0.1,
+            mag_ratio=0.1, hagl_ratio=0.0, tas_ratio=0.0,
+            pos_horiz_accuracy=0.4 if ok else 0.0, pos_vert_accuracy=0.7)
     if name == "HOME_POSITION":
+        if not ctx.gps_fixed:
+            return None
         return build_message(
             "HOME_POSITION", latitude=round(s.home_latitude_deg * 1e7),
             longitude=round(s.home_longitude_deg * 1e7),
@@ -215,6 +268,18 @@ class TelemetryScheduler:
         else:
             self._next_s[name] = now_s + period
         return True
+
+    def set_rate_hz(self, names: tuple[str, ...], rate_hz: float, now_s: float) -> None:
+        """A stream group at ``rate_hz`` (0 stops it): REQUEST_DATA_STREAM."""
+        for name in names:
+            if name not in self._period_s:
+                continue
+            if rate_hz > 0:
+                self._period_s[name] = 1.0 / rate_hz
+                self._next_s[name] = now_s
+            else:
+                self._period_s[name] = None
+                self._next_s.pop(name, None)
 
     def interval_us(self, msg_id: int) -> int | None:
         """The current interval of a stream (-1 when off), None if not a stream."""

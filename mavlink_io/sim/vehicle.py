@@ -27,6 +27,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -242,6 +243,15 @@ class VehicleModel:
         mission = self._mission if keep_mission else []
         self._power_on()
         self.load_mission(mission)
+
+    def stall(self, distance_m: float = 100_000.0) -> None:
+        """Fault (simreal's, for faults.Faults.stall_after_item): stop advancing the
+        mission and fly straight on along the current heading at this altitude; the
+        current item stays current. Any new behaviour ends it."""
+        north_m = distance_m * math.cos(math.radians(self._heading_deg))
+        east_m = distance_m * math.sin(math.radians(self._heading_deg))
+        lat, lon = geo.moved_deg(self._lat, self._lon, north_m, east_m)
+        self._plan = _Plan([Segment(SegmentKind.GOTO, lat, lon, self._alt_rel_m)])
 
     def failsafe(self, reason: str, behaviour: Behaviour = Behaviour.LAND) -> None:
         self._pending.append(VehicleEvent("text", text=f"Failsafe: {reason}"))

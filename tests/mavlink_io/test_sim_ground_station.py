@@ -9,6 +9,7 @@ from test_sim_support import quiet_config, survey_items
 from mavlink_io.autopilots import FlightIntent
 from mavlink_io.gcs import GroundStation
 from mavlink_io.sim import SimVehicle
+from mavlink_io.sim.storage import stored_item
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
@@ -22,7 +23,9 @@ def test_ground_station_on_udpin_uploads_verifies_and_flies(flavour: str) -> Non
             items = survey_items(100, sim.config.home)
             report = vehicle.mission.upload(items)  # read back and compared
             assert report.verified and report.items == 100
-            assert vehicle.mission.download() == items  # home slot handled on both sides
+            # Home slot handled on both sides; what comes back is what the firmware keeps.
+            stored = [stored_item(flavour, 2, item) for item in items]
+            assert vehicle.mission.download() == stored
             vehicle.action.arm()
             vehicle.action.start_mission()
             assert sim.wait_for(lambda s: s.mission_state.value == "complete", 10.0)

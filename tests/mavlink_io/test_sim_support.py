@@ -234,12 +234,14 @@ def survey_items(n: int, home: tuple[float, float, float], spacing_e7: int = 900
 
 
 def quiet_config(**changes: Any) -> SimVehicleConfig:
-    """A vehicle with telemetry at low rates (so tests read protocol replies, not noise)."""
+    """A vehicle with telemetry at low rates (so tests read protocol replies, not noise),
+    with its GPS fix at boot (tests of the wait for a fix set ``gps_fix_after_s``)."""
     rates = TelemetryRates(global_position_int_hz=2.0, attitude_hz=0.0, vfr_hud_hz=0.0,
                            sys_status_hz=0.0, battery_status_hz=0.0, gps_raw_int_hz=0.0,
                            extended_sys_state_hz=0.0, mission_current_hz=1.0,
                            home_position_hz=0.0)
     changes.setdefault("telemetry", rates)
+    changes.setdefault("gps_fix_after_s", 0.0)
     return SimVehicleConfig(**changes)
 
 
@@ -285,11 +287,12 @@ def test_close_leaves_no_threads_or_sockets() -> None:
 
 
 def start_mission(gcs: MiniGcs, sim: SimVehicle) -> None:
-    """Arm and switch to the flavour's mission mode over the wire (what a GCS does)."""
+    """Arm, then switch to the flavour's mission mode over the wire (what a GCS does:
+    ArduCopter refuses to arm in AUTO, see mavlink_io/sim/arming.py)."""
     mode = sim.autopilot.mode_name_for(FlightIntent.MISSION, sim.config.vehicle_type)
     cmd = sim.autopilot.set_mode_command(mode, sim.config.vehicle_type)
-    assert gcs.command(176, cmd.param1, cmd.param2, cmd.param3, target=sim.system_id) == 0
     assert gcs.command(400, 1.0, target=sim.system_id) == 0
+    assert gcs.command(176, cmd.param1, cmd.param2, cmd.param3, target=sim.system_id) == 0
 
 
 def test_bad_configuration_is_a_one_line_error() -> None:
