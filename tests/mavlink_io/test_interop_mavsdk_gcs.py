@@ -19,8 +19,9 @@ from mavsdk.plugins.mission_raw.mission_raw import MissionItem as RawItem
 from mavsdk.plugins.telemetry import Telemetry
 from test_sim_support import survey_items
 
-from mavlink_io.sim import SimVehicle, SimVehicleConfig
+from mavlink_io.sim import SimVehicle, SimVehicleConfig, TelemetryRates
 from mavlink_io.sim.geo import offset_m
+from mavlink_io.sim.storage import stored_item
 from mavlink_io.types import MissionItem
 
 pytestmark = pytest.mark.interop
@@ -76,7 +77,9 @@ def test_mavsdk_uploads_and_downloads_a_mission(flavour: str, loss_rate: float,
         got = mission.download_mission()
         assert len(got) == count
         first = 1 if flavour == "ardupilot" else 0  # ArduPilot reads seq 0 back as home
-        assert [as_tuple(i) for i in got[first:]] == [as_tuple(i) for i in sent[first:]]
+        # What comes back is what the firmware keeps (ArduPilot: frame 6 reads as 3).
+        kept = raw_items([stored_item(flavour, 2, i) for i in survey_items(count, sim.config.home)])
+        assert [as_tuple(i) for i in got[first:]] == [as_tuple(i) for i in kept[first:]]
         if first:
             home = sim.config.home
             assert (got[0].x, got[0].y) == (round(home[0] * 1e7), round(home[1] * 1e7))
@@ -86,7 +89,13 @@ def test_mavsdk_uploads_and_downloads_a_mission(flavour: str, loss_rate: float,
 @pytest.mark.slow
 @pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
 def test_mavsdk_flies_the_mission_and_reads_the_position(flavour: str) -> None:
-    with SimVehicle(SimVehicleConfig(autopilot=flavour, time_scale=20.0)) as sim, \
+    # MAVSDK asks for position and battery streams itself, never for SYS_STATUS (whose
+    # PREARM_CHECK bit is its is_armable): stock PX4 streams it, stock ArduCopter streams
+    # nothing, so the ArduPilot vehicle here has its SRn_ stream rates set, as a port
+    # configured for a ground station has.
+    rates = TelemetryRates() if flavour == "ardupilot" else None
+    with SimVehicle(SimVehicleConfig(autopilot=flavour, time_scale=20.0,
+                                     telemetry=rates)) as sim, \
             mavsdk_ground_station(sim) as system:
         mission = MissionRaw(system)
         mission.upload_mission(raw_items(survey_items(60, sim.config.home)))
@@ -100,6 +109,13 @@ def test_mavsdk_flies_the_mission_and_reads_the_position(flavour: str) -> None:
 
         telemetry = Telemetry(system)
         telemetry.subscribe_position(on_position)
+        # MAVSDK's own readiness test: SYS_STATUS's PREARM_CHECK health bit, set once
+        # the simulated GPS has its fix (arming before that is refused, as on the real
+        # firmware).
+        deadline = time.monotonic() + 10.0
+        while not telemetry.health().is_armable and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert telemetry.health().is_armable
         Action(system).arm()
         mission.start_mission()  # MAVSDK picks the firmware's mission mode itself
         assert sim.wait_for(lambda s: s.armed and s.relative_altitude_m > 20, 5.0)
