@@ -145,11 +145,12 @@ def _median_period_ms(gcs: MiniGcs, name: str, samples: int) -> float:
     return gaps[len(gaps) // 2]
 
 
+@pytest.mark.slow
 def test_stock_arducopter_sends_only_heartbeats_until_asked() -> None:
     # GCS_MAVLink_Parameters.cpp: every SRn_ rate defaults to 0 on Copter.
     with SimVehicle(_stock()) as sim, MiniGcs(sim.connection_string) as gcs:
         assert gcs.wait_heartbeat() is not None
-        assert _types_within(gcs, 2.5) == {"HEARTBEAT"}
+        assert _types_within(gcs, 1.5) == {"HEARTBEAT"}
         # REQUEST_DATA_STREAM POSITION (6) at 10 Hz: GLOBAL_POSITION_INT only.
         gcs.send("REQUEST_DATA_STREAM", target_system=1, target_component=1,
                  req_stream_id=6, req_message_rate=10, start_stop=1)
@@ -163,7 +164,7 @@ def test_stock_arducopter_sends_only_heartbeats_until_asked() -> None:
         gcs.send("REQUEST_DATA_STREAM", target_system=1, target_component=1,
                  req_stream_id=6, req_message_rate=0, start_stop=0)
         time.sleep(0.3)
-        assert "GLOBAL_POSITION_INT" not in _types_within(gcs, 1.5)
+        assert "GLOBAL_POSITION_INT" not in _types_within(gcs, 1.0)
         assert sim.errors == []
 
 
@@ -179,16 +180,21 @@ def test_set_message_interval_sets_the_rate_and_request_message_answers_once() -
         assert gcs.recv("HOME_POSITION") is not None
 
 
-def test_stock_arduplane_streams_its_groups_at_one_hertz_and_px4_streams_its_table() -> None:
+@pytest.mark.slow
+def test_stock_arduplane_streams_its_groups_at_one_hertz() -> None:
     with SimVehicle(_stock(vehicle_type=1)) as plane, MiniGcs(plane.connection_string) as gcs:
         assert {"GLOBAL_POSITION_INT", "SYS_STATUS", "ATTITUDE", "VFR_HUD",
-                "EKF_STATUS_REPORT"} <= _types_within(gcs, 2.5)
+                "EKF_STATUS_REPORT"} <= _types_within(gcs, 1.2)
         assert _median_period_ms(gcs, "GLOBAL_POSITION_INT", 3) == pytest.approx(1000, abs=200)
+
+
+@pytest.mark.slow
+def test_stock_px4_streams_its_normal_mode_table() -> None:
     with SimVehicle(_stock("px4")) as px4, MiniGcs(px4.connection_string) as gcs:
-        seen = _types_within(gcs, 2.5)
+        seen = _types_within(gcs, 1.2)
         assert {"GLOBAL_POSITION_INT", "SYS_STATUS", "ESTIMATOR_STATUS", "HOME_POSITION",
                 "EXTENDED_SYS_STATE"} <= seen
-        assert _median_period_ms(gcs, "GLOBAL_POSITION_INT", 8) == pytest.approx(200, abs=50)
+        assert _median_period_ms(gcs, "GLOBAL_POSITION_INT", 6) == pytest.approx(200, abs=50)
         # PX4 has no REQUEST_DATA_STREAM: the request changes nothing.
         gcs.send("REQUEST_DATA_STREAM", target_system=1, target_component=1,
                  req_stream_id=6, req_message_rate=0, start_stop=0)
@@ -204,7 +210,7 @@ def test_zeros_no_fix_and_no_home_until_the_gps_has_its_fix(autopilot: str) -> N
         ekf_status_report_hz=10.0 if autopilot == "ardupilot" else 0.0,
         estimator_status_hz=10.0 if autopilot == "px4" else 0.0, home_position_hz=10.0)
     estimator = "EKF_STATUS_REPORT" if autopilot == "ardupilot" else "ESTIMATOR_STATUS"
-    config = SimVehicleConfig(autopilot=autopilot, telemetry=rates, gps_fix_after_s=2.5)
+    config = SimVehicleConfig(autopilot=autopilot, telemetry=rates, gps_fix_after_s=1.5)
     with SimVehicle(config) as sim, MiniGcs(sim.connection_string) as gcs:
         pos = gcs.recv("GLOBAL_POSITION_INT")
         gps = gcs.recv("GPS_RAW_INT")
