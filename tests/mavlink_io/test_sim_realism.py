@@ -191,7 +191,7 @@ def test_stock_arduplane_streams_its_groups_at_one_hertz() -> None:
 @pytest.mark.slow
 def test_stock_px4_streams_its_normal_mode_table() -> None:
     with SimVehicle(_stock("px4")) as px4, MiniGcs(px4.connection_string) as gcs:
-        seen = _types_within(gcs, 1.2)
+        seen = _types_within(gcs, 2.2)  # 0.5 Hz streams among them
         assert {"GLOBAL_POSITION_INT", "SYS_STATUS", "ESTIMATOR_STATUS", "HOME_POSITION",
                 "EXTENDED_SYS_STATE"} <= seen
         assert _median_period_ms(gcs, "GLOBAL_POSITION_INT", 6) == pytest.approx(200, abs=50)
