@@ -29,6 +29,17 @@ def _home(text: str) -> tuple[float, float, float]:
     return lat, lon, alt
 
 
+def _param(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    try:
+        if not sep or not name:
+            raise ValueError
+        return name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"a parameter is NAME=VALUE, e.g. AUTO_OPTIONS=1, got {text!r}") from None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mavlink_io.sim",
                                      description="Simulated MAVLink vehicles on loopback.")
@@ -44,16 +55,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tcp", action="store_true", help="also serve TCP on any free port")
     parser.add_argument("--shared-port", type=int, default=None,
                         help="one UDP port reaching every vehicle (0: any free port)")
-    parser.add_argument("--quiet-telemetry", action="store_true", help="heartbeats only")
+    parser.add_argument("--quiet-telemetry", action="store_true",
+                        help="heartbeats only (the same as --streams quiet)")
+    parser.add_argument("--streams", choices=("stock", "all", "quiet"), default="stock",
+                        help="stock: what the firmware streams unasked (ArduCopter: heartbeats "
+                             "until a ground station asks); all: every stream, as a port with "
+                             "its stream rates set; quiet: heartbeats only")
+    parser.add_argument("--gps-fix-after-s", type=float, default=None,
+                        help="seconds after boot before the GPS has its 3D fix")
+    parser.add_argument("--param", action="append", default=[], type=_param,
+                        metavar="NAME=VALUE", help="a stock parameter changed, e.g. AUTO_OPTIONS=1")
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     args = parser.parse_args(argv)
+    streams = "quiet" if args.quiet_telemetry else args.streams
+    rates = {"stock": None, "all": TelemetryRates(), "quiet": TelemetryRates.quiet()}[streams]
+    fix = {} if args.gps_fix_after_s is None else {"gps_fix_after_s": args.gps_fix_after_s}
+    autopilots = [a.strip() for a in args.autopilot.split(",")]
     try:
         base = SimVehicleConfig(
-            time_scale=args.time_scale, home=args.home, seed=args.seed,
-            tcp_port=0 if args.tcp else None,
-            telemetry=TelemetryRates.quiet() if args.quiet_telemetry else TelemetryRates())
+            autopilot=autopilots[0], time_scale=args.time_scale, home=args.home, seed=args.seed,
+            tcp_port=0 if args.tcp else None, telemetry=rates, parameters=tuple(args.param),
+            **fix)
         fleet = SimFleet.spawn(args.count, base, first_system_id=args.first_system_id,
-                               autopilots=[a.strip() for a in args.autopilot.split(",")],
+                               autopilots=autopilots,
                                shared_udp_port=args.shared_port)
         if args.port:
             fleet = SimFleet([v.config.with_changes(udp_port=args.port + i)

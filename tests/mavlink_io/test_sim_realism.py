@@ -456,3 +456,18 @@ def test_stall_fault_keeps_the_item_current_while_the_vehicle_flies_away() -> No
         assert _set_mode(gcs, sim, "RTL") == 0
         assert sim.wait_for(lambda s: not s.armed, 20.0)
         assert sim.errors == []
+
+
+# --- the command line ----------------------------------------------------------------------
+
+def test_command_line_vehicle_is_stock_with_parameters_changed_by_name() -> None:
+    from mavlink_io.sim.process import SimFleetProcess
+
+    fleet = SimFleetProcess(1, extra_args=["--param", "AUTO_OPTIONS=1", "--gps-fix-after-s", "0"])
+    with fleet, MiniGcs(fleet.connection_strings[1]) as gcs:
+        assert gcs.wait_heartbeat() is not None
+        gcs.send("PARAM_REQUEST_READ", target_system=1, target_component=1,
+                 param_id=b"AUTO_OPTIONS", param_index=-1)
+        value = gcs.recv("PARAM_VALUE")
+        assert value is not None and value.param_value == 1.0
+        assert "GLOBAL_POSITION_INT" not in {m.get_type() for m in gcs.history}
