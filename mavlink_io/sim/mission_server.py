@@ -7,10 +7,14 @@ come within the item timeout, gives up with MAV_MISSION_OPERATION_CANCELLED afte
 transfer timeout, and ends with MISSION_ACK. The new list replaces the old one only
 when complete (PX4's way: a failed upload leaves the old mission flying). A repeat of the
 last item after the final ACK gets the ACK again (PX4 does this: that ACK may have been
-lost). Errors are answered with the specific MAV_MISSION_RESULT: NO_SPACE over capacity,
+lost; ArduPilot answers any item outside an upload with MAV_MISSION_ERROR, GCS_Common.cpp:
+handle_mission_item). Errors are answered with the specific MAV_MISSION_RESULT: NO_SPACE over capacity,
 DENIED for a second uploader or while flying (if so configured), UNSUPPORTED for a
 command the list does not take, UNSUPPORTED_FRAME, INVALID_PARAM5_X/6_Y for positions
-off the globe, INVALID_SEQUENCE for an item ahead of the one asked for.
+off the globe, INVALID_SEQUENCE for an item ahead of the one asked for. ArduPilot says
+"Only N items are supported" with its NO_SPACE; it has no refusal of MISSION_COUNT for a
+time after boot (GCS_MAVLink/MissionItemProtocol.cpp: handle_mission_count checks only
+the link's MAVLink 2, a transfer in progress, the capacity and its buffer).
 
 Download (vehicle -> ground): MISSION_REQUEST_LIST -> MISSION_COUNT, then each
 MISSION_REQUEST_INT is answered with MISSION_ITEM_INT (a legacy MISSION_REQUEST with a
@@ -271,6 +275,11 @@ class MissionServer:
             return
         up = self._uploads.get(mtype)
         if up is None:
+            if self._autopilot == "ardupilot":
+                # GCS_Common.cpp: handle_mission_item answers an item that belongs to no
+                # upload with MAV_MISSION_ERROR, a repeat of the last one included.
+                self._ack(peer, src, MissionResult.ERROR, mtype)
+                return
             done = self._completed.get(mtype)
             if done is not None and done.partner == src and msg.seq == done.count - 1:
                 self._ack(peer, src, MissionResult.ACCEPTED, mtype)  # our final ACK was lost

@@ -471,3 +471,21 @@ def test_command_line_vehicle_is_stock_with_parameters_changed_by_name() -> None
         value = gcs.recv("PARAM_VALUE")
         assert value is not None and value.param_value == 1.0
         assert "GLOBAL_POSITION_INT" not in {m.get_type() for m in gcs.history}
+
+
+@pytest.mark.parametrize("autopilot, answer", [("ardupilot", MissionResult.ERROR),
+                                               ("px4", MissionResult.ACCEPTED)])
+def test_a_repeated_last_item_after_the_upload(autopilot: str, answer: MissionResult) -> None:
+    # ArduPilot GCS_Common.cpp handle_mission_item: no upload in progress -> ERROR;
+    # PX4 mavlink_mission.cpp answers the repeat with the final ACK again.
+    items = _items() if autopilot == "ardupilot" else _items()[1:]
+    with SimVehicle(quiet_config(autopilot=autopilot)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        assert gcs.upload(items) == MissionResult.ACCEPTED
+        last = items[-1]
+        gcs.send("MISSION_ITEM_INT", target_system=1, target_component=1, seq=len(items) - 1,
+                 frame=last.frame, command=last.command, current=0, autocontinue=1,
+                 param1=last.param1, param2=last.param2, param3=last.param3,
+                 param4=last.param4, x=0, y=0, z=0.0, mission_type=0)
+        ack = gcs.recv("MISSION_ACK")
+        assert ack is not None and ack.type == answer
