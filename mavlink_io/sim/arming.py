@@ -1,4 +1,5 @@
-"""When each flavour refuses to arm, with the answer and the text the firmware sends.
+"""When each flavour refuses to arm or to change mode, with the answer and the text the
+firmware sends.
 
 ArduPilot (Copter and Plane) runs its pre-arm checks, then its arm checks
 (libraries/AP_Arming/AP_Arming.cpp: AP_Arming::arm); a failure is answered
@@ -19,6 +20,12 @@ PX4 answers a denied arm with MAV_RESULT_TEMPORARILY_REJECTED
 with "Arming denied: ..." as the reason, until its health and arming checks pass
 (no position estimate before the fix).
 
+Before the fix, modes that need a position are refused too. ArduCopter: "Mode change
+to AUTO failed: requires position" (ArduCopter/mode.cpp: Copter::set_mode, for modes
+whose ``requires_GPS()`` is true in ArduCopter/mode.h), answered MAV_RESULT_FAILED
+(GCS_Common.cpp: _set_mode_common). PX4 answers TEMPORARILY_REJECTED
+(Commander.cpp: a denied mode change). ArduPlane has no such check.
+
 Example:
     >>> arm_refusal("ardupilot", 2, "AUTO", gps_fixed=True, auto_options=0)
     ArmRefusal(result=4, text='Arm: AUTO mode not armable')
@@ -26,12 +33,17 @@ Example:
     True
     >>> arm_refusal("px4", 2, "MISSION", gps_fixed=False, auto_options=0).result
     1
+    >>> mode_refusal("ardupilot", 2, "AUTO", gps_fixed=False)
+    ModeRefused('requires position')
+    >>> mode_refusal("ardupilot", 2, "STABILIZE", gps_fixed=False) is None
+    True
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from mavlink_io.sim.vehicle import VehicleRefused
 from mavlink_io.wire import const
 
 FAILED = const("MAV_RESULT_FAILED")
@@ -40,6 +52,23 @@ AUTO_OPTIONS_ALLOW_ARMING = 1  # ArduCopter/mode.h: ModeAuto::Option::AllowArmin
 _COPTER_NEVER_ARMABLE = frozenset({"RTL", "LAND", "SMART_RTL", "AVOID_ADSB", "FOLLOW",
                                    "THROW", "AUTOROTATE"})
 _FIXED_WING_TYPES = frozenset({1, 19, 20, 21, 22, 23, 24, 25})
+# ArduCopter/mode.h: the modes whose requires_GPS() is true (AUTO's depends on its
+# current command; a mission of waypoints needs it).
+_COPTER_NEEDS_POSITION = frozenset({"AUTO", "BRAKE", "CIRCLE", "DRIFT", "GUIDED", "LOITER",
+                                    "POSHOLD", "RTL", "SMART_RTL", "THROW", "AVOID_ADSB",
+                                    "FOLLOW", "ZIGZAG"})
+_PX4_NEEDS_POSITION = frozenset({"MISSION", "LOITER", "RTL", "TAKEOFF"})
+
+
+class ModeRefused(VehicleRefused):
+    """A mode change the firmware refuses; ``result`` is its MAV_RESULT."""
+
+    def __init__(self, reason: str, result: int) -> None:
+        super().__init__(reason)
+        self.result = result
+
+    def __repr__(self) -> str:
+        return f"ModeRefused({str(self)!r})"
 
 
 @dataclass(frozen=True)
@@ -65,4 +94,18 @@ def arm_refusal(autopilot: str, vehicle_type: int, mode_name: str, *, gps_fixed:
     if mode_name in _COPTER_NEVER_ARMABLE or (
             mode_name == "AUTO" and not auto_options & AUTO_OPTIONS_ALLOW_ARMING):
         return ArmRefusal(FAILED, f"Arm: {mode_name} mode not armable")
+    return None
+
+
+def mode_refusal(autopilot: str, vehicle_type: int, mode_name: str, *,
+                 gps_fixed: bool) -> ModeRefused | None:
+    """Why the firmware refuses to switch to ``mode_name`` now, or None."""
+    if gps_fixed:
+        return None
+    if autopilot == "px4":
+        if mode_name in _PX4_NEEDS_POSITION:
+            return ModeRefused("no global position", TEMPORARILY_REJECTED)
+        return None
+    if vehicle_type not in _FIXED_WING_TYPES and mode_name in _COPTER_NEEDS_POSITION:
+        return ModeRefused("requires position", FAILED)
     return None

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from mavlink_io.autopilots import Autopilot, FlightIntent, UnknownModeError
-from mavlink_io.sim.arming import ArmRefusal
+from mavlink_io.sim.arming import ArmRefusal, ModeRefused
 from mavlink_io.sim.modes import takeoff_is_own_mode
 from mavlink_io.sim.telemetry import ON_REQUEST
 from mavlink_io.sim.vehicle import VehicleModel, VehicleRefused
@@ -240,7 +240,7 @@ class CommandHandler:
             self._t.set_mode(name)
         except VehicleRefused as exc:
             self._t.text(const("MAV_SEVERITY_WARNING"), f"Mode change to {name} failed: {exc}")
-            return FAILED
+            return exc.result if isinstance(exc, ModeRefused) else FAILED
         return ACCEPTED
 
     def _takeoff(self, param7: float) -> int:

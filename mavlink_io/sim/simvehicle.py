@@ -28,7 +28,7 @@ from dataclasses import fields, replace
 
 from mavlink_io.autopilots import FlightIntent, UnknownModeError, autopilot_named
 from mavlink_io.sim import telemetry
-from mavlink_io.sim.arming import ArmRefusal, arm_refusal
+from mavlink_io.sim.arming import ArmRefusal, arm_refusal, mode_refusal
 from mavlink_io.sim.commands import CommandHandler
 from mavlink_io.sim.config import ARDUPILOT_STREAM_GROUPS, SimConfigError, SimVehicleConfig
 from mavlink_io.sim.endpoint import Peer
@@ -210,6 +210,10 @@ class SimVehicle:
     # --- what commands and the mission server call (under the lock) -------------------
 
     def set_mode(self, name: str) -> None:
+        refused = mode_refusal(self.autopilot.name, self.config.vehicle_type, name,
+                               gps_fixed=self.gps_fixed())
+        if refused is not None and name != self.mode_name:
+            raise refused
         behaviour = behaviour_for_mode(self.autopilot, name, self.config.vehicle_type)
         self.model.set_behaviour(behaviour)
         if name != self.mode_name:

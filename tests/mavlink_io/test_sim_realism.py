@@ -489,3 +489,23 @@ def test_a_repeated_last_item_after_the_upload(autopilot: str, answer: MissionRe
                  param4=last.param4, x=0, y=0, z=0.0, mission_type=0)
         ack = gcs.recv("MISSION_ACK")
         assert ack is not None and ack.type == answer
+
+
+@pytest.mark.parametrize("autopilot, mode, answer", [("ardupilot", "AUTO", 4),
+                                                     ("ardupilot", "GUIDED", 4),
+                                                     ("px4", "MISSION", 1)])
+def test_modes_that_need_a_position_are_refused_before_the_fix(autopilot: str, mode: str,
+                                                               answer: int) -> None:
+    # ArduCopter/mode.cpp: Copter::set_mode "requires position"; PX4 Commander.cpp.
+    config = SimVehicleConfig(autopilot=autopilot, telemetry=TelemetryRates.quiet(),
+                              gps_fix_after_s=30.0)
+    with SimVehicle(config) as sim, MiniGcs(sim.connection_string) as gcs:
+        assert gcs.upload(_items() if autopilot == "ardupilot" else _items()[1:]) == 0
+        assert _set_mode(gcs, sim, mode) == answer
+        assert sim.state.mode != mode
+        if autopilot == "ardupilot":
+            text = gcs.recv("STATUSTEXT", where=lambda m: m.text.startswith("Mode change"))
+            assert text is not None and text.text == f"Mode change to {mode} failed: requires position"
+        stabilize = "STABILIZE" if autopilot == "ardupilot" else "STABILIZED"
+        if stabilize in sim.autopilot.mode_names(2):
+            assert _set_mode(gcs, sim, stabilize) == 0  # no position needed
