@@ -202,8 +202,12 @@ class CommandHandler:
                 if msg_id is None or not math.isfinite(p.p2):
                     return DENIED
                 return ACCEPTED if self._t.set_message_interval(msg_id, p.p2) else UNSUPPORTED
-            if command == CMD_GET_HOME_POSITION and not self._t.gps_fixed():
-                return FAILED  # GCS_Common.cpp: handle_command_get_home_position, no home yet
+            if (command == CMD_GET_HOME_POSITION and not self._t.gps_fixed()
+                    and self._ap.name == "ardupilot"):
+                # GCS_Common.cpp: handle_command_get_home_position fails with no home yet.
+                # PX4 accepts it (mavlink_receiver.cpp starts the HOME_POSITION stream,
+                # which sends nothing until home is set).
+                return FAILED
             if command in (CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES, CMD_GET_HOME_POSITION):
                 name = self._requested(command, p)
                 return ACCEPTED if name is not None else UNSUPPORTED

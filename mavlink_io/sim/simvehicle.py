@@ -362,8 +362,9 @@ class SimVehicle:
     def _request_data_stream(self, msg: Message) -> None:
         """ArduPilot's stream-group request (libraries/GCS_MAVLink/GCS_Param.cpp:
         handle_request_data_stream): start_stop 1 sets the group to req_message_rate Hz,
-        0 stops it, anything else is ignored, as is an unknown stream id. PX4's receiver
-        has no handler for it (it answers SET_MESSAGE_INTERVAL instead)."""
+        0 stops it, anything else is ignored, as is an unknown stream id. PX4 ignores it:
+        src/modules/mavlink/mavlink_receiver.cpp (MavlinkReceiver::handle_message) has no
+        case for it; SET_MESSAGE_INTERVAL is PX4's way."""
         if self.autopilot.name != "ardupilot" or msg.start_stop not in (0, 1):
             return
         names = ARDUPILOT_STREAM_GROUPS.get(msg.req_stream_id)

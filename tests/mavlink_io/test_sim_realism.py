@@ -222,7 +222,8 @@ def test_zeros_no_fix_and_no_home_until_the_gps_has_its_fix(autopilot: str) -> N
         assert not status.onboard_control_sensors_health & PREARM
         assert not status.onboard_control_sensors_health & GPS_BIT
         assert flags is not None and not flags.flags & 0x10  # no absolute horizontal position
-        assert gcs.command(410, 0.0) == 4  # GET_HOME_POSITION: FAILED, no home yet
+        # GET_HOME_POSITION: ArduPilot FAILED (no home yet); PX4 accepts, sends nothing.
+        assert gcs.command(410, 0.0) == (4 if autopilot == "ardupilot" else 0)
         assert "HOME_POSITION" not in {m.get_type() for m in gcs.history}
         # The fix comes: HOME_POSITION is sent, positions are real, health is good.
         home = gcs.recv("HOME_POSITION", timeout_s=5.0)
