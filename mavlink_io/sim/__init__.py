@@ -12,6 +12,10 @@ Example:
 Modules: :mod:`~mavlink_io.sim.vehicle` (kinematic model), ``flight_plan`` (items as
 segments), ``endpoint`` (sockets, peers), ``mission_server``, ``commands``,
 ``telemetry``, ``faults``, ``simvehicle`` (the composition), ``fleet`` (many vehicles).
+What makes each flavour behave like the real firmware, each from its source file:
+``storage`` (what a mission item keeps), ``arming`` (arm and mode refusals),
+``params`` (the PARAM protocol and stock tables); stock streams are
+``TelemetryRates.stock``, the fix delay ``SimVehicleConfig.gps_fix_after_s``.
 """
 
 from mavlink_io.sim.config import (
