@@ -45,6 +45,7 @@ _SEVERITY_INFO = const("MAV_SEVERITY_INFO")
 _SEVERITY_WARNING = const("MAV_SEVERITY_WARNING")
 _SEVERITY_CRITICAL = const("MAV_SEVERITY_CRITICAL")
 _MAX_WAIT_S = 0.1  # the reactor looks at its timers at least this often
+_FIXED_WING_TYPES = frozenset({1, 19, 20, 21, 22, 23, 24, 25})
 
 
 class SimVehicle:
@@ -84,6 +85,7 @@ class SimVehicle:
         self._down_until_s = 0.0
         self._boot_text_due = True
         self._fix_announced = False
+        self._saved_stream_hz: dict[int, float] = {}  # ArduPlane's saved SRn_ rates
         self._pending_targets: list[tuple[str, int]] = []
         self._events: deque[SimEvent] = deque(maxlen=5000)
         self.errors: list[str] = []  # handler exceptions: a bug if ever non-empty
@@ -372,6 +374,13 @@ class SimVehicle:
             return
         rate_hz = float(msg.req_message_rate) if msg.start_stop == 1 else 0.0
         self._telemetry.set_rate_hz(names, rate_hz, self._now_s)
+        if self.config.vehicle_type in _FIXED_WING_TYPES:
+            # ArduPlane/GCS_MAVLink_Plane.h: persist_streamrates() is true, so the rate is
+            # saved to its SRn_ parameter and survives a reboot; Copter's does not.
+            if msg.req_stream_id == 0:
+                self._saved_stream_hz = {sid: rate_hz for sid in ARDUPILOT_STREAM_GROUPS if sid}
+            else:
+                self._saved_stream_hz[msg.req_stream_id] = rate_hz
 
     def _setup_signing(self, msg: Message) -> None:
         """SETUP_SIGNING (libraries/GCS_MAVLink/GCS_Signing.cpp: handle_setup_signing):
@@ -461,6 +470,9 @@ class SimVehicle:
         self._down_until_s = now + req.down_s
         self._boot_s = self._down_until_s
         self._telemetry.reset(self._down_until_s)
+        for stream_id, rate_hz in self._saved_stream_hz.items():
+            self._telemetry.set_rate_hz(ARDUPILOT_STREAM_GROUPS[stream_id], rate_hz,
+                                        self._down_until_s)
         self._failsafe = None
         self._boot_text_due = True
         self._fix_announced = False

@@ -510,3 +510,24 @@ def test_modes_that_need_a_position_are_refused_before_the_fix(autopilot: str, m
         stabilize = "STABILIZE" if autopilot == "ardupilot" else "STABILIZED"
         if stabilize in sim.autopilot.mode_names(2):
             assert _set_mode(gcs, sim, stabilize) == 0  # no position needed
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("vehicle_type, kept", [(2, False), (1, True)])
+def test_requested_streams_after_a_reboot(vehicle_type: int, kept: bool) -> None:
+    # ArduPlane saves REQUEST_DATA_STREAM rates (GCS_MAVLink_Plane.h: persist_streamrates);
+    # ArduCopter starts over with its stock rates, so a client must ask again.
+    with SimVehicle(_stock(vehicle_type=vehicle_type)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        gcs.send("REQUEST_DATA_STREAM", target_system=1, target_component=1,
+                 req_stream_id=6, req_message_rate=10, start_stop=1)
+        assert gcs.recv("GLOBAL_POSITION_INT", timeout_s=3.0) is not None
+        sim.faults.reboot(down_s=0.3)
+        assert sim.wait_for(lambda s: s.rebooting, 3.0)
+        assert sim.wait_for(lambda s: not s.rebooting, 3.0)
+        assert gcs.wait_heartbeat(timeout_s=3.0) is not None
+        if kept:
+            assert _median_period_ms(gcs, "GLOBAL_POSITION_INT", 5) == pytest.approx(100, abs=30)
+        else:
+            gcs.drain()
+            assert gcs.recv("GLOBAL_POSITION_INT", timeout_s=1.2) is None
