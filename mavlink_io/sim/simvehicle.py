@@ -429,6 +429,9 @@ class SimVehicle:
             self.mission_current_changed(ev.seq)
             if ev.seq is not None and self.faults.take_stall(ev.seq):
                 self._log("stall", f"item {ev.seq} will never be reached")
+                if self.model.mission_seq != ev.seq:
+                    # At a large time scale one physics step may have flown past it.
+                    self.model.set_current(ev.seq)
                 self.model.stall()
             death = self.faults.take_death(current_seq=ev.seq)
             if death is not None:
