@@ -20,7 +20,8 @@ ArduPilot (libraries/AP_Mission/AP_Mission.cpp: ``mavlink_int_to_mission_cmd`` s
   (acceptance radius) and param3 (pass-by distance), each a byte;
 - NAV_TAKEOFF keeps param1 (minimum pitch, uint16); NAV_LAND param1 (abort altitude);
   NAV_LOITER_TIME param1 (seconds, uint16) and param3 as the direction (+1 / -1);
-  DO_CHANGE_SPEED params 1 (type, a byte), 2 and 3 (floats); DO_JUMP params 1 and 2.
+  DO_CHANGE_SPEED params 1 (type, a byte), 2 and 3 (floats); DO_JUMP params 1 and 2;
+  DO_SET_CAM_TRIGG_DIST params 1 (metres) and 3 (trigger now, a byte).
   Commands not listed here keep params 1 to 4 as sent.
 
 PX4 (src/modules/mavlink/mavlink_mission.cpp: ``parse_mavlink_mission_item`` stores,
@@ -116,6 +117,8 @@ def _ardupilot(vehicle_type: int, item: MissionItem) -> MissionItem:
         pass
     elif cmd == 178:  # DO_CHANGE_SPEED
         p[0], p[1], p[2] = _u8(item.param1), item.param2, item.param3
+    elif cmd == 206:  # DO_SET_CAM_TRIGG_DIST: metres (float) and trigger (a byte)
+        p[0], p[2] = item.param1, _u8(item.param3)
     elif cmd == 177:  # DO_JUMP: target uint16, repeats int16
         p[0] = _u16(item.param1)
         p[1] = float(max(-32768, min(32767, int(item.param2)))) if math.isfinite(item.param2) else 0.0

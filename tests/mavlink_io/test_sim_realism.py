@@ -531,3 +531,14 @@ def test_requested_streams_after_a_reboot(vehicle_type: int, kept: bool) -> None
         else:
             gcs.drain()
             assert gcs.recv("GLOBAL_POSITION_INT", timeout_s=1.2) is None
+
+
+def test_arducopter_keeps_camera_distance_and_trigger_only() -> None:
+    cam = MissionItem(1, 206, frame=2, param1=12.5, param2=3.0, param3=1.0, param4=7.0)
+    with SimVehicle(quiet_config(autopilot="ardupilot")) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        assert gcs.upload([_items()[0], cam]) == MissionResult.ACCEPTED
+        got = gcs.download()
+        assert got is not None
+        assert (got[1].frame, got[1].param1, got[1].param2, got[1].param3, got[1].param4) == (
+            0, 12.5, 0.0, 1.0, 0.0)
