@@ -515,7 +515,21 @@ class SimVehicle:
             # The pre-arm checks pass with the fix (ArduCopter's AUTO rule is an arm
             # check, run only when arming, so PREARM_CHECK is healthy in AUTO too).
             gps_fixed=self.gps_fixed(), prearm_ok=self.gps_fixed(),
-            fence_loaded=bool(self._mission.items(MissionType.FENCE)))
+            **self._fence_status())
+
+    def _fence_status(self) -> dict[str, bool]:
+        """SYS_STATUS's GEOFENCE bits. ArduPilot (libraries/AC_Fence/AC_Fence.cpp:
+        sys_status_present / sys_status_enabled): present when a configured fence type
+        exists: Copter's stock FENCE_TYPE has the circle and the altitude ceiling, so it
+        is always present; Plane's stock type is the polygon, present once one is
+        loaded; enabled only with FENCE_ENABLE = 1. PX4: present and enabled with a
+        fence loaded."""
+        loaded = bool(self._mission.items(MissionType.FENCE))
+        if self.autopilot.name != "ardupilot":
+            return {"fence_present": loaded, "fence_enabled": loaded}
+        present = loaded or self.config.vehicle_type not in _FIXED_WING_TYPES
+        enabled = present and self.params.value("FENCE_ENABLE") >= 1
+        return {"fence_present": present, "fence_enabled": enabled}
 
     def _snapshot(self) -> SimState:
         v = self.model.state()

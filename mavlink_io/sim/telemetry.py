@@ -42,9 +42,10 @@ _MISSION_STATE = {
 # enabled and healthy as ArduPilot reports them (libraries/GCS_MAVLink/GCS.cpp:
 # update_sensor_status_flags); GPS healthy only with a 3D fix. PREARM_CHECK is present
 # and enabled, healthy while armed or when the pre-arm checks pass (the same function;
-# MAVSDK's is_armable reads it). GEOFENCE is present and enabled only with a fence
-# loaded, and healthy unless breached (AC_Fence::sys_status_failed): a ground station
-# reads "not healthy" as a breach.
+# MAVSDK's is_armable reads it). GEOFENCE: present, enabled and healthy as the vehicle
+# computes them (:meth:`SimVehicle._context`), healthy unless breached
+# (libraries/AC_Fence/AC_Fence.cpp: sys_status_failed): a ground station reads "present
+# but not healthy" as a breach.
 _GPS = const("MAV_SYS_STATUS_SENSOR_GPS")
 _AHRS = const("MAV_SYS_STATUS_AHRS")
 _PREARM = const("MAV_SYS_STATUS_PREARM_CHECK")
@@ -87,7 +88,8 @@ class TelemetryContext:
     battery_endurance_s: float
     gps_fixed: bool = True  # before the fix: no position, no home, estimator not ready
     prearm_ok: bool = True
-    fence_loaded: bool = False
+    fence_present: bool = False
+    fence_enabled: bool = False
 
 
 def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message | None:
@@ -122,9 +124,10 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message | None:
     if name == "SYS_STATUS":
         present = enabled = _SENSORS | _PREARM
         health = _SENSORS | _GEOFENCE
-        if ctx.fence_loaded:
+        if ctx.fence_present:
             present |= _GEOFENCE
-            enabled |= _GEOFENCE
+            if ctx.fence_enabled:
+                enabled |= _GEOFENCE
         if not ctx.gps_fixed:
             health &= ~_GPS
         if ctx.prearm_ok or s.armed:

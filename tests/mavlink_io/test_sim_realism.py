@@ -365,23 +365,35 @@ def test_unknown_parameter_override_is_a_one_line_error() -> None:
 
 # --- health ------------------------------------------------------------------------------
 
-def test_sys_status_geofence_bits_follow_the_fence() -> None:
+def test_sys_status_geofence_bits_are_ardupilots() -> None:
+    # AC_Fence.cpp: Copter's stock FENCE_TYPE (circle, ceiling) is always present,
+    # enabled only with FENCE_ENABLE; healthy unless breached.
     rates = TelemetryRates.quiet().with_changes(sys_status_hz=10.0)
     with SimVehicle(_stock(telemetry=rates)) as sim, MiniGcs(sim.connection_string) as gcs:
         status = gcs.recv("SYS_STATUS")
         assert status is not None
-        assert not status.onboard_control_sensors_present & GEOFENCE
+        assert status.onboard_control_sensors_present & GEOFENCE
+        assert not status.onboard_control_sensors_enabled & GEOFENCE
         assert status.onboard_control_sensors_health & GEOFENCE  # healthy: no breach
         assert status.onboard_control_sensors_health & PREARM
         assert status.onboard_control_sensors_health & AHRS
+        gcs.send("PARAM_SET", target_system=1, target_component=1, param_id=b"FENCE_ENABLE",
+                 param_value=1.0, param_type=2)
+        enabled = gcs.recv("SYS_STATUS", where=lambda m: m.onboard_control_sensors_enabled
+                           & GEOFENCE)
+        assert enabled is not None and enabled.onboard_control_sensors_health & GEOFENCE
+    # Plane's stock FENCE_TYPE is the polygon: present only once one is loaded.
+    with SimVehicle(_stock(vehicle_type=1, telemetry=rates)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        status = gcs.recv("SYS_STATUS")
+        assert status is not None and not status.onboard_control_sensors_present & GEOFENCE
         fence = [MissionItem(i, 5001, frame=0, param1=3, latitude_e7=LAT + d[0],
                              longitude_e7=LON + d[1], mission_type=MissionType.FENCE)
                  for i, d in enumerate([(0, 0), (900, 0), (0, 900)])]
         assert gcs.upload(fence, mission_type=1) == MissionResult.ACCEPTED
         loaded = gcs.recv("SYS_STATUS", where=lambda m: m.onboard_control_sensors_present
                           & GEOFENCE)
-        assert loaded is not None
-        assert loaded.onboard_control_sensors_enabled & GEOFENCE
+        assert loaded is not None and not loaded.onboard_control_sensors_enabled & GEOFENCE
         assert loaded.onboard_control_sensors_health & GEOFENCE
 
 
