@@ -63,13 +63,20 @@ def main(argv: list[str] | None = None) -> int:
                              "its stream rates set; quiet: heartbeats only")
     parser.add_argument("--gps-fix-after-s", type=float, default=None,
                         help="seconds after boot before the GPS has its 3D fix")
+    parser.add_argument("--arming-delay-after-fix-s", type=float, default=None,
+                        help="seconds after the fix before arming is accepted "
+                             "(default: the autopilot's; PX4 1 s, ArduPilot 0)")
     parser.add_argument("--param", action="append", default=[], type=_param,
                         metavar="NAME=VALUE", help="a stock parameter changed, e.g. AUTO_OPTIONS=1")
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     args = parser.parse_args(argv)
     streams = "quiet" if args.quiet_telemetry else args.streams
     rates = {"stock": None, "all": TelemetryRates(), "quiet": TelemetryRates.quiet()}[streams]
-    fix = {} if args.gps_fix_after_s is None else {"gps_fix_after_s": args.gps_fix_after_s}
+    fix: dict[str, float] = {}
+    if args.gps_fix_after_s is not None:
+        fix["gps_fix_after_s"] = args.gps_fix_after_s
+    if args.arming_delay_after_fix_s is not None:
+        fix["arming_delay_after_fix_s"] = args.arming_delay_after_fix_s
     autopilots = [a.strip() for a in args.autopilot.split(",")]
     try:
         base = SimVehicleConfig(

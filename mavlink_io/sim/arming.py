@@ -18,7 +18,8 @@ STATUSTEXT at CRITICAL severity tagged "PreArm: " or "Arm: " (AP_Arming::check_f
 PX4 answers a denied arm with MAV_RESULT_TEMPORARILY_REJECTED
 (src/modules/commander/Commander.cpp: handle_command, ``arming_res == TRANSITION_DENIED``),
 with "Arming denied: ..." as the reason, until its health and arming checks pass
-(no position estimate before the fix).
+(no position estimate before the fix, and for a while after it while the estimator
+takes the GPS in: ``SimVehicleConfig.arming_delay_after_fix_s``).
 
 Before the fix, modes that need a position are refused too. ArduCopter: "Mode change
 to AUTO failed: requires position" (ArduCopter/mode.cpp: Copter::set_mode, for modes
@@ -80,16 +81,24 @@ class ArmRefusal:
 
 
 def arm_refusal(autopilot: str, vehicle_type: int, mode_name: str, *, gps_fixed: bool,
-                auto_options: int) -> ArmRefusal | None:
-    """Why the vehicle refuses to arm now, or None when it arms."""
+                auto_options: int, ready: bool | None = None) -> ArmRefusal | None:
+    """Why the vehicle refuses to arm now, or None when it arms. ``ready``: the
+    estimator has taken the GPS in (defaults to ``gps_fixed``)."""
+    ready = gps_fixed if ready is None else ready
     if autopilot == "px4":
-        if not gps_fixed:
+        if not ready:
             return ArmRefusal(TEMPORARILY_REJECTED,
                               "Arming denied: Resolve system health failures first")
         return None
     if not gps_fixed:
         return ArmRefusal(FAILED, "PreArm: GPS 1: Bad fix")
-    if vehicle_type in _FIXED_WING_TYPES:
+    fixed_wing = vehicle_type in _FIXED_WING_TYPES
+    if not ready:
+        # Copter: AP_Arming_Copter.cpp mandatory_gps_checks; Plane: AP_Arming.cpp
+        # gps_checks, home not yet set by the EKF.
+        return ArmRefusal(FAILED, "PreArm: AHRS: waiting for home" if fixed_wing
+                          else "PreArm: Need Position Estimate")
+    if fixed_wing:
         return None
     if mode_name in _COPTER_NEVER_ARMABLE or (
             mode_name == "AUTO" and not auto_options & AUTO_OPTIONS_ALLOW_ARMING):

@@ -197,7 +197,10 @@ class SimVehicleConfig:
     are a link whose stream rates were configured (ArduPilot's SRn_ parameters).
     ``gps_fix_after_s`` (wall-clock seconds after each boot) is when the GPS gets its
     3D fix: before it, positions read lat = lon = 0, GPS_RAW_INT has no fix, home is
-    not set, the estimator is not ready and arming is refused. ``parameters`` overrides
+    not set, the estimator is not ready and arming is refused. Arming is refused for
+    ``arming_delay_after_fix_s`` more after the fix (the estimator has yet to take the
+    GPS in: PX4 answers TEMPORARILY_REJECTED then, as issue 12 saw right after "Ready
+    for takeoff"); positions are already real by then. ``parameters`` overrides
     stock parameter values by name, e.g. ``(("AUTO_OPTIONS", 1.0),)``.
     """
 
@@ -224,6 +227,7 @@ class SimVehicleConfig:
     peer_timeout_s: float = 10.0
     telemetry: TelemetryRates | None = None  # None: the firmware's stock streams
     gps_fix_after_s: float = 1.0
+    arming_delay_after_fix_s: float | None = None  # None: the flavour's (PX4 1 s, ArduPilot 0)
     parameters: tuple[tuple[str, float], ...] = ()
     mission_server: MissionServerSettings | None = None  # None: the autopilot's defaults
     signing_key: bytes | None = None
@@ -244,6 +248,10 @@ class SimVehicleConfig:
                                  "longitude -180..180 degrees, altitude in metres")
         if not (self.gps_fix_after_s >= 0 and math.isfinite(self.gps_fix_after_s)):
             raise SimConfigError(f"gps_fix_after_s must be >= 0 seconds, got {self.gps_fix_after_s}")
+        delay = self.arming_delay_after_fix_s
+        if delay is not None and not (delay >= 0 and math.isfinite(delay)):
+            raise SimConfigError(f"arming_delay_after_fix_s must be >= 0 seconds or None, "
+                                 f"got {delay}")
         for entry in self.parameters:
             if (len(entry) != 2 or not isinstance(entry[0], str)
                     or not isinstance(entry[1], int | float) or not math.isfinite(entry[1])):
@@ -295,6 +303,13 @@ class SimVehicleConfig:
             cruise_speed_m_s=self.cruise_speed_m_s, climb_rate_m_s=self.climb_rate_m_s,
             descent_rate_m_s=self.descent_rate_m_s, takeoff_altitude_m=self.takeoff_altitude_m,
             rtl_altitude_m=self.rtl_altitude_m, overrides=self.parameters)
+
+    def arming_ready_after_s(self) -> float:
+        """Seconds after boot from which the pre-arm checks pass."""
+        delay = self.arming_delay_after_fix_s
+        if delay is None:
+            delay = 1.0 if autopilot_named(self.autopilot).name == "px4" else 0.0
+        return self.gps_fix_after_s + delay
 
     def telemetry_rates(self) -> TelemetryRates:
         """The rates streamed from boot: the configured ones, or the firmware's stock."""

@@ -248,12 +248,17 @@ class SimVehicle:
         """Whether the GPS has its 3D fix (``gps_fix_after_s`` after the last boot)."""
         return self._now_s >= self._boot_s + self.config.gps_fix_after_s
 
+    def arming_ready(self) -> bool:
+        """Whether the pre-arm checks pass (the fix, then the estimator's delay)."""
+        return self._now_s >= self._boot_s + self.config.arming_ready_after_s()
+
     def arm_refusal(self) -> ArmRefusal | None:
         """Why the firmware would refuse to arm now (:mod:`mavlink_io.sim.arming`)."""
         names = self.params.names()
         auto_options = int(self.params.value("AUTO_OPTIONS")) if "AUTO_OPTIONS" in names else 0
         return arm_refusal(self.autopilot.name, self.config.vehicle_type, self.mode_name,
-                           gps_fixed=self.gps_fixed(), auto_options=auto_options)
+                           gps_fixed=self.gps_fixed(), auto_options=auto_options,
+                           ready=self.arming_ready())
 
     def set_message_interval(self, msg_id: int, interval_us: float) -> bool:
         return self._telemetry.set_interval_us(msg_id, interval_us, self._now_s)
@@ -512,9 +517,9 @@ class SimVehicle:
             time_boot_s=max(0.0, self._now_s - self._boot_s), system_id=self.config.system_id,
             battery_cells=self.model.params.battery_cells,
             battery_endurance_s=self.model.params.battery_endurance_s,
-            # The pre-arm checks pass with the fix (ArduCopter's AUTO rule is an arm
+            # The pre-arm checks pass once ready (ArduCopter's AUTO rule is an arm
             # check, run only when arming, so PREARM_CHECK is healthy in AUTO too).
-            gps_fixed=self.gps_fixed(), prearm_ok=self.gps_fixed(),
+            gps_fixed=self.gps_fixed(), prearm_ok=self.arming_ready(),
             **self._fence_status())
 
     def _fence_status(self) -> dict[str, bool]:

@@ -554,3 +554,23 @@ def test_arducopter_keeps_camera_distance_and_trigger_only() -> None:
         assert got is not None
         assert (got[1].frame, got[1].param1, got[1].param2, got[1].param3, got[1].param4) == (
             0, 12.5, 0.0, 1.0, 0.0)
+
+
+@pytest.mark.parametrize("autopilot, answer, text", [
+    ("px4", 1, "Arming denied: Resolve system health failures first"),
+    ("ardupilot", 4, "PreArm: Need Position Estimate")])
+def test_arming_waits_for_the_estimator_after_the_fix(autopilot: str, answer: int,
+                                                      text: str) -> None:
+    rates = TelemetryRates.quiet().with_changes(global_position_int_hz=10.0, sys_status_hz=10.0)
+    config = SimVehicleConfig(autopilot=autopilot, telemetry=rates, gps_fix_after_s=0.0,
+                              arming_delay_after_fix_s=1.5)
+    with SimVehicle(config) as sim, MiniGcs(sim.connection_string) as gcs:
+        pos = gcs.recv("GLOBAL_POSITION_INT")
+        assert pos is not None and pos.lat == LAT  # the fix is there...
+        assert gcs.command(400, 1.0) == answer  # ... the estimator is not yet
+        said = gcs.recv("STATUSTEXT", where=lambda m: text.startswith(m.text))  # 50 chars
+        assert said is not None
+        ready = gcs.recv("SYS_STATUS", timeout_s=5.0,
+                         where=lambda m: m.onboard_control_sensors_health & PREARM)
+        assert ready is not None
+        assert gcs.command(400, 1.0) == 0  # PREARM_CHECK healthy: it arms

@@ -235,13 +235,15 @@ def survey_items(n: int, home: tuple[float, float, float], spacing_e7: int = 900
 
 def quiet_config(**changes: Any) -> SimVehicleConfig:
     """A vehicle with telemetry at low rates (so tests read protocol replies, not noise),
-    with its GPS fix at boot (tests of the wait for a fix set ``gps_fix_after_s``)."""
+    with its GPS fix at boot and ready to arm (tests of the wait for readiness set
+    ``gps_fix_after_s`` and ``arming_delay_after_fix_s``)."""
     rates = TelemetryRates(global_position_int_hz=2.0, attitude_hz=0.0, vfr_hud_hz=0.0,
                            sys_status_hz=0.0, battery_status_hz=0.0, gps_raw_int_hz=0.0,
                            extended_sys_state_hz=0.0, mission_current_hz=1.0,
                            home_position_hz=0.0)
     changes.setdefault("telemetry", rates)
     changes.setdefault("gps_fix_after_s", 0.0)
+    changes.setdefault("arming_delay_after_fix_s", 0.0)
     return SimVehicleConfig(**changes)
 
 
