@@ -455,14 +455,16 @@ def test_stall_fault_keeps_the_item_current_while_the_vehicle_flies_away() -> No
             return math.hypot(*offset_m(s.latitude_deg, s.longitude_deg,  # type: ignore[attr-defined]
                                         target.latitude_e7 * 1e-7, target.longitude_e7 * 1e-7))
 
-        nearest = [distance_m(sim.state)]
-        assert sim.wait_for(lambda s: nearest.append(distance_m(s)) or distance_m(s) > 200, 15.0)
+        # It flies on along its heading (here straight over item 5, as PX4 passed its
+        # item 2.3 m away) and away from it, the item still current.
+        assert sim.wait_for(lambda s: distance_m(s) > 200, 15.0)
         state = sim.state
         assert state.mission_seq == 5 and state.mode == "MISSION" and state.armed
-        assert min(nearest) > 1.0  # it never reached item 5
         current = gcs.recv("MISSION_CURRENT", where=lambda m: m.seq == 5)
         assert current is not None
         assert 5 not in [int(e.detail) for e in sim.events() if e.kind == "reached"]
+        assert not [m for m in gcs.history
+                    if m.get_type() == "MISSION_ITEM_REACHED" and m.seq >= 5]
         assert sim.faults.stall_after_item is None  # one-shot
         # Hold, then RTL: the vehicle obeys and comes home.
         assert _set_mode(gcs, sim, "LOITER") == 0
