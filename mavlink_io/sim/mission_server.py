@@ -7,10 +7,14 @@ come within the item timeout, gives up with MAV_MISSION_OPERATION_CANCELLED afte
 transfer timeout, and ends with MISSION_ACK. The new list replaces the old one only
 when complete (PX4's way: a failed upload leaves the old mission flying). A repeat of the
 last item after the final ACK gets the ACK again (PX4 does this: that ACK may have been
-lost). Errors are answered with the specific MAV_MISSION_RESULT: NO_SPACE over capacity,
+lost; ArduPilot answers any item outside an upload with MAV_MISSION_ERROR, GCS_Common.cpp:
+handle_mission_item). Errors are answered with the specific MAV_MISSION_RESULT: NO_SPACE over capacity,
 DENIED for a second uploader or while flying (if so configured), UNSUPPORTED for a
 command the list does not take, UNSUPPORTED_FRAME, INVALID_PARAM5_X/6_Y for positions
-off the globe, INVALID_SEQUENCE for an item ahead of the one asked for.
+off the globe, INVALID_SEQUENCE for an item ahead of the one asked for. ArduPilot says
+"Only N items are supported" with its NO_SPACE; it has no refusal of MISSION_COUNT for a
+time after boot (GCS_MAVLink/MissionItemProtocol.cpp: handle_mission_count checks only
+the link's MAVLink 2, a transfer in progress, the capacity and its buffer).
 
 Download (vehicle -> ground): MISSION_REQUEST_LIST -> MISSION_COUNT, then each
 MISSION_REQUEST_INT is answered with MISSION_ITEM_INT (a legacy MISSION_REQUEST with a
@@ -40,6 +44,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mavlink_io.sim.config import MissionServerSettings
+from mavlink_io.sim.storage import ardupilot_param_error, stored_item
 from mavlink_io.sim.telemetry import status_text
 from mavlink_io.sim.vehicle import VehicleModel, VehicleRefused
 from mavlink_io.types import MissionItem, MissionResult, MissionType
@@ -123,8 +128,11 @@ class MissionServer:
     def __init__(self, settings: MissionServerSettings, model: VehicleModel, send: Send,
                  broadcast: Callable[[Message], None],
                  on_current_changed: Callable[[], None] = lambda: None,
-                 on_item: Callable[[MissionType, int], None] | None = None) -> None:
+                 on_item: Callable[[MissionType, int], None] | None = None,
+                 autopilot: str = "", vehicle_type: int = 2) -> None:
         self.settings = settings
+        self._autopilot = autopilot
+        self._vehicle_type = vehicle_type
         self._model = model
         self._send = send
         self._broadcast = broadcast
@@ -152,6 +160,10 @@ class MissionServer:
 
     def count(self, mission_type: MissionType) -> int:
         if mission_type is MissionType.MISSION:
+            if self._model.params.home_slot:
+                # AP_Mission::write_home_to_storage: a download finds home at seq 0 even
+                # when no mission was uploaded.
+                return max(1, self._model.mission_count)
             return self._model.mission_count
         return len(self._lists[mission_type])
 
@@ -241,6 +253,10 @@ class MissionServer:
             return
         if msg.count > self._capacity(mtype):
             self._ack(peer, src, MissionResult.NO_SPACE, mtype)
+            if self._autopilot == "ardupilot":
+                # GCS_MAVLink/MissionItemProtocol.cpp: handle_mission_count says why.
+                self._broadcast(status_text(const("MAV_SEVERITY_WARNING"),
+                                            f"Only {self._capacity(mtype)} items are supported"))
             return
         self._completed.pop(mtype, None)
         if msg.count == 0:
@@ -259,6 +275,11 @@ class MissionServer:
             return
         up = self._uploads.get(mtype)
         if up is None:
+            if self._autopilot == "ardupilot":
+                # GCS_Common.cpp: handle_mission_item answers an item that belongs to no
+                # upload with MAV_MISSION_ERROR, a repeat of the last one included.
+                self._ack(peer, src, MissionResult.ERROR, mtype)
+                return
             done = self._completed.get(mtype)
             if done is not None and done.partner == src and msg.seq == done.count - 1:
                 self._ack(peer, src, MissionResult.ACCEPTED, mtype)  # our final ACK was lost
@@ -286,7 +307,7 @@ class MissionServer:
             self.uploads_failed += 1
             self._ack(peer, src, result, mtype)
             return
-        up.items.append(item)
+        up.items.append(self._stored(item, mtype))
         up.note_answer(now_s)
         if self._on_item is not None:
             self._on_item(mtype, item.seq)
@@ -303,9 +324,20 @@ class MissionServer:
         if mtype is MissionType.MISSION:
             self._on_current_changed()
 
+    def _stored(self, item: MissionItem, mtype: MissionType) -> MissionItem:
+        """What the autopilot keeps of an accepted item (see :mod:`mavlink_io.sim.storage`)."""
+        if mtype is not MissionType.MISSION or not self.settings.store_as_autopilot:
+            return item
+        return stored_item(self._autopilot, self._vehicle_type, item)
+
     def _check(self, item: MissionItem, mtype: MissionType) -> MissionResult:
         if mtype is MissionType.MISSION and item.seq == 0 and self._model.params.home_slot:
             return MissionResult.ACCEPTED  # the home slot: its contents are ignored
+        if (mtype is MissionType.MISSION and self._autopilot == "ardupilot"
+                and self.settings.store_as_autopilot):
+            bad_param = ardupilot_param_error(item)
+            if bad_param is not None:
+                return MissionResult(int(MissionResult.INVALID_PARAM1) + bad_param - 1)
         cmd = item.command
         if mtype is MissionType.MISSION:
             if cmd in _FENCE_COMMANDS or cmd in _RALLY_COMMANDS:

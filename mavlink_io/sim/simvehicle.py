@@ -28,8 +28,9 @@ from dataclasses import fields, replace
 
 from mavlink_io.autopilots import FlightIntent, UnknownModeError, autopilot_named
 from mavlink_io.sim import telemetry
+from mavlink_io.sim.arming import ArmRefusal, arm_refusal, mode_refusal
 from mavlink_io.sim.commands import CommandHandler
-from mavlink_io.sim.config import SimConfigError, SimVehicleConfig
+from mavlink_io.sim.config import ARDUPILOT_STREAM_GROUPS, SimConfigError, SimVehicleConfig
 from mavlink_io.sim.endpoint import Peer
 from mavlink_io.sim.faults import DeathRequest, Faults, RebootRequest
 from mavlink_io.sim.mission_server import MissionServer
@@ -38,12 +39,13 @@ from mavlink_io.sim.radio import VehicleRadio
 from mavlink_io.sim.vehicle import Behaviour, TrackPoint, VehicleEvent, VehicleModel
 from mavlink_io.sim.vehicle_state import SimEvent, SimState, VehicleState
 from mavlink_io.types import MissionItem, MissionType
-from mavlink_io.wire import CodecStats, Message, const
+from mavlink_io.wire import CodecStats, Message, const, message_id
 
 _SEVERITY_INFO = const("MAV_SEVERITY_INFO")
 _SEVERITY_WARNING = const("MAV_SEVERITY_WARNING")
 _SEVERITY_CRITICAL = const("MAV_SEVERITY_CRITICAL")
 _MAX_WAIT_S = 0.1  # the reactor looks at its timers at least this often
+_FIXED_WING_TYPES = frozenset({1, 19, 20, 21, 22, 23, 24, 25})
 
 
 class SimVehicle:
@@ -60,24 +62,30 @@ class SimVehicle:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.model = VehicleModel(config.vehicle_params(), config.home)
+        self.params = config.param_table()
+        self.params.on_change = self._on_param_change
         self.mode_name = self._initial_mode()
         self._radio = VehicleRadio(config, self.faults, self._silent)
         self._mission = MissionServer(config.mission_server_settings(), self.model,
                                       send=self.send, broadcast=self.broadcast,
                                       on_current_changed=self.mission_current_changed,
-                                      on_item=self._on_upload_item)
+                                      on_item=self._on_upload_item,
+                                      autopilot=self.autopilot.name,
+                                      vehicle_type=config.vehicle_type)
         self._commands = CommandHandler(self, self.autopilot, config.vehicle_type)
         now = time.monotonic()
         self._started_s = now
         self._boot_s = now
         self._now_s = now
-        self._telemetry = telemetry.TelemetryScheduler(config.telemetry, now)
+        self._telemetry = telemetry.TelemetryScheduler(config.telemetry_rates(), now)
         self._last_physics_s = now
         self._next_physics_s = now
         self._dead = False
         self._failsafe: str | None = None
         self._down_until_s = 0.0
         self._boot_text_due = True
+        self._fix_announced = False
+        self._saved_stream_hz: dict[int, float] = {}  # ArduPlane's saved SRn_ rates
         self._pending_targets: list[tuple[str, int]] = []
         self._events: deque[SimEvent] = deque(maxlen=5000)
         self.errors: list[str] = []  # handler exceptions: a bug if ever non-empty
@@ -204,6 +212,10 @@ class SimVehicle:
     # --- what commands and the mission server call (under the lock) -------------------
 
     def set_mode(self, name: str) -> None:
+        refused = mode_refusal(self.autopilot.name, self.config.vehicle_type, name,
+                               gps_fixed=self.gps_fixed())
+        if refused is not None and name != self.mode_name:
+            raise refused
         behaviour = behaviour_for_mode(self.autopilot, name, self.config.vehicle_type)
         self.model.set_behaviour(behaviour)
         if name != self.mode_name:
@@ -228,7 +240,25 @@ class SimVehicle:
         self._radio.broadcast(msg)
 
     def send_telemetry(self, peer: Peer | None, name: str) -> None:
-        self.send(peer, telemetry.build(name, self.model.state(), self._context()))
+        msg = telemetry.build(name, self.model.state(), self._context())
+        if msg is not None:
+            self.send(peer, msg)
+
+    def gps_fixed(self) -> bool:
+        """Whether the GPS has its 3D fix (``gps_fix_after_s`` after the last boot)."""
+        return self._now_s >= self._boot_s + self.config.gps_fix_after_s
+
+    def arming_ready(self) -> bool:
+        """Whether the pre-arm checks pass (the fix, then the estimator's delay)."""
+        return self._now_s >= self._boot_s + self.config.arming_ready_after_s()
+
+    def arm_refusal(self) -> ArmRefusal | None:
+        """Why the firmware would refuse to arm now (:mod:`mavlink_io.sim.arming`)."""
+        names = self.params.names()
+        auto_options = int(self.params.value("AUTO_OPTIONS")) if "AUTO_OPTIONS" in names else 0
+        return arm_refusal(self.autopilot.name, self.config.vehicle_type, self.mode_name,
+                           gps_fixed=self.gps_fixed(), auto_options=auto_options,
+                           ready=self.arming_ready())
 
     def set_message_interval(self, msg_id: int, interval_us: float) -> bool:
         return self._telemetry.set_interval_us(msg_id, interval_us, self._now_s)
@@ -239,7 +269,9 @@ class SimVehicle:
         state = self.model.state()
         if seq is not None:
             state = replace(state, mission_seq=seq)
-        self.broadcast(telemetry.build("MISSION_CURRENT", state, self._context()))
+        msg = telemetry.build("MISSION_CURRENT", state, self._context())
+        if msg is not None:
+            self.broadcast(msg)
 
     def text(self, severity: int, text: str) -> None:
         self._log("text", text)
@@ -290,10 +322,14 @@ class SimVehicle:
             if self._boot_text_due:
                 self._boot_text_due = False
                 self.text(_SEVERITY_INFO, f"{self.autopilot.name} simulator ready")
+            if not self._fix_announced and self.gps_fixed():
+                self._on_gps_fix()
             if due:
                 state, ctx = self.model.state(), self._context()
                 for name in due:
-                    self.broadcast(telemetry.build(name, state, ctx))
+                    msg = telemetry.build(name, state, ctx)
+                    if msg is not None:
+                        self.broadcast(msg)
             self._mission.update(now)
         self._radio.endpoint.expire(now)
         self._radio.flush(now)
@@ -320,7 +356,69 @@ class SimVehicle:
     def _handle_local(self, peer: Peer, msg: Message, src: tuple[int, int], now: float) -> None:
         if self._mission.handle(peer, msg, src, now):
             return
-        self._commands.handle(peer, msg, src, now)
+        if self.params.handle(peer, msg, self.send, self.broadcast):
+            return
+        kind = msg.get_type()
+        if kind == "REQUEST_DATA_STREAM":
+            self._request_data_stream(msg)
+        elif kind == "SETUP_SIGNING":
+            self._setup_signing(msg)
+        else:
+            self._commands.handle(peer, msg, src, now)
+
+    def _request_data_stream(self, msg: Message) -> None:
+        """ArduPilot's stream-group request (libraries/GCS_MAVLink/GCS_Param.cpp:
+        handle_request_data_stream): start_stop 1 sets the group to req_message_rate Hz,
+        0 stops it, anything else is ignored, as is an unknown stream id. PX4 ignores it:
+        src/modules/mavlink/mavlink_receiver.cpp (MavlinkReceiver::handle_message) has no
+        case for it; SET_MESSAGE_INTERVAL is PX4's way."""
+        if self.autopilot.name != "ardupilot" or msg.start_stop not in (0, 1):
+            return
+        names = ARDUPILOT_STREAM_GROUPS.get(msg.req_stream_id)
+        if names is None:
+            return
+        rate_hz = float(msg.req_message_rate) if msg.start_stop == 1 else 0.0
+        self._telemetry.set_rate_hz(names, rate_hz, self._now_s)
+        if self.config.vehicle_type in _FIXED_WING_TYPES:
+            # ArduPlane/GCS_MAVLink_Plane.h: persist_streamrates() is true, so the rate is
+            # saved to its SRn_ parameter and survives a reboot; Copter's does not.
+            if msg.req_stream_id == 0:
+                self._saved_stream_hz = {sid: rate_hz for sid in ARDUPILOT_STREAM_GROUPS if sid}
+            else:
+                self._saved_stream_hz[msg.req_stream_id] = rate_hz
+
+    def _setup_signing(self, msg: Message) -> None:
+        """SETUP_SIGNING (libraries/GCS_MAVLink/GCS_Signing.cpp: handle_setup_signing):
+        refused while armed, with a text; otherwise the key is saved and used at once on
+        every link, signing what the vehicle sends and requiring signatures on what it
+        receives (RADIO_STATUS and RADIO are still taken unsigned: accept_unsigned_callback).
+        An all-zero key with a zero timestamp turns signing off (load_signing_key). No
+        ACK exists for it: the next frames show the change."""
+        if self.model.armed:
+            self.text(_SEVERITY_WARNING, "ERROR: Won't setup signing when armed")
+            return
+        key = bytes(msg.secret_key)
+        if not any(key) and msg.initial_timestamp == 0:
+            self.faults.require_signing(None)
+        else:
+            self.faults.require_signing(key, frozenset({message_id("RADIO_STATUS"),
+                                                        message_id("RADIO")}))
+        self._log("signing", "key set over SETUP_SIGNING" if any(key) else "cleared")
+
+    def _on_param_change(self, name: str, value: float) -> None:
+        setting = self.params.airframe_setting(name)
+        if setting is not None and setting[0] == "cruise_speed_m_s" and setting[1] > 0:
+            self.model.set_speed(setting[1])
+
+    def _on_gps_fix(self) -> None:
+        """The GPS has its fix: home is set where the vehicle is, and announced
+        (libraries/AP_AHRS/AP_AHRS.cpp: set_home sends HOME_POSITION)."""
+        self._fix_announced = True
+        self._log("gps", "3D fix")
+        if self.autopilot.name == "ardupilot":
+            # What ArduPilot's EKF3 says when it starts using the GPS (AP_NavEKF3).
+            self.text(_SEVERITY_INFO, "EKF3 IMU0 is using GPS")
+        self.send_telemetry(None, "HOME_POSITION")
 
     # --- flight -----------------------------------------------------------------------
 
@@ -334,6 +432,12 @@ class SimVehicle:
         if ev.kind == "current_changed":
             self._log("current", str(ev.seq))
             self.mission_current_changed(ev.seq)
+            if ev.seq is not None and self.faults.take_stall(ev.seq):
+                self._log("stall", f"item {ev.seq} will never be reached")
+                if self.model.mission_seq != ev.seq:
+                    # At a large time scale one physics step may have flown past it.
+                    self.model.set_current(ev.seq)
+                self.model.stall()
             death = self.faults.take_death(current_seq=ev.seq)
             if death is not None:
                 self._die(death)
@@ -374,8 +478,12 @@ class SimVehicle:
         self._down_until_s = now + req.down_s
         self._boot_s = self._down_until_s
         self._telemetry.reset(self._down_until_s)
+        for stream_id, rate_hz in self._saved_stream_hz.items():
+            self._telemetry.set_rate_hz(ARDUPILOT_STREAM_GROUPS[stream_id], rate_hz,
+                                        self._down_until_s)
         self._failsafe = None
         self._boot_text_due = True
+        self._fix_announced = False
         self.mode_name = self._initial_mode()
 
     def _die(self, req: DeathRequest) -> None:
@@ -408,7 +516,25 @@ class SimVehicle:
             system_status=status, in_mission_mode=s.behaviour is Behaviour.MISSION,
             time_boot_s=max(0.0, self._now_s - self._boot_s), system_id=self.config.system_id,
             battery_cells=self.model.params.battery_cells,
-            battery_endurance_s=self.model.params.battery_endurance_s)
+            battery_endurance_s=self.model.params.battery_endurance_s,
+            # The pre-arm checks pass once ready (ArduCopter's AUTO rule is an arm
+            # check, run only when arming, so PREARM_CHECK is healthy in AUTO too).
+            gps_fixed=self.gps_fixed(), prearm_ok=self.arming_ready(),
+            **self._fence_status())
+
+    def _fence_status(self) -> dict[str, bool]:
+        """SYS_STATUS's GEOFENCE bits. ArduPilot (libraries/AC_Fence/AC_Fence.cpp:
+        sys_status_present / sys_status_enabled): present when a configured fence type
+        exists: Copter's stock FENCE_TYPE has the circle and the altitude ceiling, so it
+        is always present; Plane's stock type is the polygon, present once one is
+        loaded; enabled only with FENCE_ENABLE = 1. PX4: present and enabled with a
+        fence loaded."""
+        loaded = bool(self._mission.items(MissionType.FENCE))
+        if self.autopilot.name != "ardupilot":
+            return {"fence_present": loaded, "fence_enabled": loaded}
+        present = loaded or self.config.vehicle_type not in _FIXED_WING_TYPES
+        enabled = present and self.params.value("FENCE_ENABLE") >= 1
+        return {"fence_present": present, "fence_enabled": enabled}
 
     def _snapshot(self) -> SimState:
         v = self.model.state()
