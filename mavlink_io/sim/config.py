@@ -22,6 +22,8 @@ from dataclasses import dataclass, fields, replace
 from typing import Literal
 
 from mavlink_io.autopilots import autopilot_named
+from mavlink_io.autopilots.base import FIXED_WING_TYPES
+from mavlink_io.sim.kinematics import flight_for
 from mavlink_io.sim.vehicle import VehicleParams
 from mavlink_io.types import MavlinkIoError
 
@@ -213,6 +215,8 @@ class SimVehicleConfig:
             mission_end=self.mission_end,
             home_slot=autopilot_named(self.autopilot).mission_home_at_seq0,
             track_interval_s=self.track_interval_s,
+            flight=flight_for(autopilot_named(self.autopilot).name,
+                              self.vehicle_type in FIXED_WING_TYPES),
         )
 
     def mission_server_settings(self) -> MissionServerSettings:

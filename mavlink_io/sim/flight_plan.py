@@ -55,6 +55,10 @@ class Segment:
     relative_altitude_m: float = 0.0
     duration_s: float | None = None  # HOLD only
     elapsed_s: float = 0.0  # HOLD only: how much of it has been spent
+    radius_m: float | None = None  # HOLD: a fixed wing's loiter radius (None: WP_LOITER_RAD)
+    acceptance_m: float | None = None  # GOTO: reached this close (None: the airframe decides)
+    end_speed_m_s: float = 0.0  # GOTO, multirotor: the speed to pass the target at
+    origin: tuple[float, float, float] | None = None  # where flying it began (local metres)
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,7 @@ class ItemPlan:
     lands: bool = False  # the vehicle is on the ground (and the mission over) after it
     speed_m_s: float | None = None  # a new cruise speed, from here on
     jump_to: tuple[int, int] | None = None  # DO_JUMP: (target seq, repeats; -1 = forever)
+    rtl: bool = False  # the item hands over to the RTL behaviour (ArduPlane)
 
 
 def relative_altitude_m(item: MissionItem, home_amsl_m: float) -> float:
@@ -74,10 +79,31 @@ def relative_altitude_m(item: MissionItem, home_amsl_m: float) -> float:
     return item.altitude_m
 
 
+def return_segments(here: tuple[float, float, float], home: tuple[float, float, float],
+                    rtl_altitude_m: float, loiter_s: float = 0.0) -> list[Segment]:
+    """A multirotor's RTL: climb to the return altitude, fly home, hover ``loiter_s``
+    (ArduCopter/mode_rtl.cpp: climb, return, loiter RTL_LOIT_TIME, land; PX4's
+    src/modules/navigator/rtl.cpp likewise climbs to RTL_RETURN_ALT, returns and lands)."""
+    lat, lon, alt = here
+    climb_to = max(alt, rtl_altitude_m)
+    segments = [Segment(SegmentKind.CLIMB, lat, lon, climb_to),
+                Segment(SegmentKind.GOTO, home[0], home[1], climb_to)]
+    if loiter_s > 0:
+        segments.append(Segment(SegmentKind.HOLD, home[0], home[1], climb_to, duration_s=loiter_s))
+    segments.append(Segment(SegmentKind.DESCEND, home[0], home[1], 0.0))
+    return segments
+
+
 def plan_item(item: MissionItem, here: tuple[float, float, float],
               home: tuple[float, float, float], takeoff_altitude_m: float,
-              rtl_altitude_m: float) -> ItemPlan:
-    """The segments that fly ``item`` from ``here`` = (lat, lon, metres above home)."""
+              rtl_altitude_m: float, fixed_wing: bool = False,
+              rtl_loiter_s: float = 0.0) -> ItemPlan:
+    """The segments that fly ``item`` from ``here`` = (lat, lon, metres above home).
+
+    ``fixed_wing``: ArduPlane's reading of the items (ArduPlane/commands_logic.cpp):
+    a NAV_WAYPOINT's param1 is no hold time but its acceptance radius (low byte); a
+    NAV_LAND is an approach from where the vehicle is; NAV_RETURN_TO_LAUNCH switches to
+    RTL mode (``ItemPlan.rtl``), which loiters at home."""
     lat, lon, alt = here
     cmd = item.command
     if item.latitude_e7 == 0 and item.longitude_e7 == 0:
@@ -91,15 +117,25 @@ def plan_item(item: MissionItem, here: tuple[float, float, float],
         segments: list[Segment] = []
         if on_ground:
             segments.append(Segment(SegmentKind.CLIMB, lat, lon, max(target_alt, 1.0)))
-        segments.append(Segment(SegmentKind.GOTO, target_lat, target_lon, target_alt))
-        if cmd == NAV_LOITER_UNLIM:
-            segments.append(Segment(SegmentKind.HOLD, duration_s=None))
+        goto = Segment(SegmentKind.GOTO, target_lat, target_lon, target_alt)
+        segments.append(goto)
+        radius_m = float(item.param3) if cmd != NAV_WAYPOINT and abs(item.param3) > 0 else None
+        if fixed_wing and cmd == NAV_WAYPOINT:
+            acceptance = int(item.param1) & 0xFF if math.isfinite(item.param1) else 0
+            goto.acceptance_m = float(acceptance) if acceptance > 0 else None
+        elif cmd == NAV_LOITER_UNLIM:
+            segments.append(Segment(SegmentKind.HOLD, target_lat, target_lon, target_alt,
+                                    duration_s=None, radius_m=radius_m))
         elif cmd in (NAV_WAYPOINT, NAV_LOITER_TIME) and item.param1 > 0:
-            segments.append(Segment(SegmentKind.HOLD, duration_s=float(item.param1)))
+            segments.append(Segment(SegmentKind.HOLD, target_lat, target_lon, target_alt,
+                                    duration_s=float(item.param1), radius_m=radius_m))
         return ItemPlan(tuple(segments), is_nav=True)
     if cmd == NAV_TAKEOFF:
         climb_to = target_alt if target_alt > 0 else takeoff_altitude_m
         return ItemPlan((Segment(SegmentKind.CLIMB, lat, lon, max(climb_to, alt)),), is_nav=True)
+    if cmd == NAV_LAND and fixed_wing:
+        return ItemPlan((Segment(SegmentKind.DESCEND, target_lat, target_lon, 0.0),),
+                        is_nav=True, lands=True)
     if cmd == NAV_LAND:
         segments = []
         if (target_lat, target_lon) != (lat, lon) and not on_ground:
@@ -109,10 +145,9 @@ def plan_item(item: MissionItem, here: tuple[float, float, float],
     if cmd == NAV_RETURN_TO_LAUNCH:
         if on_ground:
             return ItemPlan((), is_nav=True, lands=True)
-        climb_to = max(alt, rtl_altitude_m)
-        return ItemPlan((Segment(SegmentKind.CLIMB, lat, lon, climb_to),
-                         Segment(SegmentKind.GOTO, home[0], home[1], climb_to),
-                         Segment(SegmentKind.DESCEND, home[0], home[1], 0.0)),
+        if fixed_wing:
+            return ItemPlan(rtl=True)
+        return ItemPlan(tuple(return_segments(here, home, rtl_altitude_m, rtl_loiter_s)),
                         is_nav=True, lands=True)
     if cmd == NAV_DELAY:
         wait_s = float(item.param1) if item.param1 > 0 else 0.0

@@ -27,11 +27,29 @@ Example:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from mavlink_io.sim import geo
-from mavlink_io.sim.flight_plan import Segment, SegmentKind, plan_item
+from mavlink_io.sim.flight_plan import (
+    NAV_LOITER_TIME,
+    NAV_LOITER_UNLIM,
+    NAV_WAYPOINT,
+    Segment,
+    SegmentKind,
+    plan_item,
+    return_segments,
+)
+from mavlink_io.sim.kinematics import (
+    FixedWingFlight,
+    MultirotorFlight,
+    SpeedState,
+    l1_loiter_accel_m_s2,
+    l1_track_accel_m_s2,
+    multirotor_speed_step,
+    turn_angle_deg,
+)
 from mavlink_io.sim.vehicle_state import (
     Behaviour,
     LandedState,
@@ -64,6 +82,11 @@ class _Plan:
 
 
 _MAX_ZERO_TIME_ITEMS = 1000  # DO_JUMP loops of DO items only must not hang a step
+# The airframe models step at a fixed rate of simulated time, whatever the time scale
+# or the caller's step: the same mission flies the same track at 1x and at 200x.
+TICK_S = 0.1
+_FIRST_DO_COMMAND = 112  # MAV_CMD_CONDITION_* and MAV_CMD_DO_* take no flying
+_DO_JUMP = 177
 
 
 class VehicleModel:
@@ -72,6 +95,9 @@ class VehicleModel:
     def __init__(self, params: VehicleParams, home: tuple[float, float, float]) -> None:
         self.params = params
         self._home = (float(home[0]), float(home[1]), float(home[2]))
+        self._origin = self._home[:2]  # the local frame's origin (set_home does not move it)
+        self._clock_s = 0.0  # simulated time handed to step(), summed
+        self._ticks = 0  # fixed ticks flown of it
         self._time_s = 0.0
         self._track: list[TrackPoint] = []
         self._last_track_s = -1e9
@@ -81,8 +107,13 @@ class VehicleModel:
         """Everything a reboot resets (the clock and the recorded track survive)."""
         params = self.params
         self._lat, self._lon = self._home[0], self._home[1]
+        self._n_m, self._e_m = geo.offset_m(*self._origin, self._lat, self._lon)
         self._alt_rel_m = 0.0
         self._heading_deg = 0.0
+        self._speed = SpeedState()  # horizontal speed along the path (airframe models)
+        self._course_rad = 0.0  # a fixed wing's course
+        self._idle_center: tuple[float, float] | None = None  # a fixed wing's loiter centre
+        self._prev_target: tuple[float, float] | None = None  # the last waypoint flown to
         self._motion = _Motion()
         self._armed = False
         self._behaviour = Behaviour.MANUAL
@@ -252,6 +283,265 @@ class VehicleModel:
 
     def step(self, dt_s: float) -> list[VehicleEvent]:
         """Advance ``dt_s`` simulated seconds; the events that happened, in order."""
+        if self.params.flight is None:
+            return self._step_ideal(dt_s)
+        events = self._pending
+        if dt_s > 0:
+            self._clock_s += dt_s
+            # Whole ticks only; the rest waits for the next call (1e-6 absorbs the
+            # rounding of summed steps, so 10 x 0.01 s is one tick, like 1 x 0.1 s).
+            due = math.floor(self._clock_s / TICK_S + 1e-6)
+            while self._ticks < due:
+                self._ticks += 1
+                self._tick(events)
+        self._pending = []
+        return events
+
+    def _tick(self, events: list[VehicleEvent]) -> None:
+        """One fixed tick of an airframe model."""
+        start_s = (self._ticks - 1) * TICK_S
+        was_airborne = self.airborne
+        self._motion = _Motion()
+        remaining = TICK_S
+        zero_time_guard = 0
+        while remaining > 1e-9 and self._armed:
+            if not self._plan.segments:
+                done, self._plan.on_done = self._plan.on_done, None
+                if done is None:
+                    break
+                done(events)
+                zero_time_guard += 1
+                if zero_time_guard > _MAX_ZERO_TIME_ITEMS:
+                    events.append(VehicleEvent("text", text="mission loops without flying"))
+                    self._plan = _Plan()
+                    break
+                continue
+            self._idle_center = None
+            used, finished = self._fly(self._plan.segments[0], remaining)
+            remaining -= used
+            self._time_s = start_s + (TICK_S - remaining)
+            if finished:
+                seg = self._plan.segments.pop(0)
+                if seg.kind is SegmentKind.GOTO and self._behaviour is Behaviour.MISSION:
+                    self._prev_target = self._local(seg.latitude_deg, seg.longitude_deg)
+                self._record_track(force=True)
+        if remaining > 1e-9 and self._armed and self.airborne and self.params.fixed_wing:
+            # A wing cannot stop: with nothing to do it loiters where it is (ArduPlane's
+            # LOITER, and what its other modes come down to without a target).
+            if self._idle_center is None:
+                self._idle_center = (self._n_m, self._e_m)
+            self._fly_loiter(self._idle_center, None, self._alt_rel_m, remaining)
+        elif remaining > 1e-9:
+            self._speed = SpeedState()  # a multirotor with nothing to do hovers
+        self._time_s = start_s + TICK_S
+        self._account(TICK_S, was_airborne, events)
+        if self._armed:
+            self._record_track(force=False)
+
+    def _account(self, dt_s: float, was_airborne: bool, events: list[VehicleEvent]) -> None:
+        """Flight time and battery for ``dt_s`` of simulated time."""
+        if self._armed or was_airborne:
+            airborne = was_airborne or self.airborne
+            self._flight_time_s += dt_s if airborne else 0.0
+            drain = dt_s / self.params.battery_endurance_s * (1.0 if airborne else 0.05)
+            self._battery = max(0.0, self._battery - drain)
+            self._check_battery(events)
+
+    # --- the airframe models ----------------------------------------------------------
+
+    def _local(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
+        return geo.offset_m(*self._origin, lat_deg, lon_deg)
+
+    def _place(self, north_m: float, east_m: float) -> None:
+        self._n_m, self._e_m = north_m, east_m
+        self._lat, self._lon = geo.moved_deg(*self._origin, north_m, east_m)
+
+    def _fly(self, seg: Segment, budget_s: float) -> tuple[float, bool]:
+        """Fly ``seg`` for up to ``budget_s``; (time used, segment finished)."""
+        if seg.origin is None:
+            seg.origin = (self._n_m, self._e_m, self._alt_rel_m)
+            if seg.kind is SegmentKind.GOTO and self._prev_target is not None:
+                # The leg is the line from the previous waypoint (ArduPlane set_next_WP:
+                # prev_WP_loc is the last target), not from where it was accepted.
+                seg.origin = (*self._prev_target, self._alt_rel_m)
+        flight = self.params.flight
+        if isinstance(flight, FixedWingFlight):
+            return self._fly_wing(flight, seg, budget_s)
+        assert isinstance(flight, MultirotorFlight)
+        return self._fly_multirotor(flight, seg, budget_s)
+
+    def _fly_multirotor(self, flight: MultirotorFlight, seg: Segment,
+                        budget_s: float) -> tuple[float, bool]:
+        if seg.kind is SegmentKind.HOLD:
+            self._speed = SpeedState()
+            if seg.duration_s is None:
+                return budget_s, False
+            used = min(budget_s, seg.duration_s - seg.elapsed_s)
+            seg.elapsed_s += used
+            return used, seg.elapsed_s >= seg.duration_s - 1e-9
+        tn, te = self._local(seg.latitude_deg, seg.longitude_deg)
+        dn, de = tn - self._n_m, te - self._e_m
+        d = math.hypot(dn, de)
+        dz = seg.relative_altitude_m - self._alt_rel_m
+        if seg.kind is SegmentKind.DESCEND and self._alt_rel_m <= flight.land_slow_below_m:
+            rate = flight.land_speed_m_s  # ArduCopter LAND_SPEED, PX4 MPC_LAND_SPEED
+        else:
+            rate = self.params.climb_rate_m_s if dz > 0 else self.params.descent_rate_m_s
+        if d < 1e-3:  # vertical only (takeoff, climb before RTL, landing)
+            self._speed = SpeedState()
+            if d > 0:
+                self._place(tn, te)
+            step_m = min(abs(dz), rate * budget_s)
+            self._alt_rel_m += math.copysign(step_m, dz)
+            self._motion.up_m_s += math.copysign(step_m, dz) / TICK_S
+            if step_m >= abs(dz) - 1e-9:
+                self._alt_rel_m = seg.relative_altitude_m
+                return (step_m / rate if rate > 0 else 0.0), True
+            return budget_s, False
+        if (flight.accepts_at_radius and seg.kind is SegmentKind.GOTO and seg.end_speed_m_s > 0
+                and d <= flight.waypoint_radius_m and abs(dz) <= flight.altitude_acceptance_m):
+            return 0.0, True  # PX4: reached inside NAV_ACC_RAD, on to the next leg
+        cap = min(self._speed_m_s, flight.speed_for_distance_m_s(d, seg.end_speed_m_s))
+        if abs(dz) > 0.01:  # a straight 3-D line: the vertical rate limits the leg
+            cap = min(cap, rate * d / abs(dz))
+        flown_m = multirotor_speed_step(flight, self._speed, cap, budget_s)
+        self._heading_deg = geo.heading_deg(dn, de)
+        if flown_m >= d - 1e-9:
+            mean_m_s = flown_m / budget_s
+            used = min(budget_s, d / mean_m_s) if mean_m_s > 0 else budget_s
+            self._place(tn, te)
+            self._alt_rel_m = seg.relative_altitude_m
+            share = used / TICK_S
+            self._motion.north_m_s += dn / used * share if used > 0 else 0.0
+            self._motion.east_m_s += de / used * share if used > 0 else 0.0
+            self._motion.up_m_s += dz / used * share if used > 0 else 0.0
+            self._speed.speed_m_s = min(self._speed.speed_m_s, max(seg.end_speed_m_s, 0.0))
+            return used, True
+        f = flown_m / d
+        self._place(self._n_m + dn * f, self._e_m + de * f)
+        self._alt_rel_m += dz * f
+        share = budget_s / TICK_S
+        self._motion.north_m_s += dn * f / budget_s * share
+        self._motion.east_m_s += de * f / budget_s * share
+        self._motion.up_m_s += dz * f / budget_s * share
+        return budget_s, False
+
+    def _turn_and_move(self, flight: FixedWingFlight, lateral_m_s2: float, speed_m_s: float,
+                       dt_s: float) -> None:
+        """Bank-limited turn (lateral acceleration at most g tan(ROLL_LIMIT_DEG)) at
+        constant speed: the course changes at a / V."""
+        limit = flight.max_lateral_accel_m_s2
+        lateral = max(-limit, min(limit, lateral_m_s2))
+        turn = lateral / max(speed_m_s, 0.1) * dt_s
+        mid = self._course_rad + 0.5 * turn
+        self._course_rad = (self._course_rad + turn) % (2.0 * math.pi)
+        vn, ve = speed_m_s * math.cos(mid), speed_m_s * math.sin(mid)
+        self._place(self._n_m + vn * dt_s, self._e_m + ve * dt_s)
+        self._heading_deg = math.degrees(self._course_rad) % 360.0
+        share = dt_s / TICK_S
+        self._motion.north_m_s += vn * share
+        self._motion.east_m_s += ve * share
+
+    def _climb_toward(self, flight: FixedWingFlight, alt_m: float, dt_s: float) -> None:
+        """TECS in short: climb or sink toward ``alt_m`` at TECS_CLMB_MAX / TECS_SINK_MAX."""
+        dz = alt_m - self._alt_rel_m
+        rate = flight.climb_rate_m_s if dz > 0 else flight.sink_rate_m_s
+        step_m = math.copysign(min(abs(dz), rate * dt_s), dz)
+        self._alt_rel_m += step_m
+        self._motion.up_m_s += step_m / TICK_S
+
+    def _velocity(self) -> tuple[float, float]:
+        v = self._speed.speed_m_s
+        return v * math.cos(self._course_rad), v * math.sin(self._course_rad)
+
+    def _fly_loiter(self, center: tuple[float, float], radius_m: float | None, alt_m: float,
+                    dt_s: float) -> None:
+        flight = self.params.flight
+        assert isinstance(flight, FixedWingFlight)
+        v = self._speed.speed_m_s = self._speed_m_s
+        radius = flight.loiter_circle_radius_m(radius_m, v)
+        accel = l1_loiter_accel_m_s2(flight, (self._n_m, self._e_m), self._velocity(), center,
+                                     radius)
+        self._turn_and_move(flight, accel, v, dt_s)
+        self._climb_toward(flight, alt_m, dt_s)
+
+    def _fly_wing(self, flight: FixedWingFlight, seg: Segment,
+                  budget_s: float) -> tuple[float, bool]:
+        assert seg.origin is not None
+        v = self._speed_m_s
+        if seg.kind is SegmentKind.HOLD:
+            center = self._local(seg.latitude_deg, seg.longitude_deg)
+            self._fly_loiter(center, seg.radius_m, seg.relative_altitude_m, budget_s)
+            if seg.duration_s is None:
+                return budget_s, False
+            seg.elapsed_s += budget_s
+            return budget_s, seg.elapsed_s >= seg.duration_s - 1e-9
+        if seg.kind is SegmentKind.CLIMB:
+            # NAV_TAKEOFF: full power straight ahead until the altitude is reached.
+            self._speed.speed_m_s = v
+            self._turn_and_move(flight, 0.0, v, budget_s)
+            self._climb_toward(flight, seg.relative_altitude_m, budget_s)
+            return budget_s, self._alt_rel_m >= seg.relative_altitude_m - 0.01
+        if seg.kind is SegmentKind.DESCEND:
+            return self._fly_landing(flight, seg, budget_s)
+        # GOTO: L1 along the line from where the leg began to the waypoint.
+        self._speed.speed_m_s = v
+        a = seg.origin[:2]
+        b = self._local(seg.latitude_deg, seg.longitude_deg)
+        accel = l1_track_accel_m_s2(flight, (self._n_m, self._e_m), self._velocity(), a, b)
+        self._turn_and_move(flight, accel, v, budget_s)
+        self._climb_toward(flight, seg.relative_altitude_m, budget_s)
+        # ArduPlane/commands_logic.cpp verify_nav_wp: reached within the acceptance
+        # distance, or once past the line through the waypoint square to the leg.
+        bn, be = b[0] - self._n_m, b[1] - self._e_m
+        accept = seg.acceptance_m if seg.acceptance_m is not None else flight.acceptance_m(v, 90.0)
+        if math.hypot(bn, be) <= accept:
+            return budget_s, True
+        abn, abe = b[0] - a[0], b[1] - a[1]
+        return budget_s, (abn * abn + abe * abe > 1e-6 and abn * bn + abe * be <= 0.0)
+
+    def _fly_landing(self, flight: FixedWingFlight, seg: Segment,
+                     budget_s: float) -> tuple[float, bool]:
+        """NAV_LAND: a straight glide from where the approach began to the touchdown
+        point (ArduPlane's landing glide slope from the previous waypoint), a flare at
+        LAND_FLARE_ALT, a rollout, and the disarm after LAND_DISARMDELAY."""
+        assert seg.origin is not None
+        a = seg.origin[:2]
+        b = self._local(seg.latitude_deg, seg.longitude_deg)
+        if math.hypot(b[0] - a[0], b[1] - a[1]) < 1.0:
+            # Land here (no position): glide straight ahead at the sink rate.
+            ahead_m = max(seg.origin[2] / flight.sink_rate_m_s * self._speed_m_s, 50.0)
+            b = (a[0] + ahead_m * math.cos(self._course_rad), a[1] + ahead_m * math.sin(self._course_rad))
+            seg.latitude_deg, seg.longitude_deg = geo.moved_deg(*self._origin, *b)
+        if self.airborne:
+            v = self._speed.speed_m_s = self._speed_m_s
+            abn, abe = b[0] - a[0], b[1] - a[1]
+            length = math.hypot(abn, abe)
+            along = ((self._n_m - a[0]) * abn + (self._e_m - a[1]) * abe) / length
+            if along < length:
+                accel = l1_track_accel_m_s2(flight, (self._n_m, self._e_m), self._velocity(), a, b)
+                glide_alt = seg.origin[2] * max(0.0, length - along) / length
+            else:
+                accel, glide_alt = 0.0, 0.0  # past the point: straight on, down
+            self._turn_and_move(flight, accel, v, budget_s)
+            target = min(self._alt_rel_m, glide_alt)
+            if self._alt_rel_m < flight.flare_altitude_m:
+                target = 0.0  # the flare: held off, then down at the sink rate
+            self._climb_toward(flight, target, budget_s)
+            if self._alt_rel_m <= 0.05:
+                self._alt_rel_m = 0.0  # touchdown
+            return budget_s, False
+        # Rollout on the ground, then the disarm delay.
+        speed = max(0.0, self._speed.speed_m_s - flight.rollout_decel_m_s2 * budget_s)
+        self._speed.speed_m_s = speed
+        if speed > 0:
+            self._turn_and_move(flight, 0.0, speed, budget_s)
+            return budget_s, False
+        seg.elapsed_s += budget_s
+        return budget_s, seg.elapsed_s >= flight.disarm_delay_s - 1e-9
+
+    def _step_ideal(self, dt_s: float) -> list[VehicleEvent]:
+        """The ideal point model: exact legs at the cruise speed, any step length."""
         # One list for the whole step, in order: what commands queued since the last step,
         # then what happens now (plans append through self._pending as well).
         events = self._pending
@@ -284,12 +574,7 @@ class VehicleModel:
                 self._plan.segments.pop(0)
                 self._record_track(force=True)
         self._time_s = start_s + dt_s
-        if self._armed or was_airborne:
-            airborne = was_airborne or self.airborne
-            self._flight_time_s += dt_s if airborne else 0.0
-            drain = dt_s / self.params.battery_endurance_s * (1.0 if airborne else 0.05)
-            self._battery = max(0.0, self._battery - drain)
-            self._check_battery(events)
+        self._account(dt_s, was_airborne, events)
         if moved_any:
             self._record_track(force=False)
         self._pending = []
@@ -332,6 +617,7 @@ class VehicleModel:
     def _resume_behaviour(self) -> None:
         """Start doing what the behaviour means, from where the vehicle is."""
         self._plan = _Plan()
+        self._prev_target = None  # a new mode starts its leg where the vehicle is
         if not self._armed:
             return
         b = self._behaviour
@@ -340,6 +626,8 @@ class VehicleModel:
                 self._jump_left.clear()
                 self._seq = self._first_seq() or 0
             self._start_item(self._seq)
+        elif b is Behaviour.RETURN and self.airborne and self.params.fixed_wing:
+            self._plan = _Plan(self._wing_return_segments())  # loiters at home for good
         elif b is Behaviour.RETURN and self.airborne:
             self._plan = _Plan(self._return_segments(), self._after_landing)
         elif b is Behaviour.LAND and self.airborne:
@@ -373,11 +661,23 @@ class VehicleModel:
         self._pending.append(VehicleEvent("disarmed"))
 
     def _return_segments(self) -> list[Segment]:
-        alt = max(self._alt_rel_m, self.params.rtl_altitude_m)
-        home_lat, home_lon, _ = self._home
-        return [Segment(SegmentKind.CLIMB, self._lat, self._lon, alt),
-                Segment(SegmentKind.GOTO, home_lat, home_lon, alt),
-                Segment(SegmentKind.DESCEND, home_lat, home_lon, 0.0)]
+        flight = self.params.flight
+        loiter_s = flight.rtl_loiter_s if isinstance(flight, MultirotorFlight) else 0.0
+        return return_segments((self._lat, self._lon, self._alt_rel_m), self._home,
+                               self.params.rtl_altitude_m, loiter_s)
+
+    def _wing_return_segments(self) -> list[Segment]:
+        """ArduPlane/mode_rtl.cpp: fly home at the RTL altitude and loiter there
+        (RTL_RADIUS, 0 = WP_LOITER_RAD) for good; it lands only with RTL_AUTOLAND, which
+        is off by default (ArduPlane/Parameters.cpp)."""
+        flight = self.params.flight
+        assert isinstance(flight, FixedWingFlight)
+        lat, lon, _ = self._home
+        alt = self.params.rtl_altitude_m
+        radius = flight.rtl_radius_m if flight.rtl_radius_m > 0 else None
+        goto = Segment(SegmentKind.GOTO, lat, lon, alt)
+        goto.acceptance_m = flight.loiter_circle_radius_m(radius, self._speed_m_s)
+        return [goto, Segment(SegmentKind.HOLD, lat, lon, alt, duration_s=None, radius_m=radius)]
 
     def _check_battery(self, events: list[VehicleEvent]) -> None:
         threshold = self.params.battery_failsafe_fraction
@@ -404,11 +704,25 @@ class VehicleModel:
         self._mission_state = MissionState.ACTIVE
         self._pending.append(VehicleEvent("current_changed", seq))
         item = self._mission[seq]
+        flight = self.params.flight
         plan = plan_item(item, here=(self._lat, self._lon, self._alt_rel_m), home=self._home,
                          takeoff_altitude_m=self.params.takeoff_altitude_m,
-                         rtl_altitude_m=self.params.rtl_altitude_m)
+                         rtl_altitude_m=self.params.rtl_altitude_m,
+                         fixed_wing=self.params.fixed_wing,
+                         rtl_loiter_s=flight.rtl_loiter_s
+                         if isinstance(flight, MultirotorFlight) else 0.0)
         if plan.speed_m_s is not None:
             self._speed_m_s = plan.speed_m_s
+        if plan.rtl:  # ArduPlane/commands_logic.cpp: NAV_RETURN_TO_LAUNCH sets mode RTL
+            self._change_behaviour(Behaviour.RETURN)
+            return
+        if flight is not None and plan.segments:
+            self._prepare_last_leg(seq, plan.segments[-1])
+            after = self._next_position(seq)
+            if self.params.fixed_wing and not self.airborne and after is not None:
+                # Lined up for the takeoff: the pilot points the plane down the mission.
+                n, e = self._local(*after)
+                self._course_rad = math.atan2(e - self._e_m, n - self._n_m) % (2 * math.pi)
         if plan.jump_to is not None:
             target, repeats = plan.jump_to
             left = self._jump_left.setdefault(seq, repeats)
@@ -437,12 +751,49 @@ class VehicleModel:
         end = self.params.mission_end
         if not self.airborne:
             self._disarm_now()
+        elif self.params.fixed_wing:
+            # ArduPlane/commands_logic.cpp exit_mission_callback: mission over, RTL.
+            self._change_behaviour(Behaviour.RETURN)
         elif end == "land":
             self._change_behaviour(Behaviour.LAND)
         elif end == "rtl":
             self._change_behaviour(Behaviour.RETURN)
         else:
             self._change_behaviour(Behaviour.HOLD)
+
+    def _prepare_last_leg(self, seq: int, seg: Segment) -> None:
+        """What the next leg changes about this one: a multirotor's corner speed, a fixed
+        wing's acceptance distance (both from the turn angle at the waypoint)."""
+        if seg.kind is not SegmentKind.GOTO:
+            return
+        flight = self.params.flight
+        here = self._prev_target or (self._n_m, self._e_m)
+        target = self._local(seg.latitude_deg, seg.longitude_deg)
+        after = self._next_position(seq)
+        turn_deg: float | None = None
+        if after is not None:
+            turn_deg = turn_angle_deg(*here, *target, *self._local(*after))
+        if isinstance(flight, MultirotorFlight):
+            # ArduCopter: a "fast waypoint" only when a next waypoint follows
+            # (AC_WPNav.cpp set_wp_destination_next); otherwise it stops there.
+            seg.end_speed_m_s = (0.0 if turn_deg is None
+                                 else flight.corner_speed_m_s(turn_deg, self._speed_m_s))
+        elif isinstance(flight, FixedWingFlight) and seg.acceptance_m is None:
+            # ArduPlane/navigation.cpp: next_turn_angle is 90 when no next waypoint.
+            seg.acceptance_m = flight.acceptance_m(self._speed_m_s,
+                                                   90.0 if turn_deg is None else turn_deg)
+
+    def _next_position(self, seq: int) -> tuple[float, float] | None:
+        """The next waypoint the vehicle flies on to after ``seq`` (DO_ items skipped),
+        or None if it stops there (a landing, an RTL, a jump, the end)."""
+        for item in self._mission[seq + 1:]:
+            if item.command in (NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME):
+                if item.latitude_e7 == 0 and item.longitude_e7 == 0:
+                    return None
+                return item.latitude_e7 * 1e-7, item.longitude_e7 * 1e-7
+            if item.command == _DO_JUMP or item.command < _FIRST_DO_COMMAND:
+                return None
+        return None
 
     # --- track ------------------------------------------------------------------------
 

@@ -12,7 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
+from mavlink_io.sim.kinematics import FixedWingFlight, MultirotorFlight
 from mavlink_io.types import MavlinkIoError, MissionItem
+
+FlightModel = MultirotorFlight | FixedWingFlight
 
 
 class Behaviour(Enum):
@@ -62,6 +65,14 @@ class VehicleParams:
     mission_end: str = "land"  # "land" | "hold" | "rtl" when the last item is done
     home_slot: bool = False  # ArduPilot: mission seq 0 is home and never flown
     track_interval_s: float = 1.0  # simulated seconds between recorded track points
+    # How it flies: None is an ideal point that flies every leg exactly at the cruise
+    # speed (for protocol tests that want exact timings); a MultirotorFlight or
+    # FixedWingFlight flies like the autopilot it imitates (mavlink_io.sim.kinematics).
+    flight: FlightModel | None = None
+
+    @property
+    def fixed_wing(self) -> bool:
+        return isinstance(self.flight, FixedWingFlight)
 
     def __post_init__(self) -> None:
         for name in ("cruise_speed_m_s", "climb_rate_m_s", "descent_rate_m_s",

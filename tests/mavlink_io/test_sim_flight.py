@@ -11,6 +11,7 @@ from test_sim_support import MiniGcs, quiet_config, start_mission, survey_items
 from mavlink_io.autopilots import FlightIntent
 from mavlink_io.sim import MissionServerSettings, SimFleet, SimVehicle, TelemetryRates
 from mavlink_io.sim.geo import offset_m
+from mavlink_io.sim.kinematics import MultirotorFlight
 from mavlink_io.types import MissionResult, MissionType
 from mavlink_io.wire import message_id
 
@@ -36,12 +37,16 @@ def test_survey_is_flown_and_reported_like_an_autopilot(flavour: str) -> None:
         assert set(range(first, first + len(user_items))) <= currents
         positions = [m for m in gcs.history if m.get_type() == "GLOBAL_POSITION_INT"]
         assert max(p.relative_alt for p in positions) == pytest.approx(30_000, abs=50)
-        # Every waypoint is a corner of the recorded track, at the mission altitude.
+        # ArduCopter flies through every waypoint; PX4 turns for the next one as soon as
+        # it is within NAV_ACC_RAD (mission_block.cpp), so its track cuts the corners.
+        flight = sim.model.params.flight
+        assert isinstance(flight, MultirotorFlight)
+        within_m = 0.01 if flavour == "ardupilot" else flight.waypoint_radius_m
         track = sim.track()
         for item in user_items:
             assert min(math.hypot(*offset_m(p.latitude_deg, p.longitude_deg,
                                             item.latitude_e7 * 1e-7, item.longitude_e7 * 1e-7))
-                       for p in track) < 0.01
+                       for p in track) < within_m
         state = sim.state
         assert state.relative_altitude_m == 0.0 and state.battery_fraction < 1.0
         assert state.mission_state.value == "complete"

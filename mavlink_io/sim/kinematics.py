@@ -1,0 +1,334 @@
+"""How real autopilots fly a leg: the airframe models of the simulated vehicle.
+
+Two airframes, each with the stock parameters of the firmware it imitates (names quoted
+so they can be compared with a real vehicle's parameter list):
+
+* :class:`MultirotorFlight` flies straight lines with a jerk- and acceleration-limited
+  speed profile, slows to a corner speed set by the turn angle and the waypoint radius,
+  and counts a waypoint as reached the way its autopilot does (ArduCopter at the corner,
+  PX4 within its acceptance radius, so PX4 cuts corners).
+* :class:`FixedWingFlight` flies at constant airspeed, turns with a bank-limited lateral
+  acceleration, steers with an L1 guidance law (so it turns early and overshoots lane
+  changes) and never stops or hovers: holding means loitering on a circle.
+
+The functions here are pure: they take a state and a time step and return the motion,
+so :mod:`mavlink_io.sim.vehicle` can step them at a fixed rate whatever the time scale.
+
+Example:
+    >>> copter = MultirotorFlight.arducopter()
+    >>> round(copter.corner_speed_m_s(90.0, cruise_m_s=10.0), 2)  # 90 degree corner
+    4.91
+    >>> plane = FixedWingFlight.arduplane()
+    >>> round(plane.min_turn_radius_m(22.0), 1)  # V^2 / (g tan 45 deg)
+    49.4
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+GRAVITY_M_S2 = 9.80665
+Airframe = Literal["multirotor", "fixed_wing"]
+
+
+def wrap_pi(angle_rad: float) -> float:
+    """An angle in -pi..pi."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def turn_angle_deg(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
+    """How far the course turns at B going A -> B -> C: 0 straight on, 180 a reversal.
+
+    >>> turn_angle_deg(0, 0, 10, 0, 10, 10)
+    90.0
+    """
+    h1 = math.atan2(by - ay, bx - ax)
+    h2 = math.atan2(cy - by, cx - bx)
+    return round(abs(math.degrees(wrap_pi(h2 - h1))), 9)
+
+
+@dataclass(frozen=True)
+class MultirotorFlight:
+    """A multirotor's waypoint navigation (speeds come from the vehicle's cruise speed).
+
+    ``corner_accel_m_s2`` is the lateral acceleration allowed in a corner and
+    ``waypoint_radius_m`` how far from the corner the turn may pass;
+    ``accepts_at_radius``: the waypoint counts as reached within ``waypoint_radius_m``
+    (PX4) rather than at the corner (ArduCopter).
+    """
+
+    accel_m_s2: float
+    jerk_m_s3: float
+    corner_accel_m_s2: float
+    waypoint_radius_m: float
+    accepts_at_radius: bool
+    altitude_acceptance_m: float
+    land_speed_m_s: float  # the last metres of a landing
+    land_slow_below_m: float  # ... below this height
+    rtl_loiter_s: float  # hover over home before descending at the end of an RTL
+
+    @classmethod
+    def arducopter(cls) -> MultirotorFlight:
+        """ArduCopter defaults. libraries/AC_WPNav/AC_WPNav.cpp: WPNAV_ACCEL 250 cm/s/s,
+        WPNAV_JERK 1 m/s/s/s, WPNAV_RADIUS 200 cm, WPNAV_ACCEL_C 0 = 2 x WPNAV_ACCEL
+        (AC_WPNav.h: get_corner_acceleration_cmss). The corner: libraries/AP_Math/SCurve.cpp
+        (SCurve::advance_target_along_track) starts the next leg while this one brakes, if
+        the turn's mid point stays within WPNAV_RADIUS and its lateral acceleration below
+        the corner acceleration; the leg counts as done half way through that turn.
+        ArduCopter/Parameters.cpp: LAND_SPEED 50 cm/s below LAND_ALT_LOW 1000 cm,
+        RTL_LOIT_TIME 5000 ms."""
+        return cls(accel_m_s2=2.5, jerk_m_s3=1.0, corner_accel_m_s2=5.0, waypoint_radius_m=2.0,
+                   accepts_at_radius=False, altitude_acceptance_m=0.1, land_speed_m_s=0.5,
+                   land_slow_below_m=10.0, rtl_loiter_s=5.0)
+
+    @classmethod
+    def px4(cls) -> MultirotorFlight:
+        """PX4 defaults. src/modules/mc_pos_control/multicopter_position_control_limits_params.c
+        and ..._auto_mode_params.c: MPC_ACC_HOR 3 m/s/s, MPC_JERK_AUTO 4 m/s/s/s,
+        MPC_XY_TRAJ_P 0.5 (the share of MPC_ACC_HOR used in a corner,
+        FlightTaskAutoLineSmoothVel), NAV_ACC_RAD 10 m and NAV_MC_ALT_RAD 0.8 m
+        (src/modules/navigator/mission_block.cpp: is_mission_item_reached accepts a
+        waypoint within them), MPC_LAND_SPEED 0.7 m/s below MPC_LAND_ALT2 5 m,
+        RTL_LAND_DELAY 0 s."""
+        return cls(accel_m_s2=3.0, jerk_m_s3=4.0, corner_accel_m_s2=1.5, waypoint_radius_m=10.0,
+                   accepts_at_radius=True, altitude_acceptance_m=0.8, land_speed_m_s=0.7,
+                   land_slow_below_m=5.0, rtl_loiter_s=0.0)
+
+    def __post_init__(self) -> None:
+        for name in ("accel_m_s2", "jerk_m_s3", "corner_accel_m_s2", "waypoint_radius_m",
+                     "altitude_acceptance_m", "land_speed_m_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"multirotor {name} must be > 0, got {getattr(self, name)}")
+
+    def corner_speed_m_s(self, turn_deg: float, cruise_m_s: float) -> float:
+        """The speed through a corner that turns the course by ``turn_deg``.
+
+        The turn is the circle tangent to both legs whose apex passes
+        ``waypoint_radius_m`` from the corner (ArduCopter's SCurve condition; PX4's
+        TrajMath computeMaxSpeedInWaypoint places the same circle by its tangent points
+        at the acceptance radius), flown at the corner acceleration: v = sqrt(a r).
+        """
+        if turn_deg <= 1e-6:
+            return cruise_m_s
+        if turn_deg >= 179.9:
+            return 0.0
+        half_rad = math.radians(180.0 - turn_deg) / 2.0  # half the angle between the legs
+        if self.accepts_at_radius:
+            radius_m = self.waypoint_radius_m * math.tan(half_rad)
+        else:
+            s = math.sin(half_rad)
+            radius_m = self.waypoint_radius_m * s / (1.0 - s)
+        return min(cruise_m_s, math.sqrt(self.corner_accel_m_s2 * radius_m))
+
+    def speed_for_distance_m_s(self, distance_m: float, end_speed_m_s: float) -> float:
+        """The highest speed from which an S-curve (jerk then acceleration limited)
+        slows to ``end_speed_m_s`` within ``distance_m``.
+
+        A symmetric S-curve from v to v_e has a mean speed of (v + v_e)/2 and lasts
+        (v - v_e)/A + A/J when the change reaches full acceleration (v - v_e >= A^2/J),
+        2 sqrt((v - v_e)/J) when it does not; solved for v (the braking phase of
+        libraries/AP_Math/SCurve.cpp; PX4's TrajMath computeMaxSpeedFromDistance is a
+        conservative form of the first case).
+
+        >>> round(MultirotorFlight.arducopter().speed_for_distance_m_s(1.0, 0.0), 3)
+        1.0
+        """
+        a, j = self.accel_m_s2, self.jerk_m_s3
+        k = a * a / j  # the speed change that just reaches full acceleration
+        d = max(distance_m, 0.0)
+        ve = max(end_speed_m_s, 0.0)
+        if d >= (2.0 * ve + k) * a / j:
+            return 0.5 * (-k + math.sqrt((k - 2.0 * ve) ** 2 + 8.0 * a * d))
+        lo, hi = ve, ve + k  # (v + v_e) sqrt((v - v_e) / J) = d, increasing in v
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            if (mid + ve) * math.sqrt((mid - ve) / j) > d:
+                hi = mid
+            else:
+                lo = mid
+        return lo
+
+
+@dataclass
+class SpeedState:
+    """Horizontal speed along the path and its rate of change (the S-curve's state)."""
+
+    speed_m_s: float = 0.0
+    accel_m_s2: float = 0.0
+
+
+def multirotor_speed_step(flight: MultirotorFlight, state: SpeedState, target_m_s: float,
+                          dt_s: float) -> float:
+    """Advance ``state`` by one step toward ``target_m_s``; returns the distance flown.
+
+    Speeding up, acceleration ramps at the jerk limit up to the acceleration limit (the
+    S-curve's first phases); slowing down follows the braking limit the caller passes in
+    ``target_m_s`` (from :meth:`MultirotorFlight.speed_for_distance_m_s`).
+    """
+    v0 = state.speed_m_s
+    if target_m_s > v0:
+        a = min(flight.accel_m_s2, state.accel_m_s2 + flight.jerk_m_s3 * dt_s)
+        # Ease off as the target speed comes near, so the acceleration ramps down too.
+        a = min(a, math.sqrt(2.0 * flight.jerk_m_s3 * (target_m_s - v0)))
+        v1 = min(target_m_s, v0 + a * dt_s)
+        state.accel_m_s2 = a
+    else:
+        v1 = target_m_s
+        state.accel_m_s2 = 0.0
+    state.speed_m_s = v1
+    return 0.5 * (v0 + v1) * dt_s
+
+
+@dataclass(frozen=True)
+class FixedWingFlight:
+    """A fixed wing's navigation: constant airspeed (the vehicle's cruise speed),
+    bank-limited turns, L1 guidance, loiters for holds.
+
+    Defaults are ArduPlane's (ArduPlane/config.h and Parameters.cpp): ROLL_LIMIT_DEG 45,
+    WP_RADIUS 90 m, WP_LOITER_RAD 60 m, RTL_RADIUS 0 (= WP_LOITER_RAD); AP_L1_Control.cpp:
+    NAVL1_PERIOD 17 s, NAVL1_DAMPING 0.75; AP_TECS.cpp: TECS_CLMB_MAX 5 m/s,
+    TECS_SINK_MAX 5 m/s; LAND_FLARE_ALT 3 m, LAND_DISARMDELAY 20 s.
+    """
+
+    roll_limit_deg: float = 45.0
+    l1_period_s: float = 17.0
+    l1_damping: float = 0.75
+    waypoint_radius_m: float = 90.0
+    loiter_radius_m: float = 60.0
+    rtl_radius_m: float = 0.0  # 0: WP_LOITER_RAD
+    climb_rate_m_s: float = 5.0
+    sink_rate_m_s: float = 5.0
+    flare_altitude_m: float = 3.0
+    rollout_decel_m_s2: float = 2.0  # braking on the ground after touchdown
+    disarm_delay_s: float = 20.0
+    rtl_lands: bool = False  # ArduPlane's RTL loiters at home for good
+
+    @classmethod
+    def arduplane(cls, waypoint_radius_m: float = 90.0) -> FixedWingFlight:
+        """Stock ArduPlane (``waypoint_radius_m`` is WP_RADIUS: 90 m in Parameters.cpp,
+        50 m in SITL's plane.parm)."""
+        return cls(waypoint_radius_m=waypoint_radius_m)
+
+    def __post_init__(self) -> None:
+        if not 0 < self.roll_limit_deg < 89:
+            raise ValueError(f"fixed wing roll_limit_deg must be 0..89, got {self.roll_limit_deg}")
+        for name in ("l1_period_s", "l1_damping", "waypoint_radius_m", "loiter_radius_m",
+                     "climb_rate_m_s", "sink_rate_m_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"fixed wing {name} must be > 0, got {getattr(self, name)}")
+
+    @property
+    def max_lateral_accel_m_s2(self) -> float:
+        """g tan(ROLL_LIMIT_DEG): the most a coordinated turn can pull sideways."""
+        return GRAVITY_M_S2 * math.tan(math.radians(self.roll_limit_deg))
+
+    def min_turn_radius_m(self, airspeed_m_s: float) -> float:
+        return airspeed_m_s ** 2 / self.max_lateral_accel_m_s2
+
+    def l1_distance_m(self, airspeed_m_s: float) -> float:
+        """AP_L1_Control.cpp: L1 = damping * period * V / pi."""
+        return self.l1_damping * self.l1_period_s * airspeed_m_s / math.pi
+
+    def acceptance_m(self, airspeed_m_s: float, next_turn_deg: float) -> float:
+        """ArduPlane/commands_logic.cpp verify_nav_wp with AP_L1_Control::turn_distance:
+        min(WP_RADIUS, L1 distance), scaled down linearly for turns under 90 degrees."""
+        distance_90 = min(self.waypoint_radius_m, self.l1_distance_m(airspeed_m_s))
+        return distance_90 if next_turn_deg >= 90.0 else distance_90 * next_turn_deg / 90.0
+
+    def loiter_circle_radius_m(self, requested_m: float | None, airspeed_m_s: float) -> float:
+        radius = requested_m if requested_m and requested_m > 0 else self.loiter_radius_m
+        # AP_L1_Control::loiter_radius: never tighter than the bank limit allows.
+        return max(radius, self.min_turn_radius_m(airspeed_m_s))
+
+
+def l1_track_accel_m_s2(flight: FixedWingFlight, pos: tuple[float, float], vel: tuple[float, float],
+                        a: tuple[float, float], b: tuple[float, float]) -> float:
+    """Lateral acceleration (positive: turn right) to follow the line A -> B.
+
+    The law of AP_L1_Control::update_waypoint (north/east metres): the L1 point lies L1
+    metres ahead on the line; Nu is the angle from the velocity to it; the demand is
+    4 damping^2 V^2 / L1 sin(Nu). Far behind A it flies to A first; well past B it
+    turns back to B.
+    """
+    px, py = pos
+    vx, vy = vel
+    speed = max(math.hypot(vx, vy), 0.1)
+    l1 = flight.l1_distance_m(speed)
+    abx, aby = b[0] - a[0], b[1] - a[1]
+    ab_len = math.hypot(abx, aby)
+    if ab_len < 1e-6:
+        abx, aby, ab_len = b[0] - px, b[1] - py, math.hypot(b[0] - px, b[1] - py)
+        if ab_len < 1e-6:
+            return 0.0
+    ux, uy = abx / ab_len, aby / ab_len
+    ax_, ay_ = px - a[0], py - a[1]  # A to aircraft
+    wp_a_dist = math.hypot(ax_, ay_)
+    along = ax_ * ux + ay_ * uy
+    cross = ax_ * uy - ay_ * ux  # < 0: right of the line (north/east frame)
+    if wp_a_dist > l1 and along / max(wp_a_dist, 1.0) < -0.7071:
+        tx, ty = -ax_ / wp_a_dist, -ay_ / wp_a_dist  # head for A
+        nu = math.atan2(vx * ty - vy * tx, vx * tx + vy * ty)
+    elif along > ab_len + speed * 3.0:
+        bx_, by_ = px - b[0], py - b[1]
+        dist = max(math.hypot(bx_, by_), 1e-6)
+        tx, ty = -bx_ / dist, -by_ / dist  # head back for B
+        nu = math.atan2(vx * ty - vy * tx, vx * tx + vy * ty)
+    else:
+        nu2 = math.atan2(vx * uy - vy * ux, vx * ux + vy * uy)  # velocity vs the line
+        nu1 = math.asin(max(-0.7071, min(0.7071, cross / max(l1, 0.1))))
+        nu = nu1 + nu2
+    # In the north/east frame the firmware's signs hold as they are: Nu > 0 rolls right.
+    nu = max(-math.pi / 2, min(math.pi / 2, nu))
+    k_l1 = 4.0 * flight.l1_damping ** 2
+    return k_l1 * speed * speed / l1 * math.sin(nu)
+
+
+def l1_loiter_accel_m_s2(flight: FixedWingFlight, pos: tuple[float, float], vel: tuple[float, float],
+                         center: tuple[float, float], radius_m: float, direction: int = 1) -> float:
+    """Lateral acceleration (positive: right) to capture and hold a loiter circle.
+
+    AP_L1_Control::update_loiter: a PD law on the distance from the circle plus the
+    centripetal term V^2/r, or the L1 capture toward the centre while outside the circle
+    and the capture asks for less. ``direction`` 1 is clockwise (ArduPlane's default).
+    """
+    px, py = pos
+    vx, vy = vel
+    speed = max(math.hypot(vx, vy), 1.0)
+    omega = 2.0 * math.pi / flight.l1_period_s
+    kx, kv = omega * omega, 2.0 * flight.l1_damping * omega
+    l1 = flight.l1_distance_m(speed)
+    rx, ry = px - center[0], py - center[1]
+    dist = math.hypot(rx, ry)
+    if dist > 0.1:
+        ux, uy = rx / dist, ry / dist
+    else:
+        ux, uy = vx / speed, vy / speed
+    xtrack_vel_cap = ux * vy - uy * vx  # velocity across the radial, > 0 clockwise
+    ltrack_vel_cap = -(vx * ux + vy * uy)  # inbound velocity along the radial
+    nu = max(-math.pi / 2, min(math.pi / 2, math.atan2(xtrack_vel_cap, ltrack_vel_cap)))
+    k_l1 = 4.0 * flight.l1_damping ** 2
+    accel_capture = k_l1 * speed * speed / l1 * math.sin(nu)
+    err = dist - radius_m
+    accel_pd = err * kx + (-ltrack_vel_cap) * kv
+    vel_tangent = xtrack_vel_cap * direction
+    if ltrack_vel_cap < 0.0 and vel_tangent < 0.0:
+        accel_pd = max(accel_pd, 0.0)
+    accel_ctr = vel_tangent * vel_tangent / max(0.5 * radius_m, radius_m + err)
+    accel_circle = direction * (accel_pd + accel_ctr)
+    if err > 0.0 and direction * accel_capture < direction * accel_circle:
+        return accel_capture
+    return accel_circle
+
+
+def flight_for(autopilot: str, fixed_wing: bool) -> MultirotorFlight | FixedWingFlight:
+    """The stock flight model of an autopilot and airframe (PX4 fixed wings fly the
+    same L1-like guidance here; their RTL is not modelled apart from ArduPlane's).
+
+    >>> flight_for("px4", fixed_wing=False).waypoint_radius_m  # NAV_ACC_RAD
+    10.0
+    """
+    if fixed_wing:
+        return FixedWingFlight.arduplane()
+    return MultirotorFlight.px4() if autopilot == "px4" else MultirotorFlight.arducopter()

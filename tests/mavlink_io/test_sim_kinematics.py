@@ -1,0 +1,202 @@
+"""The airframe models: how the simulated vehicle flies like ArduCopter, PX4 and
+ArduPlane (mavlink_io/sim/kinematics.py through VehicleModel), without sockets."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from mavlink_io.sim import geo
+from mavlink_io.sim.kinematics import GRAVITY_M_S2, FixedWingFlight, MultirotorFlight
+from mavlink_io.sim.vehicle import Behaviour, LandedState, VehicleModel, VehicleParams
+from mavlink_io.sim.vehicle_state import VehicleState
+from mavlink_io.types import MissionItem
+
+HOME = (47.0, 8.0, 400.0)
+TAKEOFF, LAND, RTL, LOITER_UNLIM, DO_LAND_START = 22, 21, 20, 17, 189
+
+
+def wp(seq: int, north_m: float, east_m: float, alt_m: float = 20.0, command: int = 16,
+       **kw: float) -> MissionItem:
+    lat, lon = geo.moved_deg(HOME[0], HOME[1], north_m, east_m)
+    return MissionItem(seq, command, latitude_e7=round(lat * 1e7), longitude_e7=round(lon * 1e7),
+                       altitude_m=alt_m, **kw)
+
+
+def local(s: VehicleState) -> tuple[float, float]:
+    return geo.offset_m(HOME[0], HOME[1], s.latitude_deg, s.longitude_deg)
+
+
+def fly(params: VehicleParams, items: list[MissionItem], seconds: float,
+        dt_s: float = 0.1) -> tuple[VehicleModel, list, list[VehicleState]]:
+    model = VehicleModel(params, HOME)
+    model.load_mission(items)
+    model.set_behaviour(Behaviour.MISSION)
+    model.arm()
+    events, states = [], []
+    for _ in range(round(seconds / dt_s)):
+        events.extend(model.step(dt_s))
+        states.append(model.state())
+    return model, events, states
+
+
+def copter(flight: MultirotorFlight | None = None, **kw: object) -> VehicleParams:
+    return VehicleParams(cruise_speed_m_s=10.0, flight=flight or MultirotorFlight.arducopter(),
+                         **kw)  # type: ignore[arg-type]
+
+
+def plane(**kw: object) -> VehicleParams:
+    return VehicleParams(cruise_speed_m_s=22.0, flight=FixedWingFlight.arduplane(),
+                         takeoff_altitude_m=50.0, rtl_altitude_m=60.0, **kw)  # type: ignore[arg-type]
+
+
+def test_copter_slows_at_a_right_angle_corner_to_the_corner_speed() -> None:
+    flight = MultirotorFlight.arducopter()
+    _, events, states = fly(copter(flight, mission_end="hold"),
+                            [wp(0, 0, 0), wp(1, 200, 0), wp(2, 200, 200)], 90.0)
+    assert [e.seq for e in events if e.kind == "item_reached"] == [0, 1, 2]
+    at_corner = min(states, key=lambda s: math.dist(local(s), (200.0, 0.0)))
+    mid_leg = min(states, key=lambda s: math.dist(local(s), (100.0, 0.0)))
+    v_corner = flight.corner_speed_m_s(90.0, cruise_m_s=10.0)
+    assert 3.0 < v_corner < 6.0  # sqrt(WPNAV_ACCEL_C x turn radius), radius from WPNAV_RADIUS
+    assert at_corner.ground_speed_m_s == pytest.approx(v_corner, abs=0.3)
+    assert mid_leg.ground_speed_m_s == pytest.approx(10.0, abs=1e-6)
+    # ArduCopter passes through the corner itself (the S-curves overlap about it).
+    assert math.dist(local(at_corner), (200.0, 0.0)) < 0.5
+
+
+def test_copter_leg_time_matches_the_analytic_s_curve() -> None:
+    flight = MultirotorFlight.arducopter()
+    length_m, v, a, j = 400.0, 10.0, flight.accel_m_s2, flight.jerk_m_s3
+    _, _, states = fly(copter(flight, mission_end="hold"), [wp(0, 0, 0), wp(1, length_m, 0)], 80.0)
+    start = next(s.sim_time_s for s in states if s.relative_altitude_m >= 20.0 - 1e-9)
+    end = next(s.sim_time_s for s in states if local(s)[0] >= length_m - 1e-6)
+    # Rest to rest: cruise time plus, per speed change, v/A + A/J, halved over the two.
+    analytic_s = length_m / v + v / a + a / j
+    assert end - start == pytest.approx(analytic_s, rel=0.05)
+    assert end - start > length_m / v + v / a  # slower than the trapezoid: the jerk limit
+
+
+def test_px4_accepts_a_waypoint_within_nav_acc_rad_and_cuts_the_corner() -> None:
+    flight = MultirotorFlight.px4()
+    _, events, states = fly(copter(flight, mission_end="hold"),
+                            [wp(0, 0, 0), wp(1, 200, 0), wp(2, 200, 200)], 90.0)
+    assert [e.seq for e in events if e.kind == "item_reached"] == [0, 1, 2]
+    closest = min(math.dist(local(s), (200.0, 0.0)) for s in states)
+    assert flight.waypoint_radius_m * 0.6 < closest <= flight.waypoint_radius_m
+
+
+def test_track_is_the_same_whatever_the_step_length() -> None:
+    """The time scale only changes how much simulated time one call steps."""
+    items = [wp(0, 0, 0), wp(1, 150, 0), wp(2, 150, 40), wp(3, 0, 40)]
+
+    def final(params: VehicleParams, dt_s: float) -> tuple[float, float, float, float]:
+        _, _, states = fly(params, items, 60.0, dt_s)
+        s = states[-1]
+        return s.latitude_deg, s.longitude_deg, s.relative_altitude_m, s.flight_time_s
+
+    for params in (copter(mission_end="hold"), plane()):
+        fine = final(params, 0.02)
+        assert final(params, 0.5) == pytest.approx(fine, abs=1e-12)
+        assert final(params, 3.0) == pytest.approx(fine, abs=1e-12)
+
+
+def test_plane_turns_no_tighter_than_its_bank_limit_and_never_slows() -> None:
+    params = plane(mission_end="hold")
+    flight = params.flight
+    assert isinstance(flight, FixedWingFlight)
+    items = [MissionItem(0, TAKEOFF, altitude_m=50.0), wp(1, 300, 0, 50), wp(2, 500, 0, 50),
+             wp(3, 500, 300, 50), wp(4, 0, 300, 50)]
+    _, _, states = fly(params, items, 200.0)
+    airborne = [s for s in states if s.relative_altitude_m > 0.5]
+    assert all(s.ground_speed_m_s == pytest.approx(22.0) for s in airborne)
+    radius_m = 22.0 ** 2 / (GRAVITY_M_S2 * math.tan(math.radians(flight.roll_limit_deg)))
+    for a, b in zip(airborne, airborne[1:], strict=False):
+        turn_rad = abs(math.radians((b.heading_deg - a.heading_deg + 180.0) % 360.0 - 180.0))
+        if turn_rad > 1e-9:
+            flown_m = 22.0 * (b.sim_time_s - a.sim_time_s)
+            assert flown_m / turn_rad >= radius_m * (1 - 1e-6)
+    turning = [s for s in airborne if 100 < local(s)[1] < 200 and local(s)[0] > 450]
+    assert turning, "it flew the second corner"
+
+
+def test_plane_turns_early_and_overshoots_lanes_closer_than_two_turn_radii() -> None:
+    params = plane()
+    flight = params.flight
+    assert isinstance(flight, FixedWingFlight)
+    spacing_m = 40.0
+    assert spacing_m < 2 * flight.min_turn_radius_m(22.0)
+    items = [MissionItem(0, TAKEOFF, altitude_m=50.0), wp(1, 300, 0, 50), wp(2, 900, 0, 50),
+             wp(3, 900, spacing_m, 50), wp(4, 300, spacing_m, 50)]
+    _, events, states = fly(params, items, 120.0)
+    assert [e.seq for e in events if e.kind == "item_reached"][:5] == [0, 1, 2, 3, 4]
+    on_second_lane = [local(s) for s in states if s.mission_seq == 4]
+    # The L1 lead: it leaves the first pass well before its end...
+    assert max(local(s)[0] for s in states if s.mission_seq <= 2) < 900.0 - 30.0
+    # ...and swings past the next lane before it settles on it.
+    overshoot_m = max(e for _, e in on_second_lane) - spacing_m
+    assert overshoot_m > 10.0
+    settled = [abs(e - spacing_m) for n, e in on_second_lane if 400.0 < n < 600.0]
+    assert settled and max(settled) < 2.0  # and it does settle
+
+
+def test_arduplane_rtl_loiters_over_home_for_good() -> None:
+    params = plane()
+    flight = params.flight
+    assert isinstance(flight, FixedWingFlight)
+    items = [MissionItem(0, TAKEOFF, altitude_m=50.0), wp(1, 600, 0, 50), MissionItem(2, RTL)]
+    model, events, states = fly(params, items, 900.0, dt_s=0.5)
+    kinds = [e.kind for e in events]
+    assert "landed" not in kinds and "disarmed" not in kinds
+    assert model.behaviour is Behaviour.RETURN
+    late = states[-300:]  # the last 150 s
+    assert all(s.armed and s.landed_state is LandedState.IN_AIR for s in late)
+    assert all(s.ground_speed_m_s == pytest.approx(22.0) for s in late)
+    radii = [math.hypot(*local(s)) for s in late]
+    assert min(radii) > flight.loiter_radius_m - 5 and max(radii) < flight.loiter_radius_m + 5
+    assert late[-1].relative_altitude_m == pytest.approx(60.0)  # at the RTL altitude
+
+
+def test_loiter_unlimited_circles_its_point_at_its_radius() -> None:
+    params = plane()
+    items = [MissionItem(0, TAKEOFF, altitude_m=50.0),
+             wp(1, 400, 0, 50, command=LOITER_UNLIM, param3=120.0)]
+    model, _, states = fly(params, items, 600.0, dt_s=0.5)
+    radii = [math.dist(local(s), (400.0, 0.0)) for s in states[-200:]]
+    assert min(radii) > 115 and max(radii) < 125
+    assert model.state().mission_seq == 1 and model.state().armed
+
+
+def test_plane_takes_off_climbing_then_lands_at_the_end_of_a_landing_sequence() -> None:
+    params = plane()
+    flight = params.flight
+    assert isinstance(flight, FixedWingFlight)
+    items = [MissionItem(0, TAKEOFF, altitude_m=50.0), wp(1, 800, 0, 50),
+             MissionItem(2, DO_LAND_START), wp(3, 800, 300, 40), wp(4, 0, 300, 40),
+             wp(5, -600, 300, 0, command=LAND)]
+    model, events, states = fly(params, items, 400.0, dt_s=0.5)
+    climbing = [s for s in states if 1.0 < s.relative_altitude_m < 45 and s.mission_seq == 0]
+    assert climbing and all(0 < s.climb_rate_m_s <= flight.climb_rate_m_s + 1e-9
+                            and s.ground_speed_m_s == pytest.approx(22.0) for s in climbing)
+    kinds = [e.kind for e in events]
+    assert "mission_complete" in kinds and kinds[-2:] == ["landed", "disarmed"]
+    touchdown = next(s for s in states if s.mission_seq == 5 and s.relative_altitude_m == 0.0)
+    north_m, east_m = local(touchdown)
+    assert abs(east_m - 300.0) < 5.0 and -620.0 < north_m < -560.0
+    assert not model.state().armed
+
+
+def test_copter_rtl_climbs_returns_and_lands_then_disarms() -> None:
+    for flight in (MultirotorFlight.arducopter(), MultirotorFlight.px4()):
+        params = copter(flight, rtl_altitude_m=30.0)
+        model, events, states = fly(params, [wp(0, 300, 0, 20.0), MissionItem(1, RTL)], 200.0)
+        s = model.state()
+        assert not s.armed and s.landed_state is LandedState.ON_GROUND
+        assert math.hypot(*local(s)) < 0.01
+        assert max(p.relative_altitude_m for p in states) == pytest.approx(30.0)
+        assert [e.kind for e in events][-2:] == ["landed", "disarmed"]
+        # The last metres at the landing speed (LAND_SPEED / MPC_LAND_SPEED).
+        low = [p for p in states if 0 < p.relative_altitude_m < 2.0 and p.climb_rate_m_s < 0]
+        assert low and all(p.climb_rate_m_s == pytest.approx(-flight.land_speed_m_s)
+                           for p in low[1:-1])
