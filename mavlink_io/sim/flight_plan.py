@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from mavlink_io.sim.kinematics import Fillet
 from mavlink_io.types import MissionItem
 from mavlink_io.wire import const
 
@@ -58,6 +59,7 @@ class Segment:
     radius_m: float | None = None  # HOLD: a fixed wing's loiter radius (None: WP_LOITER_RAD)
     acceptance_m: float | None = None  # GOTO: reached this close (None: the airframe decides)
     end_speed_m_s: float = 0.0  # GOTO, multirotor: the speed to pass the target at
+    fillet: Fillet | None = None  # GOTO, multirotor: the turn onto the next leg
     origin: tuple[float, float, float] | None = None  # where flying it began (local metres)
 
 

@@ -61,6 +61,8 @@ class MultirotorFlight:
 
     accel_m_s2: float
     jerk_m_s3: float
+    climb_m_s: float
+    descent_m_s: float
     corner_accel_m_s2: float
     waypoint_radius_m: float
     accepts_at_radius: bool
@@ -77,9 +79,10 @@ class MultirotorFlight:
         (SCurve::advance_target_along_track) starts the next leg while this one brakes, if
         the turn's mid point stays within WPNAV_RADIUS and its lateral acceleration below
         the corner acceleration; the leg counts as done half way through that turn.
-        ArduCopter/Parameters.cpp: LAND_SPEED 50 cm/s below LAND_ALT_LOW 1000 cm,
-        RTL_LOIT_TIME 5000 ms."""
-        return cls(accel_m_s2=2.5, jerk_m_s3=1.0, corner_accel_m_s2=5.0, waypoint_radius_m=2.0,
+        WPNAV_SPEED_UP 250 cm/s, WPNAV_SPEED_DN 150 cm/s. ArduCopter/Parameters.cpp:
+        LAND_SPEED 50 cm/s below LAND_ALT_LOW 1000 cm, RTL_LOIT_TIME 5000 ms."""
+        return cls(accel_m_s2=2.5, jerk_m_s3=1.0, climb_m_s=2.5, descent_m_s=1.5,
+                   corner_accel_m_s2=5.0, waypoint_radius_m=2.0,
                    accepts_at_radius=False, altitude_acceptance_m=0.1, land_speed_m_s=0.5,
                    land_slow_below_m=10.0, rtl_loiter_s=5.0)
 
@@ -87,40 +90,69 @@ class MultirotorFlight:
     def px4(cls) -> MultirotorFlight:
         """PX4 defaults. src/modules/mc_pos_control/multicopter_position_control_limits_params.c
         and ..._auto_mode_params.c: MPC_ACC_HOR 3 m/s/s, MPC_JERK_AUTO 4 m/s/s/s,
+        MPC_Z_V_AUTO_UP 3 m/s, MPC_Z_V_AUTO_DN 1.5 m/s,
         MPC_XY_TRAJ_P 0.5 (the share of MPC_ACC_HOR used in a corner,
         FlightTaskAutoLineSmoothVel), NAV_ACC_RAD 10 m and NAV_MC_ALT_RAD 0.8 m
         (src/modules/navigator/mission_block.cpp: is_mission_item_reached accepts a
         waypoint within them), MPC_LAND_SPEED 0.7 m/s below MPC_LAND_ALT2 5 m,
         RTL_LAND_DELAY 0 s."""
-        return cls(accel_m_s2=3.0, jerk_m_s3=4.0, corner_accel_m_s2=1.5, waypoint_radius_m=10.0,
+        return cls(accel_m_s2=3.0, jerk_m_s3=4.0, climb_m_s=3.0, descent_m_s=1.5,
+                   corner_accel_m_s2=1.5, waypoint_radius_m=10.0,
                    accepts_at_radius=True, altitude_acceptance_m=0.8, land_speed_m_s=0.7,
                    land_slow_below_m=5.0, rtl_loiter_s=0.0)
 
     def __post_init__(self) -> None:
-        for name in ("accel_m_s2", "jerk_m_s3", "corner_accel_m_s2", "waypoint_radius_m",
-                     "altitude_acceptance_m", "land_speed_m_s"):
+        for name in ("accel_m_s2", "jerk_m_s3", "climb_m_s", "descent_m_s", "corner_accel_m_s2",
+                     "waypoint_radius_m", "altitude_acceptance_m", "land_speed_m_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"multirotor {name} must be > 0, got {getattr(self, name)}")
 
     def corner_speed_m_s(self, turn_deg: float, cruise_m_s: float) -> float:
-        """The speed through a corner that turns the course by ``turn_deg``.
+        """The speed through a corner that turns the course by ``turn_deg`` (legs long
+        enough not to shrink the turn): sqrt(corner acceleration x turn radius)."""
+        fillet = self.corner_fillet((-1e3, 0.0), (0.0, 0.0),
+                                    (1e3 * math.cos(math.radians(turn_deg)),
+                                     1e3 * math.sin(math.radians(turn_deg))), cruise_m_s)
+        if fillet is None:
+            return cruise_m_s if turn_deg < 90 else 0.0
+        return fillet.speed_m_s
 
-        The turn is the circle tangent to both legs whose apex passes
-        ``waypoint_radius_m`` from the corner (ArduCopter's SCurve condition; PX4's
-        TrajMath computeMaxSpeedInWaypoint places the same circle by its tangent points
-        at the acceptance radius), flown at the corner acceleration: v = sqrt(a r).
+    def corner_fillet(self, before: tuple[float, float], corner: tuple[float, float],
+                      after: tuple[float, float], cruise_m_s: float) -> Fillet | None:
+        """The turn flown through ``corner`` between the legs from ``before`` and to
+        ``after`` (north/east metres): a circle tangent to both legs, flown at
+        sqrt(a r); None when the course goes straight on or reverses (it stops there).
+
+        ArduCopter: the apex passes WPNAV_RADIUS from the corner (the SCurve condition),
+        r = R sin(h) / (1 - sin(h)) with h half the angle between the legs. PX4: the
+        tangent points lie NAV_ACC_RAD from the corner, r = d tan(h) (TrajMath
+        computeMaxSpeedInWaypoint draws the same circle). On short legs the turn shrinks
+        to start no earlier than half way along either leg.
         """
-        if turn_deg <= 1e-6:
-            return cruise_m_s
-        if turn_deg >= 179.9:
-            return 0.0
-        half_rad = math.radians(180.0 - turn_deg) / 2.0  # half the angle between the legs
+        turn_deg = turn_angle_deg(*before, *corner, *after)
+        if turn_deg < 0.5 or turn_deg > 179.0:
+            return None
+        len_in = math.dist(before, corner)
+        len_out = math.dist(corner, after)
+        if len_in < 1e-6 or len_out < 1e-6:
+            return None
+        half = math.radians(180.0 - turn_deg) / 2.0
         if self.accepts_at_radius:
-            radius_m = self.waypoint_radius_m * math.tan(half_rad)
+            tangent_m = self.waypoint_radius_m
         else:
-            s = math.sin(half_rad)
-            radius_m = self.waypoint_radius_m * s / (1.0 - s)
-        return min(cruise_m_s, math.sqrt(self.corner_accel_m_s2 * radius_m))
+            s = math.sin(half)
+            tangent_m = self.waypoint_radius_m * s / (1.0 - s) / math.tan(half)
+        tangent_m = min(tangent_m, 0.5 * len_in, 0.5 * len_out)
+        radius_m = tangent_m * math.tan(half)
+        uin = ((corner[0] - before[0]) / len_in, (corner[1] - before[1]) / len_in)
+        uout = ((after[0] - corner[0]) / len_out, (after[1] - corner[1]) / len_out)
+        side = 1.0 if uin[0] * uout[1] - uin[1] * uout[0] > 0 else -1.0  # 1: turning right
+        entry = (corner[0] - uin[0] * tangent_m, corner[1] - uin[1] * tangent_m)
+        center = (entry[0] - side * uin[1] * radius_m, entry[1] + side * uin[0] * radius_m)
+        start = math.atan2(entry[1] - center[1], entry[0] - center[0])
+        speed = min(cruise_m_s, math.sqrt(self.corner_accel_m_s2 * radius_m))
+        return Fillet(center, radius_m, start, side * math.radians(turn_deg), speed,
+                      0.0 if self.accepts_at_radius else 0.5)
 
     def speed_for_distance_m_s(self, distance_m: float, end_speed_m_s: float) -> float:
         """The highest speed from which an S-curve (jerk then acceleration limited)
@@ -149,6 +181,40 @@ class MultirotorFlight:
             else:
                 lo = mid
         return lo
+
+
+@dataclass(frozen=True)
+class Fillet:
+    """A multirotor's turn through a corner: an arc of ``radius_m`` about ``center``
+    (north/east metres) from angle ``start_rad`` (measured like a heading) through
+    ``sweep_rad`` (positive: clockwise), flown at ``speed_m_s``. ``reached_at`` is the
+    share of the arc after which the waypoint counts as reached (ArduCopter half way
+    through the turn, SCurve.cpp; PX4 on entering it, within NAV_ACC_RAD)."""
+
+    center: tuple[float, float]
+    radius_m: float
+    start_rad: float
+    sweep_rad: float
+    speed_m_s: float
+    reached_at: float
+
+    @property
+    def length_m(self) -> float:
+        return self.radius_m * abs(self.sweep_rad)
+
+    def point(self, along_m: float) -> tuple[float, float]:
+        """The point ``along_m`` metres into the arc."""
+        angle = self.start_rad + math.copysign(along_m / self.radius_m, self.sweep_rad)
+        return (self.center[0] + self.radius_m * math.cos(angle),
+                self.center[1] + self.radius_m * math.sin(angle))
+
+    def course_rad(self, along_m: float) -> float:
+        angle = self.start_rad + math.copysign(along_m / self.radius_m, self.sweep_rad)
+        return angle + math.copysign(math.pi / 2, self.sweep_rad)
+
+    @property
+    def entry(self) -> tuple[float, float]:
+        return self.point(0.0)
 
 
 @dataclass
@@ -189,7 +255,8 @@ class FixedWingFlight:
     Defaults are ArduPlane's (ArduPlane/config.h and Parameters.cpp): ROLL_LIMIT_DEG 45,
     WP_RADIUS 90 m, WP_LOITER_RAD 60 m, RTL_RADIUS 0 (= WP_LOITER_RAD); AP_L1_Control.cpp:
     NAVL1_PERIOD 17 s, NAVL1_DAMPING 0.75; AP_TECS.cpp: TECS_CLMB_MAX 5 m/s,
-    TECS_SINK_MAX 5 m/s; LAND_FLARE_ALT 3 m, LAND_DISARMDELAY 20 s.
+    TECS_SINK_MAX 5 m/s; libraries/AP_Landing/AP_Landing.cpp: LAND_FLARE_ALT 3 m,
+    LAND_DISARMDELAY 20 s.
     """
 
     roll_limit_deg: float = 45.0
@@ -203,7 +270,7 @@ class FixedWingFlight:
     flare_altitude_m: float = 3.0
     rollout_decel_m_s2: float = 2.0  # braking on the ground after touchdown
     disarm_delay_s: float = 20.0
-    rtl_lands: bool = False  # ArduPlane's RTL loiters at home for good
+    roll_time_constant_s: float = 0.5  # RLL2SRV_TCONST (APM_Control/AP_RollController.cpp)
 
     @classmethod
     def arduplane(cls, waypoint_radius_m: float = 90.0) -> FixedWingFlight:
@@ -215,7 +282,7 @@ class FixedWingFlight:
         if not 0 < self.roll_limit_deg < 89:
             raise ValueError(f"fixed wing roll_limit_deg must be 0..89, got {self.roll_limit_deg}")
         for name in ("l1_period_s", "l1_damping", "waypoint_radius_m", "loiter_radius_m",
-                     "climb_rate_m_s", "sink_rate_m_s"):
+                     "climb_rate_m_s", "sink_rate_m_s", "roll_time_constant_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"fixed wing {name} must be > 0, got {getattr(self, name)}")
 

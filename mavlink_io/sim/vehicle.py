@@ -5,10 +5,14 @@ the mission as :class:`~mavlink_io.types.MissionItem` values, a battery and the 
 track. It knows nothing of sockets, frames or firmware mode numbers: the endpoint and
 the autopilot flavour sit around it (:mod:`mavlink_io.sim.simvehicle`).
 
-Motion is kinematic: straight legs at the cruise speed, climbs and descents at their
-rates, exact arrival at every waypoint (so the recorded track has the mission's
-corners in it). ``step`` consumes simulated time; a leg finished mid-step hands the rest
-of the step to the next item, so a large time scale loses no distance.
+How it moves depends on ``VehicleParams.flight``. ``None`` is an ideal point: straight
+legs at the cruise speed, climbs and descents at their rates, exact arrival at every
+waypoint, any step length. A :class:`~mavlink_io.sim.kinematics.MultirotorFlight` or
+:class:`~mavlink_io.sim.kinematics.FixedWingFlight` flies like ArduCopter, PX4 or
+ArduPlane (S-curve speeds and rounded corners; constant airspeed, bank-limited L1 turns,
+loiters), stepped at a fixed tick of simulated time (``TICK_S``) so that the track does
+not depend on how ``step`` is called, i.e. on the time scale. Either way a leg finished
+mid-step hands the rest of the step to the next item.
 
 Example:
     >>> from mavlink_io.types import MissionItem
@@ -42,6 +46,8 @@ from mavlink_io.sim.flight_plan import (
     return_segments,
 )
 from mavlink_io.sim.kinematics import (
+    GRAVITY_M_S2,
+    Fillet,
     FixedWingFlight,
     MultirotorFlight,
     SpeedState,
@@ -112,8 +118,12 @@ class VehicleModel:
         self._heading_deg = 0.0
         self._speed = SpeedState()  # horizontal speed along the path (airframe models)
         self._course_rad = 0.0  # a fixed wing's course
+        self._bank_rad = 0.0  # ... and its bank angle (positive: right wing down)
         self._idle_center: tuple[float, float] | None = None  # a fixed wing's loiter centre
         self._prev_target: tuple[float, float] | None = None  # the last waypoint flown to
+        self._arc: Fillet | None = None  # a multirotor's corner turn, while in it
+        self._arc_done_m = 0.0
+        self._arc_owner: Segment | None = None
         self._motion = _Motion()
         self._armed = False
         self._behaviour = Behaviour.MANUAL
@@ -386,7 +396,7 @@ class VehicleModel:
         if seg.kind is SegmentKind.DESCEND and self._alt_rel_m <= flight.land_slow_below_m:
             rate = flight.land_speed_m_s  # ArduCopter LAND_SPEED, PX4 MPC_LAND_SPEED
         else:
-            rate = self.params.climb_rate_m_s if dz > 0 else self.params.descent_rate_m_s
+            rate = flight.climb_m_s if dz > 0 else flight.descent_m_s
         if d < 1e-3:  # vertical only (takeoff, climb before RTL, landing)
             self._speed = SpeedState()
             if d > 0:
@@ -398,9 +408,13 @@ class VehicleModel:
                 self._alt_rel_m = seg.relative_altitude_m
                 return (step_m / rate if rate > 0 else 0.0), True
             return budget_s, False
-        if (flight.accepts_at_radius and seg.kind is SegmentKind.GOTO and seg.end_speed_m_s > 0
-                and d <= flight.waypoint_radius_m and abs(dz) <= flight.altitude_acceptance_m):
-            return 0.0, True  # PX4: reached inside NAV_ACC_RAD, on to the next leg
+        if self._arc is not None:
+            return self._fly_arc(seg, budget_s)
+        fillet = seg.fillet if seg.kind is SegmentKind.GOTO else None
+        if fillet is not None:  # the straight part ends where the turn begins
+            tn, te = fillet.entry
+            dn, de = tn - self._n_m, te - self._e_m
+            d = math.hypot(dn, de)
         cap = min(self._speed_m_s, flight.speed_for_distance_m_s(d, seg.end_speed_m_s))
         if abs(dz) > 0.01:  # a straight 3-D line: the vertical rate limits the leg
             cap = min(cap, rate * d / abs(dz))
@@ -416,6 +430,9 @@ class VehicleModel:
             self._motion.east_m_s += de / used * share if used > 0 else 0.0
             self._motion.up_m_s += dz / used * share if used > 0 else 0.0
             self._speed.speed_m_s = min(self._speed.speed_m_s, max(seg.end_speed_m_s, 0.0))
+            if fillet is not None:
+                self._arc, self._arc_done_m, self._arc_owner = fillet, 0.0, seg
+                return used, False  # on into the turn
             return used, True
         f = flown_m / d
         self._place(self._n_m + dn * f, self._e_m + de * f)
@@ -426,12 +443,44 @@ class VehicleModel:
         self._motion.up_m_s += dz * f / budget_s * share
         return budget_s, False
 
+    def _fly_arc(self, seg: Segment, budget_s: float) -> tuple[float, bool]:
+        """Along the corner's arc at the corner speed. The leg that began the turn is
+        done at the arc's ``reached_at`` share; the next leg flies the rest of it."""
+        arc = self._arc
+        assert arc is not None
+        owner = self._arc_owner is seg
+        stop_m = arc.length_m * (arc.reached_at if owner else 1.0)
+        v = arc.speed_m_s
+        self._speed = SpeedState(v, 0.0)
+        step_m = min(max(stop_m - self._arc_done_m, 0.0), v * budget_s)
+        self._arc_done_m += step_m
+        n, e = arc.point(self._arc_done_m)
+        self._place(n, e)
+        course = arc.course_rad(self._arc_done_m)
+        used = step_m / v if v > 0 else budget_s
+        share = used / TICK_S
+        self._motion.north_m_s += v * math.cos(course) * share
+        self._motion.east_m_s += v * math.sin(course) * share
+        self._heading_deg = math.degrees(course) % 360.0
+        if self._arc_done_m < stop_m - 1e-9:
+            return budget_s, False
+        if owner:
+            self._arc_owner = None
+            return used, True
+        self._arc = None  # out of the turn, on the next leg
+        return used, False
+
     def _turn_and_move(self, flight: FixedWingFlight, lateral_m_s2: float, speed_m_s: float,
                        dt_s: float) -> None:
-        """Bank-limited turn (lateral acceleration at most g tan(ROLL_LIMIT_DEG)) at
-        constant speed: the course changes at a / V."""
-        limit = flight.max_lateral_accel_m_s2
-        lateral = max(-limit, min(limit, lateral_m_s2))
+        """A coordinated turn at constant speed: the demanded lateral acceleration is a
+        bank angle atan(a / g) within ROLL_LIMIT_DEG (ArduPlane/Attitude.cpp
+        calc_nav_roll), reached with the roll loop's time constant
+        (libraries/APM_Control/AP_RollController.cpp: RLL2SRV_TCONST 0.5 s); the course
+        then turns at g tan(bank) / V."""
+        limit_rad = math.radians(flight.roll_limit_deg)
+        wanted = max(-limit_rad, min(limit_rad, math.atan(lateral_m_s2 / GRAVITY_M_S2)))
+        self._bank_rad += (wanted - self._bank_rad) * min(1.0, dt_s / flight.roll_time_constant_s)
+        lateral = GRAVITY_M_S2 * math.tan(self._bank_rad)
         turn = lateral / max(speed_m_s, 0.1) * dt_s
         mid = self._course_rad + 0.5 * turn
         self._course_rad = (self._course_rad + turn) % (2.0 * math.pi)
@@ -618,6 +667,7 @@ class VehicleModel:
         """Start doing what the behaviour means, from where the vehicle is."""
         self._plan = _Plan()
         self._prev_target = None  # a new mode starts its leg where the vehicle is
+        self._arc = self._arc_owner = None
         if not self._armed:
             return
         b = self._behaviour
@@ -776,8 +826,15 @@ class VehicleModel:
         if isinstance(flight, MultirotorFlight):
             # ArduCopter: a "fast waypoint" only when a next waypoint follows
             # (AC_WPNav.cpp set_wp_destination_next); otherwise it stops there.
-            seg.end_speed_m_s = (0.0 if turn_deg is None
-                                 else flight.corner_speed_m_s(turn_deg, self._speed_m_s))
+            if after is None or turn_deg is None:
+                seg.end_speed_m_s = 0.0
+            else:
+                seg.fillet = flight.corner_fillet(here, target, self._local(*after),
+                                                  self._speed_m_s)
+                if seg.fillet is not None:
+                    seg.end_speed_m_s = seg.fillet.speed_m_s
+                else:  # straight on at speed, or a reversal: stop
+                    seg.end_speed_m_s = self._speed_m_s if turn_deg < 90 else 0.0
         elif isinstance(flight, FixedWingFlight) and seg.acceptance_m is None:
             # ArduPlane/navigation.cpp: next_turn_angle is 90 when no next waypoint.
             seg.acceptance_m = flight.acceptance_m(self._speed_m_s,

@@ -37,11 +37,10 @@ def test_survey_is_flown_and_reported_like_an_autopilot(flavour: str) -> None:
         assert set(range(first, first + len(user_items))) <= currents
         positions = [m for m in gcs.history if m.get_type() == "GLOBAL_POSITION_INT"]
         assert max(p.relative_alt for p in positions) == pytest.approx(30_000, abs=50)
-        # ArduCopter flies through every waypoint; PX4 turns for the next one as soon as
-        # it is within NAV_ACC_RAD (mission_block.cpp), so its track cuts the corners.
+        # Each corner is rounded: within WPNAV_RADIUS (ArduCopter) or NAV_ACC_RAD (PX4).
         flight = sim.model.params.flight
         assert isinstance(flight, MultirotorFlight)
-        within_m = 0.01 if flavour == "ardupilot" else flight.waypoint_radius_m
+        within_m = flight.waypoint_radius_m + 0.01
         track = sim.track()
         for item in user_items:
             assert min(math.hypot(*offset_m(p.latitude_deg, p.longitude_deg,

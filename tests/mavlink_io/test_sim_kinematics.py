@@ -62,8 +62,9 @@ def test_copter_slows_at_a_right_angle_corner_to_the_corner_speed() -> None:
     assert 3.0 < v_corner < 6.0  # sqrt(WPNAV_ACCEL_C x turn radius), radius from WPNAV_RADIUS
     assert at_corner.ground_speed_m_s == pytest.approx(v_corner, abs=0.3)
     assert mid_leg.ground_speed_m_s == pytest.approx(10.0, abs=1e-6)
-    # ArduCopter passes through the corner itself (the S-curves overlap about it).
-    assert math.dist(local(at_corner), (200.0, 0.0)) < 0.5
+    # The turn's apex passes WPNAV_RADIUS from the corner (SCurve.cpp's condition).
+    closest = min(math.dist(local(s), (200.0, 0.0)) for s in states)
+    assert closest == pytest.approx(flight.waypoint_radius_m, abs=0.05)
 
 
 def test_copter_leg_time_matches_the_analytic_s_curve() -> None:
@@ -83,8 +84,14 @@ def test_px4_accepts_a_waypoint_within_nav_acc_rad_and_cuts_the_corner() -> None
     _, events, states = fly(copter(flight, mission_end="hold"),
                             [wp(0, 0, 0), wp(1, 200, 0), wp(2, 200, 200)], 90.0)
     assert [e.seq for e in events if e.kind == "item_reached"] == [0, 1, 2]
+    # The turn is the circle tangent to both legs NAV_ACC_RAD from the corner: its apex
+    # passes r (1 / sin 45 - 1) = 4.1 m from it; it is reached on entering that turn.
     closest = min(math.dist(local(s), (200.0, 0.0)) for s in states)
-    assert flight.waypoint_radius_m * 0.6 < closest <= flight.waypoint_radius_m
+    assert closest == pytest.approx(flight.waypoint_radius_m * (math.sqrt(2) - 1), abs=0.05)
+    at_corner = min(states, key=lambda s: math.dist(local(s), (200.0, 0.0)))
+    assert at_corner.ground_speed_m_s == pytest.approx(flight.corner_speed_m_s(90.0, 10.0))
+    entered = next(s for s in states if s.mission_seq == 2)
+    assert math.dist(local(entered), (200.0, 0.0)) <= flight.waypoint_radius_m + 1.0
 
 
 def test_track_is_the_same_whatever_the_step_length() -> None:

@@ -1,0 +1,246 @@
+"""Benchmark: flight against plan (issue 8 §5).
+
+A seeded set of fields (a rectangle, an L, a field with a pond) is divided among a mixed
+team (ArduCopter quad, PX4 quad, ArduPlane wing) with the project's own planner
+(``fleet.planning``); each piece's mission is uploaded and verified over MAVLink
+(``mavlink_io.GroundStation``) to simulated vehicles that fly like their autopilots
+(``mavlink_io.sim.kinematics``), flown at a high time scale and measured. Per vehicle:
+
+* ``planned_coverage``: the planned path buffered by half the swath, clipped to the
+  vehicle's own piece, over the piece's area; ``flown_coverage``: the same for the
+  flown track;
+* ``cross_track_p50_m`` / ``_p95_m``: the distance from each track sample of the survey
+  phase (first to last waypoint item) to the planned path;
+* ``predicted_s``: the mission's own estimate; ``flown_s``: from arming to the end
+  (landed and disarmed, or settled in the loiter over home for an ArduPlane RTL);
+  ``time_ratio`` = flown / predicted;
+* ``ended``: ``landed``, ``loiter_home`` or ``timeout`` (not done within 3x the
+  prediction).
+
+Run: ``python tools/bench_flight.py [--json] [--seed N] [--fields 3] [--time-scale 60]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import random
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from fleet.config import load_fleet
+from fleet.convert import to_wire_items
+from fleet.coverage import footprint
+from fleet.planning import (
+    load_survey,
+    negotiate_ground,
+    plan_missions,
+    starts_from_config,
+    swath_for,
+)
+from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
+from fleet.takeover import start_mission
+from mavlink_io.gcs import GroundStation
+from mavlink_io.sim.kinematics import FixedWingFlight
+from mavlink_io.sim.vehicle_state import Behaviour
+
+LAT0, LON0 = 40.45, -3.75
+TEAM = [  # name, autopilot, speed m/s, swath m, min turn radius m (0: multirotor)
+    ("copter", "ardupilot", 10.0, 40.0, 0.0),
+    ("px4quad", "px4", 8.0, 35.0, 0.0),
+    ("wing", "ardupilot", 22.0, 60.0, 50.0),
+]
+
+
+def _lonlat(x: float, y: float) -> list[float]:
+    m_lat = 111_132.0
+    m_lon = 111_320.0 * math.cos(math.radians(LAT0))
+    return [LON0 + x / m_lon, LAT0 + y / m_lat]
+
+
+def _geojson(outer: list[tuple[float, float]], holes: list[list[tuple[float, float]]]) -> str:
+    rings = [[_lonlat(*p) for p in [*ring, ring[0]]] for ring in [outer, *holes]]
+    return json.dumps({"type": "Polygon", "coordinates": rings})
+
+
+def seeded_fields(seed: int, count: int) -> list[tuple[str, list, list]]:
+    """``count`` fields in local metres: (kind, outer ring, holes), sizes from the seed."""
+    rng = random.Random(seed)
+    fields = []
+    for i in range(count):
+        kind = ("rectangle", "l_shape", "pond")[i % 3]
+        w, h = rng.uniform(700, 1000), rng.uniform(500, 750)
+        if kind == "rectangle":
+            fields.append((kind, [(0, 0), (w, 0), (w, h), (0, h)], []))
+        elif kind == "l_shape":
+            cx, cy = w * rng.uniform(0.45, 0.6), h * rng.uniform(0.45, 0.6)
+            fields.append((kind, [(0, 0), (w, 0), (w, cy), (cx, cy), (cx, h), (0, h)], []))
+        else:
+            px, py, r = w * rng.uniform(0.35, 0.65), h * rng.uniform(0.35, 0.65), rng.uniform(60, 110)
+            pond = [(px + r * math.cos(a), py + r * math.sin(a))
+                    for a in np.linspace(0, 2 * math.pi, 24, endpoint=False)]
+            fields.append((kind, [(0, 0), (w, 0), (w, h), (0, h)], [pond]))
+    return fields
+
+
+def write_fleet(folder: Path, outer: list, holes: list, seed: int) -> Path:
+    (folder / "field.geojson").write_text(_geojson(outer, holes))
+    xs, ys = [p[0] for p in outer], [p[1] for p in outer]
+    starts = [(min(xs) - 40, min(ys) - 40), (max(xs) + 40, min(ys) - 40),
+              (min(xs) - 60, max(ys) + 60)]
+    lines = ["[survey]", 'area = "field.geojson"', "altitude_m = 60", "",
+             "[negotiation]", f"seed = {seed}", ""]
+    for i, (name, autopilot, speed, swath, turn) in enumerate(TEAM):
+        lon, lat = _lonlat(*starts[i])
+        lines += ["[[vehicles]]", f'name = "{name}"', 'connection = "udpout:127.0.0.1:1"',
+                  f"system_id = {i + 1}", f'autopilot = "{autopilot}"',
+                  f"cruise_speed_m_s = {speed}", f"swath_m = {swath}", "endurance_s = 3600",
+                  f"min_turn_radius_m = {turn}", f"start = [{lat}, {lon}]", ""]
+    path = folder / "flight.toml"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def _piece_fraction(path_m: list[tuple[float, float]], swath_m: float, piece) -> float:
+    if len(path_m) < 2 or piece.area <= 0:
+        return 0.0
+    return footprint(path_m, swath_m).intersection(piece).area / piece.area
+
+
+def fly_field(kind: str, outer: list, holes: list, seed: int, time_scale: float,
+              folder: Path) -> list[dict]:
+    config = with_free_ports(load_fleet(write_fleet(folder, outer, holes, seed)))
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    plan = plan_missions(config, survey, negotiate_ground(config, survey, starts), starts)
+    homes = {n: (p.latitude_deg, p.longitude_deg) for n, p in starts.items()}
+    options = SimOptions(time_scale=time_scale, position_rate_hz=2.0)
+    rows = []
+    with simulated_fleet(config, homes, options) as sims:
+        by_name = {v.name: s for v, s in zip(config.vehicles, sims.vehicles, strict=True)}
+        names = [n for n in plan.vehicles if plan.vehicles[n].mission.items]
+        connections = list(dict.fromkeys(config.vehicle(n).connection for n in names))
+        with GroundStation(connections, heartbeat_period_s=0.5) as gcs:
+            vehicles = {n: gcs.wait_for_vehicle(config.vehicle(n).system_id, 15.0) for n in names}
+            wire = {vehicles[n].system_id: to_wire_items(plan.vehicles[n].mission.items)
+                    for n in names}
+            reports = gcs.upload_missions(wire, verify=True, attempts=2)
+            failed = [n for n in names if not getattr(reports[vehicles[n].system_id],
+                                                      "verified", False)]
+            if failed:
+                raise SystemExit(f"bench_flight: upload to {', '.join(failed)} was not verified")
+            armed_at: dict[str, float] = {}
+            for n in names:
+                start_mission(vehicles[n])
+            ended: dict[str, tuple[str, float]] = {}
+            predicted = {n: plan.vehicles[n].mission.estimates.flight_time_s for n in names}
+            while len(ended) < len(names):
+                time.sleep(0.05)
+                for n in names:
+                    if n in ended:
+                        continue
+                    s = by_name[n].state
+                    if s.armed and n not in armed_at:
+                        armed_at[n] = s.sim_time_s
+                    if n not in armed_at:
+                        continue
+                    t = s.sim_time_s - armed_at[n]
+                    flight = by_name[n].model.params.flight
+                    if not s.armed:
+                        ended[n] = ("landed", t)
+                    elif isinstance(flight, FixedWingFlight) and s.behaviour is Behaviour.RETURN:
+                        x, y = survey.frame.point_to_local(starts[n])
+                        hx, hy = survey.frame.to_local(s.latitude_deg, s.longitude_deg)
+                        radius = flight.loiter_circle_radius_m(None, s.cruise_speed_m_s)
+                        if math.hypot(hx - x, hy - y) < radius + 10.0:
+                            ended[n] = ("loiter_home", t)
+                    if n not in ended and t > 3.0 * predicted[n] + 300.0:
+                        ended[n] = ("timeout", t)
+        for n in names:
+            vp = plan.vehicles[n]
+            swath = swath_for(config, config.vehicle(n))
+            track = by_name[n].track()
+            track_m = [survey.frame.to_local(p.latitude_deg, p.longitude_deg) for p in track
+                       if p.relative_altitude_m > 0.5]
+            planned_path = [tuple(p) for p in vp.mission.waypoints_m]
+            first, last = _survey_seqs(by_name[n], vp.mission.items)
+            survey_m = np.array([survey.frame.to_local(p.latitude_deg, p.longitude_deg)
+                                 for p in track if first <= p.mission_seq <= last
+                                 and p.relative_altitude_m > 0.5], dtype=float).reshape(-1, 2)
+            cross = cross_track_m(survey_m, np.asarray(vp.mission.waypoints_m, dtype=float))
+            how, flown_s = ended[n]
+            rows.append({
+                "field": kind, "vehicle": n,
+                "airframe": ("fixed_wing" if config.vehicle(n).min_turn_radius_m > 0
+                             else "multirotor") + f"/{config.vehicle(n).autopilot}",
+                "planned_coverage": round(_piece_fraction(planned_path, swath, vp.sub_area_m), 4),
+                "flown_coverage": round(_piece_fraction(track_m, swath, vp.sub_area_m), 4),
+                "cross_track_p50_m": round(float(np.percentile(cross, 50)), 2) if len(cross) else None,
+                "cross_track_p95_m": round(float(np.percentile(cross, 95)), 2) if len(cross) else None,
+                "predicted_s": round(predicted[n], 1), "flown_s": round(flown_s, 1),
+                "time_ratio": round(flown_s / predicted[n], 3) if predicted[n] > 0 else None,
+                "ended": how,
+            })
+    return rows
+
+
+def _survey_seqs(sim, items) -> tuple[int, int]:
+    """Vehicle-side seqs of the survey phase: the first to the last NAV_WAYPOINT (after
+    the takeoff, before the return or landing; ArduPilot's home slot shifts them)."""
+    waypoints = [i for i, item in enumerate(items) if int(item.command) == 16]
+    return sim.autopilot.vehicle_seq(waypoints[0]), sim.autopilot.vehicle_seq(waypoints[-1])
+
+
+def cross_track_m(points_m: np.ndarray, path_m: np.ndarray) -> np.ndarray:
+    """Each point's distance to the polyline ``path_m`` (vectorised over its legs)."""
+    if len(points_m) == 0 or len(path_m) < 2:
+        return np.empty(0)
+    a, b = path_m[:-1], path_m[1:]
+    ab = b - a
+    length_sq = np.maximum((ab ** 2).sum(axis=1), 1e-12)
+    rel = points_m[:, None, :] - a[None, :, :]
+    t = np.clip((rel * ab[None, :, :]).sum(axis=2) / length_sq[None, :], 0.0, 1.0)
+    foot = a[None, :, :] + t[..., None] * ab[None, :, :]
+    return np.sqrt(((points_m[:, None, :] - foot) ** 2).sum(axis=2)).min(axis=1)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--fields", type=int, default=3, help="how many fields to fly")
+    parser.add_argument("--time-scale", type=float, default=60.0)
+    args = parser.parse_args(argv)
+    if args.fields < 1 or not args.time_scale > 0:
+        parser.error("--fields must be >= 1 and --time-scale > 0")
+    rows: list[dict] = []
+    t0 = time.perf_counter()
+    for kind, outer, holes in seeded_fields(args.seed, args.fields):
+        with tempfile.TemporaryDirectory() as tmp:
+            rows.extend(fly_field(kind, outer, holes, args.seed, args.time_scale, Path(tmp)))
+    wall_s = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps({"seed": args.seed, "time_scale": args.time_scale,
+                          "wall_s": round(wall_s, 1), "vehicles": rows}))
+        return 0
+    cols = ["field", "vehicle", "airframe", "planned_coverage", "flown_coverage",
+            "cross_track_p50_m", "cross_track_p95_m", "predicted_s", "flown_s", "time_ratio",
+            "ended"]
+    heads = ["field", "vehicle", "airframe", "planned", "flown", "xt p50", "xt p95",
+             "pred s", "flown s", "ratio", "ended"]
+    widths = [10, 9, 22, 8, 8, 7, 7, 8, 8, 6, 12]
+    print("".join(f"{h:<{w}}" for h, w in zip(heads, widths, strict=True)))
+    for r in rows:
+        print("".join(f"{'-' if r[c] is None else r[c]!s:<{w}}"
+                      for c, w in zip(cols, widths, strict=True)))
+    print(f"seed {args.seed}, time scale {args.time_scale:g}, {wall_s:.0f} s wall")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
