@@ -382,6 +382,10 @@ class VehicleModel:
 
     def _fly_multirotor(self, flight: MultirotorFlight, seg: Segment,
                         budget_s: float) -> tuple[float, bool]:
+        if self._arc is not None:
+            if seg.kind is SegmentKind.GOTO:
+                return self._fly_arc(seg, budget_s)
+            self._arc = self._arc_owner = None  # the turn's next leg never came
         if seg.kind is SegmentKind.HOLD:
             self._speed = SpeedState()
             if seg.duration_s is None:
@@ -408,8 +412,6 @@ class VehicleModel:
                 self._alt_rel_m = seg.relative_altitude_m
                 return (step_m / rate if rate > 0 else 0.0), True
             return budget_s, False
-        if self._arc is not None:
-            return self._fly_arc(seg, budget_s)
         fillet = seg.fillet if seg.kind is SegmentKind.GOTO else None
         if fillet is not None:  # the straight part ends where the turn begins
             tn, te = fillet.entry

@@ -11,8 +11,8 @@ from test_sim_support import MiniGcs, quiet_config, start_mission, survey_items
 from mavlink_io.autopilots import FlightIntent
 from mavlink_io.sim import MissionServerSettings, SimFleet, SimVehicle, TelemetryRates
 from mavlink_io.sim.geo import offset_m
-from mavlink_io.sim.kinematics import MultirotorFlight
-from mavlink_io.types import MissionResult, MissionType
+from mavlink_io.sim.kinematics import FixedWingFlight, MultirotorFlight
+from mavlink_io.types import MissionItem, MissionResult, MissionType
 from mavlink_io.wire import message_id
 
 ARMED_FLAG = 128
@@ -194,3 +194,36 @@ def test_fleet_in_child_processes_starts_answers_and_stops() -> None:
                 assert hb is not None and hb.autopilot == (3 if sysid == 1 else 12)
         procs = list(fleet._procs)
     assert all(p.returncode == 0 for p in procs)  # each child exited cleanly on stdin EOF
+
+
+def test_arduplane_mission_ends_in_rtl_loitering_over_home_and_stays_armed() -> None:
+    """ArduPlane/commands_logic.cpp: NAV_RETURN_TO_LAUNCH sets mode RTL, and
+    ArduPlane/mode_rtl.cpp loiters over home for good: the plane never lands by itself."""
+    with SimVehicle(quiet_config(vehicle_type=1, cruise_speed_m_s=22.0, rtl_altitude_m=60.0,
+                                 time_scale=400.0)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        home = sim.config.home
+        takeoff = MissionItem(0, 22, frame=6, param1=15.0, altitude_m=50.0)
+        legs = survey_items(4, home, spacing_e7=4000, altitude_m=50.0)  # ~45 m lanes
+        items = [takeoff, *(MissionItem(i + 1, 16, frame=6, latitude_e7=p.latitude_e7,
+                                        longitude_e7=p.longitude_e7, altitude_m=50.0)
+                            for i, p in enumerate(legs)), MissionItem(5, 20, frame=2)]
+        vehicle_items = sim.autopilot.to_vehicle_list(items, MissionType.MISSION)
+        assert gcs.upload(vehicle_items) == MissionResult.ACCEPTED
+        start_mission(gcs, sim)
+        assert sim.wait_for(lambda s: s.mode == "RTL", 20.0), sim.state
+        hb = gcs.recv("HEARTBEAT", 3.0, lambda m: sim.autopilot.decode_mode(
+            m.base_mode, m.custom_mode, 1) == "RTL")
+        assert hb is not None and hb.base_mode & ARMED_FLAG
+        entered_s = sim.state.sim_time_s
+        assert sim.wait_for(lambda s: s.sim_time_s > entered_s + 400.0, 20.0)
+        state = sim.state
+        flight = sim.model.params.flight
+        assert isinstance(flight, FixedWingFlight)
+        radius_m = flight.loiter_circle_radius_m(None, 22.0)
+        distance_m = math.hypot(*offset_m(state.latitude_deg, state.longitude_deg, *home[:2]))
+        assert state.armed and state.mode == "RTL" and state.landed_state.value == "in_air"
+        assert abs(distance_m - radius_m) < 10.0 and state.ground_speed_m_s == pytest.approx(22.0)
+        assert state.relative_altitude_m == pytest.approx(60.0)
+        assert not [e for e in sim.events() if e.kind in ("landed", "disarmed")]
+        assert sim.errors == []
