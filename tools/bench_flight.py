@@ -134,33 +134,10 @@ def fly_field(kind: str, outer: list, holes: list, seed: int, time_scale: float,
                                                       "verified", False)]
             if failed:
                 raise SystemExit(f"bench_flight: upload to {', '.join(failed)} was not verified")
-            armed_at: dict[str, float] = {}
             for n in names:
                 start_mission(vehicles[n])
-            ended: dict[str, tuple[str, float]] = {}
             predicted = {n: plan.vehicles[n].mission.estimates.flight_time_s for n in names}
-            while len(ended) < len(names):
-                time.sleep(0.05)
-                for n in names:
-                    if n in ended:
-                        continue
-                    s = by_name[n].state
-                    if s.armed and n not in armed_at:
-                        armed_at[n] = s.sim_time_s
-                    if n not in armed_at:
-                        continue
-                    t = s.sim_time_s - armed_at[n]
-                    flight = by_name[n].model.params.flight
-                    if not s.armed:
-                        ended[n] = ("landed", t)
-                    elif isinstance(flight, FixedWingFlight) and s.behaviour is Behaviour.RETURN:
-                        x, y = survey.frame.point_to_local(starts[n])
-                        hx, hy = survey.frame.to_local(s.latitude_deg, s.longitude_deg)
-                        radius = flight.loiter_circle_radius_m(None, s.cruise_speed_m_s)
-                        if math.hypot(hx - x, hy - y) < radius + 10.0:
-                            ended[n] = ("loiter_home", t)
-                    if n not in ended and t > 3.0 * predicted[n] + 300.0:
-                        ended[n] = ("timeout", t)
+            ended = _wait_until_done(names, by_name, predicted)
         for n in names:
             vp = plan.vehicles[n]
             swath = swath_for(config, config.vehicle(n))
@@ -173,7 +150,9 @@ def fly_field(kind: str, outer: list, holes: list, seed: int, time_scale: float,
                                  for p in track if first <= p.mission_seq <= last
                                  and p.relative_altitude_m > 0.5], dtype=float).reshape(-1, 2)
             cross = cross_track_m(survey_m, np.asarray(vp.mission.waypoints_m, dtype=float))
-            how, flown_s = ended[n]
+            how = ended[n]
+            flown_s = _flown_s(how, track, by_name[n], last, survey.frame.point_to_local(starts[n]),
+                               survey.frame)
             rows.append({
                 "field": kind, "vehicle": n,
                 "airframe": ("fixed_wing" if config.vehicle(n).min_turn_radius_m > 0
@@ -187,6 +166,51 @@ def fly_field(kind: str, outer: list, holes: list, seed: int, time_scale: float,
                 "ended": how,
             })
     return rows
+
+
+def _wait_until_done(names: list[str], sims: dict, predicted: dict[str, float]) -> dict[str, str]:
+    """How each flight ended: ``landed`` (disarmed on the ground), ``loiter_home`` (a
+    fixed wing circling home in RTL, ArduPlane's end of a mission) or ``timeout``."""
+    ended: dict[str, str] = {}
+    while len(ended) < len(names):
+        time.sleep(0.05)
+        for n in names:
+            s = sims[n].state
+            track = sims[n].track()
+            if n in ended or not track:
+                continue
+            flight = sims[n].model.params.flight
+            if not s.armed:
+                ended[n] = "landed"
+            elif isinstance(flight, FixedWingFlight) and s.behaviour is Behaviour.RETURN:
+                radius_m = flight.loiter_circle_radius_m(None, s.cruise_speed_m_s)
+                north_m, east_m = _from_home_m(s.latitude_deg, s.longitude_deg, s)
+                if math.hypot(north_m, east_m) < radius_m + 10.0:
+                    ended[n] = "loiter_home"
+            if n not in ended and s.sim_time_s - track[0].time_s > 3.0 * predicted[n] + 300.0:
+                ended[n] = "timeout"
+    return ended
+
+
+def _from_home_m(lat_deg: float, lon_deg: float, state) -> tuple[float, float]:
+    from mavlink_io.sim.geo import offset_m
+
+    return offset_m(state.home_latitude_deg, state.home_longitude_deg, lat_deg, lon_deg)
+
+
+def _flown_s(how: str, track: list, sim, last_survey_seq: int, home_m, frame) -> float:
+    """Simulated seconds from arming to the end, from the recorded track (so the
+    figure does not depend on how often this script looked)."""
+    start_s = track[0].time_s
+    if how == "loiter_home":
+        flight = sim.model.params.flight
+        radius_m = flight.loiter_circle_radius_m(None, sim.state.cruise_speed_m_s)
+        for p in track:
+            x, y = frame.to_local(p.latitude_deg, p.longitude_deg)
+            if (p.mission_seq > last_survey_seq
+                    and math.hypot(x - home_m[0], y - home_m[1]) < radius_m + 10.0):
+                return p.time_s - start_s
+    return track[-1].time_s - start_s
 
 
 def _survey_seqs(sim, items) -> tuple[int, int]:

@@ -857,7 +857,9 @@ class VehicleModel:
     # --- track ------------------------------------------------------------------------
 
     def _record_track(self, force: bool) -> None:
-        if not force and self._time_s - self._last_track_s < self.params.track_interval_s:
+        # The tolerance keeps the sampling the same whatever the clock's offset (float
+        # rounding of tick times must not move a sample to the next tick).
+        if not force and self._time_s - self._last_track_s < self.params.track_interval_s - 1e-6:
             return
         point = TrackPoint(self._time_s, self._lat, self._lon, self._alt_rel_m, self._seq)
         if self._track and self._track[-1] == point:
