@@ -57,6 +57,8 @@ class Segment:
     duration_s: float | None = None  # HOLD only
     elapsed_s: float = 0.0  # HOLD only: how much of it has been spent
     radius_m: float | None = None  # HOLD: a fixed wing's loiter radius (None: WP_LOITER_RAD)
+    turns: float | None = None  # HOLD, fixed wing: done after this many circles
+    swept_rad: float = 0.0  # HOLD with turns: the angle flown about the centre so far
     acceptance_m: float | None = None  # GOTO: reached this close (None: the airframe decides)
     end_speed_m_s: float = 0.0  # GOTO, multirotor: the speed to pass the target at
     fillet: Fillet | None = None  # GOTO, multirotor: the turn onto the next leg
@@ -125,6 +127,11 @@ def plan_item(item: MissionItem, here: tuple[float, float, float],
         if fixed_wing and cmd == NAV_WAYPOINT:
             acceptance = int(item.param1) & 0xFF if math.isfinite(item.param1) else 0
             goto.acceptance_m = float(acceptance) if acceptance > 0 else None
+        elif fixed_wing and cmd == NAV_LOITER_TURNS and item.param1 > 0:
+            # ArduPlane/commands_logic.cpp verify_loiter_turns: done once the angle flown
+            # about the centre reaches param1 turns.
+            segments.append(Segment(SegmentKind.HOLD, target_lat, target_lon, target_alt,
+                                    radius_m=radius_m, turns=float(item.param1)))
         elif cmd == NAV_LOITER_UNLIM:
             segments.append(Segment(SegmentKind.HOLD, target_lat, target_lon, target_alt,
                                     duration_s=None, radius_m=radius_m))

@@ -341,6 +341,8 @@ class VehicleModel:
             if self._idle_center is None:
                 self._idle_center = (self._n_m, self._e_m)
             self._fly_loiter(self._idle_center, None, self._alt_rel_m, remaining)
+        elif remaining > 1e-9 and self.airborne and self._speed.speed_m_s > 0:
+            self._brake(remaining)
         elif remaining > 1e-9:
             self._speed = SpeedState()  # a multirotor with nothing to do hovers
         self._time_s = start_s + TICK_S
@@ -445,6 +447,22 @@ class VehicleModel:
         self._motion.up_m_s += dz * f / budget_s * share
         return budget_s, False
 
+    def _brake(self, dt_s: float) -> None:
+        """A multirotor told to hold while moving stops along its course at the
+        acceleration limit (ArduCopter's LOITER and BRAKE, PX4's HOLD) instead of
+        stopping dead."""
+        flight = self.params.flight
+        assert isinstance(flight, MultirotorFlight)
+        self._arc = self._arc_owner = None
+        v0 = self._speed.speed_m_s
+        v1 = max(0.0, v0 - flight.accel_m_s2 * dt_s)
+        moved_m = 0.5 * (v0 + v1) * dt_s
+        course = math.radians(self._heading_deg)
+        self._place(self._n_m + moved_m * math.cos(course), self._e_m + moved_m * math.sin(course))
+        self._speed = SpeedState(v1, 0.0)
+        self._motion.north_m_s += v1 * math.cos(course)
+        self._motion.east_m_s += v1 * math.sin(course)
+
     def _fly_arc(self, seg: Segment, budget_s: float) -> tuple[float, bool]:
         """Along the corner's arc at the corner speed. The leg that began the turn is
         done at the arc's ``reached_at`` share; the next leg flies the rest of it."""
@@ -522,7 +540,12 @@ class VehicleModel:
         v = self._speed_m_s
         if seg.kind is SegmentKind.HOLD:
             center = self._local(seg.latitude_deg, seg.longitude_deg)
+            before = math.atan2(self._e_m - center[1], self._n_m - center[0])
             self._fly_loiter(center, seg.radius_m, seg.relative_altitude_m, budget_s)
+            if seg.turns is not None:
+                after = math.atan2(self._e_m - center[1], self._n_m - center[0])
+                seg.swept_rad += abs(math.remainder(after - before, 2.0 * math.pi))
+                return budget_s, seg.swept_rad >= seg.turns * 2.0 * math.pi
             if seg.duration_s is None:
                 return budget_s, False
             seg.elapsed_s += budget_s

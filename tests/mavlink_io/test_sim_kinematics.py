@@ -207,3 +207,38 @@ def test_copter_rtl_climbs_returns_and_lands_then_disarms() -> None:
         low = [p for p in states if 0 < p.relative_altitude_m < 2.0 and p.climb_rate_m_s < 0]
         assert low and all(p.climb_rate_m_s == pytest.approx(-flight.land_speed_m_s)
                            for p in low[1:-1])
+
+
+def test_plane_loiter_turns_circles_that_many_times_then_flies_on() -> None:
+    params = plane(mission_end="hold")
+    flight = params.flight
+    assert isinstance(flight, FixedWingFlight)
+    items = [MissionItem(0, TAKEOFF, altitude_m=50.0),
+             wp(1, 500, 0, 50, command=18, param1=2.0, param3=100.0),  # NAV_LOITER_TURNS
+             wp(2, 500, 1500, 50)]
+    _, events, states = fly(params, items, 400.0, dt_s=0.5)
+    assert [e.seq for e in events if e.kind == "item_reached"][:3] == [0, 1, 2]
+    circling = [s for s in states if s.mission_seq == 1 and math.dist(local(s), (500, 0)) < 110]
+    circle_s = 2 * math.pi * 100.0 / 22.0
+    # Two circles, plus the capture of the circle from the approach.
+    assert 1.8 * circle_s < len(circling) * 0.5 < 2.6 * circle_s
+
+
+def test_copter_told_to_hold_mid_leg_brakes_to_a_stop() -> None:
+    flight = MultirotorFlight.arducopter()
+    model = VehicleModel(copter(flight), HOME)
+    model.load_mission([wp(0, 0, 0), wp(1, 500, 0)])
+    model.set_behaviour(Behaviour.MISSION)
+    model.arm()
+    while model.state().ground_speed_m_s < 10.0 - 1e-9:
+        model.step(0.1)
+    where = local(model.state())[0]
+    model.set_behaviour(Behaviour.HOLD)
+    speeds = []
+    for _ in range(80):
+        model.step(0.1)
+        speeds.append(model.state().ground_speed_m_s)
+    assert speeds[0] == pytest.approx(10.0 - flight.accel_m_s2 * 0.1)
+    assert speeds[-1] == 0.0 and all(b <= a for a, b in zip(speeds, speeds[1:], strict=False))
+    stopped_after_m = local(model.state())[0] - where
+    assert stopped_after_m == pytest.approx(10.0 ** 2 / (2 * flight.accel_m_s2), abs=1.0)
