@@ -29,9 +29,12 @@ import random
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from shapely.geometry.base import BaseGeometry
 
 from fleet.config import load_fleet
 from fleet.convert import to_wire_items
@@ -46,8 +49,12 @@ from fleet.planning import (
 from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
 from fleet.takeover import start_mission
 from mavlink_io.gcs import GroundStation
+from mavlink_io.sim import SimVehicle
+from mavlink_io.sim.geo import offset_m
 from mavlink_io.sim.kinematics import FixedWingFlight
-from mavlink_io.sim.vehicle_state import Behaviour
+from mavlink_io.sim.vehicle_state import Behaviour, SimState, TrackPoint
+from missions.geodesy import LocalFrame
+from missions.items import MissionItem
 
 LAT0, LON0 = 40.45, -3.75
 TEAM = [  # name, autopilot, speed m/s, swath m, min turn radius m (0: multirotor)
@@ -63,15 +70,18 @@ def _lonlat(x: float, y: float) -> list[float]:
     return [LON0 + x / m_lon, LAT0 + y / m_lat]
 
 
-def _geojson(outer: list[tuple[float, float]], holes: list[list[tuple[float, float]]]) -> str:
+Ring = list[tuple[float, float]]
+
+
+def _geojson(outer: Ring, holes: list[Ring]) -> str:
     rings = [[_lonlat(*p) for p in [*ring, ring[0]]] for ring in [outer, *holes]]
     return json.dumps({"type": "Polygon", "coordinates": rings})
 
 
-def seeded_fields(seed: int, count: int) -> list[tuple[str, list, list]]:
+def seeded_fields(seed: int, count: int) -> list[tuple[str, Ring, list[Ring]]]:
     """``count`` fields in local metres: (kind, outer ring, holes), sizes from the seed."""
     rng = random.Random(seed)
-    fields = []
+    fields: list[tuple[str, Ring, list[Ring]]] = []
     for i in range(count):
         kind = ("rectangle", "l_shape", "pond")[i % 3]
         w, h = rng.uniform(700, 1000), rng.uniform(500, 750)
@@ -88,7 +98,7 @@ def seeded_fields(seed: int, count: int) -> list[tuple[str, list, list]]:
     return fields
 
 
-def write_fleet(folder: Path, outer: list, holes: list, seed: int) -> Path:
+def write_fleet(folder: Path, outer: Ring, holes: list[Ring], seed: int) -> Path:
     (folder / "field.geojson").write_text(_geojson(outer, holes))
     xs, ys = [p[0] for p in outer], [p[1] for p in outer]
     starts = [(min(xs) - 40, min(ys) - 40), (max(xs) + 40, min(ys) - 40),
@@ -106,21 +116,22 @@ def write_fleet(folder: Path, outer: list, holes: list, seed: int) -> Path:
     return path
 
 
-def _piece_fraction(path_m: list[tuple[float, float]], swath_m: float, piece) -> float:
+def _piece_fraction(path_m: Sequence[tuple[float, float]], swath_m: float,
+                    piece: BaseGeometry) -> float:
     if len(path_m) < 2 or piece.area <= 0:
         return 0.0
     return footprint(path_m, swath_m).intersection(piece).area / piece.area
 
 
-def fly_field(kind: str, outer: list, holes: list, seed: int, time_scale: float,
-              folder: Path) -> list[dict]:
+def fly_field(kind: str, outer: Ring, holes: list[Ring], seed: int, time_scale: float,
+              folder: Path) -> list[dict[str, Any]]:
     config = with_free_ports(load_fleet(write_fleet(folder, outer, holes, seed)))
     survey = load_survey(config)
     starts = starts_from_config(config, survey)
     plan = plan_missions(config, survey, negotiate_ground(config, survey, starts), starts)
     homes = {n: (p.latitude_deg, p.longitude_deg) for n, p in starts.items()}
     options = SimOptions(time_scale=time_scale, position_rate_hz=2.0)
-    rows = []
+    rows: list[dict[str, Any]] = []
     with simulated_fleet(config, homes, options) as sims:
         by_name = {v.name: s for v, s in zip(config.vehicles, sims.vehicles, strict=True)}
         names = [n for n in plan.vehicles if plan.vehicles[n].mission.items]
@@ -168,7 +179,8 @@ def fly_field(kind: str, outer: list, holes: list, seed: int, time_scale: float,
     return rows
 
 
-def _wait_until_done(names: list[str], sims: dict, predicted: dict[str, float]) -> dict[str, str]:
+def _wait_until_done(names: list[str], sims: dict[str, SimVehicle],
+                     predicted: dict[str, float]) -> dict[str, str]:
     """How each flight ended: ``landed`` (disarmed on the ground), ``loiter_home`` (a
     fixed wing circling home in RTL, ArduPlane's end of a mission) or ``timeout``."""
     ended: dict[str, str] = {}
@@ -192,18 +204,18 @@ def _wait_until_done(names: list[str], sims: dict, predicted: dict[str, float]) 
     return ended
 
 
-def _from_home_m(lat_deg: float, lon_deg: float, state) -> tuple[float, float]:
-    from mavlink_io.sim.geo import offset_m
-
+def _from_home_m(lat_deg: float, lon_deg: float, state: SimState) -> tuple[float, float]:
     return offset_m(state.home_latitude_deg, state.home_longitude_deg, lat_deg, lon_deg)
 
 
-def _flown_s(how: str, track: list, sim, last_survey_seq: int, home_m, frame) -> float:
+def _flown_s(how: str, track: list[TrackPoint], sim: SimVehicle, last_survey_seq: int,
+             home_m: tuple[float, float], frame: LocalFrame) -> float:
     """Simulated seconds from arming to the end, from the recorded track (so the
     figure does not depend on how often this script looked)."""
     start_s = track[0].time_s
     if how == "loiter_home":
         flight = sim.model.params.flight
+        assert isinstance(flight, FixedWingFlight)
         radius_m = flight.loiter_circle_radius_m(None, sim.state.cruise_speed_m_s)
         for p in track:
             x, y = frame.to_local(p.latitude_deg, p.longitude_deg)
@@ -213,7 +225,7 @@ def _flown_s(how: str, track: list, sim, last_survey_seq: int, home_m, frame) ->
     return track[-1].time_s - start_s
 
 
-def _survey_seqs(sim, items) -> tuple[int, int]:
+def _survey_seqs(sim: SimVehicle, items: Sequence[MissionItem]) -> tuple[int, int]:
     """Vehicle-side seqs of the survey phase: the first to the last NAV_WAYPOINT (after
     the takeoff, before the return or landing; ArduPilot's home slot shifts them)."""
     waypoints = [i for i, item in enumerate(items) if int(item.command) == 16]

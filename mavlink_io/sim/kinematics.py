@@ -305,8 +305,10 @@ class FixedWingFlight:
         return distance_90 if next_turn_deg >= 90.0 else distance_90 * next_turn_deg / 90.0
 
     def loiter_circle_radius_m(self, requested_m: float | None, airspeed_m_s: float) -> float:
+        """The circle a loiter flies: the requested radius (0/None: WP_LOITER_RAD), which
+        ArduPlane keeps as asked (AP_L1_Control::loiter_radius with NAVL1_LIM_BANK 0), but
+        which no plane flies tighter than its bank limit allows."""
         radius = requested_m if requested_m and requested_m > 0 else self.loiter_radius_m
-        # AP_L1_Control::loiter_radius: never tighter than the bank limit allows.
         return max(radius, self.min_turn_radius_m(airspeed_m_s))
 
 
