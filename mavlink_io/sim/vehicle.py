@@ -314,7 +314,9 @@ class VehicleModel:
         self._motion = _Motion()
         remaining = TICK_S
         zero_time_guard = 0
-        while remaining > 1e-9 and self._armed:
+        for _ in range(4 * _MAX_ZERO_TIME_ITEMS):  # bounded: a tick always ends
+            if remaining <= 1e-9 or not self._armed:
+                break
             if not self._plan.segments:
                 done, self._plan.on_done = self._plan.on_done, None
                 if done is None:
@@ -372,7 +374,8 @@ class VehicleModel:
         """Fly ``seg`` for up to ``budget_s``; (time used, segment finished)."""
         if seg.origin is None:
             seg.origin = (self._n_m, self._e_m, self._alt_rel_m)
-            if seg.kind is SegmentKind.GOTO and self._prev_target is not None:
+            if (seg.kind in (SegmentKind.GOTO, SegmentKind.DESCEND)
+                    and self._prev_target is not None):
                 # The leg is the line from the previous waypoint (ArduPlane set_next_WP:
                 # prev_WP_loc is the last target), not from where it was accepted.
                 seg.origin = (*self._prev_target, self._alt_rel_m)
