@@ -154,6 +154,20 @@ class MultirotorFlight:
         return Fillet(center, radius_m, start, side * math.radians(turn_deg), speed,
                       0.0 if self.accepts_at_radius else 0.5)
 
+    def braking_distance_m(self, from_m_s: float, to_m_s: float) -> float:
+        """How far a symmetric S-curve from ``from_m_s`` down to ``to_m_s`` flies.
+
+        >>> MultirotorFlight.arducopter().braking_distance_m(10.0, 0.0)  # 5 m/s x 6.5 s
+        32.5
+        """
+        dv = from_m_s - to_m_s
+        if dv <= 0:
+            return 0.0
+        a, j = self.accel_m_s2, self.jerk_m_s3
+        if dv >= a * a / j:
+            return 0.5 * (from_m_s + to_m_s) * (dv / a + a / j)
+        return (from_m_s + to_m_s) * math.sqrt(dv / j)
+
     def speed_for_distance_m_s(self, distance_m: float, end_speed_m_s: float) -> float:
         """The highest speed from which an S-curve (jerk then acceleration limited)
         slows to ``end_speed_m_s`` within ``distance_m``.
@@ -219,29 +233,84 @@ class Fillet:
 
 @dataclass
 class SpeedState:
-    """Horizontal speed along the path and its rate of change (the S-curve's state)."""
+    """Horizontal speed along the path and its rate of change (the S-curve's state);
+    ``brake`` is a slow-down under way: (from speed, to speed, seconds into it)."""
 
     speed_m_s: float = 0.0
     accel_m_s2: float = 0.0
+    brake: tuple[float, float, float] | None = None
 
 
-def multirotor_speed_step(flight: MultirotorFlight, state: SpeedState, target_m_s: float,
-                          dt_s: float) -> float:
-    """Advance ``state`` by one step toward ``target_m_s``; returns the distance flown.
+def s_curve_speed_m_s(flight: MultirotorFlight, from_m_s: float, to_m_s: float,
+                      t_s: float) -> float:
+    """The speed ``t_s`` into a symmetric S-curve from ``from_m_s`` to ``to_m_s``: the
+    acceleration ramps at the jerk limit, holds at the acceleration limit if the change
+    is large enough, and ramps back (the shape of AP_Math/SCurve.cpp's segments).
 
-    Speeding up, acceleration ramps at the jerk limit up to the acceleration limit (the
-    S-curve's first phases); slowing down follows the braking limit the caller passes in
-    ``target_m_s`` (from :meth:`MultirotorFlight.speed_for_distance_m_s`).
+    >>> f = MultirotorFlight.arducopter()
+    >>> s_curve_speed_m_s(f, 10.0, 0.0, 0.0), s_curve_speed_m_s(f, 10.0, 0.0, 99.0)
+    (10.0, 0.0)
+    """
+    a, j = flight.accel_m_s2, flight.jerk_m_s3
+    dv = from_m_s - to_m_s
+    sign = 1.0 if dv >= 0 else -1.0
+    dv = abs(dv)
+    if dv < 1e-12:
+        return to_m_s
+    peak = min(a, math.sqrt(dv * j))
+    ramp_s = peak / j
+    hold_s = max(0.0, dv / peak - ramp_s)
+    total_s = 2.0 * ramp_s + hold_s
+    if t_s <= 0:
+        change = 0.0
+    elif t_s < ramp_s:
+        change = 0.5 * j * t_s * t_s
+    elif t_s < ramp_s + hold_s:
+        change = 0.5 * j * ramp_s * ramp_s + peak * (t_s - ramp_s)
+    elif t_s < total_s:
+        change = dv - 0.5 * j * (total_s - t_s) ** 2
+    else:
+        change = dv
+    return from_m_s - sign * change
+
+
+def multirotor_speed_step(flight: MultirotorFlight, state: SpeedState, cap_m_s: float,
+                          dt_s: float, distance_m: float | None = None,
+                          end_speed_m_s: float | None = None) -> float:
+    """Advance ``state`` by one step; returns the distance flown.
+
+    Speeding up toward ``cap_m_s``, the acceleration ramps at the jerk limit up to the
+    acceleration limit and back down as the cap nears (the S-curve's first phases).
+    With a stop ahead (``end_speed_m_s`` at ``distance_m``) the slow-down is an S-curve
+    begun at the exact moment within the step when the braking distance is reached,
+    then followed to its end, so the leg's time is the S-curve's. A cap below the speed
+    (a lower cruise speed) is taken at once.
     """
     v0 = state.speed_m_s
-    if target_m_s > v0:
+    if state.brake is not None:
+        v_from, v_to, t_s = state.brake
+        t_s += dt_s
+        v1 = s_curve_speed_m_s(flight, v_from, v_to, t_s)
+        state.brake = None if v1 <= v_to + 1e-9 else (v_from, v_to, t_s)
+        state.speed_m_s, state.accel_m_s2 = v1, 0.0
+        return 0.5 * (v0 + v1) * dt_s
+    if distance_m is not None and end_speed_m_s is not None and v0 > end_speed_m_s + 1e-9:
+        stop_m = flight.braking_distance_m(v0, end_speed_m_s)
+        if distance_m - v0 * dt_s <= stop_m:  # the slow-down begins within this step
+            before_s = min(dt_s, max(0.0, (distance_m - stop_m) / v0))
+            into_s = dt_s - before_s
+            v1 = s_curve_speed_m_s(flight, v0, end_speed_m_s, into_s)
+            state.brake = None if v1 <= end_speed_m_s + 1e-9 else (v0, end_speed_m_s, into_s)
+            state.speed_m_s, state.accel_m_s2 = v1, 0.0
+            return v0 * before_s + 0.5 * (v0 + v1) * into_s
+    if cap_m_s > v0:
         a = min(flight.accel_m_s2, state.accel_m_s2 + flight.jerk_m_s3 * dt_s)
-        # Ease off as the target speed comes near, so the acceleration ramps down too.
-        a = min(a, math.sqrt(2.0 * flight.jerk_m_s3 * (target_m_s - v0)))
-        v1 = min(target_m_s, v0 + a * dt_s)
+        # Ease off as the cap comes near, so the acceleration ramps down too.
+        a = min(a, math.sqrt(2.0 * flight.jerk_m_s3 * (cap_m_s - v0)))
+        v1 = min(cap_m_s, v0 + a * dt_s)
         state.accel_m_s2 = a
     else:
-        v1 = target_m_s
+        v1 = cap_m_s
         state.accel_m_s2 = 0.0
     state.speed_m_s = v1
     return 0.5 * (v0 + v1) * dt_s

@@ -425,7 +425,7 @@ class VehicleModel:
         cap = min(self._speed_m_s, flight.speed_for_distance_m_s(d, seg.end_speed_m_s))
         if abs(dz) > 0.01:  # a straight 3-D line: the vertical rate limits the leg
             cap = min(cap, rate * d / abs(dz))
-        flown_m = multirotor_speed_step(flight, self._speed, cap, budget_s)
+        flown_m = multirotor_speed_step(flight, self._speed, cap, budget_s, d, seg.end_speed_m_s)
         self._heading_deg = geo.heading_deg(dn, de)
         if flown_m >= d - 1e-9:
             mean_m_s = flown_m / budget_s
@@ -437,6 +437,7 @@ class VehicleModel:
             self._motion.east_m_s += de / used * share if used > 0 else 0.0
             self._motion.up_m_s += dz / used * share if used > 0 else 0.0
             self._speed.speed_m_s = min(self._speed.speed_m_s, max(seg.end_speed_m_s, 0.0))
+            self._speed.brake = None
             if fillet is not None:
                 self._arc, self._arc_done_m, self._arc_owner = fillet, 0.0, seg
                 return used, False  # on into the turn

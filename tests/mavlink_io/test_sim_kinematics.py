@@ -75,7 +75,7 @@ def test_copter_leg_time_matches_the_analytic_s_curve() -> None:
     end = next(s.sim_time_s for s in states if local(s)[0] >= length_m - 1e-6)
     # Rest to rest: cruise time plus, per speed change, v/A + A/J, halved over the two.
     analytic_s = length_m / v + v / a + a / j
-    assert end - start == pytest.approx(analytic_s, rel=0.05)
+    assert end - start == pytest.approx(analytic_s, rel=0.02)
     assert end - start > length_m / v + v / a  # slower than the trapezoid: the jerk limit
 
 
