@@ -4,9 +4,10 @@ Two airframes, each with the stock parameters of the firmware it imitates (names
 so they can be compared with a real vehicle's parameter list):
 
 * :class:`MultirotorFlight` flies straight lines with a jerk- and acceleration-limited
-  speed profile, slows to a corner speed set by the turn angle and the waypoint radius,
-  and counts a waypoint as reached the way its autopilot does (ArduCopter at the corner,
-  PX4 within its acceptance radius, so PX4 cuts corners).
+  (S-curve) speed profile and rounds each corner on an arc flown at the corner speed
+  the turn angle and the waypoint radius allow; it counts a waypoint as reached the way
+  its autopilot does (ArduCopter half way through the turn, whose apex passes
+  WPNAV_RADIUS from the corner; PX4 on entering it, NAV_ACC_RAD from the corner).
 * :class:`FixedWingFlight` flies at constant airspeed, turns with a bank-limited lateral
   acceleration, steers with an L1 guidance law (so it turns early and overshoots lane
   changes) and never stops or hovers: holding means loitering on a circle.
@@ -27,10 +28,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 GRAVITY_M_S2 = 9.80665
-Airframe = Literal["multirotor", "fixed_wing"]
 
 
 def wrap_pi(angle_rad: float) -> float:
@@ -53,10 +52,10 @@ def turn_angle_deg(ax: float, ay: float, bx: float, by: float, cx: float, cy: fl
 class MultirotorFlight:
     """A multirotor's waypoint navigation (speeds come from the vehicle's cruise speed).
 
-    ``corner_accel_m_s2`` is the lateral acceleration allowed in a corner and
-    ``waypoint_radius_m`` how far from the corner the turn may pass;
-    ``accepts_at_radius``: the waypoint counts as reached within ``waypoint_radius_m``
-    (PX4) rather than at the corner (ArduCopter).
+    ``corner_accel_m_s2`` is the lateral acceleration allowed in a corner;
+    ``waypoint_radius_m`` places the corner's turn: how far from the corner its apex
+    passes (ArduCopter) or, with ``accepts_at_radius``, where it meets the legs and the
+    waypoint counts as reached (PX4).
     """
 
     accel_m_s2: float
@@ -66,7 +65,6 @@ class MultirotorFlight:
     corner_accel_m_s2: float
     waypoint_radius_m: float
     accepts_at_radius: bool
-    altitude_acceptance_m: float
     land_speed_m_s: float  # the last metres of a landing
     land_slow_below_m: float  # ... below this height
     rtl_loiter_s: float  # hover over home before descending at the end of an RTL
@@ -83,27 +81,28 @@ class MultirotorFlight:
         LAND_SPEED 50 cm/s below LAND_ALT_LOW 1000 cm, RTL_LOIT_TIME 5000 ms."""
         return cls(accel_m_s2=2.5, jerk_m_s3=1.0, climb_m_s=2.5, descent_m_s=1.5,
                    corner_accel_m_s2=5.0, waypoint_radius_m=2.0,
-                   accepts_at_radius=False, altitude_acceptance_m=0.1, land_speed_m_s=0.5,
+                   accepts_at_radius=False, land_speed_m_s=0.5,
                    land_slow_below_m=10.0, rtl_loiter_s=5.0)
 
     @classmethod
     def px4(cls) -> MultirotorFlight:
-        """PX4 defaults. src/modules/mc_pos_control/multicopter_position_control_limits_params.c
-        and ..._auto_mode_params.c: MPC_ACC_HOR 3 m/s/s, MPC_JERK_AUTO 4 m/s/s/s,
-        MPC_Z_V_AUTO_UP 3 m/s, MPC_Z_V_AUTO_DN 1.5 m/s,
-        MPC_XY_TRAJ_P 0.5 (the share of MPC_ACC_HOR used in a corner,
-        FlightTaskAutoLineSmoothVel), NAV_ACC_RAD 10 m and NAV_MC_ALT_RAD 0.8 m
-        (src/modules/navigator/mission_block.cpp: is_mission_item_reached accepts a
-        waypoint within them), MPC_LAND_SPEED 0.7 m/s below MPC_LAND_ALT2 5 m,
-        RTL_LAND_DELAY 0 s."""
+        """PX4 defaults. src/modules/mc_pos_control/multicopter_autonomous_params.c:
+        MPC_ACC_HOR 3 m/s/s, MPC_JERK_AUTO 4 m/s/s/s, MPC_Z_V_AUTO_UP 3 m/s,
+        MPC_Z_V_AUTO_DN 1.5 m/s, MPC_XY_TRAJ_P 0.5 (the share of MPC_ACC_HOR used in a
+        corner, FlightTaskAuto's computeMaxSpeedInWaypoint call); navigator_params.c:
+        NAV_ACC_RAD 10 m (src/modules/navigator/mission_block.cpp:
+        is_mission_item_reached accepts a waypoint within it); MPC_LAND_SPEED 0.7 m/s
+        below MPC_LAND_ALT2 5 m (the ramp between MPC_LAND_ALT1 and ALT2 is left out);
+        RTL_LAND_DELAY 0 s: it lands at once after the return (rtl_params.c; some
+        releases ship -1, loiter at RTL_DESCEND_ALT, which is not modelled)."""
         return cls(accel_m_s2=3.0, jerk_m_s3=4.0, climb_m_s=3.0, descent_m_s=1.5,
                    corner_accel_m_s2=1.5, waypoint_radius_m=10.0,
-                   accepts_at_radius=True, altitude_acceptance_m=0.8, land_speed_m_s=0.7,
+                   accepts_at_radius=True, land_speed_m_s=0.7,
                    land_slow_below_m=5.0, rtl_loiter_s=0.0)
 
     def __post_init__(self) -> None:
         for name in ("accel_m_s2", "jerk_m_s3", "climb_m_s", "descent_m_s", "corner_accel_m_s2",
-                     "waypoint_radius_m", "altitude_acceptance_m", "land_speed_m_s"):
+                     "waypoint_radius_m", "land_speed_m_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"multirotor {name} must be > 0, got {getattr(self, name)}")
 
