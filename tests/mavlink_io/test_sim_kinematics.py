@@ -242,3 +242,24 @@ def test_copter_told_to_hold_mid_leg_brakes_to_a_stop() -> None:
     assert speeds[-1] == 0.0 and all(b <= a for a, b in zip(speeds, speeds[1:], strict=False))
     stopped_after_m = local(model.state())[0] - where
     assert stopped_after_m == pytest.approx(10.0 ** 2 / (2 * flight.accel_m_s2), abs=1.0)
+
+
+@pytest.mark.parametrize("flight", [MultirotorFlight.arducopter(), MultirotorFlight.px4()])
+@pytest.mark.parametrize(("from_m_s", "to_m_s"), [(10.0, 0.0), (10.0, 4.9), (3.0, 0.0), (1.0, 0.5)])
+def test_s_curve_profile_braking_distance_and_speed_limit_agree(
+        flight: MultirotorFlight, from_m_s: float, to_m_s: float) -> None:
+    from mavlink_io.sim.kinematics import s_curve_speed_m_s
+
+    dt_s, t_s, flown_m = 1e-3, 0.0, 0.0
+    speed = from_m_s
+    while speed > to_m_s + 1e-9:
+        t_s += dt_s
+        nxt = s_curve_speed_m_s(flight, from_m_s, to_m_s, t_s)
+        assert nxt <= speed + 1e-12  # never speeds up while slowing
+        assert (speed - nxt) / dt_s <= flight.accel_m_s2 + 1e-6  # within the acceleration
+        flown_m += 0.5 * (speed + nxt) * dt_s
+        speed = nxt
+    stop_m = flight.braking_distance_m(from_m_s, to_m_s)
+    assert flown_m == pytest.approx(stop_m, rel=1e-3)
+    # The speed limit before a stop is the inverse of the braking distance.
+    assert flight.speed_for_distance_m_s(stop_m, to_m_s) == pytest.approx(from_m_s, rel=1e-6)
