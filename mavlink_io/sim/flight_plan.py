@@ -1,10 +1,13 @@
-"""What flying one mission item means, as straight segments for the kinematic model.
+"""What flying one mission item means, as segments for the vehicle model to fly.
 
-A NAV_WAYPOINT is "go there, then hold param1 seconds"; a NAV_TAKEOFF is a vertical
-climb; NAV_LAND descends (after flying to its position, if it has one); NAV_RETURN_TO_
-LAUNCH climbs to the return altitude, flies home and descends. DO_CHANGE_SPEED and
-DO_JUMP take no time. A latitude/longitude of exactly 0/0 means "where the vehicle is",
-as ArduPilot reads it.
+A NAV_WAYPOINT is "go there, then hold param1 seconds"; a NAV_TAKEOFF is a climb;
+NAV_LAND descends (after flying to its position, if it has one); NAV_RETURN_TO_LAUNCH
+climbs to the return altitude, flies home and descends. DO_CHANGE_SPEED and DO_JUMP
+take no time. A latitude/longitude of exactly 0/0 means "where the vehicle is", as
+ArduPilot reads it. A fixed wing reads them as ArduPlane does (``plan_item``'s
+``fixed_wing``): holds are loiters, NAV_LAND is an approach and a landing, an RTL
+loiters at home. How a segment is flown (straight and exact, or like a real autopilot)
+is the airframe model's business (mavlink_io.sim.kinematics).
 
 Example:
     >>> from mavlink_io.types import MissionItem
