@@ -60,8 +60,6 @@ class MultirotorFlight:
 
     accel_m_s2: float
     jerk_m_s3: float
-    climb_m_s: float
-    descent_m_s: float
     corner_accel_m_s2: float
     waypoint_radius_m: float
     accepts_at_radius: bool
@@ -77,32 +75,31 @@ class MultirotorFlight:
         (SCurve::advance_target_along_track) starts the next leg while this one brakes, if
         the turn's mid point stays within WPNAV_RADIUS and its lateral acceleration below
         the corner acceleration; the leg counts as done half way through that turn.
-        WPNAV_SPEED_UP 250 cm/s, WPNAV_SPEED_DN 150 cm/s. ArduCopter/Parameters.cpp:
-        LAND_SPEED 50 cm/s below LAND_ALT_LOW 1000 cm, RTL_LOIT_TIME 5000 ms."""
-        return cls(accel_m_s2=2.5, jerk_m_s3=1.0, climb_m_s=2.5, descent_m_s=1.5,
-                   corner_accel_m_s2=5.0, waypoint_radius_m=2.0,
+        ArduCopter/Parameters.cpp: LAND_SPEED 50 cm/s below LAND_ALT_LOW 1000 cm,
+        RTL_LOIT_TIME 5000 ms. Climb and descent (WPNAV_SPEED_UP / _DN) are the
+        vehicle's ``climb_rate_m_s`` / ``descent_rate_m_s``."""
+        return cls(accel_m_s2=2.5, jerk_m_s3=1.0, corner_accel_m_s2=5.0, waypoint_radius_m=2.0,
                    accepts_at_radius=False, land_speed_m_s=0.5,
                    land_slow_below_m=10.0, rtl_loiter_s=5.0)
 
     @classmethod
     def px4(cls) -> MultirotorFlight:
         """PX4 defaults. src/modules/mc_pos_control/multicopter_autonomous_params.c:
-        MPC_ACC_HOR 3 m/s/s, MPC_JERK_AUTO 4 m/s/s/s, MPC_Z_V_AUTO_UP 3 m/s,
-        MPC_Z_V_AUTO_DN 1.5 m/s, MPC_XY_TRAJ_P 0.5 (the share of MPC_ACC_HOR used in a
+        MPC_ACC_HOR 3 m/s/s, MPC_JERK_AUTO 4 m/s/s/s (MPC_Z_V_AUTO_UP / _DN are the
+        vehicle's climb and descent rates), MPC_XY_TRAJ_P 0.5 (the share of MPC_ACC_HOR used in a
         corner, FlightTaskAuto's computeMaxSpeedInWaypoint call); navigator_params.c:
         NAV_ACC_RAD 10 m (src/modules/navigator/mission_block.cpp:
         is_mission_item_reached accepts a waypoint within it); MPC_LAND_SPEED 0.7 m/s
         below MPC_LAND_ALT2 5 m (the ramp between MPC_LAND_ALT1 and ALT2 is left out);
         RTL_LAND_DELAY 0 s: it lands at once after the return (rtl_params.c; some
         releases ship -1, loiter at RTL_DESCEND_ALT, which is not modelled)."""
-        return cls(accel_m_s2=3.0, jerk_m_s3=4.0, climb_m_s=3.0, descent_m_s=1.5,
-                   corner_accel_m_s2=1.5, waypoint_radius_m=10.0,
+        return cls(accel_m_s2=3.0, jerk_m_s3=4.0, corner_accel_m_s2=1.5, waypoint_radius_m=10.0,
                    accepts_at_radius=True, land_speed_m_s=0.7,
                    land_slow_below_m=5.0, rtl_loiter_s=0.0)
 
     def __post_init__(self) -> None:
-        for name in ("accel_m_s2", "jerk_m_s3", "climb_m_s", "descent_m_s", "corner_accel_m_s2",
-                     "waypoint_radius_m", "land_speed_m_s"):
+        for name in ("accel_m_s2", "jerk_m_s3", "corner_accel_m_s2", "waypoint_radius_m",
+                     "land_speed_m_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"multirotor {name} must be > 0, got {getattr(self, name)}")
 

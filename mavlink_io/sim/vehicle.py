@@ -405,7 +405,8 @@ class VehicleModel:
         if seg.kind is SegmentKind.DESCEND and self._alt_rel_m <= flight.land_slow_below_m:
             rate = flight.land_speed_m_s  # ArduCopter LAND_SPEED, PX4 MPC_LAND_SPEED
         else:
-            rate = flight.climb_m_s if dz > 0 else flight.descent_m_s
+            # WPNAV_SPEED_UP / _DN, MPC_Z_V_AUTO_UP / _DN: the vehicle's own rates.
+            rate = self.params.climb_rate_m_s if dz > 0 else self.params.descent_rate_m_s
         if d < 1e-3:  # vertical only (takeoff, climb before RTL, landing)
             self._speed = SpeedState()
             if d > 0:
