@@ -11,7 +11,8 @@ from test_sim_support import MiniGcs, quiet_config, start_mission, survey_items
 from mavlink_io.autopilots import FlightIntent
 from mavlink_io.sim import MissionServerSettings, SimFleet, SimVehicle, TelemetryRates
 from mavlink_io.sim.geo import offset_m
-from mavlink_io.types import MissionResult, MissionType
+from mavlink_io.sim.kinematics import FixedWingFlight, MultirotorFlight
+from mavlink_io.types import MissionItem, MissionResult, MissionType
 from mavlink_io.wire import message_id
 
 ARMED_FLAG = 128
@@ -36,12 +37,15 @@ def test_survey_is_flown_and_reported_like_an_autopilot(flavour: str) -> None:
         assert set(range(first, first + len(user_items))) <= currents
         positions = [m for m in gcs.history if m.get_type() == "GLOBAL_POSITION_INT"]
         assert max(p.relative_alt for p in positions) == pytest.approx(30_000, abs=50)
-        # Every waypoint is a corner of the recorded track, at the mission altitude.
+        # Each corner is rounded: within WPNAV_RADIUS (ArduCopter) or NAV_ACC_RAD (PX4).
+        flight = sim.model.params.flight
+        assert isinstance(flight, MultirotorFlight)
+        within_m = flight.waypoint_radius_m + 0.01
         track = sim.track()
         for item in user_items:
             assert min(math.hypot(*offset_m(p.latitude_deg, p.longitude_deg,
                                             item.latitude_e7 * 1e-7, item.longitude_e7 * 1e-7))
-                       for p in track) < 0.01
+                       for p in track) < within_m
         state = sim.state
         assert state.relative_altitude_m == 0.0 and state.battery_fraction < 1.0
         assert state.mission_state.value == "complete"
@@ -190,3 +194,64 @@ def test_fleet_in_child_processes_starts_answers_and_stops() -> None:
                 assert hb is not None and hb.autopilot == (3 if sysid == 1 else 12)
         procs = list(fleet._procs)
     assert all(p.returncode == 0 for p in procs)  # each child exited cleanly on stdin EOF
+
+
+def test_arduplane_mission_ends_in_rtl_loitering_over_home_and_stays_armed() -> None:
+    """ArduPlane/commands_logic.cpp: NAV_RETURN_TO_LAUNCH sets mode RTL, and
+    ArduPlane/mode_rtl.cpp loiters over home for good: the plane never lands by itself."""
+    with SimVehicle(quiet_config(vehicle_type=1, cruise_speed_m_s=22.0, rtl_altitude_m=60.0,
+                                 time_scale=400.0)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        home = sim.config.home
+        takeoff = MissionItem(0, 22, frame=6, param1=15.0, altitude_m=50.0)
+        legs = survey_items(4, home, spacing_e7=4000, altitude_m=50.0)  # ~45 m lanes
+        items = [takeoff, *(MissionItem(i + 1, 16, frame=6, latitude_e7=p.latitude_e7,
+                                        longitude_e7=p.longitude_e7, altitude_m=50.0)
+                            for i, p in enumerate(legs)), MissionItem(5, 20, frame=2)]
+        vehicle_items = sim.autopilot.to_vehicle_list(items, MissionType.MISSION)
+        assert gcs.upload(vehicle_items) == MissionResult.ACCEPTED
+        start_mission(gcs, sim)
+        assert sim.wait_for(lambda s: s.mode == "RTL", 20.0), sim.state
+        hb = gcs.recv("HEARTBEAT", 3.0, lambda m: sim.autopilot.decode_mode(
+            m.base_mode, m.custom_mode, 1) == "RTL")
+        assert hb is not None and hb.base_mode & ARMED_FLAG
+        entered_s = sim.state.sim_time_s
+        assert sim.wait_for(lambda s: s.sim_time_s > entered_s + 400.0, 20.0)
+        state = sim.state
+        flight = sim.model.params.flight
+        assert isinstance(flight, FixedWingFlight)
+        radius_m = flight.loiter_circle_radius_m(None, 22.0)
+        distance_m = math.hypot(*offset_m(state.latitude_deg, state.longitude_deg, *home[:2]))
+        assert state.armed and state.mode == "RTL" and state.landed_state.value == "in_air"
+        assert abs(distance_m - radius_m) < 10.0 and state.ground_speed_m_s == pytest.approx(22.0)
+        assert state.relative_altitude_m == pytest.approx(60.0)
+        assert not [e for e in sim.events() if e.kind in ("landed", "disarmed")]
+        assert sim.errors == []
+
+
+@pytest.mark.parametrize("vehicle_type", [2, 1])
+def test_the_time_scale_changes_nothing_of_the_flight(vehicle_type: int) -> None:
+    """The airframe models step at a fixed tick of simulated time: at 100x and at 500x the
+    track relative to the arming is the same, point for point."""
+    def flown(time_scale: float) -> list[tuple[float, float, float, float, int]]:
+        with SimVehicle(quiet_config(vehicle_type=vehicle_type, time_scale=time_scale,
+                                     cruise_speed_m_s=12.0)) as sim, \
+                MiniGcs(sim.connection_string) as gcs:
+            legs = survey_items(6, sim.config.home, spacing_e7=3000, altitude_m=40.0)
+            items = [MissionItem(0, 22, frame=6, altitude_m=40.0),
+                     *(MissionItem(i + 1, 16, frame=6, latitude_e7=p.latitude_e7,
+                                   longitude_e7=p.longitude_e7, altitude_m=40.0)
+                       for i, p in enumerate(legs))]
+            assert gcs.upload(sim.autopilot.to_vehicle_list(items, MissionType.MISSION)) \
+                == MissionResult.ACCEPTED
+            start_mission(gcs, sim)
+            assert sim.wait_for(lambda s: s.armed, 5.0)
+            first = sim.track()[0].time_s
+            assert sim.wait_for(lambda s: s.sim_time_s > first + 150.0, 30.0)
+            return [(p.time_s - first, p.latitude_deg, p.longitude_deg, p.relative_altitude_m,
+                     p.mission_seq) for p in sim.track() if p.time_s <= first + 140.0]
+
+    slow, fast = flown(100.0), flown(500.0)
+    assert len(slow) > 60 and len(slow) == len(fast)
+    for a, b in zip(slow, fast, strict=True):
+        assert a[4] == b[4] and a[:4] == pytest.approx(b[:4], abs=1e-9)
