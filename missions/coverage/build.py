@@ -10,7 +10,23 @@ Layout, the way QGroundControl's survey item lays it out:
    ``DO_SET_CAM_TRIGG_DIST`` (distance, 0, trigger once now = 1) starts the camera, at
    its last waypoint ``DO_SET_CAM_TRIGG_DIST`` 0 stops it, so that transits between
    cells take no pictures;
-4. ``NAV_RETURN_TO_LAUNCH``, or ``NAV_LAND`` at the start.
+4. the end (:class:`MissionEnd`, :func:`mission_end_for`):
+
+   * ``rtl``: ``NAV_RETURN_TO_LAUNCH``. A multicopter lands at home; ArduPlane's RTL
+     loiters over home for good (``ArduPlane/mode_rtl.cpp``), so a fixed wing should
+     end with ``land`` or ``loiter``.
+   * ``land``: a multicopter's ``NAV_LAND`` at the start. A fixed wing's landing
+     sequence: a ``NAV_WAYPOINT`` at the start of the approach ``approach_m`` before
+     home at the survey altitude, then ``NAV_LAND`` at home; with ``land_start`` a
+     ``DO_LAND_START`` marker first (ArduPlane jumps there on RTL,
+     ``AP_Mission::jump_to_landing_sequence``). The marker is off by default: with the
+     stock ``RTL_AUTOLAND`` 0 a mission holding it fails ArduPlane's arming checks
+     (``ArduPlane/AP_Arming_Plane.cpp``: ``AP_Arming_Plane::mission_checks``); set it
+     only on a vehicle with ``RTL_AUTOLAND`` 1 or 2. With no wind known the approach runs along the last leg home (the
+     vehicle arrives lined up, no turn), ``approach_m`` defaults to
+     :data:`DEFAULT_GLIDE_RATIO` × the altitude (≈ 7° of glide slope).
+   * ``loiter``: ``NAV_LOITER_UNLIM`` over home at the survey altitude (radius 0 = the
+     autopilot's ``WP_LOITER_RAD``): the mission's last item, reached when home is.
 
 Positions are degrees × 1e7 rounded (``missions.items.deg_to_e7``) in
 ``MAV_FRAME_GLOBAL_RELATIVE_ALT_INT`` (altitude relative to home); DO commands and RTL use
@@ -21,6 +37,7 @@ dropped. Sequence numbers run 0..n-1 without a home item.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import TYPE_CHECKING
 
@@ -30,9 +47,12 @@ from missions.coverage.route import Route
 from missions.items import MavCmd, MavFrame, MissionItem, deg_to_e7
 
 if TYPE_CHECKING:
+    from missions.flight_model import FlightModel
     from missions.geodesy import LocalFrame
 
 FIXED_WING_TAKEOFF_PITCH_DEG = 15.0
+DEFAULT_GLIDE_RATIO = 8.0
+"""A fixed wing's default approach: 8 m along per metre of altitude (about 7°)."""
 
 
 class MissionEnd(StrEnum):
@@ -40,6 +60,62 @@ class MissionEnd(StrEnum):
 
     RTL = "rtl"
     LAND = "land"
+    LOITER = "loiter"
+
+
+@dataclass(frozen=True)
+class MissionEnding:
+    """The end sequence in local metres: its kind and, for a fixed wing's landing, where
+    the approach starts and how much longer than the last leg home it is."""
+
+    end: MissionEnd
+    fixed_wing: bool
+    home_m: tuple[float, float]
+    approach_start_m: tuple[float, float] | None = None
+    approach_m: float = 0.0
+    approach_beyond_last_leg_m: float = 0.0
+    land_start: bool = False
+
+    @property
+    def item_count(self) -> int:
+        return 1 + (self.approach_start_m is not None) + self.land_start
+
+
+def mission_end_for(route: Route, end: MissionEnd, *, fixed_wing: bool, altitude_m: float,
+                    approach_m: float | None = None, land_start: bool = False) -> MissionEnding:
+    """Where the end sequence of ``route`` goes (see the module docstring)."""
+    points = route.points_m
+    home = (float(points[-1, 0]), float(points[-1, 1]))
+    if not (fixed_wing and end == MissionEnd.LAND):
+        return MissionEnding(end, fixed_wing, home)
+    length = DEFAULT_GLIDE_RATIO * altitude_m if approach_m is None else approach_m
+    # The last leg that is not zero long gives the direction home.
+    steps = np.hypot(*np.diff(points, axis=0).T)
+    index = int(np.nonzero(steps > 1e-6)[0][-1]) if np.any(steps > 1e-6) else None
+    if index is None:
+        direction, last_leg = np.array([1.0, 0.0]), 0.0
+    else:
+        direction = (points[index + 1] - points[index]) / steps[index]
+        last_leg = float(steps[index])
+    start = np.asarray(home) - length * direction
+    return MissionEnding(end, fixed_wing, home, (float(start[0]), float(start[1])), length,
+                         max(0.0, length - last_leg), land_start)
+
+
+def end_time_s(ending: MissionEnding, model: FlightModel, altitude_m: float) -> float:
+    """Seconds the end adds once the vehicle is back over home.
+
+    A multicopter descends and lands (RTL or LAND; a loiter is done on arrival). A
+    fixed wing descends along its approach, which lies on the way home; an approach
+    longer than the last leg costs the run back out, a turn and the run in again.
+    """
+    if not ending.fixed_wing:
+        return 0.0 if ending.end == MissionEnd.LOITER else model.descent_time_s(altitude_m)
+    if ending.approach_start_m is None:
+        return 0.0
+    extra = ending.approach_beyond_last_leg_m
+    turn = math.pi * model.turn_radius_m if extra > 0.0 else 0.0
+    return (2.0 * extra + turn) / model.speed_m_s
 
 
 def build_items(
@@ -49,7 +125,7 @@ def build_items(
     altitude_m: float,
     speed_m_s: float,
     trigger_distance_m: float | None,
-    end: MissionEnd,
+    ending: MissionEnding,
     fixed_wing: bool,
 ) -> tuple[MissionItem, ...]:
     """The mission items for ``route``; positions via ``frame`` (local metres → WGS84)."""
@@ -102,7 +178,16 @@ def build_items(
             )
         if trigger_distance_m is not None and index in camera_off:
             add(command=MavCmd.DO_SET_CAM_TRIGG_DIST, frame=MavFrame.MISSION)
-    if end == MissionEnd.LAND:
+    if ending.end == MissionEnd.LAND and ending.approach_start_m is not None:
+        approach_lat, approach_lon = frame.to_geodetic(*ending.approach_start_m)
+        approach = (deg_to_e7(float(approach_lat)), deg_to_e7(float(approach_lon)))
+        if ending.land_start:
+            add(command=MavCmd.DO_LAND_START, frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
+                latitude_e7=approach[0], longitude_e7=approach[1], altitude_m=0.0)
+        add(command=MavCmd.NAV_WAYPOINT, frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
+            param4=math.nan, latitude_e7=approach[0], longitude_e7=approach[1],
+            altitude_m=altitude_m)
+    if ending.end == MissionEnd.LAND:
         add(
             command=MavCmd.NAV_LAND,
             frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
@@ -111,15 +196,25 @@ def build_items(
             longitude_e7=lon_e7[last_index],
             altitude_m=0.0,
         )
+    elif ending.end == MissionEnd.LOITER:
+        add(
+            command=MavCmd.NAV_LOITER_UNLIM,
+            frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
+            param4=math.nan,
+            latitude_e7=lat_e7[last_index],
+            longitude_e7=lon_e7[last_index],
+            altitude_m=altitude_m,
+        )
     else:
         add(command=MavCmd.NAV_RETURN_TO_LAUNCH, frame=MavFrame.MISSION)
     return tuple(items)
 
 
-def count_items(route: Route, trigger_distance_m: float | None) -> int:
+def count_items(route: Route, trigger_distance_m: float | None,
+                ending: MissionEnding | None = None) -> int:
     """How many items :func:`build_items` makes (before position rounding merges any)."""
     points = route.points_m
     steps = np.hypot(*np.diff(points[: len(points) - 1], axis=0).T)
     waypoints = int(np.count_nonzero(steps > 1e-3))
     camera = 2 * len(route.cell_spans) if trigger_distance_m is not None else 0
-    return 2 + waypoints + camera + 1
+    return 2 + waypoints + camera + (1 if ending is None else ending.item_count)

@@ -4,9 +4,12 @@
   each corner; a fixed-wing flies each pass straight and each pass-to-pass connection
   and transit corner as a Dubins curve of its minimum turn radius (Fields2Cover's
   reference model), so ``flown_survey_length_m`` is comparable to Fields2Cover's path.
-* **Flight time.** Flown length at ``speed_m_s``; a multicopter also pays ``v / a``
-  for each corner sharper than 10° (brake to zero and speed up again at
-  ``acceleration_m_s2``; the time lost against flying through at ``v``).
+* **Flight time.** From :mod:`missions.flight_model`, the airframe's model: a
+  multicopter flies the waypoint polyline with its S-curve speed profile and corner
+  speeds, a fixed wing flies the flown path above at its airspeed (transit corners
+  rounded at its turn radius, so a shoreline of small heading changes costs its length,
+  not a Dubins loop per point); plus the climb to ``altitude_m`` and the end
+  (``end_time_s``: descent and landing, or the landing approach of a fixed wing).
 * **Covered fraction.** The swath footprint (the camera-on path inside each cell,
   buffered by half a swath with flat ends and round joins) ∩ area / area.
 * **Safety.** Length of the waypoint legs outside the area (``outside_m``) and inside
@@ -36,7 +39,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Polygon
 
-from missions.coverage.cell_paths import LegKind
+from missions.coverage.cell_paths import LegKind, PointRole
 from missions.coverage.footprint import covered_fraction, covered_fraction_smooth
 from missions.coverage.geometry import (
     GEOMETRY_TOLERANCE_M,
@@ -45,9 +48,7 @@ from missions.coverage.geometry import (
 )
 from missions.coverage.route import Route, flown_length_m, pass_poses
 from missions.coverage.turns import Pose, TurnModel
-
-SHARP_CORNER_DEG = 10.0
-"""A multicopter flies through gentler corners without braking to a stop."""
+from missions.flight_model import FixedWingModel, FlightModel, model_for
 
 ARC_STEP_RAD = 0.3
 """Turn arcs are sampled every 0.3 rad of heading (chords within 1.2 % of the radius of
@@ -73,63 +74,52 @@ class SurveyEstimates:
     turnaround_outside_m: float
     turn_outside_m: float
     min_turn_radius_m: float
-
-
-def _heading(a: np.ndarray, b: np.ndarray) -> float:
-    return math.atan2(float(b[1] - a[1]), float(b[0] - a[0]))
-
-
-def _chain(turns: TurnModel, poses: list[Pose]) -> tuple[float, list[np.ndarray]]:
-    """Length and samples of consecutive turn-model connections through ``poses``."""
-    total, samples = 0.0, []
-    for a, b in zip(poses[:-1], poses[1:], strict=True):
-        total += turns.length_m(a, b)
-        samples.append(turns.sample(a, b, ARC_STEP_RAD * turns.min_turn_radius_m))
-    return total, samples
-
-
-def _transit_poses(
-    points: np.ndarray, first_heading: float | None, last_heading: float | None
-) -> list[Pose]:
-    """Poses at transit corners: each corner faces the next one."""
-    poses: list[Pose] = []
-    for index, point in enumerate(points):
-        if index == 0 and first_heading is not None:
-            heading = first_heading
-        elif index == len(points) - 1:
-            heading = (
-                last_heading if last_heading is not None else _heading(points[index - 1], point)
-            )
-        else:
-            heading = _heading(point, points[index + 1])
-        poses.append((float(point[0]), float(point[1]), heading))
-    return poses
+    climb_time_s: float = 0.0
+    end_time_s: float = 0.0
+    shortest_leg_m: float = 0.0
+    spur_count: int = 0
 
 
 def _flown_path(
-    route: Route, turns: TurnModel
+    route: Route, turns: TurnModel, model: FixedWingModel
 ) -> tuple[float, float, list[np.ndarray], list[np.ndarray]]:
-    """(total length, survey length, all samples, camera-on pieces) under the turn model.
+    """(total length, survey length, all samples, camera-on pieces) of a fixed wing.
 
-    The camera-on pieces, per cell, are each pass (two points) and each smooth turn
-    between passes.
+    Passes are flown straight and pass-to-pass connections as the Dubins curve between
+    the two pass poses (the vehicle must be on the next line); transits between cells
+    and from and back to the start are the waypoint polyline with each corner rounded
+    at the turn radius (:meth:`FixedWingModel.flown_length_m`), the passes on either
+    side lending their length as room for the first and last turn. The camera-on pieces,
+    per cell, are each pass (two points) and each smooth turn between passes.
     """
     points = route.points_m
     total, survey = 0.0, 0.0
     all_samples: list[np.ndarray] = []
     cell_samples: list[list[np.ndarray]] = []
-    previous_index, previous_heading = 0, None
+    previous_index = 0
+    previous_pass: tuple[Pose, Pose] | None = None
     last_cell = len(route.cell_spans) - 1
+
+    def transit_length(corners: np.ndarray, before: tuple[Pose, Pose] | None,
+                       after: tuple[Pose, Pose] | None) -> float:
+        chain = [np.asarray(corners, dtype=float)]
+        borrowed = 0.0
+        if before is not None:
+            chain.insert(0, np.array([before[0][:2]], dtype=float))
+            borrowed += math.dist(before[0][:2], before[1][:2])
+        if after is not None:
+            chain.append(np.array([after[1][:2]], dtype=float))
+            borrowed += math.dist(after[0][:2], after[1][:2])
+        return max(model.flown_length_m(np.vstack(chain)) - borrowed, 0.0)
+
     for k, ((first, last), path) in enumerate(zip(route.cell_spans, route.cell_paths, strict=True)):
         poses = pass_poses(path)
-        transit = _transit_poses(
-            points[previous_index : first + 1], previous_heading, poses[0][0][2]
-        )
-        length, samples = _chain(turns, transit)
+        corners = points[previous_index : first + 1]
+        length = transit_length(corners, previous_pass, poses[0])
         total += length
         if k > 0:
             survey += length
-        all_samples.extend(samples)
+        all_samples.append(corners)
         inside: list[np.ndarray] = []
         for index, (start, end) in enumerate(poses):
             inside.append(np.array([start[:2], end[:2]]))
@@ -142,23 +132,19 @@ def _flown_path(
         survey += cell_length
         all_samples.extend(inside)
         cell_samples.append(inside)
-        previous_index, previous_heading = last, poses[-1][1][2]
+        previous_index, previous_pass = last, poses[-1]
         if k == last_cell:
-            back = _transit_poses(points[last:], previous_heading, None)
-            length, samples = _chain(turns, back)
-            total += length
-            all_samples.extend(samples)
+            back = points[last:]
+            total += transit_length(back, previous_pass, None)
+            all_samples.append(back)
     return total, survey, all_samples, cell_samples
 
 
-def _corner_count(points: np.ndarray) -> int:
-    deltas = np.diff(points, axis=0)
-    deltas = deltas[np.hypot(*deltas.T) > GEOMETRY_TOLERANCE_M]
-    if len(deltas) < 2:
-        return 0
-    headings = np.arctan2(deltas[:, 1], deltas[:, 0])
-    change = np.abs((np.diff(headings) + math.pi) % (2.0 * math.pi) - math.pi)
-    return int(np.count_nonzero(change > math.radians(SHARP_CORNER_DEG)))
+def _shortest_leg_m(route: Route) -> float:
+    """The shortest leg between waypoints that stay apart (zero-length joins excluded)."""
+    steps = np.hypot(*np.diff(route.points_m, axis=0).T)
+    steps = steps[steps > GEOMETRY_TOLERANCE_M]
+    return float(steps.min()) if len(steps) else 0.0
 
 
 def estimate(
@@ -168,9 +154,23 @@ def estimate(
     swath_width_m: float,
     turns: TurnModel,
     speed_m_s: float,
-    acceleration_m_s2: float = 2.5,
+    acceleration_m_s2: float | None = None,
+    flight_model: FlightModel | None = None,
+    altitude_m: float = 0.0,
+    end_time_s: float | None = None,
 ) -> SurveyEstimates:
-    """All the figures of :class:`SurveyEstimates` for ``route`` over ``area``."""
+    """All the figures of :class:`SurveyEstimates` for ``route`` over ``area``.
+
+    ``flight_model`` None takes the stock model of the airframe (ArduPilot's values at
+    ``speed_m_s``, ``acceleration_m_s2`` if given, the turn model's radius).
+    ``end_time_s`` None charges the multicopter's descent from ``altitude_m`` and
+    nothing for a fixed wing (it is done once back over home).
+    """
+    radius = turns.min_turn_radius_m
+    model = flight_model or model_for(speed_m_s=speed_m_s, min_turn_radius_m=radius,
+                                      acceleration_m_s2=acceleration_m_s2)
+    if (model.turn_radius_m > 0.0) != (radius > 0.0):
+        raise ValueError("the flight model and the turn model disagree on the airframe")
     points = route.points_m
     kinds = np.array([str(kind) for kind in route.leg_kinds])
     legs = shapely.linestrings(np.stack([points[:-1], points[1:]], axis=1))
@@ -193,7 +193,6 @@ def estimate(
     passes = len(pass_lengths)
     first_span, last_span = route.cell_spans[0], route.cell_spans[-1]
     survey_path = polyline_length_m(points[first_span[0] : last_span[1] + 1])
-    radius = turns.min_turn_radius_m
     if radius == 0.0:
         flown_total, flown_survey = route.length_m, survey_path
         footprints = [points[first : last + 1] for first, last in route.cell_spans]
@@ -202,10 +201,14 @@ def estimate(
             for first, last in route.cell_spans
         ]
         flown_samples = [points]
-        time_s = flown_total / speed_m_s + _corner_count(points) * speed_m_s / acceleration_m_s2
+        horizontal_s = model.path_time_s(points)
     else:
-        flown_total, flown_survey, flown_samples, footprints = _flown_path(route, turns)
-        time_s = flown_total / speed_m_s
+        assert isinstance(model, FixedWingModel)
+        flown_total, flown_survey, flown_samples, footprints = _flown_path(route, turns, model)
+        horizontal_s = flown_total / model.speed_m_s
+    climb_s = model.climb_time_s(altitude_m)
+    if end_time_s is None:
+        end_time_s = model.descent_time_s(altitude_m) if radius == 0.0 else 0.0
     flown_line = LineString(np.vstack(flown_samples))
     turn_outside = 0.0 if radius == 0.0 else float(flown_line.difference(area_slack).length)
     return SurveyEstimates(
@@ -216,7 +219,7 @@ def estimate(
         survey_path_length_m=survey_path,
         flown_path_length_m=flown_total,
         flown_survey_length_m=flown_survey,
-        flight_time_s=time_s,
+        flight_time_s=horizontal_s + climb_s + end_time_s,
         covered_fraction=(
             covered_fraction(footprints, area, swath_width_m, pass_legs)
             if radius == 0.0
@@ -228,6 +231,10 @@ def estimate(
         turnaround_outside_m=float(outside_each[kinds == LegKind.TURNAROUND].sum()),
         turn_outside_m=turn_outside,
         min_turn_radius_m=radius,
+        climb_time_s=climb_s,
+        end_time_s=end_time_s,
+        shortest_leg_m=_shortest_leg_m(route),
+        spur_count=sum(role == PointRole.SPUR_TIP for role in route.roles),
     )
 
 

@@ -31,7 +31,13 @@ from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.validation import explain_validity
 
-from missions.coverage.build import MissionEnd, build_items, count_items
+from missions.coverage.build import (
+    MissionEnd,
+    build_items,
+    count_items,
+    end_time_s,
+    mission_end_for,
+)
 from missions.coverage.cell_paths import LegKind
 from missions.coverage.decomposition import (
     BoustrophedonDecomposition,
@@ -59,6 +65,7 @@ from missions.coverage.swaths import (
 )
 from missions.coverage.turns import TurnModel, turn_model_for
 from missions.errors import InvalidPolygonError
+from missions.flight_model import FlightModel, model_for
 from missions.mission import SurveyMission
 
 if TYPE_CHECKING:
@@ -245,10 +252,13 @@ def plan_survey(
     turnaround_m: float = 0.0,
     end: MissionEnd = MissionEnd.RTL,
     max_items: int | None = None,
-    acceleration_m_s2: float = 2.5,
+    acceleration_m_s2: float | None = None,
     spurs: bool | None = None,
     decomposition: Decomposition | None = None,
     swath_generator: SwathGenerator | None = None,
+    flight_model: FlightModel | None = None,
+    approach_m: float | None = None,
+    land_start: bool = False,
 ) -> SurveyMission:
     """Plan one vehicle's lawnmower survey of ``area_m`` (local metres, east/north).
 
@@ -259,6 +269,12 @@ def plan_survey(
     QGroundControl-style overshoot waypoints beyond each pass end (outside the area, by
     request; never into a hole). With ``frame`` None only the local path and estimates
     are made (``items`` empty). Bad input raises a :class:`missions.errors.MissionsError`.
+
+    ``flight_model`` (:mod:`missions.flight_model`) times the mission; None takes the
+    stock ArduPilot model at ``speed_m_s`` (``acceleration_m_s2`` if given) and
+    ``min_turn_radius_m``. ``end`` says how the mission finishes (:class:`MissionEnd`);
+    ``approach_m`` is a fixed wing's landing approach (``end`` LAND), ``land_start``
+    puts a ``DO_LAND_START`` before it (needs ArduPlane's ``RTL_AUTOLAND`` ≠ 0).
     """
     area_m = _check_area(area_m)
     if not hasattr(spacing, "resolve"):
@@ -273,7 +289,24 @@ def plan_survey(
     turnaround_m = _require_number(
         "turnaround distance", turnaround_m, "metres", positive=True, allow_zero=True
     )
-    acceleration_m_s2 = _require_number("acceleration", acceleration_m_s2, "m/s²", positive=True)
+    if acceleration_m_s2 is not None:
+        acceleration_m_s2 = _require_number("acceleration", acceleration_m_s2, "m/s²",
+                                            positive=True)
+    if approach_m is not None:
+        approach_m = _require_number("landing approach", approach_m, "metres", positive=True)
+    try:
+        end = MissionEnd(end)
+    except ValueError:
+        choices = ", ".join(repr(e.value) for e in MissionEnd)
+        raise PlanningInputError(f"end must be one of {choices}, got {end!r}") from None
+    if flight_model is None:
+        flight_model = model_for(speed_m_s=speed_m_s, min_turn_radius_m=radius,
+                                 acceleration_m_s2=acceleration_m_s2)
+    elif (flight_model.turn_radius_m > 0.0) != (radius > 0.0):
+        raise PlanningInputError(
+            f"the flight model's turn radius ({flight_model.turn_radius_m:g} m) and "
+            f"min_turn_radius_m ({radius:g} m) disagree on the airframe; give the same radius"
+        )
     if sweep_angle_deg is not None:
         sweep_angle_deg = _require_number("sweep angle", sweep_angle_deg, "degrees", positive=False)
     try:
@@ -320,7 +353,10 @@ def plan_survey(
         raise UncoverableAreaError(
             "no pass fits in the area; check its size against the swath width"
         )
-    needed = count_items(route, resolved.trigger_distance_m)
+    fixed_wing = radius > 0.0
+    ending = mission_end_for(route, end, fixed_wing=fixed_wing, altitude_m=altitude_m,
+                             approach_m=approach_m, land_start=land_start)
+    needed = count_items(route, resolved.trigger_distance_m, ending)
     if max_items is not None and needed > max_items:
         raise MissionTooLongError(
             f"the mission needs {needed} items but the vehicle holds {max_items}; split the area, "
@@ -332,7 +368,9 @@ def plan_survey(
         swath_width_m=width,
         turns=turns,
         speed_m_s=speed_m_s,
-        acceleration_m_s2=acceleration_m_s2,
+        flight_model=flight_model,
+        altitude_m=altitude_m,
+        end_time_s=end_time_s(ending, flight_model, altitude_m),
     )
     items: tuple = ()
     home = None
@@ -343,8 +381,8 @@ def plan_survey(
             altitude_m=altitude_m,
             speed_m_s=speed_m_s,
             trigger_distance_m=resolved.trigger_distance_m,
-            end=end,
-            fixed_wing=radius > 0.0,
+            ending=ending,
+            fixed_wing=fixed_wing,
         )
         home = frame.point_to_geodetic(start[0], start[1])
         if max_items is not None and len(items) > max_items:

@@ -224,7 +224,9 @@ def test_flight_time_counts_the_turns():
     straight_time = copter.path_length_m / 10.0
     assert copter.flight_time_s > straight_time + 11 * 10.0 / 2.5
     plane = _plan(RECTANGLE, radius_m=5.0).estimates
-    assert plane.flight_time_s == pytest.approx(plane.flown_path_length_m / 10.0)
+    # A fixed wing flies its flown path at cruise, plus the climb (TECS_CLMB_MAX 5 m/s).
+    assert plane.climb_time_s == pytest.approx(40.0 / 5.0)
+    assert plane.flight_time_s == pytest.approx(plane.flown_path_length_m / 10.0 + 8.0)
     assert plane.turn_outside_m > 0.0
 
 

@@ -1,0 +1,364 @@
+"""How long a vehicle takes to fly a path: one flight model per airframe.
+
+Every time estimate of the project (the coverage estimates, ``fleet plan``'s
+``flight_time_s`` and makespan, the negotiation's valuation) comes from here.
+
+**Multirotor** (:class:`MultirotorModel`). Each straight leg is flown with a jerk-limited
+(S-curve) speed profile between the speeds allowed at its two ends; a corner is passed
+at the speed at which the autopilot rounds it within its waypoint radius:
+
+* ArduCopter (``libraries/AC_WPNav/AC_WPNav.cpp``, ``libraries/AP_Math/SCurve.cpp``:
+  ``SCurve::advance_target_along_track``) blends into the next leg when the mid point
+  of the turn lies within ``WPNAV_RADIUS`` of the waypoint and its lateral acceleration
+  stays under the corner acceleration (``WPNAV_ACCEL_C``, 0 = 2 × ``WPNAV_ACCEL``).
+  The arc whose apex is ``r`` from a corner with heading change θ has the radius
+  ``ρ = r cos(θ/2) / (1 − cos(θ/2))``, so the corner speed is ``√(a_c ρ)``.
+* PX4 (``FlightTaskAutoLineSmoothVel``, ``TrajMath::computeMaxSpeedInWaypoint``):
+  ``√(MPC_XY_TRAJ_P · MPC_ACC_HOR · NAV_ACC_RAD · tan(α/2))`` where α = π − θ is the
+  angle between the legs.
+
+Stock values: ArduCopter ``WPNAV_SPEED`` 1000 cm/s, ``WPNAV_ACCEL`` 250 cm/s²,
+``WPNAV_JERK`` 1 m/s³, ``WPNAV_RADIUS`` 200 cm, ``WPNAV_SPEED_UP`` 250 cm/s,
+``WPNAV_SPEED_DN`` 150 cm/s, ``LAND_SPEED`` 50 cm/s below ``LAND_ALT_LOW`` 1000 cm;
+PX4 ``MPC_XY_CRUISE`` 5 m/s, ``MPC_ACC_HOR`` 3 m/s², ``MPC_JERK_AUTO`` 4 m/s³,
+``MPC_XY_TRAJ_P`` 0.5, ``NAV_ACC_RAD`` 10 m, ``MPC_Z_V_AUTO_UP`` 3 m/s,
+``MPC_Z_V_AUTO_DN`` 1.5 m/s, ``MPC_LAND_SPEED`` 0.7 m/s below ``MPC_LAND_ALT2`` 5 m.
+
+**Fixed wing** (:class:`FixedWingModel`). Constant airspeed (ArduPlane
+``AIRSPEED_CRUISE``, 22 m/s in ``Tools/autotest/models/plane.parm``); a corner of
+heading change θ is flown as the arc of the turn radius ``R = V² / (g tan φ)``
+(``ROLL_LIMIT_DEG``) tangent to both legs, which *saves* ``2R tan(θ/2) − Rθ`` of the
+polyline: a 2° heading change along a shore costs nearly nothing. Where the legs are
+too short for the tangent points the vehicle overshoots and comes back (charged
+``2(t − a)`` for the missing straight ``t − a`` on each side). Pass-to-pass lane
+changes are costed by the coverage estimates as the Dubins curve between the two pass
+poses (the vehicle must be on the next line, heading along it). The L1 controller
+(``libraries/AP_L1_Control/AP_L1_Control.cpp``) looks ``L1 = damping · period · V / π``
+ahead (``NAVL1_DAMPING`` 0.75, ``NAVL1_PERIOD`` 17, 15 in ``plane.parm``):
+:attr:`FixedWingModel.settle_distance_m` is the run-in a pass needs to converge on
+its line. Climb ``TECS_CLMB_MAX`` 5 m/s, descent ``TECS_SINK_MAX`` 5 m/s.
+
+Example (a 200 m leg, then a right angle, then 200 m, at ArduCopter's defaults):
+    >>> import numpy as np
+    >>> copter = MultirotorModel.ardupilot()
+    >>> path = np.array([[0.0, 0.0], [200.0, 0.0], [200.0, 200.0]])
+    >>> round(copter.corner_speed_m_s(np.pi / 2), 2)
+    4.91
+    >>> 400 / 10 < copter.path_time_s(path) < 400 / 10 + 2 * 7
+    True
+    >>> wing = FixedWingModel(speed_m_s=22.0, turn_radius_m=49.3)
+    >>> shore = np.array([[4.0 * k, 0.05 * k * k] for k in range(50)])
+    >>> round(wing.flown_length_m(shore) / float(np.hypot(*np.diff(shore, axis=0).T).sum()), 3)
+    1.0
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+GRAVITY_M_S2 = 9.80665
+
+CornerRule = Literal["ardupilot", "px4"]
+
+
+class FlightModel(Protocol):
+    """What every estimate asks of an airframe (seconds and metres)."""
+
+    @property
+    def speed_m_s(self) -> float: ...
+
+    @property
+    def turn_radius_m(self) -> float:
+        """0 for a vehicle that turns on the spot."""
+        ...
+
+    def path_time_s(self, points_m: np.ndarray) -> float:
+        """Horizontal flight along the polyline ``(n, 2)``, from rest to rest (multirotor)
+        or at cruise (fixed wing)."""
+        ...
+
+    def climb_time_s(self, altitude_m: float) -> float: ...
+
+    def descent_time_s(self, altitude_m: float) -> float: ...
+
+
+def _require_positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"flight model: {name} must be a positive number, got {value!r}")
+
+
+def heading_changes_rad(points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(leg lengths ``(m,)``, heading change at each inner corner ``(m − 1,)`` in [0, π]).
+
+    Zero-length legs are dropped first (they carry no heading).
+    """
+    points = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    deltas = np.diff(points, axis=0)
+    lengths = np.hypot(deltas[:, 0], deltas[:, 1])
+    keep = lengths > 1e-9
+    deltas, lengths = deltas[keep], lengths[keep]
+    if len(lengths) < 2:
+        return lengths, np.zeros(0)
+    headings = np.arctan2(deltas[:, 1], deltas[:, 0])
+    change = np.abs((np.diff(headings) + math.pi) % (2.0 * math.pi) - math.pi)
+    return lengths, change
+
+
+@dataclass(frozen=True)
+class MultirotorModel:
+    """A multirotor on an autopilot's waypoint controller (SI units throughout)."""
+
+    speed_m_s: float = 10.0
+    acceleration_m_s2: float = 2.5
+    jerk_m_s3: float = 1.0
+    waypoint_radius_m: float = 2.0
+    corner_acceleration_m_s2: float = 5.0
+    climb_m_s: float = 2.5
+    descent_m_s: float = 1.5
+    land_speed_m_s: float = 0.5
+    land_slow_below_m: float = 10.0
+    corner_rule: CornerRule = "ardupilot"
+
+    def __post_init__(self) -> None:
+        for name in ("speed_m_s", "acceleration_m_s2", "jerk_m_s3", "waypoint_radius_m",
+                     "corner_acceleration_m_s2", "climb_m_s", "descent_m_s", "land_speed_m_s"):
+            _require_positive(name, getattr(self, name))
+        if not (math.isfinite(self.land_slow_below_m) and self.land_slow_below_m >= 0.0):
+            raise ValueError("flight model: land_slow_below_m must be zero or more")
+
+    @classmethod
+    def ardupilot(cls, speed_m_s: float = 10.0, **overrides: float) -> MultirotorModel:
+        """ArduCopter's stock ``WPNAV_*`` / ``LAND_*`` values (see the module docstring)."""
+        values: dict = dict(acceleration_m_s2=2.5, jerk_m_s3=1.0, waypoint_radius_m=2.0,
+                            corner_acceleration_m_s2=None, climb_m_s=2.5, descent_m_s=1.5,
+                            land_speed_m_s=0.5, land_slow_below_m=10.0)
+        values.update(overrides)
+        if values["corner_acceleration_m_s2"] is None:
+            # WPNAV_ACCEL_C 0 means 2 × WPNAV_ACCEL (AC_WPNav::get_corner_acceleration_cmss).
+            values["corner_acceleration_m_s2"] = 2.0 * values["acceleration_m_s2"]
+        return cls(speed_m_s=speed_m_s, corner_rule="ardupilot", **values)
+
+    @classmethod
+    def px4(cls, speed_m_s: float = 5.0, **overrides: float) -> MultirotorModel:
+        """PX4's stock ``MPC_*`` / ``NAV_ACC_RAD`` values (see the module docstring)."""
+        values: dict = dict(acceleration_m_s2=3.0, jerk_m_s3=4.0, waypoint_radius_m=10.0,
+                            corner_acceleration_m_s2=None, climb_m_s=3.0, descent_m_s=1.5,
+                            land_speed_m_s=0.7, land_slow_below_m=5.0)
+        values.update(overrides)
+        if values["corner_acceleration_m_s2"] is None:
+            # MPC_XY_TRAJ_P × MPC_ACC_HOR (FlightTaskAutoLineSmoothVel::_getMaxXYSpeed).
+            values["corner_acceleration_m_s2"] = 0.5 * values["acceleration_m_s2"]
+        return cls(speed_m_s=speed_m_s, corner_rule="px4", **values)
+
+    @property
+    def turn_radius_m(self) -> float:
+        return 0.0
+
+    def corner_speed_m_s(self, heading_change_rad: float | np.ndarray) -> np.ndarray | float:
+        """The speed the autopilot passes a corner at (its cruise speed for a straight one)."""
+        theta = np.clip(np.asarray(heading_change_rad, dtype=float), 0.0, math.pi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if self.corner_rule == "px4":
+                alpha = math.pi - theta
+                speed = np.sqrt(self.corner_acceleration_m_s2 * self.waypoint_radius_m
+                                * np.tan(alpha / 2.0))
+            else:
+                half_cos = np.cos(theta / 2.0)
+                rho = self.waypoint_radius_m * half_cos / np.maximum(1.0 - half_cos, 1e-12)
+                speed = np.sqrt(self.corner_acceleration_m_s2 * rho)
+        speed = np.where(theta < 1e-6, self.speed_m_s, np.minimum(speed, self.speed_m_s))
+        speed = np.where(theta > math.pi - 1e-6, 0.0, speed)
+        return float(speed) if speed.ndim == 0 else speed
+
+    def _change_time_s(self, delta_v: np.ndarray) -> np.ndarray:
+        """Time of a jerk-limited speed change (symmetric S-curve: mean speed × time)."""
+        a, j = self.acceleration_m_s2, self.jerk_m_s3
+        delta_v = np.abs(delta_v)
+        return np.where(delta_v >= a * a / j, delta_v / a + a / j, 2.0 * np.sqrt(delta_v / j))
+
+    def _change_distance_m(self, v0: np.ndarray, v1: np.ndarray) -> np.ndarray:
+        return 0.5 * (v0 + v1) * self._change_time_s(v1 - v0)
+
+    def _reachable_m_s(self, v0: float, length_m: float, cap: float) -> float:
+        """The highest speed reachable from ``v0`` within ``length_m`` (at most ``cap``).
+
+        Solves ``(2 v0 + Δ)/2 · t(Δ) = L`` for the speed gain Δ: a quadratic when the
+        ramp reaches full acceleration (Δ ≥ a²/j), bisection on the short jerk-only ramp.
+        """
+        if cap <= v0:
+            return cap
+        a, j = self.acceleration_m_s2, self.jerk_m_s3
+        full = a * a / j
+        gain = cap - v0
+        ramp = gain / a + a / j if gain >= full else 2.0 * math.sqrt(gain / j)
+        if 0.5 * (2.0 * v0 + gain) * ramp <= length_m:
+            return cap
+        b, c = 2.0 * v0 / a + a / j, 2.0 * v0 * a / j - 2.0 * length_m
+        gain = a * 0.5 * (-b + math.sqrt(b * b - 4.0 * c / a))
+        if gain >= full:
+            return min(cap, v0 + gain)
+        low, high = 0.0, min(full, cap - v0)
+        for _ in range(40):
+            mid = 0.5 * (low + high)
+            if (2.0 * v0 + mid) * math.sqrt(mid / j) <= length_m:
+                low = mid
+            else:
+                high = mid
+        return v0 + low
+
+    def leg_times_s(self, lengths_m: np.ndarray, entry_m_s: np.ndarray,
+                    exit_m_s: np.ndarray) -> np.ndarray:
+        """Time of each leg flown from its entry to its exit speed, peaking at most at cruise."""
+        lengths = np.asarray(lengths_m, dtype=float)
+        u, w = np.asarray(entry_m_s, dtype=float), np.asarray(exit_m_s, dtype=float)
+        cap = np.full_like(lengths, self.speed_m_s)
+        full = self._change_distance_m(u, cap) + self._change_distance_m(cap, w)
+        cruise_ok = full <= lengths
+        low, high = np.maximum(u, w), cap.copy()
+        for _ in range(40):
+            mid = 0.5 * (low + high)
+            fits = self._change_distance_m(u, mid) + self._change_distance_m(mid, w) <= lengths
+            low, high = np.where(fits, mid, low), np.where(fits, high, mid)
+        peak = np.where(cruise_ok, cap, low)
+        ramps = self._change_time_s(peak - u) + self._change_time_s(peak - w)
+        ramp_distance = self._change_distance_m(u, peak) + self._change_distance_m(peak, w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cruise = np.where(peak > 0.0, np.maximum(lengths - ramp_distance, 0.0) / peak, 0.0)
+        return ramps + cruise
+
+    def path_time_s(self, points_m: np.ndarray) -> float:
+        """From rest at the first point to rest at the last, through every corner."""
+        lengths, change = heading_changes_rad(points_m)
+        if len(lengths) == 0:
+            return 0.0
+        limit = np.concatenate([[0.0], np.atleast_1d(self.corner_speed_m_s(change)), [0.0]])
+        # Forward then backward: a corner cannot be passed faster than the vehicle can
+        # speed up to (or brake from) within the legs around it.
+        speeds, legs = limit.tolist(), lengths.tolist()
+        for index in range(1, len(speeds)):
+            if speeds[index] > speeds[index - 1]:
+                speeds[index] = self._reachable_m_s(speeds[index - 1], legs[index - 1],
+                                                    speeds[index])
+        for index in range(len(speeds) - 2, -1, -1):
+            if speeds[index] > speeds[index + 1]:
+                speeds[index] = self._reachable_m_s(speeds[index + 1], legs[index],
+                                                    speeds[index])
+        limit = np.array(speeds)
+        return float(self.leg_times_s(lengths, limit[:-1], limit[1:]).sum())
+
+    def climb_time_s(self, altitude_m: float) -> float:
+        """Take-off climb to ``altitude_m`` (``WPNAV_SPEED_UP`` / ``MPC_Z_V_AUTO_UP``)."""
+        return max(altitude_m, 0.0) / self.climb_m_s
+
+    def descent_time_s(self, altitude_m: float) -> float:
+        """Descent and landing from ``altitude_m``: fast, then ``LAND_SPEED`` near the ground."""
+        altitude_m = max(altitude_m, 0.0)
+        slow = min(altitude_m, self.land_slow_below_m)
+        return (altitude_m - slow) / self.descent_m_s + slow / self.land_speed_m_s
+
+
+def turn_radius_for(speed_m_s: float, bank_deg: float = 45.0) -> float:
+    """Level-turn radius ``V² / (g tan φ)`` (ArduPlane's ``ROLL_LIMIT_DEG`` is 45 stock).
+
+    >>> round(turn_radius_for(22.0), 1)
+    49.4
+    """
+    _require_positive("speed", speed_m_s)
+    if not 0.0 < bank_deg < 90.0:
+        raise ValueError(f"flight model: bank angle must be in (0, 90) degrees, got {bank_deg}")
+    return speed_m_s * speed_m_s / (GRAVITY_M_S2 * math.tan(math.radians(bank_deg)))
+
+
+@dataclass(frozen=True)
+class FixedWingModel:
+    """A fixed wing at constant airspeed turning at ``turn_radius_m`` (SI units)."""
+
+    speed_m_s: float = 22.0
+    turn_radius_m: float = 49.4
+    waypoint_radius_m: float = 50.0
+    l1_period_s: float = 17.0
+    l1_damping: float = 0.75
+    climb_m_s: float = 5.0
+    descent_m_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ("speed_m_s", "turn_radius_m", "waypoint_radius_m", "l1_period_s",
+                     "l1_damping", "climb_m_s", "descent_m_s"):
+            _require_positive(name, getattr(self, name))
+
+    @property
+    def l1_distance_m(self) -> float:
+        """AP_L1_Control's look-ahead: ``damping · period · V / π``."""
+        return self.l1_damping * self.l1_period_s * self.speed_m_s / math.pi
+
+    @property
+    def settle_distance_m(self) -> float:
+        """Straight run a pass needs before the vehicle is on its line (one L1 distance,
+        at least one turn radius)."""
+        return max(self.l1_distance_m, self.turn_radius_m)
+
+    def corner_extra_m(self, lengths_m: np.ndarray, change_rad: np.ndarray) -> np.ndarray:
+        """What each inner corner adds to (negative: saves from) the polyline's length."""
+        lengths = np.asarray(lengths_m, dtype=float)
+        change = np.asarray(change_rad, dtype=float)
+        if len(change) == 0:
+            return np.zeros(0)
+        radius = self.turn_radius_m
+        tangent = radius * np.tan(np.minimum(change, math.pi - 1e-6) / 2.0)
+        # Each leg lends half its length to each of its corners; the end legs all of it.
+        share = lengths.copy()
+        share[1:-1] *= 0.5
+        room = np.minimum(share[:-1], share[1:])
+        fits = tangent <= room
+        arc = radius * change
+        extra = np.where(fits, arc - 2.0 * tangent, arc + 2.0 * tangent - 4.0 * room)
+        # However sharp and cramped, a corner never costs more than one full loop.
+        return np.minimum(extra, 2.0 * math.pi * radius)
+
+    def flown_length_m(self, points_m: np.ndarray) -> float:
+        """Length flown along the polyline with every corner rounded at the turn radius."""
+        lengths, change = heading_changes_rad(points_m)
+        return float(lengths.sum() + self.corner_extra_m(lengths, change).sum())
+
+    def path_time_s(self, points_m: np.ndarray) -> float:
+        return self.flown_length_m(points_m) / self.speed_m_s
+
+    def climb_time_s(self, altitude_m: float) -> float:
+        return max(altitude_m, 0.0) / self.climb_m_s
+
+    def descent_time_s(self, altitude_m: float) -> float:
+        return max(altitude_m, 0.0) / self.descent_m_s
+
+
+def model_for(
+    *,
+    speed_m_s: float,
+    min_turn_radius_m: float = 0.0,
+    autopilot: str = "ardupilot",
+    acceleration_m_s2: float | None = None,
+    waypoint_radius_m: float | None = None,
+    climb_m_s: float | None = None,
+    descent_m_s: float | None = None,
+) -> MultirotorModel | FixedWingModel:
+    """The flight model of one vehicle: stock values of its autopilot, overridden by
+    whatever is given (None = the autopilot's default).
+
+    >>> model_for(speed_m_s=8.0, autopilot="px4").waypoint_radius_m
+    10.0
+    >>> model_for(speed_m_s=22.0, min_turn_radius_m=50.0).settle_distance_m > 50.0
+    True
+    """
+    given = {key: value for key, value in (("acceleration_m_s2", acceleration_m_s2),
+                                          ("waypoint_radius_m", waypoint_radius_m),
+                                          ("climb_m_s", climb_m_s),
+                                          ("descent_m_s", descent_m_s)) if value is not None}
+    if min_turn_radius_m > 0.0:
+        given.pop("acceleration_m_s2", None)
+        return FixedWingModel(speed_m_s=speed_m_s, turn_radius_m=min_turn_radius_m, **given)
+    if autopilot == "px4":
+        return MultirotorModel.px4(speed_m_s, **given)
+    return MultirotorModel.ardupilot(speed_m_s, **given)

@@ -1,0 +1,189 @@
+"""The flight model: corner speeds, S-curve legs, climbs, fixed-wing corners, and the
+estimates and mission ends that use it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import Point, box
+
+from missions.coverage import MissionEnd, PlanningInputError, SwathSpacing, plan_survey
+from missions.flight_model import (
+    FixedWingModel,
+    MultirotorModel,
+    model_for,
+    turn_radius_for,
+)
+from missions.geodesy import GeoPoint, LocalFrame
+from missions.items import MavCmd
+
+FRAME = LocalFrame(GeoPoint(40.45, -3.75))
+
+
+def test_stock_values_are_the_autopilots():
+    copter = MultirotorModel.ardupilot()
+    # WPNAV_SPEED 1000 cm/s, WPNAV_ACCEL 250 cm/s², WPNAV_RADIUS 200 cm, SPEED_UP/DN 250/150.
+    assert (copter.speed_m_s, copter.acceleration_m_s2, copter.waypoint_radius_m) == (10, 2.5, 2)
+    assert (copter.climb_m_s, copter.descent_m_s) == (2.5, 1.5)
+    assert copter.corner_acceleration_m_s2 == 5.0  # WPNAV_ACCEL_C 0 → 2 × WPNAV_ACCEL
+    px4 = MultirotorModel.px4()
+    # MPC_XY_CRUISE 5, MPC_ACC_HOR 3, NAV_ACC_RAD 10, MPC_Z_V_AUTO_UP/DN 3/1.5.
+    assert (px4.speed_m_s, px4.acceleration_m_s2, px4.waypoint_radius_m) == (5, 3, 10)
+    assert (px4.climb_m_s, px4.descent_m_s) == (3, 1.5)
+    assert turn_radius_for(22.0, 45.0) == pytest.approx(22.0**2 / 9.80665)
+
+
+def test_corner_speed_falls_with_the_turn_angle():
+    for model in (MultirotorModel.ardupilot(), MultirotorModel.px4(speed_m_s=10.0)):
+        angles = np.radians([0.0, 5.0, 30.0, 60.0, 90.0, 135.0, 180.0])
+        speeds = np.asarray(model.corner_speed_m_s(angles))
+        assert speeds[0] == model.speed_m_s and speeds[-1] == 0.0
+        assert np.all(np.diff(speeds) <= 1e-12)
+        assert 0.0 < speeds[4] < model.speed_m_s
+    # PX4: √(MPC_XY_TRAJ_P · MPC_ACC_HOR · NAV_ACC_RAD · tan(α/2)) with α = 90°.
+    assert MultirotorModel.px4(speed_m_s=20.0).corner_speed_m_s(math.pi / 2) == pytest.approx(
+        math.sqrt(0.5 * 3.0 * 10.0 * 1.0)
+    )
+    # A larger waypoint radius lets the vehicle carry more speed through the corner.
+    wide = MultirotorModel.ardupilot(waypoint_radius_m=8.0)
+    assert wide.corner_speed_m_s(math.pi / 2) > MultirotorModel.ardupilot().corner_speed_m_s(
+        math.pi / 2
+    )
+
+
+def test_a_straight_leg_pays_the_s_curve_ramps():
+    copter = MultirotorModel.ardupilot()
+    # 0 → 10 m/s at 2.5 m/s² with 1 m/s³ of jerk: 10/2.5 + 2.5/1 = 6.5 s over 32.5 m,
+    # the same to stop: a 200 m leg takes 20 s + 6.5 s.
+    assert copter.path_time_s(np.array([[0.0, 0.0], [200.0, 0.0]])) == pytest.approx(26.5)
+    # A 10 m hop never reaches cruise: two 5 m jerk-limited ramps, a mean of ~1.5 m/s.
+    short = copter.path_time_s(np.array([[0.0, 0.0], [10.0, 0.0]]))
+    assert 10.0 / short < 2.0 and short < 10.0
+
+
+def test_corners_cost_time_in_proportion_to_their_sharpness():
+    copter = MultirotorModel.ardupilot()
+    straight = copter.path_time_s(np.array([[0.0, 0.0], [200.0, 0.0], [400.0, 0.0]]))
+    times = []
+    for degrees in (10.0, 60.0, 90.0, 170.0):
+        heading = math.radians(degrees)
+        corner = np.array([[0.0, 0.0], [200.0, 0.0],
+                           [200.0 + 200.0 * math.cos(heading), 200.0 * math.sin(heading)]])
+        times.append(copter.path_time_s(corner))
+    # At WPNAV_RADIUS 2 m a 10° corner is flown at cruise (its arc allows 51 m/s).
+    assert straight == pytest.approx(times[0]) and times[0] < times[1] < times[2] < times[3]
+    # A near reversal costs about a full stop and start (6.5 s) against a straight line.
+    assert times[3] - straight == pytest.approx(6.5, abs=1.0)
+
+
+def test_many_tiny_corners_cost_a_multirotor_speed():
+    # 50 points 4 m apart along a circle of radius 30 m (a pond shore): at WPNAV_RADIUS
+    # 2 m the copter cannot hold 10 m/s around it; its mean speed drops.
+    copter = MultirotorModel.ardupilot()
+    angles = np.linspace(0.0, 200.0 / 30.0, 51)
+    shore = np.column_stack([30.0 * np.cos(angles), 30.0 * np.sin(angles)])
+    length = float(np.hypot(*np.diff(shore, axis=0).T).sum())
+    assert copter.path_time_s(shore) > 1.3 * (length / 10.0 + 6.5)
+
+
+def test_fixed_wing_corners_round_at_the_turn_radius():
+    wing = FixedWingModel(speed_m_s=22.0, turn_radius_m=50.0)
+    # A right angle between long legs: the arc replaces 2R of polyline with πR/2.
+    right = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 500.0]])
+    assert wing.flown_length_m(right) == pytest.approx(1000.0 - 100.0 + 25.0 * math.pi)
+    # A shoreline of 50 points 4 m apart, each turning 2°: about its own length, not a
+    # Dubins loop per point (issue 8: 1,525 m costed as 17,336 m).
+    headings = np.radians(2.0) * np.arange(50)
+    steps = 4.0 * np.column_stack([np.cos(headings), np.sin(headings)])
+    shore = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+    length = float(np.hypot(*np.diff(shore, axis=0).T).sum())
+    assert wing.flown_length_m(shore) == pytest.approx(length, rel=0.02)
+    # A reversal through one point is never charged more than a full loop.
+    back = np.array([[0.0, 0.0], [300.0, 0.0], [0.0, 0.0]])
+    assert 600.0 < wing.flown_length_m(back) <= 600.0 + 2.0 * math.pi * 50.0 + 1e-6
+    # L1 look-ahead: NAVL1_DAMPING · NAVL1_PERIOD · V / π.
+    assert wing.l1_distance_m == pytest.approx(0.75 * 17.0 * 22.0 / math.pi)
+
+
+def test_model_for_picks_the_airframe_and_rejects_nonsense():
+    assert isinstance(model_for(speed_m_s=8.0), MultirotorModel)
+    assert model_for(speed_m_s=8.0, autopilot="px4").corner_rule == "px4"
+    wing = model_for(speed_m_s=22.0, min_turn_radius_m=60.0, climb_m_s=3.0)
+    assert isinstance(wing, FixedWingModel) and wing.climb_m_s == 3.0
+    with pytest.raises(ValueError, match="acceleration_m_s2"):
+        MultirotorModel(acceleration_m_s2=0.0)
+    with pytest.raises(ValueError, match="bank angle"):
+        turn_radius_for(20.0, 95.0)
+
+
+def test_estimates_use_the_given_model():
+    field = box(0, 0, 400, 300)
+    slow = MultirotorModel.ardupilot(speed_m_s=10.0, acceleration_m_s2=1.0)
+    fast = MultirotorModel.ardupilot(speed_m_s=10.0, acceleration_m_s2=5.0)
+    times = [
+        plan_survey(field, SwathSpacing(20.0), (0.0, 0.0), altitude_m=40.0, speed_m_s=10.0,
+                    flight_model=model).estimates
+        for model in (slow, fast)
+    ]
+    assert times[0].flight_time_s > times[1].flight_time_s
+    assert times[0].path_length_m == times[1].path_length_m
+    # Climb at WPNAV_SPEED_UP and the RTL descent: 38 m at 1.5 m/s, 2 m... at LAND_SPEED.
+    assert times[1].climb_time_s == pytest.approx(40.0 / 2.5)
+    assert times[1].end_time_s == pytest.approx(30.0 / 1.5 + 10.0 / 0.5)
+    with pytest.raises(PlanningInputError, match="disagree"):
+        plan_survey(field, SwathSpacing(20.0), (0.0, 0.0), altitude_m=40.0, speed_m_s=10.0,
+                    flight_model=FixedWingModel())
+
+
+def _wing_mission(end: MissionEnd, **options):
+    return plan_survey(box(0, 0, 1200, 800), SwathSpacing(60.0), (0.0, 0.0), FRAME,
+                       altitude_m=50.0, speed_m_s=22.0, min_turn_radius_m=50.0, end=end,
+                       **options)
+
+
+def test_fixed_wing_landing_sequence_approaches_along_the_way_home():
+    mission = _wing_mission(MissionEnd.LAND, approach_m=300.0)
+    commands = [item.command for item in mission.items]
+    assert commands[-2:] == [MavCmd.NAV_WAYPOINT, MavCmd.NAV_LAND]
+    assert MavCmd.DO_LAND_START not in commands  # stock RTL_AUTOLAND 0 would refuse to arm
+    approach, land = mission.items[-2], mission.items[-1]
+    assert approach.altitude_m == 50.0 and land.altitude_m == 0.0
+    home = mission.home
+    assert home is not None
+    x, y = FRAME.point_to_local(GeoPoint(approach.latitude_deg, approach.longitude_deg))
+    hx, hy = FRAME.point_to_local(home)
+    assert math.hypot(x - hx, y - hy) == pytest.approx(300.0, abs=0.05)
+    # On the last leg home: the approach point lies on the path's final segment.
+    last = mission.waypoints_m[-2]
+    cross = (x - hx) * (last[1] - hy) - (y - hy) * (last[0] - hx)
+    assert abs(cross) / math.hypot(last[0] - hx, last[1] - hy) < 0.05
+    marked = _wing_mission(MissionEnd.LAND, approach_m=300.0, land_start=True)
+    assert [item.command for item in marked.items][-3] == MavCmd.DO_LAND_START
+
+
+def test_fixed_wing_loiter_end_and_rtl():
+    loiter = _wing_mission(MissionEnd.LOITER)
+    last = loiter.items[-1]
+    assert last.command == MavCmd.NAV_LOITER_UNLIM and last.altitude_m == 50.0
+    assert loiter.home is not None
+    assert Point(last.latitude_deg, last.longitude_deg).distance(
+        Point(loiter.home.latitude_deg, loiter.home.longitude_deg)) < 1e-6
+    assert _wing_mission(MissionEnd.RTL).items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
+    with pytest.raises(PlanningInputError, match="end must be one of"):
+        _wing_mission("hover")  # type: ignore[arg-type]
+
+
+def test_copter_ends_cost_their_descent():
+    field = box(0, 0, 300, 200)
+    ends = {
+        end: plan_survey(field, SwathSpacing(20.0), (0.0, 0.0), FRAME, altitude_m=40.0,
+                         speed_m_s=8.0, end=end)
+        for end in MissionEnd
+    }
+    assert ends[MissionEnd.LAND].items[-1].command == MavCmd.NAV_LAND
+    assert ends[MissionEnd.RTL].items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
+    assert ends[MissionEnd.LOITER].estimates.end_time_s == 0.0
+    assert ends[MissionEnd.LAND].estimates.end_time_s == ends[MissionEnd.RTL].estimates.end_time_s
+    assert ends[MissionEnd.LAND].estimates.end_time_s > 0.0
