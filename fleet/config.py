@@ -67,6 +67,21 @@ class VehicleConfig:
     start_deg: tuple[float, float] | None = None
     max_items: int | None = None
     companion_connection: str | None = None
+    # The flight model (missions.flight_model); None = the autopilot's stock value.
+    acceleration_m_s2: float | None = None
+    waypoint_radius_m: float | None = None
+    climb_rate_m_s: float | None = None
+    descent_rate_m_s: float | None = None
+    # Side overlap of a swath_m vehicle (a camera has its own side_overlap).
+    overlap: float = 0.0
+    # How this vehicle's mission ends; None = [survey] end, or "land" for a fixed wing.
+    end: str | None = None
+    approach_m: float | None = None
+    land_start: bool = False
+
+    @property
+    def fixed_wing(self) -> bool:
+        return self.min_turn_radius_m > 0.0
 
 
 @dataclass(frozen=True)
@@ -75,6 +90,7 @@ class SurveyConfig:
     altitude_m: float = 40.0
     sweep_angle_deg: float | None = None
     end: str = "rtl"
+    end_given: bool = False
 
 
 @dataclass(frozen=True)
@@ -100,6 +116,16 @@ class FleetConfig:
                 return v
         names = ", ".join(v.name for v in self.vehicles)
         raise ConfigError(f"{self.path}: no vehicle named {name!r}; the file has: {names}")
+
+    def end_for(self, vehicle: VehicleConfig) -> str:
+        """How ``vehicle``'s mission ends: its own ``end``, else the survey's ``end`` if
+        the file gives one, else "rtl" for a multicopter and "land" for a fixed wing
+        (ArduPlane's RTL circles over home for good)."""
+        if vehicle.end is not None:
+            return vehicle.end
+        if self.survey.end_given or not vehicle.fixed_wing:
+            return self.survey.end
+        return "land"
 
     def signing_key(self) -> bytes | None:
         """The 32-byte signing key, read from the key file (raw bytes or 64 hex digits)."""
@@ -127,6 +153,7 @@ def read_signing_key(path: Path) -> bytes:
 
 
 _TOP_LEVEL = ("survey", "negotiation", "signing", "output", "vehicles")
+_ENDS = ("rtl", "land", "loiter")
 
 
 def load_fleet(path: str | Path) -> FleetConfig:
@@ -202,7 +229,8 @@ def _survey(r: TableReader) -> SurveyConfig:
         area=area,
         altitude_m=r.number("altitude_m", default=40.0, minimum=1.0, maximum=10_000.0),
         sweep_angle_deg=r.number("sweep_angle_deg", minimum=-360.0, maximum=360.0),
-        end=r.string("end", default="rtl", choices=("rtl", "land")),
+        end=r.string("end", default="rtl", choices=_ENDS) or "rtl",
+        end_given="end" in r.data,
     )
     r.check_unknown()
     return s
@@ -288,9 +316,39 @@ def _vehicle(r: TableReader) -> VehicleConfig:
         start_deg=start,
         max_items=r.integer("max_items", minimum=2),
         companion_connection=r.string("companion_connection"),
+        acceleration_m_s2=r.number("acceleration_m_s2", minimum=0.0, exclusive_minimum=True,
+                                   maximum=50.0),
+        waypoint_radius_m=r.number("waypoint_radius_m", minimum=0.0, exclusive_minimum=True,
+                                   maximum=1000.0),
+        climb_rate_m_s=r.number("climb_rate_m_s", minimum=0.0, exclusive_minimum=True,
+                                maximum=50.0),
+        descent_rate_m_s=r.number("descent_rate_m_s", minimum=0.0, exclusive_minimum=True,
+                                  maximum=50.0),
+        overlap=r.number("overlap", default=0.0, minimum=0.0, maximum=0.9) or 0.0,
+        end=r.string("end", choices=_ENDS),
+        approach_m=r.number("approach_m", minimum=0.0, exclusive_minimum=True,
+                            maximum=10_000.0),
+        land_start=_boolean(r, "land_start"),
     )
+    if camera is not None and "overlap" in r.data:
+        raise r.fail("overlap", "a [vehicles.camera] sets its own side_overlap; remove overlap "
+                     "or give swath_m instead of the camera")
+    if not v.fixed_wing:
+        for key in ("approach_m", "land_start"):
+            if key in r.data:
+                raise r.fail(key, "only a fixed wing (min_turn_radius_m > 0) flies a landing "
+                             "approach; remove it")
     r.check_unknown()
     return v
+
+
+def _boolean(r: TableReader, key: str) -> bool:
+    value = r.raw(key, False)
+    if value is None:
+        return False
+    if not isinstance(value, bool):
+        raise r.fail(key, f"expected true or false, got {value!r}")
+    return value
 
 
 def _check_unique(path: Path, lines: TomlLines, vehicles: tuple[VehicleConfig, ...]) -> None:

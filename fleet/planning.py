@@ -23,6 +23,7 @@ from shapely.geometry import LineString, MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig, VehicleConfig
+from fleet.flight_models import flight_model_for
 from missions.coverage.build import MissionEnd
 from missions.coverage.errors import SwathWiderThanAreaError
 from missions.coverage.geometry import polygons_of
@@ -123,7 +124,7 @@ def spacing_for(vehicle: VehicleConfig) -> SwathSpacing | CameraSpacing:
                              c.image_width_px, c.image_height_px, c.side_overlap,
                              c.front_overlap)
     assert vehicle.swath_m is not None
-    return SwathSpacing(vehicle.swath_m)
+    return SwathSpacing(vehicle.swath_m, overlap=vehicle.overlap)
 
 
 def altitude_for(config: FleetConfig, vehicle: VehicleConfig) -> float:
@@ -230,7 +231,9 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
             altitude_m=altitude, speed_m_s=vehicle.cruise_speed_m_s,
             min_turn_radius_m=vehicle.min_turn_radius_m,
             sweep_angle_deg=config.survey.sweep_angle_deg, turnaround_m=turnaround_m,
-            end=MissionEnd(config.survey.end), max_items=vehicle.max_items,
+            end=MissionEnd(config.end_for(vehicle)), max_items=vehicle.max_items,
+            flight_model=flight_model_for(vehicle), approach_m=vehicle.approach_m,
+            land_start=vehicle.land_start,
         )
 
     def plan_any_width(turnaround_m: float) -> SurveyMission:

@@ -58,6 +58,10 @@ class SurveyMission:
     estimates: SurveyEstimates
     altitude_m: float
     speed_m_s: float
+    end_item_count: int = 1
+    """How many of the last ``items`` are the end sequence (RTL, LAND, LOITER, or a fixed
+    wing's approach waypoint and NAV_LAND with an optional DO_LAND_START): a takeover
+    that splices missions cuts them off the old mission here."""
 
     @property
     def trigger_distance_m(self) -> float | None:

@@ -412,4 +412,5 @@ def plan_survey(
         estimates=estimates,
         altitude_m=altitude_m,
         speed_m_s=speed_m_s,
+        end_item_count=ending.item_count,
     )

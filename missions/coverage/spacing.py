@@ -2,7 +2,9 @@
 
 Two interchangeable inputs resolve to one :class:`ResolvedSpacing`:
 
-* :class:`SwathSpacing`: a sensor swath in metres (sprayer, lidar, a known footprint).
+* :class:`SwathSpacing`: a sensor swath in metres (sprayer, lidar, a known footprint),
+  with an optional side ``overlap`` fraction: passes ``swath × (1 − overlap)`` apart, so
+  that a vehicle a few metres off its line still leaves no gap.
 * :class:`CameraSpacing`: a camera and the overlaps a photogrammetry survey wants,
   computed as QGroundControl's camera calculator does (``CameraCalc``): ground sample
   distance ``gsd = altitude × sensor_width / (image_width × focal_length)``, image
@@ -22,6 +24,8 @@ Example (a 13.2 × 8.8 mm, 8.8 mm lens, 5472 × 3648 px camera at 100 m, 70 %/80
     20.0
     >>> SwathSpacing(10.0).resolve(altitude_m=40.0).swath_width_m
     10.0
+    >>> SwathSpacing(40.0, overlap=0.25).resolve(altitude_m=40.0).swath_width_m
+    30.0
 """
 
 from __future__ import annotations
@@ -69,18 +73,22 @@ class Spacing(Protocol):
 
 @dataclass(frozen=True)
 class SwathSpacing:
-    """A swath of fixed width in metres, optionally with a camera trigger distance."""
+    """A swath of fixed width in metres, optionally with a camera trigger distance and a
+    side overlap fraction in [0, 1) (the resolved spacing is ``swath × (1 − overlap)``)."""
 
     swath_width_m: float
     trigger_distance_m: float | None = None
+    overlap: float = 0.0
 
     def __post_init__(self) -> None:
         _require_positive("swath width", self.swath_width_m, "metres")
         if self.trigger_distance_m is not None:
             _require_positive("trigger distance", self.trigger_distance_m, "metres")
+        _require_overlap("side overlap", self.overlap)
 
     def resolve(self, altitude_m: float) -> ResolvedSpacing:
-        return ResolvedSpacing(self.swath_width_m, self.trigger_distance_m)
+        return ResolvedSpacing(self.swath_width_m * (1.0 - self.overlap), self.trigger_distance_m,
+                               footprint_side_m=self.swath_width_m if self.overlap else None)
 
 
 @dataclass(frozen=True)

@@ -93,3 +93,67 @@ def test_signing_key_file(tmp_path):
     (tmp_path / "k.hex").write_text("abc")
     with pytest.raises(ConfigError, match="32 raw bytes or 64 hex digits"):
         load_fleet(write(tmp_path, GOOD + '\n[signing]\nkey_file = "k.hex"\n'))
+
+
+FLIGHT_KEYS = """\
+[survey]
+area = "area.geojson"
+
+[[vehicles]]
+name = "hexa"
+connection = "udpout:127.0.0.1:14561"
+cruise_speed_m_s = 8
+endurance_s = 1500
+swath_m = 40
+overlap = 0.2
+acceleration_m_s2 = 3.5
+waypoint_radius_m = 4
+climb_rate_m_s = 2
+descent_rate_m_s = 1
+
+[[vehicles]]
+name = "wing"
+connection = "udpout:127.0.0.1:14563"
+cruise_speed_m_s = 22
+endurance_s = 3000
+swath_m = 60
+min_turn_radius_m = 50
+turnaround_m = 120
+approach_m = 350
+land_start = true
+"""
+
+
+def test_flight_model_keys_load_and_ends_default_per_airframe(tmp_path):
+    cfg = load_fleet(write(tmp_path, FLIGHT_KEYS))
+    hexa, wing = cfg.vehicles
+    assert (hexa.overlap, hexa.acceleration_m_s2, hexa.waypoint_radius_m) == (0.2, 3.5, 4.0)
+    assert (hexa.climb_rate_m_s, hexa.descent_rate_m_s) == (2.0, 1.0)
+    assert (wing.approach_m, wing.land_start, wing.turnaround_m) == (350.0, True, 120.0)
+    # No end in the file: a multicopter returns, a fixed wing lands (its RTL never ends).
+    assert cfg.end_for(hexa) == "rtl" and cfg.end_for(wing) == "land"
+    given = load_fleet(write(tmp_path, FLIGHT_KEYS.replace(
+        'area = "area.geojson"', 'area = "area.geojson"\nend = "loiter"')))
+    assert given.end_for(given.vehicles[1]) == "loiter"
+    own = load_fleet(write(tmp_path, FLIGHT_KEYS.replace("land_start = true", 'end = "rtl"')))
+    assert own.end_for(own.vehicles[1]) == "rtl"
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        ("overlap = 0.2", "overlap = 0.95", r"fleet.toml:10: vehicles\[0\] \(hexa\)\.overlap: must be <= 0.9"),
+        ("overlap = 0.2", "overlpa = 0.2", r"overlpa: unknown key; did you mean 'overlap'"),
+        ("acceleration_m_s2 = 3.5", "acceleration_m_s2 = 0", r"acceleration_m_s2: must be > 0"),
+        ("waypoint_radius_m = 4", "waypoint_radius = 4", r"did you mean 'waypoint_radius_m'"),
+        ("land_start = true", 'land_start = "yes"', r"fleet.toml:25: .*land_start: expected true or false"),
+        ("land_start = true", 'end = "hover"', r"end: must be one of"),
+        ("descent_rate_m_s = 1", "descent_rate_m_s = 1\napproach_m = 300",
+         r"approach_m: only a fixed wing"),
+    ],
+)
+def test_flight_model_key_mistakes_are_one_clear_line(tmp_path, old, new, expected):
+    assert old in FLIGHT_KEYS
+    with pytest.raises(ConfigError, match=expected) as info:
+        load_fleet(write(tmp_path, FLIGHT_KEYS.replace(old, new, 1)))
+    assert "\n" not in str(info.value)
