@@ -6,7 +6,7 @@ from pathlib import Path
 
 from fleet.config import load_fleet
 from fleet.flight_models import flight_model_for
-from fleet.planning import plan_vehicle_mission, spacing_for, starts_from_config, load_survey
+from fleet.planning import load_survey, plan_vehicle_mission, spacing_for, starts_from_config
 from missions.flight_model import FixedWingModel, MultirotorModel
 from missions.items import MavCmd
 
