@@ -48,6 +48,7 @@ class PointRole(StrEnum):
     BOUNDARY = "boundary"
     SPUR_TIP = "spur_tip"
     TURNAROUND = "turnaround"
+    TURN = "turn"  # a fixed wing's lane-change waypoint (wing_paths)
 
 
 class LegKind(StrEnum):
@@ -163,6 +164,22 @@ def _spur_tips(sweep: CellSweep, checks: list[tuple[int, bool, bool]]) -> list[n
     return tips
 
 
+def _thin(chain: np.ndarray, region: BaseGeometry, min_leg_m: float) -> np.ndarray:
+    """``chain`` without inner points closer than ``min_leg_m`` to a neighbour, where the
+    shortcut stays in ``region``; the first and last points are kept."""
+    if min_leg_m <= 0.0 or len(chain) <= 2:
+        return chain
+    kept = [chain[0]]
+    for index in range(1, len(chain) - 1):
+        point, following = chain[index], chain[index + 1]
+        close = min(math.dist(point, kept[-1]), math.dist(point, following)) < min_leg_m
+        if close and region.covers(LineString([kept[-1], following])):
+            continue
+        kept.append(point)
+    kept.append(chain[-1])
+    return np.array(kept)
+
+
 def _spur(ring: _Ring, at: np.ndarray, tip: np.ndarray, y_low: float, y_high: float) -> np.ndarray:
     """Out along the boundary from ``at`` to ``tip`` and back: the points after ``at``."""
     s_at, s_tip = ring.locate(np.array([at, tip]))
@@ -195,11 +212,14 @@ def build_cell_path(
     turnaround_m: float = 0.0,
     free_space: BaseGeometry | None = None,
     holes: BaseGeometry | None = None,
+    min_spur_m: float = 0.0,
 ) -> CellPath:
     """The boustrophedon path through ``sweep``'s passes, bottom pass first.
 
     ``free_space`` (the area, for chord checks) is needed when ``follow_boundary`` is
     False; ``holes`` clips turnaround legs so that they never enter a no-fly zone.
+    Spurs reaching less than ``min_spur_m`` out are left out: an out-and-back of a few
+    metres is a stop and a reversal for the autopilot, for a sliver of footprint.
     """
     count = sweep.pass_count
     ring = _Ring(sweep)
@@ -235,6 +255,8 @@ def build_cell_path(
     points: list[np.ndarray] = []
     roles: list[PointRole] = []
     kinds: list[LegKind] = []
+    cell_slack = sweep.cell_sweep.buffer(GEOMETRY_TOLERANCE_M)
+    shapely.prepare(cell_slack)
     free_slack = None
     if not follow_boundary and free_space is not None:
         free_slack = free_space.buffer(GEOMETRY_TOLERANCE_M)
@@ -256,6 +278,14 @@ def build_cell_path(
             y = sweep.ys_m[index]
             y_low, y_high = (y, y + half) if upper else (y - half, y)
             spur = _spur(ring, at, tip, y_low, y_high)
+            if not len(spur):
+                continue
+            outward = _thin(np.vstack([at, spur[: len(spur) // 2]]), cell_slack, min_spur_m)
+            if len(outward) > 2 and math.dist(outward[-1], outward[-2]) < min_spur_m:
+                outward = outward[:-1]  # the boundary vertex beside the tip is tip enough
+            if polyline_length_m(outward) < min_spur_m:
+                continue
+            spur = np.vstack([outward[1:], outward[-2::-1]])
             for k, point in enumerate(spur):
                 if k == len(spur) - 1:
                     role = at_role
@@ -296,6 +326,8 @@ def build_cell_path(
             )
             if free_slack is not None and free_slack.covers(chord):
                 walk = walk[:0]
+        if len(walk) and min_spur_m > 0.0:
+            walk = _thin(np.vstack([end, walk, starts[i + 1]]), cell_slack, min_spur_m)[1:-1]
         for vertex in walk:
             emit(vertex, PointRole.BOUNDARY, LegKind.CONNECTION)
 

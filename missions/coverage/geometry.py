@@ -119,3 +119,84 @@ def holes_of(area: Polygon | MultiPolygon) -> BaseGeometry:
     """The union of the area's holes as polygons (empty geometry when it has none)."""
     holes = [Polygon(ring) for part in polygons_of(area) for ring in part.interiors]
     return shapely.union_all(holes) if holes else Polygon()
+
+
+def _trim_convex_ring(ring: np.ndarray, tolerance_m: float) -> np.ndarray:
+    """Drop runs of vertices of a counter-clockwise ring that stick out of the chord
+    joining their neighbours by at most ``tolerance_m``: the polygon only shrinks."""
+    count = len(ring)
+    if count <= 4:
+        return ring
+    kept = [0]
+    anchor = 0
+    index = 1
+    while index < count:
+        # Extend the chord from the anchor as far as every skipped vertex lies outside
+        # it (to its right) and within the tolerance.
+        best = index
+        for target in range(index + 1, count + 1):
+            a, b = ring[anchor], ring[target % count]
+            chord = b - a
+            length = math.hypot(chord[0], chord[1])
+            if length == 0.0:
+                break
+            skipped = ring[anchor + 1 : target]
+            cross = (chord[0] * (skipped[:, 1] - a[1]) - chord[1] * (skipped[:, 0] - a[0]))
+            if np.any(cross > 0.0) or np.any(-cross / length > tolerance_m):
+                break
+            best = target
+        if best >= count:
+            break
+        kept.append(best)
+        anchor = best
+        index = best + 1
+    return ring[kept]
+
+
+def simplify_to_scale(area: Polygon | MultiPolygon, tolerance_m: float) -> Polygon | MultiPolygon:
+    """``area`` without the vertices a vehicle cannot fly as waypoints (a shore digitised
+    every few metres), never larger than ``area`` and never smaller than its holes allow.
+
+    The outline loses the vertices that stick out by at most ``tolerance_m`` (it only
+    shrinks); each hole that has such vertices is replaced by a simplified outline at
+    least half the tolerance around it (it only grows). Rectangles and other clean
+    outlines come back unchanged; if the result would not be a valid polygon with the
+    same parts, ``area`` is returned.
+
+    >>> from shapely.geometry import Point, box
+    >>> pond = Point(50, 50).buffer(20, quad_segs=32)
+    >>> field = box(0, 0, 100, 100).difference(pond)
+    >>> simple = simplify_to_scale(field, 1.0)
+    >>> len(field.interiors[0].coords) > 2 * len(simple.interiors[0].coords)
+    True
+    >>> simple.within(field.buffer(1e-9)) and simple.interiors[0].coords and True
+    True
+    >>> simplify_to_scale(box(0, 0, 10, 5), 1.0).equals(box(0, 0, 10, 5))
+    True
+    """
+    if tolerance_m <= 0.0:
+        return area
+    parts = []
+    for part in polygons_of(area):
+        part = orient(part, sign=1.0)
+        shell = open_ring(part.exterior.coords)
+        trimmed = Polygon(_trim_convex_ring(shell, tolerance_m))
+        holes = []
+        for interior in part.interiors:
+            hole = Polygon(interior)
+            if len(hole.simplify(tolerance_m).exterior.coords) < len(hole.exterior.coords):
+                grown = hole.buffer(1.5 * tolerance_m, join_style="mitre", mitre_limit=2.0)
+                hole = grown.simplify(tolerance_m)
+            holes.append(hole)
+        piece = trimmed.difference(shapely.union_all(holes)) if holes else trimmed
+        parts.append(piece)
+    result = shapely.union_all(parts)
+    if (
+        not isinstance(result, Polygon | MultiPolygon)
+        or not result.is_valid
+        or result.is_empty
+        or len(polygons_of(result)) != len(polygons_of(area))
+        or not result.within(area.buffer(GEOMETRY_TOLERANCE_M))
+    ):
+        return area
+    return result

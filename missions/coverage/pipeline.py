@@ -51,7 +51,13 @@ from missions.coverage.errors import (
     UncoverableAreaError,
 )
 from missions.coverage.estimates import estimate
-from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, edge_directions_deg, polygons_of
+from missions.coverage.geometry import (
+    GEOMETRY_TOLERANCE_M,
+    edge_directions_deg,
+    holes_of,
+    polygons_of,
+    simplify_to_scale,
+)
 from missions.coverage.route import Route, flown_length_m, plan_route
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.swaths import (
@@ -64,8 +70,9 @@ from missions.coverage.swaths import (
     boustrophedon_cost_m,
 )
 from missions.coverage.turns import TurnModel, turn_model_for
+from missions.coverage.wing_paths import WingPattern
 from missions.errors import InvalidPolygonError
-from missions.flight_model import FlightModel, model_for
+from missions.flight_model import FixedWingModel, FlightModel, model_for
 from missions.mission import SurveyMission
 
 if TYPE_CHECKING:
@@ -182,6 +189,8 @@ def plan_cells(
     generator: SwathGenerator | None = None,
     spurs: bool = True,
     turnaround_m: float = 0.0,
+    wing: WingPattern | None = None,
+    min_spur_m: float = 0.0,
 ) -> Route:
     """Decompose, sweep and route ``area_m``: the local-metre part of the pipeline."""
     decomposition = decomposition or BoustrophedonDecomposition()
@@ -214,7 +223,8 @@ def plan_cells(
 
     def route_for(choice: list[list[CellSweep]]) -> Route:
         sweeps = [sweep for part in choice for sweep in part]
-        return plan_route(sweeps, area_m, start_m, turns, spurs=spurs, turnaround_m=turnaround_m)
+        return plan_route(sweeps, area_m, start_m, turns, spurs=spurs, turnaround_m=turnaround_m,
+                          wing=wing, min_spur_m=min_spur_m)
 
     # Route the best-scored choice, then try each part's runner-up in turn.
     choice = [options[0] for options in per_part]
@@ -228,6 +238,30 @@ def plan_cells(
             if cost < best_cost - 1e-6:
                 choice, best, best_cost = trial, route, cost
     return best
+
+
+def simplify_tolerance_m(model: FlightModel, swath_width_m: float) -> float:
+    """The vehicle's scale for :func:`.geometry.simplify_to_scale`: its waypoint radius
+    (a multirotor; ``WPNAV_RADIUS``, ``NAV_ACC_RAD``) or a quarter of its turn radius (a
+    fixed wing), at most a tenth of the swath so the footprint still reaches the edge."""
+    if model.turn_radius_m > 0.0:
+        scale = 0.25 * model.turn_radius_m
+    else:
+        scale = float(getattr(model, "waypoint_radius_m", 0.0))
+    return min(scale, 0.1 * swath_width_m)
+
+
+def turn_space_m(area_m: Polygon | MultiPolygon, turnaround_m: float,
+                 keep_out_m: BaseGeometry | None = None) -> BaseGeometry:
+    """Where a fixed wing may run in and turn: the area, and ``turnaround_m`` around it,
+    never inside a hole of the area or ``keep_out_m``."""
+    space: BaseGeometry = area_m
+    if turnaround_m > 0.0:
+        grown = area_m.buffer(turnaround_m, join_style="mitre", mitre_limit=2.0)
+        space = shapely.union(area_m, shapely.difference(grown, holes_of(area_m)))
+    if keep_out_m is not None and not keep_out_m.is_empty:
+        space = shapely.difference(space, keep_out_m)
+    return space
 
 
 def _route_cost(route: Route, turns: TurnModel) -> float:
@@ -259,6 +293,8 @@ def plan_survey(
     flight_model: FlightModel | None = None,
     approach_m: float | None = None,
     land_start: bool = False,
+    keep_out_m: BaseGeometry | None = None,
+    simplify_m: float | None = None,
 ) -> SurveyMission:
     """Plan one vehicle's lawnmower survey of ``area_m`` (local metres, east/north).
 
@@ -275,6 +311,18 @@ def plan_survey(
     ``min_turn_radius_m``. ``end`` says how the mission finishes (:class:`MissionEnd`);
     ``approach_m`` is a fixed wing's landing approach (``end`` LAND), ``land_start``
     puts a ``DO_LAND_START`` before it (needs ArduPlane's ``RTL_AUTOLAND`` ≠ 0).
+
+    A :class:`missions.flight_model.FixedWingModel` given as ``flight_model`` plans the
+    path a real autopilot flies (:mod:`.wing_paths`: run-ins, skipped-line lane changes
+    as turn waypoints); ``turnaround_m`` is then how far outside the area the vehicle
+    may run in and turn, never into a hole or ``keep_out_m`` (its no-fly zones). Without
+    one a fixed wing gets Fields2Cover's reference model (Dubins turns between corner
+    waypoints), the one the lawnmower benchmark compares.
+
+    ``simplify_m`` drops outline and hole vertices closer together than the vehicle can
+    fly as waypoints (:func:`.geometry.simplify_to_scale`; the area only shrinks, holes
+    only grow); None takes the vehicle's scale (:func:`simplify_tolerance_m`), 0 keeps
+    every vertex. Estimates and coverage are always judged on the original area.
     """
     area_m = _check_area(area_m)
     if not hasattr(spacing, "resolve"):
@@ -299,6 +347,7 @@ def plan_survey(
     except ValueError:
         choices = ", ".join(repr(e.value) for e in MissionEnd)
         raise PlanningInputError(f"end must be one of {choices}, got {end!r}") from None
+    explicit_wing = isinstance(flight_model, FixedWingModel)
     if flight_model is None:
         flight_model = model_for(speed_m_s=speed_m_s, min_turn_radius_m=radius,
                                  acceleration_m_s2=acceleration_m_s2)
@@ -333,9 +382,20 @@ def plan_survey(
         )
     turns = turn_model_for(radius)
     use_spurs = (radius == 0.0) if spurs is None else spurs
+    tolerance = (simplify_tolerance_m(flight_model, width) if simplify_m is None
+                 else _require_number("simplify tolerance", simplify_m, "metres", positive=True,
+                                      allow_zero=True))
+    planning_area = simplify_to_scale(area_m, tolerance)
+    wing = None
+    if explicit_wing:
+        assert isinstance(flight_model, FixedWingModel)
+        # Run-ins and turns inside the area stay in the planning area, whose transits
+        # the visibility graph joins; outside it, by request, up to turnaround_m.
+        wing = WingPattern(radius, flight_model.settle_distance_m,
+                           turn_space_m(planning_area, turnaround_m, keep_out_m))
     try:
         route = plan_cells(
-            area_m,
+            planning_area,
             width,
             start,
             turns,
@@ -344,6 +404,8 @@ def plan_survey(
             generator=swath_generator,
             spurs=use_spurs,
             turnaround_m=turnaround_m,
+            wing=wing,
+            min_spur_m=2.0 * tolerance,
         )
     except shapely.errors.GEOSException as error:
         raise UncoverableAreaError(

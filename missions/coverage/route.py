@@ -41,6 +41,10 @@ from missions.coverage.ordering import VARIANTS, order_cells
 from missions.coverage.swaths import CellSweep
 from missions.coverage.turns import Pose, TurnModel
 from missions.coverage.visibility import DEFAULT_INSET_M, VisibilityGraph
+from missions.coverage.wing_paths import WingPattern, build_wing_cell_path
+
+MIN_TRANSIT_LEG_M = 5.0
+"""Transit corners closer than this to a neighbour are merged where the area allows."""
 
 
 @dataclass(frozen=True)
@@ -73,11 +77,17 @@ def cell_variants(
     turnaround_m: float,
     area: Polygon | MultiPolygon,
     holes: Polygon | MultiPolygon,
+    wing: WingPattern | None = None,
+    min_spur_m: float = 0.0,
 ) -> list[CellPath]:
     """The four ways through one cell: pattern A, A reversed, pattern B, B reversed."""
     follow_boundary = spurs
     paths = []
     for left_to_right_first in (True, False):
+        if wing is not None:
+            path = build_wing_cell_path(sweep, left_to_right_first, wing)
+            paths.extend([path, path.reversed()])
+            continue
         path = build_cell_path(
             sweep,
             left_to_right_first,
@@ -86,6 +96,7 @@ def cell_variants(
             turnaround_m=turnaround_m,
             free_space=area,
             holes=holes,
+            min_spur_m=min_spur_m,
         )
         paths.extend([path, path.reversed()])
     return paths
@@ -120,7 +131,11 @@ def pass_poses(path: CellPath) -> list[tuple[Pose, Pose]]:
             and roles[first - 1] == PointRole.TURNAROUND
         ):
             first -= 1
-        if last < len(kinds) and kinds[last] == LegKind.TURNAROUND:
+        if (
+            last < len(kinds)
+            and kinds[last] == LegKind.TURNAROUND
+            and roles[last + 1] == PointRole.TURNAROUND
+        ):
             last += 1
         a, b = points[first], points[last]
         heading = math.atan2(b[1] - a[1], b[0] - a[0])
@@ -137,6 +152,8 @@ def plan_route(
     spurs: bool = True,
     turnaround_m: float = 0.0,
     inset_m: float = DEFAULT_INSET_M,
+    wing: WingPattern | None = None,
+    min_spur_m: float = 0.0,
 ) -> Route:
     """Order the cells, pick each cell's variant, and join everything with transits."""
     sweeps = [sweep for sweep in sweeps if sweep.pass_count > 0]
@@ -144,7 +161,8 @@ def plan_route(
     variants: list[CellPath] = []
     for sweep in sweeps:
         variants.extend(
-            cell_variants(sweep, spurs=spurs, turnaround_m=turnaround_m, area=area, holes=holes)
+            cell_variants(sweep, spurs=spurs, turnaround_m=turnaround_m, area=area, holes=holes,
+                          wing=wing, min_spur_m=min_spur_m)
         )
     # Graph points: 0 is the start, then each variant's entry and exit.
     points = [tuple(map(float, start_m))]
@@ -220,6 +238,7 @@ class _RouteBuilder:
 
     def add_transit(self, corners: np.ndarray, end_role: PointRole | None = None) -> None:
         """Corners from the current point (excluded) to the next target (included)."""
+        corners = self._without_micro_legs(np.asarray(corners, dtype=float))
         for index, corner in enumerate(corners[1:], start=1):
             last = index == len(corners) - 1
             leg = LineString([corners[index - 1], corner])
@@ -230,6 +249,25 @@ class _RouteBuilder:
                 self._pending_kind = kind
                 return
             self.add_point(corner, end_role if last and end_role else PointRole.TRANSIT, kind)
+
+    def _without_micro_legs(self, corners: np.ndarray) -> np.ndarray:
+        """Drop inner corners within :data:`MIN_TRANSIT_LEG_M` of a neighbour (an inset
+        corner beside the start, two shore vertices) where the shortcut is as inside
+        the area as the legs it replaces."""
+        kept = [corners[0]]
+        for index in range(1, len(corners) - 1):
+            corner, following = corners[index], corners[index + 1]
+            if (
+                min(math.dist(corner, kept[-1]), math.dist(corner, following))
+                < MIN_TRANSIT_LEG_M
+            ):
+                shortcut = LineString([kept[-1], following])
+                legs = LineString([kept[-1], corner, following])
+                if self.area_slack.covers(shortcut) or not self.area_slack.covers(legs):
+                    continue
+            kept.append(corner)
+        kept.append(corners[-1])
+        return np.array(kept)
 
     def add_cell(self, path: CellPath) -> tuple[int, int]:
         kind = self._pending_kind

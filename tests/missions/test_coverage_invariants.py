@@ -18,7 +18,9 @@ from shapely import affinity
 from shapely.geometry import LineString, Point, Polygon, box
 
 from missions.coverage import SwathSpacing, SwathWiderThanAreaError, plan_survey
-from missions.coverage.geometry import holes_of, to_sweep_frame
+from missions.coverage.geometry import holes_of, simplify_to_scale, to_sweep_frame
+from missions.coverage.pipeline import simplify_tolerance_m
+from missions.flight_model import model_for
 from missions.geodesy import GeoPoint, LocalFrame
 
 SETTINGS = settings(
@@ -120,8 +122,13 @@ def _check_invariants(area, swath_m, radius_m):
     assert estimates.outside_m < 1e-6 and estimates.in_holes_m < 1e-6
     if radius_m == 0.0:
         assert estimates.covered_fraction >= 0.999
-    # Passes one swath apart within each cell, and the cells tile the area.
-    assert sum(cell.area for cell in survey.cells_m) == pytest.approx(area.area, rel=1e-6)
+    # Passes one swath apart within each cell, and the cells tile the area as planned:
+    # without the vertices closer than the vehicle's scale (holes only grow).
+    tolerance = simplify_tolerance_m(model_for(speed_m_s=10.0, min_turn_radius_m=radius_m),
+                                     swath_m)
+    planned = simplify_to_scale(area, tolerance)
+    assert planned.area <= area.area * (1.0 + 1e-9)
+    assert sum(cell.area for cell in survey.cells_m) == pytest.approx(planned.area, rel=1e-6)
     for cell, angle in zip(survey.cells_m, survey.sweep_angles_deg, strict=True):
         ys = sorted(
             to_sweep_frame(Point(*a), angle).y

@@ -1,0 +1,238 @@
+"""The waypoint path of a fixed wing through one cell, as a real autopilot flies it.
+
+Part of the route stage, used instead of :func:`.cell_paths.build_cell_path` when the
+vehicle is a fixed wing flown by its flight model (:class:`WingPattern`). ArduPlane's
+L1 navigation (``libraries/AP_L1_Control/AP_L1_Control.cpp``) turns early at a
+waypoint and converges on a line over about one L1 distance, so a plan of corner
+waypoints leaves gaps at every lane change (issue 8: 87.6 % flown of 99.98 % planned).
+Here:
+
+* **Run-in and run-out.** Each pass is extended at both ends by up to the settle
+  distance (:attr:`missions.flight_model.FixedWingModel.settle_distance_m`), as far as
+  the allowed space reaches, so the vehicle is on its line before the pass begins.
+* **Lane changes at the turn radius.** Passes closer than ``2R`` cannot be joined by a
+  plain U-turn, so they are flown in a skipped-line pattern (blocks of ``2k`` passes:
+  ``0, k, 1, k+1, …``, every lane change at least ``k − 1 ≥ 2R / swath`` lanes wide).
+  Each lane change is the Dubins curve between the two extended pass ends, written
+  out as waypoints every :data:`TURN_STEP_RAD` of heading, which the autopilot flies.
+* **Allowed space.** Run-ins, run-outs and turns stay in ``allowed_m`` (the area, plus
+  ``turnaround_m`` around it when the user allows turns outside, never a hole or a
+  no-fly zone). Where a turn does not fit, both pass ends move back inside until it
+  does: the vehicle turns inside the area and the covered fraction says what is lost.
+
+Legs: run-in/run-out and turn legs are ``TURNAROUND`` legs (the room the vehicle needs
+to turn), passes are ``PASS``; turn waypoints have the role ``TURN``.
+
+Example (a 1000 × 600 m field, 60 m swath, R = 50 m, 120 m of room allowed outside):
+    >>> from shapely.geometry import box
+    >>> from missions.coverage.swaths import ParallelSwaths
+    >>> field = box(0, 0, 1000, 600)
+    >>> pattern = WingPattern(radius_m=50.0, settle_m=80.0, allowed_m=field.buffer(120.0))
+    >>> sweep = ParallelSwaths().generate(field, 60.0, 0.0)
+    >>> skip_stride(sweep.swath_width_m, pattern.radius_m)
+    3
+    >>> pass_order(10, 3)
+    [0, 3, 1, 4, 2, 5, 8, 6, 9, 7]
+    >>> path = build_wing_cell_path(sweep, True, pattern)
+    >>> path.pass_count, bool(path.points_m[:, 0].min() < -60.0)
+    (10, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString
+from shapely.geometry.base import BaseGeometry
+
+from missions.coverage.cell_paths import CellPath, LegKind, PointRole
+from missions.coverage.geometry import GEOMETRY_TOLERANCE_M
+from missions.coverage.swaths import CellSweep
+from missions.coverage.turns import DubinsTurns, Pose
+
+TURN_STEP_RAD = math.pi / 4.0
+"""Turn waypoints every 45° of heading: a half circle is four legs."""
+
+MIN_TURN_LEG_FRACTION = 0.25
+"""Turn waypoints at least a quarter of the turn radius apart."""
+
+SEARCH_STEPS = 12
+"""Bisection steps when a turn has to move inside (about 1 m on a 2 km pass)."""
+
+
+@dataclass(frozen=True)
+class WingPattern:
+    """A fixed wing's turning: radius, run-in length and the space it may use (local m)."""
+
+    radius_m: float
+    settle_m: float
+    allowed_m: BaseGeometry
+    _prepared: BaseGeometry = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        slack = self.allowed_m.buffer(GEOMETRY_TOLERANCE_M)
+        shapely.prepare(slack)
+        object.__setattr__(self, "_prepared", slack)
+
+    def fits(self, points_m: np.ndarray) -> bool:
+        """Whether the polyline stays in the allowed space."""
+        if len(points_m) < 2:
+            return bool(self._prepared.covers(shapely.points(points_m[0])))
+        return bool(self._prepared.covers(LineString(points_m)))
+
+
+def skip_stride(swath_width_m: float, radius_m: float) -> int:
+    """``k`` of the skipped-line pattern: 1 (plain boustrophedon) when adjacent passes
+    are at least ``2R`` apart, else the smallest ``k`` with ``(k − 1) · swath ≥ 2R``."""
+    lanes = math.ceil(2.0 * radius_m / swath_width_m - 1e-9)
+    return 1 if lanes <= 1 else lanes + 1
+
+
+def pass_order(count: int, stride: int) -> list[int]:
+    """The order of ``count`` passes in blocks of ``2 · stride`` (see the module docstring);
+    a last, shorter block is interleaved the same way at half its size."""
+    if stride <= 1:
+        return list(range(count))
+    order: list[int] = []
+    base, block = 0, 0
+    while base < count:
+        size = min(2 * stride, count - base)
+        half = stride if size == 2 * stride else (size + 1) // 2
+        lower = list(range(base, base + half))
+        upper = list(range(base + half, base + size))
+        first, second = (lower, upper) if block % 2 == 0 else (upper, lower)
+        for index in range(max(len(first), len(second))):
+            if index < len(first):
+                order.append(first[index])
+            if index < len(second):
+                order.append(second[index])
+        base += size
+        block += 1
+    return order
+
+
+def _spread(curve: np.ndarray, min_leg_m: float) -> np.ndarray:
+    """The interior waypoints of ``curve`` (its ends excluded), none closer than
+    ``min_leg_m`` to the previous one or to the curve's end: a Dubins word's short
+    straight piece would otherwise leave a leg of centimetres."""
+    kept: list[np.ndarray] = []
+    previous = curve[0]
+    for point in curve[1:-1]:
+        if math.dist(point, previous) >= min_leg_m and math.dist(point, curve[-1]) >= min_leg_m:
+            kept.append(point)
+            previous = point
+    return np.array(kept).reshape(-1, 2)
+
+
+def _turn(out_pose: Pose, in_pose: Pose, radius_m: float) -> np.ndarray:
+    """Waypoints of the Dubins curve between two poses, ends included."""
+    return DubinsTurns(radius_m).sample(out_pose, in_pose, TURN_STEP_RAD * radius_m)
+
+
+def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
+                         pattern: WingPattern) -> CellPath:
+    """The fixed-wing path through ``sweep``'s passes (see the module docstring)."""
+    count = sweep.pass_count
+    order = pass_order(count, skip_stride(sweep.swath_width_m, pattern.radius_m))
+    first_sign = 1.0 if left_to_right_first else -1.0
+    signs = [first_sign * (-1.0) ** t for t in range(count)]
+    angle = math.radians(sweep.sweep_angle_deg)
+    along = np.array([math.cos(angle), math.sin(angle)])
+
+    def local(x: float, y: float) -> np.ndarray:
+        return sweep.to_local(np.array([[x, y]]))[0]
+
+    starts, ends = [], []
+    for t, index in enumerate(order):
+        left = local(float(sweep.x_left_m[index]), float(sweep.ys_m[index]))
+        right = local(float(sweep.x_right_m[index]), float(sweep.ys_m[index]))
+        starts.append(left if signs[t] > 0 else right)
+        ends.append(right if signs[t] > 0 else left)
+    lengths = [float(np.hypot(*(e - s))) for s, e in zip(starts, ends, strict=True)]
+
+    # Extension at each pass end: > 0 runs past it, < 0 turns before it.
+    start_ext = [0.0] * count
+    end_ext = [0.0] * count
+    turns: list[np.ndarray] = []
+    settle = pattern.settle_m
+    for t in range(count - 1):
+        direction = signs[t] * along
+        # Turns pulled in from both ends of a pass leave at least a tenth of it.
+        low = -0.45 * min(lengths[t], lengths[t + 1])
+
+        def candidate(ext: float, t: int = t, direction: np.ndarray = direction) -> np.ndarray:
+            out_point = ends[t] + ext * direction
+            in_point = starts[t + 1] + ext * direction
+            heading = math.atan2(direction[1], direction[0])
+            curve = _turn((out_point[0], out_point[1], heading),
+                          (in_point[0], in_point[1], heading + math.pi), pattern.radius_m)
+            return np.vstack([ends[t], curve, starts[t + 1]])
+
+        if pattern.fits(candidate(settle)):
+            chosen = settle
+        elif not pattern.fits(candidate(low)):
+            chosen = low
+        else:
+            bad, good = settle, low
+            for _ in range(SEARCH_STEPS):
+                mid = 0.5 * (bad + good)
+                if pattern.fits(candidate(mid)):
+                    good = mid
+                else:
+                    bad = mid
+            chosen = good
+        end_ext[t], start_ext[t + 1] = chosen, chosen
+        turns.append(_spread(candidate(chosen)[1:-1], MIN_TURN_LEG_FRACTION * pattern.radius_m))
+
+    def lead(point: np.ndarray, direction: np.ndarray) -> float:
+        """Run-in before the first pass / run-out after the last, as far as allowed."""
+        if pattern.fits(np.array([point, point + settle * direction])):
+            return settle
+        good, bad = 0.0, settle
+        for _ in range(SEARCH_STEPS):
+            mid = 0.5 * (good + bad)
+            if pattern.fits(np.array([point, point + mid * direction])):
+                good = mid
+            else:
+                bad = mid
+        return good
+
+    start_ext[0] = lead(starts[0], -signs[0] * along)
+    end_ext[-1] = lead(ends[-1], signs[-1] * along)
+
+    points: list[np.ndarray] = []
+    roles: list[PointRole] = []
+    kinds: list[LegKind] = []
+
+    def emit(point: np.ndarray, role: PointRole, kind: LegKind) -> None:
+        if points:
+            kinds.append(kind)
+        points.append(np.asarray(point, dtype=float))
+        roles.append(role)
+
+    for t in range(count):
+        direction = signs[t] * along
+        start = starts[t] + min(start_ext[t], 0.0) * -direction
+        end = ends[t] + min(end_ext[t], 0.0) * direction
+        if start_ext[t] > GEOMETRY_TOLERANCE_M:
+            emit(starts[t] - start_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
+            emit(start, PointRole.PASS_START, LegKind.TURNAROUND)
+        else:
+            emit(start, PointRole.PASS_START, LegKind.TURNAROUND)
+        emit(end, PointRole.PASS_END, LegKind.PASS)
+        if end_ext[t] > GEOMETRY_TOLERANCE_M:
+            emit(ends[t] + end_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
+        if t < count - 1:
+            for point in turns[t]:
+                emit(point, PointRole.TURN, LegKind.TURNAROUND)
+    return CellPath(
+        points_m=np.array(points),
+        roles=tuple(roles),
+        leg_kinds=tuple(kinds),
+        entry_heading_rad=angle if signs[0] > 0 else angle + math.pi,
+        exit_heading_rad=angle if signs[-1] > 0 else angle + math.pi,
+        pass_count=count,
+    )
