@@ -234,6 +234,7 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
             end=MissionEnd(config.end_for(vehicle)), max_items=vehicle.max_items,
             flight_model=flight_model_for(vehicle), approach_m=vehicle.approach_m,
             land_start=vehicle.land_start,
+            keep_out_m=shapely.union_all(list(zones)) if zones else None,
         )
 
     def plan_any_width(turnaround_m: float) -> SurveyMission:

@@ -13,6 +13,14 @@ waypoint-leg floors (outside, in holes, coverage) are checked on both missions.
 
 Also shown: QGroundControl's plain "bounding lines, keep the two farthest crossings"
 planner on the U-shape, at 0° (passes along the base, crossing the notch) and 90°.
+
+Flight model (issue 8): a fixed wing (22 m/s, R = V²/(g·tan 45°) = 49.4 m, 60 m swath
+with 10 % side overlap, 150 m of turn room) and an ArduCopter (10 m/s, 35 m swath) on
+the demo field and on a 1500 × 900 m field with a pond digitised every ~4 m: passes,
+shortest leg, spurs, planned coverage, and the predicted time under the new flight
+model (``missions/flight_model.py``, the plan a real autopilot flies) beside the old
+estimate (the reference-model plan timed as before: Dubins chains through every
+transit corner for the wing, length / v + v / a per corner over 10° for the copter).
 Exit status 1 when a floor fails.
 """
 
@@ -24,6 +32,7 @@ import math
 import statistics
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import shapely
@@ -32,7 +41,13 @@ from shapely.geometry import LineString, Polygon, box
 
 from missions.coverage import SwathSpacing, plan_survey
 from missions.coverage.footprint import covered_fraction
-from missions.coverage.geometry import length_outside_m
+from missions.coverage.geometry import length_outside_m, polygons_of
+from missions.coverage.pipeline import plan_cells
+from missions.coverage.route import Route, flown_length_m, pass_poses
+from missions.coverage.turns import DubinsTurns, turn_model_for
+from missions.files import read_area
+from missions.flight_model import FixedWingModel, MultirotorModel, turn_radius_for
+from missions.geodesy import LocalFrame
 from missions.mission import SurveyMission
 
 FIXED_WING_RADIUS_M = 5.0
@@ -134,6 +149,104 @@ def naive_bounding_lines(area: Polygon, swath_m: float, angle_deg: float) -> dic
     }
 
 
+DEMO_AREA = Path(__file__).resolve().parent.parent / "fleet" / "data" / "demo_area.geojson"
+WING_SPEED_M_S = 22.0
+WING_RADIUS_M = turn_radius_for(WING_SPEED_M_S, 45.0)
+WING_TURN_ROOM_M = 150.0
+COPTER_SPEED_M_S = 10.0
+ALTITUDE_M = 50.0
+
+
+def model_fields() -> list[tuple[str, Polygon]]:
+    """The demo field (local metres) and a field with a pond digitised every ~4 m."""
+    polygons = read_area(DEMO_AREA)
+    frame = LocalFrame.for_polygons(list(polygons))
+    demo = shapely.union_all([frame.polygon_to_local(p) for p in polygons])
+    pond = shapely.Point(700.0, 450.0).buffer(120.0, quad_segs=48)
+    return [("demo field", demo), ("1500x900 with pond", box(0, 0, 1500, 900).difference(pond))]
+
+
+def legacy_time_s(route: Route, radius_m: float, speed_m_s: float,
+                  acceleration_m_s2: float = 2.5) -> float:
+    """The estimate before the flight model, as missions/coverage/estimates.py had it."""
+    points = route.points_m
+    if radius_m == 0.0:
+        deltas = np.diff(points, axis=0)
+        deltas = deltas[np.hypot(*deltas.T) > 1e-6]
+        headings = np.arctan2(deltas[:, 1], deltas[:, 0])
+        change = np.abs((np.diff(headings) + math.pi) % (2.0 * math.pi) - math.pi)
+        corners = int(np.count_nonzero(change > math.radians(10.0)))
+        return route.length_m / speed_m_s + corners * speed_m_s / acceleration_m_s2
+    turns = DubinsTurns(radius_m)
+
+    def chain(corners: np.ndarray, first: float | None, last: float | None) -> float:
+        poses = []
+        for index, point in enumerate(corners):
+            if index == 0 and first is not None:
+                heading = first
+            elif index == len(corners) - 1:
+                heading = last if last is not None else math.atan2(
+                    *(point - corners[index - 1])[::-1])
+            else:
+                heading = math.atan2(*(corners[index + 1] - point)[::-1])
+            poses.append((float(point[0]), float(point[1]), heading))
+        return sum(turns.length_m(a, b) for a, b in zip(poses[:-1], poses[1:], strict=True))
+
+    total, previous_index, previous_heading = 0.0, 0, None
+    for (first, last), path in zip(route.cell_spans, route.cell_paths, strict=True):
+        poses = pass_poses(path)
+        total += chain(points[previous_index : first + 1], previous_heading, poses[0][0][2])
+        total += flown_length_m(path, turns)
+        previous_index, previous_heading = last, poses[-1][1][2]
+    total += chain(points[previous_index:], previous_heading, None)
+    return total / speed_m_s
+
+
+def flight_model_rows() -> list[dict]:
+    """Per field and airframe: the new plan and model beside the old estimate."""
+    rows = []
+    wing_model = FixedWingModel(speed_m_s=WING_SPEED_M_S, turn_radius_m=WING_RADIUS_M)
+    copter_model = MultirotorModel.ardupilot(COPTER_SPEED_M_S)
+    for field_name, area in model_fields():
+        start = tuple(float(c) for c in np.asarray(polygons_of(area)[0].exterior.coords)[0])
+        for airframe, model, spacing, radius, room in (
+            ("fixed wing", wing_model, SwathSpacing(60.0, overlap=0.1), WING_RADIUS_M,
+             WING_TURN_ROOM_M),
+            ("copter", copter_model, SwathSpacing(35.0), 0.0, 0.0),
+        ):
+            started = time.perf_counter()
+            mission = plan_survey(area, spacing, start, altitude_m=ALTITUDE_M,
+                                  speed_m_s=model.speed_m_s, min_turn_radius_m=radius,
+                                  turnaround_m=room, flight_model=model)
+            plan_s = time.perf_counter() - started
+            width = spacing.resolve(ALTITUDE_M).swath_width_m
+            old_route = plan_cells(area, width, start, turn_model_for(radius),
+                                   spurs=radius == 0.0, turnaround_m=room)
+            old = plan_survey(area, spacing, start, altitude_m=ALTITUDE_M,
+                              speed_m_s=model.speed_m_s, min_turn_radius_m=radius,
+                              turnaround_m=room, simplify_m=0.0).estimates
+            e = mission.estimates
+            rows.append({
+                "field": field_name,
+                "airframe": airframe,
+                "passes": e.passes,
+                "passes_old": old.passes,
+                "shortest_leg_m": round(e.shortest_leg_m, 2),
+                "shortest_leg_m_old": round(old.shortest_leg_m, 2),
+                "spurs": e.spur_count,
+                "spurs_old": old.spur_count,
+                "predicted_s": round(e.flight_time_s, 1),
+                "predicted_s_old": round(legacy_time_s(old_route, radius, model.speed_m_s), 1),
+                "planned_coverage": round(e.covered_fraction, 5),
+                "planned_coverage_old": round(old.covered_fraction, 5),
+                "outside_m": round(e.outside_m, 3),
+                "turn_room_used_m": round(e.turnaround_outside_m, 1),
+                "in_holes_m": round(e.in_holes_m, 3),
+                "plan_time_s": round(plan_s, 3),
+            })
+    return rows
+
+
 def run() -> dict:
     rows = []
     for spec in shapes():
@@ -173,7 +286,20 @@ def run() -> dict:
     naive = [
         naive_bounding_lines(u_shape["area"], u_shape["swath_m"], angle) for angle in (0.0, 90.0)
     ]
-    return {"rows": rows, "naive_bounding_lines_u_shape": naive, "floors": floors(rows)}
+    models = flight_model_rows()
+    return {"rows": rows, "naive_bounding_lines_u_shape": naive, "flight_model": models,
+            "floors": floors(rows) + flight_model_floors(models)}
+
+
+def flight_model_floors(rows: list[dict]) -> list[dict]:
+    """The flight-model plans never fly over a hole nor outside without permission."""
+    results = []
+    for row in rows:
+        name = f"{row['field']} ({row['airframe']})"
+        results.append(_floor(name, "0 m of waypoint path in holes", row["in_holes_m"] <= 1e-6))
+        results.append(_floor(name, "0 m outside but the allowed turn room",
+                              row["outside_m"] <= 1e-6))
+    return results
 
 
 def floors(rows: list[dict]) -> list[dict]:
@@ -247,6 +373,16 @@ def print_table(result: dict) -> None:
         f"{100 * ours['covered_fraction']:.3f}%  (Fields2Cover without decomposition: "
         f"{ours['outside_m_reference']} m outside)"
     )
+    print()
+    print("Flight model (new plan + new model | old estimate on the reference plan):")
+    print(f"  {'field':20} {'airframe':10} {'passes':>9} {'short leg m':>13} {'spurs':>7} "
+          f"{'predicted s':>15} {'coverage':>17}")
+    for row in result["flight_model"]:
+        print(f"  {row['field']:20} {row['airframe']:10} {row['passes']:>4}|{row['passes_old']:<4} "
+              f"{row['shortest_leg_m']:>6.1f}|{row['shortest_leg_m_old']:<6.1f} "
+              f"{row['spurs']:>3}|{row['spurs_old']:<3} "
+              f"{row['predicted_s']:>7.0f}|{row['predicted_s_old']:<7.0f} "
+              f"{100 * row['planned_coverage']:>7.3f}|{100 * row['planned_coverage_old']:<7.3f}")
     print()
     failed = [f for f in result["floors"] if not f["ok"]]
     print(f"floors: {len(result['floors']) - len(failed)}/{len(result['floors'])} met")

@@ -45,13 +45,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString
+from shapely.geometry import LineString, MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from missions.coverage.cell_paths import CellPath, LegKind, PointRole
 from missions.coverage.geometry import GEOMETRY_TOLERANCE_M
 from missions.coverage.swaths import CellSweep
 from missions.coverage.turns import DubinsTurns, Pose
+from missions.coverage.visibility import VisibilityGraph
 
 TURN_STEP_RAD = math.pi / 4.0
 """Turn waypoints every 45° of heading: a half circle is four legs."""
@@ -76,6 +77,18 @@ class WingPattern:
         slack = self.allowed_m.buffer(GEOMETRY_TOLERANCE_M)
         shapely.prepare(slack)
         object.__setattr__(self, "_prepared", slack)
+
+    def detour(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Inner corners of the shortest way from ``a`` to ``b`` inside the allowed space
+        (none when the straight leg fits)."""
+        if self.fits(np.array([a, b])):
+            return np.empty((0, 2))
+        space = self.allowed_m
+        if not isinstance(space, Polygon | MultiPolygon):
+            return np.empty((0, 2))
+        graph = VisibilityGraph(space, [tuple(a), tuple(b)])
+        path = graph.path_m(0, 1)
+        return np.asarray(path, dtype=float)[1:-1] if path is not None else np.empty((0, 2))
 
     def fits(self, points_m: np.ndarray) -> bool:
         """Whether the polyline stays in the allowed space."""
@@ -174,7 +187,12 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         if pattern.fits(candidate(settle)):
             chosen = settle
         elif not pattern.fits(candidate(low)):
-            chosen = low
+            # No turn at this radius fits (both ends on a pond's shore, a thin cell): the
+            # waypoints go round inside the allowed space and the plane's real turn
+            # shows up in the estimates' turn_outside_m.
+            end_ext[t], start_ext[t + 1] = 0.0, 0.0
+            turns.append(pattern.detour(ends[t], starts[t + 1]))
+            continue
         else:
             bad, good = settle, low
             for _ in range(SEARCH_STEPS):

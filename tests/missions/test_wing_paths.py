@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,8 +12,11 @@ from shapely.geometry import LineString, Point, box
 
 from missions.coverage import SwathSpacing, plan_survey
 from missions.coverage.cell_paths import LegKind, PointRole
+from missions.coverage.geometry import polygons_of
 from missions.coverage.wing_paths import pass_order, skip_stride
+from missions.files import read_area
 from missions.flight_model import FixedWingModel, MultirotorModel, turn_radius_for
+from missions.geodesy import LocalFrame
 
 RADIUS_M = turn_radius_for(22.0)  # ArduPlane at AIRSPEED_CRUISE 22 m/s, 45° of bank
 WING = FixedWingModel(speed_m_s=22.0, turn_radius_m=RADIUS_M)
@@ -115,3 +119,22 @@ def test_a_transit_around_the_pond_costs_about_its_length():
     assert e.flown_path_length_m < e.path_length_m + e.passes * 2.0 * math.pi * RADIUS_M
     assert e.flight_time_s == pytest.approx(
         e.flown_path_length_m / 22.0 + e.climb_time_s + e.end_time_s)
+
+
+@pytest.mark.parametrize("turnaround_m", [0.0, 150.0])
+@pytest.mark.parametrize(
+    "path", [Path(__file__).parent / "data" / "field_with_hole.geojson",
+             Path(__file__).parents[2] / "fleet" / "data" / "demo_area.geojson"])
+def test_real_fields_never_put_a_wing_turn_over_the_pond(path, turnaround_m):
+    polygons = read_area(path)
+    frame = LocalFrame.for_polygons(list(polygons))
+    area = shapely.union_all([frame.polygon_to_local(p) for p in polygons])
+    start = tuple(np.asarray(polygons_of(area)[0].exterior.coords)[0])
+    mission = plan_survey(area, SwathSpacing(45.0), start, altitude_m=50.0, speed_m_s=22.0,
+                          min_turn_radius_m=RADIUS_M, turnaround_m=turnaround_m,
+                          flight_model=WING)
+    e = mission.estimates
+    assert e.in_holes_m == 0.0 and e.outside_m == 0.0
+    allowed = area.buffer(turnaround_m + 1e-6, join_style="mitre", mitre_limit=2.0)
+    assert all(allowed.covers(leg) for leg in _turn_legs(mission))
+    assert e.covered_fraction > 0.9
