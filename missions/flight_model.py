@@ -362,3 +362,54 @@ def model_for(
     if autopilot == "px4":
         return MultirotorModel.px4(speed_m_s, **given)
     return MultirotorModel.ardupilot(speed_m_s, **given)
+
+
+def lawnmower_time_s(
+    model: MultirotorModel | FixedWingModel,
+    pass_lengths_m: np.ndarray | list[float],
+    spacing_m: float,
+    *,
+    transit_m: float = 0.0,
+    altitude_m: float = 0.0,
+    run_in_m: float = 0.0,
+) -> float:
+    """A quick estimate of a lawnmower's flight time without planning it (seconds).
+
+    For valuations that score thousands of candidate pieces (the negotiation): passes
+    of ``pass_lengths_m`` joined by lane changes ``spacing_m`` wide, plus ``transit_m``
+    of straight flight, the climb to ``altitude_m`` and the descent. A multirotor slows
+    to its 90° corner speed at both ends of each pass and each lane change; a fixed wing
+    flies each pass with ``run_in_m`` at both ends and each lane change as a U-turn at
+    its radius (the skipped-line pattern's lane change when passes are closer than
+    ``2R``: the mean jump of ``k − ½`` lanes). ``plan_survey``'s estimate is the
+    reference; this stays within about 10 % of it on convex fields.
+
+    >>> copter = MultirotorModel.ardupilot(8.0)
+    >>> round(lawnmower_time_s(copter, [400.0] * 10, 30.0, altitude_m=40.0))
+    616
+    """
+    lengths = np.asarray(pass_lengths_m, dtype=float)
+    passes = len(lengths)
+    if passes == 0:
+        return 0.0
+    lane_changes = passes - 1
+    if isinstance(model, FixedWingModel):
+        radius = model.turn_radius_m
+        lanes = math.ceil(2.0 * radius / spacing_m - 1e-9)
+        jump = spacing_m if lanes <= 1 else (lanes + 0.5) * spacing_m
+        if jump >= 2.0 * radius:
+            turn = math.pi * radius + jump - 2.0 * radius
+        else:  # a bulb: out, round and back in (about a 240° loop)
+            turn = (4.0 * math.pi / 3.0) * radius + jump
+        flown = lengths.sum() + 2.0 * run_in_m * passes + turn * lane_changes + transit_m
+        horizontal = flown / model.speed_m_s
+        end = 0.0
+    else:
+        corner = float(model.corner_speed_m_s(math.pi / 2.0))
+        pass_s = model.leg_times_s(lengths, np.full(passes, corner), np.full(passes, corner))
+        change_s = model.leg_times_s(np.full(lane_changes, spacing_m),
+                                     np.full(lane_changes, corner), np.full(lane_changes, corner))
+        transit_s = model.path_time_s(np.array([[0.0, 0.0], [transit_m, 0.0]])) if transit_m else 0.0
+        horizontal = float(pass_s.sum() + change_s.sum() + transit_s)
+        end = model.descent_time_s(altitude_m)
+    return horizontal + model.climb_time_s(altitude_m) + end

@@ -187,3 +187,31 @@ def test_copter_ends_cost_their_descent():
     assert ends[MissionEnd.LOITER].estimates.end_time_s == 0.0
     assert ends[MissionEnd.LAND].estimates.end_time_s == ends[MissionEnd.RTL].estimates.end_time_s
     assert ends[MissionEnd.LAND].estimates.end_time_s > 0.0
+
+
+@pytest.mark.parametrize(
+    ("model", "swath_m", "turnaround_m"),
+    [
+        (MultirotorModel.ardupilot(8.0), 30.0, 0.0),
+        (MultirotorModel.px4(10.0), 35.0, 0.0),
+        (FixedWingModel(speed_m_s=22.0, turn_radius_m=turn_radius_for(22.0)), 60.0, 150.0),
+        (FixedWingModel(speed_m_s=16.0, turn_radius_m=20.0), 45.0, 100.0),
+    ],
+)
+def test_quick_lawnmower_time_agrees_with_the_planned_estimate(model, swath_m, turnaround_m):
+    from missions.flight_model import lawnmower_time_s
+
+    radius = model.turn_radius_m
+    mission = plan_survey(box(0, 0, 2000, 800), SwathSpacing(swath_m), (0.0, 0.0),
+                          altitude_m=40.0, speed_m_s=model.speed_m_s, min_turn_radius_m=radius,
+                          turnaround_m=turnaround_m, flight_model=model)
+    lengths = [math.dist(a, b) for a, b in mission.passes_m]
+    points, roles = mission.waypoints_m, [str(role) for role in mission.roles]
+    survey = [i for i, role in enumerate(roles) if role in ("turnaround", "pass_start",
+                                                            "pass_end")]
+    transit = float(np.hypot(*np.diff(points[: survey[0] + 1], axis=0).T).sum()
+                    + np.hypot(*np.diff(points[survey[-1]:], axis=0).T).sum())
+    quick = lawnmower_time_s(model, lengths, mission.swath_width_m, transit_m=transit,
+                             altitude_m=40.0,
+                             run_in_m=getattr(model, "settle_distance_m", 0.0))
+    assert quick == pytest.approx(mission.estimates.flight_time_s, rel=0.1)
