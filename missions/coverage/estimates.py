@@ -57,7 +57,13 @@ the arc), for coverage and outside lengths."""
 
 @dataclass(frozen=True)
 class SurveyEstimates:
-    """What a planned survey costs and achieves (metres, seconds, fractions)."""
+    """What a planned survey costs and achieves (metres, seconds, fractions).
+
+    ``flight_time_s`` is the whole mission under the flight model: the climb
+    (``climb_time_s``), the horizontal flight, and the end (``end_time_s``: descent and
+    landing, a fixed wing's approach beyond its last leg). ``shortest_leg_m`` is the
+    shortest leg between distinct waypoints, ``spur_count`` the out-and-back spurs.
+    """
 
     passes: int
     turns: int
