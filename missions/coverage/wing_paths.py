@@ -54,8 +54,11 @@ from missions.coverage.swaths import CellSweep
 from missions.coverage.turns import DubinsTurns, Pose
 from missions.coverage.visibility import VisibilityGraph
 
-TURN_STEP_RAD = math.pi / 4.0
-"""Turn waypoints every 45° of heading: a half circle is four legs."""
+TURN_STEP_RAD = math.pi / 3.0
+"""Turn waypoints every 60° of heading, one turn radius apart: a half circle is three
+legs. ArduPlane accepts a waypoint within ``WP_RADIUS`` (50 m stock) or past its finish
+line (``ArduPlane/Parameters.cpp``: WP_RADIUS), so denser turn points would be passed
+several at a time and cost mission items for nothing."""
 
 MIN_TURN_LEG_FRACTION = 0.25
 """Turn waypoints at least a quarter of the turn radius apart."""
