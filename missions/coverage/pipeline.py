@@ -72,7 +72,7 @@ from missions.coverage.swaths import (
 from missions.coverage.turns import TurnModel, turn_model_for
 from missions.coverage.wing_paths import WingPattern
 from missions.errors import InvalidPolygonError
-from missions.flight_model import FixedWingModel, FlightModel, model_for
+from missions.flight_model import FixedWingModel, FlightModel, MultirotorModel, model_for
 from missions.mission import SurveyMission
 
 if TYPE_CHECKING:
@@ -191,8 +191,13 @@ def plan_cells(
     turnaround_m: float = 0.0,
     wing: WingPattern | None = None,
     min_spur_m: float = 0.0,
+    flight_model: FlightModel | None = None,
 ) -> Route:
-    """Decompose, sweep and route ``area_m``: the local-metre part of the pipeline."""
+    """Decompose, sweep and route ``area_m``: the local-metre part of the pipeline.
+
+    Candidate routes are compared on their flown length, or, given a multirotor's
+    ``flight_model``, on its predicted time (corners and spurs cost what they cost).
+    """
     decomposition = decomposition or BoustrophedonDecomposition()
     generator = generator or ParallelSwaths()
     chooser: SweepAngleChooser = (
@@ -205,7 +210,11 @@ def plan_cells(
         if sweep_angle_deg is not None:
             candidates: Sequence[float] = [sweep_angle_deg]
         else:
-            candidates = edge_directions_deg(part)[:ANGLE_CANDIDATES]
+            # Directions of edges shorter than two swaths (a pond's shore, even
+            # simplified) are left out unless nothing else is: passes slanted to the
+            # long edges need spurs at every end, which the scores below do not see.
+            candidates = (edge_directions_deg(part, 2.0 * swath_width_m)
+                          or edge_directions_deg(part))[:ANGLE_CANDIDATES]
         scored = sorted(
             (
                 _sweeps_for(part, angle, swath_width_m, decomposition, chooser, generator, turns)
@@ -227,14 +236,19 @@ def plan_cells(
                           wing=wing, min_spur_m=min_spur_m)
 
     # Route the best-scored choice, then try each part's runner-up in turn.
+    def cost_of(route: Route) -> float:
+        if isinstance(flight_model, MultirotorModel):
+            return flight_model.path_time_s(route.points_m)
+        return _route_cost(route, turns)
+
     choice = [options[0] for options in per_part]
     best = route_for(choice)
-    best_cost = _route_cost(best, turns)
+    best_cost = cost_of(best)
     for index, options in enumerate(per_part):
         for alternative in options[1:]:
             trial = choice[:index] + [alternative] + choice[index + 1 :]
             route = route_for(trial)
-            cost = _route_cost(route, turns)
+            cost = cost_of(route)
             if cost < best_cost - 1e-6:
                 choice, best, best_cost = trial, route, cost
     return best
@@ -406,6 +420,7 @@ def plan_survey(
             turnaround_m=turnaround_m,
             wing=wing,
             min_spur_m=2.0 * tolerance,
+            flight_model=flight_model,
         )
     except shapely.errors.GEOSException as error:
         raise UncoverableAreaError(
