@@ -61,6 +61,7 @@ from missions.coverage.geometry import (
 from missions.coverage.route import Route, flown_length_m, plan_route
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.swaths import (
+    AlignedSweepAngle,
     CellSweep,
     FixedSweepAngle,
     ParallelSwaths,
@@ -80,6 +81,10 @@ if TYPE_CHECKING:
 
 ANGLE_CANDIDATES = 8
 ROUTED_CANDIDATES = 2
+WING_ROUTED_CANDIDATES = 4
+UNCOVERED_WEIGHT = 10.0
+"""A fixed wing's route that leaves 1 % of its area uncovered counts as 10 % slower:
+the gap costs another vehicle a trip of its own."""
 
 
 def _require_number(
@@ -196,15 +201,23 @@ def plan_cells(
     """Decompose, sweep and route ``area_m``: the local-metre part of the pipeline.
 
     Candidate routes are compared on their flown length, or, given a multirotor's
-    ``flight_model``, on its predicted time (corners and spurs cost what they cost).
+    ``flight_model``, on its predicted time (corners and spurs cost what they cost). A
+    fixed wing's (``wing`` and its ``flight_model``) keep every cell at the decomposition
+    angle, and :data:`WING_ROUTED_CANDIDATES` angles are routed and compared on predicted
+    time weighted by what they leave uncovered (:data:`UNCOVERED_WEIGHT`): where a turn
+    cannot fit, a slanted pass loses a wedge at the edge that a time-only choice ignores.
     """
     decomposition = decomposition or BoustrophedonDecomposition()
     generator = generator or ParallelSwaths()
+    wing_model = flight_model if wing is not None and isinstance(flight_model,
+                                                                 FixedWingModel) else None
     chooser: SweepAngleChooser = (
         FixedSweepAngle(sweep_angle_deg)
         if sweep_angle_deg is not None
+        else AlignedSweepAngle() if wing_model is not None
         else ShortestPathSweepAngle()
     )
+    routed = WING_ROUTED_CANDIDATES if wing_model is not None else ROUTED_CANDIDATES
     per_part: list[list[list[CellSweep]]] = []
     for part in polygons_of(area_m):
         if sweep_angle_deg is not None:
@@ -228,7 +241,7 @@ def plan_cells(
                 "the area could not be split into cells sweepable with straight passes; "
                 "simplify its outline (remove near-duplicate or collinear vertices)"
             )
-        per_part.append(usable[:ROUTED_CANDIDATES])
+        per_part.append(usable[:routed])
 
     def route_for(choice: list[list[CellSweep]]) -> Route:
         sweeps = [sweep for part in choice for sweep in part]
@@ -239,6 +252,11 @@ def plan_cells(
     def cost_of(route: Route) -> float:
         if isinstance(flight_model, MultirotorModel):
             return flight_model.path_time_s(route.points_m)
+        if wing_model is not None:
+            figures = estimate(route, area_m, swath_width_m=swath_width_m, turns=turns,
+                               speed_m_s=wing_model.speed_m_s, flight_model=wing_model)
+            return figures.flight_time_s * (
+                1.0 + UNCOVERED_WEIGHT * (1.0 - figures.covered_fraction))
         return _route_cost(route, turns)
 
     choice = [options[0] for options in per_part]

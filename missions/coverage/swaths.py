@@ -148,6 +148,17 @@ class FixedSweepAngle:
 
 
 @dataclass(frozen=True)
+class AlignedSweepAngle:
+    """Every cell at the decomposition's angle: a fixed wing's passes stay parallel
+    across cells, so its run-ins and turns line up at the area's edges."""
+
+    def choose(
+        self, cell: Polygon, swath_width_m: float, decomposition_angle_deg: float, turns: TurnModel
+    ) -> float:
+        return decomposition_angle_deg
+
+
+@dataclass(frozen=True)
 class ShortestPathSweepAngle:
     """The sweepable edge direction giving the shortest boustrophedon path in the cell."""
 

@@ -26,8 +26,8 @@ POND = Point(700, 450).buffer(120, quad_segs=48)
 FIELD_WITH_POND = FIELD.difference(POND)
 
 
-def _wing(area, turnaround_m=0.0, **options):
-    return plan_survey(area, SwathSpacing(60.0, overlap=0.1), (0.0, 0.0), altitude_m=50.0,
+def _wing(area, turnaround_m=0.0, start_m=(0.0, 0.0), **options):
+    return plan_survey(area, SwathSpacing(60.0, overlap=0.1), start_m, altitude_m=50.0,
                        speed_m_s=22.0, min_turn_radius_m=RADIUS_M, turnaround_m=turnaround_m,
                        flight_model=WING, **options)
 
@@ -138,3 +138,14 @@ def test_real_fields_never_put_a_wing_turn_over_the_pond(path, turnaround_m):
     allowed = area.buffer(turnaround_m + 1e-6, join_style="mitre", mitre_limit=2.0)
     assert all(allowed.covers(leg) for leg in _turn_legs(mission))
     assert e.covered_fraction > 0.9
+
+
+def test_a_wing_keeps_its_passes_parallel_and_prefers_covering_to_saving_seconds():
+    path = Path(__file__).parents[2] / "fleet" / "data" / "demo_area.geojson"
+    polygons = read_area(path)
+    frame = LocalFrame.for_polygons(list(polygons))
+    area = shapely.union_all([frame.polygon_to_local(p) for p in polygons])
+    start = tuple(np.asarray(polygons_of(area)[0].exterior.coords)[0])
+    mission = _wing(area, turnaround_m=150.0, start_m=start)
+    assert len({round(angle, 6) % 180.0 for angle in mission.sweep_angles_deg}) == 1
+    assert mission.estimates.covered_fraction >= 0.995
