@@ -31,7 +31,13 @@ from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.validation import explain_validity
 
-from missions.coverage.build import MissionEnd, build_items, count_items
+from missions.coverage.build import (
+    MissionEnd,
+    build_items,
+    count_items,
+    end_time_s,
+    mission_end_for,
+)
 from missions.coverage.cell_paths import LegKind
 from missions.coverage.decomposition import (
     BoustrophedonDecomposition,
@@ -45,10 +51,17 @@ from missions.coverage.errors import (
     UncoverableAreaError,
 )
 from missions.coverage.estimates import estimate
-from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, edge_directions_deg, polygons_of
+from missions.coverage.geometry import (
+    GEOMETRY_TOLERANCE_M,
+    edge_directions_deg,
+    holes_of,
+    polygons_of,
+    simplify_to_scale,
+)
 from missions.coverage.route import Route, flown_length_m, plan_route
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.swaths import (
+    AlignedSweepAngle,
     CellSweep,
     FixedSweepAngle,
     ParallelSwaths,
@@ -58,7 +71,9 @@ from missions.coverage.swaths import (
     boustrophedon_cost_m,
 )
 from missions.coverage.turns import TurnModel, turn_model_for
+from missions.coverage.wing_paths import WingPattern
 from missions.errors import InvalidPolygonError
+from missions.flight_model import FixedWingModel, FlightModel, MultirotorModel, model_for
 from missions.mission import SurveyMission
 
 if TYPE_CHECKING:
@@ -66,6 +81,10 @@ if TYPE_CHECKING:
 
 ANGLE_CANDIDATES = 8
 ROUTED_CANDIDATES = 2
+WING_ROUTED_CANDIDATES = 4
+UNCOVERED_WEIGHT = 10.0
+"""A fixed wing's route that leaves 1 % of its area uncovered counts as 10 % slower:
+the gap costs another vehicle a trip of its own."""
 
 
 def _require_number(
@@ -175,21 +194,40 @@ def plan_cells(
     generator: SwathGenerator | None = None,
     spurs: bool = True,
     turnaround_m: float = 0.0,
+    wing: WingPattern | None = None,
+    min_spur_m: float = 0.0,
+    flight_model: FlightModel | None = None,
 ) -> Route:
-    """Decompose, sweep and route ``area_m``: the local-metre part of the pipeline."""
+    """Decompose, sweep and route ``area_m``: the local-metre part of the pipeline.
+
+    Candidate routes are compared on their flown length, or, given a multirotor's
+    ``flight_model``, on its predicted time (corners and spurs cost what they cost). A
+    fixed wing's (``wing`` and its ``flight_model``) keep every cell at the decomposition
+    angle, and :data:`WING_ROUTED_CANDIDATES` angles are routed and compared on predicted
+    time weighted by what they leave uncovered (:data:`UNCOVERED_WEIGHT`): where a turn
+    cannot fit, a slanted pass loses a wedge at the edge that a time-only choice ignores.
+    """
     decomposition = decomposition or BoustrophedonDecomposition()
     generator = generator or ParallelSwaths()
+    wing_model = flight_model if wing is not None and isinstance(flight_model,
+                                                                 FixedWingModel) else None
     chooser: SweepAngleChooser = (
         FixedSweepAngle(sweep_angle_deg)
         if sweep_angle_deg is not None
+        else AlignedSweepAngle() if wing_model is not None
         else ShortestPathSweepAngle()
     )
+    routed = WING_ROUTED_CANDIDATES if wing_model is not None else ROUTED_CANDIDATES
     per_part: list[list[list[CellSweep]]] = []
     for part in polygons_of(area_m):
         if sweep_angle_deg is not None:
             candidates: Sequence[float] = [sweep_angle_deg]
         else:
-            candidates = edge_directions_deg(part)[:ANGLE_CANDIDATES]
+            # Directions of edges shorter than two swaths (a pond's shore, even
+            # simplified) are left out unless nothing else is: passes slanted to the
+            # long edges need spurs at every end, which the scores below do not see.
+            candidates = (edge_directions_deg(part, 2.0 * swath_width_m)
+                          or edge_directions_deg(part))[:ANGLE_CANDIDATES]
         scored = sorted(
             (
                 _sweeps_for(part, angle, swath_width_m, decomposition, chooser, generator, turns)
@@ -203,24 +241,59 @@ def plan_cells(
                 "the area could not be split into cells sweepable with straight passes; "
                 "simplify its outline (remove near-duplicate or collinear vertices)"
             )
-        per_part.append(usable[:ROUTED_CANDIDATES])
+        per_part.append(usable[:routed])
 
     def route_for(choice: list[list[CellSweep]]) -> Route:
         sweeps = [sweep for part in choice for sweep in part]
-        return plan_route(sweeps, area_m, start_m, turns, spurs=spurs, turnaround_m=turnaround_m)
+        return plan_route(sweeps, area_m, start_m, turns, spurs=spurs, turnaround_m=turnaround_m,
+                          wing=wing, min_spur_m=min_spur_m)
 
     # Route the best-scored choice, then try each part's runner-up in turn.
+    def cost_of(route: Route) -> float:
+        if isinstance(flight_model, MultirotorModel):
+            return flight_model.path_time_s(route.points_m)
+        if wing_model is not None:
+            figures = estimate(route, area_m, swath_width_m=swath_width_m, turns=turns,
+                               speed_m_s=wing_model.speed_m_s, flight_model=wing_model)
+            return figures.flight_time_s * (
+                1.0 + UNCOVERED_WEIGHT * (1.0 - figures.covered_fraction))
+        return _route_cost(route, turns)
+
     choice = [options[0] for options in per_part]
     best = route_for(choice)
-    best_cost = _route_cost(best, turns)
+    best_cost = cost_of(best)
     for index, options in enumerate(per_part):
         for alternative in options[1:]:
             trial = choice[:index] + [alternative] + choice[index + 1 :]
             route = route_for(trial)
-            cost = _route_cost(route, turns)
+            cost = cost_of(route)
             if cost < best_cost - 1e-6:
                 choice, best, best_cost = trial, route, cost
     return best
+
+
+def simplify_tolerance_m(model: FlightModel, swath_width_m: float) -> float:
+    """The vehicle's scale for :func:`.geometry.simplify_to_scale`: its waypoint radius
+    (a multirotor; ``WPNAV_RADIUS``, ``NAV_ACC_RAD``) or a quarter of its turn radius (a
+    fixed wing), at most a tenth of the swath so the footprint still reaches the edge."""
+    if model.turn_radius_m > 0.0:
+        scale = 0.25 * model.turn_radius_m
+    else:
+        scale = float(getattr(model, "waypoint_radius_m", 0.0))
+    return min(scale, 0.1 * swath_width_m)
+
+
+def turn_space_m(area_m: Polygon | MultiPolygon, turnaround_m: float,
+                 keep_out_m: BaseGeometry | None = None) -> BaseGeometry:
+    """Where a fixed wing may run in and turn: the area, and ``turnaround_m`` around it,
+    never inside a hole of the area or ``keep_out_m``."""
+    space: BaseGeometry = area_m
+    if turnaround_m > 0.0:
+        grown = area_m.buffer(turnaround_m, join_style="mitre", mitre_limit=2.0)
+        space = shapely.union(area_m, shapely.difference(grown, holes_of(area_m)))
+    if keep_out_m is not None and not keep_out_m.is_empty:
+        space = shapely.difference(space, keep_out_m)
+    return space
 
 
 def _route_cost(route: Route, turns: TurnModel) -> float:
@@ -245,10 +318,15 @@ def plan_survey(
     turnaround_m: float = 0.0,
     end: MissionEnd = MissionEnd.RTL,
     max_items: int | None = None,
-    acceleration_m_s2: float = 2.5,
+    acceleration_m_s2: float | None = None,
     spurs: bool | None = None,
     decomposition: Decomposition | None = None,
     swath_generator: SwathGenerator | None = None,
+    flight_model: FlightModel | None = None,
+    approach_m: float | None = None,
+    land_start: bool = False,
+    keep_out_m: BaseGeometry | None = None,
+    simplify_m: float | None = None,
 ) -> SurveyMission:
     """Plan one vehicle's lawnmower survey of ``area_m`` (local metres, east/north).
 
@@ -259,6 +337,24 @@ def plan_survey(
     QGroundControl-style overshoot waypoints beyond each pass end (outside the area, by
     request; never into a hole). With ``frame`` None only the local path and estimates
     are made (``items`` empty). Bad input raises a :class:`missions.errors.MissionsError`.
+
+    ``flight_model`` (:mod:`missions.flight_model`) times the mission; None takes the
+    stock ArduPilot model at ``speed_m_s`` (``acceleration_m_s2`` if given) and
+    ``min_turn_radius_m``. ``end`` says how the mission finishes (:class:`MissionEnd`);
+    ``approach_m`` is a fixed wing's landing approach (``end`` LAND), ``land_start``
+    puts a ``DO_LAND_START`` before it (needs ArduPlane's ``RTL_AUTOLAND`` ≠ 0).
+
+    A :class:`missions.flight_model.FixedWingModel` given as ``flight_model`` plans the
+    path a real autopilot flies (:mod:`.wing_paths`: run-ins, skipped-line lane changes
+    as turn waypoints); ``turnaround_m`` is then how far outside the area the vehicle
+    may run in and turn, never into a hole or ``keep_out_m`` (its no-fly zones). Without
+    one a fixed wing gets Fields2Cover's reference model (Dubins turns between corner
+    waypoints), the one the lawnmower benchmark compares.
+
+    ``simplify_m`` drops outline and hole vertices closer together than the vehicle can
+    fly as waypoints (:func:`.geometry.simplify_to_scale`; the area only shrinks, holes
+    only grow); None takes the vehicle's scale (:func:`simplify_tolerance_m`), 0 keeps
+    every vertex. Estimates and coverage are always judged on the original area.
     """
     area_m = _check_area(area_m)
     if not hasattr(spacing, "resolve"):
@@ -273,7 +369,25 @@ def plan_survey(
     turnaround_m = _require_number(
         "turnaround distance", turnaround_m, "metres", positive=True, allow_zero=True
     )
-    acceleration_m_s2 = _require_number("acceleration", acceleration_m_s2, "m/s²", positive=True)
+    if acceleration_m_s2 is not None:
+        acceleration_m_s2 = _require_number("acceleration", acceleration_m_s2, "m/s²",
+                                            positive=True)
+    if approach_m is not None:
+        approach_m = _require_number("landing approach", approach_m, "metres", positive=True)
+    try:
+        end = MissionEnd(end)
+    except ValueError:
+        choices = ", ".join(repr(e.value) for e in MissionEnd)
+        raise PlanningInputError(f"end must be one of {choices}, got {end!r}") from None
+    explicit_wing = isinstance(flight_model, FixedWingModel)
+    if flight_model is None:
+        flight_model = model_for(speed_m_s=speed_m_s, min_turn_radius_m=radius,
+                                 acceleration_m_s2=acceleration_m_s2)
+    elif (flight_model.turn_radius_m > 0.0) != (radius > 0.0):
+        raise PlanningInputError(
+            f"the flight model's turn radius ({flight_model.turn_radius_m:g} m) and "
+            f"min_turn_radius_m ({radius:g} m) disagree on the airframe; give the same radius"
+        )
     if sweep_angle_deg is not None:
         sweep_angle_deg = _require_number("sweep angle", sweep_angle_deg, "degrees", positive=False)
     try:
@@ -300,9 +414,20 @@ def plan_survey(
         )
     turns = turn_model_for(radius)
     use_spurs = (radius == 0.0) if spurs is None else spurs
+    tolerance = (simplify_tolerance_m(flight_model, width) if simplify_m is None
+                 else _require_number("simplify tolerance", simplify_m, "metres", positive=True,
+                                      allow_zero=True))
+    planning_area = simplify_to_scale(area_m, tolerance)
+    wing = None
+    if explicit_wing:
+        assert isinstance(flight_model, FixedWingModel)
+        # Run-ins and turns inside the area stay in the planning area, whose transits
+        # the visibility graph joins; outside it, by request, up to turnaround_m.
+        wing = WingPattern(radius, flight_model.settle_distance_m,
+                           turn_space_m(planning_area, turnaround_m, keep_out_m))
     try:
         route = plan_cells(
-            area_m,
+            planning_area,
             width,
             start,
             turns,
@@ -311,6 +436,9 @@ def plan_survey(
             generator=swath_generator,
             spurs=use_spurs,
             turnaround_m=turnaround_m,
+            wing=wing,
+            min_spur_m=2.0 * tolerance,
+            flight_model=flight_model,
         )
     except shapely.errors.GEOSException as error:
         raise UncoverableAreaError(
@@ -320,7 +448,10 @@ def plan_survey(
         raise UncoverableAreaError(
             "no pass fits in the area; check its size against the swath width"
         )
-    needed = count_items(route, resolved.trigger_distance_m)
+    fixed_wing = radius > 0.0
+    ending = mission_end_for(route, end, fixed_wing=fixed_wing, altitude_m=altitude_m,
+                             approach_m=approach_m, land_start=land_start)
+    needed = count_items(route, resolved.trigger_distance_m, ending)
     if max_items is not None and needed > max_items:
         raise MissionTooLongError(
             f"the mission needs {needed} items but the vehicle holds {max_items}; split the area, "
@@ -332,7 +463,9 @@ def plan_survey(
         swath_width_m=width,
         turns=turns,
         speed_m_s=speed_m_s,
-        acceleration_m_s2=acceleration_m_s2,
+        flight_model=flight_model,
+        altitude_m=altitude_m,
+        end_time_s=end_time_s(ending, flight_model, altitude_m),
     )
     items: tuple = ()
     home = None
@@ -343,8 +476,8 @@ def plan_survey(
             altitude_m=altitude_m,
             speed_m_s=speed_m_s,
             trigger_distance_m=resolved.trigger_distance_m,
-            end=end,
-            fixed_wing=radius > 0.0,
+            ending=ending,
+            fixed_wing=fixed_wing,
         )
         home = frame.point_to_geodetic(start[0], start[1])
         if max_items is not None and len(items) > max_items:
@@ -374,4 +507,5 @@ def plan_survey(
         estimates=estimates,
         altitude_m=altitude_m,
         speed_m_s=speed_m_s,
+        end_item_count=ending.item_count,
     )
