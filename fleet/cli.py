@@ -119,7 +119,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = command("review", "summarise a recorded run (.rrd)", "fleet review demo.rrd --json")
     p.add_argument("recording", metavar="RUN.rrd")
     p.add_argument("--open", action="store_true", help="open the Rerun viewer on it")
-    p.add_argument("--web", action="store_true", help="serve the Rerun web viewer on it")
+    p.add_argument("--web", action="store_true",
+                   help="serve the Rerun web viewer on it until Ctrl-C; prints the address")
+    p.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
+                   help="address the viewer listens on (default 127.0.0.1: this machine only)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
     p = command("demo", "three different simulated vehicles survey a sample field, end to end",

@@ -248,14 +248,39 @@ def cmd_agent(args: argparse.Namespace) -> int:
 # --- fleet review ------------------------------------------------------------------------
 
 def cmd_review(args: argparse.Namespace) -> int:
-    review = read_run(args.recording)
+    """Summarise a recording (text or ``--json``); ``--open`` runs the native viewer on it
+    until its window closes, ``--web`` serves it to a browser until Ctrl-C. Both listen on
+    127.0.0.1 unless ``--bind`` says otherwise."""
+    # Imported here so that this function's edits stay inside it (fleetrun owns the rest).
+    from fleet.cli import EXIT_CONFIG, EXIT_INTERNAL, EXIT_USAGE
+    from fleet.recording import RecordingError
+    from fleet.recording.viewer import check_bind, serve_web
+
+    if args.open and args.web:
+        raise CliError(EXIT_USAGE, "--open and --web exclude each other: --open shows a "
+                                   "window here, --web serves a browser; pass one")
+    bind = getattr(args, "bind", None) or "127.0.0.1"
+    if (args.open or args.web) and args.json:
+        raise CliError(EXIT_USAGE, "--json prints the review for scripts; use it without "
+                                   "--open or --web")
+    try:
+        check_bind(bind)
+        review = read_run(args.recording)
+    except RecordingError as error:
+        raise CliError(EXIT_USAGE if "--bind" in str(error) else EXIT_CONFIG, str(error)) \
+            from None
     if args.json:
-        print_json(review.to_json() if not isinstance(review.to_json(), str)
-                   else json.loads(review.to_json()))
-    else:
-        print(format_review(review))
-    if args.open or args.web:
-        open_viewer(args.recording, web=args.web)
+        print_json(json.loads(review.to_json()))
+        return EXIT_OK
+    print(format_review(review), flush=True)
+    try:
+        if args.web:
+            return serve_web(review.path, bind=bind)
+        if args.open:
+            code = open_viewer(review.path, bind=bind)
+            return EXIT_OK if code == 0 else EXIT_INTERNAL
+    except RecordingError as error:
+        raise CliError(EXIT_USAGE, str(error)) from None
     return EXIT_OK
 
 

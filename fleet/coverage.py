@@ -29,15 +29,29 @@ def covered_fraction(area_m: BaseGeometry, footprints: Iterable[BaseGeometry]) -
     return shapely.union_all(parts).intersection(area_m).area / area_m.area
 
 
-def unflown_part(sub_area_m: BaseGeometry, flown: BaseGeometry, swath_m: float
-                 ) -> Polygon | MultiPolygon:
-    """The part of ``sub_area_m`` that ``flown`` did not cover, without the slivers a
-    footprint leaves between passes (narrower than a tenth of a swath)."""
-    rest = sub_area_m.difference(flown) if not flown.is_empty else sub_area_m
+def uncovered_parts(area_m: BaseGeometry, flown: BaseGeometry, swath_m: float
+                    ) -> list[Polygon]:
+    """The parts of ``area_m`` that ``flown`` did not cover, largest first, without the
+    slivers a footprint leaves between passes (narrower than a tenth of a swath) and
+    specks smaller than a quarter of a swath squared.
+
+    >>> from shapely.geometry import box
+    >>> [round(p.area) for p in uncovered_parts(box(0, 0, 100, 100), box(0, 0, 60, 100), 10)]
+    [4000]
+    """
+    rest = area_m.difference(flown) if not flown.is_empty else area_m
     eps = swath_m * 0.05
-    rest = rest.buffer(-eps).buffer(eps).intersection(sub_area_m)
+    rest = rest.buffer(-eps).buffer(eps).intersection(area_m)
     polys = [g for g in getattr(rest, "geoms", [rest])
              if isinstance(g, Polygon) and g.area > swath_m * swath_m * 0.25]
+    return sorted(polys, key=lambda poly: poly.area, reverse=True)
+
+
+def unflown_part(sub_area_m: BaseGeometry, flown: BaseGeometry, swath_m: float
+                 ) -> Polygon | MultiPolygon:
+    """The part of ``sub_area_m`` that ``flown`` did not cover (:func:`uncovered_parts`,
+    as one geometry)."""
+    polys = uncovered_parts(sub_area_m, flown, swath_m)
     if not polys:
         return Polygon()
     return polys[0] if len(polys) == 1 else MultiPolygon(polys)

@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig
-from fleet.planning import FleetPlan, Survey
+from fleet.planning import FleetPlan, Survey, altitude_for, swath_for
 from fleet.recording import Recorder
 from missions.geodesy import GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
@@ -34,7 +34,12 @@ def _polygons(polys: Sequence[GeoPolygon]) -> list[list[tuple[float, float]]]:
 
 
 class RunRecorder:
-    """The run's recording, in the run's own terms. ``recorder=None`` records nothing."""
+    """The run's recording, in the run's own terms. ``recorder=None`` records nothing.
+
+    Negotiation steps and dropped agents are stamped with the recorder's clock
+    (:meth:`Recorder.elapsed_s`), which starts as the run opens its recording; the run's
+    own events carry the run's ``t_s``.
+    """
 
     def __init__(self, recorder: Recorder | None) -> None:
         self.recorder = recorder
@@ -49,7 +54,8 @@ class RunRecorder:
             return
         rec.log_run_info(kind, config.path.stem, [
             {"name": v.name, "connection": v.connection, "autopilot": v.autopilot,
-             "cruise_speed_m_s": v.cruise_speed_m_s, "endurance_s": v.endurance_s}
+             "cruise_speed_m_s": v.cruise_speed_m_s, "endurance_s": v.endurance_s,
+             "swath_m": swath_for(config, v), "altitude_m": altitude_for(config, v)}
             for v in config.vehicles], config.negotiation.seed, mode or config.negotiation.mode)
         for poly in survey.area_geo:
             rec.log_area(_ring(poly.exterior), [_ring(h) for h in poly.holes])
@@ -81,9 +87,10 @@ class RunRecorder:
                     event.step, names.get(event.agent_id, str(event.agent_id)), shares,
                     dict(predicted), min(1.0, max(0.0, event.global_coverage / dim)),
                     min(1.0, max(0.0, event.overlap / dim)),
-                    min(1.0, max(0.0, event.uncovered / dim)), event.action)
+                    min(1.0, max(0.0, event.uncovered / dim)), event.action,
+                    t_s=rec.elapsed_s())
             elif isinstance(event, AgentDropped):
-                rec.log_event(0.0, "warning", f"negotiation: agent "
+                rec.log_event(rec.elapsed_s(), "warning", f"negotiation: agent "
                               f"{names.get(event.subject, event.subject)} dropped "
                               f"({event.reason})")
 

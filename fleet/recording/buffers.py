@@ -20,17 +20,24 @@ from . import schema
 
 @dataclass
 class SeriesBuffer:
-    """Scalars of one entity on one timeline, waiting to be sent."""
+    """Scalars of one entity on one timeline, waiting to be sent.
+
+    A sequence (``negotiation_step``) may carry run times as well (``run_times_s``, one per
+    row): each row is then on both timelines, so the plot follows either.
+    """
 
     entity_path: str
     timeline: str
     is_sequence: bool
     times: list[float] = field(default_factory=list)
     values: list[float] = field(default_factory=list)
+    run_times_s: list[float] = field(default_factory=list)
 
-    def append(self, time: float, value: float) -> None:
+    def append(self, time: float, value: float, run_time_s: float | None = None) -> None:
         self.times.append(time)
         self.values.append(value)
+        if run_time_s is not None:
+            self.run_times_s.append(run_time_s)
 
     def __len__(self) -> int:
         return len(self.times)
@@ -40,13 +47,17 @@ class SeriesBuffer:
         count = len(self.times)
         if count == 0:
             return 0
+        indexes = [_time_column(self.timeline, self.is_sequence, self.times)]
+        if len(self.run_times_s) == count:
+            indexes.append(rr.TimeColumn(schema.TIMELINE_TIME,
+                                         duration=_durations(self.run_times_s)))
         stream.send_columns(
-            self.entity_path,
-            indexes=[_time_column(self.timeline, self.is_sequence, self.times)],
+            self.entity_path, indexes=indexes,
             columns=rr.Scalars.columns(scalars=np.asarray(self.values, dtype=np.float64)),
         )
         self.times.clear()
         self.values.clear()
+        self.run_times_s.clear()
         return count
 
 
@@ -57,11 +68,13 @@ class MessageBuffer:
     steps: list[int] = field(default_factory=list)
     agents: list[str] = field(default_factory=list)
     kinds: list[str] = field(default_factory=list)
+    run_times_s: list[float] = field(default_factory=list)
 
-    def append(self, step: int, agent: str, kind: str) -> None:
+    def append(self, step: int, agent: str, kind: str, run_time_s: float) -> None:
         self.steps.append(step)
         self.agents.append(agent)
         self.kinds.append(kind)
+        self.run_times_s.append(run_time_s)
 
     def __len__(self) -> int:
         return len(self.steps)
@@ -70,11 +83,15 @@ class MessageBuffer:
         count = len(self.steps)
         if count == 0:
             return 0
-        texts = [f"{agent}: {kind}" for agent, kind in zip(self.agents, self.kinds, strict=True)]
+        # A negotiation takes a fraction of a second: hundredths tell its steps apart.
+        texts = [schema.stamped(t_s, f"step {step}  {agent}: {kind}", digits=2)
+                 for step, agent, kind, t_s
+                 in zip(self.steps, self.agents, self.kinds, self.run_times_s, strict=True)]
         stream.send_columns(
             schema.NEG_MESSAGES,
             indexes=[rr.TimeColumn(schema.TIMELINE_STEP,
-                                   sequence=np.asarray(self.steps, dtype=np.int64))],
+                                   sequence=np.asarray(self.steps, dtype=np.int64)),
+                     rr.TimeColumn(schema.TIMELINE_TIME, duration=_durations(self.run_times_s))],
             columns=[
                 *rr.TextLog.columns(text=texts, level=["INFO"] * count),
                 *rr.AnyValues.columns(agent=self.agents, message_kind=self.kinds),
@@ -83,6 +100,7 @@ class MessageBuffer:
         self.steps.clear()
         self.agents.clear()
         self.kinds.clear()
+        self.run_times_s.clear()
         return count
 
 
@@ -139,9 +157,24 @@ class TrackBuffer:
         stream.reset_time()
         stream.set_time(schema.TIMELINE_TIME, duration=time)
         stream.log(schema.track_segment_path(self.vehicle, self.segment_index),
-                   rr.GeoLineStrings(lat_lon=[self.segment], colors=[self.color],
-                                     radii=rr.Radius.ui_points(2.0)))
+                   rr.GeoLineStrings(lat_lon=[self.segment], colors=[track_color(self.color)],
+                                     radii=rr.Radius.ui_points(TRACK_RADIUS_PT)))
         stream.reset_time()
+
+
+# The flown track: thinner than the planned path, lighter and translucent, so that the plan
+# stays visible under it.
+TRACK_RADIUS_PT = 1.0
+
+
+def track_color(color: tuple[int, int, int]) -> tuple[int, int, int, int]:
+    """A vehicle's colour, halfway to white and translucent: its flown track.
+
+    >>> track_color((0, 114, 178))
+    (128, 184, 216, 200)
+    """
+    red, green, blue = (round((c + 255) / 2) for c in color)
+    return (red, green, blue, 200)
 
 
 def _durations(times_s: list[float]) -> np.ndarray:

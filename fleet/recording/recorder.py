@@ -24,11 +24,18 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
 import rerun as rr
 
 from . import checks, schema
 from .errors import RecordingError
-from .recorder_core import DEFAULT_BATCH_ROWS, RecorderCore, closed_ring, recording_call
+from .recorder_core import (
+    DEFAULT_BATCH_ROWS,
+    RecorderCore,
+    closed_ring,
+    dashes,
+    recording_call,
+)
 
 __all__ = ["DEFAULT_BATCH_ROWS", "Recorder"]
 
@@ -62,7 +69,9 @@ class Recorder(RecorderCore):
     def log_run_info(self, kind: str, fleet_name: str, vehicles: Sequence[Mapping[str, Any]],
                      seed: int | None, mode: str) -> None:
         """What run this is. ``vehicles`` are dicts with at least ``"name"``; their order
-        fixes each vehicle's colour. ``mode`` is ``"ground"`` or ``"onboard"``.
+        fixes each vehicle's colour. A ``"swath_m"`` key (metres) lets the recording
+        compare each vehicle's coverage with its piece. ``mode`` is ``"ground"`` or
+        ``"onboard"``.
 
         >>> import tempfile, pathlib
         >>> with Recorder(pathlib.Path(tempfile.mkdtemp()) / "r.rrd") as recorder:
@@ -91,11 +100,15 @@ class Recorder(RecorderCore):
                 "fleet_name": fleet_name, "mode": mode, "seed": seed,
                 "vehicles": [dict(vehicle) for vehicle in vehicles]}
         info_json = checks.to_json(method, "vehicles", info)
-        for name in names:
+        for name, vehicle in zip(names, vehicles, strict=True):
             self._vehicle_index.setdefault(name, len(self._vehicle_index))
+            swath = vehicle.get("swath_m")
+            if isinstance(swath, int | float) and not isinstance(swath, bool) and swath > 0:
+                self._swath_m[name] = float(swath)
         self._stream.log(schema.RUN_INFO, rr.AnyValues(
             info_json=info_json, kind=kind, fleet_name=fleet_name, mode=mode,
             vehicle_names=", ".join(names)), static=True)
+        self._log_legend()
 
     @recording_call
     def log_summary(self, summary: Mapping[str, Any]) -> None:
@@ -128,9 +141,17 @@ class Recorder(RecorderCore):
         exterior = checks.latlon_array("log_area", "exterior_latlon", exterior_latlon,
                                        minimum_points=3)
         holes = checks.latlon_rings("log_area", "holes_latlon", holes_latlon)
+        # Static: the latest log holds every ring logged so far (an area of several parts).
+        self._area_rings.append(exterior)
         self._stream.log(schema.MAP_AREA, rr.GeoLineStrings(
-            lat_lon=[closed_ring(ring) for ring in (exterior, *holes)],
-            colors=[schema.AREA_COLOR], radii=rr.Radius.ui_points(2.5)), static=True)
+            lat_lon=[closed_ring(ring) for ring in self._area_rings],
+            colors=[schema.AREA_COLOR], radii=rr.Radius.ui_points(3.0)), static=True)
+        if holes:
+            self._hole_rings.extend(holes)
+            self._stream.log(schema.MAP_HOLES, rr.GeoLineStrings(
+                lat_lon=[closed_ring(ring) for ring in self._hole_rings],
+                colors=[schema.HOLE_COLOR], radii=rr.Radius.ui_points(2.5)), static=True)
+            self._log_legend()
 
     @recording_call
     def log_no_fly_zone(self, vehicle: str, polygon_latlon: Sequence[Sequence[float]]) -> None:
@@ -140,10 +161,13 @@ class Recorder(RecorderCore):
                                    minimum_points=3)
         zones = self._no_fly.setdefault(vehicle, [])
         zones.append(closed_ring(ring))
-        # Static: the latest log holds all of this vehicle's zones.
+        # Static: the latest log holds all of this vehicle's zones. Dashed, in the owner's
+        # colour: it binds that vehicle only, so another's lane across it is no violation.
         self._stream.log(schema.no_fly_path(vehicle), rr.GeoLineStrings(
-            lat_lon=zones, colors=[schema.NO_FLY_COLOR], radii=rr.Radius.ui_points(3.0)),
-            static=True)
+            lat_lon=[dash for zone in zones for dash in dashes(zone)],
+            colors=[self._color(vehicle)], radii=rr.Radius.ui_points(3.0)),
+            rr.AnyValues(zones_count=len(zones), owner=vehicle), static=True)
+        self._log_legend()
 
     @recording_call
     def log_sub_area(self, vehicle: str, polygons_latlon: Sequence[Sequence[Sequence[float]]],
@@ -156,9 +180,13 @@ class Recorder(RecorderCore):
         checks.name(method, "vehicle", vehicle)
         t = self._time(method, t_s)
         rings = checks.latlon_rings(method, "polygons_latlon", polygons_latlon)
+        self._pieces[vehicle] = rings
+        # A wide, faint band: the piece reads as a region, not as another path. Where the
+        # piece's edge is a hole of the area (a pond), the hole's own line shows it.
+        holes = {_ring_key(hole) for hole in self._hole_rings}
         self._log_at(t, schema.sub_area_path(vehicle), rr.GeoLineStrings(
-            lat_lon=[closed_ring(ring) for ring in rings], colors=[self._color(vehicle)],
-            radii=rr.Radius.ui_points(2.0)))
+            lat_lon=[closed_ring(ring) for ring in rings if _ring_key(ring) not in holes],
+            colors=[(*self._color(vehicle), 60)], radii=rr.Radius.ui_points(4.0)))
 
     @recording_call
     def log_mission(self, vehicle: str, waypoints_latlon_alt: Sequence[Sequence[float]],
@@ -176,9 +204,11 @@ class Recorder(RecorderCore):
         flight_s = checks.in_range(method, "flight_time_s", flight_time_s, 0.0, 1e9)
         color = self._color(vehicle)
         latlon = waypoints[:, :2]
+        self._planned.setdefault(vehicle, []).append(waypoints)
+        self._predicted_flight_s[vehicle] = flight_s
         if len(waypoints) >= 2:
             self._log_at(t, schema.mission_path_path(vehicle), rr.GeoLineStrings(
-                lat_lon=[latlon], colors=[color], radii=rr.Radius.ui_points(1.0)))
+                lat_lon=[latlon], colors=[color], radii=rr.Radius.ui_points(1.8)))
         self._log_at(t, schema.waypoints_path(vehicle), rr.GeoPoints(
             lat_lon=latlon, colors=[color], radii=rr.Radius.ui_points(2.5)))
         altitudes = waypoints[:, 2]
@@ -194,13 +224,14 @@ class Recorder(RecorderCore):
     def log_negotiation_step(self, step: int, agent: str, claimed_shares: Mapping[str, float],
                              predicted_shares: Mapping[str, float], G_over_dim_T: float,
                              overlap_fraction: float, uncovered_fraction: float,
-                             message_kind: str) -> None:
+                             message_kind: str, t_s: float | None = None) -> None:
         """One negotiation message: who sent it (``agent``), its kind (offer, counteroffer,
         accept, ...), every agent's claimed share and predicted equilibrium share, G/dim(T),
         and the overlap and uncovered fractions of dim(T).
 
         Steps count from 0 in each negotiation round; after :meth:`log_agreement` the next
-        round is laid after the previous one on the ``negotiation_step`` timeline.
+        round is laid after the previous one on the ``negotiation_step`` timeline. Each step
+        is on the ``time`` timeline too, at ``t_s`` (default: now, by :meth:`elapsed_s`).
         """
         method = "log_negotiation_step"
         local_step = checks.non_negative_int(method, "step", step)
@@ -211,29 +242,46 @@ class Recorder(RecorderCore):
         g = checks.fraction(method, "G_over_dim_T", G_over_dim_T)
         overlap = checks.fraction(method, "overlap_fraction", overlap_fraction)
         uncovered = checks.fraction(method, "uncovered_fraction", uncovered_fraction)
+        t = self._time(method, self.elapsed_s() if t_s is None else t_s)
         timeline_step = self._step_offset + local_step
         self._last_step = max(self._last_step, timeline_step)
+        if len(self._round_times) <= self._round:
+            self._round_times.append([t, t])
+        span = self._round_times[self._round]
+        span[0], span[1] = min(span[0], t), max(span[1], t)
         for name, value in claimed.items():
             self._append_series(schema.claimed_share_path(name), schema.TIMELINE_STEP,
-                                timeline_step, value, style_as=(name, f"{name} claimed", 2.5))
+                                timeline_step, value, style_as=(name, f"{name} claimed", 2.5),
+                                run_time_s=t)
         for name, value in predicted.items():
             self._append_series(schema.predicted_share_path(name), schema.TIMELINE_STEP,
-                                timeline_step, value, style_as=(name, f"{name} predicted", 1.0))
-        self._append_series(schema.NEG_G_OVER_DIM_T, schema.TIMELINE_STEP, timeline_step, g)
-        self._append_series(schema.NEG_OVERLAP, schema.TIMELINE_STEP, timeline_step, overlap)
-        self._append_series(schema.NEG_UNCOVERED, schema.TIMELINE_STEP, timeline_step,
-                            uncovered)
-        self._messages.append(timeline_step, agent, message_kind)
+                                timeline_step, value, style_as=(name, f"{name} predicted", 1.0),
+                                run_time_s=t)
+        for path, value, label, color in (
+                (schema.NEG_G_OVER_DIM_T, g, "G / dim(T)", schema.G_COLOR),
+                (schema.NEG_OVERLAP, overlap, "overlap", schema.OVERLAP_COLOR),
+                (schema.NEG_UNCOVERED, uncovered, "uncovered", schema.UNCOVERED_COLOR)):
+            if path not in self._styled:
+                self._styled.add(path)
+                self._stream.log(path, rr.SeriesLines(colors=[color], names=[label],
+                                                      widths=[2.0]), static=True)
+            self._append_series(path, schema.TIMELINE_STEP, timeline_step, value, run_time_s=t)
+        self._messages.append(timeline_step, agent, message_kind, t)
         if len(self._messages) >= self._batch_rows:
             self._messages.send(self._stream)
 
     @recording_call
     def log_agreement(self, shares: Mapping[str, float], predicted: Mapping[str, float],
                       capability_shares: Mapping[str, float], steps: int, outcome: str,
-                      t_s: float = 0.0) -> None:
-        """The end of a negotiation round: agreed shares, the predicted equilibrium shares,
-        the capability-proportional shares, the number of steps and the outcome
-        (``"agreed"``, ``"step_limit"``, ...). Also writes an event line."""
+                      t_s: float | None = None) -> None:
+        """The end of a negotiation round: agreed shares (after the repair that makes them
+        tile the area: what the vehicles fly), the predicted equilibrium shares, the
+        capability-proportional shares, the number of steps and the outcome (``"agreed"``,
+        ``"step_limit"``, ...). Also writes an event line.
+
+        ``t_s`` defaults to now (:meth:`elapsed_s`); an agreement is never stamped before
+        the last step of its round.
+        """
         method = "log_agreement"
         agreement = {
             "shares": checks.share_map(method, "shares", shares),
@@ -244,10 +292,23 @@ class Recorder(RecorderCore):
             "outcome": checks.name(method, "outcome", outcome),
             "round": self._round,
         }
-        t = self._time(method, t_s)
-        self._send_negotiation()
+        t = self._time(method, self.elapsed_s() if t_s is None else t_s)
+        if len(self._round_times) > self._round:
+            t = max(t, self._round_times[self._round][1])
         step = self._last_step if self._last_step >= self._step_offset \
             else self._step_offset + steps
+        for name, value in agreement["shares"].items():  # type: ignore[union-attr]
+            path = schema.agreed_share_path(name)
+            if path not in self._styled:
+                self._styled.add(path)
+                self._stream.log(path, rr.SeriesPoints(
+                    colors=[self._color(name)], names=[f"{name} agreed (after repair)"],
+                    marker_sizes=[5.0]), static=True)
+            self._append_series(path, schema.TIMELINE_STEP, step, value, run_time_s=t)
+        self._agreed = dict(agreement["shares"])  # type: ignore[arg-type]
+        if len(self._round_times) > self._round:  # the plots' zoom takes the dots in too
+            self._round_times[self._round][1] = t
+        self._send_negotiation()
         self._stream.reset_time()
         self._stream.set_time(schema.TIMELINE_STEP, sequence=step)
         self._stream.set_time(schema.TIMELINE_TIME, duration=t)
@@ -262,6 +323,7 @@ class Recorder(RecorderCore):
                     f"({shares_text})")
         self._round += 1
         self._step_offset = step + 1
+        self._log_legend()
 
     # -- uploads, telemetry, coverage ----------------------------------------------------
 
@@ -322,9 +384,10 @@ class Recorder(RecorderCore):
         t = self._time(method, t_s)
         latitude = checks.latitude(method, "latitude_deg", latitude_deg)
         longitude = checks.longitude(method, "longitude_deg", longitude_deg)
-        streams.altitude.append(t, checks.finite(method, "relative_altitude_m",
-                                                 relative_altitude_m))
-        streams.speed.append(t, checks.finite(method, "ground_speed_m_s", ground_speed_m_s))
+        altitude_m = checks.finite(method, "relative_altitude_m", relative_altitude_m)
+        speed_m_s = checks.finite(method, "ground_speed_m_s", ground_speed_m_s)
+        streams.altitude.append(t, altitude_m)
+        streams.speed.append(t, speed_m_s)
         if battery_percent is not None and battery_percent != -1:
             streams.battery.append(t, checks.in_range(method, "battery_percent",
                                                       battery_percent, 0.0, 100.0))
@@ -332,6 +395,12 @@ class Recorder(RecorderCore):
             streams.item.append(t, checks.non_negative_int(method, "current_item",
                                                            current_item))
         streams.track.append(t, latitude, longitude)
+        flight = streams.flight
+        flight[0].append(t)
+        flight[1].append(latitude)
+        flight[2].append(longitude)
+        flight[3].append(altitude_m)
+        flight[4].append(speed_m_s)
         self._telemetry_samples += 1
         if len(streams.track) >= self._batch_rows:
             streams.send(self._stream)
@@ -345,3 +414,7 @@ class Recorder(RecorderCore):
                                             covered_fraction, 0.0, 1.0 + 1e-9,
                                             "pass a fraction, not percent"))
 
+
+def _ring_key(ring: np.ndarray) -> frozenset[tuple[float, float]]:
+    """A ring's vertices to the centimetre, whatever vertex it starts at."""
+    return frozenset((round(float(lat), 7), round(float(lon), 7)) for lat, lon in ring[:, :2])

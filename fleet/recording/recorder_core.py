@@ -17,11 +17,14 @@ from typing import Any, Concatenate, ParamSpec, Self, TypeVar
 
 import numpy as np
 import rerun as rr
+import shapely.errors
 
 from . import checks, schema
 from .blueprint import build_blueprint
 from .buffers import MessageBuffer, SeriesBuffer, TrackBuffer
 from .errors import RecordingError
+from .legend import legend_markdown, plan_vs_flown_markdown
+from .plan_vs_flown import FlownTrack, compare
 
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
@@ -31,6 +34,9 @@ _Core = TypeVar("_Core", bound="RecorderCore")
 # tens of microseconds; batching 256 rows brought a telemetry sample from ~24 us (64 rows)
 # to ~10 us of the caller's time (python -m fleet.recording.overhead).
 DEFAULT_BATCH_ROWS = 256
+# At most this long between sends of the buffered rows, so that a run killed from outside
+# (SIGKILL, power loss) leaves a .rrd.part holding everything up to about this long before.
+FLUSH_INTERVAL_S = 0.5
 
 
 def recording_call(
@@ -49,15 +55,21 @@ def recording_call(
                 return method(self, *args, **kwargs)
             finally:
                 self._calls += 1
+                now = time.perf_counter()
+                if now - self._sent_at > FLUSH_INTERVAL_S and not self._closed:
+                    self._send_all()
+                    self._sent_at = now
                 self._busy_s += time.perf_counter() - start
 
     return wrapper
 
 
 class _VehicleStreams:
-    """One vehicle's telemetry buffers, looked up once per telemetry call."""
+    """One vehicle's telemetry buffers, looked up once per telemetry call, and its whole
+    flight kept for the plan-against-flown comparison written on close."""
 
     def __init__(self, vehicle: str, color: tuple[int, int, int]) -> None:
+        self.flight: tuple[list[float], ...] = ([], [], [], [], [])  # t, lat, lon, alt, speed
         self.altitude = SeriesBuffer(schema.telemetry_path(schema.ALTITUDE_M, vehicle),
                                      schema.TIMELINE_TIME, is_sequence=False)
         self.speed = SeriesBuffer(schema.telemetry_path(schema.GROUND_SPEED_M_S, vehicle),
@@ -97,6 +109,7 @@ class RecorderCore:
         self._calls = 0
         self._busy_s = 0.0
         self._opened_at = time.perf_counter()
+        self._sent_at = self._opened_at
         self._wall_s: float | None = None
         self._vehicle_index: dict[str, int] = {}
         self._styled: set[str] = set()
@@ -104,6 +117,15 @@ class RecorderCore:
         self._messages = MessageBuffer()
         self._vehicles: dict[str, _VehicleStreams] = {}
         self._no_fly: dict[str, list[np.ndarray]] = {}
+        # What the legend and the plan-against-flown comparison need, kept as logged.
+        self._area_rings: list[np.ndarray] = []
+        self._hole_rings: list[np.ndarray] = []
+        self._pieces: dict[str, list[np.ndarray]] = {}
+        self._planned: dict[str, list[np.ndarray]] = {}
+        self._predicted_flight_s: dict[str, float] = {}
+        self._swath_m: dict[str, float] = {}
+        self._agreed: dict[str, float] = {}
+        self._round_times: list[list[float]] = []  # [first, last] time of each round's steps
         self._step_offset = 0
         self._last_step = -1
         self._round = 0
@@ -124,6 +146,9 @@ class RecorderCore:
             self._stream.save(self.part_path)
         except Exception as error:  # the bindings raise plain exceptions for I/O errors
             raise RecordingError(f"Recorder: cannot write {self.part_path}: {error}") from None
+        # A layout from the start, so a killed run's .rrd.part opens laid out too; close
+        # sends the final one (zoomed on the negotiation, opened on the right timeline).
+        self._stream.send_blueprint(build_blueprint())
         self._busy_s += time.perf_counter() - start
 
     # -- context manager -------------------------------------------------------------
@@ -140,7 +165,8 @@ class RecorderCore:
             return
         try:
             with self._lock:
-                self._event(self._last_t_s, "ERROR",
+                # Stamped when it happened: the recorder's clock started with the run.
+                self._event(max(self._last_t_s, self.elapsed_s()), "ERROR",
                             f"run aborted: {type(exc).__name__}: {exc}".splitlines()[0])
             self.close()
         except Exception:  # never hide the exception that ended the run
@@ -171,12 +197,16 @@ class RecorderCore:
                 return
             start = time.perf_counter()
             self._send_all()
+            self._log_plan_vs_flown()
             # Open the viewer on the flight if there was one, else on the negotiation.
             flew = self._telemetry_samples > 0 or any(
                 path.startswith(schema.UPLOAD) for path in self._series)
             negotiated = self._last_step >= 0
+            spans = [tuple(span) for span in self._round_times]
             self._stream.send_blueprint(build_blueprint(
-                schema.TIMELINE_STEP if negotiated and not flew else schema.TIMELINE_TIME))
+                schema.TIMELINE_STEP if negotiated and not flew else schema.TIMELINE_TIME,
+                negotiation_time_s=(min(s[0] for s in spans), max(s[1] for s in spans))
+                if spans else None, area_rings_latlon=self._area_rings))
             self._busy_s += time.perf_counter() - start
             self._wall_s = time.perf_counter() - self._opened_at
             self._stream.log(schema.RUN_RECORDER, rr.AnyValues(
@@ -191,6 +221,11 @@ class RecorderCore:
     @property
     def closed(self) -> bool:
         return self._closed
+
+    def elapsed_s(self) -> float:
+        """Seconds since the recorder was opened: the run's clock for callers that have
+        none of their own (a run opens its recorder as it starts)."""
+        return time.perf_counter() - self._opened_at
 
     @property
     def telemetry_samples(self) -> int:
@@ -226,7 +261,9 @@ class RecorderCore:
         self._stream.reset_time()
 
     def _event(self, t: float, level: str, text: str) -> None:
-        self._log_at(t, schema.EVENTS, rr.TextLog(text, level=level))
+        # The run time leads the line: the viewer's own time column is cut to a few
+        # characters (the reader takes the prefix off again: schema.event_text).
+        self._log_at(t, schema.EVENTS, rr.TextLog(schema.stamped(t, text), level=level))
 
     def _style_series(self, path: str, vehicle: str, label: str, width: float,
                       step: bool = False) -> None:
@@ -238,14 +275,15 @@ class RecorderCore:
             interpolation_mode="StepAfter" if step else None), static=True)
 
     def _append_series(self, path: str, timeline: str, time_value: float, value: float,
-                       style_as: tuple[str, str, float] | None = None) -> None:
+                       style_as: tuple[str, str, float] | None = None,
+                       run_time_s: float | None = None) -> None:
         buffer = self._series.get(path)
         if buffer is None:
             buffer = SeriesBuffer(path, timeline, is_sequence=timeline == schema.TIMELINE_STEP)
             self._series[path] = buffer
             if style_as is not None:
                 self._style_series(path, *style_as)
-        buffer.append(time_value, value)
+        buffer.append(time_value, value, run_time_s)
         if len(buffer) >= self._batch_rows:
             buffer.send(self._stream)
 
@@ -260,6 +298,37 @@ class RecorderCore:
             colors=[color], radii=rr.Radius.ui_points(7.0)), static=True)
         return streams
 
+    def _log_legend(self) -> None:
+        """The legend beside the map (re-logged when the shares or zones change)."""
+        self._stream.log(schema.RUN_LEGEND, rr.TextDocument(
+            legend_markdown([(name, self._color(name)) for name in self._vehicle_index],
+                            {name: len(zones) for name, zones in self._no_fly.items()},
+                            has_holes=bool(self._hole_rings), shares=self._agreed),
+            media_type=rr.MediaType.MARKDOWN), static=True)
+
+    def _log_plan_vs_flown(self) -> None:
+        """Planned against flown, from what was logged: a document, values and the gaps."""
+        flights = {name: FlownTrack(*(np.asarray(column, dtype=np.float64)
+                                      for column in streams.flight))
+                   for name, streams in self._vehicles.items() if streams.flight[0]}
+        if not flights:
+            return
+        try:
+            result = compare(self._area_rings, self._hole_rings, self._planned, flights,
+                             self._pieces, self._swath_m, self._predicted_flight_s)
+        except (ValueError, shapely.errors.ShapelyError) as error:
+            # A comparison that cannot be made must not cost the run its recording.
+            self._event(self._last_t_s, "WARN", f"plan against flown not computed: {error}")
+            return
+        self._stream.log(schema.PLAN_VS_FLOWN, rr.TextDocument(
+            plan_vs_flown_markdown(result), media_type=rr.MediaType.MARKDOWN),
+            rr.AnyValues(plan_vs_flown_json=checks.to_json(
+                "close", "plan_vs_flown", result.to_dict())), static=True)
+        if result.gaps:
+            self._stream.log(schema.MAP_GAPS, rr.GeoLineStrings(
+                lat_lon=[ring for gap in result.gaps for ring in gap.rings_latlon],
+                colors=[schema.GAP_COLOR], radii=rr.Radius.ui_points(2.0)), static=True)
+
     def _send_negotiation(self) -> None:
         self._messages.send(self._stream)
         for buffer in self._series.values():
@@ -272,6 +341,29 @@ class RecorderCore:
             buffer.send(self._stream)
         for streams in self._vehicles.values():
             streams.send(self._stream)
+
+
+def dashes(ring: np.ndarray, pieces: int = 48) -> list[np.ndarray]:
+    """The closed ring cut into ``pieces`` dashes with gaps between (every other piece of
+    its length), so the map draws it dashed.
+
+    >>> square = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
+    >>> [dash.tolist() for dash in dashes(square, pieces=4)]
+    [[[0.0, 0.0], [0.0, 1.0]], [[1.0, 1.0], [1.0, 0.0]]]
+    """
+    ring = closed_ring(ring)
+    steps = np.hypot(*np.diff(ring, axis=0).T)
+    along = np.concatenate([[0.0], np.cumsum(steps)])
+    if along[-1] <= 0.0:
+        return [ring]
+    marks = np.linspace(0.0, along[-1], pieces + 1)
+    points = np.column_stack([np.interp(marks, along, ring[:, 0]),
+                              np.interp(marks, along, ring[:, 1])])
+    result = []
+    for index in range(0, pieces, 2):
+        inside = (along > marks[index]) & (along < marks[index + 1])
+        result.append(np.vstack([points[index], ring[inside], points[index + 1]]))
+    return result
 
 
 def closed_ring(ring: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ import numpy as np
 
 from . import schema
 from .errors import RecordingError
+from .plan_vs_flown import FlownTrack, PlanVsFlown, compare
 from .rrd_reader import EntityRows, RecordingContents, load_recording, one
 
 FAULT_LEVELS = ("WARN", "ERROR", "CRITICAL")
@@ -44,8 +45,37 @@ class AgreementReview:
 
 
 @dataclass(frozen=True)
+class RoundReview:
+    """One negotiation round (the first, or a renegotiation after a vehicle was lost).
+
+    ``final_claimed_shares`` are each agent's last claim in this round (fractions of this
+    round's dim(T), so they sum to about 1 less the uncovered part); the agreed shares,
+    after the repair that makes the pieces tile the area, are in ``agreement``.
+    """
+
+    round_index: int
+    first_step: int
+    last_step: int
+    first_t_s: float | None
+    last_t_s: float | None
+    messages_count: int
+    final_claimed_shares: dict[str, float]
+    final_predicted_shares: dict[str, float]
+    agreement: AgreementReview | None
+
+    @property
+    def claimed_sum(self) -> float:
+        return float(sum(self.final_claimed_shares.values()))
+
+
+@dataclass(frozen=True)
 class NegotiationReview:
-    """The negotiation timeline: messages, the last claims and the agreements."""
+    """The negotiation timeline: messages, the rounds, and the last round's figures.
+
+    ``final_claimed_shares`` and ``final_predicted_shares`` are the last round's (a
+    renegotiation's shares are of what was left, so rounds are never mixed); every
+    round's are in ``rounds``.
+    """
 
     messages_count: int
     last_step: int | None
@@ -56,10 +86,20 @@ class NegotiationReview:
     final_overlap_fraction: float | None
     final_uncovered_fraction: float | None
     agreements: list[AgreementReview]
+    rounds: list[RoundReview] = field(default_factory=list)
 
     @property
     def final_agreement(self) -> AgreementReview | None:
         return self.agreements[-1] if self.agreements else None
+
+    @property
+    def time_span_s(self) -> tuple[float, float] | None:
+        """(first, last) run time of any negotiation step, if the steps carry run times."""
+        spans = [(r.first_t_s, r.last_t_s) for r in self.rounds
+                 if r.first_t_s is not None and r.last_t_s is not None]
+        if not spans:
+            return None
+        return min(s[0] for s in spans), max(s[1] for s in spans)
 
 
 @dataclass(frozen=True)
@@ -135,6 +175,8 @@ class RunReview:
     blueprint_views: list[tuple[str, str]]
     timelines: list[str]
     entity_paths: list[str] = field(repr=False)
+    plan_vs_flown: PlanVsFlown | None = None
+    area_rings_latlon: list[list[list[float]]] = field(default_factory=list, repr=False)
 
     @property
     def vehicle_names(self) -> list[str]:
@@ -155,6 +197,9 @@ class RunReview:
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
         data.pop("entity_paths")
+        data.pop("area_rings_latlon")
+        data["plan_vs_flown"] = None if self.plan_vs_flown is None \
+            else self.plan_vs_flown.to_dict()
         data["faults_count"] = len(self.faults)
         data["recording_overhead_fraction"] = self.recording_overhead_fraction
         return data
@@ -196,33 +241,75 @@ def _run_info(contents: RecordingContents) -> dict[str, Any]:
     return info
 
 
+def _last_in(series: dict[str, tuple[np.ndarray, np.ndarray]], low: float, high: float
+             ) -> dict[str, float]:
+    """Each name's last value at a step in [low, high]."""
+    last: dict[str, float] = {}
+    for name, (steps, values) in series.items():
+        inside = np.flatnonzero((steps >= low) & (steps <= high))
+        if len(inside):
+            last[name] = float(values[inside[-1]])
+    return last
+
+
+def _rounds(messages: list[dict[str, Any]], agreements: list[tuple[int, AgreementReview]],
+            claimed: dict[str, tuple[np.ndarray, np.ndarray]],
+            predicted: dict[str, tuple[np.ndarray, np.ndarray]]) -> list[RoundReview]:
+    """Split the step timeline at each agreement's step: round k is the steps after
+    agreement k-1 up to agreement k (and an unfinished round after the last one)."""
+    bounds: list[tuple[float, float, AgreementReview | None]] = []
+    low = -np.inf
+    for step, agreement in agreements:
+        bounds.append((low, step, agreement))
+        low = step + 0.5
+    last_message = max((row[schema.TIMELINE_STEP] for row in messages), default=None)
+    if last_message is not None and last_message >= low:
+        bounds.append((low, np.inf, None))
+    rounds = []
+    for index, (low, high, agreement) in enumerate(bounds):
+        inside = [row for row in messages if low <= row[schema.TIMELINE_STEP] <= high]
+        steps = [row[schema.TIMELINE_STEP] for row in inside]
+        times = [t for row in inside if (t := row.get(schema.TIMELINE_TIME)) is not None]
+        rounds.append(RoundReview(
+            round_index=agreement.round_index if agreement else index,
+            first_step=int(min(steps)) if steps else int(max(low, 0)),
+            last_step=int(max(steps)) if steps else int(max(low, 0)),
+            first_t_s=min(times) if times else None, last_t_s=max(times) if times else None,
+            messages_count=len(inside), final_claimed_shares=_last_in(claimed, low, high),
+            final_predicted_shares=_last_in(predicted, low, high), agreement=agreement))
+    return rounds
+
+
 def _negotiation(contents: RecordingContents) -> NegotiationReview:
     messages = contents.entity(schema.NEG_MESSAGES)
     kinds = Counter(messages.values("message_kind")) if messages else Counter()
-    steps = [row[schema.TIMELINE_STEP] for row in messages.temporal] if messages else []
-    claimed = {_name_of(rows, 2): values[-1]
-               for rows in contents.under("/negotiation/claimed_share")
-               if (values := _scalar_values(rows))}
-    predicted = {_name_of(rows, 2): values[-1]
-                 for rows in contents.under("/negotiation/predicted_share")
-                 if (values := _scalar_values(rows))}
-    agreements: list[AgreementReview] = []
+    message_rows = [row for row in messages.temporal
+                    if row.get(schema.TIMELINE_STEP) is not None] if messages else []
+    steps = [row[schema.TIMELINE_STEP] for row in message_rows]
+    claimed = {_name_of(rows, 2): rows.series(timeline=schema.TIMELINE_STEP)
+               for rows in contents.under("/negotiation/claimed_share")}
+    predicted = {_name_of(rows, 2): rows.series(timeline=schema.TIMELINE_STEP)
+                 for rows in contents.under("/negotiation/predicted_share")}
+    agreements: list[tuple[int, AgreementReview]] = []
     agreement_rows = contents.entity(schema.NEG_AGREEMENT)
     for row in agreement_rows.temporal if agreement_rows else []:
         data = json.loads(one(row, "agreement_json"))
-        agreements.append(AgreementReview(
+        agreements.append((int(row.get(schema.TIMELINE_STEP) or 0), AgreementReview(
             round_index=int(data["round"]), outcome=str(data["outcome"]),
             steps=int(data["steps"]), shares=data["shares"], predicted=data["predicted"],
-            capability_shares=data["capability_shares"], t_s=row.get(schema.TIMELINE_TIME)))
-    agreements.sort(key=lambda agreement: agreement.round_index)
+            capability_shares=data["capability_shares"], t_s=row.get(schema.TIMELINE_TIME))))
+    agreements.sort(key=lambda pair: pair[1].round_index)
+    rounds = _rounds(message_rows, agreements, claimed, predicted)
+    last_round = rounds[-1] if rounds else None
     return NegotiationReview(
         messages_count=len(steps), last_step=max(steps) if steps else None,
-        message_kinds=dict(sorted(kinds.items())), final_claimed_shares=claimed,
-        final_predicted_shares=predicted,
+        message_kinds=dict(sorted(kinds.items())),
+        final_claimed_shares=last_round.final_claimed_shares if last_round else {},
+        final_predicted_shares=last_round.final_predicted_shares if last_round else {},
         final_G_over_dim_T=_last_scalar(contents.entity(schema.NEG_G_OVER_DIM_T)),
         final_overlap_fraction=_last_scalar(contents.entity(schema.NEG_OVERLAP)),
         final_uncovered_fraction=_last_scalar(contents.entity(schema.NEG_UNCOVERED)),
-        agreements=agreements)
+        agreements=[agreement for _step, agreement in agreements], rounds=rounds)
 
 
 def _missions(contents: RecordingContents) -> dict[str, MissionReview]:
@@ -301,10 +388,64 @@ def _flights(contents: RecordingContents) -> dict[str, FlightReview]:
     return flights
 
 
+def _line_strings(rows: EntityRows | None) -> list[np.ndarray]:
+    row = rows.latest() if rows else None
+    return [np.asarray(ring, dtype=np.float64) for ring in
+            (one(row, schema.COL_LINE_STRINGS, None) and row[schema.COL_LINE_STRINGS]) or []]
+
+
+def _plan_vs_flown(contents: RecordingContents, info: dict[str, Any],
+                   missions: dict[str, MissionReview]) -> PlanVsFlown | None:
+    """What the recording says (written on close), else computed from what it holds
+    (a run killed before it closed its recording)."""
+    stored = contents.entity(schema.PLAN_VS_FLOWN)
+    stored_row = stored.latest_static() if stored else None
+    if one(stored_row, "plan_vs_flown_json") is not None:
+        return PlanVsFlown.from_dict(json.loads(one(stored_row, "plan_vs_flown_json")))
+    flown: dict[str, FlownTrack] = {}
+    for rows in contents.under("/map/position"):
+        times, latlon = rows.positions()
+        if not len(times):
+            continue
+        part = rows.path.rsplit("/", 1)[-1]
+        quantities = []
+        for quantity in (schema.ALTITUDE_M, schema.GROUND_SPEED_M_S):
+            q_times, values = (contents.entity(f"{schema.TELEMETRY}/{quantity}/{part}")
+                               or EntityRows("")).series()
+            quantities.append(np.interp(times, q_times, values) if len(q_times)
+                              else np.zeros_like(times))
+        flown[_name_of(rows, 2)] = FlownTrack(times, latlon[:, 0], latlon[:, 1], *quantities)
+    if not flown:
+        return None
+    planned: dict[str, list[np.ndarray]] = {}
+    for rows in contents.under("/map/mission"):
+        name = _name_of(rows, 2)
+        stats = contents.entity(schema.mission_stats_path(name))
+        altitude = float(one(stats.latest() if stats else None, "altitude_max_m", 0.0))
+        planned[name] = [np.column_stack([np.asarray(line, dtype=np.float64),
+                                          np.full(len(line), altitude)])
+                         for row in rows.temporal
+                         for line in (row.get(schema.COL_LINE_STRINGS) or [])]
+    swath = {str(v["name"]): float(v["swath_m"]) for v in info.get("vehicles", [])
+             if isinstance(v.get("swath_m"), int | float) and v["swath_m"] > 0}
+    return compare(_line_strings(contents.entity(schema.MAP_AREA)),
+                   _line_strings(contents.entity(schema.MAP_HOLES)), planned, flown,
+                   {_name_of(rows, 2): _line_strings(rows)
+                    for rows in contents.under("/map/sub_area")},
+                   swath, {name: m.flight_time_s for name, m in missions.items()})
+
+
+def _zones_count(row: dict[str, Any] | None) -> int:
+    count = one(row, "zones_count")
+    if count is not None:
+        return int(count)
+    return len((row or {}).get(schema.COL_LINE_STRINGS) or [])  # before zones were dashed
+
+
 def _events(contents: RecordingContents) -> list[EventReview]:
     rows = contents.entity(schema.EVENTS)
     return [EventReview(t_s=row.get(schema.TIMELINE_TIME), level=str(one(row, schema.COL_LEVEL)),
-                        text=str(one(row, schema.COL_TEXT, "")))
+                        text=schema.unstamped(str(one(row, schema.COL_TEXT, ""))))
             for row in (rows.temporal if rows else [])]
 
 
@@ -314,8 +455,14 @@ def read_run(path: str | Path) -> RunReview:
     Raises :class:`~fleet.recording.RecordingError` (a ``ValueError``) with one line for a
     missing, empty, damaged or non-Rerun file, or a Rerun file that is not a fleet run.
     """
-    contents = load_recording(path)
+    file_path = Path(path)
+    part_path = file_path.with_name(file_path.name + ".part")
+    if not file_path.exists() and file_path.suffix == ".rrd" and part_path.is_file():
+        # The run was killed before it could close its recording: read what it wrote.
+        file_path = part_path
+    contents = load_recording(file_path)
     info = _run_info(contents)
+    missions = _missions(contents)
     summary_rows = contents.entity(schema.RUN_SUMMARY)
     summary_row = summary_rows.latest_static() if summary_rows else None
     recorder_rows = contents.entity(schema.RUN_RECORDER)
@@ -326,10 +473,10 @@ def read_run(path: str | Path) -> RunReview:
         kind=str(info["kind"]), fleet_name=str(info["fleet_name"]), mode=str(info["mode"]),
         seed=info.get("seed"), vehicles=list(info.get("vehicles", [])),
         has_area=contents.entity(schema.MAP_AREA) is not None,
-        no_fly_zones={_name_of(rows, 2): len((rows.latest_static() or {}).get(
-            schema.COL_LINE_STRINGS) or []) for rows in contents.under("/map/no_fly")},
+        no_fly_zones={_name_of(rows, 2): _zones_count(rows.latest_static())
+                      for rows in contents.under("/map/no_fly")},
         sub_areas=[_name_of(rows, 2) for rows in contents.under("/map/sub_area")],
-        negotiation=_negotiation(contents), missions=_missions(contents),
+        negotiation=_negotiation(contents), missions=missions,
         uploads=_uploads(contents), flights=_flights(contents),
         covered_fraction=_last_scalar(contents.entity(schema.COVERED_FRACTION)),
         events=_events(contents),
@@ -338,4 +485,7 @@ def read_run(path: str | Path) -> RunReview:
         recording_wall_s=_float(one(recorder_row, "wall_s")),
         has_blueprint=bool(contents.blueprint_views),
         blueprint_views=contents.blueprint_views, timelines=sorted(contents.timelines),
-        entity_paths=sorted(contents.entities))
+        entity_paths=sorted(contents.entities),
+        area_rings_latlon=[ring.tolist() for ring in
+                           _line_strings(contents.entity(schema.MAP_AREA))],
+        plan_vs_flown=_plan_vs_flown(contents, info, missions))

@@ -33,7 +33,8 @@ def format_review(review: RunReview) -> str:
     lines = [f"{review.kind} run of fleet {review.fleet_name!r} "
              f"(negotiation {review.mode}, seed {review.seed})"]
     if not review.complete:
-        lines.append("  warning: the recording was not closed (the run stopped early)")
+        lines.append("  warning: the recording was not closed (the run stopped early or was "
+                     "killed); what follows is what it wrote up to then")
     names = review.vehicle_names
     lines.append(f"vehicles: {len(names)}: {', '.join(names) if names else '-'}")
     if review.no_fly_zones:
@@ -48,14 +49,31 @@ def format_review(review: RunReview) -> str:
                  + f"; G/dim(T) {_num(negotiation.final_G_over_dim_T)}, overlap "
                  f"{_pct(negotiation.final_overlap_fraction)}, uncovered "
                  f"{_pct(negotiation.final_uncovered_fraction)}")
-    shares = agreement.shares if agreement else negotiation.final_claimed_shares
-    predicted = agreement.predicted if agreement else negotiation.final_predicted_shares
-    capability = agreement.capability_shares if agreement else {}
-    if shares:
-        lines.append(f"  {'vehicle':<16} {'share':>7} {'predicted':>9} {'capability':>10}")
-        for name in sorted(shares):
-            lines.append(f"  {name:<16} {_num(shares[name]):>7} "
-                         f"{_num(predicted.get(name)):>9} {_num(capability.get(name)):>10}")
+    # Each round apart: a renegotiation divides what was left, so its shares are of that.
+    for round_ in negotiation.rounds:
+        agreed = round_.agreement
+        state = f"{agreed.outcome} after {agreed.steps} steps" if agreed else "unfinished"
+        when = "" if round_.first_t_s is None else \
+            f", {round_.first_t_s:.2f}-{round_.last_t_s:.2f} s"
+        lines.append(f"  round {round_.round_index}: {state} (steps {round_.first_step}-"
+                     f"{round_.last_step}{when}); last claims sum to {round_.claimed_sum:.3f}")
+        shares = agreed.shares if agreed else {}
+        names = sorted(set(shares) | set(round_.final_claimed_shares))
+        if not names:
+            continue
+        # "agreed" is after the repair that makes the pieces tile the area (what is
+        # flown); "last claim" is the agent's last offer, which the repair adjusts.
+        lines.append(f"    {'vehicle':<14} {'agreed':>7} {'last claim':>10} {'predicted':>9} "
+                     f"{'capability':>10}")
+        for name in names:
+            lines.append(
+                f"    {name:<14} {_num(shares.get(name)):>7} "
+                f"{_num(round_.final_claimed_shares.get(name)):>10} "
+                f"{_num(round_.final_predicted_shares.get(name)):>9} "
+                f"{_num(agreed.capability_shares.get(name) if agreed else None):>10}")
+    if negotiation.rounds and any(r.agreement for r in negotiation.rounds):
+        lines.append("    (agreed: after the repair that makes the pieces tile the area, what "
+                     "each vehicle flies; last claim: its last offer)")
 
     if review.missions:
         lines.append("missions:")
@@ -84,6 +102,30 @@ def format_review(review: RunReview) -> str:
             lines.append(f"  {name:<16} {flight.samples} samples to {_num(flight.last_t_s, 1)} "
                          f"s, {flight.flown_distance_m / 1000.0:.2f} km flown, battery "
                          f"down to {battery}, last item {flight.last_current_item}")
+
+    result = review.plan_vs_flown
+    if result is not None and result.vehicles:
+        lines.append("planned against flown:")
+        lines.append(f"  {'vehicle':<16} {'cross-track median/p95 m':>24} {'predicted s':>11} "
+                     f"{'flown s':>8} {'own piece covered':>17}")
+        for name, v in result.vehicles.items():
+            track = "-" if v.cross_track_median_m is None else \
+                f"{v.cross_track_median_m:.1f} / {v.cross_track_p95_m:.1f}"
+            note = ""
+            if v.vehicle_clock_ratio is not None and \
+                    v.flown_flight_time_vehicle_s != v.flown_flight_time_s:
+                note = (f"  (vehicle clock {v.vehicle_clock_ratio:.0f}x the recording's: "
+                        f"{_num(v.flown_flight_time_s, 1)} s recorded)")
+            lines.append(f"  {name:<16} {track:>24} {_num(v.predicted_flight_time_s, 0):>11} "
+                         f"{_num(v.flown_flight_time_vehicle_s, 0):>8} "
+                         f"{_pct(v.covered_fraction_of_piece):>17}{note}")
+        lines.append(f"  gaps: {len(result.gaps)}, {result.gaps_area_m2:.0f} m² in all"
+                     + (" (largest first):" if result.gaps else ""))
+        for gap in result.gaps[:5]:
+            lat, lon = gap.centroid_latlon
+            lines.append(f"    {gap.area_m2:8.0f} m² around {lat:.6f}, {lon:.6f}")
+        if len(result.gaps) > 5:
+            lines.append(f"    ... {len(result.gaps) - 5} more")
 
     faults = review.faults
     lines.append(f"events: {len(review.events)}, faults (WARN and above): {len(faults)}")

@@ -77,28 +77,59 @@ class EntityRows:
         order (for components logged one value per row: text, AnyValues)."""
         return [batch[0] for row in self.temporal if (batch := row.get(component))]
 
-    def series(self, component: str = schema.COL_SCALARS) -> tuple[np.ndarray, np.ndarray]:
+    def series(self, component: str = schema.COL_SCALARS, timeline: str | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
         """(times, values) of a one-value-per-row numeric component, in timeline order,
         read column-wise (a telemetry series of 10^5 samples takes milliseconds). Times are
-        seconds on ``time``, else steps on ``negotiation_step``."""
+        on ``timeline`` (rows without it are left out); by default seconds on ``time``,
+        else steps on ``negotiation_step``."""
         times: list[np.ndarray] = []
         values: list[np.ndarray] = []
+        for column, keep, index in self._columns(component, timeline):
+            times.append(np.asarray(_time_values(pc.filter(index, keep)), dtype=np.float64))
+            values.append(pc.list_flatten(pc.filter(column, keep)).to_numpy(
+                zero_copy_only=False).astype(np.float64))
+        return _ordered(times, values)
+
+    def positions(self, component: str = schema.COL_GEO_POSITIONS
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """(times on ``time``, (n, 2) latitude/longitude) of a one-point-per-row position
+        component (a vehicle's position marker), in time order."""
+        times: list[np.ndarray] = []
+        values: list[np.ndarray] = []
+        for column, keep, index in self._columns(component, schema.TIMELINE_TIME):
+            times.append(np.asarray(_time_values(pc.filter(index, keep)), dtype=np.float64))
+            points = pc.list_flatten(pc.filter(column, keep))
+            values.append(np.asarray(pc.list_flatten(points).to_numpy(zero_copy_only=False),
+                                     dtype=np.float64).reshape(-1, 2))
+        return _ordered(times, values, empty_shape=(0, 2))
+
+    def _columns(self, component: str, timeline: str | None
+                 ) -> list[tuple[pa.Array, pa.Array, pa.Array]]:
+        """(component column, rows with one value, timeline column) of each chunk."""
+        found = []
         for batch, names, static in self._chunks:
             if static or component not in batch.schema.names:
                 continue
-            timeline = schema.TIMELINE_TIME if schema.TIMELINE_TIME in names \
-                else schema.TIMELINE_STEP
+            name = timeline or (schema.TIMELINE_TIME if schema.TIMELINE_TIME in names
+                                else schema.TIMELINE_STEP)
+            if name not in names:
+                continue
             column = batch.column(component)
-            keep = pc.fill_null(pc.equal(pc.list_value_length(column), 1), False)
-            times.append(np.asarray(_time_values(pc.filter(batch.column(timeline), keep)),
-                                    dtype=np.float64))
-            values.append(pc.list_flatten(pc.filter(column, keep)).to_numpy(
-                zero_copy_only=False).astype(np.float64))
-        if not times:
-            return np.empty(0), np.empty(0)
-        all_times = np.concatenate(times)
-        order = np.argsort(all_times, kind="stable")
-        return all_times[order], np.concatenate(values)[order]
+            index = batch.column(name)
+            keep = pc.and_(pc.fill_null(pc.equal(pc.list_value_length(column), 1), False),
+                           pc.is_valid(index))
+            found.append((column, keep, index))
+        return found
+
+
+def _ordered(times: list[np.ndarray], values: list[np.ndarray],
+             empty_shape: tuple[int, ...] = (0,)) -> tuple[np.ndarray, np.ndarray]:
+    if not times:
+        return np.empty(0), np.empty(empty_shape)
+    all_times = np.concatenate(times)
+    order = np.argsort(all_times, kind="stable")
+    return all_times[order], np.concatenate(values)[order]
 
 
 @dataclass
@@ -185,7 +216,10 @@ def _sort_key(row: dict[str, Any]) -> tuple[float, bytes]:
 
 def _blueprint_views(reader: RrdReader) -> list[tuple[str, str]]:
     views: list[tuple[str, str]] = []
-    for store in reader.blueprints():
+    stores = reader.blueprints()
+    # A recording is laid out from its start and again on close; the viewer shows the
+    # last blueprint sent, so that is the one that counts.
+    for store in stores[-1:]:
         for chunk in reader.stream(store=store):
             if not chunk.entity_path.startswith("/view/") or chunk.entity_path.count("/") != 2:
                 continue

@@ -12,6 +12,7 @@ apart. Vehicle (agent) names are escaped into one entity-path part each, so a na
 
 from __future__ import annotations
 
+import re
 import zlib
 
 import rerun as rr
@@ -19,6 +20,8 @@ import rerun as rr
 APPLICATION_ID = "fleet-bridge"
 # Bumped when the layout below changes in a way an older reader would misread.
 FORMAT_VERSION = 1
+# Readers of format 1 ignore entities they do not know, so the additions below (legend,
+# holes, gaps, agreed shares, plan against flown) kept the version.
 
 # Timelines. ``negotiation_step`` is a sequence; ``time`` a duration since the run started.
 TIMELINE_STEP = "negotiation_step"
@@ -28,10 +31,14 @@ TIMELINE_TIME = "time"
 RUN_INFO = "/run/info"
 RUN_SUMMARY = "/run/summary"
 RUN_RECORDER = "/run/recorder"
+RUN_LEGEND = "/run/legend"  # a TextDocument: vehicles, colours, what each line means
+PLAN_VS_FLOWN = "/review/plan_vs_flown"  # TextDocument + values, written on close
 
 # The map (everything under it is drawn by the blueprint's map view).
 MAP = "/map"
-MAP_AREA = "/map/area"
+MAP_AREA = "/map/area"  # the exterior rings
+MAP_HOLES = "/map/area_holes"  # holes (ponds, buildings): not surveyed
+MAP_GAPS = "/map/gaps"  # parts of the area no flown track covered (written on close)
 _NO_FLY = "/map/no_fly"
 _SUB_AREA = "/map/sub_area"
 _MISSION_PATH = "/map/mission"
@@ -48,6 +55,7 @@ NEG_OVERLAP = "/negotiation/overlap_fraction"
 NEG_UNCOVERED = "/negotiation/uncovered_fraction"
 NEG_MESSAGES = "/negotiation/messages"
 NEG_AGREEMENT = "/negotiation/agreement"
+_AGREED = "/negotiation/agreed_share"  # the agreed (repaired) share, one point per round
 
 # Missions, uploads, telemetry, coverage, events (on the time timeline).
 _MISSIONS = "/missions"
@@ -83,8 +91,16 @@ _PALETTE: tuple[tuple[int, int, int], ...] = (
     (213, 94, 0), (86, 180, 233), (240, 228, 66), (148, 103, 189),
     (140, 86, 75), (127, 127, 127), (188, 189, 34), (23, 190, 207),
 )
-AREA_COLOR = (40, 40, 40)
-NO_FLY_COLOR = (220, 20, 60)
+# Light on the map's dark background (tiles or not); holes in a water blue; gaps magenta.
+AREA_COLOR = (240, 240, 240)
+HOLE_COLOR = (80, 190, 255)
+GAP_COLOR = (255, 0, 200)
+# The negotiation's global figures, in colours far apart from each other.
+G_COLOR = (240, 240, 240)
+OVERLAP_COLOR = (230, 50, 50)
+UNCOVERED_COLOR = (240, 200, 0)
+_COLOR_NAMES = ("blue", "orange", "green", "pink", "vermillion", "sky blue", "yellow",
+                "purple", "brown", "grey", "olive", "cyan")
 
 
 def vehicle_color(index: int | None, name: str) -> tuple[int, int, int]:
@@ -101,6 +117,38 @@ def vehicle_color(index: int | None, name: str) -> tuple[int, int, int]:
     if index is None:
         index = zlib.crc32(name.encode("utf-8"))
     return _PALETTE[index % len(_PALETTE)]
+
+
+_STAMP = re.compile(r"^ *\d+\.\d+ s  ")
+
+
+def stamped(t_s: float, text: str, digits: int = 1) -> str:
+    """An event line as the recording stores it: its run time first, then the text.
+
+    >>> stamped(12.345, "quad: lost")
+    '   12.3 s  quad: lost'
+    >>> unstamped(stamped(12.345, "quad: lost"))
+    'quad: lost'
+    """
+    return f"{t_s:{6 + digits}.{digits}f} s  {text}"
+
+
+def unstamped(line: str) -> str:
+    """The text of a stored event line without its time (lines without one unchanged)."""
+    return _STAMP.sub("", line, count=1)
+
+
+def color_name(color: tuple[int, int, int]) -> str:
+    """A word for a palette colour, for the legend (hex for colours off the palette).
+
+    >>> color_name(vehicle_color(1, "quad"))
+    'orange'
+    >>> color_name((1, 2, 3))
+    '#010203'
+    """
+    if color in _PALETTE:
+        return _COLOR_NAMES[_PALETTE.index(color)]
+    return "#{:02x}{:02x}{:02x}".format(*color)
 
 
 def _part(name: str) -> str:
@@ -134,6 +182,10 @@ def track_segment_path(vehicle: str, segment_index: int) -> str:
 
 def claimed_share_path(agent: str) -> str:
     return f"{_CLAIMED}/{_part(agent)}"
+
+
+def agreed_share_path(agent: str) -> str:
+    return f"{_AGREED}/{_part(agent)}"
 
 
 def predicted_share_path(agent: str) -> str:

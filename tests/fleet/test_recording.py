@@ -90,7 +90,7 @@ def record_run(path: Path) -> dict[str, list[tuple[float, float]]]:
             recorder.log_negotiation_step(step, ("alpha", "bravo")[step % 2],
                                           {"alpha": 0.7, "bravo": 0.3},
                                           {"alpha": 0.68, "bravo": 0.32}, 0.99, 0.01, 0.0,
-                                          "counteroffer")
+                                          "counteroffer", t_s=33.2 + 0.1 * step)
         recorder.log_agreement({"alpha": 0.69, "bravo": 0.31}, {"alpha": 0.68, "bravo": 0.32},
                                {"alpha": 0.67, "bravo": 0.33}, 5, "agreed", t_s=34.0)
         recorder.log_mission("alpha", lawnmower(2)[:8], 11, 900.0, 120.0, t_s=34.5)
@@ -151,9 +151,9 @@ def test_blueprint_is_saved_with_every_view(recorded):
     review = read_run(recorded[0])
     assert review.has_blueprint
     classes = {cls for cls, _ in review.blueprint_views}
-    assert classes == {"Map", "TimeSeries", "TextLog"}
+    assert classes == {"Map", "TimeSeries", "TextLog", "TextDocument", "Dataframe"}
     names = {name for _, name in review.blueprint_views}
-    assert {"Survey map", "Events", "Relative altitude (m)", "Battery (%)",
+    assert {"Survey map", "Legend", "Plan vs flown", "Events", "Altitude (m)", "Battery (%)",
             "Upload progress (fraction of items)"} <= names
     assert sum(cls == "TimeSeries" for cls, _ in review.blueprint_views) == 8
 
@@ -180,9 +180,16 @@ def test_review_negotiation_rounds(recorded):
     assert first.shares == pytest.approx(claimed_at(29))
     assert first.predicted == PREDICTED
     assert second.shares == {"alpha": 0.69, "bravo": 0.31} and second.t_s == 34.0
-    hexa_claim = negotiation.final_claimed_shares["hexa 2/β"]  # not in the second round
-    assert hexa_claim == pytest.approx(claimed_at(29)["hexa 2/β"])
-    assert negotiation.final_claimed_shares["alpha"] == 0.7
+    # Rounds are kept apart: the last round's claims are among the two left, and each
+    # round's claims are its own (a renegotiation divides what was left).
+    assert negotiation.final_claimed_shares == {"alpha": 0.7, "bravo": 0.3}
+    round_0, round_1 = negotiation.rounds
+    assert round_0.final_claimed_shares == pytest.approx(claimed_at(29))
+    assert (round_0.first_step, round_0.last_step, round_0.messages_count) == (0, 29, 30)
+    assert (round_1.first_step, round_1.last_step, round_1.messages_count) == (30, 34, 5)
+    assert round_1.claimed_sum == pytest.approx(1.0)
+    assert round_1.agreement == second
+    assert (round_1.first_t_s, round_1.last_t_s) == (pytest.approx(33.2), pytest.approx(33.6))
     assert negotiation.final_G_over_dim_T == 0.99
     assert negotiation.final_uncovered_fraction == 0.0
 

@@ -159,10 +159,16 @@ def test_bad_input_is_one_line(tmp_path, call, expected):
 def test_viewer_command_uses_the_wheels_executable(tmp_path):
     executable = rerun_executable()
     assert Path(executable).is_file() and os.access(executable, os.X_OK)
-    assert viewer_command(tmp_path / "a.rrd") == [executable, str(tmp_path / "a.rrd")]
+    # Native and web: Rerun's servers listen on every interface unless told otherwise.
+    assert viewer_command(tmp_path / "a.rrd") == [executable, "--bind", "127.0.0.1",
+                                                  str(tmp_path / "a.rrd")]
     web = viewer_command("a.rrd", web=True, web_port=9191)
     assert web == [executable, "--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port",
                    "9191", "a.rrd"]
+    assert viewer_command("a.rrd", bind="0.0.0.0")[1:3] == ["--bind", "0.0.0.0"]
+    with pytest.raises(RecordingError) as excinfo:
+        viewer_command("a.rrd", bind="localhost:80")
+    assert "--bind 'localhost:80' is not an IP address" in one_line_error(excinfo)
     from fleet.recording import open_viewer
     with pytest.raises(RecordingError) as excinfo:
         open_viewer(tmp_path / "missing.rrd")
