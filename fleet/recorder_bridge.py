@@ -19,7 +19,9 @@ from missions.mission import SurveyMission
 from negotiation.events import (
     AgentDecision,
     AgentDropped,
+    NegotiationEnded,
     NegotiationEvent,
+    NegotiationStarted,
     StepSummary,
 )
 
@@ -44,6 +46,18 @@ class RunRecorder:
     def __init__(self, recorder: Recorder | None) -> None:
         self.recorder = recorder
         self.frame: LocalFrame | None = None
+        # A round that ended but whose (repaired) agreement :meth:`plan` has not logged:
+        # a renegotiation's. Logged with its final claims when the next round starts or
+        # the run's summary is written, so every round is closed in the recording.
+        self._ended: tuple[str, int, dict[str, float], dict[str, float], float] | None = None
+
+    def _log_ended_round(self) -> None:
+        rec, ended = self.recorder, self._ended
+        self._ended = None
+        if rec is None or ended is None:
+            return
+        outcome, steps, shares, predicted, t_s = ended
+        rec.log_agreement(shares, predicted, {}, steps, outcome, t_s=t_s)
 
     def survey(self, config: FleetConfig, survey: Survey, *, mode: str | None = None,
                kind: str = "run", private_zones_of: Sequence[str] | None = None) -> None:
@@ -89,6 +103,13 @@ class RunRecorder:
                     min(1.0, max(0.0, event.overlap / dim)),
                     min(1.0, max(0.0, event.uncovered / dim)), event.action,
                     t_s=rec.elapsed_s())
+            elif isinstance(event, NegotiationStarted):
+                self._log_ended_round()
+                rec.begin_round()
+            elif isinstance(event, NegotiationEnded):
+                self._ended = (event.outcome.value, event.steps,
+                               {names.get(i, str(i)): float(s) for i, s in event.shares},
+                               dict(predicted), rec.elapsed_s())
             elif isinstance(event, AgentDropped):
                 rec.log_event(rec.elapsed_s(), "warning", f"negotiation: agent "
                               f"{names.get(event.subject, event.subject)} dropped "
@@ -101,6 +122,7 @@ class RunRecorder:
         if rec is None:
             return
         a = plan.agreement
+        self._ended = None  # this round's agreement, repaired, replaces its final claims
         rec.log_agreement(dict(a.repaired_shares), dict(a.predicted_shares),
                           dict(a.capability_shares), a.steps, a.outcome.value, t_s=t_s)
         for name, vp in plan.vehicles.items():
@@ -150,5 +172,6 @@ class RunRecorder:
             self.recorder.log_coverage(t_s, min(1.0, max(0.0, fraction)))
 
     def summary(self, values: dict) -> None:
+        self._log_ended_round()
         if self.recorder is not None:
             self.recorder.log_summary(values)

@@ -174,15 +174,16 @@ def compare(area_rings_latlon: Sequence[Sequence[Sequence[float]]],
             hole_rings_latlon: Sequence[Sequence[Sequence[float]]],
             planned_latlon_alt: Mapping[str, Sequence[Sequence[Sequence[float]]]],
             flown: Mapping[str, FlownTrack],
-            pieces_latlon: Mapping[str, Sequence[Sequence[Sequence[float]]]],
+            pieces_latlon: Mapping[str, Sequence[Sequence[Sequence[Sequence[float]]]]],
             swath_m: Mapping[str, float],
             predicted_flight_time_s: Mapping[str, float]) -> PlanVsFlown:
     """Compare each vehicle's plan with its flight.
 
     ``planned_latlon_alt[name]`` lists every version of the vehicle's planned path (after
     a renegotiation it flew parts of two), each rows of (lat, lon, altitude_m); its last
-    version's altitude is the survey altitude. ``pieces_latlon[name]`` is the rings of its
-    (latest) piece, ``area_rings_latlon`` and ``hole_rings_latlon`` those of the survey area.
+    version's altitude is the survey altitude. ``pieces_latlon[name]`` lists the rings of
+    every piece it was given (its own piece is their union: a renegotiation adds one),
+    ``area_rings_latlon`` and ``hole_rings_latlon`` those of the survey area.
     A vehicle without a swath gets no coverage figures, and gaps need the area and a swath.
     """
     area_rings = [np.asarray(r, dtype=np.float64) for r in area_rings_latlon]
@@ -203,8 +204,12 @@ def compare(area_rings_latlon: Sequence[Sequence[Sequence[float]]],
         track = flown.get(name)
         versions = paths.get(name, [])
         swath = swath_m.get(name)
-        rings = [np.asarray(r, dtype=np.float64) for r in pieces_latlon.get(name, [])]
-        piece = even_odd_polygon(frame, rings) if rings else None
+        given = [even_odd_polygon(frame, [np.asarray(r, dtype=np.float64) for r in rings])
+                 for rings in pieces_latlon.get(name, []) if len(rings)]
+        piece = shapely.union_all(given) if given else None
+        if piece is not None and area_rings:
+            # A piece lies in the area; this also takes out the holes a drawing left out.
+            piece = piece.intersection(area)
         xy = _xy(frame, np.column_stack([track.latitude_deg, track.longitude_deg])) \
             if track is not None and len(track.times_s) else np.empty((0, 2))
         median = p95 = None
@@ -214,9 +219,10 @@ def compare(area_rings_latlon: Sequence[Sequence[Sequence[float]]],
         if len(xy) and versions:
             latest = versions[-1]
             survey_altitude = float(np.max(latest[:, 2])) if latest.shape[1] > 2 else 0.0
-            planned_xy = _xy(frame, latest)
+            # From the first plan's first waypoint to the last plan's last one.
+            ends_xy = _xy(frame, np.vstack([versions[0][:1], latest[-1:]]))
             reach = max(WAYPOINT_REACHED_M, (swath or 0.0) / 2.0)
-            survey = _survey_phase(xy, track.altitude_m, planned_xy, survey_altitude, reach)
+            survey = _survey_phase(xy, track.altitude_m, ends_xy, survey_altitude, reach)
             survey_count = len(survey)
             if survey_count:
                 lines = MultiLineString([LineString(_xy(frame, p)) for p in versions])

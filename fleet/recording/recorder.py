@@ -180,7 +180,7 @@ class Recorder(RecorderCore):
         checks.name(method, "vehicle", vehicle)
         t = self._time(method, t_s)
         rings = checks.latlon_rings(method, "polygons_latlon", polygons_latlon)
-        self._pieces[vehicle] = rings
+        self._pieces.setdefault(vehicle, []).append(rings)
         # A wide, faint band: the piece reads as a region, not as another path. Where the
         # piece's edge is a hole of the area (a pond), the hole's own line shows it.
         holes = {_ring_key(hole) for hole in self._hole_rings}
@@ -324,6 +324,16 @@ class Recorder(RecorderCore):
         self._round += 1
         self._step_offset = step + 1
         self._log_legend()
+
+    @recording_call
+    def begin_round(self) -> None:
+        """A new negotiation round starts. If the current round logged steps but no
+        :meth:`log_agreement` (a renegotiation whose agreement is logged later, or never),
+        the new round's steps are laid after them, so rounds never mix. Otherwise nothing
+        changes (the agreement already started the next round)."""
+        if self._last_step >= self._step_offset:
+            self._round += 1
+            self._step_offset = self._last_step + 1
 
     # -- uploads, telemetry, coverage ----------------------------------------------------
 

@@ -120,7 +120,7 @@ class RecorderCore:
         # What the legend and the plan-against-flown comparison need, kept as logged.
         self._area_rings: list[np.ndarray] = []
         self._hole_rings: list[np.ndarray] = []
-        self._pieces: dict[str, list[np.ndarray]] = {}
+        self._pieces: dict[str, list[list[np.ndarray]]] = {}  # every piece given, in order
         self._planned: dict[str, list[np.ndarray]] = {}
         self._predicted_flight_s: dict[str, float] = {}
         self._swath_m: dict[str, float] = {}

@@ -432,7 +432,9 @@ def _plan_vs_flown(contents: RecordingContents, info: dict[str, Any],
              if isinstance(v.get("swath_m"), int | float) and v["swath_m"] > 0}
     return compare(_line_strings(contents.entity(schema.MAP_AREA)),
                    _line_strings(contents.entity(schema.MAP_HOLES)), planned, flown,
-                   {_name_of(rows, 2): _line_strings(rows)
+                   {_name_of(rows, 2): [[np.asarray(ring, dtype=np.float64)
+                                         for ring in row.get(schema.COL_LINE_STRINGS) or []]
+                                        for row in rows.temporal]
                     for rows in contents.under("/map/sub_area")},
                    swath, {name: m.flight_time_s for name, m in missions.items()})
 
