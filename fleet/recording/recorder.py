@@ -293,8 +293,12 @@ class Recorder(RecorderCore):
             "round": self._round,
         }
         t = self._time(method, self.elapsed_s() if t_s is None else t_s)
+        # The dots go where the negotiation ended (the agreement row and event at ``t``,
+        # when the caller had the repaired shares), so they sit at the end of its lines.
+        reached = t
         if len(self._round_times) > self._round:
-            t = max(t, self._round_times[self._round][1])
+            reached = self._round_times[self._round][1]
+            t = max(t, reached)
         step = self._last_step if self._last_step >= self._step_offset \
             else self._step_offset + steps
         for name, value in agreement["shares"].items():  # type: ignore[union-attr]
@@ -304,10 +308,8 @@ class Recorder(RecorderCore):
                 self._stream.log(path, rr.SeriesPoints(
                     colors=[self._color(name)], names=[f"{name} agreed (after repair)"],
                     marker_sizes=[5.0]), static=True)
-            self._append_series(path, schema.TIMELINE_STEP, step, value, run_time_s=t)
+            self._append_series(path, schema.TIMELINE_STEP, step, value, run_time_s=reached)
         self._agreed = dict(agreement["shares"])  # type: ignore[arg-type]
-        if len(self._round_times) > self._round:  # the plots' zoom takes the dots in too
-            self._round_times[self._round][1] = t
         self._send_negotiation()
         self._stream.reset_time()
         self._stream.set_time(schema.TIMELINE_STEP, sequence=step)

@@ -270,8 +270,6 @@ def _rounds(messages: list[dict[str, Any]], agreements: list[tuple[int, Agreemen
         inside = [row for row in messages if low <= row[schema.TIMELINE_STEP] <= high]
         steps = [row[schema.TIMELINE_STEP] for row in inside]
         times = [t for row in inside if (t := row.get(schema.TIMELINE_TIME)) is not None]
-        if times and agreement is not None and agreement.t_s is not None:
-            times.append(agreement.t_s)  # a round lasts until its agreement
         rounds.append(RoundReview(
             round_index=agreement.round_index if agreement else index,
             first_step=int(min(steps)) if steps else int(max(low, 0)),

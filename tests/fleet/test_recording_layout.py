@@ -106,7 +106,9 @@ def test_negotiation_is_on_the_time_timeline_too(recorded):
                                                           schema.TIMELINE_STEP}
                                 for c in temporal), path
     negotiation = read_run(recorded).negotiation
-    assert negotiation.time_span_s == (pytest.approx(0.1), pytest.approx(0.2))
+    # From the first step to the last (the agreement row is stamped when it was logged).
+    assert negotiation.time_span_s == (pytest.approx(0.1), pytest.approx(0.15))
+    assert negotiation.agreements[0].t_s == pytest.approx(0.2)
 
 
 def test_legend_names_each_vehicle_colour_and_whose_zone(recorded):
