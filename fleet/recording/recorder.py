@@ -7,7 +7,13 @@ column batches, so a call costs microseconds; everything is flushed on close.
 
 The file is written as ``NAME.rrd.part`` and renamed to ``NAME.rrd`` only when the
 recording has been closed cleanly, so a crashed process never leaves a half-written
-``NAME.rrd``.
+``NAME.rrd``. The buffers are sent at least every ``FLUSH_INTERVAL_S``, so a process
+killed outright leaves a ``.rrd.part`` that the review reads up to about then.
+
+Map styles (what the legend, :mod:`fleet.recording.legend`, explains): the area's outline
+light and thick, holes blue, each piece a wide faint band in its vehicle's colour, planned
+paths solid with waypoint dots, flown tracks thinner, lighter and translucent over them, a
+vehicle's private no-fly zone dashed in its own colour, gaps magenta.
 
 >>> import tempfile, pathlib
 >>> folder = pathlib.Path(tempfile.mkdtemp())

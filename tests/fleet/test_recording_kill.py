@@ -87,3 +87,39 @@ def test_sigkill_leaves_a_readable_recording(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "warning: the recording was not closed" in result.stdout
     assert "quad" in result.stdout
+
+
+@pytest.mark.slow
+def test_a_killed_fleet_run_is_reviewed_up_to_the_kill(tmp_path):
+    """The whole `fleet demo` (negotiation, uploads, three simulated vehicles flying, all in
+    one process) killed mid-survey."""
+    part = tmp_path / "demo-run" / "demo.rrd.part"
+    demo = subprocess.Popen([*CLI, "demo", "--out", str(tmp_path), "--json"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    seen: dict[str, int] = {}
+    try:
+        deadline = time.monotonic() + 240.0
+        while time.monotonic() < deadline and demo.poll() is None:
+            try:
+                flights = read_run(part).flights
+            except RecordingError:
+                flights = {}
+            seen = {name: flight.samples for name, flight in flights.items()}
+            if len(seen) == 3 and min(seen.values()) >= 50:
+                break
+            time.sleep(0.3)
+        assert demo.poll() is None and len(seen) == 3, (seen, demo.stderr.read()
+                                                        if demo.poll() is not None else b"")
+    finally:
+        os.kill(demo.pid, signal.SIGKILL)
+        demo.wait(timeout=30)
+    review = read_run(tmp_path / "demo-run" / "demo.rrd")
+    assert not review.complete and review.path == str(part)
+    assert review.negotiation.final_agreement is not None
+    assert all(review.flights[name].samples >= count for name, count in seen.items())
+    assert set(review.plan_vs_flown.vehicles) == set(seen)
+    result = subprocess.run([*CLI, "review", str(tmp_path / "demo-run" / "demo.rrd")],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "warning: the recording was not closed" in result.stdout
+    assert "planned against flown:" in result.stdout
