@@ -15,8 +15,8 @@ Entity paths and timelines are named in :mod:`fleet.recording.schema`.
 
 from .blueprint import build_blueprint
 from .errors import RecordingError
-from .recorder import Recorder
 from .plan_vs_flown import Gap, PlanVsFlown, VehicleComparison
+from .recorder import Recorder
 from .review import (
     AgreementReview,
     EventReview,
