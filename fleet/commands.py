@@ -252,7 +252,7 @@ def cmd_review(args: argparse.Namespace) -> int:
     until its window closes, ``--web`` serves it to a browser until Ctrl-C. Both listen on
     127.0.0.1 unless ``--bind`` says otherwise."""
     # Imported here so that this function's edits stay inside it (fleetrun owns the rest).
-    from fleet.cli import EXIT_CONFIG, EXIT_INTERNAL, EXIT_USAGE
+    from fleet.cli import EXIT_INTERNAL, EXIT_USAGE
     from fleet.recording import RecordingError
     from fleet.recording.viewer import check_bind, serve_web
 
@@ -265,10 +265,10 @@ def cmd_review(args: argparse.Namespace) -> int:
                                    "--open or --web")
     try:
         check_bind(bind)
-        review = read_run(args.recording)
     except RecordingError as error:
-        raise CliError(EXIT_USAGE if "--bind" in str(error) else EXIT_CONFIG, str(error)) \
-            from None
+        raise CliError(EXIT_USAGE, str(error)) from None
+    # A missing or unreadable file is a RecordingError (a ValueError): exit 3, one line.
+    review = read_run(args.recording)
     if args.json:
         print_json(json.loads(review.to_json()))
         return EXIT_OK
