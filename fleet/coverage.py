@@ -31,7 +31,7 @@ def covered_fraction(area_m: BaseGeometry, footprints: Iterable[BaseGeometry]) -
 
 def uncovered_parts(area_m: BaseGeometry, flown: BaseGeometry, swath_m: float
                     ) -> list[Polygon]:
-    """The parts of ``area_m`` that ``flown`` did not cover, largest first, without the
+    """The parts of ``area_m`` that ``flown`` did not cover, in shapely's order, without the
     slivers a footprint leaves between passes (narrower than a tenth of a swath) and
     specks smaller than a quarter of a swath squared.
 
@@ -44,7 +44,7 @@ def uncovered_parts(area_m: BaseGeometry, flown: BaseGeometry, swath_m: float
     rest = rest.buffer(-eps).buffer(eps).intersection(area_m)
     polys = [g for g in getattr(rest, "geoms", [rest])
              if isinstance(g, Polygon) and g.area > swath_m * swath_m * 0.25]
-    return sorted(polys, key=lambda poly: poly.area, reverse=True)
+    return polys
 
 
 def unflown_part(sub_area_m: BaseGeometry, flown: BaseGeometry, swath_m: float

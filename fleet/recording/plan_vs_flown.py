@@ -254,7 +254,8 @@ def compare(area_rings_latlon: Sequence[Sequence[Sequence[float]]],
     swaths = [s for s in swath_m.values() if s]
     if area_rings and swaths and flown:
         covered_all = shapely.union_all(footprints) if footprints else Polygon()
-        for part in uncovered_parts(area, covered_all, min(swaths)):
+        parts = uncovered_parts(area, covered_all, min(swaths))
+        for part in sorted(parts, key=lambda poly: poly.area, reverse=True):  # largest first
             lat, lon = frame.to_geodetic(part.centroid.x, part.centroid.y)
             gaps.append(Gap(float(part.area), (float(lat), float(lon)), _to_rings(frame, part)))
     return PlanVsFlown(vehicles, gaps, float(area.area) if area_rings else None)
