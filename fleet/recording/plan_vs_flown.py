@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, MultiLineString, Polygon
+from shapely.geometry import LineString, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from fleet.coverage import SURVEY_ALTITUDE_FRACTION, footprint, uncovered_parts
@@ -39,6 +39,8 @@ AIRBORNE_ALTITUDE_M = 1.0
 # The survey phase starts when a vehicle comes this close to its first planned waypoint
 # (or half its swath, if wider) and ends when it last leaves its last one.
 WAYPOINT_REACHED_M = 10.0
+# The cross-track figures are taken over at most this many survey samples per vehicle.
+CROSS_TRACK_SAMPLES = 3000
 # A vehicle whose telemetry speed, integrated, falls this far short of the distance it
 # moved, flew on a faster clock than the recording's (a simulator's time scale).
 _CLOCK_RATIO_NOTICE = 1.2
@@ -154,6 +156,19 @@ def _survey_phase(xy: np.ndarray, altitude_m: np.ndarray, planned_xy: np.ndarray
     return np.flatnonzero(keep)
 
 
+def _distances_to_paths(points_xy: np.ndarray, paths_xy: list[np.ndarray]) -> np.ndarray:
+    """Each point's distance to the nearest segment of any path (an R-tree of segments:
+    O(log n) per point, where a distance to the whole line is O(n))."""
+    segments = [LineString(pair) for path in paths_xy
+                for pair in zip(path[:-1], path[1:], strict=True) if not np.array_equal(*pair)]
+    if not segments:
+        segments = [shapely.points(path[0]) for path in paths_xy]
+    tree = shapely.STRtree(segments)
+    _, distances = tree.query_nearest(shapely.points(points_xy), return_distance=True,
+                                      all_matches=False)
+    return np.asarray(distances, dtype=np.float64)
+
+
 def _flight_times(track: FlownTrack, xy: np.ndarray
                   ) -> tuple[float | None, float | None, float | None]:
     airborne = np.flatnonzero(track.altitude_m > AIRBORNE_ALTITUDE_M)
@@ -190,9 +205,11 @@ def compare(area_rings_latlon: Sequence[Sequence[Sequence[float]]],
     holes = [np.asarray(r, dtype=np.float64) for r in hole_rings_latlon]
     paths = {name: [np.asarray(p, dtype=np.float64) for p in versions if len(p) >= 2]
              for name, versions in planned_latlon_alt.items()}
-    frame = _frame([*area_rings, *(p for versions in paths.values() for p in versions),
-                    *(np.column_stack([t.latitude_deg, t.longitude_deg])
-                      for t in flown.values() if len(t.times_s))])
+    # The frame's centre from the area and the plans (a few hundred points); the tracks
+    # only when there is nothing else (tens of thousands of points, one GeoPoint each).
+    frame = _frame([*area_rings, *(p for versions in paths.values() for p in versions)]) or \
+        _frame([np.column_stack([t.latitude_deg, t.longitude_deg])[::100]
+                for t in flown.values() if len(t.times_s)])
     if frame is None:
         return PlanVsFlown({}, [], None)
     area = even_odd_polygon(frame, area_rings)
@@ -225,8 +242,11 @@ def compare(area_rings_latlon: Sequence[Sequence[Sequence[float]]],
             survey = _survey_phase(xy, track.altitude_m, ends_xy, survey_altitude, reach)
             survey_count = len(survey)
             if survey_count:
-                lines = MultiLineString([LineString(_xy(frame, p)) for p in versions])
-                errors = shapely.distance(shapely.points(xy[survey]), lines)
+                # At most CROSS_TRACK_SAMPLES, evenly spaced: the median and 95th percentile
+                # of 20 minutes at 10 Hz do not need all 12 000 (close stays fast).
+                picked = survey[np.unique(np.linspace(0, survey_count - 1, min(
+                    survey_count, CROSS_TRACK_SAMPLES)).astype(int))]
+                errors = _distances_to_paths(xy[picked], [_xy(frame, p) for p in versions])
                 median, p95 = float(np.median(errors)), float(np.percentile(errors, 95))
             if swath:
                 at_altitude = np.flatnonzero(

@@ -208,6 +208,7 @@ class RecorderCore:
                 negotiation_time_s=(min(s[0] for s in spans), max(s[1] for s in spans))
                 if spans else None, area_rings_latlon=self._area_rings))
             self._busy_s += time.perf_counter() - start
+            start = time.perf_counter()  # counted once: the rest is added below
             self._wall_s = time.perf_counter() - self._opened_at
             self._stream.log(schema.RUN_RECORDER, rr.AnyValues(
                 busy_s=self._busy_s, wall_s=self._wall_s, calls=self._calls,
