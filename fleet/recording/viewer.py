@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import ipaddress
 import os
 import shutil
@@ -22,7 +23,7 @@ import sys
 import tempfile
 import time
 import urllib.parse
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import IO, TextIO
 
@@ -119,6 +120,22 @@ def _recording(path: str | os.PathLike[str]) -> Path:
     return file_path
 
 
+@contextlib.contextmanager
+def _as_rrd(file_path: Path) -> Iterator[Path]:
+    """``file_path``, or a link to it named NAME.rrd: the viewer picks its importer by the
+    file's extension and has none for a killed run's ``.rrd.part``."""
+    if file_path.suffix == ".rrd":
+        yield file_path
+        return
+    with tempfile.TemporaryDirectory(prefix="fleet-review-") as folder:
+        alias = Path(folder) / (file_path.name.split(".")[0] + ".rrd")
+        try:
+            alias.symlink_to(file_path.resolve())
+        except OSError:  # no symlinks here (some Windows setups): a copy then
+            shutil.copyfile(file_path, alias)
+        yield alias
+
+
 def _stop(process: subprocess.Popen[bytes]) -> None:
     if process.poll() is None:
         process.terminate()
@@ -157,12 +174,13 @@ def open_viewer(path: str | os.PathLike[str], *, bind: str = LOOPBACK,
                              "the viewer's window cannot open; use --web and open the "
                              "address it prints in a browser (from another machine through "
                              "ssh -L), or log in with ssh -X")
-    process = subprocess.Popen(viewer_command(file_path, bind=bind,
-                                              grpc_port=free_port(check_bind(bind))))
-    try:
-        return process.wait()
-    finally:
-        _stop(process)
+    with _as_rrd(file_path) as rrd:
+        process = subprocess.Popen(viewer_command(rrd, bind=bind,
+                                                  grpc_port=free_port(check_bind(bind))))
+        try:
+            return process.wait()
+        finally:
+            _stop(process)
 
 
 def serve_web(path: str | os.PathLike[str], *, bind: str = LOOPBACK,
@@ -181,14 +199,14 @@ def serve_web(path: str | os.PathLike[str], *, bind: str = LOOPBACK,
     # The viewer would try to start a browser; the address is printed instead.
     env.setdefault("BROWSER", "true")
     # The viewer's log goes to a file, not a pipe nobody reads while it serves.
-    with tempfile.TemporaryFile() as log:
-        return _serve(file_path, bind, web_port, grpc_port, env, log, stream, environ)
+    with tempfile.TemporaryFile() as log, _as_rrd(file_path) as rrd:
+        return _serve(rrd, file_path, bind, web_port, grpc_port, env, log, stream, environ)
 
 
-def _serve(file_path: Path, bind: str, web_port: int, grpc_port: int,
+def _serve(rrd: Path, file_path: Path, bind: str, web_port: int, grpc_port: int,
            env: Mapping[str, str], log: IO[bytes], stream: TextIO,
            environ: Mapping[str, str] | None) -> int:
-    process = subprocess.Popen(viewer_command(file_path, web=True, web_port=web_port,
+    process = subprocess.Popen(viewer_command(rrd, web=True, web_port=web_port,
                                               grpc_port=grpc_port, bind=bind),
                                env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                stderr=log)

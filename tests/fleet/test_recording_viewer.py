@@ -93,6 +93,34 @@ def test_web_serves_on_loopback_until_interrupted(recording):
             process.wait()
 
 
+@pytest.mark.slow
+def test_web_serves_a_killed_runs_part_file(recording):
+    """The viewer has no importer for ``.rrd.part``; the review hands it a ``.rrd`` name."""
+    part = recording.with_name("killed.rrd.part")
+    part.write_bytes(recording.read_bytes())
+    process = subprocess.Popen([*CLI, "review", str(recording.with_name("killed.rrd")),
+                                "--web"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, env=_env_without_display())
+    try:
+        lines = []
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:
+            line = process.stdout.readline()
+            if not line or URL.search(line):
+                lines.append(line)
+                break
+            lines.append(line)
+        assert lines and URL.search(lines[-1]), f"{''.join(lines)}{process.stderr.read()}"
+        assert str(part) in lines[-1]  # it says which file it serves
+        assert process.poll() is None
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=60) == 0
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+
+
 def test_open_without_a_display_says_to_use_web(recording):
     result = subprocess.run([*CLI, "review", str(recording), "--open"], capture_output=True,
                             text=True, timeout=120, env=_env_without_display())
