@@ -166,9 +166,10 @@ def build_blueprint(active_timeline: str = schema.TIMELINE_TIME, *,
                     focus: str = "map") -> rrb.Blueprint:
     """The blueprint saved into every recording.
 
-    ``active_timeline`` is the one the time panel opens on (``time`` for flights,
-    ``negotiation_step`` for a plan); ``negotiation_time_s`` (first, last step's run time)
-    zooms the negotiation plots on it on the ``time`` timeline; ``area_rings_latlon``
+    ``active_timeline`` is the one the time panel opens on (recordings open on ``time``,
+    which holds everything, the negotiation too); ``negotiation_time_s`` (first, last
+    step's run time) zooms the negotiation plots on it on the ``time`` timeline;
+    ``area_rings_latlon``
     zooms the map on the area; ``info_tab`` and ``plots_tab`` choose the open tabs (plots:
     negotiation for a plan, else telemetry); ``focus="plots"`` gives the plots half the
     window instead of the map most of it.

@@ -30,11 +30,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     flew = bool(review.flights) or bool(review.uploads)
+    spans = review.negotiation.time_span_s
     blueprint = build_blueprint(
-        schema.TIMELINE_TIME if flew or review.negotiation.time_span_s is None
-        else schema.TIMELINE_STEP, negotiation_time_s=review.negotiation.time_span_s,
-        area_rings_latlon=review.area_rings_latlon, info_tab=args.info_tab,
-        plots_tab=args.plots_tab, focus=args.focus)
+        negotiation_time_s=spans, area_rings_latlon=review.area_rings_latlon,
+        info_tab=args.info_tab, focus=args.focus,
+        plots_tab=args.plots_tab or ("Telemetry" if flew or spans is None else "Negotiation"))
     blueprint.save(schema.APPLICATION_ID, args.out)
     return 0
 

@@ -198,15 +198,16 @@ class RecorderCore:
             start = time.perf_counter()
             self._send_all()
             self._log_plan_vs_flown()
-            # Open the viewer on the flight if there was one, else on the negotiation.
+            # Always on the run's `time` (everything is on it, the negotiation too; on
+            # `negotiation_step` the map would lose the pieces and missions); the plots
+            # open on the flight if there was one, else on the negotiation.
             flew = self._telemetry_samples > 0 or any(
                 path.startswith(schema.UPLOAD) for path in self._series)
-            negotiated = self._last_step >= 0
             spans = [tuple(span) for span in self._round_times]
             self._stream.send_blueprint(build_blueprint(
-                schema.TIMELINE_STEP if negotiated and not flew else schema.TIMELINE_TIME,
                 negotiation_time_s=(min(s[0] for s in spans), max(s[1] for s in spans))
-                if spans else None, area_rings_latlon=self._area_rings))
+                if spans else None, area_rings_latlon=self._area_rings,
+                plots_tab="Telemetry" if flew or not spans else "Negotiation"))
             self._busy_s += time.perf_counter() - start
             start = time.perf_counter()  # counted once: the rest is added below
             self._wall_s = time.perf_counter() - self._opened_at
