@@ -204,7 +204,8 @@ def build_blueprint(active_timeline: str = schema.TIMELINE_TIME, *,
                 rrb.Tabs(*plots, active_tab=PLOT_TABS.index(plots_tab)),
                 _view("Events"),
                 # Room for the legend's two tables and for ten event lines.
-                row_shares=[13, 8, 9] if focus == "map" else [6, 18, 7],
+                row_shares=[6, 18, 7] if focus == "plots" else
+                [13, 8, 9] if plots_tab != "Negotiation" else [12, 15, 4],
             ),
             column_shares=[map_share, side_share],
         ),

@@ -314,6 +314,10 @@ class RecorderCore:
                                       for column in streams.flight))
                    for name, streams in self._vehicles.items() if streams.flight[0]}
         if not flights:
+            self._stream.log(schema.PLAN_VS_FLOWN, rr.TextDocument(
+                "# Planned against flown\n\nNo flight was recorded in this run (a plan, or "
+                "a run that did not start): nothing to compare yet.\n",
+                media_type=rr.MediaType.MARKDOWN), static=True)
             return
         try:
             result = compare(self._area_rings, self._hole_rings, self._planned, flights,
