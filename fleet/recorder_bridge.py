@@ -16,6 +16,7 @@ from fleet.planning import FleetPlan, Survey, altitude_for, swath_for
 from fleet.recording import Recorder
 from missions.geodesy import GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
+from negotiation.area_survey import AreaAgreement
 from negotiation.events import (
     AgentDecision,
     AgentDropped,
@@ -117,14 +118,23 @@ class RunRecorder:
 
         return observe
 
+    def agreement(self, agreement: AreaAgreement, t_s: float) -> None:
+        """A negotiation round's agreement, repaired (what is flown); replaces the final
+        claims the observer would otherwise log for the round. A renegotiation calls it
+        with the remainder's agreement."""
+        rec = self.recorder
+        if rec is None:
+            return
+        a = agreement
+        self._ended = None
+        rec.log_agreement(dict(a.repaired_shares), dict(a.predicted_shares),
+                          dict(a.capability_shares), a.steps, a.outcome.value, t_s=t_s)
+
     def plan(self, config: FleetConfig, plan: FleetPlan, t_s: float) -> None:
         rec = self.recorder
         if rec is None:
             return
-        a = plan.agreement
-        self._ended = None  # this round's agreement, repaired, replaces its final claims
-        rec.log_agreement(dict(a.repaired_shares), dict(a.predicted_shares),
-                          dict(a.capability_shares), a.steps, a.outcome.value, t_s=t_s)
+        self.agreement(plan.agreement, t_s)
         for name, vp in plan.vehicles.items():
             rec.log_sub_area(name, _polygons(vp.sub_area_geo), t_s=t_s)
             self._mission(name, vp.mission, plan.survey.frame, t_s)
