@@ -1,7 +1,7 @@
 """The Rerun recording of a run and the reading side of ``fleet review``.
 
 - :class:`Recorder` writes one .rrd per run (atomically: ``.rrd.part`` renamed on close;
-  sent at least every 0.5 s, so a killed run's ``.rrd.part`` still reads), with a saved
+  sent at least once a second, so a killed run's ``.rrd.part`` still reads), with a saved
   blueprint (map with its legend, planned against flown, negotiation, telemetry, uploads,
   events) and, on close, the plan-against-flown comparison (:mod:`.plan_vs_flown`).
 - :func:`read_run` reads an .rrd (or a killed run's .rrd.part) back with Rerun's own

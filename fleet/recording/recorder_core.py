@@ -36,7 +36,7 @@ _Core = TypeVar("_Core", bound="RecorderCore")
 DEFAULT_BATCH_ROWS = 256
 # At most this long between sends of the buffered rows, so that a run killed from outside
 # (SIGKILL, power loss) leaves a .rrd.part holding everything up to about this long before.
-FLUSH_INTERVAL_S = 0.5
+FLUSH_INTERVAL_S = 1.0
 
 
 def recording_call(
