@@ -12,14 +12,17 @@ from collections.abc import Callable, Sequence
 from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig
-from fleet.planning import FleetPlan, Survey
+from fleet.planning import FleetPlan, Survey, altitude_for, swath_for
 from fleet.recording import Recorder
 from missions.geodesy import GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
+from negotiation.area_survey import AreaAgreement
 from negotiation.events import (
     AgentDecision,
     AgentDropped,
+    NegotiationEnded,
     NegotiationEvent,
+    NegotiationStarted,
     StepSummary,
 )
 
@@ -34,11 +37,28 @@ def _polygons(polys: Sequence[GeoPolygon]) -> list[list[tuple[float, float]]]:
 
 
 class RunRecorder:
-    """The run's recording, in the run's own terms. ``recorder=None`` records nothing."""
+    """The run's recording, in the run's own terms. ``recorder=None`` records nothing.
+
+    Negotiation steps and dropped agents are stamped with the recorder's clock
+    (:meth:`Recorder.elapsed_s`), which starts as the run opens its recording; the run's
+    own events carry the run's ``t_s``.
+    """
 
     def __init__(self, recorder: Recorder | None) -> None:
         self.recorder = recorder
         self.frame: LocalFrame | None = None
+        # A round that ended but whose (repaired) agreement :meth:`plan` has not logged:
+        # a renegotiation's. Logged with its final claims when the next round starts or
+        # the run's summary is written, so every round is closed in the recording.
+        self._ended: tuple[str, int, dict[str, float], dict[str, float], float] | None = None
+
+    def _log_ended_round(self) -> None:
+        rec, ended = self.recorder, self._ended
+        self._ended = None
+        if rec is None or ended is None:
+            return
+        outcome, steps, shares, predicted, t_s = ended
+        rec.log_agreement(shares, predicted, {}, steps, outcome, t_s=t_s)
 
     def survey(self, config: FleetConfig, survey: Survey, *, mode: str | None = None,
                kind: str = "run", private_zones_of: Sequence[str] | None = None) -> None:
@@ -49,7 +69,8 @@ class RunRecorder:
             return
         rec.log_run_info(kind, config.path.stem, [
             {"name": v.name, "connection": v.connection, "autopilot": v.autopilot,
-             "cruise_speed_m_s": v.cruise_speed_m_s, "endurance_s": v.endurance_s}
+             "cruise_speed_m_s": v.cruise_speed_m_s, "endurance_s": v.endurance_s,
+             "swath_m": swath_for(config, v), "altitude_m": altitude_for(config, v)}
             for v in config.vehicles], config.negotiation.seed, mode or config.negotiation.mode)
         for poly in survey.area_geo:
             rec.log_area(_ring(poly.exterior), [_ring(h) for h in poly.holes])
@@ -81,21 +102,39 @@ class RunRecorder:
                     event.step, names.get(event.agent_id, str(event.agent_id)), shares,
                     dict(predicted), min(1.0, max(0.0, event.global_coverage / dim)),
                     min(1.0, max(0.0, event.overlap / dim)),
-                    min(1.0, max(0.0, event.uncovered / dim)), event.action)
+                    min(1.0, max(0.0, event.uncovered / dim)), event.action,
+                    t_s=rec.elapsed_s())
+            elif isinstance(event, NegotiationStarted):
+                self._log_ended_round()
+                rec.begin_round()
+            elif isinstance(event, NegotiationEnded):
+                self._ended = (event.outcome.value, event.steps,
+                               {names.get(i, str(i)): float(s) for i, s in event.shares},
+                               dict(predicted), rec.elapsed_s())
             elif isinstance(event, AgentDropped):
-                rec.log_event(0.0, "warning", f"negotiation: agent "
+                rec.log_event(rec.elapsed_s(), "warning", f"negotiation: agent "
                               f"{names.get(event.subject, event.subject)} dropped "
                               f"({event.reason})")
 
         return observe
 
+    def agreement(self, agreement: AreaAgreement, t_s: float) -> None:
+        """A negotiation round's agreement, repaired (what is flown); replaces the final
+        claims the observer would otherwise log for the round. A renegotiation calls it
+        with the remainder's agreement."""
+        rec = self.recorder
+        if rec is None:
+            return
+        a = agreement
+        self._ended = None
+        rec.log_agreement(dict(a.repaired_shares), dict(a.predicted_shares),
+                          dict(a.capability_shares), a.steps, a.outcome.value, t_s=t_s)
+
     def plan(self, config: FleetConfig, plan: FleetPlan, t_s: float) -> None:
         rec = self.recorder
         if rec is None:
             return
-        a = plan.agreement
-        rec.log_agreement(dict(a.repaired_shares), dict(a.predicted_shares),
-                          dict(a.capability_shares), a.steps, a.outcome.value, t_s=t_s)
+        self.agreement(plan.agreement, t_s)
         for name, vp in plan.vehicles.items():
             rec.log_sub_area(name, _polygons(vp.sub_area_geo), t_s=t_s)
             self._mission(name, vp.mission, plan.survey.frame, t_s)
@@ -143,5 +182,6 @@ class RunRecorder:
             self.recorder.log_coverage(t_s, min(1.0, max(0.0, fraction)))
 
     def summary(self, values: dict) -> None:
+        self._log_ended_round()
         if self.recorder is not None:
             self.recorder.log_summary(values)
