@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 from mavlink_io.types import MavlinkIoError, MissionItem, MissionType
 from mavlink_io.wire import Message
@@ -144,6 +144,26 @@ def list_difference(sent: Sequence[MissionItem], got: Sequence[MissionItem]) -> 
         d = item_difference(a, b)
         if d is not None:
             return d
+    return None
+
+
+def readback_difference(sent: Sequence[MissionItem], got: Sequence[MissionItem],
+                        stored_form: Callable[[MissionItem], MissionItem]) -> str | None:
+    """None if ``got`` (a download) is what the autopilot stores of ``sent``, else the first
+    difference (one line). ``stored_form`` is the autopilot's own normalisation
+    (:meth:`~mavlink_io.autopilots.base.Autopilot.stored_form`): what it drops or rewrites
+    is no mismatch, anything else (a changed position, a lost item) is. An item read
+    back exactly as sent also matches: a vehicle may keep more than the firmware we
+    documented (a newer version, or a simulator)."""
+    if len(sent) != len(got):
+        return f"{len(sent)} items sent but {len(got)} read back"
+    for a, b in zip(sent, got, strict=True):
+        if item_difference(a, b) is None:
+            continue
+        expected = stored_form(a)
+        d = item_difference(expected, b)
+        if d is not None:
+            return d if expected == a else f"{d} (compared with what the autopilot stores)"
     return None
 
 

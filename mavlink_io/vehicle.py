@@ -27,7 +27,7 @@ from mavlink_io.autopilots import Autopilot, autopilot_for
 from mavlink_io.boot_watch import BootWatch
 from mavlink_io.commands import Action, CommandConfig, CommandSender
 from mavlink_io.links import Link
-from mavlink_io.mission_items import list_difference
+from mavlink_io.mission_items import readback_difference
 from mavlink_io.mission_transfer import (
     ProgressCallback,
     TransferConfig,
@@ -98,7 +98,9 @@ class MissionList:
                             v, self.mission_type, v.autopilot, config=cfg, cancel=cancel,
                             rtt=v.rtt, progress=progress, phase="verify", boot=v.boot)
                         verify_s = time.monotonic() - t0
-                        diff = list_difference(_renumbered(items, self.mission_type), back)
+                        diff = readback_difference(
+                            _renumbered(items, self.mission_type), back,
+                            lambda it: v.autopilot.stored_form(it, v.vehicle_type))
                         if diff is not None:
                             kind = self.mission_type.name.lower()
                             raise MissionError(MissionResult.VERIFY_MISMATCH,

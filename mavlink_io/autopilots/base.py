@@ -14,8 +14,10 @@ Example:
 
 from __future__ import annotations
 
+import math
+import struct
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 from mavlink_io.types import MavlinkIoError, MissionItem, MissionType
@@ -64,6 +66,73 @@ class ModeCommand:
     param3: float = 0.0
 
 
+@dataclass(frozen=True)
+class StreamRequest:
+    """One message a run needs, and how often (``rate_hz``).
+
+    ``data_stream`` is the MAV_DATA_STREAM group that carries it, for autopilots that
+    still take REQUEST_DATA_STREAM as a fallback (ArduPilot); None where there is none.
+    ``on_request``: the message is asked for with MAV_CMD_REQUEST_MESSAGE until it
+    arrives, not streamed (HOME_POSITION).
+    """
+
+    message: str
+    rate_hz: float
+    data_stream: int | None = None
+    on_request: bool = False
+
+
+class StartStep(Enum):
+    """One step of an autopilot's start sequence (see :meth:`Autopilot.start_steps`)."""
+
+    MODE_BEFORE_ARMING = "mode before arming"
+    ARM = "arm"
+    MISSION_START = "mission start"
+
+
+@dataclass(frozen=True)
+class StartSequence:
+    """How this autopilot is made to fly its uploaded mission from the ground."""
+
+    mode_before_arming: str | None
+    arm: bool
+    mission_start: bool
+    why: str  # one line, with the source file it comes from
+
+    @property
+    def steps(self) -> tuple[StartStep, ...]:
+        out: list[StartStep] = []
+        if self.mode_before_arming is not None:
+            out.append(StartStep.MODE_BEFORE_ARMING)
+        if self.arm:
+            out.append(StartStep.ARM)
+        if self.mission_start:
+            out.append(StartStep.MISSION_START)
+        return tuple(out)
+
+
+# MAVLink ESTIMATOR_STATUS_FLAGS (PX4's ESTIMATOR_STATUS) and ArduPilot's EKF_STATUS_FLAGS
+# (EKF_STATUS_REPORT) share their low bits: attitude 1, horizontal velocity 2, vertical
+# velocity 4, horizontal position relative 8 / absolute 16, vertical absolute 32; ArduPilot
+# adds CONST_POS_MODE 128 (no GPS: holding a constant position) and UNINITIALIZED 1024, and
+# both put GPS_GLITCH at 32768.
+ESTIMATOR_NEEDED_FLAGS = 1 | 2 | 4 | 16 | 32
+ESTIMATOR_BAD_FLAGS = 128 | 1024 | 32768
+
+
+def f32(x: float) -> float:
+    """``x`` rounded to IEEE single precision (how autopilots hold floats)."""
+    return struct.unpack("<f", struct.pack("<f", x))[0]
+
+
+def c_uint(x: float, bits: int) -> int:
+    """C's float -> uintN_t conversion for the values a mission uses (truncation; NaN and
+    negatives, undefined in C, read as 0 as they do on ARM and x86 SITL in practice)."""
+    if not math.isfinite(x) or x <= 0:
+        return 0
+    return min(int(x), (1 << bits) - 1)
+
+
 class Autopilot(ABC):
     """A firmware family's conventions. Instances are immutable singletons per module."""
 
@@ -78,6 +147,29 @@ class Autopilot(ABC):
     #: ArduPilot answers an item after a finished upload with MAV_MISSION_ERROR, which
     #: would hide a lost ACCEPTED.
     final_item_resend_ok: bool = False
+    #: The message that says whether the attitude/position estimator is healthy.
+    estimator_message: str | None = None
+
+    def telemetry_streams(self, vehicle_type: int) -> tuple[StreamRequest, ...]:
+        """What a run needs this autopilot to send, and how often. Plain MAVLink: asked
+        for with MAV_CMD_SET_MESSAGE_INTERVAL (HEARTBEAT and MISSION_ITEM_REACHED come
+        unasked)."""
+        return _COMMON_STREAMS
+
+    def start_sequence(self, vehicle_type: int) -> StartSequence:
+        """How to start the uploaded mission from the ground (mode, arm, mission start)."""
+        return StartSequence(self.mode_name_for(FlightIntent.MISSION, vehicle_type), True,
+                             True, "plain MAVLink: the mission mode, arm, MAV_CMD_MISSION_START")
+
+    def stored_form(self, item: MissionItem, vehicle_type: int) -> MissionItem:
+        """``item`` as this autopilot stores it and sends it back on a download.
+
+        The read-back check compares the download with the stored form of what was
+        sent, so what the firmware legitimately drops (a NaN yaw, a frame on a command
+        without a position) is no mismatch while a changed position still is. The
+        plain MAVLink vehicle keeps every field.
+        """
+        return item
 
     @abstractmethod
     def mode_names(self, vehicle_type: int) -> list[str]:
@@ -154,9 +246,21 @@ class Autopilot(ABC):
         return f"<autopilot {self.name}>"
 
 
+# Plain MAVLink rates: enough for a smooth track and a responsive status line.
+_COMMON_STREAMS: tuple[StreamRequest, ...] = (
+    StreamRequest("GLOBAL_POSITION_INT", 5.0),
+    StreamRequest("GPS_RAW_INT", 1.0),
+    StreamRequest("SYS_STATUS", 1.0),
+    StreamRequest("MISSION_CURRENT", 1.0),
+    StreamRequest("VFR_HUD", 2.0),
+    StreamRequest("ATTITUDE", 2.0),
+    StreamRequest("BATTERY_STATUS", 0.5),
+    StreamRequest("EXTENDED_SYS_STATE", 1.0),
+    StreamRequest("HOME_POSITION", 0.0, on_request=True),
+)
+
+
 def _renumbered(item: MissionItem, seq: int, mission_type: MissionType) -> MissionItem:
     if item.seq == seq and item.mission_type is mission_type and not item.current:
         return item
-    from dataclasses import replace
-
     return replace(item, seq=seq, mission_type=mission_type, current=False)

@@ -13,6 +13,7 @@ Example:
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from mavlink_io.autopilots.base import (
     MODE_FLAG_AUTO_ENABLED,
@@ -23,8 +24,12 @@ from mavlink_io.autopilots.base import (
     Autopilot,
     FlightIntent,
     ModeCommand,
+    StartSequence,
+    StreamRequest,
     UnknownModeError,
+    f32,
 )
+from mavlink_io.types import MissionItem, MissionType
 
 MAV_AUTOPILOT_PX4 = 12
 
@@ -73,6 +78,46 @@ _INTENT_MODES = {
 }
 
 
+# PX4 streams most of these by default on a GCS link (src/modules/mavlink/mavlink_main.cpp:
+# configure_streams_to_default), but a ground station that needs them asks anyway:
+# MAV_CMD_SET_MESSAGE_INTERVAL works for every stream it knows (no REQUEST_DATA_STREAM).
+_STREAMS: tuple[StreamRequest, ...] = (
+    StreamRequest("GLOBAL_POSITION_INT", 5.0),
+    StreamRequest("GPS_RAW_INT", 1.0),
+    StreamRequest("SYS_STATUS", 1.0),
+    StreamRequest("MISSION_CURRENT", 1.0),
+    StreamRequest("VFR_HUD", 2.0),
+    StreamRequest("ATTITUDE", 2.0),
+    StreamRequest("BATTERY_STATUS", 0.5),
+    StreamRequest("ESTIMATOR_STATUS", 1.0),
+    StreamRequest("EXTENDED_SYS_STATE", 1.0),
+    StreamRequest("HOME_POSITION", 0.0, on_request=True),
+)
+
+# MAV_CMD numbers the stored-form rules name.
+_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _LAND, _TAKEOFF, _LOITER_TO_ALT = 16, 17, 19, 21, 22, 31
+_VTOL_TAKEOFF, _VTOL_LAND = 84, 85
+_FRAME_MISSION = 2
+_GLOBAL_FRAMES = frozenset({0, 3, 5, 6})
+_RELATIVE_FRAMES = frozenset({3, 6})
+_TWO_PI_F = f32(2.0 * math.pi)
+
+
+def _yaw_deg(param4: float) -> float:
+    """PX4 keeps a yaw as ``wrap_2pi(radians(p4))`` (float) and sends ``degrees()`` of it.
+
+    Emulated in single precision step by step (lib/matrix: wrap, math::radians/degrees);
+    NaN stays NaN.
+    """
+    if math.isnan(param4):
+        return math.nan
+    rad = f32(f32(param4) * f32(math.pi / 180.0))
+    if not 0.0 <= rad < _TWO_PI_F:
+        wraps = math.floor(f32(rad * f32(1.0 / _TWO_PI_F)))
+        rad = f32(rad - f32(_TWO_PI_F * wraps))
+    return f32(rad * f32(180.0 / math.pi))
+
+
 def pack_custom_mode(main_mode: int, sub_mode: int) -> int:
     """PX4's custom_mode word: ``main << 16 | sub << 24``."""
     return (main_mode & 0xFF) << 16 | (sub_mode & 0xFF) << 24
@@ -89,6 +134,63 @@ class PX4(Autopilot):
     mission_home_at_seq0 = False
     final_item_resend_ok = True
     default_mission_capacity = 2000  # dataman on SD holds far more; a safe common default
+
+    estimator_message = "ESTIMATOR_STATUS"
+
+    def telemetry_streams(self, vehicle_type: int) -> tuple[StreamRequest, ...]:
+        return _STREAMS
+
+    def start_sequence(self, vehicle_type: int) -> StartSequence:
+        # PX4 accepts arming in AUTO.MISSION and its navigator then flies the loaded
+        # mission (seen against PX4 SIH, issue 12; MAVSDK's Mission.start_mission does
+        # the same: set AUTO.MISSION, and the vehicle must be armed).
+        return StartSequence("MISSION", True, False,
+                             "PX4 arms in AUTO.MISSION and flies the loaded mission")
+
+    def stored_form(self, item: MissionItem, vehicle_type: int) -> MissionItem:
+        """What PX4 keeps of a mission item and sends back.
+
+        From src/modules/mavlink/mavlink_mission.cpp: parse_mavlink_mission_item (upload)
+        and format_mavlink_mission_item (download). Items in a global frame keep their
+        lat/lon/alt, with the frame re-derived as relative or absolute (the *_INT twin
+        in int mode: compared equal); param1..4 start from 0 and each command puts back
+        only what mission_item_s holds:
+
+        - NAV_WAYPOINT: param1 (hold time), param2 (acceptance radius), param4 (yaw);
+          param3 (pass radius) is dropped.
+        - NAV_TAKEOFF: only param4 (yaw); param1 (pitch) is dropped.
+        - NAV_LAND: param2 (precision land), param4 (yaw); param1 dropped.
+        - NAV_LOITER_UNLIM: param3 (radius), param4 (yaw).
+        - NAV_LOITER_TIME: param1, param2 as 0/1, param3, param4 as 0/1 (exit xtrack).
+        - NAV_LOITER_TO_ALT: param1 as 0/1, param2, param4 as 0/1.
+        - the yaw comes back as degrees(wrap_2pi(radians(p4))), NaN kept.
+
+        Items in MAV_FRAME_MISSION (DO_CHANGE_SPEED, RTL, camera...) keep all seven
+        params as sent (x and y rounded to integers, which they are already). Fence and
+        rally lists are compared as sent.
+        """
+        if item.mission_type is not MissionType.MISSION or item.frame not in _GLOBAL_FRAMES:
+            return item
+        cmd = item.command
+        p = [0.0, 0.0, 0.0, 0.0]
+        if cmd == _WAYPOINT:
+            p[0], p[1], p[3] = f32(item.param1), f32(item.param2), _yaw_deg(item.param4)
+        elif cmd in (_TAKEOFF, _VTOL_TAKEOFF, _VTOL_LAND):
+            p[3] = _yaw_deg(item.param4)
+        elif cmd == _LAND:
+            p[1], p[3] = f32(item.param2), _yaw_deg(item.param4)
+        elif cmd == _LOITER_UNLIM:
+            p[2], p[3] = f32(item.param3), _yaw_deg(item.param4)
+        elif cmd == _LOITER_TIME:
+            p = [f32(item.param1), 1.0 if item.param2 > 0 else 0.0, f32(item.param3),
+                 1.0 if item.param4 > 0 else 0.0]
+        elif cmd == _LOITER_TO_ALT:
+            p = [1.0 if item.param1 > 0 else 0.0, f32(item.param2), 0.0,
+                 1.0 if item.param4 > 0 else 0.0]
+        else:
+            return item  # fence/rally/ROI commands in a mission: compared as sent
+        frame = 6 if item.frame in _RELATIVE_FRAMES else 5
+        return replace(item, frame=frame, param1=p[0], param2=p[1], param3=p[2], param4=p[3])
 
     def mode_names(self, vehicle_type: int) -> list[str]:
         return list(_MODES)

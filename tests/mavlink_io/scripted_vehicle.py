@@ -12,6 +12,7 @@ from __future__ import annotations
 import socket
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 from mavlink_io.mission_items import item_from_message, item_to_fields
@@ -35,6 +36,7 @@ class Script:
     rerequest_after_s: float = 0.05
     command_result: int = 0  # MAV_RESULT for COMMAND_LONG
     command_silent: bool = False
+    storage: Callable[[MissionItem], MissionItem] | None = None  # what it keeps of an item
 
 
 @dataclass
@@ -161,7 +163,8 @@ class ScriptedVehicle:
             if msg.seq in s.lose_first_arrival and msg.seq not in up["lost"]:
                 up["lost"].add(msg.seq)
                 return  # as if lost on the way: the re-request timer asks again
-            up["items"].append(item_from_message(msg))
+            got = item_from_message(msg)
+            up["items"].append(s.storage(got) if s.storage else got)
             up["next"] += 1
             if s.stray_messages and up["next"] == 2:
                 self.send("MISSION_REQUEST_INT", target_system=255, target_component=190,
