@@ -45,6 +45,7 @@ from fleet.run_state import (
 )
 from fleet.takeover import TakeoverMixin, start_mission
 from mavlink_io.gcs import GroundStation, VehicleEvent
+from mavlink_io.telemetry import Position, StatusText, TelemetryValue
 from mavlink_io.transfer_common import TransferProgress
 from mavlink_io.types import MavlinkIoError, MissionError
 from mavlink_io.vehicle import Vehicle
@@ -315,23 +316,22 @@ class FleetRun(TakeoverMixin):
                 parts.append(f"{r.name} item {item}/{len(r.items)}")
         return f"  survey {covered:6.1%} covered | " + ", ".join(parts)
 
-    def _telemetry_listener(self, r: VehicleRun) -> Callable[[str, object], None]:
+    def _telemetry_listener(self, r: VehicleRun) -> Callable[[TelemetryValue], None]:
         assert r.vehicle is not None and self.survey is not None
         telemetry = r.vehicle.telemetry
         frame = self.survey.frame
         survey_altitude_m = SURVEY_ALTITUDE_FRACTION * altitude_for(self.config, r.config)
 
-        def listener(kind: str, value: object) -> None:
+        def listener(value: TelemetryValue) -> None:
             if r.lost:
                 return
-            if kind == "status_texts":
-                if "failsafe" in getattr(value, "text", "").lower() and r.started \
-                        and not r.finished:
+            if isinstance(value, StatusText):
+                if "failsafe" in value.text.lower() and r.started and not r.finished:
                     with self._lock:
                         if r.name not in self._lost_queue:
                             self._lost_queue.append(r.name)
                 return
-            if kind != "position":
+            if not isinstance(value, Position):
                 return
             pos = value
             if telemetry.armed:

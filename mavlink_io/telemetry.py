@@ -14,6 +14,25 @@ Example:
     >>> p = t.position
     >>> (p.latitude_deg, p.relative_altitude_m, p.heading_deg, p.ground_speed_m_s)
     (47.3977419, 40.0, 90.0, 5.0)
+
+A position of (0, 0) is what autopilots send before their first fix; it is never taken
+as a position (``position`` keeps the last real one, ``null_position_s`` says when the
+zeros came):
+
+    >>> t = Telemetry()
+    >>> t.update(build_message("GLOBAL_POSITION_INT", time_boot_ms=0, lat=0, lon=0, alt=0,
+    ...          relative_alt=0, vx=0, vy=0, vz=0, hdg=65535), now_s=2.0)
+    >>> t.position is None, t.null_position_s
+    (True, 2.0)
+
+Listeners get each new typed value:
+
+    >>> seen = []
+    >>> remove = t.add_listener(lambda value: seen.append(type(value).__name__))
+    >>> t.update(build_message("GPS_RAW_INT", time_usec=0, fix_type=3, lat=1, lon=1, alt=0,
+    ...          eph=120, epv=65535, vel=0, cog=0, satellites_visible=9), now_s=3.0)
+    >>> seen, t.gps.has_3d_fix, t.gps.satellites_visible
+    (['GpsFix'], True, 9)
 """
 
 from __future__ import annotations
@@ -26,10 +45,20 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from mavlink_io.autopilots import Autopilot, autopilot_for
-from mavlink_io.autopilots.base import MODE_FLAG_SAFETY_ARMED
+from mavlink_io.autopilots.base import (
+    ESTIMATOR_BAD_FLAGS,
+    ESTIMATOR_NEEDED_FLAGS,
+    MODE_FLAG_SAFETY_ARMED,
+)
 from mavlink_io.wire import Message
 
 UINT16_UNKNOWN = 0xFFFF
+GPS_FIX_TYPE_3D = 3
+SYS_STATUS_PREARM_CHECK = 0x10000000  # MAV_SYS_STATUS_PREARM_CHECK
+_ESTIMATOR_NAMES = {1: "attitude", 2: "horizontal velocity", 4: "vertical velocity",
+                    16: "absolute horizontal position", 32: "absolute vertical position"}
+_ESTIMATOR_BAD_NAMES = {128: "constant-position mode (no GPS)", 1024: "uninitialised",
+                        32768: "GPS glitch"}
 
 
 @dataclass(frozen=True)
@@ -132,6 +161,80 @@ class FlightState:
 
 
 @dataclass(frozen=True)
+class GpsFix:
+    """GPS_RAW_INT: the receiver's fix (fix_type: GPS_FIX_TYPE, 3 = 3D, 4+ = DGPS/RTK)."""
+
+    fix_type: int
+    satellites_visible: int | None  # None when the receiver says unknown (255)
+    horizontal_dilution: float | None  # HDOP; None when unknown (UINT16_MAX)
+    received_s: float
+
+    @property
+    def has_3d_fix(self) -> bool:
+        return self.fix_type >= GPS_FIX_TYPE_3D
+
+
+@dataclass(frozen=True)
+class EstimatorStatus:
+    """ArduPilot's EKF_STATUS_REPORT or PX4's ESTIMATOR_STATUS, as their shared flag bits.
+
+    ``healthy``: attitude, velocities and absolute horizontal/vertical position are
+    estimated, and it is not in constant-position mode, uninitialised or glitching.
+    """
+
+    source: str  # which message it came from
+    flags: int
+    received_s: float
+
+    @property
+    def healthy(self) -> bool:
+        return (self.flags & ESTIMATOR_NEEDED_FLAGS == ESTIMATOR_NEEDED_FLAGS
+                and not self.flags & ESTIMATOR_BAD_FLAGS)
+
+    @property
+    def missing(self) -> tuple[str, ...]:
+        """What a healthy estimator has and this one lacks (or has but should not)."""
+        out = [name for bit, name in _ESTIMATOR_NAMES.items() if not self.flags & bit]
+        out += [name for bit, name in _ESTIMATOR_BAD_NAMES.items() if self.flags & bit]
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class SystemHealth:
+    """SYS_STATUS sensor bits: ``prearm_ok`` is the PREARM_CHECK health bit (None when the
+    autopilot does not report it), ``unhealthy`` the enabled sensors reported unhealthy."""
+
+    present: int
+    enabled: int
+    health: int
+    received_s: float
+
+    @property
+    def prearm_ok(self) -> bool | None:
+        if not self.present & SYS_STATUS_PREARM_CHECK:
+            return None
+        return bool(self.health & SYS_STATUS_PREARM_CHECK)
+
+    @property
+    def unhealthy(self) -> int:
+        return self.enabled & ~self.health
+
+
+@dataclass(frozen=True)
+class ExtendedState:
+    """EXTENDED_SYS_STATE: MAV_LANDED_STATE (1 on ground, 2 in air, 3 taking off, 4 landing;
+    0 unknown) and MAV_VTOL_STATE."""
+
+    landed_state: int
+    vtol_state: int
+    received_s: float
+
+    @property
+    def on_ground(self) -> bool | None:
+        return None if self.landed_state == 0 else self.landed_state == 1
+
+
+@dataclass(frozen=True)
 class LinkHealth:
     """How well we hear a vehicle: heartbeat age, loss from sequence gaps, rejected frames."""
 
@@ -187,17 +290,22 @@ class Telemetry:
         self.autopilot = autopilot or autopilot_for(0)
         self._rejected_frames = rejected_frames or (lambda: 0)
         self.position: Position | None = None
+        self.null_position_s: float | None = None  # last (0, 0) report, if after the last real one
         self.home: Home | None = None
         self.attitude: Attitude | None = None
         self.speed: Speed | None = None
         self.battery: Battery | None = None
         self.mission_progress: MissionProgress | None = None
         self.flight_state: FlightState | None = None
+        self.gps: GpsFix | None = None
+        self.estimator: EstimatorStatus | None = None
+        self.system_health: SystemHealth | None = None
+        self.extended_state: ExtendedState | None = None
         self.status_texts: deque[StatusText] = deque(maxlen=status_history)
         self.sequence = SequenceTracker()
         self.last_heartbeat_s: float | None = None
         self._changed = threading.Condition()
-        self._listeners: tuple[Callable[[str, object], None], ...] = ()
+        self._listeners: tuple[Callable[[TelemetryValue], None], ...] = ()
 
     # --- reading ------------------------------------------------------------------------
 
@@ -217,8 +325,16 @@ class Telemetry:
         return LinkHealth(age, self.sequence.received, self.sequence.lost,
                           self._rejected_frames())
 
-    def add_listener(self, listener: Callable[[str, object], None]) -> Callable[[], None]:
-        """Call ``listener(kind, value)`` on each update (``kind`` is the attribute name)."""
+    def recent_status_texts(self, within_s: float = 30.0,
+                            now_s: float | None = None) -> list[StatusText]:
+        """The status texts received in the last ``within_s`` seconds, oldest first."""
+        now = time.monotonic() if now_s is None else now_s
+        return [t for t in list(self.status_texts) if now - t.received_s <= within_s]
+
+    def add_listener(self, listener: Callable[[TelemetryValue], None]) -> Callable[[], None]:
+        """Call ``listener(value)`` with each new typed value (a :class:`Position`,
+        :class:`StatusText`, :class:`GpsFix`... dispatch with ``isinstance``), on the
+        receiver thread; returns a remover."""
         self._listeners = (*self._listeners, listener)
 
         def remove() -> None:
@@ -246,83 +362,126 @@ class Telemetry:
         handler = _HANDLERS.get(msg.get_type())
         if handler is None:
             return
-        kind, value = handler(self, msg, now)
-        if kind is None:
+        value = handler(self, msg, now)
+        if value is None:
+            self._notify()
             return
-        if kind == "status_texts":
-            self.status_texts.append(value)  # type: ignore[arg-type]
+        if isinstance(value, StatusText):
+            self.status_texts.append(value)
         else:
-            setattr(self, kind, value)
+            setattr(self, _ATTRIBUTE[type(value)], value)
+        self._notify()
+        for listener in self._listeners:
+            listener(value)
+
+    def forget_home(self) -> None:
+        """Drop the home position (a rebooted autopilot sets it again)."""
+        self.home = None
+        self._notify()
+
+    def _notify(self) -> None:
         with self._changed:
             self._changed.notify_all()
-        for listener in self._listeners:
-            listener(kind, value)
 
-    def _heartbeat(self, m: Message, now: float) -> tuple[str, object]:
+    def _heartbeat(self, m: Message, now: float) -> FlightState:
         self.last_heartbeat_s = now
         mode = self.autopilot.decode_mode(m.base_mode, m.custom_mode, m.type)
-        return "flight_state", FlightState(
+        return FlightState(
             armed=bool(m.base_mode & MODE_FLAG_SAFETY_ARMED), mode=mode, base_mode=m.base_mode,
             custom_mode=m.custom_mode, system_status=m.system_status, vehicle_type=m.type,
             autopilot=m.autopilot, received_s=now)
 
-    def _global_position(self, m: Message, now: float) -> tuple[str, object]:
+    def _global_position(self, m: Message, now: float) -> Position | None:
+        if m.lat == 0 and m.lon == 0:
+            # Before a fix both ArduPilot and PX4 send zeros; the gulf of Guinea is no place.
+            self.null_position_s = now
+            return None
+        self.null_position_s = None
         heading = None if m.hdg == UINT16_UNKNOWN else m.hdg / 100.0
-        return "position", Position(
+        return Position(
             latitude_deg=m.lat / 1e7, longitude_deg=m.lon / 1e7, altitude_amsl_m=m.alt / 1000.0,
             relative_altitude_m=m.relative_alt / 1000.0, heading_deg=heading,
             ground_speed_m_s=math.hypot(m.vx, m.vy) / 100.0, climb_rate_m_s=-m.vz / 100.0,
             received_s=now)
 
-    def _home(self, m: Message, now: float) -> tuple[str, object]:
-        return "home", Home(m.latitude / 1e7, m.longitude / 1e7, m.altitude / 1000.0, now)
+    def _home(self, m: Message, now: float) -> Home | None:
+        if m.latitude == 0 and m.longitude == 0:
+            return None  # a home at (0, 0) is an autopilot without one
+        return Home(m.latitude / 1e7, m.longitude / 1e7, m.altitude / 1000.0, now)
 
-    def _attitude(self, m: Message, now: float) -> tuple[str, object]:
-        return "attitude", Attitude(math.degrees(m.roll), math.degrees(m.pitch),
-                                    math.degrees(m.yaw), now)
+    def _attitude(self, m: Message, now: float) -> Attitude:
+        return Attitude(math.degrees(m.roll), math.degrees(m.pitch), math.degrees(m.yaw), now)
 
-    def _vfr_hud(self, m: Message, now: float) -> tuple[str, object]:
-        return "speed", Speed(m.groundspeed, m.airspeed, m.climb, float(m.heading), now)
+    def _vfr_hud(self, m: Message, now: float) -> Speed:
+        return Speed(m.groundspeed, m.airspeed, m.climb, float(m.heading), now)
 
-    def _sys_status(self, m: Message, now: float) -> tuple[str, object]:
+    def _sys_status(self, m: Message, now: float) -> Battery:
+        health = SystemHealth(m.onboard_control_sensors_present,
+                              m.onboard_control_sensors_enabled,
+                              m.onboard_control_sensors_health, now)
+        self.system_health = health
+        for listener in self._listeners:
+            listener(health)
         voltage = None if m.voltage_battery == UINT16_UNKNOWN else m.voltage_battery / 1000.0
         current = None if m.current_battery == -1 else m.current_battery / 100.0
         remaining = None if m.battery_remaining == -1 else float(m.battery_remaining)
-        return "battery", Battery(voltage, current, remaining, now)
+        return Battery(voltage, current, remaining, now)
 
-    def _battery_status(self, m: Message, now: float) -> tuple[str | None, object]:
+    def _battery_status(self, m: Message, now: float) -> Battery | None:
         if m.id != 0:
-            return None, None  # the primary battery only; SYS_STATUS carries the same figures
+            return None  # the primary battery only; SYS_STATUS carries the same figures
         cells = [v for v in m.voltages if v != UINT16_UNKNOWN]
         voltage = sum(cells) / 1000.0 if cells else None
         current = None if m.current_battery == -1 else m.current_battery / 100.0
         remaining = None if m.battery_remaining == -1 else float(m.battery_remaining)
-        return "battery", Battery(voltage, current, remaining, now)
+        return Battery(voltage, current, remaining, now)
 
-    def _mission_current(self, m: Message, now: float) -> tuple[str, object]:
+    def _gps_raw(self, m: Message, now: float) -> GpsFix:
+        sats = None if m.satellites_visible == 255 else int(m.satellites_visible)
+        hdop = None if m.eph == UINT16_UNKNOWN else m.eph / 100.0
+        return GpsFix(int(m.fix_type), sats, hdop, now)
+
+    def _ekf_status(self, m: Message, now: float) -> EstimatorStatus:
+        return EstimatorStatus(m.get_type(), int(m.flags), now)
+
+    def _extended_state(self, m: Message, now: float) -> ExtendedState:
+        return ExtendedState(int(m.landed_state), int(m.vtol_state), now)
+
+    def _mission_current(self, m: Message, now: float) -> MissionProgress:
         prev = self.mission_progress
         total = getattr(m, "total", UINT16_UNKNOWN)
         user_total = None if total in (UINT16_UNKNOWN, 0) else self.autopilot.user_seq(total)
-        return "mission_progress", MissionProgress(
+        return MissionProgress(
             current_index=max(0, self.autopilot.user_seq(m.seq)),
             reached_index=None if prev is None else prev.reached_index,
             total_items=user_total if user_total is not None else
             (None if prev is None else prev.total_items), received_s=now)
 
-    def _item_reached(self, m: Message, now: float) -> tuple[str, object]:
+    def _item_reached(self, m: Message, now: float) -> MissionProgress:
         prev = self.mission_progress
         reached = self.autopilot.user_seq(m.seq)
-        return "mission_progress", MissionProgress(
+        return MissionProgress(
             current_index=prev.current_index if prev else max(0, reached),
             reached_index=reached, total_items=prev.total_items if prev else None,
             received_s=now)
 
-    def _statustext(self, m: Message, now: float) -> tuple[str, object]:
+    def _statustext(self, m: Message, now: float) -> StatusText:
         text = m.text if isinstance(m.text, str) else bytes(m.text).decode("utf-8", "replace")
-        return "status_texts", StatusText(m.severity, text.rstrip("\x00"), now)
+        return StatusText(m.severity, text.rstrip("\x00"), now)
 
 
-_HANDLERS: dict[str, Callable[[Telemetry, Message, float], tuple[str | None, object]]] = {
+TelemetryValue = (Position | Home | Attitude | Speed | Battery | MissionProgress | StatusText
+                  | FlightState | GpsFix | EstimatorStatus | SystemHealth | ExtendedState)
+"""Every value a telemetry listener may be handed."""
+
+_ATTRIBUTE: dict[type, str] = {
+    Position: "position", Home: "home", Attitude: "attitude", Speed: "speed",
+    Battery: "battery", MissionProgress: "mission_progress", FlightState: "flight_state",
+    GpsFix: "gps", EstimatorStatus: "estimator", SystemHealth: "system_health",
+    ExtendedState: "extended_state",
+}
+
+_HANDLERS: dict[str, Callable[[Telemetry, Message, float], TelemetryValue | None]] = {
     "HEARTBEAT": Telemetry._heartbeat,
     "GLOBAL_POSITION_INT": Telemetry._global_position,
     "HOME_POSITION": Telemetry._home,
@@ -330,6 +489,10 @@ _HANDLERS: dict[str, Callable[[Telemetry, Message, float], tuple[str | None, obj
     "VFR_HUD": Telemetry._vfr_hud,
     "SYS_STATUS": Telemetry._sys_status,
     "BATTERY_STATUS": Telemetry._battery_status,
+    "GPS_RAW_INT": Telemetry._gps_raw,
+    "EKF_STATUS_REPORT": Telemetry._ekf_status,
+    "ESTIMATOR_STATUS": Telemetry._ekf_status,
+    "EXTENDED_SYS_STATE": Telemetry._extended_state,
     "MISSION_CURRENT": Telemetry._mission_current,
     "MISSION_ITEM_REACHED": Telemetry._item_reached,
     "STATUSTEXT": Telemetry._statustext,
