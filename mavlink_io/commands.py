@@ -18,14 +18,18 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import TYPE_CHECKING
 
 from mavlink_io.autopilots import Autopilot, FlightIntent
 from mavlink_io.ports import MessagePort
 from mavlink_io.types import MavlinkIoError
 from mavlink_io.wire import Message, const
+
+if TYPE_CHECKING:
+    from mavlink_io.telemetry import StatusText
 
 
 class CommandResult(IntEnum):
@@ -60,14 +64,29 @@ _RESULT_TEXT = {
 
 
 class CommandError(MavlinkIoError):
-    """A command the vehicle did not accept (``result`` says how)."""
+    """A command the vehicle did not accept (``result`` says how).
 
-    def __init__(self, command_name: str, result: CommandResult, system_id: int) -> None:
+    ``status_texts``: what the vehicle said around the refusal (its STATUSTEXT lines,
+    e.g. "Arm: AUTO mode not armable"); ``action``: the step it refused, in words.
+    """
+
+    def __init__(self, command_name: str, result: CommandResult, system_id: int,
+                 status_texts: Sequence[str] = (), action: str | None = None) -> None:
         self.command_name = command_name
         self.result = result
         self.system_id = system_id
-        super().__init__(f"vehicle {system_id} {_RESULT_TEXT.get(result, result.name)} "
-                         f"({command_name}, MAV_RESULT_{result.name})")
+        self.status_texts = tuple(status_texts)
+        self.action = action
+        if action is not None:
+            said = ": " + " | ".join(self.status_texts) if self.status_texts else \
+                f"; the vehicle {_RESULT_TEXT.get(result, result.name)}"
+            text = f"vehicle {system_id}: {action} refused ({result.name}){said} ({command_name})"
+        else:
+            text = (f"vehicle {system_id} {_RESULT_TEXT.get(result, result.name)} "
+                    f"({command_name}, MAV_RESULT_{result.name})")
+            if self.status_texts:
+                text += ": " + " | ".join(self.status_texts)
+        super().__init__(text)
 
 
 @dataclass(frozen=True)
@@ -184,12 +203,65 @@ class Action:
 
     def __init__(self, sender: CommandSender, autopilot: Autopilot,
                  vehicle_type: Callable[[], int], home_amsl_m: Callable[[], float | None],
-                 wait_mission_current: Callable[[int, float], bool] | None = None) -> None:
+                 wait_mission_current: Callable[[int, float], bool] | None = None,
+                 status_texts: Callable[[float], list[StatusText]] | None = None) -> None:
         self.sender = sender
         self.autopilot = autopilot
         self._vehicle_type = vehicle_type
         self._home_amsl_m = home_amsl_m
         self._wait_mission_current = wait_mission_current
+        self._status_texts = status_texts
+
+    def start_survey(self, timeout_s: float = 30.0, retry_every_s: float = 1.0) -> list[str]:
+        """Take off and fly the uploaded mission, the way this autopilot wants it started
+        (:meth:`~mavlink_io.autopilots.base.Autopilot.start_sequence`: ArduCopter GUIDED,
+        arm, MAV_CMD_MISSION_START; ArduPlane AUTO, arm; PX4 AUTO.MISSION, arm).
+
+        A temporary refusal (TEMPORARILY_REJECTED, or a refusal while the vehicle says
+        its pre-arm checks fail or it is not ready) is retried every ``retry_every_s``
+        until ``timeout_s`` from now; a final one raises CommandError whose message
+        quotes the vehicle's status text. Returns the steps done, e.g.
+        ``["mode GUIDED", "arm", "mission start"]``.
+        """
+        deadline = time.monotonic() + timeout_s
+        seq = self.autopilot.start_sequence(self._vehicle_type())
+        done: list[str] = []
+        if seq.mode_before_arming is not None:
+            mode = seq.mode_before_arming
+            self._until(deadline, f"mode {mode}", lambda: self.set_mode(mode), retry_every_s)
+            done.append(f"mode {mode}")
+        if seq.arm:
+            self._until(deadline, "arm", self.arm, retry_every_s)
+            done.append("arm")
+        if seq.mission_start:
+            self._until(deadline, "mission start", self.start_mission, retry_every_s)
+            done.append("mission start")
+        return done
+
+    def _until(self, deadline: float, action: str, step: Callable[[], None],
+               retry_every_s: float) -> None:
+        while True:
+            sent_s = time.monotonic()
+            try:
+                step()
+                return
+            except CommandError as exc:
+                texts = self._texts_since(sent_s)
+                temporary = self.autopilot.refusal_is_temporary(int(exc.result), texts)
+                if temporary and time.monotonic() + retry_every_s < deadline:
+                    time.sleep(retry_every_s)
+                    continue
+                raise CommandError(exc.command_name, exc.result, exc.system_id, texts,
+                                   action) from None
+
+    def _texts_since(self, sent_s: float, settle_s: float = 0.3) -> list[str]:
+        """The vehicle's status texts since just before ``sent_s`` (its STATUSTEXT may
+        trail the COMMAND_ACK by a moment)."""
+        if self._status_texts is None:
+            return []
+        time.sleep(settle_s)
+        window_s = time.monotonic() - sent_s + 0.5
+        return [t.text for t in self._status_texts(window_s)]
 
     def arm(self, force: bool = False) -> None:
         self.sender.long(const("MAV_CMD_COMPONENT_ARM_DISARM"), 1.0,

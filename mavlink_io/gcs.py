@@ -25,6 +25,7 @@ from mavlink_io.commands import CommandConfig
 from mavlink_io.links import GCS_COMPONENT_ID, GCS_SYSTEM_ID, Link, open_link
 from mavlink_io.mission_transfer import ProgressCallback, TransferConfig
 from mavlink_io.router import Router
+from mavlink_io.streams import StreamConfig
 from mavlink_io.types import MavlinkIoError, MissionError, MissionItem
 from mavlink_io.vehicle import UploadReport, Vehicle
 from mavlink_io.wire import Message, SigningConfig
@@ -64,6 +65,8 @@ class GroundStation:
         transfer_config: TransferConfig | None = None,
         command_config: CommandConfig | None = None,
         route_between_links: bool = False,
+        request_telemetry: bool = True,
+        stream_config: StreamConfig | None = None,
     ) -> None:
         if not heartbeat_period_s > 0:
             raise ValueError(f"heartbeat_period_s must be > 0, got {heartbeat_period_s}")
@@ -75,6 +78,9 @@ class GroundStation:
         self.lost_after_s = lost_after_s
         self.transfer_config = transfer_config or TransferConfig()
         self.command_config = command_config or CommandConfig()
+        #: Ask each vehicle for the streams a run needs (see :mod:`mavlink_io.streams`).
+        self.request_telemetry = request_telemetry
+        self.stream_config = stream_config
         self._signing = signing
         self._lock = threading.Lock()
         self._vehicles: dict[int, Vehicle] = {}
@@ -247,7 +253,9 @@ class GroundStation:
             vehicle = Vehicle(system_id=sysid, component_id=msg.get_srcComponent(), link=link,
                               mav_autopilot=msg.autopilot, vehicle_type=msg.type,
                               transfer_config=self.transfer_config,
-                              command_config=self.command_config)
+                              command_config=self.command_config,
+                              stream_config=self.stream_config)
+            vehicle.streams.enabled = self.request_telemetry
             with self._changed:
                 self._vehicles[sysid] = vehicle
                 self._changed.notify_all()
@@ -261,6 +269,7 @@ class GroundStation:
                 back = vehicle.lost
                 vehicle.lost = False
             if back:
+                vehicle.streams.restart()  # what it streamed before may have stopped
                 self._emit("back", vehicle)
 
     def _heartbeat(self) -> None:
@@ -288,4 +297,6 @@ class GroundStation:
                         v.lost = True
                 if went:
                     self._emit("lost", v)
+                elif not v.lost:
+                    v.streams.tick()
             self._stop.wait(tick_s)

@@ -38,6 +38,8 @@ from mavlink_io.mission_transfer import (
     upload_items,
 )
 from mavlink_io.ports import MessageFilter, RttEstimator, Subscription, SubscriptionTable
+from mavlink_io.readiness import Readiness, not_ready_error, readiness_of
+from mavlink_io.streams import StreamConfig, StreamKeeper
 from mavlink_io.telemetry import Telemetry
 from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
 from mavlink_io.wire import Message
@@ -163,7 +165,8 @@ class Vehicle:
 
     def __init__(self, *, system_id: int, component_id: int, link: Link, mav_autopilot: int,
                  vehicle_type: int, transfer_config: TransferConfig | None = None,
-                 command_config: CommandConfig | None = None) -> None:
+                 command_config: CommandConfig | None = None,
+                 stream_config: StreamConfig | None = None) -> None:
         self.system_id = system_id
         self.component_id = component_id
         self.link = link
@@ -187,7 +190,13 @@ class Vehicle:
         self.rally = MissionList(self, MissionType.RALLY)
         self.commands = CommandSender(self, command_config)
         self.action = Action(self.commands, self.autopilot, lambda: self.vehicle_type,
-                             self._home_amsl_m, self._wait_mission_current)
+                             self._home_amsl_m, self._wait_mission_current,
+                             status_texts=self.telemetry.recent_status_texts)
+        #: Asks for the telemetry a run needs, and again after a reboot or a lost link.
+        self.streams = StreamKeeper(self, self.autopilot, lambda: self.vehicle_type,
+                                    stream_config,
+                                    has_home=lambda: self.telemetry.home is not None)
+        self.boot.on_reboot(self._rebooted)
 
     # --- MessagePort ----------------------------------------------------------------
 
@@ -216,12 +225,41 @@ class Vehicle:
                 self.link = link  # answer on the link it was last heard on
                 self.vehicle_type = msg.type
             self.telemetry.update(msg)
+            self.streams.observe(msg)
             self.boot.observe(msg)
         else:
             self.components.add(msg.get_srcComponent())
         self._subs.dispatch(msg)
 
+    # --- readiness ------------------------------------------------------------------
+
+    def readiness(self) -> Readiness:
+        """What this vehicle reports now about being ready to survey (see
+        :class:`~mavlink_io.readiness.Readiness`)."""
+        return readiness_of(self.telemetry, self.system_id,
+                            estimator_message=self.autopilot.estimator_message)
+
+    def wait_ready(self, timeout_s: float) -> Readiness:
+        """Block until :meth:`readiness` is ready, or raise after ``timeout_s``:
+        NoHeartbeatError, NoPositionError, or VehicleNotReadyError naming the first
+        problem (all VehicleNotReadyError)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            r = self.readiness()
+            if r.ready:
+                return r
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise not_ready_error(r, timeout_s)
+            # Woken by any telemetry update; the heartbeat age also moves with time alone.
+            self.telemetry.wait_for(lambda _t: self.readiness().ready, min(remaining, 0.5))
+
     # --- helpers ----------------------------------------------------------------------
+
+    def _rebooted(self) -> None:
+        # A new boot has no home yet, and ArduPilot forgets every requested rate.
+        self.telemetry.forget_home()
+        self.streams.restart()
 
     def _home_amsl_m(self) -> float | None:
         home = self.telemetry.home

@@ -10,7 +10,14 @@ Example:
 from __future__ import annotations
 
 from mavlink_io.autopilots import ardupilot, px4
-from mavlink_io.autopilots.base import Autopilot, FlightIntent, ModeCommand, UnknownModeError
+from mavlink_io.autopilots.base import (
+    Autopilot,
+    FlightIntent,
+    ModeCommand,
+    StartSequence,
+    StreamRequest,
+    UnknownModeError,
+)
 from mavlink_io.types import MavlinkIoError
 
 
@@ -44,5 +51,6 @@ def autopilot_named(name: str) -> Autopilot:
         ) from None
 
 
-__all__ = ["Autopilot", "FlightIntent", "ModeCommand", "UnknownAutopilotError", "UnknownModeError",
+__all__ = ["Autopilot", "FlightIntent", "ModeCommand", "StartSequence", "StreamRequest",
+           "UnknownAutopilotError", "UnknownModeError",
            "autopilot_for", "autopilot_named"]

@@ -165,6 +165,11 @@ class ArduPilot(Autopilot):
         return name
 
     estimator_message = "EKF_STATUS_REPORT"
+    # AP_Arming.cpp prefixes failed pre-arm checks "PreArm: " (and the ones run on an
+    # arm command "Arm: "; those, like "Arm: AUTO mode not armable", are final). EKF and
+    # GPS start-up read "waiting for home", "EKF... not ready" / "Need Position Estimate".
+    temporary_refusal_texts = ("prearm:", "not ready", "waiting for", "need position estimate",
+                               "gps: bad fix", "need 3d fix")
 
     def telemetry_streams(self, vehicle_type: int) -> tuple[StreamRequest, ...]:
         return _STREAMS

@@ -82,14 +82,6 @@ class StreamRequest:
     on_request: bool = False
 
 
-class StartStep(Enum):
-    """One step of an autopilot's start sequence (see :meth:`Autopilot.start_steps`)."""
-
-    MODE_BEFORE_ARMING = "mode before arming"
-    ARM = "arm"
-    MISSION_START = "mission start"
-
-
 @dataclass(frozen=True)
 class StartSequence:
     """How this autopilot is made to fly its uploaded mission from the ground."""
@@ -98,17 +90,6 @@ class StartSequence:
     arm: bool
     mission_start: bool
     why: str  # one line, with the source file it comes from
-
-    @property
-    def steps(self) -> tuple[StartStep, ...]:
-        out: list[StartStep] = []
-        if self.mode_before_arming is not None:
-            out.append(StartStep.MODE_BEFORE_ARMING)
-        if self.arm:
-            out.append(StartStep.ARM)
-        if self.mission_start:
-            out.append(StartStep.MISSION_START)
-        return tuple(out)
 
 
 # MAVLink ESTIMATOR_STATUS_FLAGS (PX4's ESTIMATOR_STATUS) and ArduPilot's EKF_STATUS_FLAGS
@@ -160,6 +141,19 @@ class Autopilot(ABC):
         """How to start the uploaded mission from the ground (mode, arm, mission start)."""
         return StartSequence(self.mode_name_for(FlightIntent.MISSION, vehicle_type), True,
                              True, "plain MAVLink: the mission mode, arm, MAV_CMD_MISSION_START")
+
+    #: Status-text fragments (lower case) that make a refused command a "not yet".
+    temporary_refusal_texts: tuple[str, ...] = ("not ready",)
+
+    def refusal_is_temporary(self, mav_result: int, status_texts: list[str]) -> bool:
+        """Whether a refused command may be accepted later: MAV_RESULT_TEMPORARILY_REJECTED
+        (1), or a FAILED/DENIED while the vehicle says it is not ready yet."""
+        if mav_result == 1:
+            return True
+        if mav_result not in (2, 4):  # DENIED, FAILED
+            return False
+        return any(fragment in text.lower() for text in status_texts
+                   for fragment in self.temporary_refusal_texts)
 
     def stored_form(self, item: MissionItem, vehicle_type: int) -> MissionItem:
         """``item`` as this autopilot stores it and sends it back on a download.

@@ -136,6 +136,9 @@ class PX4(Autopilot):
     default_mission_capacity = 2000  # dataman on SD holds far more; a safe common default
 
     estimator_message = "ESTIMATOR_STATUS"
+    # PX4's commander refuses with "Preflight Fail: ..." / "Arming denied: ... not ready"
+    # while its health and arming checks still fail (src/modules/commander/HealthAndArmingChecks).
+    temporary_refusal_texts = ("preflight fail", "not ready", "arming denied")
 
     def telemetry_streams(self, vehicle_type: int) -> tuple[StreamRequest, ...]:
         return _STREAMS

@@ -1,0 +1,77 @@
+"""The start sequence per autopilot, with temporary refusals retried and final ones quoted."""
+
+from __future__ import annotations
+
+import pytest
+from quiet_autopilot import QuietAutopilot, Refusal
+
+from mavlink_io.commands import CommandConfig, CommandError, CommandResult
+from mavlink_io.gcs import GroundStation
+
+QUICK = CommandConfig(ack_timeout_s=0.2, retries=2)
+ARM, SET_MODE, MISSION_START = 400, 176, 300
+FAILED, TEMPORARILY_REJECTED = 4, 1
+
+
+@pytest.fixture
+def station():
+    with GroundStation("udpin:127.0.0.1:0", heartbeat_period_s=0.2, command_config=QUICK,
+                       request_telemetry=False) as gcs:
+        yield gcs
+
+
+def start_commands(sv: QuietAutopilot) -> list[tuple[int, float, float]]:
+    return [c for c in sv.commands_seen if c[0] in (ARM, SET_MODE, MISSION_START)]
+
+
+def test_arducopter_arms_in_guided_then_starts_the_mission(station):
+    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
+        v = station.wait_for_vehicle(1, timeout_s=3)
+        assert v.action.start_survey(timeout_s=5) == ["mode GUIDED", "arm", "mission start"]
+        # DO_SET_MODE custom mode 4 is GUIDED on Copter; MISSION_START with params 0, 0.
+        assert start_commands(sv) == [(SET_MODE, 1.0, 4.0), (ARM, 1.0, 0.0),
+                                      (MISSION_START, 0.0, 0.0)]
+
+
+def test_arduplane_arms_in_auto(station):
+    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=1) as sv:
+        v = station.wait_for_vehicle(1, timeout_s=3)
+        assert v.action.start_survey(timeout_s=5) == ["mode AUTO", "arm"]
+        assert start_commands(sv) == [(SET_MODE, 1.0, 10.0), (ARM, 1.0, 0.0)]  # Plane AUTO=10
+
+
+def test_px4_arms_in_mission_mode(station):
+    with QuietAutopilot(station.links[0].local_port, autopilot=12, vehicle_type=2) as sv:
+        v = station.wait_for_vehicle(1, timeout_s=3)
+        assert v.action.start_survey(timeout_s=5) == ["mode MISSION", "arm"]
+        assert start_commands(sv) == [(SET_MODE, 1.0, 4.0), (ARM, 1.0, 0.0)]  # main mode AUTO
+
+
+def test_temporary_refusals_are_retried_until_accepted(station):
+    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
+        sv.state.refusals[ARM] = [Refusal(TEMPORARILY_REJECTED),
+                                  Refusal(FAILED, "PreArm: Need 3D Fix")]
+        v = station.wait_for_vehicle(1, timeout_s=3)
+        v.action.start_survey(timeout_s=10, retry_every_s=0.2)
+        assert [c[0] for c in start_commands(sv)] == [SET_MODE, ARM, ARM, ARM, MISSION_START]
+        assert sv.armed
+
+
+def test_a_final_refusal_quotes_the_vehicle(station):
+    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
+        sv.state.refusals[ARM] = [Refusal(FAILED, "Arm: AUTO mode not armable")]
+        v = station.wait_for_vehicle(1, timeout_s=3)
+        with pytest.raises(CommandError) as info:
+            v.action.start_survey(timeout_s=10, retry_every_s=0.2)
+        assert info.value.result is CommandResult.FAILED
+        assert "vehicle 1: arm refused (FAILED): Arm: AUTO mode not armable" in str(info.value)
+        assert [c[0] for c in start_commands(sv)] == [SET_MODE, ARM]  # not retried
+
+
+def test_temporary_refusals_give_up_at_the_deadline(station):
+    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
+        sv.state.refusals[ARM] = [Refusal(TEMPORARILY_REJECTED)] * 50
+        v = station.wait_for_vehicle(1, timeout_s=3)
+        with pytest.raises(CommandError, match=r"arm refused \(TEMPORARILY_REJECTED\)"):
+            v.action.start_survey(timeout_s=1.0, retry_every_s=0.2)
+        assert 2 <= len([c for c in start_commands(sv) if c[0] == ARM]) < 50
