@@ -94,6 +94,7 @@ def test_a_vehicle_already_streaming_is_left_at_its_rates(station):
         v = station.wait_for_vehicle(1, timeout_s=3)
         assert wait_until(lambda: interval_requests(sv, "GPS_RAW_INT"), 5.0)
         assert interval_requests(sv, "GLOBAL_POSITION_INT") == []
+        assert v.streams.status()["GLOBAL_POSITION_INT"].requests == 0
 
 
 def test_streams_are_requested_again_after_a_reboot(station):
