@@ -25,6 +25,7 @@ from mavlink_io.commands import CommandConfig
 from mavlink_io.links import GCS_COMPONENT_ID, GCS_SYSTEM_ID, Link, open_link
 from mavlink_io.mission_transfer import ProgressCallback, TransferConfig
 from mavlink_io.router import Router
+from mavlink_io.signing_setup import SigningProblem
 from mavlink_io.streams import StreamConfig
 from mavlink_io.types import MavlinkIoError, MissionError, MissionItem
 from mavlink_io.vehicle import UploadReport, Vehicle
@@ -39,6 +40,15 @@ MAV_STATE_ACTIVE = 4
 
 class VehicleNotFoundError(MavlinkIoError, LookupError):
     """No vehicle with that system id has been heard (yet)."""
+
+
+class SigningProblemError(VehicleNotFoundError):
+    """The vehicle is there but its frames are refused by our link's signing
+    (``problem`` says whether it sends unsigned frames or signs with another key)."""
+
+    def __init__(self, problem: SigningProblem) -> None:
+        self.problem = problem
+        super().__init__(problem.text)
 
 
 @dataclass(frozen=True)
@@ -148,12 +158,22 @@ class GroundStation:
                     return self._vehicles[system_id]
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
+                    problem = self._signing_problem_unlocked(system_id)
+                    if problem is not None:
+                        raise SigningProblemError(problem)
                     which = "any vehicle" if system_id is None else f"vehicle {system_id}"
                     raise VehicleNotFoundError(
                         f"no heartbeat from {which} within {timeout_s:g} s on "
                         f"{', '.join(link.name for link in self.links)}; check the connection "
                         "string and that the vehicle sends to this address")
                 self._changed.wait(remaining)
+
+    def signing_problem(self, system_id: int | None = None) -> SigningProblem | None:
+        """A vehicle (``system_id``, or any not yet heard) whose frames our signed links
+        refuse, the one with the most refused frames; None if there is none. For a
+        ``fleet run`` that heard no heartbeat: report this instead of "no heartbeat"."""
+        with self._lock:
+            return self._signing_problem_unlocked(system_id)
 
     def wait_for_vehicles(self, count: int, timeout_s: float = 10.0) -> list[Vehicle]:
         """At least ``count`` vehicles (sorted by system id), waiting up to ``timeout_s``."""
@@ -162,6 +182,9 @@ class GroundStation:
             while len(self._vehicles) < count:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
+                    problem = self._signing_problem_unlocked(None)
+                    if problem is not None:
+                        raise SigningProblemError(problem)
                     raise VehicleNotFoundError(f"heard {len(self._vehicles)} of {count} vehicles "
                                                f"within {timeout_s:g} s")
                 self._changed.wait(remaining)
@@ -232,6 +255,22 @@ class GroundStation:
         self.close()
 
     # --- internals --------------------------------------------------------------------
+
+    def _signing_problem_unlocked(self, system_id: int | None) -> SigningProblem | None:
+        # Called with self._lock held (wait_for_vehicle's condition): read the vehicles
+        # without taking it again.
+        worst: SigningProblem | None = None
+        for link in self.links:
+            for sysid, (unsigned, bad) in link.signing_rejects_by_system().items():
+                if system_id is not None and sysid != system_id:
+                    continue
+                if system_id is None and sysid in self._vehicles:
+                    continue
+                p = SigningProblem(sysid, link.name, unsigned, bad)
+                if worst is None or unsigned + bad > worst.unsigned_frames + \
+                        worst.badly_signed_frames:
+                    worst = p
+        return worst
 
     def _emit(self, kind: str, vehicle: Vehicle) -> None:
         event = VehicleEvent(kind, vehicle, time.monotonic())

@@ -140,6 +140,16 @@ class Link(ABC):
         return LinkStats(**total, send_failures=self._send_failures,
                          listener_errors=self._listener_errors)
 
+    def signing_rejects_by_system(self) -> dict[int, tuple[int, int]]:
+        """Frames refused by signing on this link, per sender system id:
+        ``(unsigned, badly signed or replayed)``."""
+        total: dict[int, tuple[int, int]] = {}
+        for codec in self._codecs():
+            for sysid, (unsigned, bad) in list(codec.signing_rejects_by_system.items()):
+                u, b = total.get(sysid, (0, 0))
+                total[sysid] = (u + unsigned, b + bad)
+        return total
+
     def close(self) -> None:
         """Stop the receiver thread and release the socket or port. Idempotent."""
         if self._closed.is_set():

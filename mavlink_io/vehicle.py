@@ -39,6 +39,7 @@ from mavlink_io.mission_transfer import (
 )
 from mavlink_io.ports import MessageFilter, RttEstimator, Subscription, SubscriptionTable
 from mavlink_io.readiness import Readiness, not_ready_error, readiness_of
+from mavlink_io.signing_setup import VehicleSigning
 from mavlink_io.streams import StreamConfig, StreamKeeper
 from mavlink_io.telemetry import Telemetry
 from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
@@ -197,6 +198,8 @@ class Vehicle:
                                     stream_config,
                                     has_home=lambda: self.telemetry.home is not None)
         self.boot.on_reboot(self._rebooted)
+        #: Provision or clear the vehicle's MAVLink 2 signing key over SETUP_SIGNING.
+        self.signing = VehicleSigning(self)
 
     # --- MessagePort ----------------------------------------------------------------
 

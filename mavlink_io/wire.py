@@ -176,6 +176,10 @@ class MavCodec:
         if not 0 <= component_id <= 255:
             raise ValueError(f"component id must be 0..255, got {component_id}")
         self.stats = CodecStats()
+        #: Frames refused by signing, per sender system id: ``[unsigned, badly signed]``
+        #: (a replay counts as badly signed). Tells "this vehicle does not sign" apart
+        #: from "this vehicle is not there".
+        self.signing_rejects_by_system: dict[int, list[int]] = {}
         self._mav = _GuardedMAVLink(self.stats, None, srcSystem=system_id, srcComponent=component_id)
         self._mav.robust_parsing = True
         self.signing: SigningConfig | None = None
@@ -263,6 +267,7 @@ class MavCodec:
             if mtype == "BAD_DATA" or mtype.startswith("UNKNOWN_"):
                 reason = str(getattr(m, "reason", ""))
                 if "signature" in reason.lower():
+                    self._note_signing_reject(bytes(m.data))
                     continue  # a well-formed frame refused by signing: counted there
                 if mtype == "BAD_DATA":
                     self.stats.bad_frames += 1
@@ -312,6 +317,8 @@ class MavCodec:
         except _dialect.MAVError as exc:
             if "signature" not in str(exc).lower():
                 self.stats.bad_frames += 1
+            else:
+                self._note_signing_reject(bytes(data))
             return []
         except Exception:  # noqa: BLE001 - a garbage frame must never escape the parser
             self.stats.bad_frames += 1
@@ -321,6 +328,12 @@ class MavCodec:
             return []
         self.stats.frames_in += 1
         return [m]
+
+    def _note_signing_reject(self, frame: bytes) -> None:
+        if len(frame) < _MIN_V2_FRAME or frame[0] != 0xFD:
+            return
+        counts = self.signing_rejects_by_system.setdefault(frame[5], [0, 0])
+        counts[1 if frame[2] & _dialect.MAVLINK_IFLAG_SIGNED else 0] += 1
 
     def _reset_parser(self) -> None:
         self._mav.buf = bytearray()
@@ -338,6 +351,11 @@ class MavCodec:
 def frame_signed(frame: bytes) -> bool:
     """Whether a raw MAVLink 2 frame carries a signature block."""
     return len(frame) > 2 and frame[0] == 0xFD and bool(frame[2] & _dialect.MAVLINK_IFLAG_SIGNED)
+
+
+def message_signed(msg: Message) -> bool:
+    """Whether a received message came in a signed frame (whatever our key)."""
+    return frame_signed(bytes(msg.get_msgbuf()))
 
 
 def build_message(name: str, **fields: Any) -> Message:

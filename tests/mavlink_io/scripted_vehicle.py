@@ -37,6 +37,7 @@ class Script:
     command_result: int = 0  # MAV_RESULT for COMMAND_LONG
     command_silent: bool = False
     storage: Callable[[MissionItem], MissionItem] | None = None  # what it keeps of an item
+    refuse_signing_setup: bool = False  # as ArduPilot does while armed
 
 
 @dataclass
@@ -195,6 +196,17 @@ class ScriptedVehicle:
         elif kind == "MISSION_CLEAR_ALL":
             self.lists[msg.mission_type] = []
             self._ack(msg.mission_type, 0)
+        elif kind == "SETUP_SIGNING":
+            # GCS_Signing.cpp: handle_setup_signing stores the key and signs at once; an
+            # all-zero key with timestamp 0 turns signing off. No acknowledgement.
+            if s.refuse_signing_setup:
+                self.send("STATUSTEXT", severity=4, text=b"ERROR: Won't setup signing when armed",
+                          id=0, chunk_seq=0)
+                return
+            key = bytes(msg.secret_key)
+            off = not any(key) and msg.initial_timestamp == 0
+            with self._lock:
+                self.codec.set_signing(None if off else SigningConfig(key))
         elif kind == "COMMAND_LONG" and not s.command_silent:
             self.send("COMMAND_ACK", command=msg.command, result=s.command_result, progress=0,
                       result_param2=0, target_system=255, target_component=190)

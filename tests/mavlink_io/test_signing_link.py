@@ -5,9 +5,9 @@ from __future__ import annotations
 import socket
 
 import pytest
-from scripted_vehicle import ScriptedVehicle
+from scripted_vehicle import Script, ScriptedVehicle
 
-from mavlink_io.gcs import GroundStation
+from mavlink_io.gcs import GroundStation, SigningProblemError
 from mavlink_io.links import wait_until
 from mavlink_io.signing import (
     SigningKeyError,
@@ -15,6 +15,7 @@ from mavlink_io.signing import (
     load_signing_key,
     signing_for_link,
 )
+from mavlink_io.signing_setup import SigningSetupError
 from mavlink_io.types import MissionItem
 from mavlink_io.wire import MavCodec, SigningConfig, frame_signed
 
@@ -105,3 +106,62 @@ def test_key_files_raw_and_hex_and_clear_errors(tmp_path):
         load_signing_key(short)
     with pytest.raises(SigningKeyError, match="cannot read signing key file"):
         load_signing_key(tmp_path / "missing")
+
+
+# --- provisioning over SETUP_SIGNING, and unsigned vehicles reported as such ---------------
+
+NEW_KEY = bytes(range(100, 132))
+
+
+def test_provision_a_key_on_an_unsigned_link_then_clear_it():
+    with GroundStation("udpin:127.0.0.1:0", heartbeat_period_s=0.2) as gcs, \
+            ScriptedVehicle(gcs.links[0].local_port, system_id=2) as sv:
+        v = gcs.wait_for_vehicle(2, timeout_s=3)
+        v.signing.provision(NEW_KEY)
+        assert sv.codec.signing is not None and sv.codec.signing.secret_key == NEW_KEY
+        assert gcs.links[0].codec.signing.secret_key == NEW_KEY
+        items = [MissionItem(seq=i, command=16, latitude_e7=470000000 + i) for i in range(3)]
+        assert v.mission.upload(items).verified  # both ends sign and check now
+        n = len(sv.received)
+        assert wait_until(lambda: len(sv.received) > n + 2, 2.0)
+        assert all(frame_signed(bytes(m.get_msgbuf())) for m in sv.received[n:])
+        v.signing.clear()
+        assert sv.codec.signing is None and gcs.links[0].codec.signing is None
+        assert v.mission.upload(items).verified
+
+
+def test_provision_a_new_key_on_an_already_signed_link(signed_gcs):
+    with ScriptedVehicle(signed_gcs.links[0].local_port, system_id=2,
+                         signing=SigningConfig(KEY)) as sv:
+        v = signed_gcs.wait_for_vehicle(2, timeout_s=3)
+        v.signing.provision(NEW_KEY)
+        assert sv.codec.signing.secret_key == NEW_KEY
+        assert signed_gcs.links[0].codec.signing.secret_key == NEW_KEY
+        seen = v.telemetry.sequence.received
+        assert wait_until(lambda: v.telemetry.sequence.received > seen + 2, 2.0)
+
+
+def test_a_vehicle_that_refuses_the_key_is_reported_with_its_text():
+    with GroundStation("udpin:127.0.0.1:0", heartbeat_period_s=0.2) as gcs, \
+            ScriptedVehicle(gcs.links[0].local_port, system_id=2,
+                            script=Script(refuse_signing_setup=True)):
+        v = gcs.wait_for_vehicle(2, timeout_s=3)
+        v.signing.heartbeat_timeout_s = 0.5
+        with pytest.raises(SigningSetupError, match="Won't setup signing when armed"):
+            v.signing.provision(NEW_KEY, attempts=2)
+        assert gcs.links[0].codec.signing is None  # left as it was
+
+
+def test_unsigned_vehicle_on_a_signed_link_is_a_signing_problem_not_silence(signed_gcs):
+    with ScriptedVehicle(signed_gcs.links[0].local_port, system_id=7):
+        with pytest.raises(SigningProblemError) as info:
+            signed_gcs.wait_for_vehicle(7, timeout_s=1.0)
+        assert str(info.value).startswith(
+            "vehicle 7 sends unsigned frames on udpin:127.0.0.1:")
+        assert str(info.value).endswith("which requires signing: provision a key with "
+                                        "`fleet keys`")
+        assert signed_gcs.signing_problem(7).unsigned_frames > 0
+    with ScriptedVehicle(signed_gcs.links[0].local_port, system_id=8,
+                         signing=SigningConfig(NEW_KEY)), \
+            pytest.raises(SigningProblemError, match="vehicle 8 signs with a different key"):
+        signed_gcs.wait_for_vehicle(8, timeout_s=1.0)
