@@ -52,6 +52,8 @@ def survey_items(n: int) -> list[MissionItem]:
 
 
 def quiet_sim(system_id: int = 1, autopilot: str = "px4", **changes: object) -> SimVehicle:
+    # Heartbeat only; the ground stations below are made with request_telemetry=False so
+    # that they do not ask it to stream (the figures time the transfer alone).
     cfg = SimVehicleConfig(system_id=system_id, autopilot=autopilot, home=HOME,
                            telemetry=TelemetryRates.quiet(), **changes)
     return SimVehicle(cfg).start()
@@ -123,7 +125,7 @@ class MavsdkAutopilot:
 
 
 def ours_to_mavsdk(items: list[MissionItem], runs: int) -> list[float]:
-    with GroundStation("udpin:127.0.0.1:0") as gcs:
+    with GroundStation("udpin:127.0.0.1:0", request_telemetry=False) as gcs:
         autopilot = MavsdkAutopilot(f"udpout://127.0.0.1:{gcs.links[0].local_port}")
         try:
             vehicle = gcs.wait_for_vehicle(1, timeout_s=10)
@@ -167,7 +169,8 @@ def verified_uploads(count: int, items: list[MissionItem], runs: int,
             stack.callback(sim.close)
             if latency_s:
                 sim.faults.set(latency_s=latency_s)
-        gcs = stack.enter_context(GroundStation([s.connection_string for s in sims]))
+        gcs = stack.enter_context(GroundStation([s.connection_string for s in sims],
+                                                       request_telemetry=False))
         gcs.wait_for_vehicles(count, timeout_s=10)
         plans = {s.system_id: items for s in sims}
         for _ in range(runs):
@@ -186,7 +189,7 @@ def lossy_uploads(items: list[MissionItem], tries: int, loss_rate: float) -> tup
     sim = quiet_sim(seed=20)
     verified, times = 0, []
     try:
-        with GroundStation(sim.connection_string) as gcs:
+        with GroundStation(sim.connection_string, request_telemetry=False) as gcs:
             vehicle = gcs.wait_for_vehicle(1, timeout_s=10)
             sim.faults.set(loss_rate=loss_rate)
             for _ in range(tries):
@@ -208,7 +211,7 @@ def radio_upload(items: list[MissionItem]) -> tuple[float, float, int]:
     """(verified upload time, time the bytes need at 57600 baud, bytes) over a radio cap."""
     sim = quiet_sim()
     try:
-        with GroundStation(sim.connection_string) as gcs:
+        with GroundStation(sim.connection_string, request_telemetry=False) as gcs:
             vehicle = gcs.wait_for_vehicle(1, timeout_s=10)
             sim.faults.set(bandwidth_bytes_s=RADIO_57600_BYTES_S)
             time.sleep(1.5)  # let frames queued before the cap drain
