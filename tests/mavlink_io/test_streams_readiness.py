@@ -123,3 +123,22 @@ def test_streams_are_requested_again_when_a_lost_link_comes_back(station):
         assert wait_until(lambda: "back" in events, 3.0)
         assert wait_until(lambda: len(interval_requests(sv, "GLOBAL_POSITION_INT")) > asked, 5.0)
         assert interval_requests(sv, "ESTIMATOR_STATUS")  # PX4's estimator message
+
+
+def test_a_quiet_simulator_streams_what_the_station_asks_for_and_becomes_ready():
+    from mavlink_io.sim import SimVehicle, SimVehicleConfig, TelemetryRates
+
+    cfg = SimVehicleConfig(system_id=4, autopilot="ardupilot", home=(40.4547, -3.7503, 600.0),
+                           telemetry=TelemetryRates.quiet())
+    sim = SimVehicle(cfg).start()
+    try:
+        with GroundStation(sim.connection_string, heartbeat_period_s=0.2,
+                           stream_config=QUICK_STREAMS) as gcs:
+            v = gcs.wait_for_vehicle(4, timeout_s=5)
+            r = v.wait_ready(10.0)
+            assert r.ready and r.home_set and r.has_3d_fix
+            p = v.telemetry.position
+            assert (p.latitude_deg, p.longitude_deg) == pytest.approx((40.4547, -3.7503), abs=1e-4)
+            assert v.streams.status()["GLOBAL_POSITION_INT"].requests >= 1
+    finally:
+        sim.close()
