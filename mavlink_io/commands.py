@@ -16,6 +16,7 @@ Example (``vehicle`` from :class:`~mavlink_io.gcs.GroundStation`)::
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -80,7 +81,8 @@ class CommandError(MavlinkIoError):
         if action is not None:
             said = ": " + " | ".join(self.status_texts) if self.status_texts else \
                 f"; the vehicle {_RESULT_TEXT.get(result, result.name)}"
-            text = f"vehicle {system_id}: {action} refused ({result.name}){said} ({command_name})"
+            text = (f"vehicle {system_id}: {action} refused ({result.name}){said} "
+                    f"({command_name}, MAV_RESULT_{result.name})")
         else:
             text = (f"vehicle {system_id} {_RESULT_TEXT.get(result, result.name)} "
                     f"({command_name}, MAV_RESULT_{result.name})")
@@ -234,11 +236,21 @@ class Action:
             self._until(deadline, "arm", self.arm, retry_every_s)
             done.append("arm")
         if seq.mission_start:
-            self._until(deadline, "mission start", self.start_mission, retry_every_s)
+            try:
+                self._until(deadline, "mission start", self.start_mission, retry_every_s)
+            except CommandError:
+                # Never leave it armed on the ground in a mode nobody meant to fly in.
+                with contextlib.suppress(CommandError):
+                    self.disarm()
+                raise
             done.append("mission start")
         return done
 
-    def _until(self, deadline: float, action: str, step: Callable[[], None],
+    def _quoted(self, action: str, step: Callable[[], object]) -> None:
+        """Run ``step`` once; a refusal raises CommandError with the vehicle's words."""
+        self._until(time.monotonic(), action, step, 0.0)
+
+    def _until(self, deadline: float, action: str, step: Callable[[], object],
                retry_every_s: float) -> None:
         while True:
             sent_s = time.monotonic()
@@ -246,7 +258,8 @@ class Action:
                 step()
                 return
             except CommandError as exc:
-                texts = self._texts_since(sent_s)
+                texts = list(exc.status_texts) if exc.action is not None else \
+                    self._texts_since(sent_s)
                 temporary = self.autopilot.refusal_is_temporary(int(exc.result), texts)
                 if temporary and time.monotonic() + retry_every_s < deadline:
                     time.sleep(retry_every_s)
@@ -264,17 +277,19 @@ class Action:
         return [t.text for t in self._status_texts(window_s)]
 
     def arm(self, force: bool = False) -> None:
-        self.sender.long(const("MAV_CMD_COMPONENT_ARM_DISARM"), 1.0,
-                         ARM_FORCE_MAGIC if force else 0.0)
+        """Arm; a refusal raises CommandError quoting the vehicle's status text."""
+        self._quoted("arm", lambda: self.sender.long(
+            const("MAV_CMD_COMPONENT_ARM_DISARM"), 1.0, ARM_FORCE_MAGIC if force else 0.0))
 
     def disarm(self, force: bool = False) -> None:
-        self.sender.long(const("MAV_CMD_COMPONENT_ARM_DISARM"), 0.0,
-                         ARM_FORCE_MAGIC if force else 0.0)
+        self._quoted("disarm", lambda: self.sender.long(
+            const("MAV_CMD_COMPONENT_ARM_DISARM"), 0.0, ARM_FORCE_MAGIC if force else 0.0))
 
     def set_mode(self, mode: str) -> None:
         """Switch to a mode by this autopilot's name for it (``"AUTO"``, ``"MISSION"``...)."""
         cmd = self.autopilot.set_mode_command(mode, self._vehicle_type())
-        self.sender.long(const("MAV_CMD_DO_SET_MODE"), cmd.param1, cmd.param2, cmd.param3)
+        self._quoted(f"mode {mode}", lambda: self.sender.long(
+            const("MAV_CMD_DO_SET_MODE"), cmd.param1, cmd.param2, cmd.param3))
 
     def set_intent(self, intent: FlightIntent) -> str:
         """Switch to the autopilot's mode for ``intent``; returns the mode's name."""
@@ -294,14 +309,15 @@ class Action:
         if mode is not None:
             self.set_mode(mode)
         param7 = self.autopilot.takeoff_altitude_param_m(altitude_m, self._home_amsl_m())
-        self.sender.long(const("MAV_CMD_NAV_TAKEOFF"), 0.0, 0.0, 0.0, math.nan, math.nan,
-                         math.nan, param7)
+        self._quoted("takeoff", lambda: self.sender.long(
+            const("MAV_CMD_NAV_TAKEOFF"), 0.0, 0.0, 0.0, math.nan, math.nan, math.nan, param7))
 
     def start_mission(self, first_index: int = 0) -> None:
         """Fly the uploaded mission from user item ``first_index`` (MAV_CMD_MISSION_START)."""
         if first_index:
             self.set_current_item(first_index)
-        self.sender.long(const("MAV_CMD_MISSION_START"), 0.0, 0.0)
+        self._quoted("mission start",
+                     lambda: self.sender.long(const("MAV_CMD_MISSION_START"), 0.0, 0.0))
 
     def set_current_item(self, index: int, timeout_s: float = 2.0) -> None:
         """Make user item ``index`` the next one flown.

@@ -75,3 +75,23 @@ def test_temporary_refusals_give_up_at_the_deadline(station):
         with pytest.raises(CommandError, match=r"arm refused \(TEMPORARILY_REJECTED\)"):
             v.action.start_survey(timeout_s=1.0, retry_every_s=0.2)
         assert 2 <= len([c for c in start_commands(sv) if c[0] == ARM]) < 50
+
+
+def test_a_refused_mission_start_disarms_again(station):
+    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
+        sv.state.refusals[MISSION_START] = [Refusal(FAILED, "Auto: Missing Takeoff Cmd")]
+        v = station.wait_for_vehicle(1, timeout_s=3)
+        with pytest.raises(CommandError, match=r"mission start refused \(FAILED\): Auto: "
+                                               "Missing Takeoff Cmd"):
+            v.action.start_survey(timeout_s=5)
+        assert start_commands(sv)[-1] == (ARM, 0.0, 0.0) and not sv.armed
+
+
+def test_a_plain_arm_refusal_quotes_the_vehicle_too(station):
+    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
+        sv.state.refusals[ARM] = [Refusal(FAILED, "PreArm: Throttle below failsafe")]
+        v = station.wait_for_vehicle(1, timeout_s=3)
+        with pytest.raises(CommandError) as info:
+            v.action.arm()
+        assert info.value.status_texts == ("PreArm: Throttle below failsafe",)
+        assert "arm refused (FAILED): PreArm: Throttle below failsafe" in str(info.value)
