@@ -29,8 +29,8 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
 
 from mavlink_io.autopilots import Autopilot
 from mavlink_io.autopilots.base import StreamRequest
@@ -50,7 +50,9 @@ class StreamConfig:
     a flowing message is re-requested after this many of its periods (at least
     ``stale_min_s``) without one; ``retry_s``: the least time between two requests of
     one message; ``max_requests``: interval requests per message and boot before giving
-    up on it (a message the autopilot does not have).
+    up on it (a message the autopilot does not have). ``rates_hz`` overrides the autopilot
+    module's rate for some messages, e.g. ``{"GLOBAL_POSITION_INT": 40.0}`` for a
+    simulation run faster than real time (a dense track).
     """
 
     first_request_after_s: float = 1.5
@@ -60,11 +62,15 @@ class StreamConfig:
     max_requests: int = 3
     home_request_every_s: float = 2.0
     command: CommandConfig = CommandConfig(ack_timeout_s=0.5, retries=1)
+    rates_hz: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if min(self.first_request_after_s, self.stale_min_s, self.retry_s,
                self.home_request_every_s) < 0 or self.max_requests < 1:
             raise ValueError("StreamConfig times must be >= 0 and max_requests >= 1")
+        for name, rate in self.rates_hz.items():
+            if not (math.isfinite(rate) and rate > 0):
+                raise ValueError(f"stream rate for {name} must be > 0 Hz, got {rate}")
 
 
 @dataclass(frozen=True)
@@ -110,7 +116,10 @@ class StreamKeeper:
         self._vehicle_type = vehicle_type
         self._has_home = has_home or (lambda: False)
         self._sender = CommandSender(port, self.config.command)
-        self._wants = {r.message: _Want(r) for r in autopilot.telemetry_streams(vehicle_type())}
+        rates = self.config.rates_hz
+        self._wants = {r.message: _Want(replace(r, rate_hz=rates[r.message])
+                                        if r.message in rates else r)
+                       for r in autopilot.telemetry_streams(vehicle_type())}
         self._data_streams = (any(w.request.data_stream is not None for w in self._wants_list())
                               if supports_data_streams is None else supports_data_streams)
         self._lock = threading.Lock()

@@ -142,3 +142,14 @@ def test_a_quiet_simulator_streams_what_the_station_asks_for_and_becomes_ready()
             assert v.streams.status()["GLOBAL_POSITION_INT"].requests >= 1
     finally:
         sim.close()
+
+
+def test_a_rate_override_is_what_gets_asked_for():
+    config = StreamConfig(first_request_after_s=0.2, rates_hz={"GLOBAL_POSITION_INT": 40.0})
+    with GroundStation("udpin:127.0.0.1:0", heartbeat_period_s=0.2, stream_config=config) as gcs, \
+            QuietAutopilot(gcs.links[0].local_port, autopilot=12, vehicle_type=2) as sv:
+        gcs.wait_for_vehicle(1, timeout_s=3)
+        assert wait_until(lambda: interval_requests(sv, "GLOBAL_POSITION_INT"), 5.0)
+        assert interval_requests(sv, "GLOBAL_POSITION_INT") == [25_000.0]
+    with pytest.raises(ValueError, match="stream rate for VFR_HUD must be > 0 Hz"):
+        StreamConfig(rates_hz={"VFR_HUD": 0.0})
