@@ -450,7 +450,10 @@ class Telemetry:
     def _mission_current(self, m: Message, now: float) -> MissionProgress:
         prev = self.mission_progress
         total = getattr(m, "total", UINT16_UNKNOWN)
-        user_total = None if total in (UINT16_UNKNOWN, 0) else self.autopilot.user_seq(total)
+        # The spec's MISSION_CURRENT.total leaves a stored home out of the count, and
+        # ArduPilot does so (GCS_Common.cpp: send_mission_current, num_commands - 1): it
+        # is the number of user items on every autopilot.
+        user_total = None if total in (UINT16_UNKNOWN, 0) else int(total)
         return MissionProgress(
             current_index=max(0, self.autopilot.user_seq(m.seq)),
             reached_index=None if prev is None else prev.reached_index,

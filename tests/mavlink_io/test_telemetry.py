@@ -55,7 +55,8 @@ def test_mission_progress_and_flight_state_with_ardupilot_numbering():
     t.update(build_message("HEARTBEAT", type=2, autopilot=3, base_mode=128 | 1, custom_mode=3,
                            system_status=4, mavlink_version=3))
     assert (t.armed, t.mode) == (True, "AUTO")
-    t.update(build_message("MISSION_CURRENT", seq=4, total=11, mission_state=3, mission_mode=1))
+    # total excludes the home slot (ArduPilot GCS_Common.cpp: send_mission_current)
+    t.update(build_message("MISSION_CURRENT", seq=4, total=10, mission_state=3, mission_mode=1))
     t.update(build_message("MISSION_ITEM_REACHED", seq=3))
     mp = t.mission_progress
     assert (mp.current_index, mp.reached_index, mp.total_items, mp.finished) == (3, 2, 10, False)
