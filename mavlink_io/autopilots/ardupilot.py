@@ -165,11 +165,17 @@ class ArduPilot(Autopilot):
         return name
 
     estimator_message = "EKF_STATUS_REPORT"
-    # AP_Arming.cpp prefixes failed pre-arm checks "PreArm: " (and the ones run on an
-    # arm command "Arm: "; those, like "Arm: AUTO mode not armable", are final). EKF and
-    # GPS start-up read "waiting for home", "EKF... not ready" / "Need Position Estimate".
-    temporary_refusal_texts = ("prearm:", "not ready", "waiting for", "need position estimate",
-                               "gps: bad fix", "need 3d fix")
+    # AP_Arming.cpp (check_failed) prefixes failures "PreArm: " when its periodic checks
+    # run and "Arm: " on an arm command, so the prefix says little. These are the checks
+    # that clear by themselves while sensors and the EKF settle after boot ("Gyros
+    # inconsistent", "AHRS: waiting for home", "GPS 1: Bad fix", "GPS and AHRS differ",
+    # "Need Position Estimate", EKF "not ready"...). A mode that cannot arm ("Arm: AUTO
+    # mode not armable"), RC, servo or parameter problems are final.
+    temporary_refusal_texts = ("prearm:", "not ready", "waiting for", "inconsistent",
+                               "not healthy", "bad fix", "gps and ahrs differ",
+                               "gps positions differ", "need position estimate",
+                               "need 3d fix", "ekf", "ahrs", "calibration running",
+                               "rc calibrating", "temperature cal running")
 
     def telemetry_streams(self, vehicle_type: int) -> tuple[StreamRequest, ...]:
         return _STREAMS

@@ -95,3 +95,15 @@ def test_a_plain_arm_refusal_quotes_the_vehicle_too(station):
             v.action.arm()
         assert info.value.status_texts == ("PreArm: Throttle below failsafe",)
         assert "arm refused (FAILED): PreArm: Throttle below failsafe" in str(info.value)
+
+
+def test_which_ardupilot_refusals_are_temporary():
+    from mavlink_io.autopilots import autopilot_for
+
+    ap = autopilot_for(3)
+    assert ap.refusal_is_temporary(FAILED, ["Arm: Gyros inconsistent"])  # seen on ArduPlane SITL
+    assert ap.refusal_is_temporary(FAILED, ["PreArm: AHRS: waiting for home"])
+    assert ap.refusal_is_temporary(TEMPORARILY_REJECTED, [])
+    assert not ap.refusal_is_temporary(FAILED, ["Arm: AUTO mode not armable"])
+    assert not ap.refusal_is_temporary(FAILED, [])
+    assert not ap.refusal_is_temporary(3, ["PreArm: Need 3D Fix"])  # UNSUPPORTED is final
