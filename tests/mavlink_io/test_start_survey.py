@@ -107,3 +107,33 @@ def test_which_ardupilot_refusals_are_temporary():
     assert not ap.refusal_is_temporary(FAILED, ["Arm: AUTO mode not armable"])
     assert not ap.refusal_is_temporary(FAILED, [])
     assert not ap.refusal_is_temporary(3, ["PreArm: Need 3D Fix"])  # UNSUPPORTED is final
+
+
+@pytest.mark.parametrize(("autopilot", "vehicle_type", "steps"), [
+    ("ardupilot", 2, ["mode GUIDED", "arm", "mission start"]),
+    ("ardupilot", 1, ["mode AUTO", "arm"]),
+    ("px4", 2, ["mode MISSION", "arm"]),
+])
+def test_the_simulator_takes_off_on_each_start_sequence(autopilot, vehicle_type, steps):
+    from mavlink_io.sim import SimVehicle, SimVehicleConfig
+    from mavlink_io.types import MissionItem
+
+    home = (40.4547, -3.7503, 600.0)
+    sim = SimVehicle(SimVehicleConfig(system_id=3, autopilot=autopilot, home=home,
+                                      vehicle_type=vehicle_type, time_scale=20.0)).start()
+    try:
+        with GroundStation(sim.connection_string, heartbeat_period_s=0.2) as gcs:
+            v = gcs.wait_for_vehicle(3, timeout_s=5)
+            v.wait_ready(10)
+            lat, lon = int(home[0] * 1e7), int(home[1] * 1e7)
+            items = [MissionItem(seq=0, command=22, frame=6, latitude_e7=lat, longitude_e7=lon,
+                                 altitude_m=30.0),
+                     MissionItem(seq=1, command=16, frame=6, latitude_e7=lat + 20000,
+                                 longitude_e7=lon, altitude_m=30.0),
+                     MissionItem(seq=2, command=20, frame=2)]
+            assert v.mission.upload(items).verified
+            assert v.action.start_survey(timeout_s=10) == steps
+            assert v.telemetry.wait_for(lambda t: t.position is not None
+                                        and t.position.relative_altitude_m > 5, 10)
+    finally:
+        sim.close()
