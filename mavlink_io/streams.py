@@ -187,12 +187,6 @@ class StreamKeeper:
                 self._flowing.wait(remaining)
         return True
 
-    def join(self, timeout_s: float = 5.0) -> None:
-        """Wait for a running request worker to finish (tests, orderly shutdown)."""
-        worker = self._worker
-        if worker is not None:
-            worker.join(timeout_s)
-
     # --- internals --------------------------------------------------------------------
 
     def _wants_list(self) -> list[_Want]:
@@ -236,10 +230,12 @@ class StreamKeeper:
                         want.requests += 1
                     self._sender.long(const("MAV_CMD_SET_MESSAGE_INTERVAL"),
                                       float(want.message_id), 1e6 / r.rate_hz)
-                want.last_result = "accepted"
+                with self._lock:
+                    want.last_result = "accepted"
             except CommandError as exc:
-                want.last_result = exc.result.name
-                if r.data_stream is not None and self._data_streams:
+                with self._lock:
+                    want.last_result = exc.result.name
+                if r.data_stream is not None and self._data_streams and not r.on_request:
                     groups[r.data_stream] = max(groups.get(r.data_stream, 0.0), r.rate_hz)
                     with self._lock:
                         want.data_stream_requests += 1

@@ -8,11 +8,15 @@ with a timeout) may run on any thread, one thread per vehicle for concurrent upl
 Example (``gcs`` a running GroundStation)::
 
     v = gcs.wait_for_vehicle(system_id=1, timeout_s=10)
+    v.wait_ready(timeout_s=120)  # heartbeat, 3D fix, real position, healthy EKF, home
     report = v.mission.upload(items, progress=lambda p: print(p.items_done, p.items_total))
-    assert report.verified
+    assert report.verified  # against what this autopilot stores of each item
     v.fence.upload(fence_items(inclusion=[boundary], exclusion=no_fly_zones))
-    v.action.arm(); v.action.start_mission()
+    v.action.start_survey(timeout_s=60)  # this autopilot's mode / arm / mission start
     print(v.telemetry.position, v.telemetry.battery, v.telemetry.link_health)
+
+The station asks each vehicle for the telemetry a run needs (``v.streams``), and
+``v.signing.provision(key)`` / ``v.signing.clear()`` set its MAVLink 2 signing key.
 """
 
 from __future__ import annotations
