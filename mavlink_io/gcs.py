@@ -236,6 +236,8 @@ class GroundStation:
     def close(self) -> None:
         """Stop the heartbeat and close the links this station opened. Idempotent."""
         self._stop.set()
+        for v in self.vehicles.values():
+            v.streams.stop()
         thread = getattr(self, "_thread", None)
         if thread is not None and thread.is_alive():
             thread.join(timeout=5.0)

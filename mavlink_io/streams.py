@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 
 from mavlink_io.autopilots import Autopilot
 from mavlink_io.autopilots.base import StreamRequest
-from mavlink_io.commands import CommandConfig, CommandError, CommandSender
+from mavlink_io.commands import CommandConfig, CommandError, CommandResult, CommandSender
 from mavlink_io.ports import MessagePort
 from mavlink_io.wire import Message, const, message_id
 
@@ -109,12 +109,14 @@ class StreamKeeper:
     def __init__(self, port: MessagePort, autopilot: Autopilot,
                  vehicle_type: Callable[[], int], config: StreamConfig | None = None,
                  has_home: Callable[[], bool] | None = None,
-                 supports_data_streams: bool | None = None) -> None:
+                 supports_data_streams: bool | None = None,
+                 busy: Callable[[], bool] | None = None) -> None:
         self.port = port
         self.autopilot = autopilot
         self.config = config or StreamConfig()
         self._vehicle_type = vehicle_type
         self._has_home = has_home or (lambda: False)
+        self._busy = busy or (lambda: False)
         self._sender = CommandSender(port, self.config.command)
         rates = self.config.rates_hz
         self._wants = {r.message: _Want(replace(r, rate_hz=rates[r.message])
@@ -139,6 +141,10 @@ class StreamKeeper:
             want.last_received_s = time.monotonic() if now_s is None else now_s
             self._flowing.notify_all()
 
+    def stop(self) -> None:
+        """Ask for nothing more (the station is closing); a running worker stops early."""
+        self.enabled = False
+
     def restart(self, now_s: float | None = None) -> None:
         """Forget what arrived and what was asked: the vehicle rebooted, or its link came
         back. Everything it no longer sends is requested again after the grace time."""
@@ -149,8 +155,8 @@ class StreamKeeper:
 
     def tick(self, now_s: float | None = None) -> None:
         """Start a worker for the requests that are due (no-op while one runs)."""
-        if not self.enabled:
-            return
+        if not self.enabled or self._busy():
+            return  # a mission transfer in progress goes first (a narrow link, a busy peer)
         now = time.monotonic() if now_s is None else now_s
         with self._lock:
             if self._worker is not None and self._worker.is_alive():
@@ -204,7 +210,9 @@ class StreamKeeper:
                 if now - want.last_request_s < wait:
                     continue
             if r.on_request:
-                if not self._has_home():
+                # Asked until it comes; given up only on a vehicle that never answers the
+                # request or does not know it (TIMEOUT / UNSUPPORTED each time).
+                if not self._has_home() and want.requests < cfg.max_requests:
                     due.append(want)
                 continue
             if want.requests >= cfg.max_requests:
@@ -221,10 +229,19 @@ class StreamKeeper:
     def _request(self, due: list[_Want]) -> None:
         groups: dict[int, float] = {}
         for want in due:
+            if not self.enabled:
+                return  # the station closed
             r = want.request
             try:
                 if r.on_request:
-                    self._sender.long(const("MAV_CMD_REQUEST_MESSAGE"), float(want.message_id))
+                    try:
+                        self._sender.long(const("MAV_CMD_REQUEST_MESSAGE"),
+                                          float(want.message_id))
+                    except CommandError as exc:
+                        if exc.result in (CommandResult.TIMEOUT, CommandResult.UNSUPPORTED):
+                            with self._lock:
+                                want.requests += 1
+                        raise
                 else:
                     with self._lock:
                         want.requests += 1

@@ -200,7 +200,8 @@ class Vehicle:
         #: Asks for the telemetry a run needs, and again after a reboot or a lost link.
         self.streams = StreamKeeper(self, self.autopilot, lambda: self.vehicle_type,
                                     stream_config,
-                                    has_home=lambda: self.telemetry.home is not None)
+                                    has_home=lambda: self.telemetry.home is not None,
+                                    busy=self._transfer_lock.locked)
         self.boot.on_reboot(self._rebooted)
         #: Provision or clear the vehicle's MAVLink 2 signing key over SETUP_SIGNING.
         self.signing = VehicleSigning(self)
