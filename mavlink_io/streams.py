@@ -40,6 +40,10 @@ from mavlink_io.wire import Message, const, message_id
 
 _log = logging.getLogger(__name__)
 
+# ArduPilot caps a stream at 50 Hz (GCS_Param.cpp: handle_request_data_stream; and its
+# message intervals); nothing a ground station needs goes faster.
+MAX_REQUEST_HZ = 50.0
+
 
 @dataclass(frozen=True)
 class StreamConfig:
@@ -80,6 +84,7 @@ class StreamStatus:
     message: str
     rate_hz: float
     last_received_s: float | None
+    observed_hz: float | None  # the smoothed arrival rate while it flows
     requests: int
     data_stream_requests: int
     last_result: str | None  # "accepted", a MAV_RESULT name, or None before any request
@@ -90,6 +95,7 @@ class _Want:
         self.request = request
         self.message_id = message_id(request.message)
         self.last_received_s: float | None = None
+        self.interval_s: float | None = None  # smoothed arrival interval while it flows
         self.last_request_s: float | None = None
         self.requests = 0
         self.data_stream_requests = 0
@@ -97,6 +103,7 @@ class _Want:
 
     def forget(self) -> None:
         self.last_received_s = None
+        self.interval_s = None
         self.last_request_s = None
         self.requests = 0
         self.last_result = None
@@ -137,8 +144,13 @@ class StreamKeeper:
         want = self._wants.get(msg.get_type())
         if want is None:
             return
+        now = time.monotonic() if now_s is None else now_s
         with self._lock:
-            want.last_received_s = time.monotonic() if now_s is None else now_s
+            if want.last_received_s is not None:
+                gap = now - want.last_received_s
+                want.interval_s = gap if want.interval_s is None else \
+                    0.9 * want.interval_s + 0.1 * gap
+            want.last_received_s = now
             self._flowing.notify_all()
 
     def stop(self) -> None:
@@ -174,8 +186,9 @@ class StreamKeeper:
 
     def status(self) -> dict[str, StreamStatus]:
         with self._lock:
-            return {name: StreamStatus(name, w.request.rate_hz, w.last_received_s, w.requests,
-                                       w.data_stream_requests, w.last_result)
+            return {name: StreamStatus(name, w.request.rate_hz, w.last_received_s,
+                                       1.0 / w.interval_s if w.interval_s else None,
+                                       w.requests, w.data_stream_requests, w.last_result)
                     for name, w in self._wants.items()}
 
     def wait_until_flowing(self, timeout_s: float, messages: tuple[str, ...] | None = None
@@ -197,6 +210,12 @@ class StreamKeeper:
 
     def _wants_list(self) -> list[_Want]:
         return list(self._wants.values())
+
+    def _rate_for(self, want: _Want) -> float:
+        """The wanted rate, or the rate it flowed at before it stopped if that was faster
+        (a stall must not slow a vehicle that streamed faster than we need)."""
+        flowed_hz = 0.0 if not want.interval_s else 1.0 / want.interval_s
+        return max(want.request.rate_hz, min(flowed_hz, MAX_REQUEST_HZ))
 
     def _due(self, now: float) -> list[_Want]:
         cfg = self.config
@@ -245,8 +264,9 @@ class StreamKeeper:
                 else:
                     with self._lock:
                         want.requests += 1
+                        rate_hz = self._rate_for(want)
                     self._sender.long(const("MAV_CMD_SET_MESSAGE_INTERVAL"),
-                                      float(want.message_id), 1e6 / r.rate_hz)
+                                      float(want.message_id), 1e6 / rate_hz)
                 with self._lock:
                     want.last_result = "accepted"
             except CommandError as exc:

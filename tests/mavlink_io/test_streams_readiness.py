@@ -153,3 +153,16 @@ def test_a_rate_override_is_what_gets_asked_for():
         assert interval_requests(sv, "GLOBAL_POSITION_INT") == [25_000.0]
     with pytest.raises(ValueError, match="stream rate for VFR_HUD must be > 0 Hz"):
         StreamConfig(rates_hz={"VFR_HUD": 0.0})
+
+
+def test_a_stream_that_stalls_is_asked_back_at_the_rate_it_had(station):
+    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
+        sv.state.got_fix()
+        sv.intervals_s["GLOBAL_POSITION_INT"] = 0.04  # 25 Hz, unasked
+        v = station.wait_for_vehicle(1, timeout_s=3)
+        assert wait_until(lambda: (v.streams.status()["GLOBAL_POSITION_INT"].observed_hz or 0)
+                          > 15, 5.0)
+        del sv.intervals_s["GLOBAL_POSITION_INT"]  # it stops
+        assert wait_until(lambda: interval_requests(sv, "GLOBAL_POSITION_INT"), 5.0)
+        asked_us = interval_requests(sv, "GLOBAL_POSITION_INT")[0]
+        assert 30_000 <= asked_us <= 50_000  # about 25 Hz again, not our 5 Hz
