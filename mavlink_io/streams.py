@@ -96,6 +96,7 @@ class _Want:
         self.message_id = message_id(request.message)
         self.last_received_s: float | None = None
         self.interval_s: float | None = None  # smoothed arrival interval while it flows
+        self.samples = 0
         self.last_request_s: float | None = None
         self.requests = 0
         self.data_stream_requests = 0
@@ -104,6 +105,7 @@ class _Want:
     def forget(self) -> None:
         self.last_received_s = None
         self.interval_s = None
+        self.samples = 0
         self.last_request_s = None
         self.requests = 0
         self.last_result = None
@@ -150,6 +152,7 @@ class StreamKeeper:
                 gap = now - want.last_received_s
                 want.interval_s = gap if want.interval_s is None else \
                     0.9 * want.interval_s + 0.1 * gap
+                want.samples += 1
             want.last_received_s = now
             self._flowing.notify_all()
 
@@ -187,7 +190,7 @@ class StreamKeeper:
     def status(self) -> dict[str, StreamStatus]:
         with self._lock:
             return {name: StreamStatus(name, w.request.rate_hz, w.last_received_s,
-                                       1.0 / w.interval_s if w.interval_s else None,
+                                       _observed_hz(w),
                                        w.requests, w.data_stream_requests, w.last_result)
                     for name, w in self._wants.items()}
 
@@ -214,8 +217,7 @@ class StreamKeeper:
     def _rate_for(self, want: _Want) -> float:
         """The wanted rate, or the rate it flowed at before it stopped if that was faster
         (a stall must not slow a vehicle that streamed faster than we need)."""
-        flowed_hz = 0.0 if not want.interval_s else 1.0 / want.interval_s
-        return max(want.request.rate_hz, min(flowed_hz, MAX_REQUEST_HZ))
+        return max(want.request.rate_hz, min(_observed_hz(want) or 0.0, MAX_REQUEST_HZ))
 
     def _due(self, now: float) -> list[_Want]:
         cfg = self.config
@@ -284,5 +286,14 @@ class StreamKeeper:
                            target_component=self.port.component_id, req_stream_id=stream_id,
                            req_message_rate=max(1, math.ceil(rate_hz)), start_stop=1)
 
+
+def _observed_hz(want: _Want) -> float | None:
+    # The first gaps mix a burst at start-up with the stream; trust the mean after a few.
+    if want.samples < _MIN_SAMPLES or not want.interval_s:
+        return None
+    return 1.0 / want.interval_s
+
+
+_MIN_SAMPLES = 20
 
 __all__ = ["StreamConfig", "StreamKeeper", "StreamStatus"]

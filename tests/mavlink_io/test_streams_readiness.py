@@ -14,6 +14,10 @@ from mavlink_io.wire import message_id
 QUICK_STREAMS = StreamConfig(first_request_after_s=0.2, stale_min_s=0.6, retry_s=0.3,
                              home_request_every_s=0.3)
 SET_MESSAGE_INTERVAL, REQUEST_MESSAGE = 511, 512
+# For vehicles that stream unasked: time for their first frames to be taken in (the first
+# ArduPilot heartbeat loads pymavlink's mode tables on the receiver thread).
+PATIENT_STREAMS = StreamConfig(first_request_after_s=1.5, stale_min_s=0.6, retry_s=0.3,
+                               home_request_every_s=0.3)
 
 
 def interval_requests(sv: QuietAutopilot, name: str) -> list[float]:
@@ -87,8 +91,10 @@ def test_ardupilot_falls_back_to_request_data_stream(station):
         assert set(sv.data_streams_seen) >= {2, 6, 10, 11, 12}
 
 
-def test_a_vehicle_already_streaming_is_left_at_its_rates(station):
-    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
+def test_a_vehicle_already_streaming_is_left_at_its_rates():
+    with GroundStation("udpin:127.0.0.1:0", heartbeat_period_s=0.2,
+                       stream_config=PATIENT_STREAMS) as station, \
+            QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
         sv.state.got_fix()
         sv.intervals_s["GLOBAL_POSITION_INT"] = 0.02  # 50 Hz, faster than we would ask
         v = station.wait_for_vehicle(1, timeout_s=3)
@@ -155,13 +161,15 @@ def test_a_rate_override_is_what_gets_asked_for():
         StreamConfig(rates_hz={"VFR_HUD": 0.0})
 
 
-def test_a_stream_that_stalls_is_asked_back_at_the_rate_it_had(station):
-    with QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
+def test_a_stream_that_stalls_is_asked_back_at_the_rate_it_had():
+    with GroundStation("udpin:127.0.0.1:0", heartbeat_period_s=0.2,
+                       stream_config=PATIENT_STREAMS) as station, \
+            QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=2) as sv:
         sv.state.got_fix()
         sv.intervals_s["GLOBAL_POSITION_INT"] = 0.04  # 25 Hz, unasked
         v = station.wait_for_vehicle(1, timeout_s=3)
-        assert wait_until(lambda: (v.streams.status()["GLOBAL_POSITION_INT"].observed_hz or 0)
-                          > 15, 5.0)
+        assert wait_until(lambda: 15 < (v.streams.status()["GLOBAL_POSITION_INT"].observed_hz
+                                        or 0) < 35, 5.0)
         del sv.intervals_s["GLOBAL_POSITION_INT"]  # it stops
         assert wait_until(lambda: interval_requests(sv, "GLOBAL_POSITION_INT"), 5.0)
         asked_us = interval_requests(sv, "GLOBAL_POSITION_INT")[0]
