@@ -217,7 +217,8 @@ class Action:
     def start_survey(self, timeout_s: float = 30.0, retry_every_s: float = 1.0) -> list[str]:
         """Take off and fly the uploaded mission, the way this autopilot wants it started
         (:meth:`~mavlink_io.autopilots.base.Autopilot.start_sequence`: ArduCopter GUIDED,
-        arm, MAV_CMD_MISSION_START; ArduPlane AUTO, arm; PX4 AUTO.MISSION, arm).
+        arm, MAV_CMD_MISSION_START; ArduPlane AUTO, arm; PX4 AUTO.MISSION, arm,
+        MAV_CMD_MISSION_START).
 
         A temporary refusal (TEMPORARILY_REJECTED, or a refusal while the vehicle says
         its pre-arm checks fail or it is not ready) is retried every ``retry_every_s``

@@ -144,11 +144,13 @@ class PX4(Autopilot):
         return _STREAMS
 
     def start_sequence(self, vehicle_type: int) -> StartSequence:
-        # PX4 accepts arming in AUTO.MISSION and its navigator then flies the loaded
-        # mission (seen against PX4 SIH, issue 12; MAVSDK's Mission.start_mission does
-        # the same: set AUTO.MISSION, and the vehicle must be armed).
-        return StartSequence("MISSION", True, False,
-                             "PX4 arms in AUTO.MISSION and flies the loaded mission")
+        # PX4 accepts arming in AUTO.MISSION and then flies the loaded mission; this very
+        # sequence (AUTO.MISSION, arm, MAV_CMD_MISSION_START, which commander takes as
+        # "switch to mission") started a stock PX4 SIH in issue 12. Its mission-mode docs
+        # (docs/en/flight_modes_mc/mission.md) speak of arming first; both orders work.
+        return StartSequence("MISSION", True, True,
+                             "PX4: AUTO.MISSION, arm, MAV_CMD_MISSION_START (as flown on PX4 "
+                             "SIH, issue 12)")
 
     def stored_form(self, item: MissionItem, vehicle_type: int) -> MissionItem:
         """What PX4 keeps of a mission item and sends back.

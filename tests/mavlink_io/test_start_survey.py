@@ -40,11 +40,12 @@ def test_arduplane_arms_in_auto(station):
         assert start_commands(sv) == [(SET_MODE, 1.0, 10.0), (ARM, 1.0, 0.0)]  # Plane AUTO=10
 
 
-def test_px4_arms_in_mission_mode(station):
+def test_px4_arms_in_mission_mode_then_starts_it(station):
     with QuietAutopilot(station.links[0].local_port, autopilot=12, vehicle_type=2) as sv:
         v = station.wait_for_vehicle(1, timeout_s=3)
-        assert v.action.start_survey(timeout_s=5) == ["mode MISSION", "arm"]
-        assert start_commands(sv) == [(SET_MODE, 1.0, 4.0), (ARM, 1.0, 0.0)]  # main mode AUTO
+        assert v.action.start_survey(timeout_s=5) == ["mode MISSION", "arm", "mission start"]
+        assert start_commands(sv) == [(SET_MODE, 1.0, 4.0), (ARM, 1.0, 0.0),  # main mode AUTO
+                                      (MISSION_START, 0.0, 0.0)]
 
 
 def test_temporary_refusals_are_retried_until_accepted(station):
@@ -112,7 +113,7 @@ def test_which_ardupilot_refusals_are_temporary():
 @pytest.mark.parametrize(("autopilot", "vehicle_type", "steps"), [
     ("ardupilot", 2, ["mode GUIDED", "arm", "mission start"]),
     ("ardupilot", 1, ["mode AUTO", "arm"]),
-    ("px4", 2, ["mode MISSION", "arm"]),
+    ("px4", 2, ["mode MISSION", "arm", "mission start"]),
 ])
 def test_the_simulator_takes_off_on_each_start_sequence(autopilot, vehicle_type, steps):
     from mavlink_io.sim import SimVehicle, SimVehicleConfig
