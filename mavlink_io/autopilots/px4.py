@@ -147,7 +147,7 @@ class PX4(Autopilot):
         # PX4 accepts arming in AUTO.MISSION and then flies the loaded mission; this very
         # sequence (AUTO.MISSION, arm, MAV_CMD_MISSION_START, which commander takes as
         # "switch to mission") started a stock PX4 SIH in issue 12. The PX4 user guide's
-        # "Mission Mode" page speaks of arming first; both orders work on PX4.
+        # "Mission Mode" page speaks of arming first; that order was not tried here.
         return StartSequence("MISSION", True, True,
                              "PX4: AUTO.MISSION, arm, MAV_CMD_MISSION_START (as flown on PX4 "
                              "SIH, issue 12)")
