@@ -25,6 +25,8 @@ from mavlink_io.commands import CommandConfig
 from mavlink_io.links import GCS_COMPONENT_ID, GCS_SYSTEM_ID, Link, open_link
 from mavlink_io.mission_transfer import ProgressCallback, TransferConfig
 from mavlink_io.router import Router
+from mavlink_io.signing_setup import SigningProblem
+from mavlink_io.streams import StreamConfig
 from mavlink_io.types import MavlinkIoError, MissionError, MissionItem
 from mavlink_io.vehicle import UploadReport, Vehicle
 from mavlink_io.wire import Message, SigningConfig
@@ -38,6 +40,15 @@ MAV_STATE_ACTIVE = 4
 
 class VehicleNotFoundError(MavlinkIoError, LookupError):
     """No vehicle with that system id has been heard (yet)."""
+
+
+class SigningProblemError(VehicleNotFoundError):
+    """The vehicle is there but its frames are refused by our link's signing
+    (``problem`` says whether it sends unsigned frames or signs with another key)."""
+
+    def __init__(self, problem: SigningProblem) -> None:
+        self.problem = problem
+        super().__init__(problem.text)
 
 
 @dataclass(frozen=True)
@@ -64,6 +75,8 @@ class GroundStation:
         transfer_config: TransferConfig | None = None,
         command_config: CommandConfig | None = None,
         route_between_links: bool = False,
+        request_telemetry: bool = True,
+        stream_config: StreamConfig | None = None,
     ) -> None:
         if not heartbeat_period_s > 0:
             raise ValueError(f"heartbeat_period_s must be > 0, got {heartbeat_period_s}")
@@ -75,6 +88,9 @@ class GroundStation:
         self.lost_after_s = lost_after_s
         self.transfer_config = transfer_config or TransferConfig()
         self.command_config = command_config or CommandConfig()
+        #: Ask each vehicle for the streams a run needs (see :mod:`mavlink_io.streams`).
+        self.request_telemetry = request_telemetry
+        self.stream_config = stream_config
         self._signing = signing
         self._lock = threading.Lock()
         self._vehicles: dict[int, Vehicle] = {}
@@ -142,12 +158,22 @@ class GroundStation:
                     return self._vehicles[system_id]
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
+                    problem = self._signing_problem_unlocked(system_id)
+                    if problem is not None:
+                        raise SigningProblemError(problem)
                     which = "any vehicle" if system_id is None else f"vehicle {system_id}"
                     raise VehicleNotFoundError(
                         f"no heartbeat from {which} within {timeout_s:g} s on "
                         f"{', '.join(link.name for link in self.links)}; check the connection "
                         "string and that the vehicle sends to this address")
                 self._changed.wait(remaining)
+
+    def signing_problem(self, system_id: int | None = None) -> SigningProblem | None:
+        """A vehicle (``system_id``, or any not yet heard) whose frames our signed links
+        refuse, the one with the most refused frames; None if there is none. For a
+        ``fleet run`` that heard no heartbeat: report this instead of "no heartbeat"."""
+        with self._lock:
+            return self._signing_problem_unlocked(system_id)
 
     def wait_for_vehicles(self, count: int, timeout_s: float = 10.0) -> list[Vehicle]:
         """At least ``count`` vehicles (sorted by system id), waiting up to ``timeout_s``."""
@@ -156,6 +182,9 @@ class GroundStation:
             while len(self._vehicles) < count:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
+                    problem = self._signing_problem_unlocked(None)
+                    if problem is not None:
+                        raise SigningProblemError(problem)
                     raise VehicleNotFoundError(f"heard {len(self._vehicles)} of {count} vehicles "
                                                f"within {timeout_s:g} s")
                 self._changed.wait(remaining)
@@ -207,6 +236,8 @@ class GroundStation:
     def close(self) -> None:
         """Stop the heartbeat and close the links this station opened. Idempotent."""
         self._stop.set()
+        for v in self.vehicles.values():
+            v.streams.stop()
         thread = getattr(self, "_thread", None)
         if thread is not None and thread.is_alive():
             thread.join(timeout=5.0)
@@ -226,6 +257,22 @@ class GroundStation:
         self.close()
 
     # --- internals --------------------------------------------------------------------
+
+    def _signing_problem_unlocked(self, system_id: int | None) -> SigningProblem | None:
+        # Called with self._lock held (wait_for_vehicle's condition): read the vehicles
+        # without taking it again.
+        worst: SigningProblem | None = None
+        for link in self.links:
+            for sysid, (unsigned, bad) in link.signing_rejects_by_system().items():
+                if system_id is not None and sysid != system_id:
+                    continue
+                if system_id is None and sysid in self._vehicles:
+                    continue
+                p = SigningProblem(sysid, link.name, unsigned, bad)
+                if worst is None or unsigned + bad > worst.unsigned_frames + \
+                        worst.badly_signed_frames:
+                    worst = p
+        return worst
 
     def _emit(self, kind: str, vehicle: Vehicle) -> None:
         event = VehicleEvent(kind, vehicle, time.monotonic())
@@ -247,7 +294,9 @@ class GroundStation:
             vehicle = Vehicle(system_id=sysid, component_id=msg.get_srcComponent(), link=link,
                               mav_autopilot=msg.autopilot, vehicle_type=msg.type,
                               transfer_config=self.transfer_config,
-                              command_config=self.command_config)
+                              command_config=self.command_config,
+                              stream_config=self.stream_config)
+            vehicle.streams.enabled = self.request_telemetry
             with self._changed:
                 self._vehicles[sysid] = vehicle
                 self._changed.notify_all()
@@ -261,6 +310,7 @@ class GroundStation:
                 back = vehicle.lost
                 vehicle.lost = False
             if back:
+                vehicle.streams.restart()  # what it streamed before may have stopped
                 self._emit("back", vehicle)
 
     def _heartbeat(self) -> None:
@@ -288,4 +338,6 @@ class GroundStation:
                         v.lost = True
                 if went:
                     self._emit("lost", v)
+                elif not v.lost:
+                    v.streams.tick()
             self._stop.wait(tick_s)

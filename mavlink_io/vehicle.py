@@ -8,11 +8,15 @@ with a timeout) may run on any thread, one thread per vehicle for concurrent upl
 Example (``gcs`` a running GroundStation)::
 
     v = gcs.wait_for_vehicle(system_id=1, timeout_s=10)
+    v.wait_ready(timeout_s=120)  # heartbeat, 3D fix, real position, healthy EKF, home
     report = v.mission.upload(items, progress=lambda p: print(p.items_done, p.items_total))
-    assert report.verified
+    assert report.verified  # against what this autopilot stores of each item
     v.fence.upload(fence_items(inclusion=[boundary], exclusion=no_fly_zones))
-    v.action.arm(); v.action.start_mission()
+    v.action.start_survey(timeout_s=60)  # this autopilot's mode / arm / mission start
     print(v.telemetry.position, v.telemetry.battery, v.telemetry.link_health)
+
+The station asks each vehicle for the telemetry a run needs (``v.streams``), and
+``v.signing.provision(key)`` / ``v.signing.clear()`` set its MAVLink 2 signing key.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from mavlink_io.autopilots import Autopilot, autopilot_for
 from mavlink_io.boot_watch import BootWatch
 from mavlink_io.commands import Action, CommandConfig, CommandSender
 from mavlink_io.links import Link
-from mavlink_io.mission_items import list_difference
+from mavlink_io.mission_items import readback_difference
 from mavlink_io.mission_transfer import (
     ProgressCallback,
     TransferConfig,
@@ -38,6 +42,9 @@ from mavlink_io.mission_transfer import (
     upload_items,
 )
 from mavlink_io.ports import MessageFilter, RttEstimator, Subscription, SubscriptionTable
+from mavlink_io.readiness import Readiness, not_ready_error, readiness_of
+from mavlink_io.signing_setup import VehicleSigning
+from mavlink_io.streams import StreamConfig, StreamKeeper
 from mavlink_io.telemetry import Telemetry
 from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
 from mavlink_io.wire import Message
@@ -98,7 +105,9 @@ class MissionList:
                             v, self.mission_type, v.autopilot, config=cfg, cancel=cancel,
                             rtt=v.rtt, progress=progress, phase="verify", boot=v.boot)
                         verify_s = time.monotonic() - t0
-                        diff = list_difference(_renumbered(items, self.mission_type), back)
+                        diff = readback_difference(
+                            _renumbered(items, self.mission_type), back,
+                            lambda it: v.autopilot.stored_form(it, v.vehicle_type))
                         if diff is not None:
                             kind = self.mission_type.name.lower()
                             raise MissionError(MissionResult.VERIFY_MISMATCH,
@@ -161,7 +170,8 @@ class Vehicle:
 
     def __init__(self, *, system_id: int, component_id: int, link: Link, mav_autopilot: int,
                  vehicle_type: int, transfer_config: TransferConfig | None = None,
-                 command_config: CommandConfig | None = None) -> None:
+                 command_config: CommandConfig | None = None,
+                 stream_config: StreamConfig | None = None) -> None:
         self.system_id = system_id
         self.component_id = component_id
         self.link = link
@@ -185,7 +195,16 @@ class Vehicle:
         self.rally = MissionList(self, MissionType.RALLY)
         self.commands = CommandSender(self, command_config)
         self.action = Action(self.commands, self.autopilot, lambda: self.vehicle_type,
-                             self._home_amsl_m, self._wait_mission_current)
+                             self._home_amsl_m, self._wait_mission_current,
+                             status_texts=self.telemetry.recent_status_texts)
+        #: Asks for the telemetry a run needs, and again after a reboot or a lost link.
+        self.streams = StreamKeeper(self, self.autopilot, lambda: self.vehicle_type,
+                                    stream_config,
+                                    has_home=lambda: self.telemetry.home is not None,
+                                    busy=self._transfer_lock.locked)
+        self.boot.on_reboot(self._rebooted)
+        #: Provision or clear the vehicle's MAVLink 2 signing key over SETUP_SIGNING.
+        self.signing = VehicleSigning(self)
 
     # --- MessagePort ----------------------------------------------------------------
 
@@ -214,12 +233,41 @@ class Vehicle:
                 self.link = link  # answer on the link it was last heard on
                 self.vehicle_type = msg.type
             self.telemetry.update(msg)
+            self.streams.observe(msg)
             self.boot.observe(msg)
         else:
             self.components.add(msg.get_srcComponent())
         self._subs.dispatch(msg)
 
+    # --- readiness ------------------------------------------------------------------
+
+    def readiness(self) -> Readiness:
+        """What this vehicle reports now about being ready to survey (see
+        :class:`~mavlink_io.readiness.Readiness`)."""
+        return readiness_of(self.telemetry, self.system_id,
+                            estimator_message=self.autopilot.estimator_message)
+
+    def wait_ready(self, timeout_s: float) -> Readiness:
+        """Block until :meth:`readiness` is ready, or raise after ``timeout_s``:
+        NoHeartbeatError, NoPositionError, or VehicleNotReadyError naming the first
+        problem (all VehicleNotReadyError)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            r = self.readiness()
+            if r.ready:
+                return r
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise not_ready_error(r, timeout_s)
+            # Woken by any telemetry update; the heartbeat age also moves with time alone.
+            self.telemetry.wait_for(lambda _t: self.readiness().ready, min(remaining, 0.5))
+
     # --- helpers ----------------------------------------------------------------------
+
+    def _rebooted(self) -> None:
+        # A new boot has no home yet, and ArduPilot forgets every requested rate.
+        self.telemetry.forget_home()
+        self.streams.restart()
 
     def _home_amsl_m(self) -> float | None:
         home = self.telemetry.home
