@@ -144,7 +144,7 @@ def fly_field(kind: str, outer: Ring, holes: list[Ring], seed: int, time_scale: 
             failed = [n for n in names if not getattr(reports[vehicles[n].system_id],
                                                       "verified", False)]
             if failed:
-                raise SystemExit(f"bench_flight: upload to {', '.join(failed)} was not verified")
+                raise SystemExit("bench_flight: upload not verified: " + "; ".join(f"{n}: {reports[vehicles[n].system_id]}" for n in failed))
             for n in names:
                 start_mission(vehicles[n])
             predicted = {n: plan.vehicles[n].mission.estimates.flight_time_s for n in names}

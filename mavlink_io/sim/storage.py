@@ -18,7 +18,10 @@ ArduPilot (libraries/AP_Mission/AP_Mission.cpp: ``mavlink_int_to_mission_cmd`` s
   whole centimetres (``Location::alt`` is an int32 in cm);
 - Copter keeps NAV_WAYPOINT's param1 (the delay, in a uint16); Plane keeps param2
   (acceptance radius) and param3 (pass-by distance), each a byte;
-- NAV_TAKEOFF keeps param1 (minimum pitch, uint16); NAV_LAND param1 (abort altitude);
+- NAV_TAKEOFF keeps param1 (minimum pitch, uint16); NAV_LAND param1 (abort altitude)
+  and reads param4 back as the loiter direction, -1 if it was negative else 1 (a NaN yaw
+  reads back 1); NAV_LOITER_UNLIM keeps only param3 (radius in a uint16, signed by the
+  direction);
   NAV_LOITER_TIME param1 (seconds, uint16) and param3 as the direction (+1 / -1);
   DO_CHANGE_SPEED params 1 (type, a byte), 2 and 3 (floats); DO_JUMP params 1 and 2;
   DO_SET_CAM_TRIGG_DIST params 1 (metres) and 3 (trigger now, a byte).
@@ -48,6 +51,7 @@ Example:
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import replace
 
 from mavlink_io.types import MissionItem
@@ -111,7 +115,13 @@ def _ardupilot(vehicle_type: int, item: MissionItem) -> MissionItem:
         p[0] = _u16(item.param1)
         p[2] = -1.0 if item.param3 < 0 else 1.0
         p[3] = 1.0 if item.param4 > 0 else 0.0
-    elif cmd in (21, 22):  # NAV_LAND, NAV_TAKEOFF: param1 in a uint16
+    elif cmd == 17:  # NAV_LOITER_UNLIM: |param3| (radius) in a uint16, its sign as loiter_ccw
+        radius = _u16(abs(item.param3)) if math.isfinite(item.param3) else 0.0
+        p[2] = -radius if item.param3 < 0 else radius
+    elif cmd == 21:  # NAV_LAND: param1 in a uint16; param4 read back as loiter_ccw ? -1 : 1
+        p[0] = _u16(item.param1)
+        p[3] = -1.0 if item.param4 < 0 else 1.0  # NaN < 0 is False: a NaN yaw reads back 1
+    elif cmd == 22:  # NAV_TAKEOFF: param1 in a uint16
         p[0] = _u16(item.param1)
     elif cmd == 20:  # NAV_RETURN_TO_LAUNCH keeps nothing
         pass
@@ -140,9 +150,41 @@ def _ardupilot(vehicle_type: int, item: MissionItem) -> MissionItem:
                    latitude_e7=lat, longitude_e7=lon, altitude_m=alt_m, autocontinue=True)
 
 
+def _px4_yaw_deg(param4: float) -> float:
+    """``degrees(wrap_2pi(radians(p4)))`` in float32, as parse/format do (NaN survives)."""
+    if math.isnan(param4):
+        return param4
+    # Each step in float32, as the firmware computes it (math::radians, wrap_2pi and
+    # math::degrees on floats): -1 deg comes back as 359.00003, not 359.
+    two_pi = _f32(2.0 * math.pi)
+    yaw_rad = _f32(_f32(param4) * _f32(math.pi / 180.0))
+    while yaw_rad < 0.0:
+        yaw_rad = _f32(yaw_rad + two_pi)
+    while yaw_rad >= two_pi:
+        yaw_rad = _f32(yaw_rad - two_pi)
+    return _f32(yaw_rad * _f32(180.0 / math.pi))
+
+
+def _f32(value: float) -> float:
+    return float(struct.unpack("<f", struct.pack("<f", value))[0])
+
+
 def _px4(item: MissionItem) -> MissionItem:
-    if item.command == 16:  # NAV_WAYPOINT: param3 is not stored
-        return replace(item, param3=0.0)
-    if item.command == 22:  # NAV_TAKEOFF: the pitch (param1) is not stored
-        return replace(item, param1=0.0, param2=0.0, param3=0.0)
+    # mission_item_s holds per command only these fields (parse_mavlink_mission_item),
+    # and format_mavlink_mission_item writes back only them, from a zeroed packet.
+    cmd, p1, p2, p3, p4 = item.command, item.param1, item.param2, item.param3, item.param4
+    if cmd == 16:  # NAV_WAYPOINT: hold time, acceptance radius, yaw; param3 is not stored
+        return replace(item, param3=0.0, param4=_px4_yaw_deg(p4))
+    if cmd == 17:  # NAV_LOITER_UNLIM: radius and yaw
+        return replace(item, param1=0.0, param2=0.0, param4=_px4_yaw_deg(p4))
+    if cmd == 19:  # NAV_LOITER_TIME: time, force_heading (bool), radius, exit xtrack (bool)
+        return replace(item, param2=1.0 if p2 > 0 else 0.0, param4=1.0 if p4 > 0 else 0.0)
+    if cmd == 21:  # NAV_LAND: the abort altitude (param1) is a TODO in PX4; precision, yaw
+        return replace(item, param1=0.0, param3=0.0, param4=_px4_yaw_deg(p4))
+    if cmd in (22, 84, 85):  # NAV_TAKEOFF, NAV_VTOL_TAKEOFF/LAND: the yaw only
+        return replace(item, param1=0.0, param2=0.0, param3=0.0, param4=_px4_yaw_deg(p4))
+    if cmd == 31:  # NAV_LOITER_TO_ALT: force_heading (bool), radius, exit xtrack (bool)
+        return replace(item, param1=1.0 if p1 > 0 else 0.0, param3=0.0,
+                       param4=1.0 if p4 > 0 else 0.0)
+    del p3
     return item
