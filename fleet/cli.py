@@ -1,51 +1,24 @@
-"""The ``fleet`` command line: sim, plan, run, agent, review, demo.
+"""The ``fleet`` command line: sim, plan, run, agent, keys, review, demo.
 
-Exit codes scripts can rely on (also in ``fleet --help``):
-
-====  ================================================================
-0     success
-1     unexpected internal error (a bug: please report it)
-2     bad command line (argparse)
-3     configuration error (fleet file, area or zone files, key file)
-4     link failure (no vehicle reachable, bad connection string)
-5     negotiation or planning failure
-6     upload failure (a mission could not be uploaded and verified)
-7     the survey did not complete (a vehicle lost, area not covered)
-130   interrupted (Ctrl-C)
-====  ================================================================
+Exit codes scripts can rely on are :class:`fleet.exit_codes.ExitCode` (also in
+``fleet --help``), the same for every command and for ``fleet agent``. With ``--json``
+a command prints exactly one JSON object on stdout, failures included (``error`` and
+``exit_code`` set).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import textwrap
 from collections.abc import Callable, Sequence
+from types import FrameType
 
-EXIT_OK = 0
-EXIT_INTERNAL = 1
-EXIT_USAGE = 2
-EXIT_CONFIG = 3
-EXIT_LINK = 4
-EXIT_NEGOTIATION = 5
-EXIT_UPLOAD = 6
-EXIT_INCOMPLETE = 7
-EXIT_INTERRUPTED = 130
+from fleet.exit_codes import ExitCode, epilog_line
 
-_EPILOG = """\
-exit codes: 0 ok, 1 internal error, 2 bad command line, 3 configuration error,
-4 link failure, 5 negotiation/planning failure, 6 upload failure,
-7 survey incomplete, 130 interrupted.
-
-Try it: fleet demo"""
-
-
-class CliError(Exception):
-    """An error with its exit code; printed as one line."""
-
-    def __init__(self, code: int, message: str) -> None:
-        super().__init__(message)
-        self.code = code
+_EPILOG = textwrap.fill(f"exit codes: {epilog_line()}.", width=78) + "\n\nTry it: fleet demo"
 
 
 def _add_sim_options(p: argparse.ArgumentParser) -> None:
@@ -104,6 +77,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="how long to wait for each vehicle's heartbeat and position")
     p.add_argument("--survey-timeout", type=float, default=3600.0, metavar="S",
                    help="give up following the survey after S seconds")
+    p.add_argument("--on-exit", choices=("rtl", "hold", "land", "none"), default="rtl",
+                   help="what a run that gives up (timeout, Ctrl-C, SIGTERM, error) does with "
+                   "each vehicle still in the air (default rtl)")
+    p.add_argument("--stall-after", type=float, default=30.0, metavar="S",
+                   help="a vehicle whose current item has not changed for S seconds while it "
+                   "flies away from it is stalled: sent to hold, then RTL (default 30)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
 
     p = command("agent", "run one vehicle's side of the negotiation (companion computer)",
@@ -115,6 +94,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=float, default=120.0, metavar="S",
                    help="give up if no negotiation completes within S seconds")
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
+
+    p = command("keys", "make a MAVLink signing key, give it to every vehicle, or clear it",
+                "fleet keys generate fleet.key && fleet keys provision fleet.toml")
+    keys = p.add_subparsers(dest="keys_command", metavar="ACTION", required=True)
+    k = keys.add_parser("generate", help="write a new random 32-byte key (hex, mode 0600)")
+    k.add_argument("key_file", metavar="FILE")
+    k.add_argument("--force", action="store_true", help="replace an existing key file")
+    for name, text in (("provision", "send the fleet file's [signing] key to every vehicle "
+                        "(SETUP_SIGNING) and confirm it then signs"),
+                       ("clear", "turn signing off on every vehicle")):
+        k = keys.add_parser(name, help=text)
+        k.add_argument("fleet_file", metavar="FLEET.toml")
+        k.add_argument("--over-key", default=None, metavar="FILE",
+                       help="the key the vehicles hold now, to send it over a signed link "
+                       "(clear: default the fleet file's key)")
+        k.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                       help="how long to wait for each vehicle")
+        k.add_argument("--json", action="store_true", help="print the result as one JSON object")
 
     p = command("review", "summarise a recorded run (.rrd)", "fleet review demo.rrd --json")
     p.add_argument("recording", metavar="RUN.rrd")
@@ -137,8 +134,14 @@ def _handlers() -> dict[str, Callable[[argparse.Namespace], int]]:
 
     return {
         "sim": commands.cmd_sim, "plan": commands.cmd_plan, "run": commands.cmd_run,
-        "agent": commands.cmd_agent, "review": commands.cmd_review, "demo": commands.cmd_demo,
+        "agent": commands.cmd_agent, "keys": commands.cmd_keys, "review": commands.cmd_review,
+        "demo": commands.cmd_demo,
     }
+
+
+def _sigterm_as_interrupt(signum: int, frame: FrameType | None) -> None:
+    """SIGTERM ends a command as Ctrl-C does, so a run still sends its vehicles home."""
+    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -146,24 +149,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
-        return EXIT_OK
+        return ExitCode.OK
+    previous = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     try:
-        return _handlers()[args.command](args)
-    except CliError as exc:
-        print(f"fleet {args.command}: error: {exc}", file=sys.stderr)
-        return exc.code
-    except KeyboardInterrupt:
-        print(f"fleet {args.command}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except Exception as exc:  # noqa: BLE001 - last resort: one line, not a traceback
-        from fleet.errors import exit_code_for
+        return int(_handlers()[args.command](args))
+    except BaseException as exc:  # noqa: BLE001 - every ending becomes one line and a code
+        if isinstance(exc, SystemExit):
+            raise
+        return _report(args, exc)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
-        code = exit_code_for(exc)
-        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if code == EXIT_INTERNAL:
-            message = f"internal error ({type(exc).__name__}: {message}); please report it"
-        print(f"fleet {args.command}: error: {message}", file=sys.stderr)
-        return code
+
+def _report(args: argparse.Namespace, exc: BaseException) -> int:
+    """One line on stderr (and, with ``--json``, one object on stdout); the exit code."""
+    # The table imports every package; ``fleet --help`` should not wait for them.
+    from fleet.error_codes import error_line, exit_code_for
+    from fleet.errors import summary_of
+
+    code = exit_code_for(exc)
+    line = error_line(exc)
+    print(f"fleet {args.command}: error: {line}", file=sys.stderr)
+    if getattr(args, "json", False):
+        payload: dict[str, object] = dict(summary_of(exc) or {})
+        payload.update({"error": line, "exit_code": int(code)})
+        print_json(payload)
+    return int(code)
 
 
 def print_json(value: object) -> None:

@@ -7,19 +7,14 @@ import contextlib
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
-from fleet.cli import (
-    EXIT_INCOMPLETE,
-    EXIT_LINK,
-    EXIT_NEGOTIATION,
-    EXIT_OK,
-    EXIT_UPLOAD,
-    CliError,
-    print_json,
-)
+from fleet.cli import print_json
 from fleet.config import FleetConfig, load_fleet
 from fleet.console import TerminalConsole
+from fleet.errors import LinkFailure, UsageError, attach_summary
+from fleet.exit_codes import ExitCode
 from fleet.planning import (
     load_survey,
     negotiate_ground,
@@ -28,13 +23,13 @@ from fleet.planning import (
     starts_from_config,
     write_plan_files,
 )
+from fleet.progress_watch import StallRule
 from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, format_review, open_viewer, read_run
-from fleet.run import FleetRun, RunOptions
+from fleet.run import FleetRun, RunOptions, RunResult
 from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
 
 DEMO_FLEET = Path(__file__).parent / "data" / "demo_fleet.toml"
-COVERAGE_FLOOR = 0.995
 
 
 def _out_folder(config: FleetConfig, out: str | None) -> Path:
@@ -45,9 +40,9 @@ def _sim_options(args: argparse.Namespace, position_rate_hz: float | None = None
     for name in ("loss", "duplicate", "reorder"):
         value = getattr(args, name, 0.0)
         if not 0.0 <= value < 1.0:
-            raise CliError(3, f"--{name} must be a fraction in [0, 1), got {value}")
+            raise UsageError(f"--{name} must be a fraction in [0, 1), got {value}")
     if not args.time_scale > 0:
-        raise CliError(3, f"--time-scale must be > 0, got {args.time_scale}")
+        raise UsageError(f"--time-scale must be > 0, got {args.time_scale}")
     rate = position_rate_hz or max(4.0, min(50.0, 2.0 * args.time_scale))
     return SimOptions(time_scale=args.time_scale, loss_rate=getattr(args, "loss", 0.0),
                       latency_s=getattr(args, "latency", 0.0),
@@ -76,7 +71,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         deadline = None if args.duration is None else time.monotonic() + args.duration
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.2)
-    return EXIT_OK
+    return ExitCode.OK
 
 
 # --- fleet plan --------------------------------------------------------------------------
@@ -111,7 +106,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print_json(summary)
     else:
         _print_plan(summary, console)
-    return EXIT_OK
+    return ExitCode.OK
 
 
 def _print_plan(summary: dict, console: TerminalConsole) -> None:
@@ -141,7 +136,7 @@ def _live_starts(config: FleetConfig, console: TerminalConsole) -> dict:
             try:
                 vehicle = gcs.wait_for_vehicle(v.system_id, timeout_s=10.0)
             except Exception as exc:  # noqa: BLE001 - reported as one line below
-                raise CliError(4, f"{v.name}: no heartbeat on {v.connection} ({exc})") from None
+                raise LinkFailure(f"{v.name}: no heartbeat on {v.connection} ({exc})") from None
             if vehicle.telemetry.wait_for(lambda t: t.position is not None, 10.0):
                 p = vehicle.telemetry.position
                 found[v.name] = GeoPoint(p.latitude_deg, p.longitude_deg)
@@ -153,73 +148,106 @@ def _live_starts(config: FleetConfig, console: TerminalConsole) -> dict:
 # --- fleet run ---------------------------------------------------------------------------
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from fleet.vehicle_calls import OnExit
+
     config = load_fleet(args.fleet_file)
     out = _out_folder(config, args.out)
+    if not args.stall_after > 0:
+        raise UsageError(f"--stall-after must be > 0 seconds, got {args.stall_after}")
     options = RunOptions(start=args.start, connect_timeout_s=args.connect_timeout,
-                         survey_timeout_s=args.survey_timeout)
+                         survey_timeout_s=args.survey_timeout, on_exit=OnExit(args.on_exit),
+                         stall=StallRule(stall_after_s=args.stall_after))
     console = TerminalConsole(quiet=args.json)
     summary = run_and_record(config, out, options, console, "run")
+    code = _run_exit_code(summary)
+    summary["exit_code"] = int(code)
     if args.json:
         print_json(summary)
     else:
         _print_run(summary, console)
-    return _run_exit_code(summary, args.start)
+    return code
+
+
+def _vehicle_line(v: dict) -> str:
+    state = v["state"]
+    if state == "left_out":
+        return f"left out ({v['left_out']})"
+    if state == "not_verified":
+        return f"NOT verified: {v['upload_error'] or 'no upload report'}"
+    text = f"verified ({v['items']} items, {v['attempts']} attempt(s))"
+    if v.get("revision"):
+        text += f", mission revision {v['revision']}"
+    if state == "done":
+        return text + f", done ({v['done']})"
+    if v["error"]:
+        return text + f", {v['error']}"
+    return text + ("" if state == "verified" else f", {state}")
 
 
 def _print_run(summary: dict, console: TerminalConsole) -> None:
     for v in summary["vehicles"]:
-        if v["left_out"]:
-            state = f"left out ({v['left_out']})"
-        elif not v["verified"]:
-            state = f"NOT verified: {v['upload_error']}"
-        else:
-            state = f"verified ({v['items']} items, {v['attempts']} attempt(s))"
-            if v["started"]:
-                state += ", lost" if v["lost"] else (", finished" if v["finished"] else
-                                                     ", still flying")
-        console.line(f"  {v['name']:>10}: {state}")
+        console.line(f"  {v['name']:>10}: {_vehicle_line(v)}")
     if summary.get("covered_fraction") is not None:
         console.line(f"covered {summary['covered_fraction']:.2%} of the area; "
                      f"{summary['renegotiations']} renegotiation(s)")
     for f in summary.get("files", []):
         console.line(f"  wrote {f}")
+    console.line(f"outcome: {summary['outcome']}")
     console.line(f"recording: {summary['recording']} (fleet review {summary['recording']})")
 
 
 def run_and_record(config: FleetConfig, out: Path, options: RunOptions,
                    console: TerminalConsole, kind: str) -> dict:
-    """One recorded run; writes missions, partition and ``KIND.rrd`` into ``out``."""
+    """One recorded run; writes missions (as soon as planned, and after every takeover),
+    partition and ``KIND.rrd`` into ``out``. An error that ends the run carries what it
+    had done (:func:`fleet.errors.summary_of`)."""
     out.mkdir(parents=True, exist_ok=True)
     rrd = out / f"{kind}.rrd"
+    options = replace(options, out_folder=out)
     with Recorder(rrd) as recorder:
         rec = RunRecorder(recorder)
         run = FleetRun(config, rec, console, options)
-        result = run.run()
-        summary = result.summary()
-        if result.plan is not None:
-            summary["plan"] = plan_summary(result.plan, [r.name for r in result.vehicles.values()
-                                                         if r.left_out])
-            summary["files"] = [str(f) for f in write_plan_files(config, result.plan, out)]
-        summary["recording"] = str(rrd)
-        rec.summary({k: v for k, v in summary.items() if k not in ("vehicles", "plan", "events")}
-                    | {"left_out": [r.name for r in result.vehicles.values() if r.left_out]})
+        try:
+            result = run.run()
+        except BaseException as exc:
+            summary = _run_summary(run.result(), rrd)
+            summary["outcome"] = "error"
+            with contextlib.suppress(Exception):
+                rec.summary(_recorded(summary))
+            raise attach_summary(exc, summary) from None
+        summary = _run_summary(result, rrd)
+        rec.summary(_recorded(summary))
     return summary
 
 
-def _run_exit_code(summary: dict, started: bool) -> int:
-    if not summary["all_verified"]:
-        return EXIT_UPLOAD
-    if started:
-        covered = summary.get("covered_fraction")
-        if covered is None or covered < COVERAGE_FLOOR:
-            return EXIT_INCOMPLETE
-    return EXIT_OK
+def _run_summary(result: RunResult, rrd: Path) -> dict:
+    summary = result.summary()
+    if result.plan is not None:
+        summary["plan"] = plan_summary(result.plan, [r.name for r in result.vehicles.values()
+                                                     if r.state.value == "left_out"])
+    summary["recording"] = str(rrd)
+    return summary
+
+
+def _recorded(summary: dict) -> dict:
+    left_out = [v["name"] for v in summary["vehicles"] if v["state"] == "left_out"]
+    return {k: v for k, v in summary.items() if k not in ("vehicles", "plan", "events")} | \
+        {"left_out": left_out}
+
+
+def _run_exit_code(summary: dict) -> ExitCode:
+    outcome = summary["outcome"]
+    if outcome == "not_verified":
+        return ExitCode.UPLOAD
+    if outcome in ("timeout", "incomplete"):
+        return ExitCode.INCOMPLETE
+    return ExitCode.OK
 
 
 # --- fleet agent -------------------------------------------------------------------------
 
 def cmd_agent(args: argparse.Namespace) -> int:
-    from fleet.onboard.agent_process import AgentStatus, run_agent
+    from fleet.onboard.agent_process import run_agent
 
     config = load_fleet(args.fleet_file)
     config.vehicle(args.vehicle)
@@ -238,11 +266,41 @@ def cmd_agent(args: argparse.Namespace) -> int:
         print_json(values)
     else:
         print(outcome.summary(), flush=True)
-    # The CLI's codes: agreed 0; no ground station ever opened a session: a link failure;
-    # any other ending (step limit, dropped, left out, refused, aborted): negotiation failure.
-    if outcome.status is AgentStatus.AGREED:
-        return EXIT_OK
-    return EXIT_LINK if outcome.status is AgentStatus.NO_SESSION else EXIT_NEGOTIATION
+    return outcome.exit_code
+
+
+# --- fleet keys --------------------------------------------------------------------------
+
+def cmd_keys(args: argparse.Namespace) -> int:
+    from fleet import keys
+
+    if args.keys_command == "generate":
+        path = keys.generate_key_file(Path(args.key_file), force=args.force)
+        print(f"wrote a new signing key to {path} (mode 0600); name it in the fleet file's "
+              f"[signing] key_file and run: fleet keys provision FLEET.toml", file=sys.stderr)
+        return ExitCode.OK
+    config = load_fleet(args.fleet_file)
+    over = Path(args.over_key) if args.over_key else None
+    action = keys.provision if args.keys_command == "provision" else keys.clear
+    results = action(config, over_key=over, timeout_s=args.timeout)
+    failed = [r for r in results if not r.confirmed]
+    if args.json:
+        payload: dict[str, object] = {"action": args.keys_command,
+                                      "vehicles": [r.to_dict() for r in results]}
+        if failed:
+            payload |= {"error": f"{len(failed)} of {len(results)} vehicle(s) not confirmed",
+                        "exit_code": int(ExitCode.LINK)}
+        print_json(payload)
+    else:
+        for r in results:
+            mark = "ok" if r.confirmed else "FAILED"
+            print(f"  {r.name:>10}: {mark}: {r.detail}", file=sys.stderr)
+    if failed:
+        if not args.json:
+            print(f"fleet keys: error: {', '.join(r.name for r in failed)} not confirmed; "
+                  "see above", file=sys.stderr)
+        return ExitCode.LINK
+    return ExitCode.OK
 
 
 # --- fleet review ------------------------------------------------------------------------
@@ -256,7 +314,7 @@ def cmd_review(args: argparse.Namespace) -> int:
         print(format_review(review))
     if args.open or args.web:
         open_viewer(args.recording, web=args.web)
-    return EXIT_OK
+    return ExitCode.OK
 
 
 # --- fleet demo --------------------------------------------------------------------------
@@ -288,8 +346,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         print(format_review(review))
         print(f"\ndemo finished in {time.monotonic() - started:.1f} s; recording: {final} "
               f"(open it with: fleet review {final} --open)")
-    return _run_exit_code(summary, True)
+    return _run_exit_code(summary)
 
 
-__all__ = ["cmd_agent", "cmd_demo", "cmd_plan", "cmd_review", "cmd_run",
+__all__ = ["cmd_agent", "cmd_demo", "cmd_keys", "cmd_plan", "cmd_review", "cmd_run",
            "cmd_sim"]

@@ -1,32 +1,33 @@
-"""Which exit code an error means (see :mod:`fleet.cli`)."""
+"""The fleet package's own errors, raised where the problem is found and printed by the
+CLI as one line. Which exit code each means is in :data:`fleet.exit_codes.EXCEPTION_CODES`
+(the one table, with every other package's errors)."""
 
 from __future__ import annotations
 
 
-def exit_code_for(exc: BaseException) -> int:
-    from fleet.cli import (
-        EXIT_CONFIG,
-        EXIT_INTERNAL,
-        EXIT_LINK,
-        EXIT_NEGOTIATION,
-        EXIT_UPLOAD,
-    )
-    from fleet.config import ConfigError
-    from fleet.planning import PlanningError
-    from fleet.run import LinkFailure, UploadFailure
-    from mavlink_io.connection_strings import LinkError
-    from mavlink_io.types import MissionError
-    from missions.errors import MissionsError
-    from negotiation.errors import NegotiationInputError
+class UsageError(Exception):
+    """A command-line value out of range (e.g. ``--loss 2``)."""
 
-    if isinstance(exc, ConfigError | MissionsError):
-        return EXIT_CONFIG
-    if isinstance(exc, LinkFailure | LinkError | ConnectionError):
-        return EXIT_LINK
-    if isinstance(exc, PlanningError | NegotiationInputError):
-        return EXIT_NEGOTIATION
-    if isinstance(exc, UploadFailure | MissionError):
-        return EXIT_UPLOAD
-    if isinstance(exc, ValueError):
-        return EXIT_CONFIG
-    return EXIT_INTERNAL
+
+class KeyFileError(Exception):
+    """A key file that cannot be written or would be overwritten (``fleet keys``)."""
+
+
+class LinkFailure(RuntimeError):
+    """No vehicle could be reached, or a vehicle did not do what the link must confirm."""
+
+
+class UploadFailure(RuntimeError):
+    """No mission could be uploaded and verified."""
+
+
+def attach_summary(exc: BaseException, summary: dict[str, object]) -> BaseException:
+    """Keep what a run had done with the error that ended it (for ``--json``)."""
+    exc.fleet_summary = summary  # type: ignore[attr-defined]
+    return exc
+
+
+def summary_of(exc: BaseException) -> dict[str, object] | None:
+    """The summary :func:`attach_summary` kept, if any."""
+    value = getattr(exc, "fleet_summary", None)
+    return value if isinstance(value, dict) else None

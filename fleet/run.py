@@ -1,16 +1,23 @@
 """``fleet run``: connect, negotiate, plan, upload, verify, and optionally fly the survey.
 
-The run in stages (each logged to the recording and reported to the console):
+The run in stages (each logged to the recording and reported to the console); every
+vehicle moves through the states of :mod:`fleet.vehicle_state`:
 
 1. connect: one ground station over every vehicle's link; wait for each vehicle's
-   heartbeat and position; a vehicle that never answers is left out;
-2. negotiate with the live positions (ground or on board) and plan the missions;
+   heartbeat and readiness; a vehicle that never answers is left out;
+2. negotiate with the live positions (ground or on board) and plan the missions; the
+   mission files are written at once;
 3. upload every mission at once (one thread per vehicle), verified by read-back,
    retried, then reported; a vehicle whose mission is not verified is never started;
-4. with ``start``: arm, start, follow the survey (progress, coverage so far); a vehicle
-   lost mid-survey has the unflown part of its sub-area renegotiated among the others,
-   whose extended missions are uploaded and resumed; the run ends when every vehicle
-   is back on the ground.
+4. with ``start``: arm, start, follow the survey. A vehicle lost mid-survey (link
+   silent, or a failsafe mode before its mission's end) or stalled (progress stopped
+   while it flies away; sent to hold, then RTL) has the unflown part of its current
+   piece renegotiated among the others, whose extended missions are uploaded, resumed
+   and written. The run ends when no vehicle is flying its mission.
+
+A run that gives up (survey timeout, Ctrl-C / SIGTERM, an internal error) first sends
+every vehicle still in the air to RTL, or as ``options.on_exit`` says: it never leaves
+one armed in AUTO with no one watching.
 """
 
 from __future__ import annotations
@@ -19,9 +26,13 @@ import threading
 import time
 from collections.abc import Callable
 
+from shapely.geometry import Point
+
 from fleet.config import FleetConfig, VehicleConfig
 from fleet.convert import to_wire_items
 from fleet.coverage import SURVEY_ALTITUDE_FRACTION, covered_fraction, footprint
+from fleet.errors import LinkFailure, UploadFailure
+from fleet.mission_files import MissionFiles
 from fleet.planning import (
     FleetPlan,
     PlanningError,
@@ -33,27 +44,41 @@ from fleet.planning import (
     swath_for,
     whole_area_agreement,
 )
+from fleet.progress_watch import ProgressWatch, StallRule
 from fleet.recorder_bridge import RunRecorder
-from fleet.run_state import (
-    Console,
-    LinkFailure,
-    Negotiate,
-    RunOptions,
-    RunResult,
-    UploadFailure,
-    VehicleRun,
+from fleet.run_state import Console, Negotiate, RunOptions, RunResult, VehicleRun
+from fleet.takeover import Takeover
+from fleet.vehicle_calls import (
+    NotReady,
+    OnExit,
+    in_failsafe,
+    make_ready,
+    mode_for,
+    recall,
+    start_survey,
+    wait_mode,
 )
-from fleet.takeover import TakeoverMixin, start_mission
+from fleet.vehicle_state import Assignment, VehicleState
+from mavlink_io.autopilots import FlightIntent
 from mavlink_io.gcs import GroundStation, VehicleEvent
 from mavlink_io.transfer_common import TransferProgress
 from mavlink_io.types import MavlinkIoError, MissionError
 from mavlink_io.vehicle import Vehicle
 from mavlink_io.wire import SigningConfig
-from missions.geodesy import GeoPoint
+from missions.items import MavCmd
 from negotiation.area_survey import AreaAgreement
 
+__all__ = ["Console", "FleetRun", "RunOptions", "RunResult"]
 
-class FleetRun(TakeoverMixin):
+S = VehicleState
+#: A plane whose mission ends in a loiter at home is done once it is this close to it
+#: (or within three turn radii, whichever is larger).
+LOITER_DONE_RADIUS_M = 150.0
+#: How long the run waits for a vehicle to report the mode it was sent to.
+MODE_CONFIRM_S = 3.0
+
+
+class FleetRun:
     """One run of the fleet file against live (or simulated) vehicles."""
 
     def __init__(self, config: FleetConfig, recorder: RunRecorder, console: Console | None = None,
@@ -66,11 +91,16 @@ class FleetRun(TakeoverMixin):
         self.t0 = time.monotonic()
         self.runs = {v.name: VehicleRun(v) for v in config.vehicles}
         self.events: list[str] = []
-        self.renegotiations = 0
         self.survey: Survey | None = None
         self.plan: FleetPlan | None = None
         self.gcs: GroundStation | None = None
-        self._lost_queue: list[str] = []
+        self.takeover: Takeover | None = None
+        self.files = (MissionFiles(config, self.options.out_folder)
+                      if self.options.out_folder is not None else None)
+        self.timed_out = False
+        self.covered: float | None = None
+        self._watches: dict[str, ProgressWatch] = {}
+        self._lost_queue: list[tuple[str, str]] = []
         self._lock = threading.Lock()
 
     # --- helpers ----------------------------------------------------------------------
@@ -83,6 +113,19 @@ class FleetRun(TakeoverMixin):
         self.rec.event(self.now_s(), level, text)
         self.console.line(text)
 
+    @property
+    def renegotiations(self) -> int:
+        return self.takeover.renegotiations if self.takeover is not None else 0
+
+    def result(self) -> RunResult:
+        """What the run has done so far (complete once :meth:`run` returned)."""
+        planned = [r for r in self.runs.values() if r.assignment is not None
+                   and r.state is not S.LEFT_OUT]
+        return RunResult(self.plan, self.runs, self.covered, self.events, self.renegotiations,
+                         self.now_s(), bool(planned) and all(r.verified for r in planned),
+                         started=self.options.start, timed_out=self.timed_out,
+                         files=list(self.files.files) if self.files else [])
+
     # --- stages -----------------------------------------------------------------------
 
     def run(self) -> RunResult:
@@ -94,6 +137,9 @@ class FleetRun(TakeoverMixin):
         onboard = self.config.negotiation.mode == "onboard"
         self.rec.survey(self.config, self.survey, kind=self.options.kind,
                         private_zones_of=() if onboard else None)
+        self.takeover = Takeover(self.config, self.survey, self.rec, self.options,
+                                 self.negotiate, self._lock, self.event, self.now_s,
+                                 self._assignment_changed)
         try:
             gcs = GroundStation(connections, signing=signing, lost_after_s=self.options.lost_after_s,
                                 heartbeat_period_s=0.5, route_between_links=True)
@@ -102,25 +148,33 @@ class FleetRun(TakeoverMixin):
         self.gcs = gcs
         with gcs:
             gcs.add_listener(self._on_vehicle_event)
-            self._connect(gcs, connections)
-            active = [r for r in self.runs.values() if r.left_out is None]
-            if not active:
-                raise LinkFailure("no vehicle answered; check the connection strings and that "
-                                  "the vehicles (or `fleet sim`) are running")
-            self._negotiate_and_plan([r.name for r in active])
-            self._upload([r for r in self.runs.values() if r.plan is not None])
-            all_verified = all(r.verified for r in active if r.plan is not None)
-            covered = None
-            if self.options.start:
-                self._fly(gcs)
-                covered = self._coverage()
-                self.rec.coverage(self.now_s(), covered)  # the final figure, for the review
-        return RunResult(self.plan, self.runs, covered, self.events, self.renegotiations,
-                         self.now_s(), all_verified)
+            try:
+                self._stages(gcs, connections)
+            except BaseException as exc:
+                # Whatever ends the run early (Ctrl-C, SIGTERM, a bug), nothing stays in
+                # AUTO unwatched.
+                why = "interrupted" if isinstance(exc, KeyboardInterrupt) else \
+                    f"run ended by an error ({type(exc).__name__})"
+                self._give_up(why)
+                raise
+        return self.result()
+
+    def _stages(self, gcs: GroundStation, connections: list[str]) -> None:
+        self._connect(gcs, connections)
+        ready = [r for r in self.runs.values() if r.state is S.READY]
+        if not ready:
+            raise LinkFailure("no vehicle answered; check the connection strings and that "
+                              "the vehicles (or `fleet sim`) are running")
+        self._negotiate_and_plan([r.name for r in ready])
+        self._upload([r for r in self.runs.values() if r.state is S.PLANNED])
+        if self.options.start:
+            self._fly()
+            self.covered = self._coverage()
+            self.rec.coverage(self.now_s(), self.covered)  # the final figure, for the review
 
     def _connect(self, gcs: GroundStation, connections: list[str]) -> None:
         """Wait for every vehicle at once (one slow or absent vehicle must not eat the
-        others' time): heartbeat first, then a position."""
+        others' time): heartbeat first, then readiness."""
         deadline = time.monotonic() + self.options.connect_timeout_s
         links = dict(zip(connections, gcs.links, strict=True))
         found: dict[str, Vehicle] = {}
@@ -136,24 +190,22 @@ class FleetRun(TakeoverMixin):
             if pending:
                 time.sleep(0.05)
         for r in pending:
-            r.left_out = "never answered"
+            r.advance(S.LEFT_OUT, "never answered")
             self.event("warning", f"{r.name}: no heartbeat within "
                        f"{self.options.connect_timeout_s:g} s; left out of the survey")
-        position_deadline = max(deadline, time.monotonic() + 2.0)
+        ready_deadline = max(deadline, time.monotonic() + 2.0)
         for name, vehicle in found.items():
             r = self.runs[name]
-            remaining = max(0.1, position_deadline - time.monotonic())
-            if not vehicle.telemetry.wait_for(lambda t: t.position is not None, remaining):
-                r.left_out = "no position"
-                self.event("warning", f"{r.name}: no position within the connect timeout; "
-                           "left out of the survey")
+            try:
+                r.start = make_ready(vehicle, max(0.1, ready_deadline - time.monotonic()))
+            except NotReady as exc:
+                r.advance(S.LEFT_OUT, str(exc))
+                self.event("warning", f"{r.name}: {exc}; left out of the survey")
                 continue
-            pos = vehicle.telemetry.position
-            assert pos is not None
             r.vehicle = vehicle
-            r.start = GeoPoint(pos.latitude_deg, pos.longitude_deg)
+            r.advance(S.READY)
             self.console.line(f"{r.name}: system {vehicle.system_id} ({vehicle.autopilot.name}) "
-                              f"at {pos.latitude_deg:.6f}, {pos.longitude_deg:.6f}")
+                              f"at {r.start.latitude_deg:.6f}, {r.start.longitude_deg:.6f}")
 
     @staticmethod
     def _match(gcs: GroundStation, vc: VehicleConfig, link: object,
@@ -171,23 +223,26 @@ class FleetRun(TakeoverMixin):
     def _negotiate_and_plan(self, names: list[str]) -> None:
         assert self.survey is not None
         starts = {n: self.runs[n].start for n in names}
-        self.console.line(f"negotiating among {', '.join(names)} "
-                          f"({self.config.negotiation.mode})")
         if len(names) == 1:
+            self.console.line(f"{names[0]} is the only vehicle: it takes the whole area")
             agreement = whole_area_agreement(self.survey, names[0])
         elif self.config.negotiation.mode == "onboard":
+            self.console.line(f"negotiating among {', '.join(names)} (onboard)")
             agreement = self._negotiate_onboard(names)
         else:
+            self.console.line(f"negotiating among {', '.join(names)} (ground)")
             agreement = self.negotiate(self.config, self.survey, starts, names=names,
                                        observer=self.rec.negotiation_observer(agreement_names=names))
         self.plan = plan_missions(self.config, self.survey, agreement, starts)
         self.rec.plan(self.config, self.plan, self.now_s())
         for name, vp in self.plan.vehicles.items():
-            self.runs[name].plan = vp
-            self.runs[name].items = list(vp.mission.items)
+            r = self.runs[name]
+            r.assignment = Assignment(vp.sub_area_m, tuple(vp.mission.items), 0)
+            r.advance(S.PLANNED)
             self.console.line(f"{name}: {vp.share:.1%} of the area, {len(vp.mission.items)} items, "
                               f"{vp.mission.estimates.path_length_m:.0f} m, "
                               f"~{vp.mission.estimates.flight_time_s / 60:.1f} min")
+        self._write_files()
 
     def _negotiate_onboard(self, names: list[str]) -> AreaAgreement:
         """Each vehicle's agent negotiates on its companion computer (``fleet agent``);
@@ -199,19 +254,35 @@ class FleetRun(TakeoverMixin):
         result = negotiate_onboard(self.config, self.gcs, names,
                                    observer_for=self.rec.negotiation_observer)
         for name in result.left_out:
-            self.runs[name].left_out = "its agent never joined the negotiation"
+            self.runs[name].advance(S.LEFT_OUT, "its agent never joined the negotiation")
             self.event("warning", f"{name}: its on-board agent never answered; left out")
         for name, reason in result.refused.items():
-            self.runs[name].left_out = f"its agent refused: {reason}"
+            self.runs[name].advance(S.LEFT_OUT, f"its agent refused: {reason}")
             self.event("warning", f"{name}: its on-board agent refused ({reason}); left out")
         if not result.agreement.sub_areas:
             raise PlanningError("the on-board negotiation reached no agreement; check that "
                                 "`fleet agent` runs on every vehicle's companion computer")
         return result.agreement
 
+    def _write_files(self) -> None:
+        if self.files is None or self.plan is None:
+            return
+        assignments = {r.name: r.assignment for r in self.runs.values()
+                       if r.assignment is not None and r.name in self.plan.vehicles}
+        self.files.write(self.plan, assignments)
+
+    def _assignment_changed(self, r: VehicleRun) -> None:
+        self._write_files()
+        assert r.assignment is not None
+        self.console.line(f"{r.name}: mission revision {r.assignment.revision} "
+                          f"({len(r.assignment.items)} items)")
+
     def _upload(self, runs: list[VehicleRun]) -> None:
-        plans = {r.vehicle.system_id: to_wire_items(r.items) for r in runs if r.vehicle}
-        by_id = {r.vehicle.system_id: r for r in runs if r.vehicle}
+        by_id = {r.vehicle.system_id: r for r in runs if r.vehicle and r.assignment}
+        plans = {sysid: to_wire_items(list(r.assignment.items)) for sysid, r in by_id.items()
+                 if r.assignment is not None}
+        for r in by_id.values():
+            r.advance(S.UPLOADING)
 
         def progress(sysid: int) -> Callable[[TransferProgress], None]:
             r = by_id[sysid]
@@ -228,21 +299,30 @@ class FleetRun(TakeoverMixin):
         results = self.gcs.upload_missions(plans, verify=True,
                                            attempts=self.options.upload_attempts,
                                            progress=progress)
-        for sysid, result in results.items():
-            r = by_id[sysid]
-            if isinstance(result, MissionError):
-                r.verified, r.upload_error = False, str(result)
+        for sysid, r in by_id.items():
+            result = results.get(sysid)
+            if result is None:
+                r.upload_error = "no upload report (the upload never ran)"
+                r.attempts = 0
+            elif isinstance(result, MissionError):
+                r.upload_error = str(result)
                 r.attempts = self.options.upload_attempts
-                self.event("error", f"{r.name}: mission upload failed: {result}")
             else:
                 r.verified = bool(result.verified)
                 r.attempts = result.attempts
                 r.upload_s = result.total_s
                 if not r.verified:
-                    r.upload_error = "read-back did not match"
+                    r.upload_error = "read-back did not match what was sent"
+            if r.verified:
+                r.advance(S.VERIFIED)
+            else:
+                r.advance(S.NOT_VERIFIED, r.upload_error or "")
+                self.event("error", f"{r.name}: mission upload failed: {r.upload_error}")
             self.rec.upload_result(r.name, r.verified, r.attempts, r.upload_error, self.now_s())
         if not any(r.verified for r in runs):
             raise UploadFailure("no mission could be uploaded and verified; see the errors above")
+
+    # --- flight -----------------------------------------------------------------------
 
     def _on_vehicle_event(self, ev: VehicleEvent) -> None:
         if ev.kind != "lost":
@@ -250,69 +330,222 @@ class FleetRun(TakeoverMixin):
         with self._lock:
             for r in self.runs.values():
                 if r.vehicle is not None and r.vehicle.system_id == ev.vehicle.system_id:
-                    self._lost_queue.append(r.name)
+                    self._lost_queue.append((r.name, "link silent"))
 
-    def _fly(self, gcs: GroundStation) -> None:
-        flying = [r for r in self.runs.values() if r.verified and r.vehicle is not None]
+    def _survivors(self) -> list[VehicleRun]:
+        return [s for s in self.runs.values()
+                if s.state in (S.VERIFIED, S.FLYING, S.DONE) and s.vehicle is not None]
+
+    def _fly(self) -> None:
+        assert self.takeover is not None
+        verified = [r for r in self.runs.values() if r.state is S.VERIFIED]
         for r in self.runs.values():
-            if r.plan is not None and not r.verified and flying:
+            if r.state is S.NOT_VERIFIED and verified:
                 # Never started on an unverified mission: its part goes to the others.
                 self.event("warning", f"{r.name}: not started (mission not verified); its "
-                           "sub-area is renegotiated among the verified vehicles")
-                self._reassign(r.plan.sub_area_m, flying)
+                           "piece is renegotiated among the verified vehicles")
+                assert r.assignment is not None
+                self.takeover.reassign(r.name, r.assignment.piece_m, self._survivors())
+        flying = [r for r in self.runs.values() if r.state is S.VERIFIED]
         # Every position report is taken as it arrives (not polled), so fast vehicles and
         # simulations at a high time scale still leave a dense track.
         removers = [r.vehicle.telemetry.add_listener(self._telemetry_listener(r))
-                    for r in flying]
+                    for r in flying if r.vehicle is not None]
         try:
             for r in flying:
+                assert r.vehicle is not None
+                r.advance(S.STARTING)
                 try:
-                    start_mission(r.vehicle)
-                    r.started = True
-                    self.event("info", f"{r.name}: mission started")
+                    start_survey(r.vehicle, self.options.start_deadline_s)
                 except (MavlinkIoError, ValueError) as exc:
+                    r.advance(S.FAILED, f"could not start the mission: {exc}")
                     self.event("error", f"{r.name}: could not start the mission: {exc}")
-            self._follow(flying)
+                    continue
+                r.advance(S.FLYING)
+                self._watches[r.name] = ProgressWatch(self._stall_rule(r.config))
+                self.event("info", f"{r.name}: mission started")
+            for r in flying:
+                if r.state is S.FAILED and self._survivors():
+                    self.takeover.hand_over(r, [s for s in self._survivors()
+                                                if s.state is S.FLYING])
+            self._follow()
         finally:
             for remove in removers:
                 remove()
 
-    def _follow(self, flying: list[VehicleRun]) -> None:
+    def _stall_rule(self, vc: VehicleConfig) -> StallRule:
+        rule = self.options.stall
+        # A plane circling onto a waypoint swings up to a turn diameter away from it.
+        return StallRule(rule.stall_after_s, max(rule.away_m, 4.0 * vc.min_turn_radius_m),
+                         rule.outside_m)
+
+    def _follow(self) -> None:
         deadline = time.monotonic() + self.options.survey_timeout_s
         last_cov = 0.0
-        while time.monotonic() < deadline:
+        while True:
+            if time.monotonic() >= deadline:
+                self.timed_out = True
+                self.event("warning", f"survey timeout after {self.options.survey_timeout_s:g} s: "
+                           "some vehicles were still flying")
+                self._give_up("survey timeout")
+                break
             time.sleep(self.options.poll_period_s)
             with self._lock:
                 lost, self._lost_queue = self._lost_queue, []
-            for name in lost:
-                self._handle_lost(name)
-            for r in flying:
-                if r.started and not r.lost and not r.finished and r.airborne \
-                        and r.vehicle.telemetry.armed is False:
-                    r.finished = True
-                    self.event("info", f"{r.name}: landed, mission done")
+            for name, why in lost:
+                self._handle_lost(name, why)
+            for r in list(self.runs.values()):
+                if r.active:
+                    self._check(r)
             if time.monotonic() - last_cov > 2.0:
                 last_cov = time.monotonic()
-                covered = self._coverage()
-                self.rec.coverage(self.now_s(), covered)
-                self.console.line(self._status_line(flying, covered))
-            if all(r.finished or r.lost or not r.started for r in flying):
+                self.covered = self._coverage()
+                self.rec.coverage(self.now_s(), self.covered)
+                self.console.line(self._status_line(self.covered))
+            if not any(r.state in (S.STARTING, S.FLYING, S.STALLED) for r in self.runs.values()):
+                self._wait_recalled(deadline)
                 break
-        else:
-            self.event("warning", "survey timeout: some vehicles were still flying")
 
-    @staticmethod
-    def _status_line(flying: list[VehicleRun], covered: float) -> str:
+    def _wait_recalled(self, deadline: float) -> None:
+        """Vehicles the run sent home are followed until they land (or the deadline)."""
+        while time.monotonic() < deadline and any(r.state is S.RECALLED
+                                                  for r in self.runs.values()):
+            time.sleep(self.options.poll_period_s)
+            for r in self.runs.values():
+                if r.state is S.RECALLED:
+                    self._check(r)
+
+    def _check(self, r: VehicleRun) -> None:
+        """One look at a vehicle in the air: landed, loitering at home, failsafe, stall."""
+        assert r.vehicle is not None and r.assignment is not None
+        telemetry = r.vehicle.telemetry
+        if r.ever_airborne and telemetry.armed is False:
+            detail = "landed" if r.state is not S.RECALLED else f"landed ({r.sm.reason})"
+            r.done_detail = detail
+            r.advance(S.DONE, detail)
+            self.event("info", f"{r.name}: {detail}, mission done" if detail == "landed"
+                       else f"{r.name}: {detail}")
+            return
+        if r.state is not S.FLYING:
+            return
+        progress = telemetry.mission_progress
+        index = progress.current_index if progress is not None else 0
+        a = r.assignment
+        if index < a.return_index:
+            failsafe = in_failsafe(r.vehicle)
+            if failsafe is not None:
+                self._handle_lost(r.name, f"failsafe ({failsafe}) at item {index}")
+                return
+        if self._loitering_at_home(r, index):
+            r.done_detail = "loitering at home"
+            r.advance(S.DONE, r.done_detail)
+            self.event("info", f"{r.name}: done (loitering at home)")
+            return
+        stall = self._stall(r, index)
+        if stall is not None:
+            self._handle_stall(r, stall)
+
+    def _loitering_at_home(self, r: VehicleRun, index: int) -> bool:
+        """A mission ending in an unlimited loiter (or a plane's RTL, which circles home
+        until told otherwise: ArduPlane/mode_rtl.cpp) is done once its last item is
+        current and the vehicle is near it."""
+        assert r.assignment is not None and r.vehicle is not None and self.survey is not None
+        a = r.assignment
+        plane = r.config.min_turn_radius_m > 0
+        if a.ending is None or index < a.final_index:
+            return False
+        if a.ending is MavCmd.NAV_LOITER_UNLIM:
+            target = a.target_of(a.final_index)
+        elif a.ending is MavCmd.NAV_RETURN_TO_LAUNCH and plane:
+            target = (r.start.latitude_deg, r.start.longitude_deg) if r.start else None
+        else:
+            return False
+        pos = r.vehicle.telemetry.position
+        if target is None or pos is None:
+            return False
+        frame = self.survey.frame
+        x, y = frame.to_local(pos.latitude_deg, pos.longitude_deg)
+        tx, ty = frame.to_local(*target)
+        radius_m = max(LOITER_DONE_RADIUS_M, 3.0 * r.config.min_turn_radius_m)
+        return bool(((x - tx) ** 2 + (y - ty) ** 2) ** 0.5 <= radius_m)
+
+    def _stall(self, r: VehicleRun, index: int) -> str | None:
+        assert r.vehicle is not None and r.assignment is not None and self.survey is not None
+        watch = self._watches.get(r.name)
+        pos = r.vehicle.telemetry.position
+        if watch is None or pos is None or index >= r.assignment.return_index:
+            return None
+        if r.vehicle.telemetry.mode != mode_for(r.vehicle, FlightIntent.MISSION):
+            return None
+        frame = self.survey.frame
+        x, y = frame.to_local(pos.latitude_deg, pos.longitude_deg)
+        target = r.assignment.target_of(index)
+        distance = None
+        if target is not None:
+            tx, ty = frame.to_local(*target)
+            distance = float(((x - tx) ** 2 + (y - ty) ** 2) ** 0.5)
+        outside = float(r.assignment.piece_m.distance(Point(float(x), float(y))))
+        return watch.observe(time.monotonic(), index, distance, outside)
+
+    def _handle_stall(self, r: VehicleRun, why: str) -> None:
+        """Hold (stop flying away), then RTL; its unflown part goes to the others."""
+        assert r.vehicle is not None and self.takeover is not None
+        r.advance(S.STALLED, why)
+        self.event("warning", f"{r.name}: stalled ({why}); sent to hold, then RTL")
+        try:
+            recall(r.vehicle, OnExit.HOLD)
+            time.sleep(max(0.0, self.options.stall_hold_s))
+            mode = recall(r.vehicle, OnExit.RTL)
+        except (MavlinkIoError, ValueError) as exc:
+            self.event("error", f"{r.name}: could not send it home after the stall: {exc}")
+            return
+        r.advance(S.RECALLED, f"stalled: {why}; sent to {mode}")
+        self.takeover.hand_over(r, [s for s in self._survivors() if s.state is not S.VERIFIED])
+
+    def _handle_lost(self, name: str, why: str) -> None:
+        assert self.takeover is not None
+        r = self.runs[name]
+        if r.state not in (S.STARTING, S.FLYING, S.STALLED, S.RECALLED):
+            return
+        handed_over = r.state is not S.RECALLED  # a recalled vehicle's part is gone already
+        r.advance(S.LOST, why)
+        self.event("warning", f"{name}: lost mid-survey ({why}); renegotiating the part of "
+                   "its current piece it has not flown" if handed_over
+                   else f"{name}: lost on its way home ({why})")
+        if handed_over:
+            self.takeover.hand_over(r, [s for s in self._survivors()
+                                        if s.state is not S.VERIFIED])
+
+    def _give_up(self, why: str) -> None:
+        """Every vehicle still in the air is taken off its mission as ``on_exit`` says."""
+        how = self.options.on_exit
+        for r in self.runs.values():
+            if r.state not in (S.STARTING, S.FLYING, S.STALLED) or r.vehicle is None:
+                continue
+            if how is OnExit.NONE:
+                self.event("warning", f"{r.name}: {why}; left as it is (--on-exit none)")
+                continue
+            try:
+                mode = recall(r.vehicle, how)
+            except (MavlinkIoError, ValueError) as exc:
+                self.event("error", f"{r.name}: {why}; could not send it to {how.value}: {exc}")
+                continue
+            confirmed = mode is not None and wait_mode(r.vehicle, mode, MODE_CONFIRM_S)
+            r.advance(S.RECALLED, f"{why}; sent to {mode}")
+            self.event("warning", f"{r.name}: {why}; sent to {mode}" +
+                       ("" if confirmed else " (not yet confirmed by its heartbeat)"))
+
+    def _status_line(self, covered: float) -> str:
         parts = []
-        for r in flying:
-            if r.lost:
-                parts.append(f"{r.name} lost")
-            elif r.finished:
-                parts.append(f"{r.name} done")
-            else:
-                progress = r.vehicle.telemetry.mission_progress if r.vehicle else None
+        for r in self.runs.values():
+            if not r.started:
+                continue
+            if r.state is S.FLYING and r.vehicle is not None and r.assignment is not None:
+                progress = r.vehicle.telemetry.mission_progress
                 item = progress.current_index if progress is not None else 0
-                parts.append(f"{r.name} item {item}/{len(r.items)}")
+                parts.append(f"{r.name} item {item}/{len(r.assignment.items)}")
+            else:
+                parts.append(f"{r.name} {r.state.value}")
         return f"  survey {covered:6.1%} covered | " + ", ".join(parts)
 
     def _telemetry_listener(self, r: VehicleRun) -> Callable[[str, object], None]:
@@ -322,23 +555,15 @@ class FleetRun(TakeoverMixin):
         survey_altitude_m = SURVEY_ALTITUDE_FRACTION * altitude_for(self.config, r.config)
 
         def listener(kind: str, value: object) -> None:
-            if r.lost:
-                return
-            if kind == "status_texts":
-                if "failsafe" in getattr(value, "text", "").lower() and r.started \
-                        and not r.finished:
-                    with self._lock:
-                        if r.name not in self._lost_queue:
-                            self._lost_queue.append(r.name)
-                return
-            if kind != "position":
+            if kind != "position" or r.state is S.LOST:
                 return
             pos = value
-            if telemetry.armed:
-                r.airborne = True
+            started = r.started
+            if telemetry.armed and started:
+                r.ever_airborne = True
             x, y = frame.to_local(pos.latitude_deg, pos.longitude_deg)
             point = (float(x), float(y))
-            if pos.relative_altitude_m >= survey_altitude_m and r.started:
+            if pos.relative_altitude_m >= survey_altitude_m and started:
                 with self._lock:
                     if r.track_m:
                         px, py = r.track_m[-1]

@@ -1,11 +1,19 @@
-"""Taking over a vehicle's part: when it is lost mid-survey (or its mission could not be
-verified before the start), the part it has not flown is renegotiated among the vehicles
-still flying, whose missions are extended, uploaded, verified and resumed."""
+"""Taking over a vehicle's part: when it is lost mid-survey, stalls, or its mission could
+not be verified or started, the part it has not flown is renegotiated among the vehicles
+still flying, whose missions are extended, uploaded, verified and resumed.
+
+The part handed over is what is left unflown of the vehicle's *current* assignment:
+for a vehicle that had itself taken over a piece, that piece is included. Each
+survivor's :class:`~fleet.vehicle_state.Assignment` is replaced whole (its piece grown
+by the new part, its spliced mission, the next revision), so the written files, the
+recording and the next takeover all see the new mission.
+"""
 
 from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from shapely.geometry import MultiPolygon, Polygon
 
@@ -16,56 +24,74 @@ from fleet.mission_splice import last_position, remaining_survey_items, splice
 from fleet.planning import PlanningError, Survey, plan_vehicle_mission, swath_for
 from fleet.recorder_bridge import RunRecorder
 from fleet.run_state import Negotiate, RunOptions, VehicleRun
-from mavlink_io.autopilots import FlightIntent
+from fleet.vehicle_calls import resume_survey, start_survey
+from fleet.vehicle_state import Assignment, VehicleState
 from mavlink_io.types import MavlinkIoError, MissionError
-from mavlink_io.vehicle import Vehicle
 from missions.geodesy import GeoPoint
 
+Piece = Polygon | MultiPolygon
 
-class TakeoverMixin:
-    """The takeover half of :class:`fleet.run.FleetRun` (it provides these attributes)."""
 
-    config: FleetConfig
-    rec: RunRecorder
-    options: RunOptions
-    negotiate: Negotiate
-    runs: dict[str, VehicleRun]
-    survey: Survey | None
-    renegotiations: int
-    _lock: threading.Lock
-    event: Callable[[str, str], None]
-    now_s: Callable[[], float]
+@dataclass(frozen=True)
+class Handover:
+    """One vehicle's unflown remainder, as it was handed to the others."""
 
-    def _handle_lost(self, name: str) -> None:
-        r = self.runs[name]
-        if r.lost or r.finished or not r.started or r.plan is None:
-            return
-        r.lost = True
-        self.event("warning", f"{name}: lost mid-survey (link silent or failsafe); "
-                   "renegotiating the part it has not flown")
-        assert self.survey is not None
+    from_vehicle: str
+    remainder_m: Piece
+    to_vehicles: tuple[str, ...]
+
+
+class Takeover:
+    """Hands remainders over; owns nothing but the count and the list of handovers."""
+
+    def __init__(self, config: FleetConfig, survey: Survey, recorder: RunRecorder,
+                 options: RunOptions, negotiate: Negotiate, lock: threading.Lock,
+                 event: Callable[[str, str], None], now_s: Callable[[], float],
+                 assignment_changed: Callable[[VehicleRun], None]) -> None:
+        self.config = config
+        self.survey = survey
+        self.rec = recorder
+        self.options = options
+        self.negotiate = negotiate
+        self._lock = lock
+        self.event = event
+        self.now_s = now_s
+        self.assignment_changed = assignment_changed
+        self.handovers: list[Handover] = []
+
+    @property
+    def renegotiations(self) -> int:
+        return len(self.handovers)
+
+    def remainder_of(self, r: VehicleRun) -> Piece:
+        """What ``r`` has not flown of its current piece."""
+        assert r.assignment is not None
         with self._lock:
             track = list(r.track_m)
-        flown = footprint(track, swath_for(self.config, r.config))
-        remainder = unflown_part(r.plan.sub_area_m, flown, swath_for(self.config, r.config))
-        if remainder.is_empty:
-            self.event("info", f"{name}: nothing left unflown")
-            return
-        survivors = [s for s in self.runs.values()
-                     if s.started and not s.lost and s.vehicle is not None]
-        if not survivors:
-            self.event("error", "no vehicle left to take over the unflown part")
-            return
-        self._reassign(remainder, survivors)
+        swath_m = swath_for(self.config, r.config)
+        return unflown_part(r.assignment.piece_m, footprint(track, swath_m), swath_m)
 
-    def _reassign(self, remainder: Polygon | MultiPolygon, survivors: list[VehicleRun]) -> None:
-        assert self.survey is not None
-        starts = {}
+    def hand_over(self, r: VehicleRun, survivors: list[VehicleRun]) -> None:
+        """Give what ``r`` has not flown of its current assignment to ``survivors``."""
+        if r.assignment is None:
+            return
+        remainder = self.remainder_of(r)
+        if remainder.is_empty:
+            self.event("info", f"{r.name}: nothing left unflown")
+            return
+        if not survivors:
+            self.event("error", f"{r.name}: no vehicle left to take over the unflown part")
+            return
+        self.reassign(r.name, remainder, survivors)
+
+    def reassign(self, from_name: str, remainder: Piece, survivors: list[VehicleRun]) -> None:
+        starts: dict[str, GeoPoint] = {}
         for s in survivors:
+            assert s.vehicle is not None and s.start is not None
             pos = s.vehicle.telemetry.position
             starts[s.name] = GeoPoint(pos.latitude_deg, pos.longitude_deg) if pos else s.start
         names = [s.name for s in survivors]
-        self.renegotiations += 1
+        self.handovers.append(Handover(from_name, remainder, tuple(names)))
         if len(names) == 1:
             pieces = {names[0]: remainder}
         else:
@@ -85,53 +111,61 @@ class TakeoverMixin:
                 continue
             self._extend_mission(s, piece, starts[s.name])
 
-    def _extend_mission(self, s: VehicleRun, piece: Polygon | MultiPolygon,
-                        position: GeoPoint) -> None:
-        assert self.survey is not None and s.vehicle is not None
+    def _extend_mission(self, s: VehicleRun, piece: Piece, position: GeoPoint) -> None:
+        assert s.vehicle is not None and s.assignment is not None
+        old = s.assignment
         progress = s.vehicle.telemetry.mission_progress
         current = progress.current_index if progress is not None else 0
-        keep = [] if s.finished else remaining_survey_items(s.items, current)
+        done = s.state is VehicleState.DONE
+        keep = [] if done else remaining_survey_items(list(old.items), current)
         start = last_position(keep) or position
         try:
             extra = plan_vehicle_mission(self.config, self.survey, s.config, piece, start)
         except PlanningError as exc:
             self.event("error", f"{s.name}: cannot plan its new part: {exc}")
             return
-        items = splice(s.items, keep, list(extra.items))
-        wire = to_wire_items(items)
+        items = splice(list(old.items), keep, list(extra.items))
+        before_start = s.state is VehicleState.VERIFIED
+        if before_start:
+            s.advance(VehicleState.UPLOADING, "takes over a piece before the start")
         try:
-            report = s.vehicle.mission.upload(wire, verify=True,
+            report = s.vehicle.mission.upload(to_wire_items(items), verify=True,
                                               attempts=self.options.upload_attempts)
+            verified, error = bool(report.verified), None if report.verified else \
+                "read-back did not match"
+            attempts = report.attempts
         except MissionError as exc:
-            self.event("error", f"{s.name}: new mission upload failed: {exc}")
+            verified, error, attempts = False, str(exc), self.options.upload_attempts
+        self.rec.upload_result(s.name, verified, attempts, error, self.now_s())
+        if not verified:
+            self.event("error", f"{s.name}: new mission not uploaded and verified ({error}); "
+                       "not resumed")
+            if before_start:
+                s.upload_error = error
+                s.verified = False
+                s.advance(VehicleState.NOT_VERIFIED, error or "")
             return
-        if not report.verified:
-            self.event("error", f"{s.name}: new mission not verified; not resumed")
-            return
-        s.items = items
+        s.assignment = Assignment(piece_m=old.piece_m.union(piece), items=tuple(items),
+                                  revision=old.revision + 1)
         self.rec.extended_mission(s.name, piece, self.survey, extra, self.now_s())
-        self.rec.upload_result(s.name, True, report.attempts, None,
-                               self.now_s())
-        if not s.started:
+        self.assignment_changed(s)
+        if before_start:
+            s.advance(VehicleState.VERIFIED, "extended mission verified")
             self.event("info", f"{s.name}: takes over {piece.area:.0f} m² before the start; "
                        "new mission uploaded and verified")
             return
         try:
-            if s.finished:
-                s.finished = False
-                start_mission(s.vehicle)
+            if done:
+                s.advance(VehicleState.STARTING, "takes over a piece after its own")
+                s.ever_airborne = False  # it landed: "disarmed" must mean after this start
+                start_survey(s.vehicle, self.options.start_deadline_s)
+                s.advance(VehicleState.FLYING)
             else:
-                s.vehicle.action.set_current_item(1)  # past the takeoff: go on where it was
-                s.vehicle.action.start_mission()
+                resume_survey(s.vehicle)
         except (MavlinkIoError, ValueError) as exc:
             self.event("error", f"{s.name}: could not resume: {exc}")
+            if s.state is VehicleState.STARTING:
+                s.advance(VehicleState.FAILED, f"could not resume: {exc}")
             return
         self.event("info", f"{s.name}: new mission uploaded, verified and resumed "
                    f"(+{piece.area:.0f} m²)")
-
-
-def start_mission(vehicle: Vehicle) -> None:
-    """Arm and fly the uploaded mission from its first item."""
-    vehicle.action.set_intent(FlightIntent.MISSION)
-    vehicle.action.arm()
-    vehicle.action.start_mission()

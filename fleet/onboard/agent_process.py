@@ -28,19 +28,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 
-from fleet.config import ConfigError, FleetConfig, load_fleet
+from fleet.config import FleetConfig, load_fleet
+from fleet.exit_codes import ExitCode
 from fleet.onboard.agent_session import AgentSession, SessionEnd
-from fleet.onboard.errors import OnboardError, OnboardSetupError
 from fleet.onboard.survey_setup import survey_setup, vehicle_system_ids
 from fleet.onboard.tunnel import ONBOARD_COMPONENT_ID, RetransmitPolicy, TunnelEndpoint, TunnelStats
-from mavlink_io.links import Link, LinkError, open_link
+from mavlink_io.links import Link, open_link
 from mavlink_io.signing import signing_for_link
 from mavlink_io.wire import Message
 from negotiation.events import Observer
@@ -69,14 +68,16 @@ class AgentStatus(StrEnum):
     ABORTED = "aborted"
 
 
-#: Process exit status per outcome; 2 is a fleet-file error, 9 a link that cannot open.
+#: Process exit status per outcome, from the one table of :class:`fleet.exit_codes.ExitCode`
+#: (as ``fleet agent``): no ground station ever opened a session is a link failure; any
+#: other ending without an agreement is a negotiation failure. A fleet-file error is
+#: ExitCode.CONFIG, a link that cannot open ExitCode.LINK.
 EXIT_CODES = {
-    AgentStatus.AGREED: 0, AgentStatus.STEP_LIMIT: 3, AgentStatus.FAILED: 4,
-    AgentStatus.LEFT_OUT: 5, AgentStatus.REFUSED: 6, AgentStatus.NO_SESSION: 7,
-    AgentStatus.ABORTED: 8,
+    AgentStatus.AGREED: ExitCode.OK, AgentStatus.STEP_LIMIT: ExitCode.NEGOTIATION,
+    AgentStatus.FAILED: ExitCode.NEGOTIATION, AgentStatus.LEFT_OUT: ExitCode.NEGOTIATION,
+    AgentStatus.REFUSED: ExitCode.NEGOTIATION, AgentStatus.NO_SESSION: ExitCode.LINK,
+    AgentStatus.ABORTED: ExitCode.NEGOTIATION,
 }
-EXIT_CONFIG_ERROR = 2
-EXIT_LINK_ERROR = 9
 
 
 @dataclass(frozen=True)
@@ -259,18 +260,10 @@ def main(argv: Sequence[str] | None = None,
          print_line: Callable[[str], None] = print) -> int:
     args = build_parser().parse_args(argv)
     began = time.monotonic()
-    try:
-        config = load_fleet(args.fleet)
-        outcome = run_agent(config, args.vehicle, args.connect, timeout_s=args.timeout)
-    except (ConfigError, OnboardSetupError) as exc:
-        print(f"fleet agent: {exc}", file=sys.stderr)
-        return EXIT_CONFIG_ERROR
-    except LinkError as exc:
-        print(f"fleet agent: {exc}", file=sys.stderr)
-        return EXIT_LINK_ERROR
-    except OnboardError as exc:
-        print(f"fleet agent: {exc}", file=sys.stderr)
-        return EXIT_CODES[AgentStatus.FAILED]
+    # Errors propagate: ``python -m fleet.onboard`` maps them through the one table
+    # (fleet.error_codes), as ``fleet agent`` does.
+    config = load_fleet(args.fleet)
+    outcome = run_agent(config, args.vehicle, args.connect, timeout_s=args.timeout)
     if args.json:
         print_line(json.dumps(outcome.to_dict() | {"run_s": time.monotonic() - began}))
     else:

@@ -181,7 +181,7 @@ def test_an_agent_with_another_survey_area_refuses(tmp_path):
         agents.join()
         (wing,) = stranger.join().values()
     assert result.refused == {"wing": "task mismatch"} and result.left_out == ()
-    assert wing.status is AgentStatus.REFUSED and wing.exit_code == 6
+    assert wing.status is AgentStatus.REFUSED and wing.exit_code == 5
     assert result.agreement.names == ("hexa", "quad")
 
 

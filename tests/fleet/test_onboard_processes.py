@@ -12,6 +12,7 @@ import sys
 import pytest
 from onboard_support import assert_same_agreement, ground_agreement, write_fleet
 
+from fleet.exit_codes import ExitCode
 from fleet.onboard import negotiate_onboard
 from fleet.onboard.agent_process import EXIT_CODES, AgentStatus
 from mavlink_io.gcs import GroundStation
@@ -70,8 +71,8 @@ def test_the_agent_command_reports_bad_input_with_its_exit_codes(tmp_path):
     alone = subprocess.run(run + ["--vehicle", "quad", "--connect", "udpout:127.0.0.1:9",
                                   "--timeout", "0.3"], capture_output=True, text=True,
                            timeout=60)
-    assert unknown.returncode == 2 and "no vehicle named 'blimp'" in unknown.stderr
+    assert unknown.returncode == ExitCode.CONFIG and "no vehicle named 'blimp'" in unknown.stderr
     assert unknown.stderr.count("\n") == 1  # one line, no traceback
-    assert bad_link.returncode == 9 and "bad connection string" in bad_link.stderr
+    assert bad_link.returncode == ExitCode.CONFIG and "bad connection string" in bad_link.stderr
     assert alone.returncode == EXIT_CODES[AgentStatus.NO_SESSION]
     assert "no_session" in alone.stdout

@@ -13,6 +13,7 @@ from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, read_run
 from fleet.run import FleetRun, RunOptions
 from fleet.simulation import SimOptions, simulated_fleet
+from fleet.vehicle_state import VehicleState
 
 pytestmark = pytest.mark.slow
 
@@ -42,7 +43,8 @@ def test_full_run_flies_every_vehicle_covers_the_area_and_records_it(tmp_path):
         tracks = {v.name: sim_track_m(survey, s) for v, s in zip(config.vehicles, sims.vehicles,
                                                                   strict=True)}
     assert result.all_verified
-    assert all(r.verified and r.started and r.finished for r in result.vehicles.values())
+    assert all(r.verified and r.state is VehicleState.DONE for r in result.vehicles.values())
+    assert result.outcome == "ok" and not result.timed_out
     assert result.covered_fraction is not None and result.covered_fraction >= 0.99
     # Every sub-area mission was read back intact; the partition is exact.
     union = shapely.union_all([vp.sub_area_m for vp in result.plan.vehicles.values()])
@@ -72,7 +74,8 @@ def test_vehicle_that_never_answers_is_left_out_and_the_rest_split_the_whole_are
         run = FleetRun(config, RunRecorder(None),
                        options=RunOptions(start=False, connect_timeout_s=2.5))
         result = run.run()
-    assert result.vehicles[silent].left_out == "never answered"
+    assert result.vehicles[silent].state is VehicleState.LEFT_OUT
+    assert result.vehicles[silent].sm.reason == "never answered"
     assert any(silent in e and "left out" in e for e in result.events)
     assert set(result.plan.vehicles) == {v.name for v in live}
     union = shapely.union_all([vp.sub_area_m for vp in result.plan.vehicles.values()])
@@ -90,7 +93,8 @@ def test_vehicle_lost_mid_survey_has_its_remainder_flown_by_the_others(tmp_path)
                                           survey_timeout_s=90))
         result = run.run()
     lost = config.vehicles[2].name
-    assert result.vehicles[lost].lost
+    assert result.vehicles[lost].state is VehicleState.LOST
+    assert result.vehicles[lost].sm.reason == "link silent"
     assert result.renegotiations == 1
     assert any("resumed" in e for e in result.events)
     assert result.covered_fraction is not None and result.covered_fraction >= 0.99
@@ -123,8 +127,9 @@ def test_vehicle_whose_upload_cannot_be_verified_is_reported_and_never_started(t
                                              survey_timeout_s=60, upload_attempts=2)).run()
         refused = sims.vehicles[1].state
     good, bad = (result.vehicles[v.name] for v in config.vehicles)
-    assert good.verified and good.started and good.finished
-    assert not bad.verified and not bad.started and "no space" in (bad.upload_error or "")
+    assert good.verified and good.state is VehicleState.DONE
+    assert bad.state is VehicleState.NOT_VERIFIED and not bad.started
+    assert "no space" in (bad.upload_error or "") and "no space" in (bad.error or "")
     assert not refused.armed and refused.flight_time_s == 0
     assert not result.all_verified
     # Its part was handed to the vehicle that could fly: the whole field is still covered.
@@ -148,4 +153,5 @@ def test_tcp_udpin_and_udpout_vehicles_in_one_fleet(tmp_path):
         result = FleetRun(config, RunRecorder(None),
                           options=RunOptions(start=False, connect_timeout_s=8)).run()
     assert [v.connection.split(":")[0] for v in config.vehicles] == ["tcp", "udpin", "udpout"]
-    assert result.all_verified and all(r.left_out is None for r in result.vehicles.values())
+    assert result.all_verified
+    assert all(r.state is VehicleState.VERIFIED for r in result.vehicles.values())
