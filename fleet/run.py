@@ -25,6 +25,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 from shapely.geometry import Point
 
@@ -100,6 +101,7 @@ class FleetRun:
         self.timed_out = False
         self.covered: float | None = None
         self._watches: dict[str, ProgressWatch] = {}
+        self._furthest: dict[str, int] = {}  # furthest current item of each one's mission
         self._lost_queue: list[tuple[str, str]] = []
         self._lock = threading.Lock()
 
@@ -272,6 +274,7 @@ class FleetRun:
         self.files.write(self.plan, assignments)
 
     def _assignment_changed(self, r: VehicleRun) -> None:
+        self._furthest.pop(r.name, None)
         self._write_files()
         assert r.assignment is not None
         self.console.line(f"{r.name}: mission revision {r.assignment.revision} "
@@ -376,8 +379,7 @@ class FleetRun:
     def _stall_rule(self, vc: VehicleConfig) -> StallRule:
         rule = self.options.stall
         # A plane circling onto a waypoint swings up to a turn diameter away from it.
-        return StallRule(rule.stall_after_s, max(rule.away_m, 4.0 * vc.min_turn_radius_m),
-                         rule.outside_m)
+        return replace(rule, away_m=max(rule.away_m, 4.0 * vc.min_turn_radius_m))
 
     def _follow(self) -> None:
         deadline = time.monotonic() + self.options.survey_timeout_s
@@ -419,19 +421,29 @@ class FleetRun:
         """One look at a vehicle in the air: landed, loitering at home, failsafe, stall."""
         assert r.vehicle is not None and r.assignment is not None
         telemetry = r.vehicle.telemetry
+        progress = telemetry.mission_progress
+        index = progress.current_index if progress is not None else 0
+        if r.state is S.FLYING:
+            # The furthest item since this mission took effect: some autopilots reset
+            # MISSION_CURRENT once landed and disarmed.
+            self._furthest[r.name] = max(self._furthest.get(r.name, 0), index)
+        at_end = self._furthest.get(r.name, 0) >= r.assignment.return_index
         if r.ever_airborne and telemetry.armed is False:
-            detail = "landed" if r.state is not S.RECALLED else f"landed ({r.sm.reason})"
-            r.done_detail = detail
-            r.advance(S.DONE, detail)
-            self.event("info", f"{r.name}: {detail}, mission done" if detail == "landed"
-                       else f"{r.name}: {detail}")
+            if r.state is S.RECALLED:
+                r.done_detail = f"landed ({r.sm.reason})"
+                r.advance(S.DONE, r.done_detail)
+                self.event("info", f"{r.name}: {r.done_detail}")
+            elif at_end:
+                r.done_detail = "landed"
+                r.advance(S.DONE, "landed")
+                self.event("info", f"{r.name}: landed, mission done")
+            else:
+                self._handle_lost(r.name, f"landed at item {index} of "
+                                  f"{len(r.assignment.items)}, before its mission's end")
             return
         if r.state is not S.FLYING:
             return
-        progress = telemetry.mission_progress
-        index = progress.current_index if progress is not None else 0
-        a = r.assignment
-        if index < a.return_index:
+        if not at_end:
             failsafe = in_failsafe(r.vehicle)
             if failsafe is not None:
                 self._handle_lost(r.name, f"failsafe ({failsafe}) at item {index}")

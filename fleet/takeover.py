@@ -38,7 +38,7 @@ class Handover:
 
     from_vehicle: str
     remainder_m: Piece
-    to_vehicles: tuple[str, ...]
+    pieces: dict[str, Piece]  # what each survivor was given of it
 
 
 class Takeover:
@@ -91,7 +91,6 @@ class Takeover:
             pos = s.vehicle.telemetry.position
             starts[s.name] = GeoPoint(pos.latitude_deg, pos.longitude_deg) if pos else s.start
         names = [s.name for s in survivors]
-        self.handovers.append(Handover(from_name, remainder, tuple(names)))
         if len(names) == 1:
             pieces = {names[0]: remainder}
         else:
@@ -105,6 +104,7 @@ class Takeover:
                 pieces = {names[0]: remainder}
             else:
                 pieces = dict(agreement.sub_areas)
+        self.handovers.append(Handover(from_name, remainder, pieces))
         for s in survivors:
             piece = pieces.get(s.name)
             if piece is None or piece.is_empty or piece.area <= 0:

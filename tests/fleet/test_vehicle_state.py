@@ -80,8 +80,21 @@ def test_moving_away_from_a_stuck_item_is_a_stall_once_it_lasted():
     assert watch.observe(0.0, 3, 40.0, 0.0) is None
     assert watch.observe(2.0, 3, 2.3, 0.0) is None  # passed 2.3 m from it...
     assert watch.observe(6.0, 3, 90.0, 0.0) is None  # ...flew on, but not for long yet
-    stall = watch.observe(11.0, 3, 140.0, 0.0)
-    assert stall is not None and "item 3" in stall and "11 s" in stall
+    assert watch.observe(15.0, 3, 300.0, 0.0) is None
+    stall = watch.observe(16.0, 3, 340.0, 0.0)
+    assert stall is not None and "item 3" in stall and "for 10 s" in stall
+
+
+def test_a_late_report_of_the_next_item_is_no_stall():
+    # Item 3 was current for a long leg; the vehicle reached it and turned to item 4
+    # before MISSION_CURRENT said so: briefly "away", then the index moves on.
+    watch = ProgressWatch(StallRule(stall_after_s=2, away_m=50, outside_m=300))
+    for t in range(60):
+        watch.observe(float(t), 3, 600.0 - 10 * t, 0.0)
+    assert watch.observe(60.5, 3, 100.0, 0.0) is None
+    assert watch.observe(61.0, 3, 150.0, 0.0) is None
+    assert watch.observe(61.2, 4, 300.0, 0.0) is None
+    assert watch.observe(70.0, 4, 210.0, 0.0) is None
 
 
 def test_the_next_item_resets_the_watch():
@@ -91,12 +104,14 @@ def test_the_next_item_resets_the_watch():
     assert watch.observe(40.0, 4, 390.0, 0.0) is None
 
 
-def test_far_outside_its_piece_and_flying_away_is_a_stall_at_once():
-    watch = ProgressWatch(StallRule(stall_after_s=600, away_m=50, outside_m=300))
+def test_far_outside_its_piece_and_flying_away_is_a_stall_soon():
+    watch = ProgressWatch(StallRule(stall_after_s=600, away_m=50, outside_m=300,
+                                    outside_confirm_s=2))
     watch.observe(0.0, 5, 10.0, 0.0)
     assert watch.observe(1.0, 5, 100.0, 299.0) is None
-    stall = watch.observe(2.0, 5, 400.0, 350.0)
-    assert stall is not None and "350 m outside its piece" in stall
+    assert watch.observe(2.0, 5, 400.0, 350.0) is None  # far out, but only just
+    stall = watch.observe(3.0, 5, 500.0, 450.0)
+    assert stall is not None and "450 m outside its piece" in stall
 
 
 def test_an_item_without_a_position_is_never_judged():
