@@ -16,6 +16,8 @@ import textwrap
 from collections.abc import Callable, Sequence
 from types import FrameType
 
+from fleet.error_codes import error_line, exit_code_for
+from fleet.errors import summary_of
 from fleet.exit_codes import ExitCode, epilog_line
 
 _EPILOG = textwrap.fill(f"exit codes: {epilog_line()}.", width=78) + "\n\nTry it: fleet demo"
@@ -163,10 +165,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _report(args: argparse.Namespace, exc: BaseException) -> int:
     """One line on stderr (and, with ``--json``, one object on stdout); the exit code."""
-    # The table imports every package; ``fleet --help`` should not wait for them.
-    from fleet.error_codes import error_line, exit_code_for
-    from fleet.errors import summary_of
-
     code = exit_code_for(exc)
     line = error_line(exc)
     print(f"fleet {args.command}: error: {line}", file=sys.stderr)

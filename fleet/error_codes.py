@@ -26,7 +26,7 @@ from fleet.planning import PlanningError
 from fleet.recording.errors import RecordingError
 from mavlink_io.connection_strings import ConnectionStringError, LinkError
 from mavlink_io.signing import SigningKeyError
-from mavlink_io.types import MissionError
+from mavlink_io.types import MavlinkIoError, MissionError
 from missions.errors import MissionsError
 from negotiation.errors import NegotiationInputError
 
@@ -52,6 +52,9 @@ EXCEPTION_CODES: tuple[tuple[type[BaseException], ExitCode], ...] = (
     (OnboardError, ExitCode.NEGOTIATION),
     (UploadFailure, ExitCode.UPLOAD),
     (MissionError, ExitCode.UPLOAD),
+    # Anything else a vehicle or link answered that we could not work with (a command
+    # refused, a vehicle not found): the link's side, not a bug of ours.
+    (MavlinkIoError, ExitCode.LINK),
 )
 
 

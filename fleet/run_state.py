@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fleet.config import VehicleConfig
-from fleet.errors import LinkFailure, UploadFailure
 from fleet.planning import FleetPlan
 from fleet.progress_watch import StallRule
 from fleet.vehicle_calls import OnExit
@@ -24,8 +23,7 @@ from negotiation.area_survey import AreaAgreement
 
 Negotiate = Callable[..., AreaAgreement]
 
-__all__ = ["Console", "LinkFailure", "Negotiate", "RunOptions", "RunResult", "UploadFailure",
-           "VehicleRun"]
+__all__ = ["Console", "Negotiate", "RunOptions", "RunResult", "VehicleRun"]
 
 
 @dataclass(frozen=True)

@@ -116,7 +116,9 @@ class Takeover:
         old = s.assignment
         progress = s.vehicle.telemetry.mission_progress
         current = progress.current_index if progress is not None else 0
-        done = s.state is VehicleState.DONE
+        # At its final return (or landed already, perhaps before its heartbeat said so)
+        # it starts the new mission afresh; in the middle of its survey it resumes.
+        done = s.state is VehicleState.DONE or current >= old.return_index
         keep = [] if done else remaining_survey_items(list(old.items), current)
         start = last_position(keep) or position
         try:

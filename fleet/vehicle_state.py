@@ -51,7 +51,7 @@ class VehicleState(StrEnum):
 
 S = VehicleState
 #: Every allowed move. A takeover before the start re-uploads a VERIFIED vehicle; one
-#: that was DONE is started again on its extended mission.
+#: that was DONE, or FLYING its final return, is started again on its extended mission.
 TRANSITIONS: dict[VehicleState, frozenset[VehicleState]] = {
     S.CONNECTING: frozenset({S.READY, S.LEFT_OUT}),
     S.READY: frozenset({S.PLANNED, S.LEFT_OUT}),
@@ -61,7 +61,7 @@ TRANSITIONS: dict[VehicleState, frozenset[VehicleState]] = {
     S.VERIFIED: frozenset({S.UPLOADING, S.STARTING}),
     S.NOT_VERIFIED: frozenset(),
     S.STARTING: frozenset({S.FLYING, S.FAILED, S.RECALLED, S.LOST}),
-    S.FLYING: frozenset({S.STALLED, S.RECALLED, S.DONE, S.LOST}),
+    S.FLYING: frozenset({S.STALLED, S.RECALLED, S.DONE, S.LOST, S.STARTING}),
     S.STALLED: frozenset({S.RECALLED, S.LOST}),
     S.RECALLED: frozenset({S.DONE, S.LOST}),
     S.DONE: frozenset({S.STARTING}),

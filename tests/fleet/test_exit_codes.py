@@ -15,7 +15,9 @@ from fleet.errors import KeyFileError, LinkFailure, UploadFailure, UsageError
 from fleet.exit_codes import ExitCode
 from fleet.onboard.agent_process import EXIT_CODES, AgentStatus
 from fleet.planning import PlanningError
+from mavlink_io.commands import CommandError, CommandResult
 from mavlink_io.connection_strings import ConnectionStringError, LinkError
+from mavlink_io.gcs import VehicleNotFoundError
 from mavlink_io.types import MissionError, MissionResult
 from missions.errors import InvalidPolygonError
 
@@ -31,6 +33,8 @@ from missions.errors import InvalidPolygonError
     (PlanningError("x"), ExitCode.NEGOTIATION),
     (UploadFailure("x"), ExitCode.UPLOAD),
     (MissionError(MissionResult.NO_SPACE), ExitCode.UPLOAD),
+    (VehicleNotFoundError("no heartbeat from vehicle 3"), ExitCode.LINK),
+    (CommandError("MAV_CMD_COMPONENT_ARM_DISARM", CommandResult.DENIED, 1), ExitCode.LINK),
     (KeyboardInterrupt(), ExitCode.INTERRUPTED),
     (ValueError("a bug"), ExitCode.INTERNAL),
     (KeyError("a bug"), ExitCode.INTERNAL),

@@ -24,7 +24,7 @@ def fleet(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
 def test_help_lists_every_command_and_each_has_an_example():
     out = fleet("--help")
     assert out.returncode == 0
-    for name in ("sim", "plan", "run", "agent", "review", "demo"):
+    for name in ("sim", "plan", "run", "agent", "keys", "review", "demo"):
         assert name in out.stdout
         sub = fleet(name, "--help")
         assert sub.returncode == 0 and "example:" in sub.stdout, name
