@@ -66,6 +66,7 @@ from mavlink_io.transfer_common import TransferProgress
 from mavlink_io.types import MavlinkIoError, MissionError
 from mavlink_io.vehicle import Vehicle
 from mavlink_io.wire import SigningConfig
+from missions.errors import MissionsError
 from missions.items import MavCmd
 from negotiation.area_survey import AreaAgreement
 
@@ -271,7 +272,14 @@ class FleetRun:
             return
         assignments = {r.name: r.assignment for r in self.runs.values()
                        if r.assignment is not None and r.name in self.plan.vehicles}
-        self.files.write(self.plan, assignments)
+        if not any(r.started for r in self.runs.values()):
+            self.files.write(self.plan, assignments)  # a failure here is the run's end
+            return
+        try:
+            self.files.write(self.plan, assignments)
+        except MissionsError as exc:
+            # In flight, a file that cannot be written must not stop the watching.
+            self.event("error", f"could not write the mission files: {exc}")
 
     def _assignment_changed(self, r: VehicleRun) -> None:
         self._furthest.pop(r.name, None)

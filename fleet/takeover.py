@@ -147,7 +147,7 @@ class Takeover:
                 s.verified = False
                 s.advance(VehicleState.NOT_VERIFIED, error or "")
             return
-        s.assignment = Assignment(piece_m=old.piece_m.union(piece), items=tuple(items),
+        s.assignment = Assignment(piece_m=merged_piece(old.piece_m, piece), items=tuple(items),
                                   revision=old.revision + 1)
         self.rec.extended_mission(s.name, piece, self.survey, extra, self.now_s())
         self.assignment_changed(s)
@@ -171,3 +171,23 @@ class Takeover:
             return
         self.event("info", f"{s.name}: new mission uploaded, verified and resumed "
                    f"(+{piece.area:.0f} m²)")
+
+
+#: Holes and parts smaller than this are float dust of a union, not geometry (m²).
+SLIVER_AREA_M2 = 1.0
+
+
+def merged_piece(a: Piece, b: Piece) -> Piece:
+    """``a`` and ``b`` as one piece, without the zero-width holes and slivers a union of
+    two touching pieces leaves along their shared edge.
+
+    >>> from shapely.geometry import box
+    >>> merged_piece(box(0, 0, 10, 10), box(10, 0, 20, 10)).area
+    200.0
+    """
+    union = a.union(b).buffer(0)
+    parts = [g for g in getattr(union, "geoms", [union])
+             if isinstance(g, Polygon) and g.area > SLIVER_AREA_M2]
+    clean = [Polygon(p.exterior, [h for h in p.interiors if Polygon(h).area > SLIVER_AREA_M2])
+             for p in parts]
+    return clean[0] if len(clean) == 1 else MultiPolygon(clean)

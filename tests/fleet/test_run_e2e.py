@@ -155,3 +155,20 @@ def test_tcp_udpin_and_udpout_vehicles_in_one_fleet(tmp_path):
     assert [v.connection.split(":")[0] for v in config.vehicles] == ["tcp", "udpin", "udpout"]
     assert result.all_verified
     assert all(r.state is VehicleState.VERIFIED for r in result.vehicles.values())
+
+
+def test_a_plane_whose_mission_ends_circling_home_is_done_once_it_got_there(tmp_path):
+    path = write_fleet(tmp_path, vehicles=1)
+    text = path.read_text().replace('no_fly_zones = ["nofly.geojson"]', "")
+    path.write_text(text.replace("min_turn_radius_m = 0.0", "min_turn_radius_m = 20.0"))
+    config = load_fleet(path)
+    assert config.vehicles[0].min_turn_radius_m == 20.0
+    with simulated_fleet(config, homes(config), FAST):
+        result = FleetRun(config, RunRecorder(None),
+                          options=RunOptions(start=True, connect_timeout_s=10,
+                                             survey_timeout_s=90)).run()
+    (plane,) = result.vehicles.values()
+    assert plane.state is VehicleState.DONE and plane.done_detail == "loitering at home"
+    assert plane.assignment.ending == 20  # NAV_RETURN_TO_LAUNCH: ArduPlane circles home
+    assert any("done (loitering at home)" in e for e in result.events)
+    assert result.outcome == "ok" and result.covered_fraction >= 0.99

@@ -162,3 +162,22 @@ def test_per_vehicle_errors_always_say_what_went_wrong(tmp_path):
     assert errors["quad"] == "lost: link silent"
     assert errors["wing"] == "left_out: never answered"
     assert all("None" not in e for e in errors.values())
+
+
+def test_a_grown_piece_has_no_dust_holes_left_by_the_union():
+    from shapely.geometry import Polygon
+
+    from fleet.takeover import merged_piece
+    from missions.geodesy import GeoPoint, LocalFrame
+
+    # A zero-area hole with two distinct vertices, as a union of two pieces along a
+    # shared edge can leave: it broke writing the files mid-flight.
+    dusty = Polygon([(0, 0), (10, 0), (10, 10), (0, 10)], [[(5, 5), (6, 6), (5, 5), (5, 5)]])
+    merged = merged_piece(dusty, box(10, 0, 20, 10))
+    assert merged.geom_type == "Polygon" and len(merged.interiors) == 0
+    assert merged.area == pytest.approx(200.0)
+    frame = LocalFrame(origin=GeoPoint(40.45, -3.75))
+    assert len(frame.geometry_to_geodetic(merged)) == 1
+    # Real holes stay.
+    holed = merged_piece(box(0, 0, 10, 10).difference(box(4, 4, 6, 6)), box(10, 0, 20, 10))
+    assert len(holed.interiors) == 1 and holed.area == pytest.approx(196.0)
