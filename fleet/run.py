@@ -103,7 +103,7 @@ class FleetRun:
         self.covered: float | None = None
         self._watches: dict[str, ProgressWatch] = {}
         self._furthest: dict[str, int] = {}  # furthest current item of each one's mission
-        self._lost_queue: list[tuple[str, str]] = []
+        self._silent_since: dict[str, float] = {}  # link went silent (monotonic s)
         self._lock = threading.Lock()
 
     # --- helpers ----------------------------------------------------------------------
@@ -341,7 +341,22 @@ class FleetRun:
         with self._lock:
             for r in self.runs.values():
                 if r.vehicle is not None and r.vehicle.system_id == ev.vehicle.system_id:
-                    self._lost_queue.append((r.name, "link silent"))
+                    self._silent_since.setdefault(r.name, time.monotonic())
+
+    def _confirmed_silent(self) -> list[str]:
+        """Vehicles whose link is still silent ``lost_after_s`` after the ground station
+        said so: a loaded station (or radio) that was late with a heartbeat is no loss."""
+        now = time.monotonic()
+        confirmed = []
+        with self._lock:
+            for name, since in list(self._silent_since.items()):
+                vehicle = self.runs[name].vehicle
+                if vehicle is not None and not vehicle.lost:
+                    del self._silent_since[name]  # it is back
+                elif now - since >= self.options.lost_after_s:
+                    del self._silent_since[name]
+                    confirmed.append(name)
+        return confirmed
 
     def _survivors(self) -> list[VehicleRun]:
         return [s for s in self.runs.values()
@@ -400,10 +415,8 @@ class FleetRun:
                 self._give_up("survey timeout")
                 break
             time.sleep(self.options.poll_period_s)
-            with self._lock:
-                lost, self._lost_queue = self._lost_queue, []
-            for name, why in lost:
-                self._handle_lost(name, why)
+            for name in self._confirmed_silent():
+                self._handle_lost(name, "link silent")
             for r in list(self.runs.values()):
                 if r.active:
                     self._check(r)
@@ -445,6 +458,8 @@ class FleetRun:
                 r.done_detail = "landed"
                 r.advance(S.DONE, "landed")
                 self.event("info", f"{r.name}: landed, mission done")
+            elif self._landed_before_its_new_mission(r):
+                self._restart(r)
             else:
                 self._handle_lost(r.name, f"landed at item {index} of "
                                   f"{len(r.assignment.items)}, before its mission's end")
@@ -464,6 +479,28 @@ class FleetRun:
         stall = self._stall(r, index)
         if stall is not None:
             self._handle_stall(r, stall)
+
+    def _landed_before_its_new_mission(self, r: VehicleRun) -> bool:
+        """Landed in its mission mode at the start of an extended mission: it had finished
+        the old one (its heartbeat said so too late) before the new one arrived."""
+        assert r.vehicle is not None and r.assignment is not None
+        return (r.state is S.FLYING and r.assignment.revision > 0
+                and self._furthest.get(r.name, 0) <= 1 and in_failsafe(r.vehicle) is None
+                and r.vehicle.telemetry.mode == mode_for(r.vehicle, FlightIntent.MISSION))
+
+    def _restart(self, r: VehicleRun) -> None:
+        assert r.vehicle is not None
+        r.advance(S.STARTING, "landed before its extended mission arrived: started again")
+        r.ever_airborne = False
+        try:
+            start_survey(r.vehicle, self.options.start_deadline_s)
+        except (MavlinkIoError, ValueError) as exc:
+            r.advance(S.FAILED, f"could not start its extended mission: {exc}")
+            self.event("error", f"{r.name}: could not start its extended mission: {exc}")
+            return
+        r.advance(S.FLYING)
+        self.event("info", f"{r.name}: had landed before its extended mission arrived; "
+                   "started again")
 
     def _loitering_at_home(self, r: VehicleRun, index: int) -> bool:
         """A mission ending in an unlimited loiter (or a plane's RTL, which circles home
