@@ -451,11 +451,9 @@ class FleetRun:
         at_end = self._furthest.get(r.name, 0) >= r.assignment.return_index
         if r.ever_airborne and telemetry.armed is False:
             if r.state is S.RECALLED:
-                r.done_detail = f"landed ({r.sm.reason})"
-                r.advance(S.DONE, r.done_detail)
-                self.event("info", f"{r.name}: {r.done_detail}")
+                r.advance(S.DONE, f"landed ({r.sm.reason})")
+                self.event("info", f"{r.name}: {r.sm.reason}")
             elif at_end:
-                r.done_detail = "landed"
                 r.advance(S.DONE, "landed")
                 self.event("info", f"{r.name}: landed, mission done")
             elif self._landed_before_its_new_mission(r):
@@ -472,8 +470,7 @@ class FleetRun:
                 self._handle_lost(r.name, f"failsafe ({failsafe}) at item {index}")
                 return
         if self._loitering_at_home(r, index):
-            r.done_detail = "loitering at home"
-            r.advance(S.DONE, r.done_detail)
+            r.advance(S.DONE, "loitering at home")
             self.event("info", f"{r.name}: done (loitering at home)")
             return
         stall = self._stall(r, index)

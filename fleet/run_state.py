@@ -68,7 +68,6 @@ class VehicleRun:
     track_m: list[tuple[float, float]] = field(default_factory=list)
     flown_m: float = 0.0
     ever_airborne: bool = False  # seen armed since its start
-    done_detail: str = ""  # how it ended when DONE: "landed", "loitering at home"
     sm: StateMachine = field(init=False)
 
     def __post_init__(self) -> None:
@@ -116,7 +115,7 @@ class VehicleRun:
         return {
             "name": self.name, "system_id": self.vehicle.system_id if self.vehicle else None,
             "state": self.state.value,
-            "done": self.done_detail if self.state is VehicleState.DONE else None,
+            "done": self.sm.reason if self.state is VehicleState.DONE else None,
             "error": self.error,
             "left_out": self.sm.reason if self.state is VehicleState.LEFT_OUT else None,
             "verified": self.verified, "attempts": self.attempts,

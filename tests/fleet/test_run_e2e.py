@@ -168,7 +168,7 @@ def test_a_plane_whose_mission_ends_circling_home_is_done_once_it_got_there(tmp_
                           options=RunOptions(start=True, connect_timeout_s=10,
                                              survey_timeout_s=90)).run()
     (plane,) = result.vehicles.values()
-    assert plane.state is VehicleState.DONE and plane.done_detail == "loitering at home"
+    assert plane.state is VehicleState.DONE and plane.sm.reason == "loitering at home"
     assert plane.assignment.ending == 20  # NAV_RETURN_TO_LAUNCH: ArduPlane circles home
     assert any("done (loitering at home)" in e for e in result.events)
     assert result.outcome == "ok" and result.covered_fraction >= 0.99

@@ -45,7 +45,11 @@ def homes(config):
             for n, p in starts_from_config(config, survey).items()}
 
 
-@pytest.mark.parametrize("on_exit", [OnExit.RTL, OnExit.HOLD])
+_INTENT = {OnExit.RTL: FlightIntent.RETURN, OnExit.HOLD: FlightIntent.HOLD,
+           OnExit.LAND: FlightIntent.LAND}
+
+
+@pytest.mark.parametrize("on_exit", [OnExit.RTL, OnExit.HOLD, OnExit.LAND])
 def test_a_survey_timeout_leaves_the_vehicle_in_rtl_or_as_on_exit_says(tmp_path, on_exit):
     config = load_fleet(one_vehicle(tmp_path))
     with simulated_fleet(config, homes(config), FAST) as sims:
@@ -53,8 +57,7 @@ def test_a_survey_timeout_leaves_the_vehicle_in_rtl_or_as_on_exit_says(tmp_path,
         result = FleetRun(config, RunRecorder(None),
                           options=RunOptions(start=True, connect_timeout_s=10,
                                              survey_timeout_s=4.0, on_exit=on_exit)).run()
-        expected = sim.mode_name_for(FlightIntent.RETURN if on_exit is OnExit.RTL
-                                     else FlightIntent.HOLD)
+        expected = sim.mode_name_for(_INTENT[on_exit])
         assert sim.wait_for(lambda s: s.mode == expected, 10), sim.state.mode
         auto = sim.mode_name_for(FlightIntent.MISSION)
         events = [(e.kind, e.detail) for e in sim.events()]
@@ -66,6 +69,19 @@ def test_a_survey_timeout_leaves_the_vehicle_in_rtl_or_as_on_exit_says(tmp_path,
     switch = events.index(("mode", f"{auto} -> {expected}"))
     assert ("landed", "") not in events[:switch]
     assert any(f"sent to {expected}" in e for e in result.events)
+
+
+def test_on_exit_none_leaves_the_vehicle_flying_and_says_so(tmp_path):
+    config = load_fleet(one_vehicle(tmp_path))
+    with simulated_fleet(config, homes(config), FAST) as sims:
+        result = FleetRun(config, RunRecorder(None),
+                          options=RunOptions(start=True, connect_timeout_s=10,
+                                             survey_timeout_s=4.0, on_exit=OnExit.NONE)).run()
+        state = sims.vehicles[0].state
+        auto = sims.vehicles[0].mode_name_for(FlightIntent.MISSION)
+    assert result.timed_out and result.vehicles["hexa"].state is S.FLYING
+    assert state.mode == auto and state.armed
+    assert any("left as it is (--on-exit none)" in e for e in result.events)
 
 
 def fly_on_past_an_item(sim, user_index: int, north_m: float = 3000.0) -> None:
