@@ -104,6 +104,7 @@ class FleetRun:
         self._watches: dict[str, ProgressWatch] = {}
         self._furthest: dict[str, int] = {}  # furthest current item of each one's mission
         self._silent_since: dict[str, float] = {}  # link went silent (monotonic s)
+        self._signing_problems: list[str] = []  # why silent vehicles were, if signing
         self._lock = threading.Lock()
 
     # --- helpers ----------------------------------------------------------------------
@@ -166,6 +167,8 @@ class FleetRun:
         self._connect(gcs, connections)
         ready = [r for r in self.runs.values() if r.state is S.READY]
         if not ready:
+            if self._signing_problems:
+                raise LinkFailure(f"no vehicle answered: {self._signing_problems[0]}")
             raise LinkFailure("no vehicle answered; check the connection strings and that "
                               "the vehicles (or `fleet sim`) are running")
         self._negotiate_and_plan([r.name for r in ready])
@@ -193,9 +196,13 @@ class FleetRun:
             if pending:
                 time.sleep(0.05)
         for r in pending:
-            r.advance(S.LEFT_OUT, "never answered")
+            why = self._why_silent(links[r.config.connection])
+            if why is not None:
+                self._signing_problems.append(why)
+            r.advance(S.LEFT_OUT, why or "never answered")
             self.event("warning", f"{r.name}: no heartbeat within "
-                       f"{self.options.connect_timeout_s:g} s; left out of the survey")
+                       f"{self.options.connect_timeout_s:g} s"
+                       f"{f' ({why})' if why else ''}; left out of the survey")
         ready_deadline = max(deadline, time.monotonic() + 2.0)
         for name, vehicle in found.items():
             r = self.runs[name]
@@ -209,6 +216,19 @@ class FleetRun:
             r.advance(S.READY)
             self.console.line(f"{r.name}: system {vehicle.system_id} ({vehicle.autopilot.name}) "
                               f"at {r.start.latitude_deg:.6f}, {r.start.longitude_deg:.6f}")
+
+    def _why_silent(self, link: object) -> str | None:
+        """A signing problem seen on a silent vehicle's link, in words (None: none seen)."""
+        stats = getattr(link, "stats", None)
+        if stats is None or self.config.signing_key_file is None:
+            return None
+        if stats.unsigned_rejected > 0:
+            return ("its frames arrive unsigned but the fleet file sets [signing]: give it "
+                    "the key with `fleet keys provision FLEET.toml`")
+        if stats.bad_signature_rejected > 0:
+            return ("its frames are signed with another key: `fleet keys provision "
+                    "FLEET.toml --over-key OLD.key`")
+        return None
 
     @staticmethod
     def _match(gcs: GroundStation, vc: VehicleConfig, link: object,

@@ -172,3 +172,18 @@ def test_a_plane_whose_mission_ends_circling_home_is_done_once_it_got_there(tmp_
     assert plane.assignment.ending == 20  # NAV_RETURN_TO_LAUNCH: ArduPlane circles home
     assert any("done (loitering at home)" in e for e in result.events)
     assert result.outcome == "ok" and result.covered_fraction >= 0.99
+
+
+def test_a_vehicle_without_the_key_is_reported_as_a_signing_problem(tmp_path):
+    from dataclasses import replace
+
+    from fleet.errors import LinkFailure
+
+    config = load_fleet(write_fleet(tmp_path, vehicles=1, signed=True))
+    holds_no_key = replace(config, signing_key_file=None)
+    with simulated_fleet(holds_no_key, homes(config), FAST):
+        run = FleetRun(config, RunRecorder(None),
+                       options=RunOptions(start=False, connect_timeout_s=3))
+        with pytest.raises(LinkFailure, match="arrive unsigned.*fleet keys provision"):
+            run.run()
+    assert "arrive unsigned" in run.runs["hexa"].sm.reason
