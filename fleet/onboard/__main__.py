@@ -9,7 +9,7 @@ from fleet.onboard.agent_process import main
 
 try:
     code = main()
-except Exception as exc:  # noqa: BLE001 - every error becomes one line and its code
+except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - one line and its code
     print(f"fleet agent: {error_line(exc)}", file=sys.stderr)
     code = int(exit_code_for(exc))
 sys.exit(code)
