@@ -82,6 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--on-exit", choices=("rtl", "hold", "land", "none"), default="rtl",
                    help="what a run that gives up (timeout, Ctrl-C, SIGTERM, error) does with "
                    "each vehicle still in the air (default rtl)")
+    p.add_argument("--position-rate", type=float, default=None, metavar="HZ",
+                   help="position messages per second asked of each vehicle (default 5; "
+                   "raise it for simulated vehicles run faster than real time)")
     p.add_argument("--stall-after", type=float, default=30.0, metavar="S",
                    help="a vehicle whose current item has not changed for S seconds while it "
                    "flies away from it is stalled: sent to hold, then RTL (default 30)")

@@ -43,13 +43,12 @@ def _sim_options(args: argparse.Namespace, position_rate_hz: float | None = None
             raise UsageError(f"--{name} must be a fraction in [0, 1), got {value}")
     if not args.time_scale > 0:
         raise UsageError(f"--time-scale must be > 0, got {args.time_scale}")
-    rate = position_rate_hz or max(4.0, min(50.0, 2.0 * args.time_scale))
     return SimOptions(time_scale=args.time_scale, loss_rate=getattr(args, "loss", 0.0),
                       latency_s=getattr(args, "latency", 0.0),
                       duplicate_rate=getattr(args, "duplicate", 0.0),
                       reorder_rate=getattr(args, "reorder", 0.0),
                       bandwidth_bytes_s=getattr(args, "bandwidth", None),
-                      seed=getattr(args, "seed", 0), position_rate_hz=rate)
+                      seed=getattr(args, "seed", 0), position_rate_hz=position_rate_hz)
 
 
 def _homes(config: FleetConfig) -> dict[str, tuple[float, float]]:
@@ -154,9 +153,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = _out_folder(config, args.out)
     if not args.stall_after > 0:
         raise UsageError(f"--stall-after must be > 0 seconds, got {args.stall_after}")
+    if args.position_rate is not None and not args.position_rate > 0:
+        raise UsageError(f"--position-rate must be > 0 Hz, got {args.position_rate}")
     options = RunOptions(start=args.start, connect_timeout_s=args.connect_timeout,
                          survey_timeout_s=args.survey_timeout, on_exit=OnExit(args.on_exit),
-                         stall=StallRule(stall_after_s=args.stall_after))
+                         stall=StallRule(stall_after_s=args.stall_after),
+                         position_rate_hz=args.position_rate)
     console = TerminalConsole(quiet=args.json)
     summary = run_and_record(config, out, options, console, "run")
     code = _run_exit_code(summary)
@@ -353,8 +355,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
                  f"({', '.join(v.name for v in config.vehicles)}), time scale "
                  f"{args.time_scale:g}x")
     with sims:
+        # The simulated vehicles stream as stock firmware does (nothing until asked, for
+        # ArduCopter); the run asks for positions at one per simulated second.
         options = RunOptions(start=True, connect_timeout_s=10.0, survey_timeout_s=120.0,
-                             lost_after_s=3.0, kind="demo")
+                             lost_after_s=3.0, kind="demo",
+                             position_rate_hz=min(50.0, max(5.0, args.time_scale)))
         summary = run_and_record(config, out / "demo-run", options, console, "demo")
     rrd_in_run = Path(summary["recording"])
     final = out / "demo.rrd"

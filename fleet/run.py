@@ -62,6 +62,7 @@ from fleet.vehicle_calls import (
 from fleet.vehicle_state import Assignment, VehicleState
 from mavlink_io.autopilots import FlightIntent
 from mavlink_io.gcs import GroundStation, VehicleEvent
+from mavlink_io.streams import StreamConfig
 from mavlink_io.telemetry import Position, TelemetryValue
 from mavlink_io.transfer_common import TransferProgress
 from mavlink_io.types import MavlinkIoError, MissionError
@@ -146,8 +147,11 @@ class FleetRun:
                                  self.negotiate, self._lock, self.event, self.now_s,
                                  self._assignment_changed)
         try:
+            rate = self.options.position_rate_hz
+            streams = StreamConfig(rates_hz={"GLOBAL_POSITION_INT": rate}) if rate else None
             gcs = GroundStation(connections, signing=signing, lost_after_s=self.options.lost_after_s,
-                                heartbeat_period_s=0.5, route_between_links=True)
+                                heartbeat_period_s=0.5, route_between_links=True,
+                                stream_config=streams)
         except (ValueError, MavlinkIoError, OSError) as exc:
             raise LinkFailure(f"cannot open the vehicles' links: {exc}") from None
         self.gcs = gcs

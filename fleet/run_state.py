@@ -40,6 +40,9 @@ class RunOptions:
     stall_hold_s: float = 2.0  # a stalled vehicle holds this long before its RTL
     start_deadline_s: float = 30.0  # how long a start may retry temporary refusals
     out_folder: Path | None = None  # where mission files are written as soon as planned
+    #: GLOBAL_POSITION_INT rate asked of every vehicle (None: the autopilot module's,
+    #: 5 Hz); a simulation faster than real time wants more for a smooth track.
+    position_rate_hz: float | None = None
 
 
 class Console:

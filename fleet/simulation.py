@@ -34,7 +34,10 @@ class SimOptions:
     bandwidth_bytes_s: float | None = None
     seed: int = 0
     home_altitude_amsl_m: float = 600.0
-    position_rate_hz: float = 4.0  # raise with the time scale to keep tracks smooth
+    #: None: each flavour's stock streams (a stock ArduCopter streams nothing until the
+    #: ground station asks, as the real one). A rate: the vehicle streams its position at
+    #: that rate unasked, for tests faster than real time that want a dense track.
+    position_rate_hz: float | None = None
 
 
 def sim_config_for(vehicle: VehicleConfig, index: int, home_deg: tuple[float, float],
@@ -78,9 +81,10 @@ def sim_config_for(vehicle: VehicleConfig, index: int, home_deg: tuple[float, fl
         udp_targets=udp_targets,
         signing_key=signing_key,
         seed=options.seed + index,
-        telemetry=TelemetryRates(global_position_int_hz=options.position_rate_hz,
-                                 vfr_hud_hz=min(options.position_rate_hz, 10.0),
-                                 mission_current_hz=min(options.position_rate_hz, 10.0)),
+        telemetry=None if options.position_rate_hz is None else TelemetryRates(
+            global_position_int_hz=options.position_rate_hz,
+            vfr_hud_hz=min(options.position_rate_hz, 10.0),
+            mission_current_hz=min(options.position_rate_hz, 10.0)),
     )
 
 

@@ -1,28 +1,22 @@
 """Every call the run makes to get a vehicle ready, start it, bring it back, and set its
 signing key: one function each, so each has one place to change.
 
-Today they use what :mod:`mavlink_io` offers (a heartbeat and a position wait; set mode,
-arm, MISSION_START; SETUP_SIGNING sent as a message). The client's richer calls
-(``Vehicle.wait_ready``, ``vehicle.action.start_survey``, ``vehicle.signing.provision``)
-replace the bodies here, and only here.
+Each is the client's own call (``Vehicle.wait_ready``, ``vehicle.action.start_survey``,
+``vehicle.signing.provision``), wrapped here so the run has one place per call.
 """
 
 from __future__ import annotations
 
-import time
 from enum import StrEnum
 
 from mavlink_io.autopilots import FlightIntent
+from mavlink_io.readiness import VehicleNotReadyError
 from mavlink_io.vehicle import Vehicle
-from mavlink_io.wire import signing_timestamp_now
 from missions.geodesy import GeoPoint
 
 #: HEARTBEAT.system_status values meaning the autopilot is in a failsafe (MAV_STATE).
 MAV_STATE_CRITICAL = 5
 MAV_STATE_EMERGENCY = 6
-#: SETUP_SIGNING carries no acknowledgement (MAVLink common.xml), so it is sent a few
-#: times; ArduPilot saves and applies each copy (GCS_Signing.cpp: handle_setup_signing).
-SETUP_SIGNING_COPIES = 3
 
 
 class OnExit(StrEnum):
@@ -44,28 +38,25 @@ class NotReady(Exception):
 
 
 def make_ready(vehicle: Vehicle, timeout_s: float) -> GeoPoint:
-    """Wait until ``vehicle`` can take part; its position. Raises :class:`NotReady`.
-
-    Switch to ``vehicle.wait_ready(timeout_s)`` (3D fix, healthy estimator, home set,
-    no (0, 0)) once the client has it.
-    """
-    if not vehicle.telemetry.wait_for(lambda t: t.position is not None, timeout_s):
-        raise NotReady("no position within the connect timeout")
+    """Wait until ``vehicle`` can take part (a 3D fix, a healthy estimator, home set, a
+    position that is not (0, 0): :meth:`mavlink_io.vehicle.Vehicle.wait_ready`); its
+    position. Raises :class:`NotReady` with the vehicle's first problem."""
+    try:
+        vehicle.wait_ready(timeout_s)
+    except VehicleNotReadyError as exc:
+        raise NotReady(str(exc)) from None
     pos = vehicle.telemetry.position
-    assert pos is not None
+    if pos is None:  # ready implies a position; a reboot in between takes it away again
+        raise NotReady(f"vehicle {vehicle.system_id}: its position went away")
     return GeoPoint(pos.latitude_deg, pos.longitude_deg)
 
 
 def start_survey(vehicle: Vehicle, deadline_s: float) -> None:
-    """Arm and fly the uploaded mission from its first item.
-
-    Switch to ``vehicle.action.start_survey(deadline_s)`` (the per-autopilot start
-    sequence that retries temporary refusals and reports STATUSTEXT) once it exists.
-    """
-    del deadline_s  # the present sequence does not retry
-    vehicle.action.set_intent(FlightIntent.MISSION)
-    vehicle.action.arm()
-    vehicle.action.start_mission()
+    """Arm and fly the uploaded mission from its first item, with the autopilot's own
+    start sequence (ArduCopter GUIDED, arm, MISSION_START; ArduPlane AUTO, arm; PX4
+    MISSION, arm, MISSION_START), temporary refusals retried until ``deadline_s`` from
+    now; a final refusal raises a CommandError quoting the vehicle's status text."""
+    vehicle.action.start_survey(timeout_s=deadline_s)
 
 
 def resume_survey(vehicle: Vehicle) -> None:
@@ -108,17 +99,12 @@ def in_failsafe(vehicle: Vehicle) -> str | None:
 
 
 def send_signing_key(vehicle: Vehicle, key: bytes) -> None:
-    """Give the vehicle a signing key over SETUP_SIGNING (32 zero bytes and a zero
-    timestamp clear it: ArduPilot's GCS_Signing.cpp, load_signing_key).
-
-    Switch to ``vehicle.signing.provision(key)`` / ``.clear()`` once the client has them.
-    """
+    """Give the vehicle a signing key over SETUP_SIGNING, or clear it with 32 zero bytes
+    (ArduPilot's GCS_Signing.cpp: handle_setup_signing); confirmed by the vehicle's next
+    heartbeat (signed, or unsigned after a clear). Raises SigningSetupError."""
     if len(key) != 32:
         raise ValueError(f"a signing key is 32 bytes, got {len(key)}")
-    clearing = key == bytes(32)
-    timestamp = 0 if clearing else signing_timestamp_now()
-    for _ in range(SETUP_SIGNING_COPIES):
-        vehicle.send("SETUP_SIGNING", target_system=vehicle.system_id,
-                     target_component=vehicle.component_id, secret_key=list(key),
-                     initial_timestamp=timestamp)
-        time.sleep(0.05)
+    if key == bytes(32):
+        vehicle.signing.clear()
+    else:
+        vehicle.signing.provision(key)

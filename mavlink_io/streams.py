@@ -245,6 +245,13 @@ class StreamKeeper:
                           else math.inf)
             if now - want.last_received_s > stale_s:
                 due.append(want)
+                continue
+            # Flowing, but well below what we want (a stock ArduPlane streams its groups
+            # at SRn_ rates of 1-4 Hz: GCS_MAVLink_Parameters.cpp): ask for our rate.
+            # A burst at start-up only makes a stream look faster, so a few gaps suffice.
+            slow_hz = _observed_hz(want, min_samples=_MIN_SLOW_SAMPLES)
+            if slow_hz is not None and slow_hz < SLOW_FRACTION * r.rate_hz:
+                due.append(want)
         return due
 
     def _request(self, due: list[_Want]) -> None:
@@ -287,13 +294,17 @@ class StreamKeeper:
                            req_message_rate=max(1, math.ceil(rate_hz)), start_stop=1)
 
 
-def _observed_hz(want: _Want) -> float | None:
+def _observed_hz(want: _Want, min_samples: int | None = None) -> float | None:
     # The first gaps mix a burst at start-up with the stream; trust the mean after a few.
-    if want.samples < _MIN_SAMPLES or not want.interval_s:
+    if want.samples < (_MIN_SAMPLES if min_samples is None else min_samples) \
+            or not want.interval_s:
         return None
     return 1.0 / want.interval_s
 
 
 _MIN_SAMPLES = 20
+_MIN_SLOW_SAMPLES = 3
+#: A flowing message arriving at less than this fraction of the wanted rate is asked for.
+SLOW_FRACTION = 0.5
 
 __all__ = ["StreamConfig", "StreamKeeper", "StreamStatus"]

@@ -174,3 +174,18 @@ def test_a_stream_that_stalls_is_asked_back_at_the_rate_it_had():
         assert wait_until(lambda: interval_requests(sv, "GLOBAL_POSITION_INT"), 5.0)
         asked_us = interval_requests(sv, "GLOBAL_POSITION_INT")[0]
         assert 30_000 <= asked_us <= 50_000  # about 25 Hz again, not our 5 Hz
+
+
+def test_a_stream_flowing_well_below_the_wanted_rate_is_raised():
+    # A stock ArduPlane streams its position group at 1 Hz unasked (SRn_POSITION); a run
+    # that wants 20 Hz must ask, or its track has a point every 22 m.
+    config = StreamConfig(first_request_after_s=0.2, stale_min_s=0.6, retry_s=0.3,
+                          home_request_every_s=0.3, rates_hz={"GLOBAL_POSITION_INT": 20.0})
+    with GroundStation("udpin:127.0.0.1:0", heartbeat_period_s=0.2,
+                       stream_config=config) as station, \
+            QuietAutopilot(station.links[0].local_port, autopilot=3, vehicle_type=1) as sv:
+        sv.state.got_fix()
+        sv.intervals_s["GLOBAL_POSITION_INT"] = 0.25  # 4 Hz, a fifth of what we want
+        station.wait_for_vehicle(1, timeout_s=3)
+        assert wait_until(lambda: interval_requests(sv, "GLOBAL_POSITION_INT"), 8.0)
+        assert interval_requests(sv, "GLOBAL_POSITION_INT")[0] == 50_000.0
