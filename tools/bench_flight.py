@@ -47,7 +47,7 @@ from fleet.planning import (
     swath_for,
 )
 from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
-from fleet.takeover import start_mission
+from fleet.vehicle_calls import start_survey
 from mavlink_io.gcs import GroundStation
 from mavlink_io.sim import SimVehicle
 from mavlink_io.sim.geo import offset_m
@@ -138,6 +138,8 @@ def fly_field(kind: str, outer: Ring, holes: list[Ring], seed: int, time_scale: 
         connections = list(dict.fromkeys(config.vehicle(n).connection for n in names))
         with GroundStation(connections, heartbeat_period_s=0.5) as gcs:
             vehicles = {n: gcs.wait_for_vehicle(config.vehicle(n).system_id, 15.0) for n in names}
+            for v in vehicles.values():
+                v.wait_ready(30.0)  # a 3D fix and home, as a real autopilot needs
             wire = {vehicles[n].system_id: to_wire_items(plan.vehicles[n].mission.items)
                     for n in names}
             reports = gcs.upload_missions(wire, verify=True, attempts=2)
@@ -146,7 +148,7 @@ def fly_field(kind: str, outer: Ring, holes: list[Ring], seed: int, time_scale: 
             if failed:
                 raise SystemExit("bench_flight: upload not verified: " + "; ".join(f"{n}: {reports[vehicles[n].system_id]}" for n in failed))
             for n in names:
-                start_mission(vehicles[n])
+                start_survey(vehicles[n], 30.0)
             predicted = {n: plan.vehicles[n].mission.estimates.flight_time_s for n in names}
             ended = _wait_until_done(names, by_name, predicted)
         for n in names:
