@@ -23,8 +23,8 @@ from typing import Literal
 
 from mavlink_io.autopilots import autopilot_named
 from mavlink_io.autopilots.base import FIXED_WING_TYPES
-from mavlink_io.sim.kinematics import flight_for
-from mavlink_io.sim.params import ParamTable
+from mavlink_io.sim.kinematics import FixedWingFlight, flight_for
+from mavlink_io.sim.params import SEEDED_SETTINGS, ParamTable
 from mavlink_io.sim.vehicle import VehicleParams
 from mavlink_io.types import MavlinkIoError
 
@@ -204,6 +204,13 @@ class SimVehicleConfig:
     GPS in: PX4 answers TEMPORARILY_REJECTED then, as issue 12 saw right after "Ready
     for takeoff"); positions are already real by then. ``parameters`` overrides
     stock parameter values by name, e.g. ``(("AUTO_OPTIONS", 1.0),)``.
+
+    ``cruise_speed_m_s``, ``climb_rate_m_s``, ``descent_rate_m_s``,
+    ``takeoff_altitude_m`` and ``rtl_altitude_m`` seed the flavour's parameters for them
+    (:mod:`mavlink_io.sim.params`: WPNAV_SPEED, WPNAV_SPEED_UP, ... ; None: the stock
+    value, e.g. ArduCopter climbs at 2.5 m/s, PX4 at 3); ``parameters`` comes after them.
+    The vehicle flies its parameter table (:meth:`vehicle_params`), so a PARAM_SET
+    changes the flight.
     """
 
     system_id: int = 1
@@ -211,9 +218,11 @@ class SimVehicleConfig:
     autopilot: str = "ardupilot"
     vehicle_type: int = 2  # MAV_TYPE_QUADROTOR
     home: tuple[float, float, float] = DEFAULT_HOME
+    # Seeds of the firmware's parameters (WPNAV_SPEED, WPNAV_SPEED_UP / _DN, RTL_ALT, ...):
+    # the vehicle flies what its parameter table says, and None keeps the stock value.
     cruise_speed_m_s: float = 10.0
-    climb_rate_m_s: float = 3.0
-    descent_rate_m_s: float = 1.5
+    climb_rate_m_s: float | None = None
+    descent_rate_m_s: float | None = None
     takeoff_altitude_m: float = 10.0
     rtl_altitude_m: float = 15.0
     battery_endurance_s: float = 1800.0
@@ -281,32 +290,55 @@ class SimVehicleConfig:
                                  "(0 = any free port) or udp_targets")
         if self.signing_key is not None and len(self.signing_key) != 32:
             raise SimConfigError(f"signing_key must be 32 bytes, got {len(self.signing_key)}")
+        for name in SEEDED_SETTINGS:
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, int | float) and math.isfinite(value)):
+                raise SimConfigError(f"{name} must be a number or None (the stock value), "
+                                     f"got {value!r}")
         try:
             self.vehicle_params()
-            self.param_table()
         except ValueError as exc:
             raise SimConfigError(str(exc)) from None
 
-    def vehicle_params(self) -> VehicleParams:
+    def vehicle_params(self, table: ParamTable | None = None) -> VehicleParams:
+        """The airframe as ``table`` (default: :meth:`param_table`) sets it: speeds,
+        altitudes and the flight model all come from the parameters.
+
+        >>> SimVehicleConfig().vehicle_params().climb_rate_m_s  # WPNAV_SPEED_UP 250 cm/s
+        2.5
+        >>> SimVehicleConfig(autopilot="px4").vehicle_params().flight.waypoint_radius_m
+        10.0
+        """
+        table = table or self.param_table()
+        # A setting the flavour has no parameter for (ArduCopter's default takeoff
+        # altitude) is the config's own.
+        settings = {name: getattr(self, name) for name in SEEDED_SETTINGS
+                    if getattr(self, name) is not None} | table.settings()
+        fixed_wing = self.vehicle_type in FIXED_WING_TYPES
+        flight = flight_for(autopilot_named(self.autopilot).name, fixed_wing, settings)
+        if isinstance(flight, FixedWingFlight):
+            # One datum: the plane climbs and sinks at its TECS limits.
+            climb_m_s, descent_m_s = flight.climb_rate_m_s, flight.sink_rate_m_s
+        else:
+            climb_m_s, descent_m_s = settings["climb_rate_m_s"], settings["descent_rate_m_s"]
         return VehicleParams(
-            cruise_speed_m_s=self.cruise_speed_m_s, climb_rate_m_s=self.climb_rate_m_s,
-            descent_rate_m_s=self.descent_rate_m_s, takeoff_altitude_m=self.takeoff_altitude_m,
-            rtl_altitude_m=self.rtl_altitude_m, battery_endurance_s=self.battery_endurance_s,
+            cruise_speed_m_s=settings["cruise_speed_m_s"], climb_rate_m_s=climb_m_s,
+            descent_rate_m_s=descent_m_s, takeoff_altitude_m=settings["takeoff_altitude_m"],
+            rtl_altitude_m=settings["rtl_altitude_m"],
+            battery_endurance_s=self.battery_endurance_s,
             battery_failsafe_fraction=self.battery_failsafe_fraction,
             mission_end=self.mission_end,
             home_slot=autopilot_named(self.autopilot).mission_home_at_seq0,
             track_interval_s=self.track_interval_s,
-            flight=flight_for(autopilot_named(self.autopilot).name,
-                              self.vehicle_type in FIXED_WING_TYPES),
+            flight=flight,
         )
 
     def param_table(self) -> ParamTable:
-        """The flavour's parameters with this airframe's values and the overrides."""
+        """The flavour's parameters seeded with this airframe's values, then the overrides."""
         return ParamTable.for_vehicle(
             autopilot_named(self.autopilot).name, self.vehicle_type,
-            cruise_speed_m_s=self.cruise_speed_m_s, climb_rate_m_s=self.climb_rate_m_s,
-            descent_rate_m_s=self.descent_rate_m_s, takeoff_altitude_m=self.takeoff_altitude_m,
-            rtl_altitude_m=self.rtl_altitude_m, overrides=self.parameters)
+            seeds={name: getattr(self, name) for name in SEEDED_SETTINGS},
+            overrides=self.parameters)
 
     def arming_ready_after_s(self) -> float:
         """Seconds after boot from which the pre-arm checks pass."""

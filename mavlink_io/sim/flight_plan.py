@@ -63,6 +63,7 @@ class Segment:
     turns: float | None = None  # HOLD, fixed wing: done after this many circles
     swept_rad: float = 0.0  # HOLD with turns: the angle flown about the centre so far
     acceptance_m: float | None = None  # GOTO: reached this close (None: the airframe decides)
+    next_turn_deg: float | None = None  # GOTO, fixed wing: the turn at the target (None: 90)
     end_speed_m_s: float = 0.0  # GOTO, multirotor: the speed to pass the target at
     fillet: Fillet | None = None  # GOTO, multirotor: the turn onto the next leg
     origin: tuple[float, float, float] | None = None  # where flying it began (local metres)

@@ -1,7 +1,8 @@
 """How real autopilots fly a leg: the airframe models of the simulated vehicle.
 
-Two airframes, each with the stock parameters of the firmware it imitates (names quoted
-so they can be compared with a real vehicle's parameter list):
+Two airframes, each built from the parameters of the firmware it imitates (the
+vehicle's table in :mod:`mavlink_io.sim.params`, the one place their values live;
+names quoted so they can be compared with a real vehicle's parameter list):
 
 * :class:`MultirotorFlight` flies straight lines with a jerk- and acceleration-limited
   (S-curve) speed profile and rounds each corner on an arc flown at the corner speed
@@ -27,7 +28,10 @@ Example:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+
+from mavlink_io.sim.params import stock_settings
 
 GRAVITY_M_S2 = 9.80665
 
@@ -68,34 +72,45 @@ class MultirotorFlight:
     rtl_loiter_s: float  # hover over home before descending at the end of an RTL
 
     @classmethod
-    def arducopter(cls) -> MultirotorFlight:
-        """ArduCopter defaults. libraries/AC_WPNav/AC_WPNav.cpp: WPNAV_ACCEL 250 cm/s/s,
-        WPNAV_JERK 1 m/s/s/s, WPNAV_RADIUS 200 cm, WPNAV_ACCEL_C 0 = 2 x WPNAV_ACCEL
-        (AC_WPNav.h: get_corner_acceleration_cmss). The corner: libraries/AP_Math/SCurve.cpp
-        (SCurve::advance_target_along_track) starts the next leg while this one brakes, if
-        the turn's mid point stays within WPNAV_RADIUS and its lateral acceleration below
-        the corner acceleration; the leg counts as done half way through that turn.
-        ArduCopter/Parameters.cpp: LAND_SPEED 50 cm/s below LAND_ALT_LOW 1000 cm,
-        RTL_LOIT_TIME 5000 ms. Climb and descent (WPNAV_SPEED_UP / _DN) are the
-        vehicle's ``climb_rate_m_s`` / ``descent_rate_m_s``."""
-        return cls(accel_m_s2=2.5, jerk_m_s3=1.0, corner_accel_m_s2=5.0, waypoint_radius_m=2.0,
-                   accepts_at_radius=False, land_speed_m_s=0.5,
-                   land_slow_below_m=10.0, rtl_loiter_s=5.0)
+    def arducopter(cls, settings: Mapping[str, float] | None = None) -> MultirotorFlight:
+        """ArduCopter's waypoint navigation from its parameters' ``settings`` (SI, from
+        :meth:`mavlink_io.sim.params.ParamTable.settings`; None: the stock table).
+
+        libraries/AC_WPNav/AC_WPNav.cpp: WPNAV_ACCEL, WPNAV_JERK, WPNAV_RADIUS, and
+        WPNAV_ACCEL_C whose 0 means 2 x WPNAV_ACCEL (AC_WPNav.h:
+        get_corner_acceleration_cmss). The corner: libraries/AP_Math/SCurve.cpp
+        (SCurve::advance_target_along_track) starts the next leg while this one brakes,
+        if the turn's mid point stays within WPNAV_RADIUS and its lateral acceleration
+        below the corner acceleration; the leg counts as done half way through that
+        turn. ArduCopter/Parameters.cpp: LAND_SPEED below LAND_ALT_LOW, RTL_LOIT_TIME.
+        Climb and descent (WPNAV_SPEED_UP / _DN) are the vehicle's ``climb_rate_m_s`` /
+        ``descent_rate_m_s``, from the same table."""
+        s = _settings("ardupilot", False, settings)
+        corner = s["corner_accel_m_s2"] if s["corner_accel_m_s2"] > 0 else 2.0 * s["accel_m_s2"]
+        return cls(accel_m_s2=s["accel_m_s2"], jerk_m_s3=s["jerk_m_s3"],
+                   corner_accel_m_s2=corner, waypoint_radius_m=s["waypoint_radius_m"],
+                   accepts_at_radius=False, land_speed_m_s=s["land_speed_m_s"],
+                   land_slow_below_m=s["land_slow_below_m"], rtl_loiter_s=s["rtl_loiter_s"])
 
     @classmethod
-    def px4(cls) -> MultirotorFlight:
-        """PX4 defaults. src/modules/mc_pos_control/multicopter_autonomous_params.c:
-        MPC_ACC_HOR 3 m/s/s, MPC_JERK_AUTO 4 m/s/s/s (MPC_Z_V_AUTO_UP / _DN are the
-        vehicle's climb and descent rates), MPC_XY_TRAJ_P 0.5 (the share of MPC_ACC_HOR used in a
-        corner, FlightTaskAuto's computeMaxSpeedInWaypoint call); navigator_params.c:
-        NAV_ACC_RAD 10 m (src/modules/navigator/mission_block.cpp:
-        is_mission_item_reached accepts a waypoint within it); MPC_LAND_SPEED 0.7 m/s
-        below MPC_LAND_ALT2 5 m (the ramp between MPC_LAND_ALT1 and ALT2 is left out);
-        RTL_LAND_DELAY 0 s: it lands at once after the return (rtl_params.c; some
-        releases ship -1, loiter at RTL_DESCEND_ALT, which is not modelled)."""
-        return cls(accel_m_s2=3.0, jerk_m_s3=4.0, corner_accel_m_s2=1.5, waypoint_radius_m=10.0,
-                   accepts_at_radius=True, land_speed_m_s=0.7,
-                   land_slow_below_m=5.0, rtl_loiter_s=0.0)
+    def px4(cls, settings: Mapping[str, float] | None = None) -> MultirotorFlight:
+        """PX4's, from its parameters' ``settings`` (None: the stock table).
+
+        src/modules/mc_pos_control/multicopter_autonomous_params.c: MPC_ACC_HOR,
+        MPC_JERK_AUTO, MPC_XY_TRAJ_P (the share of MPC_ACC_HOR used in a corner,
+        FlightTaskAuto's computeMaxSpeedInWaypoint call; MPC_Z_V_AUTO_UP / _DN are the
+        vehicle's climb and descent rates); navigator_params.c: NAV_ACC_RAD
+        (src/modules/navigator/mission_block.cpp: is_mission_item_reached accepts a
+        waypoint within it); MPC_LAND_SPEED below MPC_LAND_ALT2 (the ramp between
+        MPC_LAND_ALT1 and ALT2 is left out); RTL_LAND_DELAY: how long it waits over home
+        before landing (rtl_params.c; a negative value, loiter at RTL_DESCEND_ALT for
+        good, is flown as 0)."""
+        s = _settings("px4", False, settings)
+        return cls(accel_m_s2=s["accel_m_s2"], jerk_m_s3=s["jerk_m_s3"],
+                   corner_accel_m_s2=s["corner_accel_share"] * s["accel_m_s2"],
+                   waypoint_radius_m=s["waypoint_radius_m"], accepts_at_radius=True,
+                   land_speed_m_s=s["land_speed_m_s"], land_slow_below_m=s["land_slow_below_m"],
+                   rtl_loiter_s=max(0.0, s["rtl_loiter_s"]))
 
     def __post_init__(self) -> None:
         for name in ("accel_m_s2", "jerk_m_s3", "corner_accel_m_s2", "waypoint_radius_m",
@@ -317,31 +332,38 @@ class FixedWingFlight:
     """A fixed wing's navigation: constant airspeed (the vehicle's cruise speed),
     bank-limited turns, L1 guidance, loiters for holds.
 
-    Defaults are ArduPlane's (ArduPlane/config.h and Parameters.cpp): ROLL_LIMIT_DEG 45,
-    WP_RADIUS 90 m, WP_LOITER_RAD 60 m, RTL_RADIUS 0 (= WP_LOITER_RAD); AP_L1_Control.cpp:
-    NAVL1_PERIOD 17 s, NAVL1_DAMPING 0.75; AP_TECS.cpp: TECS_CLMB_MAX 5 m/s,
-    TECS_SINK_MAX 5 m/s; libraries/AP_Landing/AP_Landing.cpp: LAND_FLARE_ALT 3 m,
-    LAND_DISARMDELAY 20 s.
+    The first eight come from the parameters (:meth:`arduplane`); the landing's are
+    ArduPlane's constants: libraries/AP_Landing/AP_Landing.cpp LAND_FLARE_ALT 3 m,
+    LAND_DISARMDELAY 20 s, RLL2SRV_TCONST 0.5 s (APM_Control/AP_RollController.cpp).
     """
 
-    roll_limit_deg: float = 45.0
-    l1_period_s: float = 17.0
-    l1_damping: float = 0.75
-    waypoint_radius_m: float = 90.0
-    loiter_radius_m: float = 60.0
-    rtl_radius_m: float = 0.0  # 0: WP_LOITER_RAD
-    climb_rate_m_s: float = 5.0
-    sink_rate_m_s: float = 5.0
+    roll_limit_deg: float
+    l1_period_s: float
+    l1_damping: float
+    waypoint_radius_m: float
+    loiter_radius_m: float
+    rtl_radius_m: float  # 0: WP_LOITER_RAD
+    climb_rate_m_s: float
+    sink_rate_m_s: float
     flare_altitude_m: float = 3.0
     rollout_decel_m_s2: float = 2.0  # braking on the ground after touchdown
     disarm_delay_s: float = 20.0
-    roll_time_constant_s: float = 0.5  # RLL2SRV_TCONST (APM_Control/AP_RollController.cpp)
+    roll_time_constant_s: float = 0.5
 
     @classmethod
-    def arduplane(cls, waypoint_radius_m: float = 90.0) -> FixedWingFlight:
-        """Stock ArduPlane (``waypoint_radius_m`` is WP_RADIUS: 90 m in Parameters.cpp,
-        50 m in SITL's plane.parm)."""
-        return cls(waypoint_radius_m=waypoint_radius_m)
+    def arduplane(cls, settings: Mapping[str, float] | None = None) -> FixedWingFlight:
+        """ArduPlane's L1 navigation from its parameters' ``settings`` (SI; None: the
+        stock table): ROLL_LIMIT_DEG, WP_RADIUS, WP_LOITER_RAD (its sign is the loiter
+        direction, the size its radius), RTL_RADIUS (ArduPlane/Parameters.cpp),
+        NAVL1_PERIOD, NAVL1_DAMPING (libraries/AP_L1_Control/AP_L1_Control.cpp),
+        TECS_CLMB_MAX, TECS_SINK_MAX (libraries/AP_TECS/AP_TECS.cpp). A setting missing
+        from ``settings`` (a PX4 fixed wing's table has no L1 parameters) is ArduPlane's
+        stock one."""
+        s = stock_settings("ardupilot", fixed_wing=True) | dict(settings or {})
+        return cls(roll_limit_deg=s["roll_limit_deg"], l1_period_s=s["l1_period_s"],
+                   l1_damping=s["l1_damping"], waypoint_radius_m=s["waypoint_radius_m"],
+                   loiter_radius_m=abs(s["loiter_radius_m"]), rtl_radius_m=abs(s["rtl_radius_m"]),
+                   climb_rate_m_s=s["climb_rate_m_s"], sink_rate_m_s=s["descent_rate_m_s"])
 
     def __post_init__(self) -> None:
         if not 0 < self.roll_limit_deg < 89:
@@ -456,13 +478,27 @@ def l1_loiter_accel_m_s2(flight: FixedWingFlight, pos: tuple[float, float], vel:
     return accel_circle
 
 
-def flight_for(autopilot: str, fixed_wing: bool) -> MultirotorFlight | FixedWingFlight:
-    """The stock flight model of an autopilot and airframe (PX4 fixed wings fly the
-    same L1-like guidance here; their RTL is not modelled apart from ArduPlane's).
+def _settings(autopilot: str, fixed_wing: bool,
+              settings: Mapping[str, float] | None) -> Mapping[str, float]:
+    return stock_settings(autopilot, fixed_wing) if settings is None else settings
+
+
+def flight_for(autopilot: str, fixed_wing: bool, settings: Mapping[str, float] | None = None
+               ) -> MultirotorFlight | FixedWingFlight:
+    """The flight model of an autopilot and airframe, from the vehicle's parameter
+    ``settings`` (:meth:`mavlink_io.sim.params.ParamTable.settings`; None: stock). PX4
+    fixed wings fly the same L1-like guidance here; their RTL is not modelled apart
+    from ArduPlane's.
 
     >>> flight_for("px4", fixed_wing=False).waypoint_radius_m  # NAV_ACC_RAD
     10.0
+    >>> flight_for("ardupilot", False, {**stock_settings("ardupilot", False),
+    ...                                 "waypoint_radius_m": 5.0}).waypoint_radius_m
+    5.0
     """
     if fixed_wing:
-        return FixedWingFlight.arduplane()
-    return MultirotorFlight.px4() if autopilot == "px4" else MultirotorFlight.arducopter()
+        return FixedWingFlight.arduplane(settings if settings is not None
+                                         else stock_settings(autopilot, fixed_wing=True))
+    if autopilot == "px4":
+        return MultirotorFlight.px4(settings)
+    return MultirotorFlight.arducopter(settings)

@@ -61,8 +61,8 @@ class SimVehicle:
         self._cond = threading.Condition(self._lock)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self.model = VehicleModel(config.vehicle_params(), config.home)
-        self.params = config.param_table()
+        self.params = config.param_table()  # the airframe's numbers: the model flies these
+        self.model = VehicleModel(config.vehicle_params(self.params), config.home)
         self.params.on_change = self._on_param_change
         self.mode_name = self._initial_mode()
         self._radio = VehicleRadio(config, self.faults, self._silent)
@@ -406,9 +406,20 @@ class SimVehicle:
         self._log("signing", "key set over SETUP_SIGNING" if any(key) else "cleared")
 
     def _on_param_change(self, name: str, value: float) -> None:
-        setting = self.params.airframe_setting(name)
-        if setting is not None and setting[0] == "cruise_speed_m_s" and setting[1] > 0:
-            self.model.set_speed(setting[1])
+        """A parameter of the airframe changed: the vehicle flies the new table from now
+        on (a ValueError refuses the value: the table keeps the old one).
+
+        A new cruise speed: ArduCopter takes it even over a DO_CHANGE_SPEED
+        (libraries/AC_WPNav/AC_WPNav.cpp: update_wpnav calls set_speed_xy when
+        WPNAV_SPEED differs from the last value it saw); ArduPlane keeps a
+        DO_CHANGE_SPEED's airspeed (ArduPlane/navigation.cpp: new_airspeed_cm wins over
+        AIRSPEED_CRUISE until a mode change), and so does PX4 (navigator's mission
+        cruising speed wins over MPC_XY_CRUISE, Navigator::get_cruising_speed)."""
+        if self.params.airframe_setting(name) is None:
+            return
+        copter = self.autopilot.name == "ardupilot" and not self.model.params.fixed_wing
+        self.model.set_params(self.config.vehicle_params(self.params),
+                              cruise_overrides_change=copter)
 
     def _on_gps_fix(self) -> None:
         """The GPS has its fix: home is set where the vehicle is, and announced

@@ -128,6 +128,7 @@ class VehicleModel:
         self._armed = False
         self._behaviour = Behaviour.MANUAL
         self._speed_m_s = params.cruise_speed_m_s
+        self._speed_changed = False  # a DO_CHANGE_SPEED holds the speed, not the param
         self._mission: list[MissionItem] = []
         self._seq = 0
         self._mission_state = MissionState.NO_MISSION
@@ -269,10 +270,27 @@ class VehicleModel:
             self._start_item(self._seq)
 
     def set_speed(self, speed_m_s: float) -> None:
-        """A new cruise speed (DO_CHANGE_SPEED), from now on."""
+        """A new cruise speed (DO_CHANGE_SPEED), from now on, over the parameter's."""
         if not speed_m_s > 0:
             raise VehicleRefused(f"speed must be > 0 m/s, got {speed_m_s}")
         self._speed_m_s = float(speed_m_s)
+        self._speed_changed = True
+
+    def set_params(self, params: VehicleParams, cruise_overrides_change: bool = True) -> None:
+        """The airframe's parameters changed (a PARAM_SET): fly ``params`` from now on.
+
+        A new cruise speed replaces the current one unless a DO_CHANGE_SPEED set it and
+        ``cruise_overrides_change`` is False (the flavour decides: see
+        ``SimVehicle._on_param_change``). What is under way keeps its shape (a corner
+        already planned, a loiter already entered); the next item flies the new values.
+        """
+        if params.fixed_wing != self.params.fixed_wing:
+            raise ValueError("a parameter cannot change the airframe type")
+        cruise_changed = params.cruise_speed_m_s != self.params.cruise_speed_m_s
+        self.params = params
+        if cruise_changed and (cruise_overrides_change or not self._speed_changed):
+            self._speed_m_s = params.cruise_speed_m_s
+            self._speed_changed = False
 
     def set_home(self, latitude_deg: float, longitude_deg: float, altitude_amsl_m: float) -> None:
         self._alt_rel_m += self._home[2] - altitude_amsl_m
@@ -582,7 +600,10 @@ class VehicleModel:
         # ArduPlane/commands_logic.cpp verify_nav_wp: reached within the acceptance
         # distance, or once past the line through the waypoint square to the leg.
         bn, be = b[0] - self._n_m, b[1] - self._e_m
-        accept = seg.acceptance_m if seg.acceptance_m is not None else flight.acceptance_m(v, 90.0)
+        # Evaluated every step, as verify_nav_wp does, so a new WP_RADIUS counts at once.
+        accept = seg.acceptance_m
+        if accept is None:
+            accept = flight.acceptance_m(v, 90.0 if seg.next_turn_deg is None else seg.next_turn_deg)
         if math.hypot(bn, be) <= accept:
             return budget_s, True
         abn, abe = b[0] - a[0], b[1] - a[1]
@@ -802,6 +823,7 @@ class VehicleModel:
                          if isinstance(flight, MultirotorFlight) else 0.0)
         if plan.speed_m_s is not None:
             self._speed_m_s = plan.speed_m_s
+            self._speed_changed = True
         if plan.rtl:  # ArduPlane/commands_logic.cpp: NAV_RETURN_TO_LAUNCH sets mode RTL
             self._change_behaviour(Behaviour.RETURN)
             return
@@ -874,10 +896,10 @@ class VehicleModel:
                     seg.end_speed_m_s = seg.fillet.speed_m_s
                 else:  # straight on at speed, or a reversal: stop
                     seg.end_speed_m_s = self._speed_m_s if turn_deg < 90 else 0.0
-        elif isinstance(flight, FixedWingFlight) and seg.acceptance_m is None:
-            # ArduPlane/navigation.cpp: next_turn_angle is 90 when no next waypoint.
-            seg.acceptance_m = flight.acceptance_m(self._speed_m_s,
-                                                   90.0 if turn_deg is None else turn_deg)
+        elif isinstance(flight, FixedWingFlight):
+            # ArduPlane/navigation.cpp: next_turn_angle is 90 when no next waypoint. The
+            # distance itself is worked out as it flies (WP_RADIUS may change meanwhile).
+            seg.next_turn_deg = turn_deg
 
     def _next_position(self, seq: int) -> tuple[float, float] | None:
         """The next waypoint the vehicle flies on to after ``seq`` (DO_ items skipped),
