@@ -177,7 +177,14 @@ def stock_settings(autopilot: str, fixed_wing: bool) -> dict[str, float]:
 def _stored(spec: ParamSpec, value: float) -> float:
     """``value`` as the parameter's type holds it."""
     if spec.param_type == REAL32:
-        return struct.unpack("<f", struct.pack("<f", value))[0]
+        # The float32 the firmware holds, as the shortest decimal that is that float32
+        # (0.7, not 0.699999988: what a ground station shows, and what the model flies).
+        single = struct.pack("<f", value)
+        for digits in range(6, 10):
+            shortest = float(f"{value:.{digits}g}")
+            if struct.pack("<f", shortest) == single:
+                return shortest
+        return struct.unpack("<f", single)[0]
     low, high = _INT_RANGES[spec.param_type]
     return float(max(low, min(high, round(value))))
 
