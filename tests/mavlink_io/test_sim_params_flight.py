@@ -128,3 +128,21 @@ def test_wp_radius_set_in_flight_changes_the_planes_acceptance_distance() -> Non
     tight_m = _plane_closest_to_corner_m(10.0)
     assert stock_m > 30.0
     assert tight_m < 12.0
+
+
+def test_arduplane_keeps_do_change_speed_over_airspeed_cruise_until_a_reboot() -> None:
+    """ArduPlane/navigation.cpp: a DO_CHANGE_SPEED airspeed (new_airspeed_cm) wins over
+    AIRSPEED_CRUISE; the parameter is stored and flown again after a reboot."""
+    with SimVehicle(quiet_config(vehicle_type=1, cruise_speed_m_s=22.0)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        assert sim.params.value("AIRSPEED_CRUISE") == 22.0  # seeded from the config
+        assert _param_set(gcs, "AIRSPEED_CRUISE", 18.0, REAL32) == 18.0
+        assert sim.state.cruise_speed_m_s == pytest.approx(18.0)
+        assert gcs.command(178, 0.0, 25.0, -1.0) == 0  # DO_CHANGE_SPEED airspeed 25 m/s
+        assert _param_set(gcs, "AIRSPEED_CRUISE", 20.0, REAL32) == 20.0
+        assert sim.state.cruise_speed_m_s == pytest.approx(25.0)
+        booted_s = sim.state.sim_time_s
+        sim.faults.reboot(keep_mission=True, down_s=0.0)
+        assert sim.wait_for(lambda s: s.sim_time_s > booted_s and s.cruise_speed_m_s == 20.0, 5.0), \
+            sim.state
+        assert sim.errors == []
