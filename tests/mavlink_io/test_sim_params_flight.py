@@ -73,6 +73,8 @@ def test_wpnav_speed_set_in_flight_changes_the_copters_cruise() -> None:
                              altitude_m=10.0)]  # 1.1 km north
         assert gcs.upload(sim.autopilot.to_vehicle_list(items, MissionType.MISSION)) == 0
         start_mission(gcs, sim)
+        climbing = gcs.recv("GLOBAL_POSITION_INT", 10.0, lambda m: m.vz < 0)
+        assert climbing is not None and climbing.vz == -250  # WPNAV_SPEED_UP 250 cm/s, stock
         fast = gcs.recv("GLOBAL_POSITION_INT", 30.0, lambda m: _ground_speed_m_s(m) > 9.9)
         assert fast is not None  # cruising at the seeded WPNAV_SPEED 1000 cm/s
         assert _param_set(gcs, "WPNAV_SPEED", 450.0, REAL32) == 450.0
@@ -145,4 +147,17 @@ def test_arduplane_keeps_do_change_speed_over_airspeed_cruise_until_a_reboot() -
         sim.faults.reboot(keep_mission=True, down_s=0.0)
         assert sim.wait_for(lambda s: s.sim_time_s > booted_s and s.cruise_speed_m_s == 20.0, 5.0), \
             sim.state
+        assert sim.errors == []
+
+
+def test_px4_nav_acc_rad_and_climb_rate_set_over_mavlink_reach_the_flight_model() -> None:
+    with SimVehicle(quiet_config(autopilot="px4")) as sim, MiniGcs(sim.connection_string) as gcs:
+        assert _param_set(gcs, "NAV_ACC_RAD", 4.0, REAL32) == 4.0
+        assert _param_set(gcs, "MPC_Z_V_AUTO_UP", 2.0, REAL32) == 2.0
+        params = sim.model.params
+        assert isinstance(params.flight, MultirotorFlight)
+        assert params.flight.waypoint_radius_m == 4.0 and params.climb_rate_m_s == 2.0
+        # MPC_Z_VEL_MAX_UP is the manual modes' limit: stored, not flown in a mission.
+        assert _param_set(gcs, "MPC_Z_VEL_MAX_UP", 5.0, REAL32) == 5.0
+        assert sim.model.params.climb_rate_m_s == 2.0
         assert sim.errors == []
