@@ -414,7 +414,9 @@ class SimVehicle:
         WPNAV_SPEED differs from the last value it saw); ArduPlane keeps a
         DO_CHANGE_SPEED's airspeed (ArduPlane/navigation.cpp: new_airspeed_cm wins over
         AIRSPEED_CRUISE until a mode change), and so does PX4 (navigator's mission
-        cruising speed wins over MPC_XY_CRUISE, Navigator::get_cruising_speed)."""
+        cruising speed wins over MPC_XY_CRUISE: src/modules/navigator/navigator_main.cpp,
+        Navigator::get_cruising_speed). ArduPilot also drops a DO_CHANGE_SPEED at a mode
+        change (ArduPlane/mode.cpp, AC_WPNav::wp_and_spline_init); that is not modelled."""
         if self.params.airframe_setting(name) is None:
             return
         copter = self.autopilot.name == "ardupilot" and not self.model.params.fixed_wing

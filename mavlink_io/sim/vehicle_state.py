@@ -51,7 +51,13 @@ class VehicleRefused(MavlinkIoError):
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """Performance and behaviour of the simulated airframe (SI units in the names)."""
+    """Performance and behaviour of the simulated airframe (SI units in the names).
+
+    A simulated autopilot builds these from its parameter table
+    (``SimVehicleConfig.vehicle_params``: cruise speed, climb and descent rates,
+    altitudes and ``flight`` all come from mavlink_io/sim/params.py); the defaults here
+    serve a bare :class:`~mavlink_io.sim.vehicle.VehicleModel` (the ideal point).
+    """
 
     cruise_speed_m_s: float = 10.0
     climb_rate_m_s: float = 3.0
