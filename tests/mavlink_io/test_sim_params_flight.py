@@ -12,6 +12,7 @@ from mavlink_io.sim import SimVehicle, SimVehicleConfig, TelemetryRates
 from mavlink_io.sim.geo import offset_m
 from mavlink_io.sim.kinematics import FixedWingFlight, MultirotorFlight
 from mavlink_io.types import MissionItem, MissionType
+from mavlink_io.wire import Message
 
 REAL32 = 9
 INT16 = 4
@@ -59,8 +60,8 @@ def _param_set(gcs: MiniGcs, name: str, value: float, param_type: int) -> float 
     return None if echo is None else echo.param_value
 
 
-def _ground_speed_m_s(m: object) -> float:
-    return math.hypot(m.vx, m.vy) / 100.0  # type: ignore[attr-defined]
+def _ground_speed_m_s(m: Message) -> float:
+    return math.hypot(m.vx, m.vy) / 100.0
 
 
 def test_wpnav_speed_set_in_flight_changes_the_copters_cruise() -> None:
