@@ -142,7 +142,10 @@ def _ardupilot(vehicle_type: int, item: MissionItem) -> MissionItem:
             frame = 3
         else:
             frame = 0
-        alt_m = int(item.altitude_m * 100.0) / 100.0 if math.isfinite(item.altitude_m) else 0.0
+        # Location::alt is an int32 in cm (alt = z * 100), sent back as alt * 0.01f: a
+        # float32 product, so 32.33 comes back as 32.329998, not 32.33 (AP_Mission.cpp).
+        alt_m = _f32(float(int(_f32(_f32(item.altitude_m) * _f32(100.0)))) * _f32(0.01)) \
+            if math.isfinite(item.altitude_m) else 0.0
         lat, lon = item.latitude_e7, item.longitude_e7
     else:
         frame, alt_m, lat, lon = 0, 0.0, 0, 0

@@ -272,6 +272,10 @@ def plan_cells(
     return best
 
 
+#: The most of an area (a fraction) that simplifying it to the vehicle's scale may drop.
+SIMPLIFY_MAX_LOSS = 0.0005
+
+
 def simplify_tolerance_m(model: FlightModel, swath_width_m: float) -> float:
     """The vehicle's scale for :func:`.geometry.simplify_to_scale`: its waypoint radius
     (a multirotor; ``WPNAV_RADIUS``, ``NAV_ACC_RAD``) or a quarter of its turn radius (a
@@ -418,6 +422,10 @@ def plan_survey(
                  else _require_number("simplify tolerance", simplify_m, "metres", positive=True,
                                       allow_zero=True))
     planning_area = simplify_to_scale(area_m, tolerance)
+    if area_m.area - planning_area.area > SIMPLIFY_MAX_LOSS * area_m.area:
+        # The trimmed strips are not surveyed (the outer passes keep half a swath from the
+        # simplified edge), so on a small field with slivers plan on the area as it is.
+        planning_area = area_m
     wing = None
     if explicit_wing:
         assert isinstance(flight_model, FixedWingModel)

@@ -160,7 +160,9 @@ def test_tcp_udpin_and_udpout_vehicles_in_one_fleet(tmp_path):
 def test_a_plane_whose_mission_ends_circling_home_is_done_once_it_got_there(tmp_path):
     path = write_fleet(tmp_path, vehicles=1)
     text = path.read_text().replace('no_fly_zones = ["nofly.geojson"]', "")
-    path.write_text(text.replace("min_turn_radius_m = 0.0", "min_turn_radius_m = 20.0"))
+    # A wing lands by default; this one ends in RTL, which ArduPlane flies as a loiter.
+    path.write_text(text.replace("min_turn_radius_m = 0.0",
+                                 'min_turn_radius_m = 20.0\nend = "rtl"'))
     config = load_fleet(path)
     assert config.vehicles[0].min_turn_radius_m == 20.0
     with simulated_fleet(config, homes(config), FAST):

@@ -41,10 +41,14 @@ def stored_user_items(sim: SimVehicle) -> list[MissionItem]:
     return user
 
 
-def same_items(a: list[MissionItem], b: list[MissionItem]) -> bool:
-    from mavlink_io.mission_items import list_difference
+def holds(sim: SimVehicle, sent: list[MissionItem]) -> bool:
+    """Whether the vehicle holds exactly ``sent``, as its firmware stores items (ArduPilot
+    keeps only some params, in whole centimetres: AP_Mission.cpp)."""
+    from mavlink_io.mission_items import readback_difference
 
-    return list_difference(a, b) is None
+    vehicle_type = sim.config.vehicle_type
+    return readback_difference(sent, stored_user_items(sim),
+                               lambda i: sim.autopilot.stored_form(i, vehicle_type)) is None
 
 
 @pytest.mark.parametrize("flavour", FLAVOURS)
@@ -60,7 +64,7 @@ def test_upload_verified_under_link_faults(flavour, fault):
         report = vehicle.mission.upload(items)
         assert report.verified
         sim.faults.clear()
-        assert same_items(stored_user_items(sim), items)  # nothing lost, nothing extra
+        assert holds(sim, items)  # nothing lost, nothing extra
         assert sim.errors == []
 
 
@@ -86,7 +90,7 @@ def test_reboot_mid_upload_is_named_and_a_second_attempt_succeeds(flavour):
         sim.faults.reboot(keep_mission=False, down_s=0.2, on_upload_seq=15)
         report = vehicle.mission.upload(items, attempts=2)
         assert report.verified and report.attempts == 2
-        assert same_items(stored_user_items(sim), items)
+        assert holds(sim, items)
 
 
 @pytest.mark.parametrize("flavour", FLAVOURS)
@@ -145,7 +149,7 @@ def test_eight_vehicles_upload_at_once_all_verified():
             assert sorted(results) == list(range(1, 9))
             assert all(not isinstance(r, Exception) and r.verified for r in results.values())
             for sim, c in zip(sims, configs, strict=True):
-                assert same_items(stored_user_items(sim), plans[c.system_id])
+                assert holds(sim, plans[c.system_id])
     finally:
         for s in sims:
             s.close()

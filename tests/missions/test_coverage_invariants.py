@@ -18,9 +18,8 @@ from shapely import affinity
 from shapely.geometry import LineString, Point, Polygon, box
 
 from missions.coverage import SwathSpacing, SwathWiderThanAreaError, plan_survey
-from missions.coverage.geometry import holes_of, simplify_to_scale, to_sweep_frame
-from missions.coverage.pipeline import simplify_tolerance_m
-from missions.flight_model import model_for
+from missions.coverage.geometry import holes_of, to_sweep_frame
+from missions.coverage.pipeline import SIMPLIFY_MAX_LOSS
 from missions.geodesy import GeoPoint, LocalFrame
 
 SETTINGS = settings(
@@ -123,12 +122,12 @@ def _check_invariants(area, swath_m, radius_m):
     if radius_m == 0.0:
         assert estimates.covered_fraction >= 0.999
     # Passes one swath apart within each cell, and the cells tile the area as planned:
-    # without the vertices closer than the vehicle's scale (holes only grow).
-    tolerance = simplify_tolerance_m(model_for(speed_m_s=10.0, min_turn_radius_m=radius_m),
-                                     swath_m)
-    planned = simplify_to_scale(area, tolerance)
-    assert planned.area <= area.area * (1.0 + 1e-9)
+    # without the vertices closer than the vehicle's scale (holes only grow), which drops
+    # at most SIMPLIFY_MAX_LOSS of the area.
+    planned = shapely.union_all(survey.cells_m)
+    assert planned.difference(area.buffer(1e-6)).area < 1e-6
     assert sum(cell.area for cell in survey.cells_m) == pytest.approx(planned.area, rel=1e-6)
+    assert planned.area >= area.area * (1.0 - SIMPLIFY_MAX_LOSS) - 1e-6
     for cell, angle in zip(survey.cells_m, survey.sweep_angles_deg, strict=True):
         ys = sorted(
             to_sweep_frame(Point(*a), angle).y

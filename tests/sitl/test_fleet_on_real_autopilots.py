@@ -1,0 +1,217 @@
+"""`fleet run` end to end against real autopilots (opt-in, see sitl_process.py).
+
+Three stock ArduCopter SITL quads on TCP survey a field; one of them is killed mid-survey
+and its remainder is renegotiated; a run that times out leaves every vehicle in RTL; a
+single PX4 SIH quad flies without a negotiation. No parameter is changed beyond what
+`fleet` itself sends. The checks after a run read the vehicles with plain pymavlink
+(third-party code), not with our client.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from sitl_process import (
+    Home,
+    SitlProcess,
+    ardupilot_defaults,
+    ardupilot_sitl,
+    binary_from_env,
+    px4_sih,
+    wait_listening,
+)
+
+pytestmark = [pytest.mark.sitl, pytest.mark.slow, pytest.mark.timeout(1500)]
+
+LAT0, LON0 = 40.4500, -3.7500
+M_LAT = 111_132.0
+M_LON = 111_320.0 * math.cos(math.radians(LAT0))
+FIELD_M = [(0, 0), (240, 0), (240, 100), (160, 100), (160, 180), (0, 180)]  # an L, 0.035 km²
+COPTER_CUSTOM_MODE = {"RTL": 6, "LAND": 9, "AUTO": 3}
+INSTANCE_BASE = 40  # SITL ports 6160+: clear of a developer's own SITL on 5760
+
+
+def lonlat(x_m: float, y_m: float) -> list[float]:
+    return [round(LON0 + x_m / M_LON, 8), round(LAT0 + y_m / M_LAT, 8)]
+
+
+def write_field(folder: Path) -> None:
+    ring = [lonlat(*p) for p in [*FIELD_M, FIELD_M[0]]]
+    (folder / "field.geojson").write_text(json.dumps({"type": "Polygon",
+                                                      "coordinates": [ring]}))
+
+
+def home_for(index: int) -> Home:
+    """Starts 15 m apart just south-west of the field, as a team unloaded at one spot."""
+    lon, lat = lonlat(-20.0 + 15.0 * index, -20.0)
+    return Home(lat, lon, 600.0, 0.0)
+
+
+def write_fleet(folder: Path, vehicles: list[tuple[str, str, str]]) -> Path:
+    """``vehicles``: (name, connection, autopilot). Starts come from the vehicles."""
+    write_field(folder)
+    lines = ["[survey]", 'area = "field.geojson"', "altitude_m = 25", "",
+             "[negotiation]", 'mode = "ground"', "seed = 3", "",
+             "[output]", 'folder = "out"', ""]
+    for i, (name, connection, autopilot) in enumerate(vehicles):
+        home = home_for(i)
+        lines += ["[[vehicles]]", f'name = "{name}"', f'connection = "{connection}"',
+                  f"system_id = {i + 1}", f'autopilot = "{autopilot}"',
+                  "cruise_speed_m_s = 6", "endurance_s = 1200", "swath_m = 30",
+                  f"start = [{home.latitude_deg}, {home.longitude_deg}]", ""]
+    path = folder / "fleet.toml"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def fleet_command(*args: str) -> list[str]:
+    return [sys.executable, "-c", "import sys; from fleet.cli import main; sys.exit(main())",
+            *args]
+
+
+class FleetRunProcess:
+    """``fleet run`` in a child process; its stderr lines are kept as they come."""
+
+    def __init__(self, args: list[str], cwd: Path) -> None:
+        self.proc = subprocess.Popen(fleet_command(*args), cwd=cwd, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True,
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            self.lines.append(line.rstrip("\n"))
+
+    def wait_for_line(self, pattern: str, timeout_s: float) -> re.Match[str]:
+        deadline = time.monotonic() + timeout_s
+        regex = re.compile(pattern)
+        while time.monotonic() < deadline:
+            for line in list(self.lines):
+                m = regex.search(line)
+                if m:
+                    return m
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.2)
+        raise AssertionError(f"no line matching {pattern!r}; the run said:\n" +
+                             "\n".join(self.lines[-40:]))
+
+    def result(self, timeout_s: float) -> tuple[int, dict]:
+        out, _ = self.proc.communicate(timeout=timeout_s)
+        self._reader.join(timeout=5)
+        try:
+            summary = json.loads(out)
+        except json.JSONDecodeError:
+            raise AssertionError(f"--json printed no JSON object: {out!r}; stderr:\n" +
+                                 "\n".join(self.lines[-40:])) from None
+        return self.proc.returncode, summary
+
+
+def copter_mode_after(connection: str, timeout_s: float = 30.0) -> tuple[int, bool]:
+    """(custom_mode, armed) of the vehicle behind an ArduPilot SITL SERIAL0, read with
+    plain pymavlink after the run has closed its link."""
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    m = mavutil.mavlink_connection(connection, source_system=250)
+    try:
+        hb = m.wait_heartbeat(timeout=timeout_s)
+        assert hb is not None, f"no heartbeat from {connection} after the run"
+        return int(hb.custom_mode), bool(hb.base_mode & 128)
+    finally:
+        m.close()
+
+
+@pytest.fixture
+def three_copters(tmp_path):
+    binary = binary_from_env("FLEET_SITL_ARDUCOPTER")
+    defaults = ardupilot_defaults(binary, "default_params/copter.parm")
+    processes: list[tuple[SitlProcess, str]] = []
+    try:
+        for i in range(3):
+            proc, conn = ardupilot_sitl(binary, model="quad", defaults=defaults,
+                                        instance=INSTANCE_BASE + i, system_id=i + 1,
+                                        home=home_for(i), folder=tmp_path)
+            proc.__enter__()
+            processes.append((proc, conn))
+        for proc, conn in processes:
+            wait_listening(proc, conn)
+        fleet = write_fleet(tmp_path, [(f"quad{i + 1}", conn, "ardupilot")
+                                       for i, (_, conn) in enumerate(processes)])
+        yield fleet, processes
+    finally:
+        for proc, _ in processes:
+            proc.stop()
+
+
+def test_three_stock_arducopters_survey_the_field(three_copters, tmp_path):
+    fleet, processes = three_copters
+    run = FleetRunProcess(["run", str(fleet), "--start", "--json", "--position-rate", "10",
+                           "--connect-timeout", "120", "--survey-timeout", "900"], tmp_path)
+    code, summary = run.result(timeout_s=1300)
+    assert code == 0, (summary.get("error"), run.lines[-30:])
+    assert summary["outcome"] == "ok"
+    for v in summary["vehicles"]:
+        assert v["verified"] and v["attempts"] == 1, v  # verified on the first attempt
+        assert v["state"] == "done", v
+    assert summary["covered_fraction"] >= 0.999
+    for name in ("quad1.plan", "quad2.plan", "quad3.plan", "partition.geojson"):
+        assert (tmp_path / "out" / name).exists()
+
+
+def test_a_copter_killed_mid_survey_has_its_remainder_flown_by_the_others(three_copters,
+                                                                        tmp_path):
+    fleet, processes = three_copters
+    run = FleetRunProcess(["run", str(fleet), "--start", "--json", "--position-rate", "10",
+                           "--connect-timeout", "120", "--survey-timeout", "900"], tmp_path)
+    # Kill quad2 once it is a few items into its survey.
+    run.wait_for_line(r"quad2 item ([4-9]|\d\d)/", timeout_s=600)
+    processes[1][0].kill()
+    code, summary = run.result(timeout_s=1300)
+    by_name = {v["name"]: v for v in summary["vehicles"]}
+    assert by_name["quad2"]["state"] == "lost", by_name["quad2"]
+    assert summary["renegotiations"] >= 1
+    assert summary["covered_fraction"] >= 0.999, (summary["covered_fraction"],
+                                                  run.lines[-30:])
+    assert code == 0 and summary["outcome"] == "ok", (code, summary.get("error"))
+    # The written files follow the renegotiation.
+    assert list((tmp_path / "out").glob("quad*.r1.plan"))
+
+
+def test_a_run_that_times_out_leaves_every_copter_in_rtl(three_copters, tmp_path):
+    fleet, processes = three_copters
+    run = FleetRunProcess(["run", str(fleet), "--start", "--json", "--position-rate", "10",
+                           "--connect-timeout", "120", "--survey-timeout", "25"], tmp_path)
+    code, summary = run.result(timeout_s=600)
+    assert code == 7 and summary["outcome"] == "timeout", (code, summary.get("error"))
+    for _, conn in processes:
+        mode, _armed = copter_mode_after(conn)
+        assert mode in (COPTER_CUSTOM_MODE["RTL"], COPTER_CUSTOM_MODE["LAND"]), mode
+
+
+def test_a_single_px4_sih_quad_flies_the_whole_field(tmp_path):
+    build = binary_from_env("FLEET_SITL_PX4")
+    proc, conn = px4_sih(build, instance=0, home=home_for(0), folder=tmp_path)
+    with proc:
+        fleet = write_fleet(tmp_path, [("px4quad", conn, "px4")])
+        run = FleetRunProcess(["run", str(fleet), "--start", "--json", "--position-rate",
+                               "10", "--connect-timeout", "120", "--survey-timeout", "900"],
+                              tmp_path)
+        code, summary = run.result(timeout_s=1300)
+    assert code == 0, (summary.get("error"), run.lines[-30:])
+    assert summary["outcome"] == "ok"
+    (v,) = summary["vehicles"]
+    assert v["verified"] and v["attempts"] == 1 and v["state"] == "done", v
+    assert summary["covered_fraction"] >= 0.999
