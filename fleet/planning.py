@@ -14,6 +14,7 @@ The composition of the three domain packages, without touching a vehicle:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,7 @@ from missions.coverage.errors import SwathWiderThanAreaError
 from missions.coverage.geometry import polygons_of
 from missions.coverage.pipeline import narrowest_width_m, plan_survey
 from missions.coverage.spacing import CameraSpacing, SwathSpacing
+from missions.coverage.turns import turn_model_for
 from missions.files import (
     VehicleShapes,
     read_area,
@@ -37,7 +39,12 @@ from missions.files import (
 )
 from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
-from negotiation.area_survey import AreaAgentSpec, AreaAgreement, negotiate_area
+from negotiation.area_survey import AreaAgentSpec, AreaAgreement
+from negotiation.capabilities import capability_shares
+from negotiation.division.bargain import CutSettings
+from negotiation.division.pieces import Piece
+from negotiation.division.recursive import Division, DivisionAgentSpec, divide_area
+from negotiation.division.time_model import PieceEstimate, PieceSeconds
 from negotiation.events import NegotiationEvent, Outcome
 from negotiation.settings import NegotiationSettings
 from negotiation.tasks.area import AreaSurveyTask
@@ -169,10 +176,96 @@ def agent_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoi
     return specs
 
 
+CLIMB_RATE_M_S = 2.5
+"""Climb to survey altitude: ArduCopter's default WPNAV_SPEED_UP (250 cm/s,
+libraries/AC_WPNav/AC_WPNav.cpp: WPNAV_WP_SPEED_UP_DEFAULT)."""
+
+ACCELERATION_M_S2 = 2.5
+"""A multirotor's braking and speeding up at a corner, as the missions estimate takes it
+(missions/coverage/pipeline.py: plan_survey's acceleration_m_s2 default)."""
+
+
+def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
+                        start_m: tuple[float, float],
+                        no_fly_m: Sequence[Polygon | MultiPolygon] = ()) -> PieceEstimate:
+    """The vehicle's private valuation of a piece: seconds to fly it from ``start_m``.
+
+    The lawnmower the missions planner would fly, in closed form so that a negotiation
+    can value thousands of candidate pieces: passes along the piece's long side at the
+    vehicle's swath, each lane change as the planner's turn model costs it (a multirotor
+    brakes at both corners, a fixed wing flies the Dubins turn), the transit from the
+    start and back, and the climb to altitude (the part that does not shrink with the
+    piece). A piece reaching into one of its own ``no_fly_m`` zones is valued for the
+    part outside them and marked partial: the vehicle alone never takes it.
+    """
+    zones = shapely.union_all(list(no_fly_m)) if no_fly_m else None
+    speed = vehicle.cruise_speed_m_s
+    swath = swath_for(config, vehicle)
+    radius = vehicle.min_turn_radius_m
+    turns = turn_model_for(radius)
+    climb_s = altitude_for(config, vehicle) / CLIMB_RATE_M_S
+    corner_s = 0.0 if radius > 0 else 2.0 * speed / ACCELERATION_M_S2
+
+    def estimate(piece: Piece) -> PieceSeconds:
+        if zones is not None and piece.geometry.intersects(zones):
+            outside = piece.geometry.difference(zones)
+            if piece.area_m2 - outside.area > 1.0:
+                t = estimate(Piece(outside)) if outside.area > 1.0 else PieceSeconds(0.0)
+                return PieceSeconds(t.total_s, t.fixed_s, partial=True)
+        length_m, width_m = piece.extent_m
+        passes = max(1, math.ceil(width_m / swath - 1e-9))
+        spacing = width_m / passes
+        survey_m = piece.area_m2 / max(spacing, 1e-9) if passes > 1 else max(
+            length_m, piece.area_m2 / max(swath, 1e-9))
+        lane_m = turns.length_m((0.0, 0.0, 0.0), (0.0, spacing, math.pi))
+        variable_s = survey_m / speed + (passes - 1) * (lane_m / speed + corner_s)
+        fixed_s = 2.0 * piece.distance_m(start_m) / speed + climb_s
+        return PieceSeconds(variable_s + fixed_s, fixed_s)
+
+    return estimate
+
+
 def negotiation_settings(config: FleetConfig) -> NegotiationSettings:
     return NegotiationSettings(seed=config.negotiation.seed,
                                max_steps=config.negotiation.max_steps,
                                timeout_s=config.negotiation.agent_timeout_s)
+
+
+CALIBRATION_ROUNDS = 3
+"""Divisions at most per plan: after each, every vehicle's closed-form estimate is scaled
+by the planner's own time for the piece it got (its private calibration), and the team
+divides again while the planned finish times are more than :data:`BALANCED_WITHIN` apart."""
+
+BALANCED_WITHIN = 0.01
+
+
+def division_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                   names: Sequence[str],
+                   calibration: Mapping[str, float] | None = None) -> list[DivisionAgentSpec]:
+    """One division agent per named vehicle (fleet-file order) with its private estimate,
+    scaled by its ``calibration`` factor (planned seconds over estimated seconds)."""
+    specs = []
+    for v in config.vehicles:
+        if v.name not in names:
+            continue
+        start_m = survey.frame.point_to_local(starts[v.name])
+        estimate = piece_time_estimate(config, v, start_m, survey.no_fly_m[v.name])
+        factor = (calibration or {}).get(v.name, 1.0)
+        specs.append(DivisionAgentSpec(
+            v.name, start_m, _scaled(estimate, factor), v.endurance_s,
+            v.discount_factor if v.discount_factor is not None else 0.95))
+    return specs
+
+
+def _scaled(estimate: PieceEstimate, factor: float) -> PieceEstimate:
+    if factor == 1.0:
+        return estimate
+
+    def scaled(piece: Piece) -> PieceSeconds:
+        t = estimate(piece)
+        return PieceSeconds(t.total_s * factor, t.fixed_s * factor)
+
+    return scaled
 
 
 def negotiate_ground(
@@ -185,17 +278,97 @@ def negotiate_ground(
     observer: Callable[[NegotiationEvent], None] | None = None,
     silent_after_step: Mapping[str, int] | None = None,
 ) -> AreaAgreement:
-    """Every vehicle's agent in this process (``negotiation.mode = "ground"``)."""
-    specs = agent_specs(config, survey, starts, names)
+    """The division at the ground station (every vehicle's agent in this process).
+
+    Recursive cuts bargained between coalitions (:mod:`negotiation.division`); each
+    vehicle values a piece by its own time. ``silent_after_step`` names vehicles whose
+    agents do not answer: they are left out and the others divide the whole area. One
+    vehicle left takes the whole area (outcome ``ok``). A division that fails, or leaves
+    a vehicle a piece it cannot fly within its endurance, is a :class:`PlanningError`.
+    """
+    chosen = [v.name for v in config.vehicles if names is None or v.name in names]
+    dropped = sorted(n for n in (silent_after_step or {}) if n in chosen)
+    active = [n for n in chosen if n not in dropped]
     area = survey.area_m if area_m is None else area_m
-    if len(specs) == 1:
-        raise PlanningError("only one vehicle is left: nothing to negotiate")
-    agreement = negotiate_area(area, specs, negotiation_settings(config), observer,
-                               silent_after_step=silent_after_step)
-    if not agreement.sub_areas:
-        raise PlanningError(f"the negotiation ended {agreement.outcome.value} with no "
-                            "agreement; raise negotiation.max_steps or check the vehicles")
-    return agreement
+    if not active:
+        raise PlanningError("no vehicle is left to fly the survey")
+    settings = CutSettings(seed=config.negotiation.seed)
+    calibration = {n: 1.0 for n in active}
+    best: tuple[float, Division, dict[str, float]] | None = None
+    total_wall_s = 0.0
+    for _ in range(CALIBRATION_ROUNDS if len(active) > 1 else 1):
+        specs = division_specs(config, survey, starts, active, calibration)
+        division = divide_area(area, specs, settings, observer)
+        total_wall_s += division.wall_time_s
+        if division.failure is not None:
+            raise PlanningError(f"the division failed: {division.failure}; check the "
+                                "vehicles' endurance and the area")
+        planned = {n: _planned_mission(config, survey, config.vehicle(n), piece,
+                                       starts[n]).estimates.flight_time_s
+                   for n, piece in division.pieces.items()}
+        makespan = max(planned.values())
+        if best is None or makespan < best[0]:
+            best = (makespan, division, planned)
+        bound = balanced_bound_s({n: division.pieces[n].area for n in planned}, planned)
+        if makespan <= (1.0 + BALANCED_WITHIN) * bound:
+            break
+        for n, seconds in planned.items():
+            estimated = division.seconds[n]
+            if estimated > 0:
+                calibration[n] *= seconds / estimated
+    assert best is not None
+    _, division, planned = best
+    division.wall_time_s = total_wall_s
+    return division_agreement(area, config, active, dropped, division, planned)
+
+
+def balanced_bound_s(areas_m2: Mapping[str, float], seconds: Mapping[str, float]) -> float:
+    """T* = A / Σᵢ (areaᵢ / timeᵢ): the makespan if every vehicle kept its own effective
+    rate and all finished together."""
+    total = sum(areas_m2.values())
+    rate = sum(areas_m2[n] / seconds[n] for n in areas_m2 if seconds[n] > 0)
+    return total / rate if rate > 0 else 0.0
+
+
+def division_agreement(area: Polygon | MultiPolygon, config: FleetConfig,
+                       names: Sequence[str], dropped: Sequence[str], division: Division,
+                       planned: Mapping[str, float]) -> AreaAgreement:
+    """The division as the :class:`AreaAgreement` the rest of the fleet layer reads."""
+    task = AreaSurveyTask(area)
+    total = area.area
+    shares = {n: division.pieces[n].area / total for n in division.pieces}
+    vehicles = [config.vehicle(n) for n in names]
+    capability = capability_shares([(v.cruise_speed_m_s, swath_for(config, v), v.endurance_s)
+                                    for v in vehicles])
+    # The time-balanced share each vehicle would get if all kept their effective rates.
+    rates = {n: division.pieces[n].area / planned[n] for n in planned if planned[n] > 0}
+    rate_sum = sum(rates.values()) or 1.0
+    return AreaAgreement(
+        outcome=division.outcome, steps=division.steps, wall_time_s=division.wall_time_s,
+        messages=division.messages, wire_bytes=division.wire_bytes, names=tuple(names),
+        dropped=tuple(dropped), claims={}, sub_areas=dict(division.pieces), shares=shares,
+        repaired_shares=dict(shares),
+        predicted_shares={n: rates.get(n, 0.0) / rate_sum for n in names},
+        capability_shares={n: float(c) for n, c in zip(names, capability, strict=True)},
+        discount_factors={v.name: v.discount_factor or 0.95 for v in vehicles},
+        dim_total_m2=total, global_coverage_m2=sum(p.area for p in division.pieces.values()),
+        global_coverage_repaired_m2=sum(p.area for p in division.pieces.values()), task=task)
+
+
+_MISSIONS: dict[tuple[object, ...], SurveyMission] = {}
+"""Missions planned while calibrating, reused by :func:`plan_missions` (same inputs)."""
+
+
+def _planned_mission(config: FleetConfig, survey: Survey, vehicle: VehicleConfig,
+                     area_m: Polygon | MultiPolygon, start: GeoPoint) -> SurveyMission:
+    key = (id(config), id(survey), vehicle.name, start, shapely.to_wkb(area_m))
+    mission = _MISSIONS.get(key)
+    if mission is None:
+        if len(_MISSIONS) > 1024:
+            _MISSIONS.clear()
+        mission = plan_vehicle_mission(config, survey, vehicle, area_m, start)
+        _MISSIONS[key] = mission
+    return mission
 
 
 def plan_missions(config: FleetConfig, survey: Survey, agreement: AreaAgreement,
@@ -207,7 +380,12 @@ def plan_missions(config: FleetConfig, survey: Survey, agreement: AreaAgreement,
             continue
         vehicle = config.vehicle(name)
         start = starts[name]
-        mission = plan_vehicle_mission(config, survey, vehicle, sub_area, start)
+        mission = _planned_mission(config, survey, vehicle, sub_area, start)
+        if mission.estimates.flight_time_s > vehicle.endurance_s:
+            raise PlanningError(
+                f"vehicle {name!r} needs {mission.estimates.flight_time_s:.0f} s to fly its "
+                f"part, more than its endurance of {vehicle.endurance_s:.0f} s; add vehicles "
+                "or raise its endurance_s")
         plan.vehicles[name] = VehiclePlan(
             name=name, start=start, sub_area_m=sub_area,
             sub_area_geo=survey.frame.geometry_to_geodetic(sub_area), mission=mission,
@@ -332,13 +510,13 @@ def plan_summary(plan: FleetPlan, dropped: Sequence[str] = ()) -> dict[str, obje
 
 
 def whole_area_agreement(survey: Survey, name: str) -> AreaAgreement:
-    """The agreement when one vehicle is left: it takes the whole area (nothing to negotiate)."""
+    """The agreement when one vehicle is left: it takes the whole area (nothing to
+    negotiate; outcome ``ok``)."""
     task = AreaSurveyTask(survey.area_m)
     return AreaAgreement(
-        outcome=Outcome.FAILED, steps=0, wall_time_s=0.0, messages=0, wire_bytes=0,
+        outcome=Outcome.OK, steps=0, wall_time_s=0.0, messages=0, wire_bytes=0,
         names=(name,), dropped=(), claims={name: (0.0, 1.0)}, sub_areas={name: survey.area_m},
         shares={name: 1.0}, repaired_shares={name: 1.0}, predicted_shares={name: 1.0},
         capability_shares={name: 1.0}, discount_factors={name: 1.0},
         dim_total_m2=task.dim_total, global_coverage_m2=task.dim_total,
         global_coverage_repaired_m2=task.dim_total, task=task)
-

@@ -35,6 +35,8 @@ class Outcome(StrEnum):
     STEP_LIMIT = "step_limit"
     #: Fewer than two participants remain (the others withdrew or were dropped).
     FAILED = "failed"
+    #: Nothing to negotiate: a single vehicle takes the whole area.
+    OK = "ok"
 
 
 @dataclass(frozen=True)

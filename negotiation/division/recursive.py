@@ -1,0 +1,300 @@
+"""Recursive bisection: the whole team's division as a tree of two-coalition cuts.
+
+At each node the region's members split into two coalitions by the order of their
+starts along the cut direction (the lower ⌊n/2⌋ take the low side), and the two
+coalitions bargain over the cut (:mod:`negotiation.division.bargain`), each valuing a
+side by its balanced finish time (:mod:`negotiation.division.time_model`). Each side is
+then divided among its coalition the same way, down to one vehicle per piece: 100
+vehicles need 7 levels, 99 bargains of two parties.
+
+:func:`oracle_divide` is the centralised optimiser over the same partition family and
+time model: each cut found by root finding (Illinois regula falsi) on the two sides'
+finish-time difference, with every member's estimate known to it.
+
+    >>> from shapely.geometry import box
+    >>> def flat(speed_m_s):  # a toy estimate: area / (speed × 20 m swath)
+    ...     return lambda piece: PieceSeconds(piece.area_m2 / (speed_m_s * 20.0))
+    >>> team = [DivisionAgentSpec("a", (0, 50), flat(10.0), 1e6),
+    ...         DivisionAgentSpec("b", (400, 50), flat(5.0), 1e6)]
+    >>> d = divide_area(box(0, 0, 400, 100), team)
+    >>> d.outcome.value, round(d.pieces["a"].area / 40000, 2), round(d.pieces["b"].area / 40000, 2)
+    ('agreed', 0.67, 0.33)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from negotiation.division.bargain import (
+    CutBargainer,
+    CutResult,
+    CutSettings,
+    Side,
+    run_cut_bargain,
+)
+from negotiation.division.pieces import CutFamily, Piece, Region, as_region, choose_direction
+from negotiation.division.time_model import PieceEstimate, PieceSeconds, balanced_seconds
+from negotiation.errors import NegotiationInputError
+from negotiation.events import (
+    NegotiationEnded,
+    NegotiationStarted,
+    Observer,
+    Outcome,
+    StepSummary,
+)
+
+__all__ = ["CutRecord", "Division", "DivisionAgentSpec", "PieceSeconds", "divide_area",
+           "oracle_divide"]
+
+
+@dataclass(frozen=True)
+class DivisionAgentSpec:
+    """One vehicle in a division: its start (local metres), its private time estimate,
+    its endurance (a hard cap, seconds) and its private discount factor in (0, 1]."""
+
+    name: str
+    position_m: tuple[float, float]
+    estimate: PieceEstimate
+    endurance_s: float
+    discount_factor: float = 0.95
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            raise NegotiationInputError("every agent needs a non-empty name")
+        position = tuple(float(p) for p in self.position_m)
+        if len(position) != 2 or not all(math.isfinite(p) for p in position):
+            raise NegotiationInputError(
+                f"agent {self.name!r}: position_m={self.position_m} must be two finite metres")
+        object.__setattr__(self, "position_m", position)
+        if not (math.isfinite(self.endurance_s) and self.endurance_s > 0):
+            raise NegotiationInputError(
+                f"agent {self.name!r}: endurance_s={self.endurance_s} must be positive")
+        if not 0.0 < self.discount_factor <= 1.0:
+            raise NegotiationInputError(
+                f"agent {self.name!r}: discount factor {self.discount_factor} is outside (0, 1]")
+
+
+@dataclass(frozen=True)
+class CutRecord:
+    """One agreed cut: tree depth, the two coalitions, the line, their finish times."""
+
+    depth: int
+    low: tuple[str, ...]
+    high: tuple[str, ...]
+    direction_rad: float
+    u: float
+    line_m: tuple[tuple[float, float], tuple[float, float]]
+    low_s: float
+    high_s: float
+    steps: int
+
+
+@dataclass
+class Division:
+    """The division's result. ``pieces`` (local metres) tile the area exactly when the
+    outcome is ``AGREED`` (or ``OK``: one vehicle); ``seconds`` is each vehicle's own
+    estimate for its piece. ``failure`` says what failed otherwise."""
+
+    outcome: Outcome
+    pieces: dict[str, Region]
+    seconds: dict[str, float]
+    cuts: list[CutRecord] = field(default_factory=list)
+    steps: int = 0
+    messages: int = 0
+    wire_bytes: int = 0
+    evaluations: int = 0
+    wall_time_s: float = 0.0
+    failure: str | None = None
+
+    @property
+    def makespan_s(self) -> float:
+        return max(self.seconds.values(), default=0.0)
+
+
+CutFinder = Callable[[CutFamily, Callable[[float], float], Callable[[float], float],
+                      float, float, int, CutSettings], CutResult]
+
+
+def _side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpec],
+                  side: Side) -> Callable[[float], float]:
+    endurances = [m.endurance_s for m in members]
+
+    def at(u: float) -> float:
+        low, high, _ = family.split(u)
+        geometry = low if side is Side.LOW else high
+        if geometry.is_empty:
+            return 0.0
+        piece = Piece(geometry)
+        return balanced_seconds([m.estimate(piece) for m in members], endurances)
+
+    return at
+
+
+def negotiated_cut(family: CutFamily, low_at: Callable[[float], float],
+                   high_at: Callable[[float], float], low_delta: float, high_delta: float,
+                   negotiation_id: int, settings: CutSettings) -> CutResult:
+    """The cut as the two coalitions bargain it (the low side starts)."""
+    low = CutBargainer(1, family, Side.LOW, low_at, low_delta, settings, negotiation_id)
+    high = CutBargainer(2, family, Side.HIGH, high_at, high_delta, settings, negotiation_id)
+    return run_cut_bargain(low, high)
+
+
+def oracle_cut(family: CutFamily, low_at: Callable[[float], float],
+               high_at: Callable[[float], float], low_delta: float, high_delta: float,
+               negotiation_id: int, settings: CutSettings) -> CutResult:
+    """The cut a central planner with every estimate would choose: the root of
+    ``low_time(u) − high_time(u)`` (increasing in ``u``), by Illinois regula falsi."""
+    began = time.perf_counter()
+
+    def gap(u: float) -> float:
+        a, b = low_at(u), high_at(u)
+        if math.isinf(a) and math.isinf(b):
+            return math.nan
+        return a - b
+
+    lo, hi = 0.0, 1.0
+    g_lo, g_hi = gap(lo), gap(hi)
+    evaluations = 2
+    best_u, best = 0.5, math.inf
+    side = 0
+    for _ in range(80):
+        if math.isfinite(g_lo) and math.isfinite(g_hi) and g_hi != g_lo:
+            u = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+            u = min(max(u, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+        else:
+            u = 0.5 * (lo + hi)
+        g = gap(u)
+        evaluations += 1
+        makespan = max(low_at(u), high_at(u))
+        if makespan < best:
+            best_u, best = u, makespan
+        if math.isnan(g):
+            break
+        if abs(g) <= 1e-7 * max(abs(low_at(u)), 1.0) or hi - lo < 1e-9:
+            break
+        if g > 0:
+            hi, g_hi = u, g
+            if side == -1 and math.isfinite(g_lo):
+                g_lo /= 2.0
+            side = -1
+        else:
+            lo, g_lo = u, g
+            if side == 1 and math.isfinite(g_hi):
+                g_hi /= 2.0
+            side = 1
+    outcome = Outcome.AGREED if math.isfinite(best) else Outcome.FAILED
+    return CutResult(outcome, float(np.float32(best_u)), 0, 0, 0, evaluations,
+                     time.perf_counter() - began)
+
+
+def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSettings,
+            finder: CutFinder, observer: Observer | None = None) -> Division:
+    if not agents:
+        raise NegotiationInputError("a division needs at least one vehicle")
+    names = [a.name for a in agents]
+    if len(set(names)) != len(names):
+        raise NegotiationInputError(f"agent names {names} repeat; names must be unique")
+    began = time.perf_counter()
+    region = as_region(area)
+    if region.is_empty:
+        raise NegotiationInputError("the area to divide has no surface")
+    division = Division(Outcome.AGREED if len(agents) > 1 else Outcome.OK, {}, {})
+    ids = {a.name: k + 1 for k, a in enumerate(agents)}
+    total = region.area
+    node_share = {a.name: 1.0 / len(agents) for a in agents}
+
+    def emit(event: object) -> None:
+        if observer is not None:
+            observer(event)  # type: ignore[arg-type]
+
+    emit(NegotiationStarted(1, tuple(ids.values()), "area-cuts", total))
+    stack: list[tuple[Region, list[DivisionAgentSpec], int]] = [(region, list(agents), 0)]
+    while stack:
+        node, members, depth = stack.pop()
+        if len(members) == 1 or node.is_empty:
+            for m in members:
+                if not node.is_empty:
+                    division.pieces[m.name] = node
+                    division.seconds[m.name] = m.estimate(Piece(node)).total_s
+            continue
+        k = len(members) // 2
+        direction = choose_direction(node, (k / len(members), k / len(members)))
+        axis = np.array([math.cos(direction), math.sin(direction)])
+        ordered = sorted(members, key=lambda m: (float(np.dot(m.position_m, axis)), m.name))
+        low_members, high_members = ordered[:k], ordered[k:]
+        family = CutFamily(node, direction)
+        low_at = _side_seconds(family, low_members, Side.LOW)
+        high_at = _side_seconds(family, high_members, Side.HIGH)
+        result = finder(family, low_at, high_at,
+                        min(m.discount_factor for m in low_members),
+                        min(m.discount_factor for m in high_members),
+                        len(division.cuts) + 1, settings)
+        division.steps += result.steps
+        division.messages += result.messages
+        division.wire_bytes += result.wire_bytes
+        division.evaluations += result.evaluations
+        low_names = tuple(m.name for m in low_members)
+        high_names = tuple(m.name for m in high_members)
+        if result.outcome is not Outcome.AGREED or result.u is None:
+            division.outcome = result.outcome
+            division.failure = (
+                f"the cut between {_names(low_names)} and {_names(high_names)} (level "
+                f"{depth + 1}) ended {result.outcome.value} after {result.steps} steps")
+            break
+        low, high, valid = family.split(result.u)
+        if not valid:
+            division.outcome = Outcome.FAILED
+            division.failure = (f"the agreed cut between {_names(low_names)} and "
+                                f"{_names(high_names)} leaves a side in parts")
+            break
+        division.cuts.append(CutRecord(depth, low_names, high_names, direction, result.u,
+                                       family.line_m(result.u), low_at(result.u),
+                                       high_at(result.u), result.steps))
+        stack.append((high, high_members, depth + 1))
+        stack.append((low, low_members, depth + 1))
+        for group, side_area in ((low_members, low.area), (high_members, high.area)):
+            for m in group:
+                node_share[m.name] = side_area / total / len(group)
+        emit(StepSummary(division.steps, ids[low_members[0].name], "accept",
+                         tuple((ids[n], s) for n, s in node_share.items()), total, 0.0, 0.0,
+                         total))
+    if division.failure is None:
+        for m in agents:
+            needed = division.seconds.get(m.name, 0.0)
+            if needed > m.endurance_s:
+                division.outcome = Outcome.FAILED
+                division.failure = (f"vehicle {m.name!r} needs {needed:.0f} s for its piece, "
+                                    f"more than its endurance of {m.endurance_s:.0f} s")
+                break
+    if division.failure is not None:
+        division.pieces, division.seconds = {}, {}
+    division.wall_time_s = time.perf_counter() - began
+    emit(NegotiationEnded(1, division.outcome, division.steps,
+                          tuple((ids[n], p.area / total) for n, p in division.pieces.items()),
+                          sum(p.area for p in division.pieces.values()),
+                          division.wall_time_s))
+    return division
+
+
+def _names(names: Sequence[str]) -> str:
+    shown = ", ".join(names[:3])
+    return f"{{{shown}{', …' if len(names) > 3 else ''}}}"
+
+
+def divide_area(area: Region, agents: Sequence[DivisionAgentSpec],
+                settings: CutSettings | None = None, observer: Observer | None = None
+                ) -> Division:
+    """The negotiated division of ``area`` (local metres) among ``agents``; ``observer``
+    gets a ``StepSummary`` per agreed cut."""
+    return _divide(area, agents, settings or CutSettings(), negotiated_cut, observer)
+
+
+def oracle_divide(area: Region, agents: Sequence[DivisionAgentSpec],
+                  settings: CutSettings | None = None) -> Division:
+    """The centralised min-makespan division over the same family and time model."""
+    return _divide(area, agents, settings or CutSettings(), oracle_cut)
