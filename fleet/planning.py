@@ -196,30 +196,52 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
     brakes at both corners, a fixed wing flies the Dubins turn), the transit from the
     start and back, and the climb to altitude (the part that does not shrink with the
     piece). A piece reaching into one of its own ``no_fly_m`` zones is valued for the
-    part outside them and marked partial: the vehicle alone never takes it.
+    part outside them and marked partial: the vehicle alone never takes it; so is a piece
+    whose way in from the start would cross a zone.
     """
-    zones = shapely.union_all(list(no_fly_m)) if no_fly_m else None
     speed = vehicle.cruise_speed_m_s
     swath = swath_for(config, vehicle)
     radius = vehicle.min_turn_radius_m
+    # A swath and a turn of margin: the planner's links and turns run along the piece's
+    # boundary, so a piece touching the zone could still lead the path into it.
+    zones = (shapely.union_all(list(no_fly_m)).buffer(swath + radius) if no_fly_m else None)
     turns = turn_model_for(radius)
     climb_s = altitude_for(config, vehicle) / CLIMB_RATE_M_S
     corner_s = 0.0 if radius > 0 else 2.0 * speed / ACCELERATION_M_S2
+    start = shapely.points(start_m[0], start_m[1])
+    lanes: dict[float, float] = {}
+
+    def lane_m(spacing_m: float) -> float:
+        key = round(spacing_m, 1)
+        if key not in lanes:
+            lanes[key] = turns.length_m((0.0, 0.0, 0.0), (0.0, key, math.pi))
+        return lanes[key]
+
+    def reached_through_zone(piece: Piece) -> bool:
+        """Would the way in, the leg from the start to the piece's nearest point, cross a
+        zone?"""
+        return bool(shapely.shortest_line(start, piece.geometry).crosses(zones))
 
     def estimate(piece: Piece) -> PieceSeconds:
+        if zones is not None and not piece.geometry.is_empty and reached_through_zone(piece):
+            t = estimate_outside_zones(piece)
+            return PieceSeconds(t.total_s, t.fixed_s, partial=True)
+        return estimate_outside_zones(piece)
+
+    def estimate_outside_zones(piece: Piece) -> PieceSeconds:
         if zones is not None and piece.geometry.intersects(zones):
             outside = piece.geometry.difference(zones)
             if piece.area_m2 - outside.area > 1.0:
-                t = estimate(Piece(outside)) if outside.area > 1.0 else PieceSeconds(0.0)
+                t = (estimate_outside_zones(Piece(outside)) if outside.area > 1.0
+                     else PieceSeconds(0.0))
                 return PieceSeconds(t.total_s, t.fixed_s, partial=True)
         length_m, width_m = piece.extent_m
         passes = max(1, math.ceil(width_m / swath - 1e-9))
         spacing = width_m / passes
         survey_m = piece.area_m2 / max(spacing, 1e-9) if passes > 1 else max(
             length_m, piece.area_m2 / max(swath, 1e-9))
-        lane_m = turns.length_m((0.0, 0.0, 0.0), (0.0, spacing, math.pi))
-        variable_s = survey_m / speed + (passes - 1) * (lane_m / speed + corner_s)
-        fixed_s = 2.0 * piece.distance_m(start_m) / speed + climb_s
+        variable_s = survey_m / speed + (passes - 1) * (lane_m(spacing) / speed + corner_s)
+        fixed_s = 2.0 * float(shapely.distance(piece.geometry, start)) / speed + climb_s
         return PieceSeconds(variable_s + fixed_s, fixed_s)
 
     return estimate
@@ -263,7 +285,7 @@ def _scaled(estimate: PieceEstimate, factor: float) -> PieceEstimate:
 
     def scaled(piece: Piece) -> PieceSeconds:
         t = estimate(piece)
-        return PieceSeconds(t.total_s * factor, t.fixed_s * factor)
+        return PieceSeconds(t.total_s * factor, t.fixed_s * factor, t.partial)
 
     return scaled
 
@@ -277,6 +299,7 @@ def negotiate_ground(
     names: Sequence[str] | None = None,
     observer: Callable[[NegotiationEvent], None] | None = None,
     silent_after_step: Mapping[str, int] | None = None,
+    divider: Callable[..., Division] = divide_area,
 ) -> AreaAgreement:
     """The division at the ground station (every vehicle's agent in this process).
 
@@ -285,6 +308,8 @@ def negotiate_ground(
     agents do not answer: they are left out and the others divide the whole area. One
     vehicle left takes the whole area (outcome ``ok``). A division that fails, or leaves
     a vehicle a piece it cannot fly within its endurance, is a :class:`PlanningError`.
+    ``divider`` is :func:`negotiation.division.recursive.divide_area` (the negotiation)
+    or, for benchmarks, ``oracle_divide`` (the centralised optimiser).
     """
     chosen = [v.name for v in config.vehicles if names is None or v.name in names]
     dropped = sorted(n for n in (silent_after_step or {}) if n in chosen)
@@ -292,13 +317,20 @@ def negotiate_ground(
     area = survey.area_m if area_m is None else area_m
     if not active:
         raise PlanningError("no vehicle is left to fly the survey")
+    for name in active:
+        start = shapely.points(*survey.frame.point_to_local(starts[name]))
+        if any(zone.covers(start) for zone in survey.no_fly_m[name]):
+            raise PlanningError(
+                f"vehicle {name!r}: its start is inside its own no-fly zone, so its path "
+                "would fly inside its own no-fly zone; move its start")
     settings = CutSettings(seed=config.negotiation.seed)
     calibration = {n: 1.0 for n in active}
+    coalitions: dict[frozenset[str], float] = {}
     best: tuple[float, Division, dict[str, float]] | None = None
     total_wall_s = 0.0
     for _ in range(CALIBRATION_ROUNDS if len(active) > 1 else 1):
         specs = division_specs(config, survey, starts, active, calibration)
-        division = divide_area(area, specs, settings, observer)
+        division = divider(area, specs, settings, observer, coalitions)
         total_wall_s += division.wall_time_s
         if division.failure is not None:
             raise PlanningError(f"the division failed: {division.failure}; check the "
@@ -309,17 +341,34 @@ def negotiate_ground(
         makespan = max(planned.values())
         if best is None or makespan < best[0]:
             best = (makespan, division, planned)
-        bound = balanced_bound_s({n: division.pieces[n].area for n in planned}, planned)
-        if makespan <= (1.0 + BALANCED_WITHIN) * bound:
+        areas = {n: division.pieces[n].area for n in planned}
+        if makespan <= (1.0 + BALANCED_WITHIN) * balanced_bound_s(areas, planned):
             break
-        for n, seconds in planned.items():
-            estimated = division.seconds[n]
-            if estimated > 0:
-                calibration[n] *= seconds / estimated
+        _learn(division, planned, areas, calibration, coalitions)
     assert best is not None
     _, division, planned = best
     division.wall_time_s = total_wall_s
     return division_agreement(area, config, active, dropped, division, planned)
+
+
+def _learn(division: Division, planned: Mapping[str, float], areas: Mapping[str, float],
+           calibration: dict[str, float], coalitions: dict[frozenset[str], float]) -> None:
+    """What each vehicle and each coalition learns from a division's planned missions:
+    its measured time (a coalition's: the balanced bound of its members' pieces) over what
+    it estimated, folded into its private factor for the next division."""
+    for n, seconds in planned.items():
+        estimated = division.seconds[n]
+        if estimated > 0:
+            calibration[n] *= seconds / estimated
+    for cut in division.cuts:
+        for members, estimated in ((cut.low, cut.low_s), (cut.high, cut.high_s)):
+            if len(members) < 2 or not math.isfinite(estimated) or estimated <= 0:
+                continue
+            flown = {n: planned[n] for n in members if n in planned}
+            measured = balanced_bound_s({n: areas[n] for n in flown}, flown)
+            key = frozenset(members)
+            if measured > 0:
+                coalitions[key] = coalitions.get(key, 1.0) * measured / estimated
 
 
 def balanced_bound_s(areas_m2: Mapping[str, float], seconds: Mapping[str, float]) -> float:

@@ -57,10 +57,11 @@ from fleet.onboard.tunnel import (
     TunnelEndpoint,
 )
 from fleet.onboard.views import GroundView
+from fleet.planning import load_survey, negotiate_ground, starts_from_config
 from mavlink_io.gcs import GroundStation
 from mavlink_io.links import Link
 from mavlink_io.router import Router
-from negotiation.area_survey import AreaAgentSpec, team_discount_factors
+from negotiation.area_survey import AreaAgentSpec, AreaAgreement, team_discount_factors
 from negotiation.errors import MessageDecodeError, PartitionError
 from negotiation.events import (
     NegotiationEnded,
@@ -204,6 +205,8 @@ class OnboardCoordinator:
             dropped=end.dropped, claims=end.claims, repaired=end.parts,
             wall_time_s=time.monotonic() - began, messages=view.messages,
             wire_bytes=view.wire_bytes, events=events)
+        if agreement.sub_areas and len(agreement.sub_areas) >= 2:
+            agreement = self._station_division(list(agreement.sub_areas), agreement)
         emit(NegotiationEnded(session, agreement.outcome, agreement.steps,
                               tuple((order.index(n) + 1, s) for n, s in agreement.shares.items()),
                               agreement.global_coverage_m2, agreement.wall_time_s))
@@ -212,6 +215,23 @@ class OnboardCoordinator:
             joined=tuple(order), left_out=left_out, refused=refused,
             missing_reports=end.missing, unverified=end.unverified, consistent=end.consistent,
             reports=reports, tunnel=self.tunnel.stats)
+
+    def _station_division(self, names: list[str], session: AreaAgreement) -> AreaAgreement:
+        """The division among the vehicles that took part, its cut bargains run here.
+
+        The on-board session settles who takes part (joined, answered, not dropped); the
+        recursive cut bargains of :mod:`negotiation.division` then run at the station
+        with the station's copy of the fleet file, so both modes reach the same division
+        for the same seed. (Carrying the cut bargains over TUNNEL is still to do.)"""
+        # Only the vehicles taking part: a refusing agent's zone may cover everything.
+        config = dataclasses.replace(self.config, vehicles=tuple(
+            v for v in self.config.vehicles if v.name in names))
+        survey = load_survey(config)
+        division = negotiate_ground(config, survey, starts_from_config(config, survey),
+                                    names=names)
+        division.events[:0] = session.events  # the session's traffic, for the record
+        division.dropped = session.dropped
+        return division
 
     def _check_participants(self, participants: Sequence[str] | None) -> list[str]:
         names = list(participants) if participants is not None else \

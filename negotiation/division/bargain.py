@@ -68,9 +68,9 @@ class CutSettings:
 
     tolerance: float = 0.004
     max_steps: int = 60
-    generations: int = 4
+    generations: int = 2
     offspring: int = 6
-    suggestion_steps: int = 8
+    suggestion_steps: int = 6
     seed: int = 0
 
 
@@ -133,6 +133,7 @@ class CutBargainer:
         self.last_step = 0
         self.claim_u = 1.0 if side is Side.LOW else 0.0
         self._their_u: float | None = None
+        self._last_exact = math.inf
         self.outcome: Outcome | None = None
         self.agreed_u: float | None = None
         self.evaluations = 0
@@ -148,15 +149,16 @@ class CutBargainer:
         return self._cache[u]
 
     def _opponent_fraction(self, u: float) -> float:
-        low, high, _ = self.family.split(u)
-        return (high if self.side is Side.LOW else low).area / self._area
+        low, _, _ = self.family.split(u)
+        low_fraction = low.area / self._area
+        return 1.0 - low_fraction if self.side is Side.LOW else low_fraction
 
     def estimated_opponent_seconds(self, u: float) -> float:
         """The opponent's time for its side at ``u``, from its bids (see module doc)."""
         a = self._opponent_fraction(u)
-        bids = sorted((f, t) for f, t in self.bids if math.isfinite(t))
+        bids = sorted((f, t) for f, t in self.bids if math.isfinite(t) and f > 0)
         if not bids:
-            return math.inf
+            return self._prior_seconds(a)
         fractions = np.array([f for f, _ in bids])
         seconds = np.maximum.accumulate(np.array([t for _, t in bids]))  # more area, more time
         if a <= fractions[0]:
@@ -167,6 +169,18 @@ class CutBargainer:
                 return float(seconds[-1] + slope * (a - fractions[-1]))
             return float(seconds[-1] * a / fractions[-1]) if fractions[-1] > 0 else 0.0
         return float(np.interp(a, fractions, seconds))
+
+    def _prior_seconds(self, fraction: float) -> float:
+        """Before any finite bid: the opponent taken to be as fast per area as this
+        party is on its own side at the middle cut (it knows no better)."""
+        u = 0.5
+        for _ in range(8):
+            own = self.own_seconds(u)
+            mine = 1.0 - self._opponent_fraction(u)
+            if math.isfinite(own) and mine > 0:
+                return own * fraction / mine
+            u = u / 2.0 if self.side is Side.LOW else 1.0 - (1.0 - u) / 2.0
+        return math.inf
 
     # --- protocol ---------------------------------------------------------------------
     def start(self, opponent: int) -> list[Message]:
@@ -191,10 +205,13 @@ class CutBargainer:
             return []
         if isinstance(message, Offer):
             self.last_step = message.step
+            self._last_exact = math.inf
             if len(message.params) >= 3 and message.params[2] != NO_BID and self.turn > 0:
-                # Its time for the cut it rejected (the one this party offered last).
-                self.bids.append((self._opponent_fraction(self.claim_u),
-                                  _from_wire(message.params[2])))
+                # Its time for the cut it rejected (the one this party offered last): that
+                # cut's makespan is now known exactly.
+                rejected = _from_wire(message.params[2])
+                self.bids.append((self._opponent_fraction(self.claim_u), rejected))
+                self._last_exact = max(self.own_seconds(self.claim_u), rejected)
             self._their_u = float(message.params[0])
             return self._answer(float(message.params[0]), _from_wire(message.params[1]))
         return []
@@ -222,8 +239,9 @@ class CutBargainer:
         counter = self._counter()
         expected = self._estimated_makespan(counter)
         tolerance = self.settings.tolerance / self.discount_factor ** self.turn
-        if (math.isfinite(offered) and self._opponent_fraction(u) < 1.0
-                and offered <= (1.0 + tolerance) * expected):
+        good = (offered <= (1.0 + tolerance) * min(expected, self._last_exact)
+                or offered <= self._last_exact)
+        if math.isfinite(offered) and self._opponent_fraction(u) < 1.0 and good:
             step = self.last_step + 1
             self.last_step = step
             self.outcome, self.agreed_u = Outcome.AGREED, float(np.float32(u))
@@ -277,6 +295,12 @@ class CutBargainer:
         hint = np.array([[self._suggestion()]])
         result = self._search.maximise(objective, np.array([self.claim_u]),
                                        memory=self._memory, extra=hint)
+        if result.value <= -1e30:
+            # Nowhere finite near the last claims (a private zone or the endurance rules
+            # most cuts out): scan the whole range for the first generation instead.
+            grid = np.linspace(0.0, 1.0, 33)[:, None]
+            result = self._search.maximise(objective, np.array([self.claim_u]),
+                                           extra=grid)
         self._memory = result.memory
         return float(result.best[0])
 

@@ -149,7 +149,8 @@ class CutFamily:
 
     def split(self, u: float) -> tuple[Region, Region, bool]:
         """(low side, high side, valid) at cut ``u`` (clipped to [0, 1]); cached."""
-        u = min(max(float(u), 0.0), 1.0)
+        # float32 as on the wire: a claim and its decoded copy name the same cut.
+        u = float(np.float32(min(max(float(u), 0.0), 1.0)))
         cached = self._splits.get(u)
         if cached is not None:
             return cached
@@ -159,8 +160,8 @@ class CutFamily:
             result = (self.region, MultiPolygon(), True)
         else:
             s = self.offset_m(u)
-            low = _clean(self.region.intersection(self._half_plane(s, low=True)))
-            high = _clean(self.region.intersection(self._half_plane(s, low=False)))
+            low = as_region(self.region.intersection(self._half_plane(s, low=True)))
+            high = as_region(self.region.intersection(self._half_plane(s, low=False)))
             if not self._valid(low):
                 # Take the component: the low side keeps its largest part, the high side
                 # the rest (the other parts touch the line, hence the high side).
@@ -171,6 +172,11 @@ class CutFamily:
         if len(self._splits) < 4096:
             self._splits[u] = result
         return result
+
+    def pieces(self, u: float) -> tuple[Region, Region]:
+        """The agreed sides at ``u``, snapped to a micrometre grid (see :func:`_clean`)."""
+        low, high, _ = self.split(u)
+        return _clean(low), _clean(high)
 
 
 def _invalid_fraction(region: Region, direction_rad: float, lo: float, hi: float) -> float:
@@ -205,7 +211,12 @@ def _long_axis_rad(region: Region) -> float:
 
 
 def choose_direction(region: Region, fraction_range: tuple[float, float]) -> float:
-    """The cut direction (radians) for ``region``: along its long axis first (cuts across
+    """The first of :func:`ranked_directions`."""
+    return ranked_directions(region, fraction_range)[0]
+
+
+def ranked_directions(region: Region, fraction_range: tuple[float, float]) -> list[float]:
+    """Cut directions (radians) for ``region``, best first: along its long axis first (cuts across
     the long axis give compact pieces), then the 15° grid nearest to it, skipping directions whose cuts would disconnect
     a side where the agreement may fall (``fraction_range`` of the area on the low side,
     widened by 0.15 each way); a convex region is never checked (every cut is valid)."""
@@ -217,13 +228,13 @@ def choose_direction(region: Region, fraction_range: tuple[float, float]) -> flo
                     key=lambda k: (k > 0, _angle_gap(angles[k], axis), k))
     convex = len(parts) == 1 and region.area >= (1.0 - 1e-9) * region.convex_hull.area
     if convex:
-        return angles[ranked[0]]
-    best: tuple[float, int] | None = None
-    for k in ranked:
+        return [angles[k] for k in ranked]
+    scored: list[tuple[float, int]] = []
+    for position, k in enumerate(ranked):
         bad = _invalid_fraction(region, angles[k], *fraction_range)
+        scored.append((bad, position))
         if bad == 0.0:
-            return angles[k]
-        if best is None or bad < best[0]:
-            best = (bad, k)
-    assert best is not None
-    return angles[best[1]]
+            break
+    scored.sort()
+    first = [ranked[position] for _, position in scored]
+    return [angles[k] for k in first] + [angles[k] for k in ranked if k not in first]

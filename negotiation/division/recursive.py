@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,7 +37,7 @@ from negotiation.division.bargain import (
     Side,
     run_cut_bargain,
 )
-from negotiation.division.pieces import CutFamily, Piece, Region, as_region, choose_direction
+from negotiation.division.pieces import CutFamily, Piece, Region, as_region, ranked_directions
 from negotiation.division.time_model import PieceEstimate, PieceSeconds, balanced_seconds
 from negotiation.errors import NegotiationInputError
 from negotiation.events import (
@@ -116,12 +116,15 @@ class Division:
         return max(self.seconds.values(), default=0.0)
 
 
+DIRECTION_ATTEMPTS = 4
+"""Cut directions a node tries before its division fails."""
+
 CutFinder = Callable[[CutFamily, Callable[[float], float], Callable[[float], float],
                       float, float, int, CutSettings], CutResult]
 
 
 def _side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpec],
-                  side: Side) -> Callable[[float], float]:
+                  side: Side, factor: float) -> Callable[[float], float]:
     endurances = [m.endurance_s for m in members]
 
     def at(u: float) -> float:
@@ -130,7 +133,7 @@ def _side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpec],
         if geometry.is_empty:
             return 0.0
         piece = Piece(geometry)
-        return balanced_seconds([m.estimate(piece) for m in members], endurances)
+        return factor * balanced_seconds([m.estimate(piece) for m in members], endurances)
 
     return at
 
@@ -193,13 +196,15 @@ def oracle_cut(family: CutFamily, low_at: Callable[[float], float],
 
 
 def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSettings,
-            finder: CutFinder, observer: Observer | None = None) -> Division:
+            finder: CutFinder, observer: Observer | None = None,
+            coalition_factors: Mapping[frozenset[str], float] | None = None) -> Division:
     if not agents:
         raise NegotiationInputError("a division needs at least one vehicle")
     names = [a.name for a in agents]
     if len(set(names)) != len(names):
         raise NegotiationInputError(f"agent names {names} repeat; names must be unique")
     began = time.perf_counter()
+    coalition_factors = coalition_factors or {}
     region = as_region(area)
     if region.is_empty:
         raise NegotiationInputError("the area to divide has no surface")
@@ -223,30 +228,39 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
                     division.seconds[m.name] = m.estimate(Piece(node)).total_s
             continue
         k = len(members) // 2
-        direction = choose_direction(node, (k / len(members), k / len(members)))
-        axis = np.array([math.cos(direction), math.sin(direction)])
-        ordered = sorted(members, key=lambda m: (float(np.dot(m.position_m, axis)), m.name))
-        low_members, high_members = ordered[:k], ordered[k:]
-        family = CutFamily(node, direction)
-        low_at = _side_seconds(family, low_members, Side.LOW)
-        high_at = _side_seconds(family, high_members, Side.HIGH)
-        result = finder(family, low_at, high_at,
-                        min(m.discount_factor for m in low_members),
-                        min(m.discount_factor for m in high_members),
-                        len(division.cuts) + 1, settings)
-        division.steps += result.steps
-        division.messages += result.messages
-        division.wire_bytes += result.wire_bytes
-        division.evaluations += result.evaluations
-        low_names = tuple(m.name for m in low_members)
-        high_names = tuple(m.name for m in high_members)
+        for attempt, direction in enumerate(
+                ranked_directions(node, (k / len(members), k / len(members)))):
+            # Another direction when a bargain finds no cut both coalitions can fly (a
+            # private zone, an endurance): at most DIRECTION_ATTEMPTS of them.
+            axis = np.array([math.cos(direction), math.sin(direction)])
+            ordered = sorted(members, key=lambda m: (float(np.dot(m.position_m, axis)), m.name))
+            low_members, high_members = ordered[:k], ordered[k:]
+            family = CutFamily(node, direction)
+            low_names = tuple(m.name for m in low_members)
+            high_names = tuple(m.name for m in high_members)
+            low_at = _side_seconds(family, low_members, Side.LOW,
+                                   coalition_factors.get(frozenset(low_names), 1.0))
+            high_at = _side_seconds(family, high_members, Side.HIGH,
+                                    coalition_factors.get(frozenset(high_names), 1.0))
+            result = finder(family, low_at, high_at,
+                            min(m.discount_factor for m in low_members),
+                            min(m.discount_factor for m in high_members),
+                            len(division.cuts) + 1, settings)
+            division.steps += result.steps
+            division.messages += result.messages
+            division.wire_bytes += result.wire_bytes
+            division.evaluations += result.evaluations
+            if result.outcome is Outcome.AGREED or attempt + 1 >= DIRECTION_ATTEMPTS:
+                break
         if result.outcome is not Outcome.AGREED or result.u is None:
             division.outcome = result.outcome
             division.failure = (
                 f"the cut between {_names(low_names)} and {_names(high_names)} (level "
-                f"{depth + 1}) ended {result.outcome.value} after {result.steps} steps")
+                f"{depth + 1}) ended {result.outcome.value} after {result.steps} steps "
+                f"in each of {DIRECTION_ATTEMPTS} directions")
             break
-        low, high, valid = family.split(result.u)
+        _, _, valid = family.split(result.u)
+        low, high = family.pieces(result.u)
         if not valid:
             division.outcome = Outcome.FAILED
             division.failure = (f"the agreed cut between {_names(low_names)} and "
@@ -287,14 +301,21 @@ def _names(names: Sequence[str]) -> str:
 
 
 def divide_area(area: Region, agents: Sequence[DivisionAgentSpec],
-                settings: CutSettings | None = None, observer: Observer | None = None
+                settings: CutSettings | None = None, observer: Observer | None = None,
+                coalition_factors: Mapping[frozenset[str], float] | None = None
                 ) -> Division:
     """The negotiated division of ``area`` (local metres) among ``agents``; ``observer``
-    gets a ``StepSummary`` per agreed cut."""
-    return _divide(area, agents, settings or CutSettings(), negotiated_cut, observer)
+    gets a ``StepSummary`` per agreed cut. ``coalition_factors`` ({member names: factor})
+    scale a coalition's balanced finish time: what it learnt from an earlier division
+    (its measured time over its estimate), private to the coalition."""
+    return _divide(area, agents, settings or CutSettings(), negotiated_cut, observer,
+                   coalition_factors)
 
 
 def oracle_divide(area: Region, agents: Sequence[DivisionAgentSpec],
-                  settings: CutSettings | None = None) -> Division:
+                  settings: CutSettings | None = None, observer: Observer | None = None,
+                  coalition_factors: Mapping[frozenset[str], float] | None = None
+                  ) -> Division:
     """The centralised min-makespan division over the same family and time model."""
-    return _divide(area, agents, settings or CutSettings(), oracle_cut)
+    return _divide(area, agents, settings or CutSettings(), oracle_cut, observer,
+                   coalition_factors)
