@@ -323,6 +323,9 @@ def negotiate_ground(
             raise PlanningError(
                 f"vehicle {name!r}: its start is inside its own no-fly zone, so its path "
                 "would fly inside its own no-fly zone; move its start")
+    if len(active) == 1 and survey.no_fly_m[active[0]]:
+        # Alone, it flies all but its own zones (nobody else could fly them).
+        area = area.difference(shapely.union_all(list(survey.no_fly_m[active[0]])))
     settings = CutSettings(seed=config.negotiation.seed)
     calibration = {n: 1.0 for n in active}
     coalitions: dict[frozenset[str], float] = {}

@@ -58,6 +58,8 @@ from negotiation.tasks.area import AreaSurveyTask
 
 TEAM_SIZES = (2, 3, 5, 8, 16, 32, 64, 100)
 SHAPES = ("convex", "concave", "holed", "C", "U", "L", "star", "strip")
+DARP_AGENTS_MAX = 16
+"""(d) is planned for teams up to this size (its staircase pieces are slow to plan)."""
 LATITUDES = (-60.0, -33.9, -1.0, 12.5, 40.4, 52.0, 65.0)
 
 
@@ -236,7 +238,7 @@ def darp_split_s(config: FleetConfig, survey: Survey, starts: dict,
                  rates: dict[str, float]) -> float:
     """(d): DARP-style: grid cells to the start with the least weighted distance, weights
     iterated until cell counts follow each vehicle's share of the team's rate."""
-    cell = max(10.0, math.sqrt(survey.area_m.area / (60.0 * len(config.vehicles))))
+    cell = max(10.0, math.sqrt(survey.area_m.area / (16.0 * len(config.vehicles))))
     minx, miny, maxx, maxy = survey.area_m.bounds
     xs = np.arange(minx, maxx, cell)
     ys = np.arange(miny, maxy, cell)
@@ -256,7 +258,10 @@ def darp_split_s(config: FleetConfig, survey: Survey, starts: dict,
         owner = np.argmin(distance * weights[None, :], axis=1)
         got = np.bincount(owner, weights=areas, minlength=len(names))
         weights *= (np.maximum(got, 1.0) / target) ** 0.3
-    pieces = {n: shapely.union_all([cells[i] for i in np.flatnonzero(owner == k)])
+    # Staircase outlines simplified within a tenth of a cell: the lawnmower planner's
+    # visibility graph grows with every vertex.
+    pieces = {n: shapely.union_all([cells[i] for i in np.flatnonzero(owner == k)]
+                                   ).simplify(0.1 * cell)
               for k, n in enumerate(names) if np.any(owner == k)}
     return max(_times(config, survey, starts, pieces).values())
 
@@ -293,18 +298,22 @@ def run_case(folder: Path, case: Case) -> dict:
     overlap = sum(areas.values()) - union.area
     covered = sum(vp.mission.estimates.covered_fraction * areas[n]
                   for n, vp in plan.vehicles.items()) / survey.area_m.area
-    oracle = negotiate_ground(config, survey, starts, divider=oracle_divide)
-    oracle_s = max(_times(config, survey, starts, oracle.sub_areas).values())
+    try:
+        oracle = negotiate_ground(config, survey, starts, divider=oracle_divide)
+        oracle_s: float | None = max(_times(config, survey, starts, oracle.sub_areas).values())
+    except PlanningError:
+        oracle_s = None
     rates = {n: areas[n] / times[n] for n in times}
     row.update(
         outcome=agreement.outcome.value,
         makespan_s=round(makespan, 1),
         balanced_bound_s=round(bound, 1),
         ratio=round(makespan / bound, 4),
-        oracle_makespan_s=round(oracle_s, 1),
+        oracle_makespan_s=None if oracle_s is None else round(oracle_s, 1),
         even_split_makespan_s=_try(even_split_s, config, survey, starts),
         capability_split_makespan_s=_try(capability_split_s, config, survey, starts),
-        darp_makespan_s=_try(darp_split_s, config, survey, starts, rates),
+        darp_makespan_s=(_try(darp_split_s, config, survey, starts, rates)
+                         if case.agents <= DARP_AGENTS_MAX else None),
         pieces_max=max(len(getattr(vp.sub_area_m, "geoms", [vp.sub_area_m]))
                        for vp in plan.vehicles.values()),
         covered_fraction=round(covered, 5),
@@ -321,7 +330,8 @@ def run_case(folder: Path, case: Case) -> dict:
 def summary(rows: list[dict]) -> dict:
     agreed = [r for r in rows if r.get("outcome") == "agreed"]
     ratios = [r["ratio"] for r in agreed]
-    oracle = [r["makespan_s"] / r["oracle_makespan_s"] for r in agreed]
+    oracle = [r["makespan_s"] / r["oracle_makespan_s"] for r in agreed
+              if r.get("oracle_makespan_s")]
     return {
         "cases": rows,
         "worst_ratio": max(ratios, default=None),

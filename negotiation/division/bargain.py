@@ -70,7 +70,7 @@ class CutSettings:
     max_steps: int = 60
     generations: int = 2
     offspring: int = 6
-    suggestion_steps: int = 6
+    suggestion_steps: int = 8
     seed: int = 0
 
 
@@ -80,6 +80,9 @@ def family_digest(family: CutFamily) -> bytes:
     h.update(np.float64(family.direction_rad).tobytes())
     return h.digest()[:8]
 
+
+GRID_POINTS = 9
+"""Cuts of a coarse grid in every counteroffer search's first generation."""
 
 NO_BID = -1.0
 """``seconds_rejected`` of a first claim (nothing rejected yet)."""
@@ -133,7 +136,7 @@ class CutBargainer:
         self.last_step = 0
         self.claim_u = 1.0 if side is Side.LOW else 0.0
         self._their_u: float | None = None
-        self._last_exact = math.inf
+        self._last_exact: float | None = None  # the makespan of its own last offer
         self.outcome: Outcome | None = None
         self.agreed_u: float | None = None
         self.evaluations = 0
@@ -205,13 +208,14 @@ class CutBargainer:
             return []
         if isinstance(message, Offer):
             self.last_step = message.step
-            self._last_exact = math.inf
+            self._last_exact = None
             if len(message.params) >= 3 and message.params[2] != NO_BID and self.turn > 0:
                 # Its time for the cut it rejected (the one this party offered last): that
                 # cut's makespan is now known exactly.
                 rejected = _from_wire(message.params[2])
                 self.bids.append((self._opponent_fraction(self.claim_u), rejected))
-                self._last_exact = max(self.own_seconds(self.claim_u), rejected)
+                if self.turn > 1:  # a real proposal, not the first claim on everything
+                    self._last_exact = max(self.own_seconds(self.claim_u), rejected)
             self._their_u = float(message.params[0])
             return self._answer(float(message.params[0]), _from_wire(message.params[1]))
         return []
@@ -239,8 +243,12 @@ class CutBargainer:
         counter = self._counter()
         expected = self._estimated_makespan(counter)
         tolerance = self.settings.tolerance / self.discount_factor ** self.turn
-        good = (offered <= (1.0 + tolerance) * min(expected, self._last_exact)
-                or offered <= self._last_exact)
+        # Its own expectation counts once the opponent's time is known at two cuts
+        # between the extremes (one point and the first claim say little of its shape).
+        informed = sum(1 for f, t in self.bids if 0.0 < f < 1.0 and math.isfinite(t)) >= 2
+        known = self._last_exact if self._last_exact is not None else math.inf
+        good = ((informed and offered <= (1.0 + tolerance) * min(expected, known))
+                or (self._last_exact is not None and offered <= self._last_exact))
         if math.isfinite(offered) and self._opponent_fraction(u) < 1.0 and good:
             step = self.last_step + 1
             self.last_step = step
@@ -292,7 +300,10 @@ class CutBargainer:
             values = [-self._estimated_makespan(float(u)) for u in claims[:, 0]]
             return np.nan_to_num(np.array(values), neginf=-1e30)
 
-        hint = np.array([[self._suggestion()]])
+        # The first generation: the regula-falsi point, the opponent's cut and a coarse
+        # grid (cuts through a concave field jump where a side loses a whole arm).
+        hint = np.vstack([[[self._suggestion()]], [[self._their_u or 0.0]],
+                          np.linspace(0.0, 1.0, GRID_POINTS)[:, None]])
         result = self._search.maximise(objective, np.array([self.claim_u]),
                                        memory=self._memory, extra=hint)
         if result.value <= -1e30:

@@ -128,10 +128,12 @@ def _side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpec],
     endurances = [m.endurance_s for m in members]
 
     def at(u: float) -> float:
-        low, high, _ = family.split(u)
+        low, high, valid = family.split(u)
         geometry = low if side is Side.LOW else high
         if geometry.is_empty:
             return 0.0
+        if not valid:
+            return math.inf  # a side in parts is never acceptable
         piece = Piece(geometry)
         return factor * balanced_seconds([m.estimate(piece) for m in members], endurances)
 

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import pytest
 import shapely
-from fleet_files import latlon, write_fleet
-from shapely.geometry import LineString
+from fleet_files import latlon, polygon_geojson, write_fleet
+from shapely.geometry import LineString, Point
 
 from fleet.config import load_fleet
 from fleet.planning import (
@@ -15,6 +16,7 @@ from fleet.planning import (
     load_survey,
     negotiate_ground,
     plan_missions,
+    plan_summary,
     starts_from_config,
 )
 from missions.geodesy import GeoPoint
@@ -58,3 +60,47 @@ def test_a_start_inside_the_own_zone_is_a_clear_planning_error(tmp_path):
     assert starts[owner] == GeoPoint(*inside)
     with pytest.raises(PlanningError, match="inside its own no-fly zone"):
         plan_missions(config, survey, negotiate_ground(config, survey, starts), starts)
+
+
+def test_one_vehicle_plans_the_whole_area_without_a_negotiation(tmp_path):
+    config = load_fleet(write_fleet(tmp_path, vehicles=2))  # hexa has no zone of its own
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    agreement = negotiate_ground(config, survey, starts, names=["hexa"])
+    summary = plan_summary(plan_missions(config, survey, agreement, starts))
+    assert summary["outcome"] == "ok" and summary["steps"] == 0
+    (vehicle,) = summary["vehicles"]
+    assert vehicle["name"] == "hexa"
+    assert vehicle["area_m2"] == pytest.approx(survey.area_m.area, rel=1e-6)
+    assert vehicle["flight_time_s"] > 0
+
+
+def test_a_vehicle_that_cannot_finish_its_part_is_a_planning_error(tmp_path, capsys):
+    from fleet.cli import main
+
+    path = write_fleet(tmp_path, vehicles=2)
+    text = path.read_text()
+    assert "endurance_s = 1500" in text  # hexa's
+    path.write_text(text.replace("endurance_s = 1500", "endurance_s = 30"))
+    assert main(["plan", str(path), "--out", str(tmp_path / "plans")]) == 5
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "endurance" in err[0]
+
+
+def test_pieces_are_connected_and_paths_stay_inside_a_c_shaped_field(tmp_path):
+    c_shape = [(0, 0), (600, 0), (600, 150), (200, 150), (200, 350), (600, 350), (600, 500),
+               (0, 500)]
+    (tmp_path / "c.geojson").write_text(polygon_geojson(c_shape))
+    config = load_fleet(write_fleet(tmp_path, vehicles=4))
+    config = replace(config, survey=replace(config.survey, area=tmp_path / "c.geojson"),
+                     vehicles=tuple(replace(v, no_fly_zones=()) for v in config.vehicles))
+    survey, fleet_plan = plan(config)
+    area = survey.area_m.buffer(0.5)
+    for name, vp in fleet_plan.vehicles.items():
+        assert vp.sub_area_m.geom_type == "Polygon", name  # one piece
+        points = [Point(p) for p in vp.mission.waypoints_m]
+        inside = [i for i, p in enumerate(points) if area.covers(p)]
+        survey_path = LineString(vp.mission.waypoints_m[inside[0]:inside[-1] + 1])
+        assert survey_path.difference(area).length == 0.0, name  # transits inside
+    union = shapely.union_all([vp.sub_area_m for vp in fleet_plan.vehicles.values()])
+    assert survey.area_m.symmetric_difference(union).area <= 1e-6 * survey.area_m.area
