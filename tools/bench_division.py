@@ -249,7 +249,8 @@ def darp_split_s(config: FleetConfig, survey: Survey, starts: dict,
     areas = np.array([c.area for c in cells])
     names = [v.name for v in config.vehicles]
     homes = np.array([survey.frame.point_to_local(starts[n]) for n in names])
-    target = np.array([rates[n] for n in names])
+    slowest = min(rates.values())
+    target = np.array([rates.get(n, slowest) for n in names])  # idle ones: the slowest
     target = target / target.sum() * areas.sum()
     distance = np.hypot(centres[:, None, 0] - homes[None, :, 0],
                         centres[:, None, 1] - homes[None, :, 1])

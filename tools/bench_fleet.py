@@ -5,8 +5,9 @@ private no-fly zone) surveys a 1.02 km² L-shaped field. Printed side by side:
 
 * the makespan (time until the last vehicle is done) of the negotiated plan, from the
   missions' own flight-time estimates and from simulated flights;
-* (a) a centralised split: strips with areas proportional to capability
-  (speed × swath × endurance), planned with the same lawnmower pipeline;
+* (a) the oracle: the centralised min-makespan division over the same partition family
+  and time model (``negotiation.division.recursive.oracle_divide``), planned with the
+  same lawnmower pipeline;
 * (b) Mission Planner's way: one survey grid of the whole field at the narrowest swath,
   its waypoints split evenly and in order among the vehicles;
 * the covered fraction of the field by the simulated flown tracks, metres flown by a
@@ -27,7 +28,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import shapely
 from shapely.geometry import LineString
 
@@ -37,7 +37,6 @@ from fleet.planning import (
     load_survey,
     negotiate_ground,
     plan_missions,
-    plan_vehicle_mission,
     starts_from_config,
     swath_for,
 )
@@ -46,7 +45,7 @@ from fleet.run import FleetRun, RunOptions
 from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
 from missions.coverage.pipeline import plan_survey
 from missions.coverage.spacing import SwathSpacing
-from negotiation.tasks.area import AreaSurveyTask
+from negotiation.division.recursive import oracle_divide
 
 LAT0, LON0 = 40.40, -3.60
 FIELD_M = [(0, 0), (1200, 0), (1200, 500), (700, 500), (700, 1100), (0, 1100)]
@@ -90,20 +89,12 @@ def write_bench_fleet(folder: Path, vehicles: int = 4) -> Path:
     return path
 
 
-def centralised_makespan_s(config: FleetConfig, survey, starts, order: list[str]) -> float:
-    """(a): strips proportional to capability, in the negotiated strip order."""
-    caps = {v.name: v.cruise_speed_m_s * swath_for(config, v) * v.endurance_s
-            for v in config.vehicles}
-    total = sum(caps.values())
-    cuts = np.cumsum([0.0] + [caps[n] / total for n in order])
-    cuts[-1] = 1.0
-    task = AreaSurveyTask(survey.area_m)
-    strips = task.partition_geometries(np.column_stack([cuts[:-1], cuts[1:]]))
-    times = []
-    for name, strip in zip(order, strips, strict=True):
-        mission = plan_vehicle_mission(config, survey, config.vehicle(name), strip, starts[name])
-        times.append(mission.estimates.flight_time_s)
-    return max(times)
+def oracle_makespan_s(config: FleetConfig, survey, starts) -> float:
+    """(a): the oracle, the centralised min-makespan division over the same partition
+    family (recursive straight cuts) and time model, each cut by root finding."""
+    agreement = negotiate_ground(config, survey, starts, divider=oracle_divide)
+    plan = plan_missions(config, survey, agreement, starts)
+    return plan.makespan_s()
 
 
 def even_split_makespan_s(config: FleetConfig, survey, starts) -> float:
@@ -187,8 +178,7 @@ def main(argv: list[str] | None = None) -> int:
         plan = plan_missions(config, survey, agreement, starts)
         plan_s = time.perf_counter() - t0
         negotiated = plan.makespan_s()
-        order = sorted(agreement.claims, key=lambda n: agreement.claims[n][0])
-        central = centralised_makespan_s(config, survey, starts, order)
+        central = oracle_makespan_s(config, survey, starts)
         even = even_split_makespan_s(config, survey, starts)
         flight = None if args.no_flight else simulated_flight(config, args.time_scale)
         eight = eight_vehicles_verified_s(folder)
@@ -196,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {
         "makespan_negotiated_s": round(negotiated, 1),
         "makespan_negotiated_flown_s": None if flight is None else round(flight["makespan_s"], 1),
-        "makespan_centralised_s": round(central, 1),
+        "makespan_oracle_s": round(central, 1),
         "makespan_even_split_s": round(even, 1),
         "covered_fraction": None if flight is None else round(flight["covered_sim_tracks"], 5),
         "covered_fraction_gcs_tracks": None if flight is None
@@ -219,9 +209,9 @@ def main(argv: list[str] | None = None) -> int:
     if flight is not None:
         print(f"{'negotiated (simulated flights)':<34}{flight['makespan_s']:>11.0f}s"
               f"{flight['makespan_s'] / negotiated:>15.3f}x")
-    print(f"{'(a) centralised, ∝ capability':<34}{central:>11.0f}s{central / negotiated:>15.3f}x")
+    print(f"{'(a) oracle (central, same family)':<34}{central:>11.0f}s{central / negotiated:>15.3f}x")
     print(f"{'(b) Mission Planner even split':<34}{even:>11.0f}s{even / negotiated:>15.3f}x")
-    print(f"negotiated / (a) = {ratio_a:.3f} (floor ≤ 1.05); negotiated / (b) = {ratio_b:.3f} "
+    print(f"negotiated / (a) = {ratio_a:.3f} (floor ≤ 1.03); negotiated / (b) = {ratio_b:.3f} "
           "(floor < 1)")
     if flight is not None:
         print(f"covered by flown tracks: {flight['covered_sim_tracks']:.4%} (simulator's tracks), "
