@@ -387,7 +387,8 @@ def division_agreement(area: Polygon | MultiPolygon, config: FleetConfig,
                        planned: Mapping[str, float]) -> AreaAgreement:
     """The division as the :class:`AreaAgreement` the rest of the fleet layer reads."""
     task = AreaSurveyTask(area)
-    total = area.area
+    # The pieces tile the area up to the micrometre grid their cuts are snapped to.
+    total = sum(p.area for p in division.pieces.values()) or area.area
     shares = {n: division.pieces[n].area / total for n in division.pieces}
     vehicles = [config.vehicle(n) for n in names]
     capability = capability_shares([(v.cruise_speed_m_s, swath_for(config, v), v.endurance_s)
