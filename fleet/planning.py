@@ -176,6 +176,9 @@ def agent_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoi
     return specs
 
 
+ZONE_MARGIN_SWATHS = 0.5
+"""How far (in swaths, plus the turn radius) a vehicle's piece keeps off its own zones."""
+
 CLIMB_RATE_M_S = 2.5
 """Climb to survey altitude: ArduCopter's default WPNAV_SPEED_UP (250 cm/s,
 libraries/AC_WPNav/AC_WPNav.cpp: WPNAV_WP_SPEED_UP_DEFAULT)."""
@@ -204,7 +207,8 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
     radius = vehicle.min_turn_radius_m
     # A swath and a turn of margin: the planner's links and turns run along the piece's
     # boundary, so a piece touching the zone could still lead the path into it.
-    zones = (shapely.union_all(list(no_fly_m)).buffer(swath + radius) if no_fly_m else None)
+    zones = (shapely.union_all(list(no_fly_m)).buffer(ZONE_MARGIN_SWATHS * swath + radius)
+             if no_fly_m else None)
     turns = turn_model_for(radius)
     climb_s = altitude_for(config, vehicle) / CLIMB_RATE_M_S
     corner_s = 0.0 if radius > 0 else 2.0 * speed / ACCELERATION_M_S2
@@ -331,9 +335,12 @@ def negotiate_ground(
     coalitions: dict[frozenset[str], float] = {}
     best: tuple[float, Division, dict[str, float]] | None = None
     total_wall_s = 0.0
+    events: dict[int, list[NegotiationEvent]] = {}
     for _ in range(CALIBRATION_ROUNDS if len(active) > 1 else 1):
         specs = division_specs(config, survey, starts, active, calibration)
-        division = divider(area, specs, settings, observer, coalitions)
+        recorded: list[NegotiationEvent] = []
+        division = divider(area, specs, settings, recorded.append, coalitions)
+        events[id(division)] = recorded
         total_wall_s += division.wall_time_s
         if division.failure is not None:
             raise PlanningError(f"the division failed: {division.failure}; check the "
@@ -351,6 +358,9 @@ def negotiate_ground(
     assert best is not None
     _, division, planned = best
     division.wall_time_s = total_wall_s
+    for event in events[id(division)]:  # the observer sees the division that is kept
+        if observer is not None:
+            observer(event)
     return division_agreement(area, config, active, dropped, division, planned)
 
 

@@ -329,8 +329,10 @@ class CutResult:
     wall_time_s: float
 
 
-def run_cut_bargain(starter: CutBargainer, responder: CutBargainer) -> CutResult:
-    """Drive the two parties (the first starts) over an in-process byte bus to the end."""
+def run_cut_bargain(starter: CutBargainer, responder: CutBargainer,
+                    on_move: Callable[[Offer | Accept], None] | None = None) -> CutResult:
+    """Drive the two parties (the first starts) over an in-process byte bus to the end;
+    ``on_move`` sees every offer and accept as delivered."""
     began = time.perf_counter()
     queue: deque[tuple[int, bytes]] = deque(
         (starter.agent_id, encode(m)) for m in starter.start(responder.agent_id))
@@ -340,6 +342,10 @@ def run_cut_bargain(starter: CutBargainer, responder: CutBargainer) -> CutResult
         sender, data = queue.popleft()
         messages += 1
         wire_bytes += len(data)
+        if on_move is not None:
+            move = decode(data)
+            if isinstance(move, Offer | Accept):
+                on_move(move)
         for agent_id, party in parties.items():
             if agent_id == sender:
                 continue

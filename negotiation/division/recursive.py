@@ -47,6 +47,7 @@ from negotiation.events import (
     Outcome,
     StepSummary,
 )
+from negotiation.messages import Accept, Offer
 
 __all__ = ["CutRecord", "Division", "DivisionAgentSpec", "PieceSeconds", "divide_area",
            "oracle_divide"]
@@ -119,8 +120,9 @@ class Division:
 DIRECTION_ATTEMPTS = 4
 """Cut directions a node tries before its division fails."""
 
-CutFinder = Callable[[CutFamily, Callable[[float], float], Callable[[float], float],
-                      float, float, int, CutSettings], CutResult]
+CutFinder = Callable[..., CutResult]
+"""``(family, low_at, high_at, low_delta, high_delta, negotiation_id, settings,
+on_move)`` to the cut's :class:`CutResult`."""
 
 
 def _side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpec],
@@ -142,16 +144,18 @@ def _side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpec],
 
 def negotiated_cut(family: CutFamily, low_at: Callable[[float], float],
                    high_at: Callable[[float], float], low_delta: float, high_delta: float,
-                   negotiation_id: int, settings: CutSettings) -> CutResult:
+                   negotiation_id: int, settings: CutSettings,
+                   on_move: Callable[[Offer | Accept], None] | None = None) -> CutResult:
     """The cut as the two coalitions bargain it (the low side starts)."""
     low = CutBargainer(1, family, Side.LOW, low_at, low_delta, settings, negotiation_id)
     high = CutBargainer(2, family, Side.HIGH, high_at, high_delta, settings, negotiation_id)
-    return run_cut_bargain(low, high)
+    return run_cut_bargain(low, high, on_move)
 
 
 def oracle_cut(family: CutFamily, low_at: Callable[[float], float],
                high_at: Callable[[float], float], low_delta: float, high_delta: float,
-               negotiation_id: int, settings: CutSettings) -> CutResult:
+               negotiation_id: int, settings: CutSettings,
+               on_move: Callable[[Offer | Accept], None] | None = None) -> CutResult:
     """The cut a central planner with every estimate would choose: the root of
     ``low_time(u) − high_time(u)`` (increasing in ``u``), by Illinois regula falsi."""
     began = time.perf_counter()
@@ -230,6 +234,7 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
                     division.seconds[m.name] = m.estimate(Piece(node)).total_s
             continue
         k = len(members) // 2
+        best: tuple[tuple[bool, float], tuple] | None = None
         for attempt, direction in enumerate(
                 ranked_directions(node, (k / len(members), k / len(members)))):
             # Another direction when a bargain finds no cut both coalitions can fly (a
@@ -244,16 +249,45 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
                                    coalition_factors.get(frozenset(low_names), 1.0))
             high_at = _side_seconds(family, high_members, Side.HIGH,
                                     coalition_factors.get(frozenset(high_names), 1.0))
+            def on_move(move: Offer | Accept, low_members: Sequence[DivisionAgentSpec]
+                        = low_members, high_members: Sequence[DivisionAgentSpec] = high_members,
+                        family: CutFamily = family) -> None:
+                # One StepSummary per move: the mover's coalition as it claims.
+                low, high, _ = family.split(float(move.params[0]))
+                group, side = ((low_members, low) if move.sender == 1
+                               else (high_members, high))
+                for m in group:
+                    node_share[m.name] = side.area / total / len(group)
+                emit(StepSummary(division.steps + move.step, ids[group[0].name],
+                                 "offer" if isinstance(move, Offer) else "accept",
+                                 tuple((ids[n], s) for n, s in node_share.items()),
+                                 total, 0.0, 0.0, total))
+
             result = finder(family, low_at, high_at,
                             min(m.discount_factor for m in low_members),
                             min(m.discount_factor for m in high_members),
-                            len(division.cuts) + 1, settings)
+                            len(division.cuts) + 1, settings, on_move)
             division.steps += result.steps
             division.messages += result.messages
             division.wire_bytes += result.wire_bytes
             division.evaluations += result.evaluations
-            if result.outcome is Outcome.AGREED or attempt + 1 >= DIRECTION_ATTEMPTS:
+            if result.outcome is Outcome.AGREED and result.u is not None:
+                # An agreement that leaves a coalition nothing (its members' zones or
+                # transits rule out every cut of this direction) makes the node try its
+                # next direction; the best agreement is kept, pieces for all first.
+                low_piece, high_piece, _ = family.split(result.u)
+                idle = low_piece.is_empty or high_piece.is_empty
+                score = (idle, max(low_at(result.u), high_at(result.u)))
+                if best is None or score < best[0]:
+                    best = (score, (direction, low_members, high_members, family, low_at,
+                                    high_at, result, low_names, high_names))
+                if not idle:
+                    break
+            if attempt + 1 >= DIRECTION_ATTEMPTS:
                 break
+        if best is not None:
+            (direction, low_members, high_members, family, low_at, high_at, result,
+             low_names, high_names) = best[1]
         if result.outcome is not Outcome.AGREED or result.u is None:
             division.outcome = result.outcome
             division.failure = (
@@ -276,9 +310,6 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
         for group, side_area in ((low_members, low.area), (high_members, high.area)):
             for m in group:
                 node_share[m.name] = side_area / total / len(group)
-        emit(StepSummary(division.steps, ids[low_members[0].name], "accept",
-                         tuple((ids[n], s) for n, s in node_share.items()), total, 0.0, 0.0,
-                         total))
     if division.failure is None:
         for m in agents:
             needed = division.seconds.get(m.name, 0.0)
