@@ -116,6 +116,14 @@ class FleetRunProcess:
         except json.JSONDecodeError:
             raise AssertionError(f"--json printed no JSON object: {out!r}; stderr:\n" +
                                  "\n".join(self.lines[-40:])) from None
+        # What the run measured, for the record (pytest -s shows it).
+        print(json.dumps({"exit_code": self.proc.returncode, "outcome": summary.get("outcome"),
+                          "covered_fraction": summary.get("covered_fraction"),
+                          "renegotiations": summary.get("renegotiations"),
+                          "wall_time_s": summary.get("wall_time_s"),
+                          "vehicles": [{k: v.get(k) for k in ("name", "state", "attempts",
+                                                              "verified", "flown_m")}
+                                       for v in summary.get("vehicles", [])]}))
         return self.proc.returncode, summary
 
 
