@@ -107,6 +107,7 @@ class FleetRun:
         self._furthest: dict[str, int] = {}  # furthest current item of each one's mission
         self._silent_since: dict[str, float] = {}  # link went silent (monotonic s)
         self._signing_problems: list[str] = []  # why silent vehicles were, if signing
+        self._answered: set[str] = set()  # vehicles whose heartbeat came (ready or not)
         self._lock = threading.Lock()
 
     # --- helpers ----------------------------------------------------------------------
@@ -174,6 +175,13 @@ class FleetRun:
         if not ready:
             if self._signing_problems:
                 raise LinkFailure(f"no vehicle answered: {self._signing_problems[0]}")
+            not_ready = [r for r in self.runs.values() if r.vehicle is None
+                         and r.state is S.LEFT_OUT and r.name in self._answered]
+            if not_ready:
+                # They answered but never became ready: say why, not "no answer".
+                r = not_ready[0]
+                raise LinkFailure(f"no vehicle became ready within --connect-timeout: "
+                                  f"{r.name}: {r.sm.reason}")
             raise LinkFailure("no vehicle answered; check the connection strings and that "
                               "the vehicles (or `fleet sim`) are running")
         self._negotiate_and_plan([r.name for r in ready])
@@ -209,6 +217,7 @@ class FleetRun:
                        f"{self.options.connect_timeout_s:g} s"
                        f"{f' ({why})' if why else ''}; left out of the survey")
         ready_deadline = max(deadline, time.monotonic() + 2.0)
+        self._answered = set(found)
         for name, vehicle in found.items():
             r = self.runs[name]
             try:

@@ -46,7 +46,6 @@ from dataclasses import dataclass
 
 from mavlink_io.autopilots import Autopilot, autopilot_for
 from mavlink_io.autopilots.base import (
-    ESTIMATOR_BAD_FLAGS,
     ESTIMATOR_NEEDED_FLAGS,
     MODE_FLAG_SAFETY_ARMED,
 )
@@ -57,8 +56,16 @@ GPS_FIX_TYPE_3D = 3
 SYS_STATUS_PREARM_CHECK = 0x10000000  # MAV_SYS_STATUS_PREARM_CHECK
 _ESTIMATOR_NAMES = {1: "attitude", 2: "horizontal velocity", 4: "vertical velocity",
                     16: "absolute horizontal position", 32: "absolute vertical position"}
-_ESTIMATOR_BAD_NAMES = {128: "constant-position mode (no GPS)", 1024: "uninitialised",
-                        32768: "GPS glitch"}
+# What makes an estimator unusable differs by message. ArduPilot's EKF_STATUS_REPORT
+# (EKF_STATUS_FLAGS): constant-position mode, uninitialised, GPS glitching. PX4's
+# ESTIMATOR_STATUS (ESTIMATOR_STATUS_FLAGS): GPS glitch, accelerometer error; PX4 also
+# sets CONST_POS_MODE whenever the vehicle is at rest (src/modules/ekf2/EKF/
+# ekf_helper.cpp: get_ekf_soln_status), so on PX4 it says nothing about the fix.
+_ESTIMATOR_BAD_NAMES = {
+    "EKF_STATUS_REPORT": {128: "constant-position mode (no GPS)", 1024: "uninitialised",
+                          32768: "GPS glitch"},
+    "ESTIMATOR_STATUS": {1024: "GPS glitch", 2048: "accelerometer error"},
+}
 
 
 @dataclass(frozen=True)
@@ -188,14 +195,22 @@ class EstimatorStatus:
 
     @property
     def healthy(self) -> bool:
+        bad = sum(_ESTIMATOR_BAD_NAMES.get(self.source, {}))
         return (self.flags & ESTIMATOR_NEEDED_FLAGS == ESTIMATOR_NEEDED_FLAGS
-                and not self.flags & ESTIMATOR_BAD_FLAGS)
+                and not self.flags & bad)
 
     @property
     def missing(self) -> tuple[str, ...]:
-        """What a healthy estimator has and this one lacks (or has but should not)."""
+        """What a healthy estimator has and this one lacks (or has but should not).
+
+        >>> EstimatorStatus("ESTIMATOR_STATUS", 0x3FF, 0.0).missing  # PX4 at rest: fine
+        ()
+        >>> EstimatorStatus("EKF_STATUS_REPORT", 0xA7, 0.0).missing
+        ('absolute horizontal position', 'constant-position mode (no GPS)')
+        """
         out = [name for bit, name in _ESTIMATOR_NAMES.items() if not self.flags & bit]
-        out += [name for bit, name in _ESTIMATOR_BAD_NAMES.items() if self.flags & bit]
+        out += [name for bit, name in _ESTIMATOR_BAD_NAMES.get(self.source, {}).items()
+                if self.flags & bit]
         return tuple(out)
 
 

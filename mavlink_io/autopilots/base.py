@@ -98,7 +98,6 @@ class StartSequence:
 # adds CONST_POS_MODE 128 (no GPS: holding a constant position) and UNINITIALIZED 1024, and
 # both put GPS_GLITCH at 32768.
 ESTIMATOR_NEEDED_FLAGS = 1 | 2 | 4 | 16 | 32
-ESTIMATOR_BAD_FLAGS = 128 | 1024 | 32768
 
 
 def f32(x: float) -> float:

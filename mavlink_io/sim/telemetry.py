@@ -56,6 +56,7 @@ _SENSORS = (0x01 | 0x02 | 0x04 | 0x08 | _GPS | 0x8000 | _AHRS | 0x2000000)
 # too, relative, absolute and predicted (0x33F = 831, what a healthy ArduPilot EKF reads).
 ESTIMATOR_FLAGS_NO_FIX = 0x01 | 0x04 | 0x20 | 0x80
 ESTIMATOR_FLAGS_FIXED = 0x01 | 0x02 | 0x04 | 0x08 | 0x10 | 0x20 | 0x100 | 0x200
+ESTIMATOR_CONST_POS_MODE = 0x80
 _CAPABILITIES = (
     const("MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT") | const("MAV_PROTOCOL_CAPABILITY_MISSION_INT")
     | const("MAV_PROTOCOL_CAPABILITY_COMMAND_INT") | const("MAV_PROTOCOL_CAPABILITY_MAVLINK2")
@@ -179,9 +180,15 @@ def build(name: str, s: VehicleState, ctx: TelemetryContext) -> Message | None:
             airspeed_variance=0.0)
     if name == "ESTIMATOR_STATUS":
         ok = ctx.gps_fixed
+        flags = ESTIMATOR_FLAGS_FIXED if ok else ESTIMATOR_FLAGS_NO_FIX
+        if s.landed_state is LandedState.ON_GROUND:
+            # PX4 sets CONST_POS_MODE while the vehicle is at rest, fix or not
+            # (src/modules/ekf2/EKF/ekf_helper.cpp: get_ekf_soln_status, vehicle_at_rest):
+            # a stock PX4 SIH quad on the ground reports 0x3ff.
+            flags |= ESTIMATOR_CONST_POS_MODE
         return build_message(
             "ESTIMATOR_STATUS", time_usec=int(ctx.time_boot_s * 1e6),
-            flags=ESTIMATOR_FLAGS_FIXED if ok else ESTIMATOR_FLAGS_NO_FIX,
+            flags=flags,
             vel_ratio=0.1, pos_horiz_ratio=0.1 if ok else 0.0, pos_vert_ratio=0.1,
             mag_ratio=0.1, hagl_ratio=0.0, tas_ratio=0.0,
             pos_horiz_accuracy=0.4 if ok else 0.0, pos_vert_accuracy=0.7)

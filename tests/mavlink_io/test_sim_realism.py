@@ -233,7 +233,9 @@ def test_zeros_no_fix_and_no_home_until_the_gps_has_its_fix(autopilot: str) -> N
         assert gcs.recv("GPS_RAW_INT", where=lambda m: m.fix_type == 3) is not None
         ready = gcs.recv("SYS_STATUS", where=lambda m: m.onboard_control_sensors_health & PREARM)
         assert ready is not None and ready.onboard_control_sensors_health & GPS_BIT
-        assert gcs.recv(estimator, where=lambda m: m.flags == 0x33F) is not None
+        # Healthy; PX4 adds CONST_POS_MODE (0x80) while at rest (ekf_helper.cpp).
+        healthy = 0x33F | (0x80 if autopilot == "px4" else 0)
+        assert gcs.recv(estimator, where=lambda m: m.flags == healthy) is not None
         assert sim.errors == []
 
 
