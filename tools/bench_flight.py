@@ -10,14 +10,24 @@ team (ArduCopter quad, PX4 quad, ArduPlane wing) with the project's own planner
   vehicle's own piece, over the piece's area; ``flown_coverage``: the same for the
   flown track;
 * ``cross_track_p50_m`` / ``_p95_m``: the distance from each track sample of the survey
-  phase (first to last waypoint item) to the planned path;
+  phase (first to last waypoint item) to the planned path; ``pass_cross_track_p95_m``:
+  the same along the passes only, while a pass's end waypoint is the current item, to
+  that pass's line (:func:`pass_cross_track_m`, issue 8's SITL floor);
 * ``predicted_s``: the mission's own estimate; ``flown_s``: from arming to the end
   (landed and disarmed, or settled in the loiter over home for an ArduPlane RTL);
   ``time_ratio`` = flown / predicted;
 * ``ended``: ``landed``, ``loiter_home`` or ``timeout`` (not done within 3x the
   prediction).
 
-Run: ``python tools/bench_flight.py [--json] [--seed N] [--fields 3] [--time-scale 60]``.
+With ``--sitl-arduplane PATH`` (a stock ArduPlane SITL binary the user built; nothing
+here builds it) the first field's wing mission is also flown on the real autopilot: one
+SITL process (``--sitl-instance``, ``--sitl-speedup``), started and stopped here, the
+same upload and start through ``mavlink_io.GroundStation``, GLOBAL_POSITION_INT asked at
+10 Hz and timed by the autopilot's clock; its row (``wing@sitl``) is measured as the
+simulator's is and printed beside it.
+
+Run: ``python tools/bench_flight.py [--json] [--seed N] [--fields 3] [--time-scale 60]
+[--sitl-arduplane PATH [--sitl-defaults PARM] [--sitl-track CSV]]``.
 """
 
 from __future__ import annotations
@@ -26,10 +36,13 @@ import argparse
 import json
 import math
 import random
+import socket
+import subprocess
 import sys
 import tempfile
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -53,14 +66,20 @@ from mavlink_io.sim import SimVehicle
 from mavlink_io.sim.geo import offset_m
 from mavlink_io.sim.kinematics import FixedWingFlight
 from mavlink_io.sim.vehicle_state import Behaviour, SimState, TrackPoint
+from mavlink_io.streams import StreamConfig
+from missions.coverage.cell_paths import LegKind
 from missions.geodesy import LocalFrame
 from missions.items import MissionItem
+from missions.mission import SurveyMission
 
 LAT0, LON0 = 40.45, -3.75
-TEAM = [  # name, autopilot, speed m/s, swath m, min turn radius m (0: multirotor)
-    ("copter", "ardupilot", 10.0, 40.0, 0.0),
-    ("px4quad", "px4", 8.0, 35.0, 0.0),
-    ("wing", "ardupilot", 22.0, 60.0, 50.0),
+TEAM = [  # name, autopilot, speed m/s, swath m, min turn radius m (0: multirotor), extra keys
+    ("copter", "ardupilot", 10.0, 40.0, 0.0, {}),
+    ("px4quad", "px4", 8.0, 35.0, 0.0, {}),
+    # A wing is given what its user would give it (README: fleet-file keys): room outside
+    # its piece to run in, run out and turn (a run-in of L1 = 89 m plus a turn of 2R), and
+    # side overlap for the cross-track error of L1 guidance.
+    ("wing", "ardupilot", 22.0, 60.0, 50.0, {"turnaround_m": 250.0}),
 ]
 
 
@@ -105,12 +124,13 @@ def write_fleet(folder: Path, outer: Ring, holes: list[Ring], seed: int) -> Path
               (min(xs) - 60, max(ys) + 60)]
     lines = ["[survey]", 'area = "field.geojson"', "altitude_m = 60", "",
              "[negotiation]", f"seed = {seed}", ""]
-    for i, (name, autopilot, speed, swath, turn) in enumerate(TEAM):
+    for i, (name, autopilot, speed, swath, turn, extra) in enumerate(TEAM):
         lon, lat = _lonlat(*starts[i])
         lines += ["[[vehicles]]", f'name = "{name}"', 'connection = "udpout:127.0.0.1:1"',
                   f"system_id = {i + 1}", f'autopilot = "{autopilot}"',
                   f"cruise_speed_m_s = {speed}", f"swath_m = {swath}", "endurance_s = 3600",
-                  f"min_turn_radius_m = {turn}", f"start = [{lat}, {lon}]", ""]
+                  f"min_turn_radius_m = {turn}", f"start = [{lat}, {lon}]",
+                  *(f"{key} = {value}" for key, value in extra.items()), ""]
     path = folder / "flight.toml"
     path.write_text("\n".join(lines))
     return path
@@ -124,7 +144,7 @@ def _piece_fraction(path_m: Sequence[tuple[float, float]], swath_m: float,
 
 
 def fly_field(kind: str, outer: Ring, holes: list[Ring], seed: int, time_scale: float,
-              folder: Path) -> list[dict[str, Any]]:
+              folder: Path, sitl: SitlPlane | None = None) -> list[dict[str, Any]]:
     config = with_free_ports(load_fleet(write_fleet(folder, outer, holes, seed)))
     survey = load_survey(config)
     starts = starts_from_config(config, survey)
@@ -157,28 +177,168 @@ def fly_field(kind: str, outer: Ring, holes: list[Ring], seed: int, time_scale: 
             track = by_name[n].track()
             track_m = [survey.frame.to_local(p.latitude_deg, p.longitude_deg) for p in track
                        if p.relative_altitude_m > 0.5]
-            planned_path = [tuple(p) for p in vp.mission.waypoints_m]
             first, last = _survey_seqs(by_name[n], vp.mission.items)
+            in_survey = [p for p in track if first <= p.mission_seq <= last
+                         and p.relative_altitude_m > 0.5]
             survey_m = np.array([survey.frame.to_local(p.latitude_deg, p.longitude_deg)
-                                 for p in track if first <= p.mission_seq <= last
-                                 and p.relative_altitude_m > 0.5], dtype=float).reshape(-1, 2)
-            cross = cross_track_m(survey_m, np.asarray(vp.mission.waypoints_m, dtype=float))
+                                 for p in in_survey], dtype=float).reshape(-1, 2)
+            user_index = {by_name[n].autopilot.vehicle_seq(i): i
+                          for i in range(len(vp.mission.items))}
+            survey_items = [user_index.get(p.mission_seq, -1) for p in in_survey]
             how = ended[n]
             flown_s = _flown_s(how, track, by_name[n], last, survey.frame.point_to_local(starts[n]),
                                survey.frame)
-            rows.append({
-                "field": kind, "vehicle": n,
-                "airframe": ("fixed_wing" if config.vehicle(n).min_turn_radius_m > 0
-                             else "multirotor") + f"/{config.vehicle(n).autopilot}",
-                "planned_coverage": round(_piece_fraction(planned_path, swath, vp.sub_area_m), 4),
-                "flown_coverage": round(_piece_fraction(track_m, swath, vp.sub_area_m), 4),
-                "cross_track_p50_m": round(float(np.percentile(cross, 50)), 2) if len(cross) else None,
-                "cross_track_p95_m": round(float(np.percentile(cross, 95)), 2) if len(cross) else None,
-                "predicted_s": round(predicted[n], 1), "flown_s": round(flown_s, 1),
-                "time_ratio": round(flown_s / predicted[n], 3) if predicted[n] > 0 else None,
-                "ended": how,
-            })
+            airframe = ("fixed_wing" if config.vehicle(n).min_turn_radius_m > 0
+                        else "multirotor") + f"/{config.vehicle(n).autopilot}"
+            rows.append(_row(kind, n, airframe, vp.mission, survey.frame, track_m, survey_m,
+                             survey_items, swath, vp.sub_area_m, flown_s, how))
+    if sitl is not None:
+        wing = next((n for n in names if config.vehicle(n).min_turn_radius_m > 0), None)
+        if wing is not None:
+            vp = plan.vehicles[wing]
+            rows.append(fly_on_sitl(sitl, kind, wing, vp.mission,
+                                    (starts[wing].latitude_deg, starts[wing].longitude_deg),
+                                    survey.frame, swath_for(config, config.vehicle(wing)),
+                                    vp.sub_area_m, folder))
     return rows
+
+
+@dataclass(frozen=True)
+class SitlPlane:
+    """A stock ArduPlane SITL binary (built by the user), its defaults file, the
+    instance (ports 5760 + 10 · instance) and the simulation speed-up."""
+
+    binary: Path
+    defaults: Path
+    instance: int = 30
+    speedup: float = 4.0
+    track_csv: Path | None = None
+
+
+@dataclass
+class _SitlTrack:
+    """GLOBAL_POSITION_INT samples: autopilot time s, lat, lon, relative alt m, armed,
+    the user index of the current mission item."""
+
+    samples: list[tuple[float, float, float, float, bool, int]] = field(default_factory=list)
+
+
+def fly_on_sitl(sitl: SitlPlane, kind: str, name: str, mission: SurveyMission,
+                home: tuple[float, float], frame: LocalFrame, swath_m: float,
+                piece: BaseGeometry, folder: Path) -> dict[str, Any]:
+    """Fly ``items`` on a real ArduPlane SITL started here (one process, stopped
+    afterwards) through the project's GroundStation, record GLOBAL_POSITION_INT at
+    10 Hz (autopilot time), and measure it as the simulator's row is measured."""
+    port = 5760 + 10 * sitl.instance
+    with socket.socket() as probe:
+        if probe.connect_ex(("127.0.0.1", port)) == 0:
+            raise SystemExit(f"bench_flight: port {port} is in use; pick another --sitl-instance")
+    log = folder / "sitl.out"
+    with open(log, "w") as out:
+        proc = subprocess.Popen(
+            [str(sitl.binary), "--model", "plane", "-w", "-I", str(sitl.instance),
+             "--speedup", f"{sitl.speedup:g}", "--home", f"{home[0]},{home[1]},600,0",
+             "--defaults", str(sitl.defaults)],
+            cwd=folder, stdout=out, stderr=subprocess.STDOUT)
+        try:
+            return _fly_sitl_mission(proc, log, port, sitl, kind, name, mission, frame,
+                                     swath_m, piece)
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(10)
+
+
+def _fly_sitl_mission(proc: subprocess.Popen, log: Path, port: int, sitl: SitlPlane,
+                      kind: str, name: str, mission: SurveyMission, frame: LocalFrame,
+                      swath_m: float, piece: BaseGeometry) -> dict[str, Any]:
+    items, predicted_s = mission.items, mission.estimates.flight_time_s
+    deadline = time.monotonic() + 60.0
+    while "Waiting for connection" not in log.read_text(errors="replace"):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            raise SystemExit(f"bench_flight: the SITL did not start (see {log.read_text()[-300:]!r})")
+        time.sleep(0.1)
+    streams = StreamConfig(rates_hz={"GLOBAL_POSITION_INT": 10.0})
+    track = _SitlTrack()
+    with GroundStation([f"tcp:127.0.0.1:{port}"], heartbeat_period_s=0.5,
+                       stream_config=streams) as gcs:
+        vehicle = gcs.wait_for_vehicle(None, 60.0)
+        telemetry = vehicle.telemetry
+
+        def record(msg: Any) -> None:
+            progress = telemetry.mission_progress
+            track.samples.append((msg.time_boot_ms / 1000.0, msg.lat / 1e7, msg.lon / 1e7,
+                                  msg.relative_alt / 1000.0, bool(telemetry.armed),
+                                  progress.current_index if progress else -1))
+
+        vehicle.subscribe("GLOBAL_POSITION_INT", handler=record)
+        vehicle.wait_ready(180.0)  # EKF and GPS settle in a minute of SITL time
+        report = vehicle.mission.upload(to_wire_items(items), attempts=3)
+        if not getattr(report, "verified", False):
+            raise SystemExit(f"bench_flight: SITL upload not verified: {report}")
+        start_survey(vehicle, 120.0)
+        ended = "timeout"
+        limit_s = 3.0 * predicted_s + 300.0
+        armed_at: float | None = None
+        while True:
+            time.sleep(0.2)
+            if proc.poll() is not None:
+                raise SystemExit("bench_flight: the SITL process ended during the flight")
+            samples = list(track.samples)
+            if not samples:
+                continue
+            if armed_at is None:
+                armed_at = next((s[0] for s in samples if s[4]), None)
+                continue
+            if not samples[-1][4]:
+                ended = "landed"
+                break
+            if samples[-1][0] - armed_at > limit_s:
+                break
+    samples = [s for s in track.samples if armed_at is not None and s[0] >= armed_at]
+    airborne = [s for s in samples if s[3] > 0.5]
+    track_m = [frame.to_local(s[1], s[2]) for s in airborne]
+    waypoints = [i for i, item in enumerate(items) if int(item.command) == 16]
+    in_survey = [s for s in airborne if waypoints[0] <= s[5] <= waypoints[-1]]
+    survey_m = np.array([frame.to_local(s[1], s[2]) for s in in_survey],
+                        dtype=float).reshape(-1, 2)
+    flown_s = (samples[-1][0] - samples[0][0]) if samples else 0.0
+    if sitl.track_csv is not None:
+        with open(sitl.track_csv, "w") as out:
+            out.write("time_s,latitude_deg,longitude_deg,relative_altitude_m,armed,item\n")
+            out.writelines(f"{t:.2f},{la:.7f},{lo:.7f},{alt:.2f},{int(arm)},{item}\n"
+                           for t, la, lo, alt, arm, item in samples)
+    return _row(kind, f"{name}@sitl", "fixed_wing/arduplane-sitl", mission, frame, track_m,
+                survey_m, [s[5] for s in in_survey], swath_m, piece, flown_s, ended)
+
+
+def _row(kind: str, name: str, airframe: str, mission: SurveyMission, frame: LocalFrame,
+         track_m: Sequence[tuple[float, float]], survey_m: np.ndarray,
+         survey_items: Sequence[int], swath_m: float, piece: BaseGeometry, flown_s: float,
+         ended: str) -> dict[str, Any]:
+    """One vehicle's figures (the module docstring), the same for the simulator and SITL."""
+    planned_m = np.asarray(mission.waypoints_m, dtype=float)
+    predicted_s = mission.estimates.flight_time_s
+    cross = cross_track_m(survey_m, planned_m)
+    passes = pass_cross_track_m(survey_m, survey_items, pass_legs(mission, frame))
+
+    def pct(values: np.ndarray, q: float) -> float | None:
+        return round(float(np.percentile(values, q)), 2) if len(values) else None
+
+    return {
+        "field": kind, "vehicle": name, "airframe": airframe,
+        "planned_coverage": round(_piece_fraction([tuple(p) for p in planned_m], swath_m,
+                                                  piece), 4),
+        "flown_coverage": round(_piece_fraction(track_m, swath_m, piece), 4),
+        "cross_track_p50_m": pct(cross, 50), "cross_track_p95_m": pct(cross, 95),
+        "pass_cross_track_p95_m": pct(passes, 95),
+        "predicted_s": round(predicted_s, 1), "flown_s": round(flown_s, 1),
+        "time_ratio": round(flown_s / predicted_s, 3) if predicted_s > 0 else None,
+        "ended": ended,
+    }
 
 
 def _wait_until_done(names: list[str], sims: dict[str, SimVehicle],
@@ -247,37 +407,103 @@ def cross_track_m(points_m: np.ndarray, path_m: np.ndarray) -> np.ndarray:
     return np.sqrt(((points_m[:, None, :] - foot) ** 2).sum(axis=2)).min(axis=1)
 
 
+def pass_legs(mission: SurveyMission, frame: LocalFrame) -> dict[int, np.ndarray]:
+    """The pass legs by mission item: the user index of each PASS leg's end waypoint ->
+    the leg's two ends (local m). While that item is current the vehicle flies the pass."""
+    legs = {}
+    ends = {i + 1 for i, kind in enumerate(mission.leg_kinds) if kind == LegKind.PASS}
+    for index, item in enumerate(mission.items):
+        if int(item.command) != 16:
+            continue
+        x, y = frame.to_local(item.latitude_e7 / 1e7, item.longitude_e7 / 1e7)
+        for end in ends:
+            if math.dist((x, y), mission.waypoints_m[end]) < 0.5:
+                legs[index] = np.asarray(mission.waypoints_m[end - 1: end + 1], dtype=float)
+                break
+    return legs
+
+
+def pass_cross_track_m(points_m: np.ndarray, items: Sequence[int],
+                       legs: dict[int, np.ndarray]) -> np.ndarray:
+    """Cross-track error along the passes (issue 8's SITL floor: p95 ≤ 10 m): for each
+    point taken while a pass's end waypoint was the current item, its distance to that
+    pass's line.
+
+    >>> legs = {5: np.array([[0.0, 0.0], [100.0, 0.0]])}
+    >>> pass_cross_track_m(np.array([[50.0, 3.0], [120.0, -4.0], [50.0, 90.0]]), [5, 5, 6], legs)
+    array([3., 4.])
+    """
+    out = []
+    for (x, y), item in zip(points_m, items, strict=True):
+        leg = legs.get(int(item))
+        if leg is None:
+            continue
+        (ax, ay), (bx, by) = leg
+        length = max(math.hypot(bx - ax, by - ay), 1e-9)
+        out.append(abs((x - ax) * (by - ay) - (y - ay) * (bx - ax)) / length)
+    return np.array(out, dtype=float)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--fields", type=int, default=3, help="how many fields to fly")
     parser.add_argument("--time-scale", type=float, default=60.0)
+    parser.add_argument("--sitl-arduplane", type=Path, metavar="PATH",
+                        help="also fly the first field's wing on this stock ArduPlane SITL "
+                             "binary (opt-in; nothing here builds it)")
+    parser.add_argument("--sitl-defaults", type=Path, metavar="PARM",
+                        help="its defaults file (default: Tools/autotest/models/plane.parm "
+                             "of the ArduPilot tree the binary was built in)")
+    parser.add_argument("--sitl-instance", type=int, default=30)
+    parser.add_argument("--sitl-speedup", type=float, default=4.0)
+    parser.add_argument("--sitl-track", type=Path, metavar="CSV",
+                        help="write the SITL's GLOBAL_POSITION_INT track here")
     args = parser.parse_args(argv)
     if args.fields < 1 or not args.time_scale > 0:
         parser.error("--fields must be >= 1 and --time-scale > 0")
+    sitl = None
+    if args.sitl_arduplane is not None:
+        sitl = _sitl_from_args(parser, args)
     rows: list[dict] = []
     t0 = time.perf_counter()
-    for kind, outer, holes in seeded_fields(args.seed, args.fields):
+    for index, (kind, outer, holes) in enumerate(seeded_fields(args.seed, args.fields)):
         with tempfile.TemporaryDirectory() as tmp:
-            rows.extend(fly_field(kind, outer, holes, args.seed, args.time_scale, Path(tmp)))
+            rows.extend(fly_field(kind, outer, holes, args.seed, args.time_scale, Path(tmp),
+                                  sitl if index == 0 else None))
     wall_s = time.perf_counter() - t0
     if args.json:
         print(json.dumps({"seed": args.seed, "time_scale": args.time_scale,
                           "wall_s": round(wall_s, 1), "vehicles": rows}))
         return 0
     cols = ["field", "vehicle", "airframe", "planned_coverage", "flown_coverage",
-            "cross_track_p50_m", "cross_track_p95_m", "predicted_s", "flown_s", "time_ratio",
-            "ended"]
+            "cross_track_p50_m", "cross_track_p95_m", "pass_cross_track_p95_m", "predicted_s",
+            "flown_s", "time_ratio", "ended"]
     heads = ["field", "vehicle", "airframe", "planned", "flown", "xt p50", "xt p95",
-             "pred s", "flown s", "ratio", "ended"]
-    widths = [10, 9, 22, 8, 8, 7, 7, 8, 8, 6, 12]
+             "pass95", "pred s", "flown s", "ratio", "ended"]
+    widths = [10, 12, 26, 8, 8, 7, 7, 7, 8, 8, 6, 12]
     print("".join(f"{h:<{w}}" for h, w in zip(heads, widths, strict=True)))
     for r in rows:
         print("".join(f"{'-' if r[c] is None else r[c]!s:<{w}}"
                       for c, w in zip(cols, widths, strict=True)))
     print(f"seed {args.seed}, time scale {args.time_scale:g}, {wall_s:.0f} s wall")
     return 0
+
+
+def _sitl_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> SitlPlane:
+    binary = args.sitl_arduplane
+    if not binary.is_file():
+        parser.error(f"--sitl-arduplane {binary}: no such file; give a built arduplane SITL binary")
+    # <tree>/build/sitl/bin/arduplane -> <tree>/Tools/autotest/models/plane.parm
+    defaults = args.sitl_defaults or (binary.resolve().parents[3] / "Tools" / "autotest" /
+                                      "models" / "plane.parm")
+    if not defaults.is_file():
+        parser.error(f"--sitl-defaults {defaults}: no such file; give the plane.parm "
+                     "sim_vehicle.py would use")
+    if not 0 <= args.sitl_instance <= 400 or not args.sitl_speedup > 0:
+        parser.error("--sitl-instance must be 0..400 and --sitl-speedup > 0")
+    return SitlPlane(binary, defaults, args.sitl_instance, args.sitl_speedup, args.sitl_track)
 
 
 if __name__ == "__main__":

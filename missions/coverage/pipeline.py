@@ -71,7 +71,7 @@ from missions.coverage.swaths import (
     boustrophedon_cost_m,
 )
 from missions.coverage.turns import TurnModel, turn_model_for
-from missions.coverage.wing_paths import WingPattern
+from missions.coverage.wing_paths import RUN_IN_FACTOR, WingPattern
 from missions.errors import InvalidPolygonError
 from missions.flight_model import FixedWingModel, FlightModel, MultirotorModel, model_for
 from missions.mission import SurveyMission
@@ -423,7 +423,8 @@ def plan_survey(
         assert isinstance(flight_model, FixedWingModel)
         # Run-ins and turns inside the area stay in the planning area, whose transits
         # the visibility graph joins; outside it, by request, up to turnaround_m.
-        wing = WingPattern(radius, flight_model.settle_distance_m,
+        wing = WingPattern(radius,
+                           flight_model.settle_distance_m * RUN_IN_FACTOR,
                            turn_space_m(planning_area, turnaround_m, keep_out_m))
     try:
         route = plan_cells(

@@ -41,7 +41,7 @@ from missions.coverage.ordering import VARIANTS, order_cells
 from missions.coverage.swaths import CellSweep
 from missions.coverage.turns import Pose, TurnModel
 from missions.coverage.visibility import DEFAULT_INSET_M, VisibilityGraph
-from missions.coverage.wing_paths import WingPattern, build_wing_cell_path
+from missions.coverage.wing_paths import WingPattern, approach, build_wing_cell_path
 
 MIN_TRANSIT_LEG_M = 5.0
 """Transit corners closer than this to a neighbour are merged where the area allows."""
@@ -204,7 +204,10 @@ def plan_route(
     spans: list[tuple[int, int]] = []
     previous_point = 0
     for node in order:
-        builder.add_transit(graph.path_m(previous_point, int(entry[node])))
+        corners = graph.path_m(previous_point, int(entry[node]))
+        if wing is not None and len(corners) >= 2:
+            corners = _wing_transit(corners, variants[node].entry_heading_rad, wing)
+        builder.add_transit(corners)
         spans.append(builder.add_cell(variants[node]))
         previous_point = int(exit_[node])
     builder.add_transit(graph.path_m(previous_point, 0), end_role=PointRole.START)
@@ -217,6 +220,22 @@ def plan_route(
         cell_order=tuple(node // VARIANTS for node in order),
         cell_sweeps=tuple(sweeps[node // VARIANTS] for node in order),
     )
+
+
+def _wing_transit(corners: np.ndarray, entry_heading_rad: float,
+                  wing: WingPattern) -> np.ndarray:
+    """A fixed wing's transit to a cell entry: legs that leave the wing's allowed space
+    (the graph knows the area, not the no-fly zones beside it that a run-out reaches)
+    go round inside it, and the plane turns onto its first pass before the run-in, not
+    at it (:func:`.wing_paths.approach`)."""
+    kept = [corners[0]]
+    for a, b in zip(corners[:-1], corners[1:], strict=True):
+        if not wing.fits(np.array([a, b])):
+            kept.extend(wing.detour(a, b))
+        kept.append(b)
+    path = np.array(kept)
+    return np.vstack([path[:-1], approach(path[-2], path[-1], entry_heading_rad, wing),
+                      path[-1:]])
 
 
 class _RouteBuilder:

@@ -63,6 +63,13 @@ several at a time and cost mission items for nothing."""
 MIN_TURN_LEG_FRACTION = 0.25
 """Turn waypoints at least a quarter of the turn radius apart."""
 
+RUN_IN_FACTOR = 1.5
+"""Run-ins and run-outs are 1.5 × the flight model's settle distance (one L1 distance):
+after a lane change the plane comes onto the line 5–10 m past it and L1 guidance, a
+second-order law of period NAVL1_PERIOD and damping NAVL1_DAMPING, takes about 1.5 L1
+to come within a couple of metres (bench_flight: strips 9 m wide and 125 m long left
+at every pass end with a run-in of one L1)."""
+
 SEARCH_STEPS = 12
 """Bisection steps when a turn has to move inside (about 1 m on a 2 km pass)."""
 
@@ -148,6 +155,34 @@ def _turn(out_pose: Pose, in_pose: Pose, radius_m: float) -> np.ndarray:
     return DubinsTurns(radius_m).sample(out_pose, in_pose, TURN_STEP_RAD * radius_m)
 
 
+def approach(previous_m: np.ndarray, entry_m: np.ndarray, entry_heading_rad: float,
+             pattern: WingPattern) -> np.ndarray:
+    """Waypoints between ``previous_m`` and a cell's entry (its run-in start) so the
+    vehicle arrives there heading along the pass: the Dubins curve from ``previous_m``
+    (heading at the entry) to the entry pose, inner points only, when it fits in the
+    allowed space; none otherwise (the straight transit is kept). A transit that ends at
+    the entry from the pass's far side would make the plane turn 180° at the run-in
+    start and arrive across its first pass (issue 8: the first pass is the worst flown).
+
+    >>> from shapely.geometry import box
+    >>> pattern = WingPattern(radius_m=50.0, settle_m=80.0, allowed_m=box(-500, -500, 500, 500))
+    >>> points = approach(np.array([0.0, 300.0]), np.array([0.0, -100.0]), math.pi / 2, pattern)
+    >>> len(points) > 3, bool(points[:, 1].min() < -100.0)  # a loop south of the entry
+    (True, True)
+    """
+    gap = np.asarray(entry_m, dtype=float) - np.asarray(previous_m, dtype=float)
+    if float(np.hypot(*gap)) < GEOMETRY_TOLERANCE_M:
+        return np.empty((0, 2))
+    start_heading = math.atan2(gap[1], gap[0])
+    curve = _turn((float(previous_m[0]), float(previous_m[1]), start_heading),
+                  (float(entry_m[0]), float(entry_m[1]), entry_heading_rad), pattern.radius_m)
+    points = _spread(curve, MIN_TURN_LEG_FRACTION * pattern.radius_m)
+    # The legs flown are those between the kept points, not the finer curve.
+    if not pattern.fits(np.vstack([previous_m, points, entry_m])):
+        return np.empty((0, 2))
+    return points
+
+
 def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
                          pattern: WingPattern) -> CellPath:
     """The fixed-wing path through ``sweep``'s passes (see the module docstring)."""
@@ -185,7 +220,10 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
             heading = math.atan2(direction[1], direction[0])
             curve = _turn((out_point[0], out_point[1], heading),
                           (in_point[0], in_point[1], heading + math.pi), pattern.radius_m)
-            return np.vstack([ends[t], curve, starts[t + 1]])
+            # Judged on the legs flown: the kept turn points, not the finer curve, which
+            # a leg between two kept points may cut inside (a no-fly zone's corner).
+            kept = _spread(curve, MIN_TURN_LEG_FRACTION * pattern.radius_m)
+            return np.vstack([ends[t], curve[:1], kept, curve[-1:], starts[t + 1]])
 
         if pattern.fits(candidate(settle)):
             chosen = settle
@@ -206,7 +244,7 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
                     bad = mid
             chosen = good
         end_ext[t], start_ext[t + 1] = chosen, chosen
-        turns.append(_spread(candidate(chosen)[1:-1], MIN_TURN_LEG_FRACTION * pattern.radius_m))
+        turns.append(candidate(chosen)[2:-2])
 
     def lead(point: np.ndarray, direction: np.ndarray) -> float:
         """Run-in before the first pass / run-out after the last, as far as allowed."""

@@ -13,7 +13,7 @@ from shapely.geometry import LineString, Point, box
 from missions.coverage import SwathSpacing, plan_survey
 from missions.coverage.cell_paths import LegKind, PointRole
 from missions.coverage.geometry import polygons_of
-from missions.coverage.wing_paths import pass_order, skip_stride
+from missions.coverage.wing_paths import RUN_IN_FACTOR, pass_order, skip_stride
 from missions.files import read_area
 from missions.flight_model import FixedWingModel, MultirotorModel, turn_radius_for
 from missions.geodesy import LocalFrame
@@ -56,17 +56,18 @@ def _turn_legs(mission) -> list[LineString]:
 
 
 def test_with_room_outside_the_plane_runs_in_and_turns_there():
-    mission = _wing(FIELD, turnaround_m=150.0)
+    # Room for a run-out of 1.5 L1 (134 m) and a turn of R (49 m).
+    mission = _wing(FIELD, turnaround_m=200.0)
     e = mission.estimates
     assert e.covered_fraction >= 0.9999 and e.outside_m == 0.0
-    allowed = FIELD.buffer(150.0 + 1e-6, join_style="mitre", mitre_limit=2.0)
+    allowed = FIELD.buffer(200.0 + 1e-6, join_style="mitre", mitre_limit=2.0)
     assert all(allowed.covers(leg) for leg in _turn_legs(mission))
-    # Every pass has a run-in of one settle distance (L1 look-ahead) on its line.
+    # Every pass has a run-in of 1.5 settle distances (L1 look-ahead) on its line.
     points, roles = mission.waypoints_m, mission.roles
     run_ins = [math.dist(points[i], points[i + 1]) for i in range(len(roles) - 1)
                if roles[i] == PointRole.TURNAROUND and roles[i + 1] == PointRole.PASS_START]
     assert len(run_ins) == e.passes
-    assert min(run_ins) == pytest.approx(WING.settle_distance_m, rel=1e-6)
+    assert min(run_ins) == pytest.approx(WING.settle_distance_m * RUN_IN_FACTOR, rel=1e-6)
     # Lane changes are turn waypoints, not one corner: the autopilot flies the curve.
     assert sum(role == PointRole.TURN for role in roles) >= 2 * (e.passes - 1)
 
