@@ -312,6 +312,11 @@ def multirotor_speed_step(flight: MultirotorFlight, state: SpeedState, cap_m_s: 
     return 0.5 * (v0 + v1) * dt_s
 
 
+ISA_SEA_LEVEL_K = 288.15
+ISA_LAPSE_K_M = 0.0065
+ISA_DENSITY_EXPONENT = 4.2559  # g / (R · lapse) − 1 for dry air
+
+
 @dataclass(frozen=True)
 class FixedWingFlight:
     """A fixed wing's navigation: constant airspeed (the vehicle's cruise speed),
@@ -363,11 +368,34 @@ class FixedWingFlight:
         """AP_L1_Control.cpp: L1 = damping * period * V / pi."""
         return self.l1_damping * self.l1_period_s * airspeed_m_s / math.pi
 
-    def acceptance_m(self, airspeed_m_s: float, next_turn_deg: float) -> float:
+    def acceptance_m(self, airspeed_m_s: float, next_turn_deg: float,
+                     eas2tas: float = 1.0) -> float:
         """ArduPlane/commands_logic.cpp verify_nav_wp with AP_L1_Control::turn_distance:
-        min(WP_RADIUS, L1 distance), scaled down linearly for turns under 90 degrees."""
-        distance_90 = min(self.waypoint_radius_m, self.l1_distance_m(airspeed_m_s))
+        min(WP_RADIUS · EAS2TAS², L1 distance), scaled down linearly for turns under 90
+        degrees (``airspeed_m_s`` is the true airspeed)."""
+        distance_90 = min(self.waypoint_radius_m * eas2tas * eas2tas,
+                          self.l1_distance_m(airspeed_m_s))
         return distance_90 if next_turn_deg >= 90.0 else distance_90 * next_turn_deg / 90.0
+
+    @staticmethod
+    def eas2tas(altitude_amsl_m: float) -> float:
+        """True over equivalent airspeed at an altitude, ISA troposphere:
+        ``sqrt(ρ0 / ρ)`` (libraries/AP_Baro/AP_Baro_atmosphere.cpp
+        get_EAS2TAS_for_alt_amsl, the factor SITL's atmosphere gives the autopilot).
+        AIRSPEED_CRUISE is an equivalent airspeed: AP_TECS.cpp flies
+        ``_TAS_dem = _EAS_dem * EAS2TAS``, so a plane at 660 m AMSL set to 22 m/s flies
+        22.7 m/s through the air (a stock ArduPlane SITL at 600 m home, 60 m up: 23.3 m/s
+        median ground speed, no wind, against the 22 m/s this simulator flew before).
+
+        >>> round(FixedWingFlight.eas2tas(0.0), 4), round(FixedWingFlight.eas2tas(660.0), 3)
+        (1.0, 1.032)
+        """
+        ratio = max(1.0 - ISA_LAPSE_K_M * max(altitude_amsl_m, -500.0) / ISA_SEA_LEVEL_K, 0.1)
+        return 1.0 / math.sqrt(ratio ** ISA_DENSITY_EXPONENT)
+
+    def true_airspeed_m_s(self, equivalent_m_s: float, altitude_amsl_m: float) -> float:
+        """What the plane flies at for an airspeed target (AIRSPEED_CRUISE, DO_CHANGE_SPEED)."""
+        return equivalent_m_s * self.eas2tas(altitude_amsl_m)
 
     def loiter_circle_radius_m(self, requested_m: float | None, airspeed_m_s: float) -> float:
         """The circle a loiter flies: the requested radius (0/None: WP_LOITER_RAD), which

@@ -541,17 +541,21 @@ class VehicleModel:
                     dt_s: float) -> None:
         flight = self.params.flight
         assert isinstance(flight, FixedWingFlight)
-        v = self._speed.speed_m_s = self._speed_m_s
+        v = self._speed.speed_m_s = self._wing_speed_m_s(flight)
         radius = flight.loiter_circle_radius_m(radius_m, v)
         accel = l1_loiter_accel_m_s2(flight, (self._n_m, self._e_m), self._velocity(), center,
                                      radius)
         self._turn_and_move(flight, accel, v, dt_s)
         self._climb_toward(flight, alt_m, dt_s)
 
+    def _wing_speed_m_s(self, flight: FixedWingFlight) -> float:
+        """The true airspeed of the cruise target at the plane's altitude (kinematics)."""
+        return flight.true_airspeed_m_s(self._speed_m_s, self._home[2] + self._alt_rel_m)
+
     def _fly_wing(self, flight: FixedWingFlight, seg: Segment,
                   budget_s: float) -> tuple[float, bool]:
         assert seg.origin is not None
-        v = self._speed_m_s
+        v = self._wing_speed_m_s(flight)
         if seg.kind is SegmentKind.HOLD:
             center = self._local(seg.latitude_deg, seg.longitude_deg)
             before = math.atan2(self._e_m - center[1], self._n_m - center[0])
@@ -602,7 +606,7 @@ class VehicleModel:
             b = (a[0] + ahead_m * math.cos(self._course_rad), a[1] + ahead_m * math.sin(self._course_rad))
             seg.latitude_deg, seg.longitude_deg = geo.moved_deg(*self._origin, *b)
         if self.airborne:
-            v = self._speed.speed_m_s = self._speed_m_s
+            v = self._speed.speed_m_s = self._wing_speed_m_s(flight)
             abn, abe = b[0] - a[0], b[1] - a[1]
             length = math.hypot(abn, abe)
             along = ((self._n_m - a[0]) * abn + (self._e_m - a[1]) * abe) / length
@@ -876,8 +880,9 @@ class VehicleModel:
                     seg.end_speed_m_s = self._speed_m_s if turn_deg < 90 else 0.0
         elif isinstance(flight, FixedWingFlight) and seg.acceptance_m is None:
             # ArduPlane/navigation.cpp: next_turn_angle is 90 when no next waypoint.
-            seg.acceptance_m = flight.acceptance_m(self._speed_m_s,
-                                                   90.0 if turn_deg is None else turn_deg)
+            seg.acceptance_m = flight.acceptance_m(
+                self._wing_speed_m_s(flight), 90.0 if turn_deg is None else turn_deg,
+                flight.eas2tas(self._home[2] + self._alt_rel_m))
 
     def _next_position(self, seq: int) -> tuple[float, float] | None:
         """The next waypoint the vehicle flies on to after ``seq`` (DO_ items skipped),

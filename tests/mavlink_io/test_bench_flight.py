@@ -18,10 +18,10 @@ KEYS = {"vehicle", "airframe", "planned_coverage", "flown_coverage", "cross_trac
 pytestmark = pytest.mark.slow
 
 
-def _bench(*args: str) -> subprocess.CompletedProcess[str]:
+def _bench(*args: str, timeout_s: float = 600.0) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.run([sys.executable, str(ROOT / "tools" / "bench_flight.py"), *args],
-                          capture_output=True, text=True, env=env, timeout=600, check=False)
+                          capture_output=True, text=True, env=env, timeout=timeout_s, check=False)
 
 
 @pytest.fixture(scope="module")
@@ -40,17 +40,18 @@ def test_bench_flight_reports_every_vehicle_and_the_wing_that_strays(rows: list)
     copters = [r for r in rows if r["airframe"].startswith("multirotor")]
     wing = next(r for r in rows if r["airframe"].startswith("fixed_wing"))
     assert all(r["ended"] == "landed" and r["flown_coverage"] >= 0.995 for r in copters)
-    assert wing["ended"] == "loiter_home"  # ArduPlane's RTL: the run must count it as done
+    # A fixed wing's mission ends with a landing by default (README: `end`); ArduPlane's
+    # RTL would circle home for good.
+    assert wing["ended"] == "landed"
     # A wing cannot follow the lines as a multirotor does: its track strays further.
     assert wing["cross_track_p95_m"] > max(r["cross_track_p95_m"] for r in copters)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 8: today's plans give a wing no run-ins and "
-                   "lane changes tighter than its turns, and every estimate leaves out "
-                   "climbs, landings and S-curves (the planner's fix is flightmodel's); "
-                   "when this passes, drop the xfail: these are the issue's floors")
 def test_every_vehicle_covers_its_piece_in_flight_within_the_predicted_time(rows: list) -> None:
+    """Issue 8's floors in the simulator: ≥ 99.5 % of each piece flown, time within 10 %,
+    every run ended on its own."""
     for r in rows:
+        assert r["ended"] in ("landed", "loiter_home"), r
         assert r["flown_coverage"] >= 0.995, r
         assert 0.9 <= r["time_ratio"] <= 1.1, r
 
@@ -58,3 +59,27 @@ def test_every_vehicle_covers_its_piece_in_flight_within_the_predicted_time(rows
 def test_bench_flight_rejects_bad_arguments_in_one_line() -> None:
     done = _bench("--fields", "0")
     assert done.returncode == 2 and "--fields must be >= 1" in done.stderr
+
+
+def test_bench_flight_names_a_missing_sitl_binary_in_one_line(tmp_path: Path) -> None:
+    done = _bench("--sitl-arduplane", str(tmp_path / "arduplane"))
+    assert done.returncode == 2 and "no such file" in done.stderr.splitlines()[-1]
+
+
+@pytest.mark.sitl
+@pytest.mark.timeout(1000)
+@pytest.mark.skipif(not os.environ.get("FLEET_SITL_ARDUPLANE"),
+                    reason="set FLEET_SITL_ARDUPLANE to a stock ArduPlane SITL binary")
+def test_the_wing_mission_on_a_real_arduplane_sitl_meets_the_issue_floor() -> None:
+    """Issue 8's real-SITL floor: ≥ 99 % of the piece, cross-track p95 ≤ 10 m along passes,
+    ended on its own (FLEET_SITL_ARDUPLANE_DEFAULTS as in test_sitl_ardupilot.py)."""
+    args = ["--json", "--fields", "1", "--seed", "3", "--time-scale", "100",
+            "--sitl-arduplane", os.environ["FLEET_SITL_ARDUPLANE"]]
+    if os.environ.get("FLEET_SITL_ARDUPLANE_DEFAULTS"):
+        args += ["--sitl-defaults", os.environ["FLEET_SITL_ARDUPLANE_DEFAULTS"]]
+    done = _bench(*args, timeout_s=900.0)
+    assert done.returncode == 0, done.stderr
+    real = next(r for r in json.loads(done.stdout)["vehicles"] if r["vehicle"].endswith("@sitl"))
+    assert real["ended"] == "landed", real
+    assert real["flown_coverage"] >= 0.99, real
+    assert real["pass_cross_track_p95_m"] <= 10.0, real

@@ -15,6 +15,11 @@ from mavlink_io.sim.kinematics import FixedWingFlight, MultirotorFlight
 from mavlink_io.types import MissionItem, MissionResult, MissionType
 from mavlink_io.wire import message_id
 
+
+def _true_airspeed(state) -> float:
+    """AIRSPEED_CRUISE 22 m/s is an equivalent airspeed: flown as TAS (AP_TECS.cpp)."""
+    return 22.0 * FixedWingFlight.eas2tas(state.altitude_amsl_m)
+
 ARMED_FLAG = 128
 
 
@@ -223,7 +228,7 @@ def test_arduplane_mission_ends_in_rtl_loitering_over_home_and_stays_armed() -> 
         radius_m = flight.loiter_circle_radius_m(None, 22.0)
         distance_m = math.hypot(*offset_m(state.latitude_deg, state.longitude_deg, *home[:2]))
         assert state.armed and state.mode == "RTL" and state.landed_state.value == "in_air"
-        assert abs(distance_m - radius_m) < 10.0 and state.ground_speed_m_s == pytest.approx(22.0)
+        assert abs(distance_m - radius_m) < 10.0 and state.ground_speed_m_s == pytest.approx(_true_airspeed(state), rel=5e-3)
         assert state.relative_altitude_m == pytest.approx(60.0)
         assert not [e for e in sim.events() if e.kind in ("landed", "disarmed")]
         assert sim.errors == []

@@ -13,6 +13,11 @@ from mavlink_io.sim.vehicle import Behaviour, LandedState, VehicleModel, Vehicle
 from mavlink_io.sim.vehicle_state import VehicleState
 from mavlink_io.types import MissionItem
 
+
+def _true_airspeed(state) -> float:
+    """AIRSPEED_CRUISE 22 m/s is an equivalent airspeed: flown as TAS (AP_TECS.cpp)."""
+    return 22.0 * FixedWingFlight.eas2tas(state.altitude_amsl_m)
+
 HOME = (47.0, 8.0, 400.0)
 TAKEOFF, LAND, RTL, LOITER_UNLIM, DO_LAND_START = 22, 21, 20, 17, 189
 
@@ -117,7 +122,7 @@ def test_plane_turns_no_tighter_than_its_bank_limit_and_never_slows() -> None:
              wp(3, 500, 300, 50), wp(4, 0, 300, 50)]
     _, _, states = fly(params, items, 200.0)
     airborne = [s for s in states if s.relative_altitude_m > 0.5]
-    assert all(s.ground_speed_m_s == pytest.approx(22.0) for s in airborne)
+    assert all(s.ground_speed_m_s == pytest.approx(_true_airspeed(s), rel=5e-3) for s in airborne)
     radius_m = 22.0 ** 2 / (GRAVITY_M_S2 * math.tan(math.radians(flight.roll_limit_deg)))
     for a, b in zip(airborne, airborne[1:], strict=False):
         turn_rad = abs(math.radians((b.heading_deg - a.heading_deg + 180.0) % 360.0 - 180.0))
@@ -159,7 +164,7 @@ def test_arduplane_rtl_loiters_over_home_for_good() -> None:
     assert model.behaviour is Behaviour.RETURN
     late = states[-300:]  # the last 150 s
     assert all(s.armed and s.landed_state is LandedState.IN_AIR for s in late)
-    assert all(s.ground_speed_m_s == pytest.approx(22.0) for s in late)
+    assert all(s.ground_speed_m_s == pytest.approx(_true_airspeed(s), rel=5e-3) for s in late)
     radii = [math.hypot(*local(s)) for s in late]
     assert min(radii) > flight.loiter_radius_m - 5 and max(radii) < flight.loiter_radius_m + 5
     assert late[-1].relative_altitude_m == pytest.approx(60.0)  # at the RTL altitude
@@ -185,7 +190,7 @@ def test_plane_takes_off_climbing_then_lands_at_the_end_of_a_landing_sequence() 
     model, events, states = fly(params, items, 400.0, dt_s=0.5)
     climbing = [s for s in states if 1.0 < s.relative_altitude_m < 45 and s.mission_seq == 0]
     assert climbing and all(0 < s.climb_rate_m_s <= flight.climb_rate_m_s + 1e-9
-                            and s.ground_speed_m_s == pytest.approx(22.0) for s in climbing)
+                            and s.ground_speed_m_s == pytest.approx(_true_airspeed(s), rel=5e-3) for s in climbing)
     kinds = [e.kind for e in events]
     assert "mission_complete" in kinds and kinds[-2:] == ["landed", "disarmed"]
     touchdown = next(s for s in states if s.mission_seq == 5 and s.relative_altitude_m == 0.0)
