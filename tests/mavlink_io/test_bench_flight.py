@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -22,6 +23,11 @@ def _bench(*args: str, timeout_s: float = 600.0) -> subprocess.CompletedProcess[
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.run([sys.executable, str(ROOT / "tools" / "bench_flight.py"), *args],
                           capture_output=True, text=True, env=env, timeout=timeout_s, check=False)
+
+
+def _port_free(port: int) -> bool:
+    with socket.socket() as probe:
+        return probe.connect_ex(("127.0.0.1", port)) != 0
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +79,10 @@ def test_bench_flight_names_a_missing_sitl_binary_in_one_line(tmp_path: Path) ->
 def test_the_wing_mission_on_a_real_arduplane_sitl_meets_the_issue_floor() -> None:
     """Issue 8's real-SITL floor: ≥ 99 % of the piece, cross-track p95 ≤ 10 m along passes,
     ended on its own (FLEET_SITL_ARDUPLANE_DEFAULTS as in test_sitl_ardupilot.py)."""
+    instance = next(i for i in range(30, 60) if _port_free(5760 + 10 * i))
     args = ["--json", "--fields", "1", "--seed", "3", "--time-scale", "100",
-            "--sitl-arduplane", os.environ["FLEET_SITL_ARDUPLANE"]]
+            "--sitl-arduplane", os.environ["FLEET_SITL_ARDUPLANE"],
+            "--sitl-instance", str(instance)]
     if os.environ.get("FLEET_SITL_ARDUPLANE_DEFAULTS"):
         args += ["--sitl-defaults", os.environ["FLEET_SITL_ARDUPLANE_DEFAULTS"]]
     done = _bench(*args, timeout_s=900.0)
