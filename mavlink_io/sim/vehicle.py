@@ -559,17 +559,21 @@ class VehicleModel:
                     dt_s: float) -> None:
         flight = self.params.flight
         assert isinstance(flight, FixedWingFlight)
-        v = self._speed.speed_m_s = self._speed_m_s
+        v = self._speed.speed_m_s = self._wing_speed_m_s(flight)
         radius = flight.loiter_circle_radius_m(radius_m, v)
         accel = l1_loiter_accel_m_s2(flight, (self._n_m, self._e_m), self._velocity(), center,
                                      radius)
         self._turn_and_move(flight, accel, v, dt_s)
         self._climb_toward(flight, alt_m, dt_s)
 
+    def _wing_speed_m_s(self, flight: FixedWingFlight) -> float:
+        """The true airspeed of the cruise target at the plane's altitude (kinematics)."""
+        return flight.true_airspeed_m_s(self._speed_m_s, self._home[2] + self._alt_rel_m)
+
     def _fly_wing(self, flight: FixedWingFlight, seg: Segment,
                   budget_s: float) -> tuple[float, bool]:
         assert seg.origin is not None
-        v = self._speed_m_s
+        v = self._wing_speed_m_s(flight)
         if seg.kind is SegmentKind.HOLD:
             center = self._local(seg.latitude_deg, seg.longitude_deg)
             before = math.atan2(self._e_m - center[1], self._n_m - center[0])
@@ -603,7 +607,10 @@ class VehicleModel:
         # Evaluated every step, as verify_nav_wp does, so a new WP_RADIUS counts at once.
         accept = seg.acceptance_m
         if accept is None:
-            accept = flight.acceptance_m(v, 90.0 if seg.next_turn_deg is None else seg.next_turn_deg)
+            # WP_RADIUS scales with EAS2TAS² (AP_L1_Control::turn_distance).
+            accept = flight.acceptance_m(
+                v, 90.0 if seg.next_turn_deg is None else seg.next_turn_deg,
+                flight.eas2tas(self._home[2] + self._alt_rel_m))
         if math.hypot(bn, be) <= accept:
             return budget_s, True
         abn, abe = b[0] - a[0], b[1] - a[1]
@@ -623,7 +630,7 @@ class VehicleModel:
             b = (a[0] + ahead_m * math.cos(self._course_rad), a[1] + ahead_m * math.sin(self._course_rad))
             seg.latitude_deg, seg.longitude_deg = geo.moved_deg(*self._origin, *b)
         if self.airborne:
-            v = self._speed.speed_m_s = self._speed_m_s
+            v = self._speed.speed_m_s = self._wing_speed_m_s(flight)
             abn, abe = b[0] - a[0], b[1] - a[1]
             length = math.hypot(abn, abe)
             along = ((self._n_m - a[0]) * abn + (self._e_m - a[1]) * abe) / length
