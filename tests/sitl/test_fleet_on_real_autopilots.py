@@ -13,6 +13,7 @@ import json
 import math
 import os
 import re
+import socket
 import subprocess
 import sys
 import threading
@@ -142,6 +143,41 @@ def copter_mode_after(connection: str, timeout_s: float = 30.0) -> tuple[int, bo
         m.close()
 
 
+def wait_for_mission_item(connection: str, at_least: int, timeout_s: float) -> bool:
+    """Whether the vehicle behind ``connection`` reaches mission item ``at_least``, read with
+    plain pymavlink (MISSION_CURRENT asked at 2 Hz on this link: stock ArduCopter streams
+    nothing unasked)."""
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    # SITL opens SERIAL1 only once SERIAL0 (the run's link) is connected.
+    host, port = connection.split(":")[1], int(connection.rsplit(":", 1)[1])
+    deadline = time.monotonic() + timeout_s
+    while True:
+        with socket.socket() as probe:
+            if probe.connect_ex((host, port)) == 0:
+                break
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(1.0)
+    m = mavutil.mavlink_connection(connection, source_system=251)
+    try:
+        if m.wait_heartbeat(timeout=30) is None:
+            return False
+        asked = 0.0
+        while time.monotonic() < deadline:
+            if time.monotonic() - asked > 5.0:
+                m.mav.command_long_send(m.target_system, m.target_component, 511, 0,
+                                        42, 500_000, 0, 0, 0, 0, 0)  # MISSION_CURRENT, 2 Hz
+                asked = time.monotonic()
+            msg = m.recv_match(type="MISSION_CURRENT", blocking=True, timeout=1.0)
+            if msg is not None and msg.seq >= at_least:
+                return True
+        return False
+    finally:
+        m.close()
+
+
 @pytest.fixture
 def three_copters(tmp_path):
     binary = binary_from_env("FLEET_SITL_ARDUCOPTER")
@@ -184,8 +220,10 @@ def test_a_copter_killed_mid_survey_has_its_remainder_flown_by_the_others(three_
     fleet, processes = three_copters
     run = FleetRunProcess(["run", str(fleet), "--start", "--json", "--position-rate", "10",
                            "--connect-timeout", "120", "--survey-timeout", "900"], tmp_path)
-    # Kill quad2 once it is a few items into its survey.
-    run.wait_for_line(r"quad2 item ([4-9]|\d\d)/", timeout_s=600)
+    # Kill quad2 once it is a few items into its survey, watched on its SERIAL1 (the run
+    # holds SERIAL0) with plain pymavlink.
+    serial1 = processes[1][1].rsplit(":", 1)[0] + f":{5762 + 10 * (INSTANCE_BASE + 1)}"
+    assert wait_for_mission_item(serial1, at_least=4, timeout_s=600), run.lines[-20:]
     processes[1][0].kill()
     code, summary = run.result(timeout_s=1300)
     by_name = {v["name"]: v for v in summary["vehicles"]}
