@@ -19,7 +19,9 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import shapely
+from shapely import affinity
 from shapely.geometry import LineString, MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
@@ -30,7 +32,6 @@ from missions.coverage.errors import SwathWiderThanAreaError
 from missions.coverage.geometry import polygons_of
 from missions.coverage.pipeline import narrowest_width_m, plan_survey
 from missions.coverage.spacing import CameraSpacing, SwathSpacing
-from missions.coverage.turns import turn_model_for
 from missions.files import (
     VehicleShapes,
     read_area,
@@ -38,6 +39,7 @@ from missions.files import (
     write_qgc_plan,
     write_waypoints,
 )
+from missions.flight_model import FixedWingModel, lawnmower_time_s
 from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
 from negotiation.area_survey import AreaAgentSpec, AreaAgreement
@@ -180,13 +182,109 @@ def agent_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoi
 ZONE_MARGIN_SWATHS = 0.5
 """How far (in swaths, plus the turn radius) a vehicle's piece keeps off its own zones."""
 
-CLIMB_RATE_M_S = 2.5
-"""Climb to survey altitude: ArduCopter's default WPNAV_SPEED_UP (250 cm/s,
-libraries/AC_WPNav/AC_WPNav.cpp: WPNAV_WP_SPEED_UP_DEFAULT)."""
+@dataclass(frozen=True)
+class PieceLawnmower:
+    """The lawnmower the planner would lay over a piece, in the piece's own frame
+    (x along its long axis, the fewest passes: the planner's sweep choice on a compact
+    piece): ``ceil(width / swath)`` passes ``spacing_m`` apart at ``ys_m``; for each,
+    where its centre line enters and leaves the piece (``enter_m``, ``leave_m``) and how
+    far the lower and upper halves of its strip reach at either end (``low_reach_m`` and
+    ``high_reach_m``, columns below / above): what a multirotor's spurs and boundary
+    links fly."""
 
-ACCELERATION_M_S2 = 2.5
-"""A multirotor's braking and speeding up at a corner, as the missions estimate takes it
-(missions/coverage/pipeline.py: plan_survey's acceleration_m_s2 default)."""
+    angle_rad: float
+    ys_m: np.ndarray
+    spacing_m: float
+    enter_m: np.ndarray
+    leave_m: np.ndarray
+    low_reach_m: np.ndarray
+    high_reach_m: np.ndarray
+
+    def points_m(self, spurs: bool) -> np.ndarray:
+        """The boustrophedon's waypoints in local metres (alternating directions). With
+        ``spurs``, a pass end whose outer half-strip reaches beyond it gets a spur out to
+        that half's corner and back, and a lane change follows the boundary out to where
+        the two half-strips between the passes reach."""
+        half = 0.5 * self.spacing_m
+        count = len(self.ys_m)
+        rows: list[tuple[float, float]] = []
+
+        def end(k: int, high: bool) -> tuple[float, float, float]:
+            """(centre end, reach of the lower half, reach of the upper half) signed so
+            that beyond the end is larger."""
+            if high:
+                return (float(self.leave_m[k]), float(self.high_reach_m[k, 0]),
+                        float(self.high_reach_m[k, 1]))
+            return (-float(self.enter_m[k]), -float(self.low_reach_m[k, 0]),
+                    -float(self.low_reach_m[k, 1]))
+
+        def spur(k: int, high: bool, upper: bool) -> list[tuple[float, float]]:
+            e, below, above = end(k, high)
+            reach = above if upper else below
+            if not spurs or reach < e + SPUR_MIN_M:
+                return []
+            sign = 1.0 if high else -1.0
+            y = float(self.ys_m[k])
+            return [(sign * reach, y + (half if upper else -half)), (sign * e, y)]
+
+        for k in range(count):
+            high_exit = k % 2 == 0
+            y = float(self.ys_m[k])
+            e_in, _, _ = end(k, not high_exit)
+            e_out, _, _ = end(k, high_exit)
+            sign_in, sign_out = (-1.0, 1.0) if high_exit else (1.0, -1.0)
+            rows.append((sign_in * e_in, y))
+            rows += spur(k, not high_exit, upper=True)  # away from the pass linked below
+            if k == 0:
+                rows += spur(k, not high_exit, upper=False)
+            rows.append((sign_out * e_out, y))
+            rows += spur(k, high_exit, upper=False)  # away from the pass linked above
+            if k == count - 1:
+                rows += spur(k, high_exit, upper=True)
+            elif spurs:
+                _, _, above = end(k, high_exit)
+                e_next, below_next, _ = end(k + 1, high_exit)
+                reach = max(above, below_next)
+                if reach > max(e_out, e_next) + SPUR_MIN_M:
+                    rows.append((sign_out * reach, y + half))
+        points = np.asarray(rows, dtype=float)
+        c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
+        return points @ np.array([[c, s], [-s, c]])
+
+
+SPUR_MIN_M = 2.0
+"""A strip reaching less than this beyond its pass's end needs no spur."""
+
+
+def piece_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
+    """The passes the planner would lay over ``piece`` (see :class:`PieceLawnmower`)."""
+    angle = piece.long_axis_rad
+    rotated = affinity.rotate(piece.geometry, -angle, origin=(0.0, 0.0), use_radians=True)
+    minx, miny, maxx, maxy = rotated.bounds
+    width = maxy - miny
+    passes = max(1, math.ceil(width / swath_m - 1e-9))
+    spacing = max(width / passes, 1e-6)
+    ys = miny + spacing * (np.arange(passes) + 0.5)
+    x0, x1 = np.full(passes, minx - 1.0), np.full(passes, maxx + 1.0)
+    lines = shapely.linestrings(np.stack([np.column_stack([x0, ys]),
+                                          np.column_stack([x1, ys])], axis=1))
+    centre = shapely.bounds(shapely.intersection(lines, rotated))
+    below = shapely.bounds(shapely.intersection(
+        shapely.box(x0, ys - 0.5 * spacing, x1, ys), rotated))
+    above = shapely.bounds(shapely.intersection(
+        shapely.box(x0, ys, x1, ys + 0.5 * spacing), rotated))
+    keep = np.isfinite(centre[:, 0])
+    if not keep.any():  # a sliver between two centre lines: one pass along its middle
+        middle = np.asarray(shapely.bounds(rotated))
+        centre = below = above = np.array([[middle[0], 0.0, middle[2], 0.0]])
+        ys, keep = np.array([0.5 * (miny + maxy)]), np.array([True])
+    # A half-strip the piece does not reach reaches no further than the pass.
+    below = np.where(np.isfinite(below), below, centre)
+    above = np.where(np.isfinite(above), above, centre)
+    return PieceLawnmower(
+        angle, ys[keep], spacing, centre[keep, 0], centre[keep, 2],
+        np.column_stack([below[keep, 0], above[keep, 0]]),
+        np.column_stack([below[keep, 2], above[keep, 2]]))
 
 
 def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
@@ -194,33 +292,36 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
                         no_fly_m: Sequence[Polygon | MultiPolygon] = ()) -> PieceEstimate:
     """The vehicle's private valuation of a piece: seconds to fly it from ``start_m``.
 
-    The lawnmower the missions planner would fly, in closed form so that a negotiation
-    can value thousands of candidate pieces: passes along the piece's long side at the
-    vehicle's swath, each lane change as the planner's turn model costs it (a multirotor
-    brakes at both corners, a fixed wing flies the Dubins turn), the transit from the
-    start and back, and the climb to altitude (the part that does not shrink with the
-    piece). A piece reaching into one of its own ``no_fly_m`` zones is valued for the
-    part outside them and marked partial: the vehicle alone never takes it; so is a piece
-    whose way in from the start would cross a zone.
+    The missions planner's flight model (``flight_model_for(vehicle)``) over the
+    lawnmower it would lay (:func:`pass_lengths_m`), by
+    :func:`missions.flight_model.lawnmower_time_s`: the passes, the airframe's lane
+    changes (a multirotor's corners, a wing's run-ins and U-turns), the transit from the
+    start and back, the climb and the descent (the part that does not shrink with the
+    piece: ``fixed_s``). Fast enough for the thousands of candidate pieces a negotiation
+    values. A piece reaching into one of its own ``no_fly_m`` zones is valued for the
+    part outside them and marked partial: the vehicle alone never takes it; so is a
+    piece whose way in from the start would cross a zone.
     """
-    speed = vehicle.cruise_speed_m_s
     swath = swath_for(config, vehicle)
     radius = vehicle.min_turn_radius_m
+    model = flight_model_for(vehicle)
     # A swath and a turn of margin: the planner's links and turns run along the piece's
     # boundary, so a piece touching the zone could still lead the path into it.
     zones = (shapely.union_all(list(no_fly_m)).buffer(ZONE_MARGIN_SWATHS * swath + radius)
              if no_fly_m else None)
-    turns = turn_model_for(radius)
-    climb_s = altitude_for(config, vehicle) / CLIMB_RATE_M_S
-    corner_s = 0.0 if radius > 0 else 2.0 * speed / ACCELERATION_M_S2
+    altitude = altitude_for(config, vehicle)
+    run_in = (min(model.settle_distance_m, vehicle.turnaround_m)
+              if isinstance(model, FixedWingModel) else 0.0)
     start = shapely.points(start_m[0], start_m[1])
-    lanes: dict[float, float] = {}
 
-    def lane_m(spacing_m: float) -> float:
-        key = round(spacing_m, 1)
-        if key not in lanes:
-            lanes[key] = turns.length_m((0.0, 0.0, 0.0), (0.0, key, math.pi))
-        return lanes[key]
+    transits: dict[float, float] = {}
+
+    def transit_s(distance_m: float) -> float:
+        """Out to the piece and back (to the metre: thousands of pieces, few distances)."""
+        key = round(distance_m)
+        if key not in transits:
+            transits[key] = model.path_time_s(np.array([[0.0, 0.0], [key, 0.0], [0.0, 0.0]]))
+        return transits[key]
 
     def reached_through_zone(piece: Piece) -> bool:
         """Would the way in, the leg from the start to the piece's nearest point, cross a
@@ -240,14 +341,26 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
                 t = (estimate_outside_zones(Piece(outside)) if outside.area > 1.0
                      else PieceSeconds(0.0))
                 return PieceSeconds(t.total_s, t.fixed_s, partial=True)
-        length_m, width_m = piece.extent_m
-        passes = max(1, math.ceil(width_m / swath - 1e-9))
-        spacing = width_m / passes
-        survey_m = piece.area_m2 / max(spacing, 1e-9) if passes > 1 else max(
-            length_m, piece.area_m2 / max(swath, 1e-9))
-        variable_s = survey_m / speed + (passes - 1) * (lane_m(spacing) / speed + corner_s)
-        fixed_s = 2.0 * float(shapely.distance(piece.geometry, start)) / speed + climb_s
-        return PieceSeconds(variable_s + fixed_s, fixed_s)
+        if piece.geometry.is_empty:
+            return PieceSeconds(0.0)
+        mower = piece_lawnmower(piece, swath)
+        start_xy = np.array([start_m], dtype=float)
+        ends_s = model.climb_time_s(altitude) + (
+            0.0 if isinstance(model, FixedWingModel) else model.descent_time_s(altitude))
+        distance = float(shapely.distance(piece.geometry, start))
+        fixed_s = ends_s + transit_s(distance)
+        if isinstance(model, FixedWingModel):
+            # Without turnaround room the wing turns inside the piece: each pass ends a
+            # turn radius short of the edge (missions/coverage/wing_paths.py).
+            lengths = mower.leave_m - mower.enter_m - (0.0 if run_in > 0 else 2.0 * radius)
+            transit = 2.0 * distance
+            total_s = ends_s + lawnmower_time_s(
+                model, np.maximum(lengths, 0.0), mower.spacing_m, transit_m=transit,
+                run_in_m=run_in)
+        else:
+            path = np.vstack([start_xy, mower.points_m(spurs=True), start_xy])
+            total_s = ends_s + model.path_time_s(path)
+        return PieceSeconds(max(total_s, fixed_s), fixed_s)
 
     return estimate
 

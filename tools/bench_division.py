@@ -45,6 +45,7 @@ from fleet.planning import (
     balanced_bound_s,
     load_survey,
     negotiate_ground,
+    piece_time_estimate,
     plan_missions,
     plan_vehicle_mission,
     starts_from_config,
@@ -53,6 +54,7 @@ from fleet.planning import (
 from missions.coverage.pipeline import plan_survey
 from missions.coverage.spacing import SwathSpacing
 from missions.geodesy import GeoPoint, LocalFrame
+from negotiation.division.pieces import Piece
 from negotiation.division.recursive import oracle_divide
 from negotiation.tasks.area import AreaSurveyTask
 
@@ -305,6 +307,11 @@ def run_case(folder: Path, case: Case) -> dict:
     except PlanningError:
         oracle_s = None
     rates = {n: areas[n] / times[n] for n in times}
+    # The agents' private estimate (uncalibrated) against the planner's own time.
+    errors = [abs(piece_time_estimate(config, config.vehicle(n),
+                                      survey.frame.point_to_local(starts[n]),
+                                      survey.no_fly_m[n])(Piece(vp.sub_area_m)).total_s
+                  / times[n] - 1.0) for n, vp in plan.vehicles.items()]
     row.update(
         outcome=agreement.outcome.value,
         makespan_s=round(makespan, 1),
@@ -324,6 +331,7 @@ def run_case(folder: Path, case: Case) -> dict:
         partition_error=round(abs(union.area - survey.area_m.area) / survey.area_m.area
                               + overlap / survey.area_m.area, 9),
         steps=agreement.steps,
+        estimate_error=round(max(errors), 4),
     )
     return row
 
@@ -339,6 +347,8 @@ def summary(rows: list[dict]) -> dict:
         "median_ratio": statistics.median(ratios) if ratios else None,
         "worst_oracle_ratio": round(max(oracle), 4) if oracle else None,
         "agreed_fraction": len(agreed) / len(rows) if rows else 0.0,
+        "estimate_error_max": max((r["estimate_error"] for r in agreed), default=None),
+        "coverage_min": min((r["covered_fraction"] for r in agreed), default=None),
     }
 
 

@@ -92,6 +92,14 @@ class Piece:
         b = float(np.hypot(*(coords[2] - coords[1])))
         return max(a, b), min(a, b)
 
+    @cached_property
+    def long_axis_rad(self) -> float:
+        """Direction of the long side of the minimum rotated rectangle, in [0, π): the
+        direction passes run along (the fewest passes, as the planner's sweep choice)."""
+        if self.geometry.is_empty:
+            return 0.0
+        return _long_axis_rad(self.geometry)
+
     def distance_m(self, point_m: Sequence[float]) -> float:
         """Distance from ``point_m`` to the piece (0 inside)."""
         return float(shapely.distance(self.geometry, shapely.points(point_m[0], point_m[1])))

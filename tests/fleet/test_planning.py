@@ -103,3 +103,28 @@ def test_pieces_are_connected_and_paths_stay_inside_a_c_shaped_field(tmp_path):
         assert survey_path.difference(area).length == 0.0, name  # transits inside
     union = shapely.union_all([vp.sub_area_m for vp in fleet_plan.vehicles.values()])
     assert survey.area_m.symmetric_difference(union).area <= 1e-6 * survey.area_m.area
+
+
+@pytest.mark.parametrize("radius_m", [0.0, 30.0])
+def test_piece_estimate_tracks_the_planners_flight_time(tmp_path, radius_m):
+    """The agents' private valuation (flight model over the lawnmower it would lay) stays
+    close to plan_survey's own flight_time_s for the same piece, slanted ends included."""
+    from shapely.geometry import Polygon
+
+    from fleet.planning import piece_time_estimate, plan_vehicle_mission
+    from negotiation.division.pieces import Piece
+
+    config = load_fleet(write_fleet(tmp_path, vehicles=2))
+    vehicle = replace(config.vehicles[0], min_turn_radius_m=radius_m, cruise_speed_m_s=
+                      16.0 if radius_m else 9.0)
+    config = replace(config, vehicles=(vehicle,))
+    survey = load_survey(config)
+    start = starts_from_config(config, survey)[vehicle.name]
+    start_m = survey.frame.point_to_local(start)
+    estimate = piece_time_estimate(config, vehicle, start_m)
+    x, y = start_m
+    for piece in (Polygon([(x + 100, y), (x + 700, y), (x + 700, y + 300), (x + 100, y + 300)]),
+                  Polygon([(x + 100, y), (x + 800, y), (x + 600, y + 400), (x + 200, y + 400)])):
+        planned = plan_vehicle_mission(config, survey, vehicle, piece, start)
+        valued = estimate(Piece(piece)).total_s
+        assert valued == pytest.approx(planned.estimates.flight_time_s, rel=0.12)
