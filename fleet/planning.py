@@ -14,6 +14,7 @@ The composition of the three domain packages, without touching a vehicle:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig, VehicleConfig
 from fleet.flight_models import flight_model_for
-from missions.coverage.build import MissionEnd
+from missions.coverage.build import DEFAULT_GLIDE_RATIO, MissionEnd
 from missions.coverage.errors import SwathWiderThanAreaError
 from missions.coverage.geometry import polygons_of
 from missions.coverage.pipeline import narrowest_width_m, plan_survey
@@ -39,13 +40,18 @@ from missions.files import (
     write_qgc_plan,
     write_waypoints,
 )
-from missions.flight_model import FixedWingModel, lawnmower_time_s
+from missions.flight_model import (
+    FixedWingModel,
+    MultirotorModel,
+    heading_changes_rad,
+    lawnmower_time_s,
+)
 from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
 from negotiation.area_survey import AreaAgentSpec, AreaAgreement
 from negotiation.capabilities import capability_shares
 from negotiation.division.bargain import CutSettings
-from negotiation.division.pieces import Piece
+from negotiation.division.pieces import Piece, as_region
 from negotiation.division.recursive import Division, DivisionAgentSpec, divide_area
 from negotiation.division.time_model import PieceEstimate, PieceSeconds
 from negotiation.events import NegotiationEvent, Outcome
@@ -199,6 +205,9 @@ class PieceLawnmower:
     leave_m: np.ndarray
     low_reach_m: np.ndarray
     high_reach_m: np.ndarray
+    inside_m: np.ndarray
+    """The length of every stretch of a centre line inside the piece (a line crossing a
+    hole or a bay has several)."""
 
     def points_m(self, spurs: bool) -> np.ndarray:
         """The boustrophedon's waypoints in local metres (alternating directions). With
@@ -252,8 +261,77 @@ class PieceLawnmower:
         return points @ np.array([[c, s], [-s, c]])
 
 
+class LegTimes:
+    """A multirotor's leg times (its flight model's S-curve between the corner speeds at
+    both ends) tabulated once per vehicle, to the metre and to a twentieth of its cruise
+    speed: a negotiation times thousands of pieces' legs. A leg longer than
+    :attr:`long_m` cruises in its middle, so its time is the longest tabulated leg's plus
+    the rest at cruise speed."""
+
+    SPEED_STEPS = 20
+
+    def __init__(self, model: MultirotorModel) -> None:
+        self.model = model
+        # From rest up to cruise and down again: twice the S-curve's ramp distance
+        # (mean speed v/2 over v/a + a/j seconds each way).
+        speed, accel = model.speed_m_s, model.acceleration_m_s2
+        self.long_m = math.ceil(speed * (speed / accel + accel / model.jerk_m_s3) + 1.0)
+        lengths = np.arange(self.long_m + 1, dtype=float)
+        speeds = np.linspace(0.0, speed, self.SPEED_STEPS + 1)
+        grid_l, grid_in, grid_out = np.meshgrid(lengths, speeds, speeds, indexing="ij")
+        self._table = model.leg_times_s(grid_l.ravel(), grid_in.ravel(),
+                                        grid_out.ravel()).reshape(grid_l.shape)
+
+    def path_time_s(self, points_m: np.ndarray) -> float:
+        """From rest to rest through every corner at its corner speed (as the model's
+        ``path_time_s``, without its reachability pass: close on survey legs)."""
+        lengths, change = heading_changes_rad(points_m)
+        if len(lengths) == 0:
+            return 0.0
+        corners = np.concatenate([[0.0], np.atleast_1d(self.model.corner_speed_m_s(change)),
+                                  [0.0]])
+        steps = np.rint(corners / self.model.speed_m_s * self.SPEED_STEPS).astype(int)
+        rows = np.minimum(np.rint(lengths).astype(int), self.long_m)
+        extra = np.maximum(lengths - self.long_m, 0.0) / self.model.speed_m_s
+        return float((self._table[rows, steps[:-1], steps[1:]] + extra).sum())
+
+
+@functools.lru_cache(maxsize=256)
+def _leg_times(model: MultirotorModel) -> LegTimes:
+    """One table per flight model (every calibration round values with the same)."""
+    return LegTimes(model)
+
+
 SPUR_MIN_M = 2.0
 """A strip reaching less than this beyond its pass's end needs no spur."""
+
+
+def _spans_m(geometry: BaseGeometry, levels_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where each horizontal line ``y = level`` meets ``geometry``: ``(n, 4)`` rows
+    ``(x_min, nan, x_max, nan)`` (nan everywhere when it misses), and the lengths of
+    the stretches inside along the lines, by crossing every
+    ring edge at once (lines against a polygon in shapely cost a millisecond a piece)."""
+    rings = [np.asarray(r.coords) for part in polygons_of(geometry)
+             for r in (part.exterior, *part.interiors)]
+    starts = np.vstack([r[:-1] for r in rings])
+    ends = np.vstack([r[1:] for r in rings])
+    y0, y1 = starts[:, 1][None, :], ends[:, 1][None, :]
+    level = levels_m[:, None]
+    crosses = (np.minimum(y0, y1) <= level) & (level <= np.maximum(y0, y1)) & (y0 != y1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (level - y0) / (y1 - y0)
+    x = starts[:, 0][None, :] + t * (ends[:, 0] - starts[:, 0])[None, :]
+    # Crossings in order along each line pair up into the stretches inside.
+    ordered = np.sort(np.where(crosses, x, np.nan), axis=1)
+    low = np.where(crosses, x, np.inf).min(axis=1)
+    high = np.where(crosses, x, -np.inf).max(axis=1)
+    missed = ~np.isfinite(low)
+    low[missed], high[missed] = np.nan, np.nan
+    if ordered.shape[1] % 2:
+        ordered = np.column_stack([ordered, np.full(len(ordered), np.nan)])
+    inside = ordered[:, 1::2] - ordered[:, 0::2]  # nan where a line has no more stretches
+    nan = np.full_like(low, np.nan)
+    return np.column_stack([low, nan, high, nan]), inside
 
 
 def piece_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
@@ -265,26 +343,31 @@ def piece_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
     passes = max(1, math.ceil(width / swath_m - 1e-9))
     spacing = max(width / passes, 1e-6)
     ys = miny + spacing * (np.arange(passes) + 0.5)
-    x0, x1 = np.full(passes, minx - 1.0), np.full(passes, maxx + 1.0)
-    lines = shapely.linestrings(np.stack([np.column_stack([x0, ys]),
-                                          np.column_stack([x1, ys])], axis=1))
-    centre = shapely.bounds(shapely.intersection(lines, rotated))
-    below = shapely.bounds(shapely.intersection(
-        shapely.box(x0, ys - 0.5 * spacing, x1, ys), rotated))
-    above = shapely.bounds(shapely.intersection(
-        shapely.box(x0, ys, x1, ys + 0.5 * spacing), rotated))
+    # Each half-strip's reach taken at its centre line and its outer edge (exact on a
+    # convex piece): lines intersect much faster than strips.
+    offsets = np.array([0.0, -0.499, 0.499]) * spacing
+    levels = (ys[None, :] + offsets[:, None]).ravel()
+    spans, stretches = _spans_m(rotated, levels)
+    spans = spans.reshape(3, passes, 4)
+    inside = stretches[:passes][np.isfinite(stretches[:passes])]
+    centre = spans[0]
     keep = np.isfinite(centre[:, 0])
     if not keep.any():  # a sliver between two centre lines: one pass along its middle
         middle = np.asarray(shapely.bounds(rotated))
-        centre = below = above = np.array([[middle[0], 0.0, middle[2], 0.0]])
+        spans = np.tile([[[middle[0], 0.0, middle[2], 0.0]]], (3, 1, 1))
+        centre = spans[0]
         ys, keep = np.array([0.5 * (miny + maxy)]), np.array([True])
-    # A half-strip the piece does not reach reaches no further than the pass.
-    below = np.where(np.isfinite(below), below, centre)
-    above = np.where(np.isfinite(above), above, centre)
+        inside = np.array([middle[2] - middle[0]])
+    # A half-strip edge the piece does not reach reaches no further than the pass.
+    edges = np.where(np.isfinite(spans), spans, centre[None])
+    below = np.column_stack([np.minimum(centre[:, 0], edges[1, :, 0]),
+                             np.maximum(centre[:, 2], edges[1, :, 2])])
+    above = np.column_stack([np.minimum(centre[:, 0], edges[2, :, 0]),
+                             np.maximum(centre[:, 2], edges[2, :, 2])])
     return PieceLawnmower(
         angle, ys[keep], spacing, centre[keep, 0], centre[keep, 2],
         np.column_stack([below[keep, 0], above[keep, 0]]),
-        np.column_stack([below[keep, 2], above[keep, 2]]))
+        np.column_stack([below[keep, 1], above[keep, 1]]), inside)
 
 
 def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
@@ -313,8 +396,13 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
     run_in = (min(model.settle_distance_m, vehicle.turnaround_m)
               if isinstance(model, FixedWingModel) else 0.0)
     start = shapely.points(start_m[0], start_m[1])
+    approach = 0.0
+    if isinstance(model, FixedWingModel) and config.end_for(vehicle) == MissionEnd.LAND.value:
+        approach = (vehicle.approach_m if vehicle.approach_m is not None
+                    else DEFAULT_GLIDE_RATIO * altitude)
 
     transits: dict[float, float] = {}
+    legs = _leg_times(model) if isinstance(model, MultirotorModel) else None
 
     def transit_s(distance_m: float) -> float:
         """Out to the piece and back (to the metre: thousands of pieces, few distances)."""
@@ -352,14 +440,21 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
         if isinstance(model, FixedWingModel):
             # Without turnaround room the wing turns inside the piece: each pass ends a
             # turn radius short of the edge (missions/coverage/wing_paths.py).
-            lengths = mower.leave_m - mower.enter_m - (0.0 if run_in > 0 else 2.0 * radius)
+            # Each stretch of a line inside the piece is a pass of its own (around a
+            # hole, into a bay: the planner's cells).
+            lengths = mower.inside_m - (0.0 if run_in > 0 else 2.0 * radius)
             transit = 2.0 * distance
-            total_s = ends_s + lawnmower_time_s(
+            # Landing: an approach longer than the leg home costs the run back out, a
+            # turn and the run in again (missions/coverage/build.py: end_time_s).
+            beyond = approach - distance
+            landing_s = (2.0 * beyond + math.pi * radius) / model.speed_m_s if beyond > 0 else 0.0
+            total_s = ends_s + landing_s + lawnmower_time_s(
                 model, np.maximum(lengths, 0.0), mower.spacing_m, transit_m=transit,
                 run_in_m=run_in)
         else:
             path = np.vstack([start_xy, mower.points_m(spurs=True), start_xy])
-            total_s = ends_s + model.path_time_s(path)
+            assert legs is not None
+            total_s = ends_s + legs.path_time_s(path)
         return PieceSeconds(max(total_s, fixed_s), fixed_s)
 
     return estimate
@@ -471,11 +566,64 @@ def negotiate_ground(
         _learn(division, planned, areas, calibration, coalitions)
     assert best is not None
     _, division, planned = best
+    if len(active) > 1:
+        total_wall_s += _adjust_last_cuts(config, survey, starts, division, planned, settings,
+                                          divider)
     division.wall_time_s = total_wall_s
     for event in events[id(division)]:  # the observer sees the division that is kept
         if observer is not None:
             observer(event)
     return division_agreement(area, config, active, dropped, division, planned)
+
+
+ADJUSTMENTS = 4
+"""Local adjustments at most after the calibration rounds (see :func:`_adjust_last_cuts`)."""
+
+
+def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                      division: Division, planned: dict[str, float], settings: CutSettings,
+                      divider: Callable[..., Division]) -> float:
+    """Finish the division locally: the vehicle planned to finish last and the vehicle it
+    shared its last cut with (when that cut was between two single vehicles, the deepest
+    coalitions) bargain that cut again over their two pieces, each valuing with its
+    estimate calibrated by the planner's time for the piece it has; kept when the
+    pair's planned makespan drops. Each is one two-party bargain of the paper's protocol;
+    the rest of the division stands. Returns the bargains' wall time (seconds)."""
+    wall_s = 0.0
+    pairs = {frozenset((c.low[0], c.high[0])) for c in division.cuts
+             if len(c.low) == 1 and len(c.high) == 1}
+    for _ in range(ADJUSTMENTS):
+        worst = max(planned, key=lambda n: planned[n])
+        pair = next((p for p in pairs if worst in p), None)
+        if pair is None:
+            return wall_s
+        names = sorted(pair)
+        region = shapely.union_all([division.pieces[n] for n in names])
+        calibration = {}
+        for n in names:
+            start_m = survey.frame.point_to_local(starts[n])
+            raw = piece_time_estimate(config, config.vehicle(n), start_m,
+                                      survey.no_fly_m[n])(Piece(division.pieces[n])).total_s
+            calibration[n] = planned[n] / raw if raw > 0 else 1.0
+        specs = division_specs(config, survey, starts, names, calibration)
+        local = divider(as_region(region), specs, settings)
+        wall_s += local.wall_time_s
+        if local.failure is not None or set(local.pieces) != set(names):
+            return wall_s
+        retimed = {n: _planned_mission(config, survey, config.vehicle(n), piece,
+                                       starts[n]).estimates.flight_time_s
+                   for n, piece in local.pieces.items()}
+        if max(retimed.values()) >= max(planned[n] for n in names) - 1e-6:
+            return wall_s
+        division.pieces.update(local.pieces)
+        division.seconds.update(local.seconds)
+        # Its messages count; its moves are not StepSummaries of the kept division's
+        # recording (steps stay the tree's).
+        division.messages += local.messages
+        division.wire_bytes += local.wire_bytes
+        planned.update(retimed)
+        pairs.discard(pair)  # each pair's cut is adjusted once
+    return wall_s
 
 
 def _learn(division: Division, planned: Mapping[str, float], areas: Mapping[str, float],
@@ -579,12 +727,13 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
     spacing: SwathSpacing | CameraSpacing = spacing_for(vehicle)
     altitude = altitude_for(config, vehicle)
 
-    def plan(spacing: SwathSpacing | CameraSpacing, turnaround_m: float) -> SurveyMission:
+    def plan(spacing: SwathSpacing | CameraSpacing, turnaround_m: float,
+             sweep_angle_deg: float | None = config.survey.sweep_angle_deg) -> SurveyMission:
         return plan_survey(
             area_m, spacing, survey.frame.point_to_local(start), survey.frame,
             altitude_m=altitude, speed_m_s=vehicle.cruise_speed_m_s,
             min_turn_radius_m=vehicle.min_turn_radius_m,
-            sweep_angle_deg=config.survey.sweep_angle_deg, turnaround_m=turnaround_m,
+            sweep_angle_deg=sweep_angle_deg, turnaround_m=turnaround_m,
             end=MissionEnd(config.end_for(vehicle)), max_items=vehicle.max_items,
             flight_model=flight_model_for(vehicle), approach_m=vehicle.approach_m,
             land_start=vehicle.land_start,
@@ -599,8 +748,12 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
             # swath is still covered by passes spaced at its width: one pass suffices.
             resolved = spacing.resolve(altitude)
             width = max(narrowest_width_m(p) for p in polygons_of(area_m)) * 0.999
+            # Along its long axis: one pass (across it, passes as close as its
+            # narrowest width would be many).
+            along = (config.survey.sweep_angle_deg if config.survey.sweep_angle_deg is not None
+                     else math.degrees(Piece(area_m).long_axis_rad))
             return plan(SwathSpacing(width, trigger_distance_m=resolved.trigger_distance_m),
-                        turnaround_m)
+                        turnaround_m, along)
 
     zones = survey.no_fly_m.get(vehicle.name, ())
     try:
