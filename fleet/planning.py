@@ -579,28 +579,35 @@ def negotiate_ground(
 ADJUSTMENTS = 4
 """Local adjustments at most after the calibration rounds (see :func:`_adjust_last_cuts`)."""
 
+ADJUSTED_GROUP_MAX = 4
+"""The most vehicles a local adjustment divides again (each one's mission is re-planned)."""
+
 
 def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                       division: Division, planned: dict[str, float], settings: CutSettings,
                       divider: Callable[..., Division]) -> float:
-    """Finish the division locally: the vehicle planned to finish last and the vehicle it
-    shared its last cut with (when that cut was between two single vehicles, the deepest
-    coalitions) bargain that cut again over their two pieces, each valuing with its
-    estimate calibrated by the planner's time for the piece it has; kept when the
-    pair's planned makespan drops. Each is one two-party bargain of the paper's protocol;
-    the rest of the division stands. Returns the bargains' wall time (seconds)."""
+    """Finish the division locally: the vehicle planned to finish last and the coalition
+    it was cut from last (the deepest cut where it stood alone; at most
+    :data:`ADJUSTED_GROUP_MAX` vehicles in all) divide their pieces again by the same
+    recursive bargains, each valuing with its estimate calibrated by the planner's time
+    for the piece it has; kept when the group's planned makespan drops. The rest of the
+    division stands. Returns the bargains' wall time (seconds)."""
     wall_s = 0.0
-    pairs = {frozenset((c.low[0], c.high[0])) for c in division.cuts
-             if len(c.low) == 1 and len(c.high) == 1}
+    # The last cut of each vehicle: the one where it is a coalition by itself.
+    last_cut = {side[0]: frozenset(c.low + c.high) for c in division.cuts
+                for side in (c.low, c.high) if len(side) == 1}
+    tried: set[frozenset[str]] = set()
     for _ in range(ADJUSTMENTS):
         worst = max(planned, key=lambda n: planned[n])
-        pair = next((p for p in pairs if worst in p), None)
-        if pair is None:
+        group = last_cut.get(worst)
+        if group is None or group in tried or len(group) > ADJUSTED_GROUP_MAX:
             return wall_s
-        names = sorted(pair)
-        region = shapely.union_all([division.pieces[n] for n in names])
+        tried.add(group)
+        names = sorted(group)
+        holding = [n for n in names if n in division.pieces]
+        region = shapely.union_all([division.pieces[n] for n in holding])
         calibration = {}
-        for n in names:
+        for n in holding:  # a vehicle left idle has nothing to calibrate by
             start_m = survey.frame.point_to_local(starts[n])
             raw = piece_time_estimate(config, config.vehicle(n), start_m,
                                       survey.no_fly_m[n])(Piece(division.pieces[n])).total_s
@@ -608,13 +615,17 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
         specs = division_specs(config, survey, starts, names, calibration)
         local = divider(as_region(region), specs, settings)
         wall_s += local.wall_time_s
-        if local.failure is not None or set(local.pieces) != set(names):
+        if local.failure is not None or not local.pieces:
             return wall_s
         retimed = {n: _planned_mission(config, survey, config.vehicle(n), piece,
                                        starts[n]).estimates.flight_time_s
                    for n, piece in local.pieces.items()}
-        if max(retimed.values()) >= max(planned[n] for n in names) - 1e-6:
-            return wall_s
+        if max(retimed.values()) >= max(planned[n] for n in holding) - 1e-6:
+            continue
+        for n in holding:
+            division.pieces.pop(n, None)
+            division.seconds.pop(n, None)
+            planned.pop(n, None)
         division.pieces.update(local.pieces)
         division.seconds.update(local.seconds)
         # Its messages count; its moves are not StepSummaries of the kept division's
@@ -622,7 +633,6 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
         division.messages += local.messages
         division.wire_bytes += local.wire_bytes
         planned.update(retimed)
-        pairs.discard(pair)  # each pair's cut is adjusted once
     return wall_s
 
 

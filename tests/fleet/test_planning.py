@@ -128,3 +128,32 @@ def test_piece_estimate_tracks_the_planners_flight_time(tmp_path, radius_m):
         planned = plan_vehicle_mission(config, survey, vehicle, piece, start)
         valued = estimate(Piece(piece)).total_s
         assert valued == pytest.approx(planned.estimates.flight_time_s, rel=0.12)
+
+
+def test_local_adjustment_rebargains_the_last_cut_of_the_vehicle_finishing_last(tmp_path):
+    """A division valued with a wrong private factor (one vehicle believes itself twice
+    as slow) is finished by bargaining the last cut again with calibrated estimates: the
+    planned makespan drops and the pieces still tile the area."""
+    from fleet.planning import _adjust_last_cuts, _planned_mission, division_specs
+    from negotiation.division.bargain import CutSettings
+
+    config = load_fleet(write_fleet(tmp_path, vehicles=2))
+    config = replace(config, vehicles=tuple(replace(v, no_fly_zones=())
+                                            for v in config.vehicles))
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    names = [v.name for v in config.vehicles]
+    settings = CutSettings(seed=config.negotiation.seed)
+    wrong = division_specs(config, survey, starts, names, {names[0]: 0.5})
+    from negotiation.division.recursive import divide_area
+    division = divide_area(survey.area_m, wrong, settings)
+    planned = {n: _planned_mission(config, survey, config.vehicle(n), piece,
+                                   starts[n]).estimates.flight_time_s
+               for n, piece in division.pieces.items()}
+    before = max(planned.values())
+    _adjust_last_cuts(config, survey, starts, division, planned, settings, divide_area)
+    assert max(planned.values()) < 0.95 * before
+    union = shapely.union_all(list(division.pieces.values()))
+    assert abs(union.area - survey.area_m.area) <= 1e-6 * survey.area_m.area
+    assert sum(p.area for p in division.pieces.values()) == pytest.approx(
+        survey.area_m.area, rel=1e-6)
