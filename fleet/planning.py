@@ -43,7 +43,6 @@ from missions.files import (
 from missions.flight_model import (
     FixedWingModel,
     MultirotorModel,
-    heading_changes_rad,
     lawnmower_time_s,
 )
 from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
@@ -209,57 +208,6 @@ class PieceLawnmower:
     """The length of every stretch of a centre line inside the piece (a line crossing a
     hole or a bay has several)."""
 
-    def points_m(self, spurs: bool) -> np.ndarray:
-        """The boustrophedon's waypoints in local metres (alternating directions). With
-        ``spurs``, a pass end whose outer half-strip reaches beyond it gets a spur out to
-        that half's corner and back, and a lane change follows the boundary out to where
-        the two half-strips between the passes reach."""
-        half = 0.5 * self.spacing_m
-        count = len(self.ys_m)
-        rows: list[tuple[float, float]] = []
-
-        def end(k: int, high: bool) -> tuple[float, float, float]:
-            """(centre end, reach of the lower half, reach of the upper half) signed so
-            that beyond the end is larger."""
-            if high:
-                return (float(self.leave_m[k]), float(self.high_reach_m[k, 0]),
-                        float(self.high_reach_m[k, 1]))
-            return (-float(self.enter_m[k]), -float(self.low_reach_m[k, 0]),
-                    -float(self.low_reach_m[k, 1]))
-
-        def spur(k: int, high: bool, upper: bool) -> list[tuple[float, float]]:
-            e, below, above = end(k, high)
-            reach = above if upper else below
-            if not spurs or reach < e + SPUR_MIN_M:
-                return []
-            sign = 1.0 if high else -1.0
-            y = float(self.ys_m[k])
-            return [(sign * reach, y + (half if upper else -half)), (sign * e, y)]
-
-        for k in range(count):
-            high_exit = k % 2 == 0
-            y = float(self.ys_m[k])
-            e_in, _, _ = end(k, not high_exit)
-            e_out, _, _ = end(k, high_exit)
-            sign_in, sign_out = (-1.0, 1.0) if high_exit else (1.0, -1.0)
-            rows.append((sign_in * e_in, y))
-            rows += spur(k, not high_exit, upper=True)  # away from the pass linked below
-            if k == 0:
-                rows += spur(k, not high_exit, upper=False)
-            rows.append((sign_out * e_out, y))
-            rows += spur(k, high_exit, upper=False)  # away from the pass linked above
-            if k == count - 1:
-                rows += spur(k, high_exit, upper=True)
-            elif spurs:
-                _, _, above = end(k, high_exit)
-                e_next, below_next, _ = end(k + 1, high_exit)
-                reach = max(above, below_next)
-                if reach > max(e_out, e_next) + SPUR_MIN_M:
-                    rows.append((sign_out * reach, y + half))
-        points = np.asarray(rows, dtype=float)
-        c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
-        return points @ np.array([[c, s], [-s, c]])
-
 
 class LegTimes:
     """A multirotor's leg times (its flight model's S-curve between the corner speeds at
@@ -279,21 +227,53 @@ class LegTimes:
         lengths = np.arange(self.long_m + 1, dtype=float)
         speeds = np.linspace(0.0, speed, self.SPEED_STEPS + 1)
         grid_l, grid_in, grid_out = np.meshgrid(lengths, speeds, speeds, indexing="ij")
+        self._c90 = float(model.corner_speed_m_s(math.pi / 2.0))
         self._table = model.leg_times_s(grid_l.ravel(), grid_in.ravel(),
                                         grid_out.ravel()).reshape(grid_l.shape)
 
-    def path_time_s(self, points_m: np.ndarray) -> float:
-        """From rest to rest through every corner at its corner speed (as the model's
-        ``path_time_s``, without its reachability pass: close on survey legs)."""
-        lengths, change = heading_changes_rad(points_m)
-        if len(lengths) == 0:
-            return 0.0
-        corners = np.concatenate([[0.0], np.atleast_1d(self.model.corner_speed_m_s(change)),
-                                  [0.0]])
-        steps = np.rint(corners / self.model.speed_m_s * self.SPEED_STEPS).astype(int)
+    def legs_s(self, lengths_m: np.ndarray, entry_m_s: np.ndarray | float,
+               exit_m_s: np.ndarray | float) -> np.ndarray:
+        """Each leg's time between the given corner speeds (from the table)."""
+        lengths = np.asarray(lengths_m, dtype=float)
+        scale = self.SPEED_STEPS / self.model.speed_m_s
+        entry = np.rint(np.asarray(entry_m_s) * scale).astype(int)
+        leave = np.rint(np.asarray(exit_m_s) * scale).astype(int)
         rows = np.minimum(np.rint(lengths).astype(int), self.long_m)
         extra = np.maximum(lengths - self.long_m, 0.0) / self.model.speed_m_s
-        return float((self._table[rows, steps[:-1], steps[1:]] + extra).sum())
+        return self._table[rows, entry, leave] + extra
+
+    def lawnmower_s(self, mower: PieceLawnmower) -> float:
+        """The boustrophedon over ``mower`` (alternating directions, spurs included), timed
+        leg by leg without building it: passes and lane changes between 90° corners,
+        each spur out to a stop at its tip and back."""
+        c90 = self._c90
+        enter, leave = mower.enter_m, mower.leave_m
+        count = len(enter)
+        half = 0.5 * mower.spacing_m
+        # Lane changes join the high ends after an even pass, the low ends after an odd.
+        k = np.arange(count - 1)
+        gap = np.where(k % 2 == 0, np.abs(leave[1:] - leave[:-1]),
+                       np.abs(enter[1:] - enter[:-1]))
+        # Spurs: at an end the half-strip away from the pass it links to (both halves
+        # where it links to none) reaching beyond the pass.
+        even = np.arange(count) % 2 == 0
+        beyond_low = enter[:, None] - mower.low_reach_m  # (below, above) at the low end
+        beyond_high = mower.high_reach_m - leave[:, None]
+        # Low end: linked below on an even pass (away: above), above on an odd (below).
+        reach = np.concatenate([
+            np.where(even, beyond_low[:, 1], beyond_low[:, 0]),
+            np.where(even, beyond_high[:, 0], beyond_high[:, 1]),
+            beyond_low[:1, 0],  # the first pass's entry
+            (beyond_high if count % 2 else beyond_low)[-1:, 1]])  # the last's exit
+        spur = np.hypot(reach[reach > SPUR_MIN_M], half)
+        # Passes and lane changes between 90° corners; each spur out to a stop and back.
+        lengths = np.concatenate([np.maximum(leave - enter, 0.0),
+                                  np.hypot(mower.spacing_m, gap), spur, spur])
+        corners = count + len(gap)
+        entry = np.concatenate([np.full(corners + len(spur), c90), np.zeros(len(spur))])
+        leave_at = np.concatenate([np.full(corners, c90), np.zeros(len(spur)),
+                                   np.full(len(spur), c90)])
+        return float(self.legs_s(lengths, entry, leave_at).sum())
 
 
 @functools.lru_cache(maxsize=256)
@@ -370,6 +350,25 @@ def piece_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
         np.column_stack([below[keep, 1], above[keep, 1]]), inside)
 
 
+DETAILED_PASSES = 16
+"""A piece wider than this many swaths (what large coalitions value) is timed as even
+passes of its mean length (:func:`even_lawnmower`): its ends' spurs and shape are a few
+per cent of its time, and the detailed lines cost a millisecond a member."""
+
+
+def even_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
+    """``ceil(width / swath)`` passes of the piece's mean length (area over spacing,
+    shared out), no spurs: the quick lawnmower of a large piece."""
+    length_m, width_m = piece.extent_m
+    passes = max(1, math.ceil(width_m / swath_m - 1e-9))
+    spacing = max(width_m / passes, 1e-6)
+    mean = min(piece.area_m2 / spacing / passes, length_m)
+    ends = np.zeros(passes)
+    return PieceLawnmower(piece.long_axis_rad, spacing * (np.arange(passes) + 0.5), spacing,
+                          ends, ends + mean, np.zeros((passes, 2)),
+                          np.tile([[mean, mean]], (passes, 1)), np.full(passes, mean))
+
+
 def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
                         start_m: tuple[float, float],
                         no_fly_m: Sequence[Polygon | MultiPolygon] = ()) -> PieceEstimate:
@@ -408,7 +407,9 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
         """Out to the piece and back (to the metre: thousands of pieces, few distances)."""
         key = round(distance_m)
         if key not in transits:
-            transits[key] = model.path_time_s(np.array([[0.0, 0.0], [key, 0.0], [0.0, 0.0]]))
+            transits[key] = (float(legs.legs_s(np.array([key, key]), 0.0, 0.0).sum())
+                             if legs is not None else
+                             model.path_time_s(np.array([[0.0, 0.0], [key, 0.0], [0.0, 0.0]])))
         return transits[key]
 
     def reached_through_zone(piece: Piece) -> bool:
@@ -431,12 +432,13 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
                 return PieceSeconds(t.total_s, t.fixed_s, partial=True)
         if piece.geometry.is_empty:
             return PieceSeconds(0.0)
-        mower = piece_lawnmower(piece, swath)
-        start_xy = np.array([start_m], dtype=float)
         ends_s = model.climb_time_s(altitude) + (
             0.0 if isinstance(model, FixedWingModel) else model.descent_time_s(altitude))
         distance = float(shapely.distance(piece.geometry, start))
         fixed_s = ends_s + transit_s(distance)
+        width_m = piece.extent_m[1]
+        mower = (piece_lawnmower(piece, swath) if width_m <= DETAILED_PASSES * swath
+                 else even_lawnmower(piece, swath))
         if isinstance(model, FixedWingModel):
             # Without turnaround room the wing turns inside the piece: each pass ends a
             # turn radius short of the edge (missions/coverage/wing_paths.py).
@@ -452,9 +454,8 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
                 model, np.maximum(lengths, 0.0), mower.spacing_m, transit_m=transit,
                 run_in_m=run_in)
         else:
-            path = np.vstack([start_xy, mower.points_m(spurs=True), start_xy])
             assert legs is not None
-            total_s = ends_s + legs.path_time_s(path)
+            total_s = fixed_s + legs.lawnmower_s(mower)
         return PieceSeconds(max(total_s, fixed_s), fixed_s)
 
     return estimate
