@@ -286,15 +286,14 @@ SPUR_MIN_M = 2.0
 """A strip reaching less than this beyond its pass's end needs no spur."""
 
 
-def _spans_m(geometry: BaseGeometry, levels_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Where each horizontal line ``y = level`` meets ``geometry``: ``(n, 4)`` rows
+def _spans_m(edges_m: tuple[np.ndarray, np.ndarray],
+             levels_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where each horizontal line ``y = level`` meets the rings whose edges run from
+    ``edges_m[0]`` to ``edges_m[1]`` (rows of points): ``(n, 4)`` rows
     ``(x_min, nan, x_max, nan)`` (nan everywhere when it misses), and the lengths of
     the stretches inside along the lines, by crossing every
     ring edge at once (lines against a polygon in shapely cost a millisecond a piece)."""
-    rings = [np.asarray(r.coords) for part in polygons_of(geometry)
-             for r in (part.exterior, *part.interiors)]
-    starts = np.vstack([r[:-1] for r in rings])
-    ends = np.vstack([r[1:] for r in rings])
+    starts, ends = edges_m
     y0, y1 = starts[:, 1][None, :], ends[:, 1][None, :]
     level = levels_m[:, None]
     crosses = (np.minimum(y0, y1) <= level) & (level <= np.maximum(y0, y1)) & (y0 != y1)
@@ -314,11 +313,24 @@ def _spans_m(geometry: BaseGeometry, levels_m: np.ndarray) -> tuple[np.ndarray, 
     return np.column_stack([low, nan, high, nan]), inside
 
 
+@functools.lru_cache(maxsize=4096)
+def _piece_frame(piece: Piece) -> tuple[tuple[np.ndarray, np.ndarray],
+                                         tuple[float, float, float, float]]:
+    """The piece turned to its long axis: its ring edges (from, to) and its bounds;
+    once per piece, however many members value it."""
+    rotated = affinity.rotate(piece.geometry, -piece.long_axis_rad, origin=(0.0, 0.0),
+                              use_radians=True)
+    rings = [np.asarray(r.coords) for part in polygons_of(rotated)
+             for r in (part.exterior, *part.interiors)]
+    edges = (np.vstack([r[:-1] for r in rings]), np.vstack([r[1:] for r in rings]))
+    minx, miny, maxx, maxy = rotated.bounds
+    return edges, (float(minx), float(miny), float(maxx), float(maxy))
+
+
 def piece_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
     """The passes the planner would lay over ``piece`` (see :class:`PieceLawnmower`)."""
     angle = piece.long_axis_rad
-    rotated = affinity.rotate(piece.geometry, -angle, origin=(0.0, 0.0), use_radians=True)
-    minx, miny, maxx, maxy = rotated.bounds
+    edges, (minx, miny, maxx, maxy) = _piece_frame(piece)
     width = maxy - miny
     passes = max(1, math.ceil(width / swath_m - 1e-9))
     spacing = max(width / passes, 1e-6)
@@ -327,17 +339,16 @@ def piece_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
     # convex piece): lines intersect much faster than strips.
     offsets = np.array([0.0, -0.499, 0.499]) * spacing
     levels = (ys[None, :] + offsets[:, None]).ravel()
-    spans, stretches = _spans_m(rotated, levels)
+    spans, stretches = _spans_m(edges, levels)
     spans = spans.reshape(3, passes, 4)
     inside = stretches[:passes][np.isfinite(stretches[:passes])]
     centre = spans[0]
     keep = np.isfinite(centre[:, 0])
     if not keep.any():  # a sliver between two centre lines: one pass along its middle
-        middle = np.asarray(shapely.bounds(rotated))
-        spans = np.tile([[[middle[0], 0.0, middle[2], 0.0]]], (3, 1, 1))
+        spans = np.tile([[[minx, 0.0, maxx, 0.0]]], (3, 1, 1))
         centre = spans[0]
         ys, keep = np.array([0.5 * (miny + maxy)]), np.array([True])
-        inside = np.array([middle[2] - middle[0]])
+        inside = np.array([maxx - minx])
     # A half-strip edge the piece does not reach reaches no further than the pass.
     edges = np.where(np.isfinite(spans), spans, centre[None])
     below = np.column_stack([np.minimum(centre[:, 0], edges[1, :, 0]),
