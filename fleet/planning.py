@@ -14,23 +14,25 @@ The composition of the three domain packages, without touching a vehicle:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import shapely
+from shapely import affinity
 from shapely.geometry import LineString, MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig, VehicleConfig
 from fleet.flight_models import flight_model_for
-from missions.coverage.build import MissionEnd
+from missions.coverage.build import DEFAULT_GLIDE_RATIO, MissionEnd
 from missions.coverage.errors import SwathWiderThanAreaError
 from missions.coverage.geometry import polygons_of
 from missions.coverage.pipeline import narrowest_width_m, plan_survey
 from missions.coverage.spacing import CameraSpacing, SwathSpacing
-from missions.coverage.turns import turn_model_for
 from missions.files import (
     VehicleShapes,
     read_area,
@@ -38,12 +40,17 @@ from missions.files import (
     write_qgc_plan,
     write_waypoints,
 )
+from missions.flight_model import (
+    FixedWingModel,
+    MultirotorModel,
+    lawnmower_time_s,
+)
 from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
 from negotiation.area_survey import AreaAgentSpec, AreaAgreement
 from negotiation.capabilities import capability_shares
 from negotiation.division.bargain import CutSettings
-from negotiation.division.pieces import Piece
+from negotiation.division.pieces import Piece, as_region
 from negotiation.division.recursive import Division, DivisionAgentSpec, divide_area
 from negotiation.division.time_model import PieceEstimate, PieceSeconds
 from negotiation.events import NegotiationEvent, Outcome
@@ -180,13 +187,197 @@ def agent_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoi
 ZONE_MARGIN_SWATHS = 0.5
 """How far (in swaths, plus the turn radius) a vehicle's piece keeps off its own zones."""
 
-CLIMB_RATE_M_S = 2.5
-"""Climb to survey altitude: ArduCopter's default WPNAV_SPEED_UP (250 cm/s,
-libraries/AC_WPNav/AC_WPNav.cpp: WPNAV_WP_SPEED_UP_DEFAULT)."""
+@dataclass(frozen=True)
+class PieceLawnmower:
+    """The lawnmower the planner would lay over a piece, in the piece's own frame
+    (x along its long axis, the fewest passes: the planner's sweep choice on a compact
+    piece): ``ceil(width / swath)`` passes ``spacing_m`` apart at ``ys_m``; for each,
+    where its centre line enters and leaves the piece (``enter_m``, ``leave_m``) and how
+    far the lower and upper halves of its strip reach at either end (``low_reach_m`` and
+    ``high_reach_m``, columns below / above): what a multirotor's spurs and boundary
+    links fly."""
 
-ACCELERATION_M_S2 = 2.5
-"""A multirotor's braking and speeding up at a corner, as the missions estimate takes it
-(missions/coverage/pipeline.py: plan_survey's acceleration_m_s2 default)."""
+    angle_rad: float
+    ys_m: np.ndarray
+    spacing_m: float
+    enter_m: np.ndarray
+    leave_m: np.ndarray
+    low_reach_m: np.ndarray
+    high_reach_m: np.ndarray
+    inside_m: np.ndarray
+    """The length of every stretch of a centre line inside the piece (a line crossing a
+    hole or a bay has several)."""
+
+
+class LegTimes:
+    """A multirotor's leg times (its flight model's S-curve between the corner speeds at
+    both ends) tabulated once per vehicle, to the metre and to a twentieth of its cruise
+    speed: a negotiation times thousands of pieces' legs. A leg longer than
+    :attr:`long_m` cruises in its middle, so its time is the longest tabulated leg's plus
+    the rest at cruise speed."""
+
+    SPEED_STEPS = 20
+
+    def __init__(self, model: MultirotorModel) -> None:
+        self.model = model
+        # From rest up to cruise and down again: twice the S-curve's ramp distance
+        # (mean speed v/2 over v/a + a/j seconds each way).
+        speed, accel = model.speed_m_s, model.acceleration_m_s2
+        self.long_m = math.ceil(speed * (speed / accel + accel / model.jerk_m_s3) + 1.0)
+        lengths = np.arange(self.long_m + 1, dtype=float)
+        speeds = np.linspace(0.0, speed, self.SPEED_STEPS + 1)
+        grid_l, grid_in, grid_out = np.meshgrid(lengths, speeds, speeds, indexing="ij")
+        self._c90 = float(model.corner_speed_m_s(math.pi / 2.0))
+        self._table = model.leg_times_s(grid_l.ravel(), grid_in.ravel(),
+                                        grid_out.ravel()).reshape(grid_l.shape)
+
+    def legs_s(self, lengths_m: np.ndarray, entry_m_s: np.ndarray | float,
+               exit_m_s: np.ndarray | float) -> np.ndarray:
+        """Each leg's time between the given corner speeds (from the table)."""
+        lengths = np.asarray(lengths_m, dtype=float)
+        scale = self.SPEED_STEPS / self.model.speed_m_s
+        entry = np.rint(np.asarray(entry_m_s) * scale).astype(int)
+        leave = np.rint(np.asarray(exit_m_s) * scale).astype(int)
+        rows = np.minimum(np.rint(lengths).astype(int), self.long_m)
+        extra = np.maximum(lengths - self.long_m, 0.0) / self.model.speed_m_s
+        return self._table[rows, entry, leave] + extra
+
+    def lawnmower_s(self, mower: PieceLawnmower) -> float:
+        """The boustrophedon over ``mower`` (alternating directions, spurs included), timed
+        leg by leg without building it: passes and lane changes between 90° corners,
+        each spur out to a stop at its tip and back."""
+        c90 = self._c90
+        enter, leave = mower.enter_m, mower.leave_m
+        count = len(enter)
+        half = 0.5 * mower.spacing_m
+        # Lane changes join the high ends after an even pass, the low ends after an odd.
+        k = np.arange(count - 1)
+        gap = np.where(k % 2 == 0, np.abs(leave[1:] - leave[:-1]),
+                       np.abs(enter[1:] - enter[:-1]))
+        # Spurs: at an end the half-strip away from the pass it links to (both halves
+        # where it links to none) reaching beyond the pass.
+        even = np.arange(count) % 2 == 0
+        beyond_low = enter[:, None] - mower.low_reach_m  # (below, above) at the low end
+        beyond_high = mower.high_reach_m - leave[:, None]
+        # Low end: linked below on an even pass (away: above), above on an odd (below).
+        reach = np.concatenate([
+            np.where(even, beyond_low[:, 1], beyond_low[:, 0]),
+            np.where(even, beyond_high[:, 0], beyond_high[:, 1]),
+            beyond_low[:1, 0],  # the first pass's entry
+            (beyond_high if count % 2 else beyond_low)[-1:, 1]])  # the last's exit
+        spur = np.hypot(reach[reach > SPUR_MIN_M], half)
+        # Passes and lane changes between 90° corners; each spur out to a stop and back.
+        lengths = np.concatenate([np.maximum(leave - enter, 0.0),
+                                  np.hypot(mower.spacing_m, gap), spur, spur])
+        corners = count + len(gap)
+        entry = np.concatenate([np.full(corners + len(spur), c90), np.zeros(len(spur))])
+        leave_at = np.concatenate([np.full(corners, c90), np.zeros(len(spur)),
+                                   np.full(len(spur), c90)])
+        return float(self.legs_s(lengths, entry, leave_at).sum())
+
+
+@functools.lru_cache(maxsize=256)
+def _leg_times(model: MultirotorModel) -> LegTimes:
+    """One table per flight model (every calibration round values with the same)."""
+    return LegTimes(model)
+
+
+SPUR_MIN_M = 2.0
+"""A strip reaching less than this beyond its pass's end needs no spur."""
+
+
+def _spans_m(edges_m: tuple[np.ndarray, np.ndarray],
+             levels_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where each horizontal line ``y = level`` meets the rings whose edges run from
+    ``edges_m[0]`` to ``edges_m[1]`` (rows of points): ``(n, 4)`` rows
+    ``(x_min, nan, x_max, nan)`` (nan everywhere when it misses), and the lengths of
+    the stretches inside along the lines, by crossing every
+    ring edge at once (lines against a polygon in shapely cost a millisecond a piece)."""
+    starts, ends = edges_m
+    y0, y1 = starts[:, 1][None, :], ends[:, 1][None, :]
+    level = levels_m[:, None]
+    crosses = (np.minimum(y0, y1) <= level) & (level <= np.maximum(y0, y1)) & (y0 != y1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (level - y0) / (y1 - y0)
+    x = starts[:, 0][None, :] + t * (ends[:, 0] - starts[:, 0])[None, :]
+    # Crossings in order along each line pair up into the stretches inside.
+    ordered = np.sort(np.where(crosses, x, np.nan), axis=1)
+    low = np.where(crosses, x, np.inf).min(axis=1)
+    high = np.where(crosses, x, -np.inf).max(axis=1)
+    missed = ~np.isfinite(low)
+    low[missed], high[missed] = np.nan, np.nan
+    if ordered.shape[1] % 2:
+        ordered = np.column_stack([ordered, np.full(len(ordered), np.nan)])
+    inside = ordered[:, 1::2] - ordered[:, 0::2]  # nan where a line has no more stretches
+    nan = np.full_like(low, np.nan)
+    return np.column_stack([low, nan, high, nan]), inside
+
+
+@functools.lru_cache(maxsize=4096)
+def _piece_frame(piece: Piece) -> tuple[tuple[np.ndarray, np.ndarray],
+                                         tuple[float, float, float, float]]:
+    """The piece turned to its long axis: its ring edges (from, to) and its bounds;
+    once per piece, however many members value it."""
+    rotated = affinity.rotate(piece.geometry, -piece.long_axis_rad, origin=(0.0, 0.0),
+                              use_radians=True)
+    rings = [np.asarray(r.coords) for part in polygons_of(rotated)
+             for r in (part.exterior, *part.interiors)]
+    edges = (np.vstack([r[:-1] for r in rings]), np.vstack([r[1:] for r in rings]))
+    minx, miny, maxx, maxy = rotated.bounds
+    return edges, (float(minx), float(miny), float(maxx), float(maxy))
+
+
+def piece_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
+    """The passes the planner would lay over ``piece`` (see :class:`PieceLawnmower`)."""
+    angle = piece.long_axis_rad
+    edges, (minx, miny, maxx, maxy) = _piece_frame(piece)
+    width = maxy - miny
+    passes = max(1, math.ceil(width / swath_m - 1e-9))
+    spacing = max(width / passes, 1e-6)
+    ys = miny + spacing * (np.arange(passes) + 0.5)
+    # Each half-strip's reach taken at its centre line and its outer edge (exact on a
+    # convex piece): lines intersect much faster than strips.
+    offsets = np.array([0.0, -0.499, 0.499]) * spacing
+    levels = (ys[None, :] + offsets[:, None]).ravel()
+    spans, stretches = _spans_m(edges, levels)
+    spans = spans.reshape(3, passes, 4)
+    inside = stretches[:passes][np.isfinite(stretches[:passes])]
+    centre = spans[0]
+    keep = np.isfinite(centre[:, 0])
+    if not keep.any():  # a sliver between two centre lines: one pass along its middle
+        spans = np.tile([[[minx, 0.0, maxx, 0.0]]], (3, 1, 1))
+        centre = spans[0]
+        ys, keep = np.array([0.5 * (miny + maxy)]), np.array([True])
+        inside = np.array([maxx - minx])
+    # A half-strip edge the piece does not reach reaches no further than the pass.
+    edges = np.where(np.isfinite(spans), spans, centre[None])
+    below = np.column_stack([np.minimum(centre[:, 0], edges[1, :, 0]),
+                             np.maximum(centre[:, 2], edges[1, :, 2])])
+    above = np.column_stack([np.minimum(centre[:, 0], edges[2, :, 0]),
+                             np.maximum(centre[:, 2], edges[2, :, 2])])
+    return PieceLawnmower(
+        angle, ys[keep], spacing, centre[keep, 0], centre[keep, 2],
+        np.column_stack([below[keep, 0], above[keep, 0]]),
+        np.column_stack([below[keep, 1], above[keep, 1]]), inside)
+
+
+DETAILED_PASSES = 16
+"""A piece wider than this many swaths (what large coalitions value) is timed as even
+passes of its mean length (:func:`even_lawnmower`): its ends' spurs and shape are a few
+per cent of its time, and the detailed lines cost a millisecond a member."""
+
+
+def even_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
+    """``ceil(width / swath)`` passes of the piece's mean length (area over spacing,
+    shared out), no spurs: the quick lawnmower of a large piece."""
+    length_m, width_m = piece.extent_m
+    passes = max(1, math.ceil(width_m / swath_m - 1e-9))
+    spacing = max(width_m / passes, 1e-6)
+    mean = min(piece.area_m2 / spacing / passes, length_m)
+    ends = np.zeros(passes)
+    return PieceLawnmower(piece.long_axis_rad, spacing * (np.arange(passes) + 0.5), spacing,
+                          ends, ends + mean, np.zeros((passes, 2)),
+                          np.tile([[mean, mean]], (passes, 1)), np.full(passes, mean))
 
 
 def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
@@ -194,33 +385,43 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
                         no_fly_m: Sequence[Polygon | MultiPolygon] = ()) -> PieceEstimate:
     """The vehicle's private valuation of a piece: seconds to fly it from ``start_m``.
 
-    The lawnmower the missions planner would fly, in closed form so that a negotiation
-    can value thousands of candidate pieces: passes along the piece's long side at the
-    vehicle's swath, each lane change as the planner's turn model costs it (a multirotor
-    brakes at both corners, a fixed wing flies the Dubins turn), the transit from the
-    start and back, and the climb to altitude (the part that does not shrink with the
-    piece). A piece reaching into one of its own ``no_fly_m`` zones is valued for the
-    part outside them and marked partial: the vehicle alone never takes it; so is a piece
-    whose way in from the start would cross a zone.
+    The missions planner's flight model (``flight_model_for(vehicle)``) over the
+    lawnmower it would lay (:func:`pass_lengths_m`), by
+    :func:`missions.flight_model.lawnmower_time_s`: the passes, the airframe's lane
+    changes (a multirotor's corners, a wing's run-ins and U-turns), the transit from the
+    start and back, the climb and the descent (the part that does not shrink with the
+    piece: ``fixed_s``). Fast enough for the thousands of candidate pieces a negotiation
+    values. A piece reaching into one of its own ``no_fly_m`` zones is valued for the
+    part outside them and marked partial: the vehicle alone never takes it; so is a
+    piece whose way in from the start would cross a zone.
     """
-    speed = vehicle.cruise_speed_m_s
     swath = swath_for(config, vehicle)
     radius = vehicle.min_turn_radius_m
+    model = flight_model_for(vehicle)
     # A swath and a turn of margin: the planner's links and turns run along the piece's
     # boundary, so a piece touching the zone could still lead the path into it.
     zones = (shapely.union_all(list(no_fly_m)).buffer(ZONE_MARGIN_SWATHS * swath + radius)
              if no_fly_m else None)
-    turns = turn_model_for(radius)
-    climb_s = altitude_for(config, vehicle) / CLIMB_RATE_M_S
-    corner_s = 0.0 if radius > 0 else 2.0 * speed / ACCELERATION_M_S2
+    altitude = altitude_for(config, vehicle)
+    run_in = (min(model.settle_distance_m, vehicle.turnaround_m)
+              if isinstance(model, FixedWingModel) else 0.0)
     start = shapely.points(start_m[0], start_m[1])
-    lanes: dict[float, float] = {}
+    approach = 0.0
+    if isinstance(model, FixedWingModel) and config.end_for(vehicle) == MissionEnd.LAND.value:
+        approach = (vehicle.approach_m if vehicle.approach_m is not None
+                    else DEFAULT_GLIDE_RATIO * altitude)
 
-    def lane_m(spacing_m: float) -> float:
-        key = round(spacing_m, 1)
-        if key not in lanes:
-            lanes[key] = turns.length_m((0.0, 0.0, 0.0), (0.0, key, math.pi))
-        return lanes[key]
+    transits: dict[float, float] = {}
+    legs = _leg_times(model) if isinstance(model, MultirotorModel) else None
+
+    def transit_s(distance_m: float) -> float:
+        """Out to the piece and back (to the metre: thousands of pieces, few distances)."""
+        key = round(distance_m)
+        if key not in transits:
+            transits[key] = (float(legs.legs_s(np.array([key, key]), 0.0, 0.0).sum())
+                             if legs is not None else
+                             model.path_time_s(np.array([[0.0, 0.0], [key, 0.0], [0.0, 0.0]])))
+        return transits[key]
 
     def reached_through_zone(piece: Piece) -> bool:
         """Would the way in, the leg from the start to the piece's nearest point, cross a
@@ -240,14 +441,33 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
                 t = (estimate_outside_zones(Piece(outside)) if outside.area > 1.0
                      else PieceSeconds(0.0))
                 return PieceSeconds(t.total_s, t.fixed_s, partial=True)
-        length_m, width_m = piece.extent_m
-        passes = max(1, math.ceil(width_m / swath - 1e-9))
-        spacing = width_m / passes
-        survey_m = piece.area_m2 / max(spacing, 1e-9) if passes > 1 else max(
-            length_m, piece.area_m2 / max(swath, 1e-9))
-        variable_s = survey_m / speed + (passes - 1) * (lane_m(spacing) / speed + corner_s)
-        fixed_s = 2.0 * float(shapely.distance(piece.geometry, start)) / speed + climb_s
-        return PieceSeconds(variable_s + fixed_s, fixed_s)
+        if piece.geometry.is_empty:
+            return PieceSeconds(0.0)
+        ends_s = model.climb_time_s(altitude) + (
+            0.0 if isinstance(model, FixedWingModel) else model.descent_time_s(altitude))
+        distance = float(shapely.distance(piece.geometry, start))
+        fixed_s = ends_s + transit_s(distance)
+        width_m = piece.extent_m[1]
+        mower = (piece_lawnmower(piece, swath) if width_m <= DETAILED_PASSES * swath
+                 else even_lawnmower(piece, swath))
+        if isinstance(model, FixedWingModel):
+            # Without turnaround room the wing turns inside the piece: each pass ends a
+            # turn radius short of the edge (missions/coverage/wing_paths.py).
+            # Each stretch of a line inside the piece is a pass of its own (around a
+            # hole, into a bay: the planner's cells).
+            lengths = mower.inside_m - (0.0 if run_in > 0 else 2.0 * radius)
+            transit = 2.0 * distance
+            # Landing: an approach longer than the leg home costs the run back out, a
+            # turn and the run in again (missions/coverage/build.py: end_time_s).
+            beyond = approach - distance
+            landing_s = (2.0 * beyond + math.pi * radius) / model.speed_m_s if beyond > 0 else 0.0
+            total_s = ends_s + landing_s + lawnmower_time_s(
+                model, np.maximum(lengths, 0.0), mower.spacing_m, transit_m=transit,
+                run_in_m=run_in)
+        else:
+            assert legs is not None
+            total_s = fixed_s + legs.lawnmower_s(mower)
+        return PieceSeconds(max(total_s, fixed_s), fixed_s)
 
     return estimate
 
@@ -358,11 +578,74 @@ def negotiate_ground(
         _learn(division, planned, areas, calibration, coalitions)
     assert best is not None
     _, division, planned = best
+    if len(active) > 1:
+        total_wall_s += _adjust_last_cuts(config, survey, starts, division, planned, settings,
+                                          divider)
     division.wall_time_s = total_wall_s
     for event in events[id(division)]:  # the observer sees the division that is kept
         if observer is not None:
             observer(event)
     return division_agreement(area, config, active, dropped, division, planned)
+
+
+ADJUSTMENTS = 4
+"""Local adjustments at most after the calibration rounds (see :func:`_adjust_last_cuts`)."""
+
+ADJUSTED_GROUP_MAX = 4
+"""The most vehicles a local adjustment divides again (each one's mission is re-planned)."""
+
+
+def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                      division: Division, planned: dict[str, float], settings: CutSettings,
+                      divider: Callable[..., Division]) -> float:
+    """Finish the division locally: the vehicle planned to finish last and the coalition
+    it was cut from last (the deepest cut where it stood alone; at most
+    :data:`ADJUSTED_GROUP_MAX` vehicles in all) divide their pieces again by the same
+    recursive bargains, each valuing with its estimate calibrated by the planner's time
+    for the piece it has; kept when the group's planned makespan drops. The rest of the
+    division stands. Returns the bargains' wall time (seconds)."""
+    wall_s = 0.0
+    # The last cut of each vehicle: the one where it is a coalition by itself.
+    last_cut = {side[0]: frozenset(c.low + c.high) for c in division.cuts
+                for side in (c.low, c.high) if len(side) == 1}
+    tried: set[frozenset[str]] = set()
+    for _ in range(ADJUSTMENTS):
+        worst = max(planned, key=lambda n: planned[n])
+        group = last_cut.get(worst)
+        if group is None or group in tried or len(group) > ADJUSTED_GROUP_MAX:
+            return wall_s
+        tried.add(group)
+        names = sorted(group)
+        holding = [n for n in names if n in division.pieces]
+        region = shapely.union_all([division.pieces[n] for n in holding])
+        calibration = {}
+        for n in holding:  # a vehicle left idle has nothing to calibrate by
+            start_m = survey.frame.point_to_local(starts[n])
+            raw = piece_time_estimate(config, config.vehicle(n), start_m,
+                                      survey.no_fly_m[n])(Piece(division.pieces[n])).total_s
+            calibration[n] = planned[n] / raw if raw > 0 else 1.0
+        specs = division_specs(config, survey, starts, names, calibration)
+        local = divider(as_region(region), specs, settings)
+        wall_s += local.wall_time_s
+        if local.failure is not None or not local.pieces:
+            return wall_s
+        retimed = {n: _planned_mission(config, survey, config.vehicle(n), piece,
+                                       starts[n]).estimates.flight_time_s
+                   for n, piece in local.pieces.items()}
+        if max(retimed.values()) >= max(planned[n] for n in holding) - 1e-6:
+            continue
+        for n in holding:
+            division.pieces.pop(n, None)
+            division.seconds.pop(n, None)
+            planned.pop(n, None)
+        division.pieces.update(local.pieces)
+        division.seconds.update(local.seconds)
+        # Its messages count; its moves are not StepSummaries of the kept division's
+        # recording (steps stay the tree's).
+        division.messages += local.messages
+        division.wire_bytes += local.wire_bytes
+        planned.update(retimed)
+    return wall_s
 
 
 def _learn(division: Division, planned: Mapping[str, float], areas: Mapping[str, float],
@@ -466,12 +749,13 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
     spacing: SwathSpacing | CameraSpacing = spacing_for(vehicle)
     altitude = altitude_for(config, vehicle)
 
-    def plan(spacing: SwathSpacing | CameraSpacing, turnaround_m: float) -> SurveyMission:
+    def plan(spacing: SwathSpacing | CameraSpacing, turnaround_m: float,
+             sweep_angle_deg: float | None = config.survey.sweep_angle_deg) -> SurveyMission:
         return plan_survey(
             area_m, spacing, survey.frame.point_to_local(start), survey.frame,
             altitude_m=altitude, speed_m_s=vehicle.cruise_speed_m_s,
             min_turn_radius_m=vehicle.min_turn_radius_m,
-            sweep_angle_deg=config.survey.sweep_angle_deg, turnaround_m=turnaround_m,
+            sweep_angle_deg=sweep_angle_deg, turnaround_m=turnaround_m,
             end=MissionEnd(config.end_for(vehicle)), max_items=vehicle.max_items,
             flight_model=flight_model_for(vehicle), approach_m=vehicle.approach_m,
             land_start=vehicle.land_start,
@@ -486,8 +770,12 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
             # swath is still covered by passes spaced at its width: one pass suffices.
             resolved = spacing.resolve(altitude)
             width = max(narrowest_width_m(p) for p in polygons_of(area_m)) * 0.999
+            # Along its long axis: one pass (across it, passes as close as its
+            # narrowest width would be many).
+            along = (config.survey.sweep_angle_deg if config.survey.sweep_angle_deg is not None
+                     else math.degrees(Piece(area_m).long_axis_rad))
             return plan(SwathSpacing(width, trigger_distance_m=resolved.trigger_distance_m),
-                        turnaround_m)
+                        turnaround_m, along)
 
     zones = survey.no_fly_m.get(vehicle.name, ())
     try:

@@ -103,3 +103,57 @@ def test_pieces_are_connected_and_paths_stay_inside_a_c_shaped_field(tmp_path):
         assert survey_path.difference(area).length == 0.0, name  # transits inside
     union = shapely.union_all([vp.sub_area_m for vp in fleet_plan.vehicles.values()])
     assert survey.area_m.symmetric_difference(union).area <= 1e-6 * survey.area_m.area
+
+
+@pytest.mark.parametrize("radius_m", [0.0, 30.0])
+def test_piece_estimate_tracks_the_planners_flight_time(tmp_path, radius_m):
+    """The agents' private valuation (flight model over the lawnmower it would lay) stays
+    close to plan_survey's own flight_time_s for the same piece, slanted ends included."""
+    from shapely.geometry import Polygon
+
+    from fleet.planning import piece_time_estimate, plan_vehicle_mission
+    from negotiation.division.pieces import Piece
+
+    config = load_fleet(write_fleet(tmp_path, vehicles=2))
+    vehicle = replace(config.vehicles[0], min_turn_radius_m=radius_m, cruise_speed_m_s=
+                      16.0 if radius_m else 9.0)
+    config = replace(config, vehicles=(vehicle,))
+    survey = load_survey(config)
+    start = starts_from_config(config, survey)[vehicle.name]
+    start_m = survey.frame.point_to_local(start)
+    estimate = piece_time_estimate(config, vehicle, start_m)
+    x, y = start_m
+    for piece in (Polygon([(x + 100, y), (x + 700, y), (x + 700, y + 300), (x + 100, y + 300)]),
+                  Polygon([(x + 100, y), (x + 800, y), (x + 600, y + 400), (x + 200, y + 400)])):
+        planned = plan_vehicle_mission(config, survey, vehicle, piece, start)
+        valued = estimate(Piece(piece)).total_s
+        assert valued == pytest.approx(planned.estimates.flight_time_s, rel=0.12)
+
+
+def test_local_adjustment_rebargains_the_last_cut_of_the_vehicle_finishing_last(tmp_path):
+    """A division valued with a wrong private factor (one vehicle believes itself twice
+    as slow) is finished by bargaining the last cut again with calibrated estimates: the
+    planned makespan drops and the pieces still tile the area."""
+    from fleet.planning import _adjust_last_cuts, _planned_mission, division_specs
+    from negotiation.division.bargain import CutSettings
+
+    config = load_fleet(write_fleet(tmp_path, vehicles=2))
+    config = replace(config, vehicles=tuple(replace(v, no_fly_zones=())
+                                            for v in config.vehicles))
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    names = [v.name for v in config.vehicles]
+    settings = CutSettings(seed=config.negotiation.seed)
+    wrong = division_specs(config, survey, starts, names, {names[0]: 0.5})
+    from negotiation.division.recursive import divide_area
+    division = divide_area(survey.area_m, wrong, settings)
+    planned = {n: _planned_mission(config, survey, config.vehicle(n), piece,
+                                   starts[n]).estimates.flight_time_s
+               for n, piece in division.pieces.items()}
+    before = max(planned.values())
+    _adjust_last_cuts(config, survey, starts, division, planned, settings, divide_area)
+    assert max(planned.values()) < 0.95 * before
+    union = shapely.union_all(list(division.pieces.values()))
+    assert abs(union.area - survey.area_m.area) <= 1e-6 * survey.area_m.area
+    assert sum(p.area for p in division.pieces.values()) == pytest.approx(
+        survey.area_m.area, rel=1e-6)
