@@ -134,7 +134,7 @@ class Autopilot(ABC):
         """What a run needs this autopilot to send, and how often. Plain MAVLink: asked
         for with MAV_CMD_SET_MESSAGE_INTERVAL (HEARTBEAT and MISSION_ITEM_REACHED come
         unasked)."""
-        return _COMMON_STREAMS
+        return COMMON_STREAMS
 
     def start_sequence(self, vehicle_type: int) -> StartSequence:
         """How to start the uploaded mission from the ground (mode, arm, mission start)."""
@@ -240,7 +240,7 @@ class Autopilot(ABC):
 
 
 # Plain MAVLink rates: enough for a smooth track and a responsive status line.
-_COMMON_STREAMS: tuple[StreamRequest, ...] = (
+COMMON_STREAMS: tuple[StreamRequest, ...] = (
     StreamRequest("GLOBAL_POSITION_INT", 5.0),
     StreamRequest("GPS_RAW_INT", 1.0),
     StreamRequest("SYS_STATUS", 1.0),

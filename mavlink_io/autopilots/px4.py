@@ -16,6 +16,7 @@ import math
 from dataclasses import replace
 
 from mavlink_io.autopilots.base import (
+    COMMON_STREAMS,
     MODE_FLAG_AUTO_ENABLED,
     MODE_FLAG_CUSTOM_MODE_ENABLED,
     MODE_FLAG_GUIDED_ENABLED,
@@ -81,18 +82,7 @@ _INTENT_MODES = {
 # PX4 streams most of these by default on a GCS link (src/modules/mavlink/mavlink_main.cpp:
 # configure_streams_to_default), but a ground station that needs them asks anyway:
 # MAV_CMD_SET_MESSAGE_INTERVAL works for every stream it knows (no REQUEST_DATA_STREAM).
-_STREAMS: tuple[StreamRequest, ...] = (
-    StreamRequest("GLOBAL_POSITION_INT", 5.0),
-    StreamRequest("GPS_RAW_INT", 1.0),
-    StreamRequest("SYS_STATUS", 1.0),
-    StreamRequest("MISSION_CURRENT", 1.0),
-    StreamRequest("VFR_HUD", 2.0),
-    StreamRequest("ATTITUDE", 2.0),
-    StreamRequest("BATTERY_STATUS", 0.5),
-    StreamRequest("ESTIMATOR_STATUS", 1.0),
-    StreamRequest("EXTENDED_SYS_STATE", 1.0),
-    StreamRequest("HOME_POSITION", 0.0, on_request=True),
-)
+_STREAMS: tuple[StreamRequest, ...] = (*COMMON_STREAMS, StreamRequest("ESTIMATOR_STATUS", 1.0))
 
 # MAV_CMD numbers the stored-form rules name.
 _WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _LAND, _TAKEOFF, _LOITER_TO_ALT = 16, 17, 19, 21, 22, 31
