@@ -272,8 +272,19 @@ def plan_cells(
     return best
 
 
-#: The most of an area (a fraction) that simplifying it to the vehicle's scale may drop.
+#: The most of an area (a fraction) that simplifying its outline to the vehicle's scale
+#: may drop.
 SIMPLIFY_MAX_LOSS = 0.0005
+
+
+def outline_area_m2(area: Polygon | MultiPolygon) -> float:
+    """The area inside the outer rings, holes included.
+
+    >>> from shapely.geometry import box
+    >>> outline_area_m2(box(0, 0, 10, 10).difference(box(4, 4, 6, 6)))
+    100.0
+    """
+    return float(sum(Polygon(part.exterior).area for part in polygons_of(area)))
 
 
 def simplify_tolerance_m(model: FlightModel, swath_width_m: float) -> float:
@@ -422,9 +433,12 @@ def plan_survey(
                  else _require_number("simplify tolerance", simplify_m, "metres", positive=True,
                                       allow_zero=True))
     planning_area = simplify_to_scale(area_m, tolerance)
-    if area_m.area - planning_area.area > SIMPLIFY_MAX_LOSS * area_m.area:
-        # The trimmed strips are not surveyed (the outer passes keep half a swath from the
-        # simplified edge), so on a small field with slivers plan on the area as it is.
+    if outline_area_m2(area_m) - outline_area_m2(planning_area) > \
+            SIMPLIFY_MAX_LOSS * area_m.area:
+        # Strips trimmed off the outline are not surveyed (the outer passes keep half a
+        # swath from the simplified edge), so on a small field with slivers plan on the
+        # area as it is. (A hole that grows is surveyed up to its shore by the passes'
+        # footprints, so it does not count.)
         planning_area = area_m
     wing = None
     if explicit_wing:

@@ -19,7 +19,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 
 from missions.coverage import SwathSpacing, SwathWiderThanAreaError, plan_survey
 from missions.coverage.geometry import holes_of, to_sweep_frame
-from missions.coverage.pipeline import SIMPLIFY_MAX_LOSS
+from missions.coverage.pipeline import SIMPLIFY_MAX_LOSS, outline_area_m2
 from missions.geodesy import GeoPoint, LocalFrame
 
 SETTINGS = settings(
@@ -127,7 +127,7 @@ def _check_invariants(area, swath_m, radius_m):
     planned = shapely.union_all(survey.cells_m)
     assert planned.difference(area.buffer(1e-6)).area < 1e-6
     assert sum(cell.area for cell in survey.cells_m) == pytest.approx(planned.area, rel=1e-6)
-    assert planned.area >= area.area * (1.0 - SIMPLIFY_MAX_LOSS) - 1e-6
+    assert outline_area_m2(planned) >= outline_area_m2(area) - SIMPLIFY_MAX_LOSS * area.area - 1e-6
     for cell, angle in zip(survey.cells_m, survey.sweep_angles_deg, strict=True):
         ys = sorted(
             to_sweep_frame(Point(*a), angle).y
