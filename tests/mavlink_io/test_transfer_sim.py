@@ -61,7 +61,10 @@ def test_upload_verified_under_link_faults(flavour, fault):
         vehicle = gcs.wait_for_vehicle(1, timeout_s=5)
         items = survey(40, cfg.home)
         sim.faults.set(**fault)
-        report = vehicle.mission.upload(items)
+        # Three attempts, as `fleet run` makes: with 20 % loss both ways ArduPilot may
+        # answer a re-sent last item with MAV_MISSION_ERROR (GCS_Common.cpp: an item
+        # outside an upload), which fails that attempt; the next one goes through.
+        report = vehicle.mission.upload(items, attempts=3)
         assert report.verified
         sim.faults.clear()
         assert holds(sim, items)  # nothing lost, nothing extra
