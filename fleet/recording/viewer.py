@@ -219,18 +219,20 @@ def _serve(rrd: Path, file_path: Path, bind: str, web_port: int, grpc_port: int,
             reason = tail.strip().splitlines()[-1] if tail.strip() else "no message"
             raise RecordingError(f"the web viewer did not start ({reason}); check that "
                                  f"{bind} is an address of this machine")
-        host = LOOPBACK if bind in ("0.0.0.0", "::") else bind
-        url = web_url(host, web_port, grpc_port)
-        print(f"serving {file_path} to a browser at {url}", file=stream)
-        if bind not in (LOOPBACK, "::1"):
-            print(f"  listening on {bind}: other machines can reach it; the default "
-                  "(--bind 127.0.0.1) keeps it to this one", file=stream)
-        if not has_display(environ):
-            print(f"  no display here: from your own machine, run  ssh -L {web_port}:"
-                  f"{LOOPBACK}:{web_port} -L {grpc_port}:{LOOPBACK}:{grpc_port} THIS_HOST  "
-                  "and open the address above there", file=stream)
-        print("  press Ctrl-C to stop", file=stream, flush=True)
+        # Ctrl-C may come as soon as the address is out (a script reads it and
+        # interrupts): the prints are inside the try so that it still ends cleanly.
         try:
+            host = LOOPBACK if bind in ("0.0.0.0", "::") else bind
+            url = web_url(host, web_port, grpc_port)
+            print(f"serving {file_path} to a browser at {url}", file=stream)
+            if bind not in (LOOPBACK, "::1"):
+                print(f"  listening on {bind}: other machines can reach it; the default "
+                      "(--bind 127.0.0.1) keeps it to this one", file=stream)
+            if not has_display(environ):
+                print(f"  no display here: from your own machine, run  ssh -L {web_port}:"
+                      f"{LOOPBACK}:{web_port} -L {grpc_port}:{LOOPBACK}:{grpc_port} THIS_HOST  "
+                      "and open the address above there", file=stream)
+            print("  press Ctrl-C to stop", file=stream, flush=True)
             return process.wait()
         except KeyboardInterrupt:
             print("stopped serving", file=stream, flush=True)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import threading
 
 import pytest
 from fleet_files import write_fleet
@@ -110,26 +109,22 @@ def test_run_json_against_simulated_vehicles(tmp_path):
 
 @pytest.mark.slow
 def test_sim_command_serves_the_fleet_until_its_duration(tmp_path):
+    from mavlink_io.gcs import GroundStation
+
     path = write_fleet(tmp_path, vehicles=2)
     proc = subprocess.Popen([sys.executable, "-m", "fleet.cli", "sim", str(path),
-                             "--duration", "4"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             "--duration", "6"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
-    reader.start()
     try:
-        import time
-
-        from mavlink_io.gcs import GroundStation
-
-        time.sleep(1.5)
+        # The duration runs from when both vehicles say they serve, however slow the start.
+        lines = [proc.stdout.readline() for _ in range(2)]
         config = load_fleet(path)
         with GroundStation([v.connection for v in config.vehicles]) as gcs:
             found = gcs.wait_for_vehicles(2, timeout_s=5)
         assert sorted(v.system_id for v in found) == [1, 2]
+        lines += proc.stdout.readlines()
     finally:
-        proc.wait(timeout=20)
-    reader.join(timeout=2)
+        proc.wait(timeout=60)
     assert proc.returncode == 0
     assert any("hexa" in line and "udpout:127.0.0.1" in line for line in lines)
 

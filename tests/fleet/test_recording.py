@@ -273,10 +273,14 @@ def test_concurrent_callers(tmp_path):
 
 def test_telemetry_call_stays_cheap(tmp_path):
     """Guard against un-batched logging: a telemetry call costs ~10 us as batched
-    (python -m fleet.recording.overhead) and ~1.2 ms with batch_rows=1; 20x headroom."""
-    with Recorder(tmp_path / "cheap.rrd") as recorder:
-        recorder.log_run_info("run", "cheap", [{"name": "a"}], 1, "ground")
-        for sample in range(3000):
-            recorder.log_telemetry("a", sample * 0.1, 40.0, -3.7, 30.0, 5.0, 90.0, 1)
-        per_call_s = recorder.busy_s / 3001
-    assert per_call_s < 200e-6
+    (python -m fleet.recording.overhead) and ~1.2 ms with batch_rows=1. Both are measured
+    here side by side, so a loaded machine slows both alike (no wall-clock window)."""
+    def per_call_s(name: str, **options: int) -> float:
+        with Recorder(tmp_path / f"{name}.rrd", **options) as recorder:
+            recorder.log_run_info("run", name, [{"name": "a"}], 1, "ground")
+            for sample in range(600):
+                recorder.log_telemetry("a", sample * 0.1, 40.0, -3.7, 30.0, 5.0, 90.0, 1)
+            return recorder.busy_s / 601
+
+    batched_s, unbatched_s = per_call_s("batched"), per_call_s("unbatched", batch_rows=1)
+    assert batched_s < unbatched_s / 5

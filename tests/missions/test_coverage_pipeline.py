@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -69,17 +68,14 @@ def test_holes_are_never_crossed_and_transits_bend_around_them():
     hole_a = box(150, 250, 400, 450)
     hole_b = affinity.rotate(box(600, 550, 800, 750), 30.0, origin="center")
     field = box(0, 0, 1000, 1000).difference(hole_a).difference(hole_b)
-    started = time.perf_counter()
     survey = _plan(field, swath_m=5.0)
-    elapsed = time.perf_counter() - started
     estimates = survey.estimates
     assert estimates.in_holes_m == 0.0 and estimates.outside_m < 1e-6
     assert estimates.covered_fraction >= 0.999
     legs = [LineString(survey.waypoints_m[i : i + 2]) for i in range(len(survey.waypoints_m) - 1)]
     for hole in (hole_a, hole_b):
         assert max(leg.intersection(hole.buffer(-1e-6)).length for leg in legs) == 0.0
-    # The floor is 0.5 s (tools/bench_lawnmower.py); a shared CI machine gets slack.
-    assert elapsed < 2.0
+    # Its speed (floor 0.5 s) is measured by tools/bench_lawnmower.py, not here.
 
 
 def test_start_decides_the_entry_and_the_route_returns_there():
