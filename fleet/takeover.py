@@ -103,7 +103,7 @@ class Takeover:
                            f"{names[0]}")
                 pieces = {names[0]: remainder}
             else:
-                pieces = dict(agreement.sub_areas)
+                pieces = without_slivers(dict(agreement.sub_areas))
         self.handovers.append(Handover(from_name, remainder, pieces))
         for s in survivors:
             piece = pieces.get(s.name)
@@ -175,6 +175,31 @@ class Takeover:
 
 #: Holes and parts smaller than this are float dust of a union, not geometry (m²).
 SLIVER_AREA_M2 = 1.0
+
+
+#: A survivor's share of a remainder below this fraction of it is not worth a new mission
+#: (an upload, a resume, a transit): it goes to the survivor with the largest share.
+SLIVER_SHARE = 0.02
+
+
+def without_slivers(pieces: dict[str, Piece]) -> dict[str, Piece]:
+    """``pieces`` with every share under :data:`SLIVER_SHARE` of their total merged into
+    the largest one, so nothing is lost and no vehicle flies a 1 m² errand.
+
+    >>> from shapely.geometry import box
+    >>> shares = without_slivers({"a": box(0, 0, 100, 10), "b": box(100, 0, 101, 10)})
+    >>> sorted(shares), shares["a"].area
+    (['a'], 1010.0)
+    """
+    total = sum(p.area for p in pieces.values())
+    if total <= 0 or len(pieces) < 2:
+        return pieces
+    largest = max(pieces, key=lambda name: pieces[name].area)
+    kept = {n: p for n, p in pieces.items() if n == largest or p.area >= SLIVER_SHARE * total}
+    for name, piece in pieces.items():
+        if name not in kept:
+            kept[largest] = merged_piece(kept[largest], piece)
+    return kept
 
 
 def merged_piece(a: Piece, b: Piece) -> Piece:

@@ -144,9 +144,6 @@ def test_a_vehicle_that_flies_away_from_its_current_item_is_stalled_held_then_se
     assert survey.area_m.area > 0 and r.flown_m < 20_000
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "intermittent since the division values time: in about half the runs the taker's "
-    "failsafe is handled but no second handover is recorded; being investigated (issue 11)"))
 def test_a_vehicle_that_took_over_a_piece_and_is_lost_hands_over_its_whole_remainder(
         tmp_path):
     path = write_fleet(tmp_path)
@@ -167,15 +164,24 @@ def test_a_vehicle_that_took_over_a_piece_and_is_lost_hands_over_its_whole_remai
         thread.start()
 
         def takers() -> list[str]:
-            # Whoever the time-valued division gave a part of quad's remainder, still flying.
-            return [n for n, r in run.runs.items() if n != "quad" and r.assignment is not None
-                    and r.assignment.revision == 1 and r.state is S.FLYING]
+            # Whoever the time-valued division gave a part of quad's remainder, still
+            # flying, the largest part first.
+            if not run.takeover or not run.takeover.handovers:
+                return []
+            shares = run.takeover.handovers[0].pieces
+            return sorted((n for n, r in run.runs.items() if n in shares and r.assignment
+                           is not None and r.assignment.revision == 1 and r.state is S.FLYING),
+                          key=lambda n: -shares[n].area)
 
         deadline = time.monotonic() + 90
         while not takers() and time.monotonic() < deadline and thread.is_alive():
             time.sleep(0.05)
         assert takers(), {n: r.state for n, r in run.runs.items()}
         taker = takers()[0]
+        # No vehicle was sent on an errand for a sliver of the remainder.
+        first_shares = run.takeover.handovers[0].pieces
+        assert min(p.area for p in first_shares.values()) >= \
+            0.02 * sum(p.area for p in first_shares.values())
         other = next(n for n in run.runs if n not in ("quad", taker))
         sim_of[taker].faults.kill("failsafe", reason="battery critical")  # lands where it is
         thread.join(timeout=150)
