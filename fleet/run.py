@@ -413,17 +413,9 @@ class FleetRun:
                     for r in flying if r.vehicle is not None]
         try:
             for r in flying:
-                assert r.vehicle is not None
-                r.advance(S.STARTING)
-                try:
-                    start_survey(r.vehicle, self.options.start_deadline_s)
-                except (MavlinkIoError, ValueError) as exc:
-                    r.advance(S.FAILED, f"could not start the mission: {exc}")
-                    self.event("error", f"{r.name}: could not start the mission: {exc}")
-                    continue
-                r.advance(S.FLYING)
-                self._watches[r.name] = ProgressWatch(self._stall_rule(r.config))
-                self.event("info", f"{r.name}: mission started")
+                if self._start(r, "", "the mission"):
+                    self._watches[r.name] = ProgressWatch(self._stall_rule(r.config))
+                    self.event("info", f"{r.name}: mission started")
             for r in flying:
                 if r.state is S.FAILED and self._survivors():
                     self.takeover.hand_over(r, [s for s in self._survivors()
@@ -519,19 +511,26 @@ class FleetRun:
                 and self._furthest.get(r.name, 0) <= 1 and in_failsafe(r.vehicle) is None
                 and r.vehicle.telemetry.mode == mode_for(r.vehicle, FlightIntent.MISSION))
 
-    def _restart(self, r: VehicleRun) -> None:
+    def _start(self, r: VehicleRun, why: str, what: str) -> bool:
+        """STARTING, the autopilot's start sequence, then FLYING; FAILED (and said) if the
+        vehicle refuses. ``what`` names the mission in the message."""
         assert r.vehicle is not None
-        r.advance(S.STARTING, "landed before its extended mission arrived: started again")
-        r.ever_airborne = False
+        r.advance(S.STARTING, why)
         try:
             start_survey(r.vehicle, self.options.start_deadline_s)
         except (MavlinkIoError, ValueError) as exc:
-            r.advance(S.FAILED, f"could not start its extended mission: {exc}")
-            self.event("error", f"{r.name}: could not start its extended mission: {exc}")
-            return
+            r.advance(S.FAILED, f"could not start {what}: {exc}")
+            self.event("error", f"{r.name}: could not start {what}: {exc}")
+            return False
         r.advance(S.FLYING)
-        self.event("info", f"{r.name}: had landed before its extended mission arrived; "
-                   "started again")
+        return True
+
+    def _restart(self, r: VehicleRun) -> None:
+        r.ever_airborne = False  # it landed: "disarmed" must mean after this start
+        if self._start(r, "landed before its extended mission arrived: started again",
+                       "its extended mission"):
+            self.event("info", f"{r.name}: had landed before its extended mission arrived; "
+                       "started again")
 
     def _loitering_at_home(self, r: VehicleRun, index: int) -> bool:
         """A mission ending in an unlimited loiter (or a plane's RTL, which circles home
