@@ -242,7 +242,7 @@ def assemble_agreement(
     steps: int,
     remaining: Sequence[str],
     dropped: Sequence[str],
-    claims: Mapping[str, Sequence[float]],
+    claims: Mapping[str, Sequence[float] | np.ndarray],
     repaired: Mapping[str, np.ndarray],
     wall_time_s: float,
     messages: int,
@@ -277,8 +277,8 @@ def assemble_agreement(
                  strict=True))
         if len(remaining) >= 2 else {n: 1.0 for n in remaining}
     )
-    capabilities = capability_shares([(s.speed_m_s, s.swath_m, s.endurance_s)
-                                      for s in specs]) if specs else []
+    capabilities: np.ndarray | list[float] = capability_shares(
+        [(s.speed_m_s, s.swath_m, s.endurance_s) for s in specs]) if specs else []
     return AreaAgreement(
         outcome=outcome,
         steps=steps,

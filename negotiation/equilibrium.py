@@ -43,7 +43,7 @@ import numpy as np
 from negotiation.errors import NegotiationInputError
 
 
-def _check_discounts(discount_factors: Sequence[float]) -> np.ndarray:
+def _check_discounts(discount_factors: Sequence[float] | np.ndarray) -> np.ndarray:
     deltas = np.asarray(discount_factors, dtype=float).reshape(-1)
     if deltas.size < 2:
         raise NegotiationInputError(
@@ -72,7 +72,7 @@ def rubinstein_starter_share(starter_discount: float, responder_discount: float)
     return float((1.0 - deltas[1]) / denominator)
 
 
-def equilibrium_shares(discount_factors: Sequence[float]) -> np.ndarray:
+def equilibrium_shares(discount_factors: Sequence[float] | np.ndarray) -> np.ndarray:
     """Predicted share of each party (order = proposing order, first = starter).
 
     See the module docstring for the definition. All factors equal to 1 make every split
@@ -125,7 +125,7 @@ _MAX_RATE = 3.0
 
 
 def discount_factors_for_shares(
-    target_shares: Sequence[float],
+    target_shares: Sequence[float] | np.ndarray,
     rounds_to_agree: float = 12.0,
     iterations: int = 300,
     tolerance: float = 1e-10,

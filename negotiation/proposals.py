@@ -78,7 +78,9 @@ class ProposalLevel:
         if self._limit_supported:
 
             def project(claims: np.ndarray) -> np.ndarray:
-                return task.canonical(task.limit_dim(task.canonical(claims), max_dim))
+                limited = task.limit_dim(task.canonical(claims), max_dim)
+                assert limited is not None  # this kind limits dims (_limit_supported)
+                return task.canonical(limited)
         else:
             project = task.canonical
 

@@ -89,7 +89,7 @@ from __future__ import annotations
 import hashlib
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import Protocol, runtime_checkable
+from typing import Protocol, Self, runtime_checkable
 
 import numpy as np
 
@@ -109,11 +109,12 @@ class Subtask(Protocol):
     @property
     def dim(self) -> float: ...
 
-    def intersection(self, other: Subtask) -> Subtask: ...
+    # Self: a kind combines only with its own kind (an interval set with an interval set).
+    def intersection(self, other: Self) -> Self: ...
 
-    def union(self, other: Subtask) -> Subtask: ...
+    def union(self, other: Self) -> Self: ...
 
-    def difference(self, other: Subtask) -> Subtask: ...
+    def difference(self, other: Self) -> Self: ...
 
 
 class Task(ABC):

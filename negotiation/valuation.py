@@ -44,8 +44,11 @@ class Constraint(Protocol):
     of to the search's step size. It is optional (looked up with ``getattr``).
     """
 
-    weight: float
-    hard: bool
+    # Read-only: the constraints are frozen dataclasses and the agent only reads them.
+    @property
+    def weight(self) -> float: ...
+    @property
+    def hard(self) -> bool: ...
 
     def violations(self, claims: FloatArray) -> FloatArray: ...
 
@@ -95,7 +98,7 @@ class Valuation:
     def __init__(
         self,
         task: Task,
-        position_m: Sequence[float] | None = None,
+        position_m: Sequence[float] | np.ndarray | None = None,
         constraints: Sequence[Constraint] = (),
         weights: ValuationWeights | None = None,
     ) -> None:

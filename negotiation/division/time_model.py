@@ -54,8 +54,8 @@ def balanced_seconds(times: Sequence[PieceSeconds], endurances_s: Sequence[float
         # zones may not overlap, but nothing private says so).
         return math.inf
     if len(times) == 1:
-        t = times[0].total_s
-        return t if t <= endurances_s[0] else math.inf
+        total_s = times[0].total_s
+        return total_s if total_s <= endurances_s[0] else math.inf
     members = []
     for t, e in zip(times, endurances_s, strict=True):
         variable = max(t.total_s - t.fixed_s, 1e-9)

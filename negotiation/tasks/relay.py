@@ -123,7 +123,7 @@ class RelayValuation(Valuation):
     def __init__(
         self,
         task: RelayTask,
-        position_m: Sequence[float],
+        position_m: Sequence[float] | np.ndarray,
         constraints: Sequence[Constraint] = (),
         weights: RelayWeights | None = None,
     ) -> None:
@@ -202,7 +202,9 @@ class RelayOutcome:
     chain: RelayChain
 
 
-def _starts(vehicle_starts_m: Sequence[Sequence[float]], task: RelayTask) -> np.ndarray:
+def _starts(
+    vehicle_starts_m: Sequence[Sequence[float]] | np.ndarray, task: RelayTask
+) -> np.ndarray:
     try:
         starts = np.asarray(vehicle_starts_m, dtype=float)
     except (TypeError, ValueError):
@@ -225,7 +227,7 @@ def _starts(vehicle_starts_m: Sequence[Sequence[float]], task: RelayTask) -> np.
 
 def relay_agents(
     task: RelayTask,
-    vehicle_starts_m: Sequence[Sequence[float]],
+    vehicle_starts_m: Sequence[Sequence[float]] | np.ndarray,
     settings: NegotiationSettings | None = None,
     station_discount: float = 0.99,
     vehicle_discounts: Sequence[float] | None = None,
@@ -275,7 +277,7 @@ def relay_agents(
 
 def negotiate_relay(
     task: RelayTask,
-    vehicle_starts_m: Sequence[Sequence[float]],
+    vehicle_starts_m: Sequence[Sequence[float]] | np.ndarray,
     seed: int = 0,
     settings: NegotiationSettings | None = None,
     observer: Observer | None = None,

@@ -180,7 +180,7 @@ class ObstacleField:
         """Vertices of the inflated obstacles pushed ``margin_m`` further out, ``(k, 2)``;
         the places a chain or a route bends round a building (those inside another
         obstacle are dropped)."""
-        points = []
+        points: list[np.ndarray] = []
         for polygon in self.inflated:
             pushed = polygon.buffer(margin_m, join_style="mitre")
             for ring in [pushed.exterior, *pushed.interiors]:
@@ -190,7 +190,9 @@ class ObstacleField:
         nodes = np.vstack(points)
         return nodes[~self.inside(nodes)]
 
-    def route(self, start_m: Sequence[float], end_m: Sequence[float]) -> np.ndarray:
+    def route(
+        self, start_m: Sequence[float] | np.ndarray, end_m: Sequence[float] | np.ndarray
+    ) -> np.ndarray:
         """Shortest obstacle-free polyline ``start → … → end`` (``(k, 2)``, metres).
 
         Dijkstra on the visibility graph of the inflated obstacles' corners (pushed out a

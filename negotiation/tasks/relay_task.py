@@ -71,7 +71,7 @@ from negotiation.tasks.relay_geometry import ObstacleField
 _ROUTE_SAMPLES = 24
 
 
-def as_point_m(value: Sequence[float], what: str) -> np.ndarray:
+def as_point_m(value: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
     """``value`` as a finite ``(2,)`` array of metres, else a one-line error naming ``what``."""
     try:
         point = np.asarray(value, dtype=float).reshape(-1)

@@ -173,6 +173,8 @@ class SweepProfile:
 def long_axis_angle(geometry: Polygon | MultiPolygon) -> float:
     """Direction (radians) of the long side of the minimum rotated rectangle."""
     rectangle = shapely.minimum_rotated_rectangle(geometry)
+    # A geometry with an area (area.py: validate_area) has a polygon as its rectangle.
+    assert isinstance(rectangle, Polygon), f"{type(rectangle).__name__} has no long side"
     coords = np.asarray(rectangle.exterior.coords, dtype=float)
     sides = np.diff(coords[:3], axis=0)
     longest = sides[np.argmax(np.hypot(sides[:, 0], sides[:, 1]))]
