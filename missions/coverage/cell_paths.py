@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import cast
 
 import numpy as np
 import shapely
@@ -114,7 +115,8 @@ class _Ring:
         self.length = float(steps.sum())
 
     def locate(self, points: np.ndarray) -> np.ndarray:
-        return shapely.line_locate_point(self.line, shapely.points(points))
+        # (n, 2) points give an array of points, hence one distance per point.
+        return shapely.line_locate_point(self.line, cast(np.ndarray, shapely.points(points)))
 
     def arc(self, s_from: float, s_to: float, forward: bool) -> np.ndarray:
         """Vertices strictly between two ring positions, walking forward or backward."""

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import shapely
@@ -88,7 +89,7 @@ class SurveyEstimates:
 
 def _flown_path(
     route: Route, turns: TurnModel, model: FixedWingModel
-) -> tuple[float, float, list[np.ndarray], list[np.ndarray]]:
+) -> tuple[float, float, list[np.ndarray], list[list[np.ndarray]]]:
     """(total length, survey length, all samples, camera-on pieces) of a fixed wing.
 
     Passes are flown straight and pass-to-pass connections as the Dubins curve between
@@ -179,7 +180,8 @@ def estimate(
         raise ValueError("the flight model and the turn model disagree on the airframe")
     points = route.points_m
     kinds = np.array([str(kind) for kind in route.leg_kinds])
-    legs = shapely.linestrings(np.stack([points[:-1], points[1:]], axis=1))
+    # (n, 2, 2) coordinates give an array of n lines (the stubs allow one line too).
+    legs = cast(np.ndarray, shapely.linestrings(np.stack([points[:-1], points[1:]], axis=1)))
     area_slack = area.buffer(GEOMETRY_TOLERANCE_M)
     holes = holes_of(area)
     outside_each = shapely.length(shapely.difference(legs, area_slack))
@@ -210,7 +212,7 @@ def estimate(
         horizontal_s = model.path_time_s(points)
     else:
         assert isinstance(model, FixedWingModel)
-        flown_total, flown_survey, flown_samples, footprints = _flown_path(route, turns, model)
+        flown_total, flown_survey, flown_samples, cell_pieces = _flown_path(route, turns, model)
         horizontal_s = flown_total / model.speed_m_s
     climb_s = model.climb_time_s(altitude_m)
     if end_time_s is None:
@@ -229,7 +231,7 @@ def estimate(
         covered_fraction=(
             covered_fraction(footprints, area, swath_width_m, pass_legs)
             if radius == 0.0
-            else covered_fraction_smooth(footprints, area, swath_width_m)
+            else covered_fraction_smooth(cell_pieces, area, swath_width_m)
         ),
         outside_m=float(outside_each[regular].sum()),
         in_holes_m=float(in_holes_each.sum()),

@@ -20,6 +20,7 @@ Example:
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 import shapely
@@ -61,7 +62,8 @@ def covered_fraction(
             continue
         flat = np.ones(count, dtype=bool) if flags is None else flags.copy()
         flat[0] = flat[-1] = True
-        legs = shapely.linestrings(np.stack([path[:-1], path[1:]], axis=1))
+        # (n, 2, 2) coordinates give an array of n lines (the stubs allow one line too).
+        legs = cast(np.ndarray, shapely.linestrings(np.stack([path[:-1], path[1:]], axis=1)))
         lonely = np.nonzero(flat[:-1] & flat[1:])[0] + 1
         is_pass = np.zeros(count, dtype=bool) if flags is None else flags
         strips = [np.array([path[i], path[i + 1]]) for i in np.nonzero(is_pass)[0]]
@@ -87,7 +89,8 @@ def pass_strips(passes: list[np.ndarray], half_width_m: float) -> list[BaseGeome
     if not passes:
         return []
     segments = np.array(passes, dtype=float)
-    rectangles = list(shapely.buffer(shapely.linestrings(segments), half_width_m, cap_style="flat"))
+    lines = cast(np.ndarray, shapely.linestrings(segments))  # (n, 2, 2): n lines
+    rectangles = list(shapely.buffer(lines, half_width_m, cap_style="flat"))
     if len(passes) < 2:
         return rectangles
     direction = segments[0, 1] - segments[0, 0]

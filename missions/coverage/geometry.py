@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from typing import TypeVar
 
 import numpy as np
 import shapely
@@ -30,12 +31,15 @@ GEOMETRY_TOLERANCE_M = 1e-6
 within ~1e-9 m of the exact boundary; 1 µm keeps that from counting as outside."""
 
 
-def to_sweep_frame(geometry: BaseGeometry, sweep_angle_deg: float) -> BaseGeometry:
+GeometryT = TypeVar("GeometryT", bound=BaseGeometry)  # a rotation keeps the geometry's type
+
+
+def to_sweep_frame(geometry: GeometryT, sweep_angle_deg: float) -> GeometryT:
     """Rotate ``geometry`` so that the direction ``sweep_angle_deg`` becomes +x."""
     return affinity.rotate(geometry, -sweep_angle_deg, origin=(0.0, 0.0))
 
 
-def from_sweep_frame(geometry: BaseGeometry, sweep_angle_deg: float) -> BaseGeometry:
+def from_sweep_frame(geometry: GeometryT, sweep_angle_deg: float) -> GeometryT:
     """Inverse of :func:`to_sweep_frame`."""
     return affinity.rotate(geometry, sweep_angle_deg, origin=(0.0, 0.0))
 
@@ -115,10 +119,14 @@ def length_inside_m(path: LineString, region: BaseGeometry) -> float:
     return float(path.intersection(region.buffer(-GEOMETRY_TOLERANCE_M)).length)
 
 
-def holes_of(area: Polygon | MultiPolygon) -> BaseGeometry:
+def holes_of(area: Polygon | MultiPolygon) -> Polygon | MultiPolygon:
     """The union of the area's holes as polygons (empty geometry when it has none)."""
     holes = [Polygon(ring) for part in polygons_of(area) for ring in part.interiors]
-    return shapely.union_all(holes) if holes else Polygon()
+    if not holes:
+        return Polygon()
+    union = shapely.union_all(holes)
+    assert isinstance(union, Polygon | MultiPolygon), "a union of polygons is areal"
+    return union
 
 
 def _trim_convex_ring(ring: np.ndarray, tolerance_m: float) -> np.ndarray:
@@ -184,9 +192,9 @@ def simplify_to_scale(area: Polygon | MultiPolygon, tolerance_m: float) -> Polyg
         holes = []
         for interior in part.interiors:
             hole = Polygon(interior)
-            if len(hole.simplify(tolerance_m).exterior.coords) < len(hole.exterior.coords):
+            if len(shapely.simplify(hole, tolerance_m).exterior.coords) < len(hole.exterior.coords):
                 grown = hole.buffer(1.5 * tolerance_m, join_style="mitre", mitre_limit=2.0)
-                hole = grown.simplify(tolerance_m)
+                hole = shapely.simplify(grown, tolerance_m)
             holes.append(hole)
         piece = trimmed.difference(shapely.union_all(holes)) if holes else trimmed
         parts.append(piece)

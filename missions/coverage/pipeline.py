@@ -124,7 +124,10 @@ def _check_area(area_m: object) -> Polygon | MultiPolygon:
 
 def narrowest_width_m(polygon: Polygon) -> float:
     """The polygon's width in its narrowest direction (minimum caliper of its hull)."""
-    hull = np.asarray(polygon.convex_hull.exterior.coords)[:-1]
+    convex = polygon.convex_hull
+    # A polygon with an area (_check_area) has a polygon as its hull.
+    assert isinstance(convex, Polygon), f"a {convex.geom_type} has no width"
+    hull = np.asarray(convex.exterior.coords)[:-1]
     edges = np.roll(hull, -1, axis=0) - hull
     lengths = np.hypot(*edges.T)
     best = math.inf

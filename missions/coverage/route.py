@@ -165,7 +165,7 @@ def plan_route(
                           wing=wing, min_spur_m=min_spur_m)
         )
     # Graph points: 0 is the start, then each variant's entry and exit.
-    points = [tuple(map(float, start_m))]
+    points: list[tuple[float, float]] = [(float(start_m[0]), float(start_m[1]))]
     for path in variants:
         points.extend([path.entry_m, path.exit_m])
     start_inside = area.buffer(GEOMETRY_TOLERANCE_M).covers(Point(start_m))

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 import shapely
@@ -91,7 +92,9 @@ class VisibilityGraph:
         self.nodes = np.vstack([given, corners])
         count = len(self.nodes)
         first, second = np.triu_indices(count, k=1)
-        segments = shapely.linestrings(np.stack([self.nodes[first], self.nodes[second]], axis=1))
+        # (n, 2, 2) coordinates give an array of n lines (the stubs allow one line too).
+        segments = cast(np.ndarray, shapely.linestrings(
+            np.stack([self.nodes[first], self.nodes[second]], axis=1)))
         shapely.prepare(domain_slack)
         visible = shapely.covers(domain_slack, segments)
         lengths = np.hypot(*(self.nodes[second] - self.nodes[first]).T)

@@ -35,7 +35,7 @@ from missions.files.qgc_plan_reader import read_qgc_plan_area, read_qgc_plan_mis
 from missions.files.waypoints import read_waypoints, waypoints_text, write_waypoints
 from missions.geodesy import GeoPolygon
 
-_READERS_BY_SUFFIX = {
+_READERS_BY_SUFFIX: dict[str, Callable[[PathLike], list[GeoPolygon]]] = {
     ".geojson": read_geojson_area,
     ".kml": read_kml_area,
     ".kmz": read_kml_area,

@@ -23,6 +23,7 @@ import math
 from typing import Any
 
 from shapely.geometry import Point
+from shapely.geometry.base import BaseGeometry
 
 from missions.errors import BrokenFileError, InvalidPolygonError, UnknownFormatError
 from missions.files.common import (
@@ -195,7 +196,7 @@ def _without(areas: list[GeoPolygon], exclusions: list[GeoPolygon]) -> list[GeoP
             frame.polygon_to_local(candidate)
             result.append(candidate)
         except InvalidPolygonError:
-            cut = shape
+            cut: BaseGeometry = shape
             for k in touching:
                 cut = cut.difference(excluded[k])
             result.extend(frame.geometry_to_geodetic(cut))
