@@ -127,8 +127,9 @@ class GroundStation:
             self._owned_links.append(link)
         self.links.append(link)
         self._removers.append(link.add_listener(self._on_message))
-        if getattr(self, "router", None) is not None:
-            self.router.add_link(link)
+        router = getattr(self, "router", None)  # None before __init__ has made it
+        if router is not None:
+            router.add_link(link)
         return link
 
     # --- vehicles ---------------------------------------------------------------------
@@ -241,8 +242,9 @@ class GroundStation:
         thread = getattr(self, "_thread", None)
         if thread is not None and thread.is_alive():
             thread.join(timeout=5.0)
-        if getattr(self, "router", None) is not None:
-            self.router.close()
+        router = getattr(self, "router", None)  # None when __init__ failed first
+        if router is not None:
+            router.close()
         for remove in self._removers:
             remove()
         self._removers.clear()

@@ -25,7 +25,7 @@ import os
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeAlias
 
 # pymavlink reads MAVLINK20 when (and only when) mavutil is first imported; anything in
 # this process that later uses mavutil (mavwp in tests, say) must speak MAVLink 2 too.
@@ -33,7 +33,8 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import ardupilotmega as _dialect  # noqa: E402
 
-Message = _dialect.MAVLink_message
+# An alias (pymavlink has no stubs, so to mypy it is Any): annotations may name it.
+Message: TypeAlias = _dialect.MAVLink_message
 """A decoded MAVLink message (``get_type()``, ``get_srcSystem()``, fields as attributes)."""
 
 MAVLINK_SIGNATURE_BLOCK_LEN = _dialect.MAVLINK_SIGNATURE_BLOCK_LEN

@@ -14,10 +14,18 @@ import json
 import signal
 import sys
 import threading
+from typing import TypedDict
 
 from mavlink_io.sim.config import DEFAULT_HOME, SimConfigError, SimVehicleConfig, TelemetryRates
 from mavlink_io.sim.fleet import SimFleet
 from mavlink_io.types import MavlinkIoError
+
+
+class _FixTiming(TypedDict, total=False):
+    """The GPS-fix timings given on the command line (the others keep their defaults)."""
+
+    gps_fix_after_s: float
+    arming_delay_after_fix_s: float
 
 
 def _home(text: str) -> tuple[float, float, float]:
@@ -72,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     streams = "quiet" if args.quiet_telemetry else args.streams
     rates = {"stock": None, "all": TelemetryRates(), "quiet": TelemetryRates.quiet()}[streams]
-    fix: dict[str, float] = {}
+    fix: _FixTiming = {}
     if args.gps_fix_after_s is not None:
         fix["gps_fix_after_s"] = args.gps_fix_after_s
     if args.arming_delay_after_fix_s is not None:
@@ -111,7 +119,11 @@ def main(argv: list[str] | None = None) -> int:
             if fleet.shared_connection_string:
                 print(f"all vehicles: {fleet.shared_connection_string}", flush=True)
         # Stop when stdin closes (the parent process went away) or on a signal.
-        watcher = threading.Thread(target=lambda: (sys.stdin.read(), stop.set()), daemon=True)
+        def stop_at_end_of_stdin() -> None:
+            sys.stdin.read()
+            stop.set()
+
+        watcher = threading.Thread(target=stop_at_end_of_stdin, daemon=True)
         watcher.start()
         while not stop.wait(0.5):
             pass

@@ -209,8 +209,8 @@ class CommandHandler:
                 # which sends nothing until home is set).
                 return FAILED
             if command in (CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES, CMD_GET_HOME_POSITION):
-                name = self._requested(command, p)
-                return ACCEPTED if name is not None else UNSUPPORTED
+                requested = self._requested(command, p)
+                return ACCEPTED if requested is not None else UNSUPPORTED
         except VehicleRefused as exc:
             self._t.text(const("MAV_SEVERITY_WARNING"), f"Command {command} failed: {exc}")
             return FAILED

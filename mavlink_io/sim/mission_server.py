@@ -302,7 +302,7 @@ class MissionServer:
             return
         item = _item_from_message(msg, mtype)
         result = self._check(item, mtype) if item is not None else MissionResult.INVALID_PARAM5_X
-        if result is not MissionResult.ACCEPTED:
+        if item is None or result is not MissionResult.ACCEPTED:
             del self._uploads[mtype]
             self.uploads_failed += 1
             self._ack(peer, src, result, mtype)
