@@ -6,7 +6,7 @@ from __future__ import annotations
 import difflib
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, overload
 
 
 class ConfigError(ValueError):
@@ -76,6 +76,20 @@ class TableReader:
             return None
         return self.data[key]
 
+    # The overloads say what the checker cannot see: with a default, or required (a
+    # missing key raises), the value is never None.
+    @overload
+    def number(self, key: str, *, default: float, required: bool = False,
+               minimum: float | None = None, maximum: float | None = None,
+               exclusive_minimum: bool = False) -> float: ...
+    @overload
+    def number(self, key: str, *, default: None = None, required: Literal[True],
+               minimum: float | None = None, maximum: float | None = None,
+               exclusive_minimum: bool = False) -> float: ...
+    @overload
+    def number(self, key: str, *, default: float | None = None, required: bool = False,
+               minimum: float | None = None, maximum: float | None = None,
+               exclusive_minimum: bool = False) -> float | None: ...
     def number(self, key: str, *, default: float | None = None, required: bool = False,
                minimum: float | None = None, maximum: float | None = None,
                exclusive_minimum: bool = False) -> float | None:
@@ -92,6 +106,15 @@ class TableReader:
             raise self.fail(key, f"must be <= {maximum:g}, got {value:g}")
         return value
 
+    @overload
+    def integer(self, key: str, *, default: int, required: bool = False,
+                minimum: int | None = None, maximum: int | None = None) -> int: ...
+    @overload
+    def integer(self, key: str, *, default: None = None, required: Literal[True],
+                minimum: int | None = None, maximum: int | None = None) -> int: ...
+    @overload
+    def integer(self, key: str, *, default: int | None = None, required: bool = False,
+                minimum: int | None = None, maximum: int | None = None) -> int | None: ...
     def integer(self, key: str, *, default: int | None = None, required: bool = False,
                 minimum: int | None = None, maximum: int | None = None) -> int | None:
         value = self.raw(key, required)
@@ -105,6 +128,15 @@ class TableReader:
             raise self.fail(key, f"must be <= {maximum}, got {value}")
         return value
 
+    @overload
+    def string(self, key: str, *, default: str, required: bool = False,
+               choices: tuple[str, ...] | None = None) -> str: ...
+    @overload
+    def string(self, key: str, *, default: None = None, required: Literal[True],
+               choices: tuple[str, ...] | None = None) -> str: ...
+    @overload
+    def string(self, key: str, *, default: str | None = None, required: bool = False,
+               choices: tuple[str, ...] | None = None) -> str | None: ...
     def string(self, key: str, *, default: str | None = None, required: bool = False,
                choices: tuple[str, ...] | None = None) -> str | None:
         value = self.raw(key, required)

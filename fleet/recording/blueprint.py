@@ -92,7 +92,8 @@ def shown_by(entity_path: str, views: list[tuple[str, str, list[str]]]) -> str |
     return None
 
 
-def map_zoom(rings_latlon: Sequence[Sequence[Sequence[float]]], width_px: float) -> float | None:
+def map_zoom(rings_latlon: Sequence[Sequence[Sequence[float]] | np.ndarray],
+             width_px: float) -> float | None:
     """The web-map zoom level at which the rings' extent fills about ``width_px`` points
     (a zoom-0 tile of 256 points spans the equator's 40 075 km).
 
@@ -161,7 +162,7 @@ def _negotiation_tab(negotiation_time_s: tuple[float, float] | None) -> rrb.Cont
 
 def build_blueprint(active_timeline: str = schema.TIMELINE_TIME, *,
                     negotiation_time_s: tuple[float, float] | None = None,
-                    area_rings_latlon: Sequence[Sequence[Sequence[float]]] = (),
+                    area_rings_latlon: Sequence[Sequence[Sequence[float]] | np.ndarray] = (),
                     info_tab: str = "Legend", plots_tab: str | None = None,
                     focus: str = "map") -> rrb.Blueprint:
     """The blueprint saved into every recording.

@@ -157,7 +157,7 @@ def latlon_rings(method: str, argument: str, rings: object) -> list[np.ndarray]:
         raise RecordingError(f"{method}: {argument} must be a list of rings, each a list of "
                              "(latitude_deg, longitude_deg) tuples")
     return [latlon_array(method, f"{argument}[{index}]", ring, minimum_points=3)
-            for index, ring in enumerate(rings)]  # type: ignore[arg-type]
+            for index, ring in enumerate(rings)]
 
 
 def share_map(method: str, argument: str, shares: object) -> dict[str, float]:

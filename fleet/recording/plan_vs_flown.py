@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TypeAlias
 
 import numpy as np
 import shapely
@@ -44,6 +45,9 @@ CROSS_TRACK_SAMPLES = 3000
 # A vehicle whose telemetry speed, integrated, falls this far short of the distance it
 # moved, flew on a faster clock than the recording's (a simulator's time scale).
 _CLOCK_RATIO_NOTICE = 1.2
+
+Rows: TypeAlias = Sequence[Sequence[float]] | np.ndarray
+"""A ring or path: rows of (latitude_deg, longitude_deg[, altitude_m]), or such an array."""
 
 
 @dataclass(frozen=True)
@@ -132,7 +136,7 @@ def even_odd_polygon(frame: LocalFrame, rings_latlon: Sequence[np.ndarray]) -> B
     return region
 
 
-def _to_rings(frame: LocalFrame, geometry: BaseGeometry) -> list[list[tuple[float, float]]]:
+def _to_rings(frame: LocalFrame, geometry: Polygon) -> list[list[tuple[float, float]]]:
     rings = []
     for ring in (geometry.exterior, *geometry.interiors):
         xs, ys = np.asarray(ring.coords).T
@@ -185,11 +189,11 @@ def _flight_times(track: FlownTrack, xy: np.ndarray
     return flown_s, ratio, flown_s * ratio if ratio > _CLOCK_RATIO_NOTICE else flown_s
 
 
-def compare(area_rings_latlon: Sequence[Sequence[Sequence[float]]],
-            hole_rings_latlon: Sequence[Sequence[Sequence[float]]],
-            planned_latlon_alt: Mapping[str, Sequence[Sequence[Sequence[float]]]],
+def compare(area_rings_latlon: Sequence[Rows],
+            hole_rings_latlon: Sequence[Rows],
+            planned_latlon_alt: Mapping[str, Sequence[Rows]],
             flown: Mapping[str, FlownTrack],
-            pieces_latlon: Mapping[str, Sequence[Sequence[Sequence[Sequence[float]]]]],
+            pieces_latlon: Mapping[str, Sequence[Sequence[Rows]]],
             swath_m: Mapping[str, float],
             predicted_flight_time_s: Mapping[str, float]) -> PlanVsFlown:
     """Compare each vehicle's plan with its flight.
@@ -233,7 +237,7 @@ def compare(area_rings_latlon: Sequence[Sequence[Sequence[float]]],
         survey_count = 0
         covered = None
         flown_s = ratio = flown_vehicle_s = None
-        if len(xy) and versions:
+        if track is not None and len(xy) and versions:  # (xy is empty without a track)
             latest = versions[-1]
             survey_altitude = float(np.max(latest[:, 2])) if latest.shape[1] > 2 else 0.0
             # From the first plan's first waypoint to the last plan's last one.

@@ -289,8 +289,9 @@ class Recorder(RecorderCore):
         the last step of its round.
         """
         method = "log_agreement"
+        agreed = checks.share_map(method, "shares", shares)
         agreement = {
-            "shares": checks.share_map(method, "shares", shares),
+            "shares": agreed,
             "predicted": checks.share_map(method, "predicted", predicted),
             "capability_shares": checks.share_map(method, "capability_shares",
                                                   capability_shares),
@@ -307,7 +308,7 @@ class Recorder(RecorderCore):
             t = max(t, reached)
         step = self._last_step if self._last_step >= self._step_offset \
             else self._step_offset + steps
-        for name, value in agreement["shares"].items():  # type: ignore[union-attr]
+        for name, value in agreed.items():
             path = schema.agreed_share_path(name)
             if path not in self._styled:
                 self._styled.add(path)
@@ -315,7 +316,7 @@ class Recorder(RecorderCore):
                     colors=[self._color(name)], names=[f"{name} agreed (after repair)"],
                     marker_sizes=[5.0]), static=True)
             self._append_series(path, schema.TIMELINE_STEP, step, value, run_time_s=reached)
-        self._agreed = dict(agreement["shares"])  # type: ignore[arg-type]
+        self._agreed = dict(agreed)
         self._send_negotiation()
         self._stream.reset_time()
         self._stream.set_time(schema.TIMELINE_STEP, sequence=step)
@@ -325,7 +326,7 @@ class Recorder(RecorderCore):
             round=self._round))
         self._stream.reset_time()
         shares_text = ", ".join(f"{name} {value:.3f}" for name, value in
-                                sorted(agreement["shares"].items()))  # type: ignore[union-attr]
+                                sorted(agreed.items()))
         self._event(t, "INFO" if outcome == "agreed" else "WARN",
                     f"negotiation round {self._round}: {outcome} after {steps} steps "
                     f"({shares_text})")

@@ -135,7 +135,7 @@ class RecorderCore:
         start = time.perf_counter()
         self._stream = rr.RecordingStream(schema.APPLICATION_ID,
                                           recording_id=recording_id or uuid.uuid4().hex)
-        if not self._stream.is_enabled():
+        if not rr.is_enabled(self._stream):  # the method's own function (typed as one)
             raise RecordingError("Recorder: Rerun logging is disabled (RERUN=off in the "
                                  "environment); unset RERUN to record runs")
         # Only the two timelines of the schema: the wall-clock log_time would make every

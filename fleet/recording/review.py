@@ -259,6 +259,7 @@ def _rounds(messages: list[dict[str, Any]], agreements: list[tuple[int, Agreemen
     agreement k-1 up to agreement k (and an unfinished round after the last one)."""
     bounds: list[tuple[float, float, AgreementReview | None]] = []
     low = -np.inf
+    agreement: AgreementReview | None  # the unfinished round after the last has none
     for step, agreement in agreements:
         bounds.append((low, step, agreement))
         low = step + 0.5
@@ -316,7 +317,7 @@ def _missions(contents: RecordingContents) -> dict[str, MissionReview]:
     missions: dict[str, MissionReview] = {}
     for rows in contents.under("/missions"):
         row = rows.latest()
-        if one(row, "items_count") is None:
+        if row is None or one(row, "items_count") is None:
             continue
         missions[_name_of(rows, 1)] = MissionReview(
             items_count=int(one(row, "items_count")),
@@ -391,7 +392,8 @@ def _flights(contents: RecordingContents) -> dict[str, FlightReview]:
 def _line_strings(rows: EntityRows | None) -> list[np.ndarray]:
     row = rows.latest() if rows else None
     return [np.asarray(ring, dtype=np.float64) for ring in
-            (one(row, schema.COL_LINE_STRINGS, None) and row[schema.COL_LINE_STRINGS]) or []]
+            (row is not None and one(row, schema.COL_LINE_STRINGS, None)
+             and row[schema.COL_LINE_STRINGS]) or []]
 
 
 def _plan_vs_flown(contents: RecordingContents, info: dict[str, Any],

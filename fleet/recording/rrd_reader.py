@@ -107,7 +107,7 @@ class EntityRows:
     def _columns(self, component: str, timeline: str | None
                  ) -> list[tuple[pa.Array, pa.Array, pa.Array]]:
         """(component column, rows with one value, timeline column) of each chunk."""
-        found = []
+        found: list[tuple[pa.Array, pa.Array, pa.Array]] = []
         for batch, names, static in self._chunks:
             if static or component not in batch.schema.names:
                 continue
@@ -117,8 +117,8 @@ class EntityRows:
                 continue
             column = batch.column(component)
             index = batch.column(name)
-            keep = pc.and_(pc.fill_null(pc.equal(pc.list_value_length(column), 1), False),
-                           pc.is_valid(index))
+            one_value = pc.equal(pc.list_value_length(column), pa.scalar(1))
+            keep = pc.and_(pc.fill_null(one_value, False), pc.is_valid(index))
             found.append((column, keep, index))
         return found
 
