@@ -138,6 +138,7 @@ def _live_starts(config: FleetConfig, console: TerminalConsole) -> dict:
                 raise LinkFailure(f"{v.name}: no heartbeat on {v.connection} ({exc})") from None
             if vehicle.telemetry.wait_for(lambda t: t.position is not None, 10.0):
                 p = vehicle.telemetry.position
+                assert p is not None  # wait_for saw it, and a position is never unset
                 found[v.name] = GeoPoint(p.latitude_deg, p.longitude_deg)
                 console.line(f"{v.name}: live position {p.latitude_deg:.6f}, "
                              f"{p.longitude_deg:.6f}")

@@ -330,7 +330,7 @@ def _piece_frame(piece: Piece) -> tuple[tuple[np.ndarray, np.ndarray],
 def piece_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
     """The passes the planner would lay over ``piece`` (see :class:`PieceLawnmower`)."""
     angle = piece.long_axis_rad
-    edges, (minx, miny, maxx, maxy) = _piece_frame(piece)
+    piece_edges, (minx, miny, maxx, maxy) = _piece_frame(piece)
     width = maxy - miny
     passes = max(1, math.ceil(width / swath_m - 1e-9))
     spacing = max(width / passes, 1e-6)
@@ -339,7 +339,7 @@ def piece_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
     # convex piece): lines intersect much faster than strips.
     offsets = np.array([0.0, -0.499, 0.499]) * spacing
     levels = (ys[None, :] + offsets[:, None]).ravel()
-    spans, stretches = _spans_m(edges, levels)
+    spans, stretches = _spans_m(piece_edges, levels)
     spans = spans.reshape(3, passes, 4)
     inside = stretches[:passes][np.isfinite(stretches[:passes])]
     centre = spans[0]
@@ -438,7 +438,7 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
         if zones is not None and piece.geometry.intersects(zones):
             outside = piece.geometry.difference(zones)
             if piece.area_m2 - outside.area > 1.0:
-                t = (estimate_outside_zones(Piece(outside)) if outside.area > 1.0
+                t = (estimate_outside_zones(Piece(as_region(outside))) if outside.area > 1.0
                      else PieceSeconds(0.0))
                 return PieceSeconds(t.total_s, t.fixed_s, partial=True)
         if piece.geometry.is_empty:
@@ -550,7 +550,7 @@ def negotiate_ground(
                 "would fly inside its own no-fly zone; move its start")
     if len(active) == 1 and survey.no_fly_m[active[0]]:
         # Alone, it flies all but its own zones (nobody else could fly them).
-        area = area.difference(shapely.union_all(list(survey.no_fly_m[active[0]])))
+        area = as_region(area.difference(shapely.union_all(list(survey.no_fly_m[active[0]]))))
     settings = CutSettings(seed=config.negotiation.seed)
     calibration = {n: 1.0 for n in active}
     coalitions: dict[frozenset[str], float] = {}

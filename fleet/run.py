@@ -259,7 +259,11 @@ class FleetRun:
 
     def _negotiate_and_plan(self, names: list[str]) -> None:
         assert self.survey is not None
-        starts = {n: self.runs[n].start for n in names}
+        starts = {}
+        for n in names:
+            start = self.runs[n].start
+            assert start is not None, f"{n} is ready, so make_ready gave it a start"
+            starts[n] = start
         if len(names) == 1:
             self.console.line(f"{names[0]} is the only vehicle: it takes the whole area")
             agreement = whole_area_agreement(self.survey, names[0])

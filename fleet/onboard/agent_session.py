@@ -231,6 +231,7 @@ class AgentSession:
         out: list[Message] = []
         if agent.agent_id == 1:
             out += self._record_own(agent.start(list(range(1, len(self._order) + 1)), now))
+        delivery: Delivery | None  # None below when nothing arrived within a tick
         for delivery in early:
             message = self._negotiation_message(delivery)
             if message is not None:

@@ -254,6 +254,7 @@ class OnboardCoordinator:
         pending = {name: self._send(self._address(name), session, invitation)
                    for name in names}
         deadline = time.monotonic() + timeout_s
+        name: str | None  # also a delivery's sender, None when no vehicle of ours sent it
         while len(joined) + len(refused) < len(names) and time.monotonic() < deadline:
             given_up = set(self.tunnel.abandoned())
             for name, sequence in list(pending.items()):
@@ -329,7 +330,7 @@ class OnboardCoordinator:
         viewer = _viewer(order, reports)
         if viewer is None:
             remaining = order if len(order) == 1 else []
-            claims = {n: (0.0, 1.0) for n in remaining}
+            claims: dict[str, tuple[float, ...]] = {n: (0.0, 1.0) for n in remaining}
             return Settled(Outcome.FAILED, None, remaining, [], claims,
                             repaired_parts(remaining, claims, {}), tuple(order), (), not reports)
         remaining = [order[i - 1] for i in viewer.participants]
@@ -359,6 +360,7 @@ class OnboardCoordinator:
     def _check_parts(self, session: int, parts: dict[str, np.ndarray], timeout_s: float
                      ) -> dict[str, bool]:
         """Ask each agent whose part grew whether it is clear of its zones."""
+        name: str | None  # also a delivery's sender, None when no vehicle of ours sent it
         for name, (low, high) in parts.items():
             self._send(self._address(name), session, Part(float(low), float(high)))
         verdicts: dict[str, bool] = {}
