@@ -8,7 +8,7 @@ them take claims as a float array of shape ``(n, k)`` (``n`` candidate claims, `
 task.param_count``) and answer one value per claim, so the offer search can score its λ
 candidates in one call.
 
-How a concrete task kind plugs in (nothing in ``protocol.py`` / ``agent.py`` changes):
+How a concrete task kind plugs in (nothing in ``agent.py`` / ``runner.py`` changes):
 
 1. Subclass :class:`Task`. Implement ``kind``, ``param_count``, ``param_bounds``,
    ``whole_claim``, ``dim_total``, ``dims``, ``overlaps``, ``public_description``; override

@@ -157,7 +157,7 @@ def oracle_cut(family: CutFamily, low_at: Callable[[float], float],
                negotiation_id: int, settings: CutSettings,
                on_move: Callable[[Offer | Accept], None] | None = None) -> CutResult:
     """The cut a central planner with every estimate would choose: the root of
-    ``low_time(u) − high_time(u)`` (increasing in ``u``), by Illinois regula falsi."""
+    ``low_at(u) − high_at(u)`` (increasing in ``u``), by Illinois regula falsi."""
     began = time.perf_counter()
 
     def gap(u: float) -> float:
