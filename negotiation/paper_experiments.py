@@ -17,7 +17,7 @@ import numpy as np
 from shapely import affinity
 from shapely.geometry import Polygon, box
 
-from negotiation.area_survey import AreaAgentSpec, negotiate_area
+from negotiation.area_survey import AreaAgentSpec, AreaAgreement, negotiate_area
 from negotiation.equilibrium import rubinstein_starter_share
 from negotiation.events import StepSummary
 from negotiation.settings import NegotiationSettings
@@ -54,7 +54,7 @@ def _jitter(rng: np.random.Generator, point: tuple[float, float]) -> tuple[float
     return (point[0] + float(dx), point[1] + float(dy))
 
 
-def _summary(result, started: float | None = None) -> dict:
+def _summary(result: AreaAgreement, started: float | None = None) -> dict:
     return {
         "outcome": result.outcome.value,
         "steps": result.steps,

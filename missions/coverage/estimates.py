@@ -40,7 +40,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Polygon
 
-from missions.coverage.cell_paths import LegKind, PointRole
+from missions.coverage.cell_paths import CellPath, LegKind, PointRole
 from missions.coverage.footprint import covered_fraction, covered_fraction_smooth
 from missions.coverage.geometry import (
     GEOMETRY_TOLERANCE_M,
@@ -246,7 +246,7 @@ def estimate(
     )
 
 
-def _pass_segments(path) -> list[tuple[np.ndarray, np.ndarray]]:
+def _pass_segments(path: CellPath) -> list[tuple[np.ndarray, np.ndarray]]:
     return [
         (path.points_m[index], path.points_m[index + 1])
         for index, kind in enumerate(path.leg_kinds)

@@ -20,6 +20,7 @@ Example:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from typing import cast
 
 import numpy as np
@@ -162,7 +163,7 @@ def robust_union(polygons: list[BaseGeometry]) -> BaseGeometry:
         return polygons[0]
     probes = np.array([p.representative_point() for p in polygons], dtype=object)
 
-    def attempts():
+    def attempts() -> Iterator[Callable[[], BaseGeometry]]:
         yield lambda: shapely.union_all(polygons, grid_size=GRID_M)
         yield lambda: shapely.union_all(polygons)
         yield lambda: _pairwise_union(polygons)

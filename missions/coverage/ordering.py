@@ -41,7 +41,8 @@ def order_cells(
     return _two_opt(start_cost, transit_cost, end_cost, inner_cost, cells)
 
 
-def _held_karp(start, transit, end, inner, cells: int) -> list[int]:
+def _held_karp(start: np.ndarray, transit: np.ndarray, end: np.ndarray, inner: np.ndarray,
+               cells: int) -> list[int]:
     nodes = cells * VARIANTS
     cell_of = np.arange(nodes) // VARIANTS
     bit_of = 1 << cell_of
@@ -75,7 +76,8 @@ def _held_karp(start, transit, end, inner, cells: int) -> list[int]:
     return order[::-1]
 
 
-def _viterbi(cell_order: list[int], start, transit, end, inner) -> tuple[float, list[int]]:
+def _viterbi(cell_order: list[int], start: np.ndarray, transit: np.ndarray, end: np.ndarray,
+             inner: np.ndarray) -> tuple[float, list[int]]:
     """Best variants for a fixed cell order: (cost, nodes)."""
     first = [cell_order[0] * VARIANTS + v for v in range(VARIANTS)]
     value = start[first] + inner[first]
@@ -98,7 +100,8 @@ def _viterbi(cell_order: list[int], start, transit, end, inner) -> tuple[float, 
     return total, [cell * VARIANTS + v for cell, v in zip(cell_order, chosen, strict=True)]
 
 
-def _two_opt(start, transit, end, inner, cells: int) -> list[int]:
+def _two_opt(start: np.ndarray, transit: np.ndarray, end: np.ndarray, inner: np.ndarray,
+             cells: int) -> list[int]:
     # Nearest neighbour: from the start, always the cheapest next (entry + inside) node.
     unvisited = set(range(cells))
     sequence: list[int] = []
@@ -119,7 +122,8 @@ def _two_opt(start, transit, end, inner, cells: int) -> list[int]:
     return sequence
 
 
-def _reverse_segments(sequence: list[int], start, transit, end) -> list[int]:
+def _reverse_segments(sequence: list[int], start: np.ndarray, transit: np.ndarray,
+                      end: np.ndarray) -> list[int]:
     """2-opt: reverse stretches of the tour while that shortens it.
 
     Variants come in pairs flown in opposite directions (``node ^ 1``), and transit
@@ -146,7 +150,8 @@ def _reverse_segments(sequence: list[int], start, transit, end) -> list[int]:
     return sequence
 
 
-def _move_cells(sequence: list[int], start, transit, end) -> list[int]:
+def _move_cells(sequence: list[int], start: np.ndarray, transit: np.ndarray,
+                end: np.ndarray) -> list[int]:
     """Or-opt: move single cells (either way round) to where they cost least."""
 
     def leg(a: int | None, b: int | None) -> float:
