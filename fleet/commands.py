@@ -15,12 +15,11 @@ from fleet.config import FleetConfig, load_fleet
 from fleet.console import TerminalConsole
 from fleet.errors import LinkFailure, UsageError, attach_summary
 from fleet.exit_codes import ExitCode
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.planning import (
-    load_survey,
     negotiate_ground,
     plan_missions,
     plan_summary,
-    starts_from_config,
     write_plan_files,
 )
 from fleet.progress_watch import StallRule
@@ -257,7 +256,7 @@ def cmd_agent(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     with Recorder(out / f"agent-{args.vehicle}.rrd") as recorder:
         rec = RunRecorder(recorder)
-        survey = load_survey(config)
+        survey = load_survey(config, zones_of=[args.vehicle])  # never the others' zones
         rec.survey(config, survey, kind="agent", mode="onboard",
                    private_zones_of=[args.vehicle])
         outcome = run_agent(config, args.vehicle, args.connect, timeout_s=args.timeout,

@@ -21,6 +21,7 @@ from __future__ import annotations
 from fleet.config import ConfigError
 from fleet.errors import KeyFileError, LinkFailure, UploadFailure, UsageError
 from fleet.exit_codes import ExitCode
+from fleet.negotiation_inputs import SurveyInputError
 from fleet.onboard.errors import OnboardError, OnboardSetupError
 from fleet.planning import PlanningError
 from fleet.recording.errors import RecordingError
@@ -44,6 +45,7 @@ EXCEPTION_CODES: tuple[tuple[type[BaseException], ExitCode], ...] = (
     (MissionsError, ExitCode.CONFIG),
     (RecordingError, ExitCode.CONFIG),
     (OnboardSetupError, ExitCode.CONFIG),
+    (SurveyInputError, ExitCode.CONFIG),
     (LinkFailure, ExitCode.LINK),
     (LinkError, ExitCode.LINK),
     (ConnectionError, ExitCode.LINK),

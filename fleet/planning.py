@@ -2,8 +2,8 @@
 
 The composition of the three domain packages, without touching a vehicle:
 
-1. :func:`load_survey` reads the survey area and every vehicle's private no-fly zones
-   and chooses one local metric frame for all of them;
+1. :func:`fleet.negotiation_inputs.load_survey` reads the survey area and every
+   vehicle's private no-fly zones and chooses one local metric frame for all of them;
 2. :func:`negotiate_ground` runs the negotiation with every agent in this process
    (on-board negotiation lives in :mod:`fleet.onboard` and yields the same agreement);
 3. :func:`plan_missions` turns each agreed sub-area into a lawnmower mission in
@@ -28,6 +28,7 @@ from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig, VehicleConfig
 from fleet.flight_models import flight_model_for
+from fleet.negotiation_inputs import Survey, altitude_for, spacing_for, swath_for
 from missions.coverage.build import DEFAULT_GLIDE_RATIO, MissionEnd
 from missions.coverage.errors import SwathWiderThanAreaError
 from missions.coverage.geometry import polygons_of
@@ -35,7 +36,6 @@ from missions.coverage.pipeline import narrowest_width_m, plan_survey
 from missions.coverage.spacing import CameraSpacing, SwathSpacing
 from missions.files import (
     VehicleShapes,
-    read_area,
     write_geojson,
     write_qgc_plan,
     write_waypoints,
@@ -45,9 +45,9 @@ from missions.flight_model import (
     MultirotorModel,
     lawnmower_time_s,
 )
-from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
+from missions.geodesy import GeoPoint, GeoPolygon
 from missions.mission import SurveyMission
-from negotiation.area_survey import AreaAgentSpec, AreaAgreement
+from negotiation.area_survey import AreaAgreement
 from negotiation.capabilities import capability_shares
 from negotiation.division.bargain import CutSettings
 from negotiation.division.pieces import Piece, as_region
@@ -65,17 +65,6 @@ _MAV_TYPE_FIXED_WING = 1
 
 class PlanningError(ValueError):
     """The fleet cannot be planned (negotiation failed, a sub-area cannot be flown...)."""
-
-
-@dataclass(frozen=True)
-class Survey:
-    """The survey area and the private no-fly zones, in one local frame."""
-
-    frame: LocalFrame
-    area_geo: tuple[GeoPolygon, ...]
-    area_m: Polygon | MultiPolygon
-    no_fly_geo: dict[str, tuple[GeoPolygon, ...]]
-    no_fly_m: dict[str, tuple[Polygon | MultiPolygon, ...]]
 
 
 @dataclass
@@ -102,86 +91,6 @@ class FleetPlan:
         """The planned time until the last vehicle is done (missions' own estimates)."""
         return max((p.mission.estimates.flight_time_s for p in self.vehicles.values()),
                    default=0.0)
-
-
-def load_survey(config: FleetConfig) -> Survey:
-    """The survey area and every vehicle's no-fly zones, in one local frame."""
-    area_geo = tuple(read_area(config.survey.area))
-    frame = LocalFrame.for_polygons(list(area_geo))
-    area_m = _union([frame.polygon_to_local(p) for p in area_geo])
-    no_fly_geo: dict[str, tuple[GeoPolygon, ...]] = {}
-    no_fly_m: dict[str, tuple[Polygon | MultiPolygon, ...]] = {}
-    for v in config.vehicles:
-        zones = tuple(p for path in v.no_fly_zones for p in read_area(path))
-        no_fly_geo[v.name] = zones
-        no_fly_m[v.name] = tuple(frame.polygon_to_local(z) for z in zones)
-        for path, zone in zip(v.no_fly_zones, no_fly_m[v.name], strict=False):
-            if zone.covers(area_m):
-                raise PlanningError(
-                    f"{path}: vehicle {v.name!r}'s no-fly zone covers the whole survey area; "
-                    "it could fly nothing: remove the vehicle or fix the zone")
-    return Survey(frame, area_geo, area_m, no_fly_geo, no_fly_m)
-
-
-def _union(parts: Sequence[BaseGeometry]) -> Polygon | MultiPolygon:
-    merged = shapely.union_all(list(parts))
-    if not isinstance(merged, Polygon | MultiPolygon) or merged.is_empty:
-        raise PlanningError("the survey area has no surface; check the area file")
-    return merged
-
-
-def spacing_for(vehicle: VehicleConfig) -> SwathSpacing | CameraSpacing:
-    """The vehicle's transect spacing: its swath, or its camera's footprint."""
-    if vehicle.camera is not None:
-        c = vehicle.camera
-        return CameraSpacing(c.sensor_width_mm, c.sensor_height_mm, c.focal_length_mm,
-                             c.image_width_px, c.image_height_px, c.side_overlap,
-                             c.front_overlap)
-    assert vehicle.swath_m is not None
-    return SwathSpacing(vehicle.swath_m, overlap=vehicle.overlap)
-
-
-def altitude_for(config: FleetConfig, vehicle: VehicleConfig) -> float:
-    return vehicle.altitude_m if vehicle.altitude_m is not None else config.survey.altitude_m
-
-
-def swath_for(config: FleetConfig, vehicle: VehicleConfig) -> float:
-    return spacing_for(vehicle).resolve(altitude_for(config, vehicle)).swath_width_m
-
-
-def default_start(config: FleetConfig, survey: Survey, index: int) -> GeoPoint:
-    """Where a vehicle with no ``start`` waits: spread along the area's bounding box."""
-    minx, miny, maxx, maxy = survey.area_m.bounds
-    corners = [(minx, miny), (maxx, miny), (maxx, maxy), (minx, maxy)]
-    x, y = corners[index % 4]
-    return survey.frame.point_to_geodetic(x, y)
-
-
-def starts_from_config(config: FleetConfig, survey: Survey) -> dict[str, GeoPoint]:
-    return {
-        v.name: (GeoPoint(*v.start_deg) if v.start_deg is not None
-                 else default_start(config, survey, i))
-        for i, v in enumerate(config.vehicles)
-    }
-
-
-def agent_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
-                names: Sequence[str] | None = None) -> list[AreaAgentSpec]:
-    """One negotiation agent per vehicle (in the fleet file's order, optionally a subset)."""
-    chosen = [v for v in config.vehicles if names is None or v.name in names]
-    specs = []
-    for v in chosen:
-        start = starts[v.name]
-        specs.append(AreaAgentSpec(
-            name=v.name,
-            position_m=survey.frame.point_to_local(start),
-            speed_m_s=v.cruise_speed_m_s,
-            endurance_s=v.endurance_s,
-            swath_m=swath_for(config, v),
-            discount_factor=v.discount_factor,
-            forbidden_zones=survey.no_fly_m[v.name],
-        ))
-    return specs
 
 
 ZONE_MARGIN_SWATHS = 0.5

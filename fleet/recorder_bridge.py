@@ -12,7 +12,8 @@ from collections.abc import Callable, Sequence
 from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig
-from fleet.planning import FleetPlan, Survey, altitude_for, swath_for
+from fleet.negotiation_inputs import Survey, altitude_for
+from fleet.planning import FleetPlan
 from fleet.recording import Recorder
 from missions.geodesy import GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
@@ -70,7 +71,7 @@ class RunRecorder:
         rec.log_run_info(kind, config.path.stem, [
             {"name": v.name, "connection": v.connection, "autopilot": v.autopilot,
              "cruise_speed_m_s": v.cruise_speed_m_s, "endurance_s": v.endurance_s,
-             "swath_m": swath_for(config, v), "altitude_m": altitude_for(config, v)}
+             "swath_m": survey.swath_m[v.name], "altitude_m": altitude_for(config, v)}
             for v in config.vehicles], config.negotiation.seed, mode or config.negotiation.mode)
         for poly in survey.area_geo:
             rec.log_area(_ring(poly.exterior), [_ring(h) for h in poly.holes])

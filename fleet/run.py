@@ -34,15 +34,12 @@ from fleet.convert import to_wire_items
 from fleet.coverage import SURVEY_ALTITUDE_FRACTION, covered_fraction, footprint
 from fleet.errors import LinkFailure, UploadFailure
 from fleet.mission_files import MissionFiles
+from fleet.negotiation_inputs import Survey, altitude_for, load_survey
 from fleet.planning import (
     FleetPlan,
     PlanningError,
-    Survey,
-    altitude_for,
-    load_survey,
     negotiate_ground,
     plan_missions,
-    swath_for,
     whole_area_agreement,
 )
 from fleet.progress_watch import ProgressWatch, StallRule
@@ -670,5 +667,5 @@ class FleetRun:
         assert self.survey is not None
         with self._lock:
             tracks = [(list(r.track_m), r.config) for r in self.runs.values() if r.track_m]
-        prints = [footprint(t, swath_for(self.config, c)) for t, c in tracks]
+        prints = [footprint(t, self.survey.swath_m[c.name]) for t, c in tracks]
         return covered_fraction(self.survey.area_m, prints)

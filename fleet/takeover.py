@@ -21,7 +21,8 @@ from fleet.config import FleetConfig
 from fleet.convert import to_wire_items
 from fleet.coverage import footprint, unflown_part
 from fleet.mission_splice import last_position, remaining_survey_items, splice
-from fleet.planning import PlanningError, Survey, plan_vehicle_mission, swath_for
+from fleet.negotiation_inputs import Survey
+from fleet.planning import PlanningError, plan_vehicle_mission
 from fleet.recorder_bridge import RunRecorder
 from fleet.run_state import Negotiate, RunOptions, VehicleRun
 from fleet.vehicle_calls import resume_survey, start_survey
@@ -68,7 +69,7 @@ class Takeover:
         assert r.assignment is not None
         with self._lock:
             track = list(r.track_m)
-        swath_m = swath_for(self.config, r.config)
+        swath_m = self.survey.swath_m[r.name]
         return unflown_part(r.assignment.piece_m, footprint(track, swath_m), swath_m)
 
     def hand_over(self, r: VehicleRun, survivors: list[VehicleRun]) -> None:

@@ -39,17 +39,14 @@ from shapely import affinity
 from shapely.geometry import LineString, Point, Polygon, box
 
 from fleet.config import FleetConfig, NegotiationConfig, SurveyConfig, VehicleConfig
+from fleet.negotiation_inputs import Survey, load_survey, starts_from_config, swath_for
 from fleet.planning import (
     PlanningError,
-    Survey,
     balanced_bound_s,
-    load_survey,
     negotiate_ground,
     piece_time_estimate,
     plan_missions,
     plan_vehicle_mission,
-    starts_from_config,
-    swath_for,
 )
 from missions.coverage.pipeline import plan_survey
 from missions.coverage.spacing import SwathSpacing

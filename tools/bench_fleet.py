@@ -33,12 +33,10 @@ from shapely.geometry import LineString
 
 from fleet.config import FleetConfig, load_fleet
 from fleet.coverage import covered_fraction, footprint
+from fleet.negotiation_inputs import load_survey, starts_from_config, swath_for
 from fleet.planning import (
-    load_survey,
     negotiate_ground,
     plan_missions,
-    starts_from_config,
-    swath_for,
 )
 from fleet.recorder_bridge import RunRecorder
 from fleet.run import FleetRun, RunOptions

@@ -52,12 +52,10 @@ from shapely.geometry.base import BaseGeometry
 from fleet.config import load_fleet
 from fleet.convert import to_wire_items
 from fleet.coverage import footprint
+from fleet.negotiation_inputs import load_survey, starts_from_config, swath_for
 from fleet.planning import (
-    load_survey,
     negotiate_ground,
     plan_missions,
-    starts_from_config,
-    swath_for,
 )
 from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
 from fleet.vehicle_calls import start_survey

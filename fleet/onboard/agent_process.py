@@ -36,8 +36,9 @@ from enum import StrEnum
 
 from fleet.config import FleetConfig, load_fleet
 from fleet.exit_codes import ExitCode
+from fleet.negotiation_inputs import load_survey
 from fleet.onboard.agent_session import AgentSession, SessionEnd
-from fleet.onboard.survey_setup import survey_setup, vehicle_system_ids
+from fleet.onboard.survey_setup import vehicle_system_ids
 from fleet.onboard.tunnel import ONBOARD_COMPONENT_ID, RetransmitPolicy, TunnelEndpoint, TunnelStats
 from mavlink_io.links import Link, open_link
 from mavlink_io.signing import signing_for_link
@@ -186,7 +187,7 @@ def run_agent(
     ``timeout_s`` bounds the wait for the ground station to open a session (``None``:
     wait until ``stop`` is set). The vehicle's position is ``position_deg``, else the
     fleet file's ``start``, else the vehicle's own GLOBAL_POSITION_INT on the link,
-    else :func:`fleet.planning.default_start` (as the ground's plan would place it).
+    else :func:`fleet.negotiation_inputs.default_start` (as the ground's plan would place it).
     ``observer`` receives the negotiation's events as this agent sees them (its own
     decisions, the steps, drops), for an on-board recording; agent ``k`` in them is the
     ``k``-th vehicle of the ground's ``Go`` list, which ``observer_for(names)`` receives
@@ -198,8 +199,8 @@ def run_agent(
     """
     vehicle = config.vehicle(vehicle_name)
     system_id = vehicle_system_ids(config)[vehicle.name]
-    setup = survey_setup(config)
-    task = setup.task()
+    survey = load_survey(config, zones_of=())  # its own zones: read by the session, once
+    task = survey.task()
     key = config.signing_key()
     signing = signing_for_link(key) if key is not None else None
     link = open_link(connection, system_id=system_id, component_id=ONBOARD_COMPONENT_ID,
@@ -211,15 +212,15 @@ def run_agent(
 
             def position_m() -> tuple[float, float] | None:
                 if position_deg is not None:
-                    return setup.to_local(*position_deg)
+                    return survey.to_local(*position_deg)
                 if vehicle.start_deg is not None:
                     return None  # the spec reads the fleet file's start itself
                 # No start in the file: the vehicle's own position, if it reports one
                 # soon; else where the ground's plan would put it (default_start).
                 live = watch.wait(min(3.0, config.negotiation.agent_timeout_s))
-                return None if live is None else setup.to_local(*live)
+                return None if live is None else survey.to_local(*live)
 
-            session = AgentSession(config, vehicle.name, system_id, setup, task, tunnel,
+            session = AgentSession(config, vehicle.name, system_id, survey, task, tunnel,
                                    observer=observer, observer_for=observer_for,
                                    position_m=position_m,
                                    stop=stop or threading.Event())

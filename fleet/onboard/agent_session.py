@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fleet.config import FleetConfig
+from fleet.negotiation_inputs import Survey, SurveyInputError, agent_spec
 from fleet.onboard.control import (
     Close,
     ControlMessage,
@@ -32,9 +33,10 @@ from fleet.onboard.control import (
 )
 from fleet.onboard.errors import OnboardSetupError, TunnelFormatError
 from fleet.onboard.ordering import CausalFeed
-from fleet.onboard.survey_setup import SurveySetup, area_agent_spec, vehicle_system_ids
+from fleet.onboard.survey_setup import vehicle_system_ids
 from fleet.onboard.tunnel import ONBOARD_COMPONENT_ID, Address, Delivery, TunnelEndpoint
 from fleet.onboard.views import step_summary
+from missions.errors import MissionsError
 from negotiation.agent import AgentState, NegotiationAgent
 from negotiation.area_survey import build_area_agent, team_discount_factors
 from negotiation.errors import MessageDecodeError, NegotiationInputError, PartitionError
@@ -78,7 +80,7 @@ class AgentSession:
         config: FleetConfig,
         vehicle_name: str,
         system_id: int,
-        setup: SurveySetup,
+        survey: Survey,
         task: AreaSurveyTask,
         tunnel: TunnelEndpoint,
         *,
@@ -90,7 +92,7 @@ class AgentSession:
         self.config = config
         self.name = vehicle_name
         self.system_id = system_id
-        self.setup = setup
+        self.survey = survey  # public; its own zones are added once, before joining
         self.task = task
         self.tunnel = tunnel
         self.observer = observer
@@ -120,7 +122,7 @@ class AgentSession:
             return self._close(go, timeout)
         try:
             agent = self._build_agent(opened, go)
-        except (OnboardSetupError, NegotiationInputError) as exc:
+        except (OnboardSetupError, SurveyInputError, NegotiationInputError) as exc:
             # Joined, then could not build: the others drop it after their timeout.
             return self._close(self._end("failed", f"cannot build the agent: {exc}"), timeout)
         aborted = self._negotiate(agent, early)
@@ -193,10 +195,12 @@ class AgentSession:
         """Build this vehicle's private valuation once before joining: a zone covering the
         whole area, say, is a refusal now rather than a silent agent later."""
         try:
-            spec = area_agent_spec(self.config, self.name, self.setup, private=True,
-                                   position_m=self._own_position_m())
+            if self.name not in self.survey.no_fly_m:
+                self.survey = self.survey.with_zones_of(self.config, [self.name])
+            spec = agent_spec(self.config, self.survey, self.name,
+                              position_m=self._own_position_m())
             build_area_agent(self.task, spec, 1, spec.discount_factor or 1.0)
-        except (OnboardSetupError, NegotiationInputError) as exc:
+        except (SurveyInputError, MissionsError, NegotiationInputError) as exc:
             return str(exc)
         return ""
 
@@ -206,8 +210,8 @@ class AgentSession:
             unknown = [s for s in go.participants if s not in self._names]
             raise OnboardSetupError(f"systems {unknown} are not vehicles of {self.config.path}")
         specs = [
-            area_agent_spec(self.config, name, self.setup, private=name == self.name,
-                            position_m=self._own_position_m() if name == self.name else None)
+            agent_spec(self.config, self.survey, name, private=name == self.name,
+                       position_m=self._own_position_m() if name == self.name else None)
             for name in names
         ]
         if self._observer_for is not None:

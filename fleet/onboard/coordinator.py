@@ -32,6 +32,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from fleet.config import FleetConfig
+from fleet.negotiation_inputs import agent_spec, load_survey, starts_from_config
 from fleet.onboard.agreement import area_agreement, parts_to_check, repaired_parts
 from fleet.onboard.control import (
     Close,
@@ -48,7 +49,7 @@ from fleet.onboard.control import (
 )
 from fleet.onboard.errors import OnboardSetupError, TunnelFormatError
 from fleet.onboard.results import OnboardResult, Settled
-from fleet.onboard.survey_setup import area_agent_spec, survey_setup, vehicle_system_ids
+from fleet.onboard.survey_setup import vehicle_system_ids
 from fleet.onboard.tunnel import (
     ONBOARD_COMPONENT_ID,
     Address,
@@ -57,7 +58,7 @@ from fleet.onboard.tunnel import (
     TunnelEndpoint,
 )
 from fleet.onboard.views import GroundView
-from fleet.planning import load_survey, negotiate_ground, starts_from_config
+from fleet.planning import negotiate_ground
 from mavlink_io.gcs import GroundStation
 from mavlink_io.links import Link
 from mavlink_io.router import Router
@@ -116,8 +117,8 @@ class OnboardCoordinator:
                         f"{config.path} signs the fleet but link {link.name} is "
                         f"{'unsigned' if signing is None else 'signed with another key'}; "
                         "open it with signing_for_link(config.signing_key())")
-        self.setup = survey_setup(config)
-        self.task = self.setup.task()
+        self.survey = load_survey(config, zones_of=())  # the station needs no zones here
+        self.task = self.survey.task()
         self.system_ids = vehicle_system_ids(config)
         self.tunnel = TunnelEndpoint(link_list, policy=policy, require_signed=key is not None)
         route = (not already_routed) if route is None else route
@@ -377,7 +378,7 @@ class OnboardCoordinator:
         """Capabilities from the ground's fleet file; discount factors as far as it knows."""
         return [
             dataclasses.replace(
-                area_agent_spec(self.config, n, self.setup, private=False),
+                agent_spec(self.config, self.survey, n, private=False),
                 discount_factor=self.config.vehicle(n).discount_factor)
             for n in order
         ]

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from fleet.config import FleetConfig, load_fleet
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.onboard import AgentOutcome, run_agent
-from fleet.onboard.survey_setup import survey_setup
-from fleet.planning import load_survey, negotiate_ground, starts_from_config
+from fleet.planning import negotiate_ground
 from missions.files import read_area
 from negotiation.area_survey import AreaAgreement
 
@@ -210,7 +210,7 @@ def private_patterns(config: FleetConfig, vehicle_name: str) -> dict[bytes, str]
     float64/float32/e7 ints, local metres as float64/float32, any byte order), its start
     position and its flight capacity limit."""
     vehicle = config.vehicle(vehicle_name)
-    setup = survey_setup(config)
+    setup = load_survey(config, zones_of=())
     patterns: dict[bytes, str] = {}
     degrees: list[float] = []
     metres: list[float] = []

@@ -11,7 +11,7 @@ import pytest
 from fleet_files import write_fleet
 
 from fleet.config import load_fleet
-from fleet.planning import load_survey, starts_from_config
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.simulation import SimOptions, simulated_fleet
 from missions.files import read_qgc_plan_mission, read_waypoints
 

@@ -6,7 +6,8 @@ from pathlib import Path
 
 from fleet.config import load_fleet
 from fleet.flight_models import flight_model_for
-from fleet.planning import load_survey, plan_vehicle_mission, spacing_for, starts_from_config
+from fleet.negotiation_inputs import load_survey, spacing_for, starts_from_config
+from fleet.planning import plan_vehicle_mission
 from missions.flight_model import FixedWingModel, MultirotorModel
 from missions.items import MavCmd
 

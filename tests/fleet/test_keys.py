@@ -13,7 +13,7 @@ from fleet_files import write_fleet
 from fleet.config import load_fleet
 from fleet.exit_codes import ExitCode
 from fleet.keys import provision
-from fleet.planning import load_survey, starts_from_config
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.simulation import SimOptions, simulated_fleet
 
 

@@ -22,12 +22,11 @@ from onboard_support import (
     zone_vertices_deg,
 )
 
+from fleet.negotiation_inputs import agent_spec, agent_specs, load_survey, starts_from_config
 from fleet.onboard import AgentStatus, negotiate_onboard
 from fleet.onboard.errors import OnboardSetupError
 from fleet.onboard.frames import TUNNEL_PAYLOAD_TYPE
-from fleet.onboard.survey_setup import area_agent_spec, survey_setup
 from fleet.onboard.tunnel import RetransmitPolicy
-from fleet.planning import agent_specs, load_survey, starts_from_config
 from mavlink_io.links import Link, open_link
 from mavlink_io.signing import signing_for_link
 from mavlink_io.wire import MavCodec, SigningConfig, frame_signed
@@ -239,14 +238,16 @@ def test_links_must_be_signed_when_the_fleet_is(tmp_path):
 
 def test_agents_build_the_ground_modes_public_task_without_reading_other_zones(tmp_path):
     config = write_fleet(tmp_path)
-    setup = survey_setup(config)
+    setup = load_survey(config, zones_of=())
     survey = load_survey(config)
-    assert setup.area_m.equals_exact(survey.area_m, 0.0)
+    assert setup.area_m.equals_exact(survey.area_m, 0.0) and setup.no_fly_m == {}
     assert setup.task().digest() == AreaSurveyTask(survey.area_m).digest()
     ground_specs = agent_specs(config, survey, starts_from_config(config, survey))
     for ground_spec in ground_specs:
-        own = area_agent_spec(config, ground_spec.name, setup, private=True)
-        public = area_agent_spec(config, ground_spec.name, setup, private=False)
+        own_survey = setup.with_zones_of(config, [ground_spec.name])
+        assert set(own_survey.no_fly_m) == {ground_spec.name}
+        own = agent_spec(config, own_survey, ground_spec.name)
+        public = agent_spec(config, setup, ground_spec.name, private=False)
         assert own.position_m == ground_spec.position_m
         assert own.swath_m == ground_spec.swath_m
         assert len(own.forbidden_zones) == len(ground_spec.forbidden_zones)

@@ -10,13 +10,12 @@ from fleet_files import latlon, polygon_geojson, write_fleet
 from shapely.geometry import LineString, Point
 
 from fleet.config import load_fleet
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.planning import (
     PlanningError,
-    load_survey,
     negotiate_ground,
     plan_missions,
     plan_summary,
-    starts_from_config,
 )
 from missions.geodesy import GeoPoint
 

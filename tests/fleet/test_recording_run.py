@@ -8,7 +8,7 @@ import pytest
 from fleet_files import write_fleet
 
 from fleet.config import load_fleet
-from fleet.planning import load_survey, starts_from_config
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, format_review, read_run
 from fleet.recording.blueprint import shown_by, view_contents

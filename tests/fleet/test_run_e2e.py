@@ -8,7 +8,7 @@ from fleet_files import write_fleet
 from shapely.geometry import LineString
 
 from fleet.config import load_fleet
-from fleet.planning import load_survey, starts_from_config
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, read_run
 from fleet.run import FleetRun, RunOptions

@@ -9,8 +9,9 @@ import pytest
 from fleet_files import write_fleet
 
 from fleet.config import load_fleet
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.onboard.agent_process import run_agent
-from fleet.planning import load_survey, negotiate_ground, starts_from_config
+from fleet.planning import negotiate_ground
 from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, read_run
 from fleet.run import FleetRun, RunOptions

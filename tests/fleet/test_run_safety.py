@@ -16,7 +16,7 @@ import pytest
 from fleet_files import write_fleet
 
 from fleet.config import load_fleet
-from fleet.planning import load_survey, starts_from_config
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.progress_watch import StallRule
 from fleet.recorder_bridge import RunRecorder
 from fleet.run import FleetRun, RunOptions
