@@ -27,7 +27,7 @@ from fleet.planning import PlanningError
 from fleet.recording.errors import RecordingError
 from mavlink_io.connection_strings import ConnectionStringError, LinkError
 from mavlink_io.signing import SigningKeyError
-from mavlink_io.types import MavlinkIoError, MissionError
+from mavlink_io.types import MavlinkIoError, MissionError, TunnelFormatError, TunnelSetupError
 from missions.errors import MissionsError
 from negotiation.errors import NegotiationInputError
 
@@ -52,6 +52,9 @@ EXCEPTION_CODES: tuple[tuple[type[BaseException], ExitCode], ...] = (
     (PlanningError, ExitCode.NEGOTIATION),
     (NegotiationInputError, ExitCode.NEGOTIATION),
     (OnboardError, ExitCode.NEGOTIATION),
+    (TunnelSetupError, ExitCode.CONFIG),
+    # Another fleet-bridge version's frames: the on-board negotiation cannot go on.
+    (TunnelFormatError, ExitCode.NEGOTIATION),
     (UploadFailure, ExitCode.UPLOAD),
     (MissionError, ExitCode.UPLOAD),
     # Anything else a vehicle or link answered that we could not work with (a command

@@ -96,6 +96,14 @@ class MavlinkIoError(Exception):
     """Base of every error mavlink_io raises on purpose (one line: what, and what to do)."""
 
 
+class TunnelFormatError(MavlinkIoError, ValueError):
+    """Bytes that are not a tunnel frame or session message this code understands."""
+
+
+class TunnelSetupError(MavlinkIoError, ValueError):
+    """A tunnel endpoint or its retransmit policy that cannot work as asked."""
+
+
 class MissionError(MavlinkIoError):
     """A mission, fence or rally transfer that did not succeed."""
 

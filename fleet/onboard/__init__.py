@@ -1,7 +1,7 @@
 """Negotiation on board: each vehicle's agent on its companion computer, offers over TUNNEL.
 
-The pieces, bottom up: :mod:`~fleet.onboard.frames` (the bytes in a TUNNEL payload),
-:mod:`~fleet.onboard.tunnel` (reliable ordered messages: fragments, ACKs, resends,
+The pieces, bottom up: :mod:`~mavlink_io.tunnel.frames` (the bytes in a TUNNEL payload),
+:mod:`~mavlink_io.tunnel.endpoint` (reliable ordered messages: fragments, ACKs, resends,
 sessions, signing), :mod:`~fleet.onboard.control` (the session messages),
 :mod:`~fleet.onboard.agent_process` (:func:`run_agent`, one vehicle's side) and
 :mod:`~fleet.onboard.coordinator` (:func:`negotiate_onboard`, the ground station's side).
@@ -10,8 +10,7 @@ sessions, signing), :mod:`~fleet.onboard.control` (the session messages),
 
 from fleet.onboard.agent_process import AgentOutcome, AgentStatus, run_agent
 from fleet.onboard.coordinator import OnboardCoordinator, OnboardResult, negotiate_onboard
-from fleet.onboard.frames import TUNNEL_PAYLOAD_TYPE
-from fleet.onboard.tunnel import ONBOARD_COMPONENT_ID, RetransmitPolicy
+from mavlink_io.tunnel import ONBOARD_COMPONENT_ID, TUNNEL_PAYLOAD_TYPE, RetransmitPolicy
 
 __all__ = [
     "ONBOARD_COMPONENT_ID",

@@ -4,7 +4,7 @@
 for the ground station to open a session, builds this vehicle's
 :class:`negotiation.agent.NegotiationAgent` from the fleet file and *only its own*
 private constraints (its no-fly zones, its own discount factor), negotiates with the
-other vehicles' agents over TUNNEL (:mod:`fleet.onboard.tunnel`), reports the end to the
+other vehicles' agents over TUNNEL (:mod:`mavlink_io.tunnel.endpoint`), reports the end to the
 ground station and returns an :class:`AgentOutcome` whose ``exit_code`` a process can
 exit with. The session protocol is in :mod:`fleet.onboard.control`.
 
@@ -39,9 +39,9 @@ from fleet.exit_codes import ExitCode
 from fleet.negotiation_inputs import load_survey
 from fleet.onboard.agent_session import AgentSession, SessionEnd
 from fleet.onboard.survey_setup import vehicle_system_ids
-from fleet.onboard.tunnel import ONBOARD_COMPONENT_ID, RetransmitPolicy, TunnelEndpoint, TunnelStats
 from mavlink_io.links import Link, open_link
 from mavlink_io.signing import signing_for_link
+from mavlink_io.tunnel import ONBOARD_COMPONENT_ID, RetransmitPolicy, TunnelEndpoint, TunnelStats
 from mavlink_io.wire import Message
 from negotiation.events import Observer
 

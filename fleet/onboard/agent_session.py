@@ -31,11 +31,17 @@ from fleet.onboard.control import (
     decode_control,
     encode_control,
 )
-from fleet.onboard.errors import OnboardSetupError, TunnelFormatError
+from fleet.onboard.errors import OnboardSetupError
 from fleet.onboard.ordering import CausalFeed
 from fleet.onboard.survey_setup import vehicle_system_ids
-from fleet.onboard.tunnel import ONBOARD_COMPONENT_ID, Address, Delivery, TunnelEndpoint
 from fleet.onboard.views import step_summary
+from mavlink_io.tunnel import (
+    ONBOARD_COMPONENT_ID,
+    Address,
+    Delivery,
+    TunnelEndpoint,
+    TunnelFormatError,
+)
 from missions.errors import MissionsError
 from negotiation.agent import AgentState, NegotiationAgent
 from negotiation.area_survey import build_area_agent, team_discount_factors

@@ -34,7 +34,7 @@ Close   (nothing)
     >>> decode_control(b"\\x09")
     Traceback (most recent call last):
     ...
-    fleet.onboard.errors.TunnelFormatError: unknown session message kind 9; the sender runs another fleet-bridge version
+    mavlink_io.types.TunnelFormatError: unknown session message kind 9; the sender runs another fleet-bridge version
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from fleet.onboard.errors import TunnelFormatError
+from mavlink_io.tunnel import TunnelFormatError
 from negotiation.events import Outcome
 
 

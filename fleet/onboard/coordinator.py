@@ -47,21 +47,22 @@ from fleet.onboard.control import (
     decode_control,
     encode_control,
 )
-from fleet.onboard.errors import OnboardSetupError, TunnelFormatError
+from fleet.onboard.errors import OnboardSetupError
 from fleet.onboard.results import OnboardResult, Settled
 from fleet.onboard.survey_setup import vehicle_system_ids
-from fleet.onboard.tunnel import (
-    ONBOARD_COMPONENT_ID,
-    Address,
-    Delivery,
-    RetransmitPolicy,
-    TunnelEndpoint,
-)
 from fleet.onboard.views import GroundView
 from fleet.planning import negotiate_ground
 from mavlink_io.gcs import GroundStation
 from mavlink_io.links import Link
 from mavlink_io.router import Router
+from mavlink_io.tunnel import (
+    ONBOARD_COMPONENT_ID,
+    Address,
+    Delivery,
+    RetransmitPolicy,
+    TunnelEndpoint,
+    TunnelFormatError,
+)
 from negotiation.area_survey import AreaAgentSpec, AreaAgreement, team_discount_factors
 from negotiation.errors import MessageDecodeError, PartitionError
 from negotiation.events import (

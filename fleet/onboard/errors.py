@@ -15,7 +15,3 @@ class OnboardError(Exception):
 
 class OnboardSetupError(OnboardError, ValueError):
     """The fleet file, a link or an argument cannot be used for an on-board negotiation."""
-
-
-class TunnelFormatError(OnboardError, ValueError):
-    """Bytes that are not a tunnel frame or session message this code understands."""

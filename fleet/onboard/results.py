@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fleet.onboard.control import Report
-from fleet.onboard.tunnel import TunnelStats
+from mavlink_io.tunnel import TunnelStats
 from negotiation.area_survey import AreaAgreement
 from negotiation.events import Outcome
 

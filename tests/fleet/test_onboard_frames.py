@@ -23,8 +23,8 @@ from fleet.onboard.control import (
     decode_control,
     encode_control,
 )
-from fleet.onboard.errors import TunnelFormatError
-from fleet.onboard.frames import (
+from mavlink_io.tunnel import TunnelFormatError
+from mavlink_io.tunnel.frames import (
     HEADER_BYTES,
     MAX_FRAGMENT_DATA,
     MAX_MESSAGE_BYTES,

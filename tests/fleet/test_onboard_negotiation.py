@@ -25,10 +25,9 @@ from onboard_support import (
 from fleet.negotiation_inputs import agent_spec, agent_specs, load_survey, starts_from_config
 from fleet.onboard import AgentStatus, negotiate_onboard
 from fleet.onboard.errors import OnboardSetupError
-from fleet.onboard.frames import TUNNEL_PAYLOAD_TYPE
-from fleet.onboard.tunnel import RetransmitPolicy
 from mavlink_io.links import Link, open_link
 from mavlink_io.signing import signing_for_link
+from mavlink_io.tunnel import TUNNEL_PAYLOAD_TYPE, RetransmitPolicy
 from mavlink_io.wire import MavCodec, SigningConfig, frame_signed
 from negotiation.tasks.area import AreaSurveyTask
 

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from onboard_support import LossyUdpProxy
 
-from fleet.onboard.frames import TUNNEL_PAYLOAD_TYPE, fragment
-from fleet.onboard.tunnel import Address, RetransmitPolicy, TunnelEndpoint
 from mavlink_io.links import Link, open_link, wait_until
+from mavlink_io.tunnel import Address, RetransmitPolicy, TunnelEndpoint
+from mavlink_io.tunnel.frames import TUNNEL_PAYLOAD_TYPE, fragment
 from mavlink_io.wire import MavCodec, SigningConfig
 
 FAST = RetransmitPolicy(first_timeout_s=0.05, min_timeout_s=0.02, max_timeout_s=0.2,

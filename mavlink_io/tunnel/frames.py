@@ -27,7 +27,7 @@ message (:mod:`fleet.onboard.control`) instead of a negotiation message
     >>> TunnelFrame.decode(b"\\x02" + frames[1].encode()[1:])
     Traceback (most recent call last):
     ...
-    fleet.onboard.errors.TunnelFormatError: tunnel frame version 2 is not supported (this code speaks version 1); run the same fleet-bridge version on the ground and on board
+    mavlink_io.types.TunnelFormatError: tunnel frame version 2 is not supported (this code speaks version 1); run the same fleet-bridge version on the ground and on board
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ import struct
 from dataclasses import dataclass
 from enum import IntFlag
 
-from fleet.onboard.errors import TunnelFormatError
+from mavlink_io.types import TunnelFormatError
 
 #: TUNNEL ``payload_type`` of fleet-bridge negotiation traffic (0xA11C, "alloc").
 TUNNEL_PAYLOAD_TYPE = 0xA11C

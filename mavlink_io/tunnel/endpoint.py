@@ -3,7 +3,7 @@
 A :class:`TunnelEndpoint` sits on one or more :class:`mavlink_io.links.Link` objects (an
 agent has one link to its vehicle; the ground station one per vehicle) and offers
 ``send(to, session_id, data)`` / ``receive(timeout_s)``. Under it (frame layout in
-:mod:`fleet.onboard.frames` and ``docs/onboard-wire-format.md``):
+:mod:`mavlink_io.tunnel.frames` and ``docs/onboard-wire-format.md``):
 
 * **Addressing.** Every message goes to one component, ``TUNNEL.target_system`` /
   ``target_component``; whatever routes MAVLink on the way (an autopilot, the ground
@@ -51,17 +51,17 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, fields
 
-from fleet.onboard.errors import OnboardSetupError, TunnelFormatError
-from fleet.onboard.frames import (
+from mavlink_io.links import Link
+from mavlink_io.ports import RttEstimator
+from mavlink_io.tunnel.frames import (
     TUNNEL_PAYLOAD_BYTES,
     TUNNEL_PAYLOAD_TYPE,
     TunnelFrame,
     fragment,
 )
-from fleet.onboard.retransmit import RetransmitPolicy
-from fleet.onboard.streams import Address, Delivery, InboundStreams
-from mavlink_io.links import Link
-from mavlink_io.ports import RttEstimator
+from mavlink_io.tunnel.retransmit import RetransmitPolicy
+from mavlink_io.tunnel.streams import Address, Delivery, InboundStreams
+from mavlink_io.types import TunnelFormatError, TunnelSetupError
 from mavlink_io.wire import Message, frame_signed
 
 _log = logging.getLogger(__name__)
@@ -123,10 +123,10 @@ class TunnelEndpoint:
     ) -> None:
         links = list(links)
         if not links:
-            raise OnboardSetupError("a tunnel endpoint needs at least one link")
+            raise TunnelSetupError("a tunnel endpoint needs at least one link")
         identities = {(link.codec.system_id, link.codec.component_id) for link in links}
         if len(identities) != 1:
-            raise OnboardSetupError(
+            raise TunnelSetupError(
                 f"the links speak as different components {sorted(identities)}; open them "
                 "all with the same system_id and component_id")
         ((system_id, component_id),) = identities
@@ -168,7 +168,7 @@ class TunnelEndpoint:
         now = self._clock()
         with self._lock:
             if self._closed:
-                raise OnboardSetupError("the tunnel endpoint is closed; open a new one")
+                raise TunnelSetupError("the tunnel endpoint is closed; open a new one")
             key = (to, session_id)
             sequence = self._next_sequence.get(key, 1)
             frames = fragment(session_id, sequence, sequence, data, control)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from fleet.onboard.errors import OnboardSetupError
+from mavlink_io.types import TunnelSetupError
 
 
 @dataclass(frozen=True)
@@ -24,7 +24,7 @@ class RetransmitPolicy:
     >>> RetransmitPolicy(max_sends=0)
     Traceback (most recent call last):
     ...
-    fleet.onboard.errors.OnboardSetupError: max_sends=0 must be at least 1 (the first send)
+    mavlink_io.types.TunnelSetupError: max_sends=0 must be at least 1 (the first send)
     """
 
     first_timeout_s: float = 0.25
@@ -35,13 +35,13 @@ class RetransmitPolicy:
 
     def __post_init__(self) -> None:
         if not 0 < self.min_timeout_s <= self.first_timeout_s <= self.max_timeout_s:
-            raise OnboardSetupError(
+            raise TunnelSetupError(
                 f"retransmit timeouts must satisfy 0 < min ({self.min_timeout_s} s) <= first "
                 f"({self.first_timeout_s} s) <= max ({self.max_timeout_s} s)")
         if not self.backoff >= 1.0:
-            raise OnboardSetupError(f"backoff={self.backoff} must be >= 1 (2 doubles)")
+            raise TunnelSetupError(f"backoff={self.backoff} must be >= 1 (2 doubles)")
         if self.max_sends < 1:
-            raise OnboardSetupError(f"max_sends={self.max_sends} must be at least 1 (the first "
+            raise TunnelSetupError(f"max_sends={self.max_sends} must be at least 1 (the first "
                                     "send)")
 
     def give_up_after_s(self) -> float:

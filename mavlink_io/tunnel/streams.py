@@ -2,10 +2,10 @@
 
 Pure bookkeeping, no I/O: :class:`InboundStreams` takes the DATA fragments of every
 (sender, session) stream as they come (any order, duplicates, gaps), reassembles the
-messages and hands them out in sequence order. :class:`fleet.onboard.tunnel.TunnelEndpoint`
+messages and hands them out in sequence order. :class:`mavlink_io.tunnel.endpoint.TunnelEndpoint`
 calls it under its lock and acknowledges what it says to acknowledge.
 
-    >>> from fleet.onboard.frames import fragment
+    >>> from mavlink_io.tunnel.frames import fragment
     >>> streams = InboundStreams()
     >>> sender = Address(2, 191)
     >>> second = fragment(9, 2, 1, b"second")[0]
@@ -21,8 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from fleet.onboard.errors import TunnelFormatError
-from fleet.onboard.frames import Reassembly, TunnelFrame
+from mavlink_io.tunnel.frames import Reassembly, TunnelFrame
+from mavlink_io.types import TunnelFormatError
 
 #: A stream accepts sequences at most this far ahead of the next one it delivers; later
 #: ones go unacknowledged (their sender retries) so a flood cannot grow our buffers.
