@@ -41,12 +41,12 @@ task module lazily and calls its ``paper_experiment(seed: int) -> dict`` once pe
 ``time_s`` (float, wall time of the negotiation), ``dim_T`` (float, ``dim(T)`` in the
 paper's units), ``G`` (float, global coverage at agreement, before any repair) and
 ``G_repaired`` (float, after the exact repair, or equal to ``G`` when the kind has none).
-The "Comm relay" row calls ``negotiation.tasks.relay.paper_experiment``; if that module
+The "Comm relay" row calls ``negotiation.paper.relay.negotiate.paper_experiment``; if that module
 does not exist yet the row is printed as missing, not as an error::
 
     import importlib
     try:
-        relay = importlib.import_module("negotiation.tasks.relay")
+        relay = importlib.import_module("negotiation.paper.relay.negotiate")
     except ModuleNotFoundError:
         relay = None                    # the row is reported as "missing"
     result = relay.paper_experiment(seed=3)   # {"steps": 9, "time_s": 0.01, ...}

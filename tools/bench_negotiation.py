@@ -21,7 +21,7 @@ import sys
 import numpy as np
 
 from negotiation.area_survey import AreaAgentSpec, negotiate_area
-from negotiation.paper_experiments import survey_polygon
+from negotiation.paper.experiments import survey_polygon
 from negotiation.settings import NegotiationSettings
 
 AREA_KM2_PER_AGENT = 0.5

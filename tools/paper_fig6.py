@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from negotiation.paper_experiments import fig6_experiment
+from negotiation.paper.experiments import fig6_experiment
 
 SHARE_TOLERANCE = 0.02
 COVERAGE_FLOOR = 0.98

@@ -21,7 +21,7 @@ from functools import partial
 
 import numpy as np
 
-from negotiation.paper_experiments import (
+from negotiation.paper.experiments import (
     PAPER_TABLE,
     area_survey_experiment,
     no_fly_zone_experiment,
@@ -34,7 +34,7 @@ AREA_ROWS = ("No fly zone", "Area Survey-3", "Area Survey-4")
 
 def _relay_experiment() -> Callable[[int], dict] | None:
     try:
-        module = importlib.import_module("negotiation.tasks.relay")
+        module = importlib.import_module("negotiation.paper.relay.negotiate")
     except ModuleNotFoundError:
         return None
     return getattr(module, "paper_experiment", None)

@@ -8,7 +8,7 @@ position it commits to, so a claim is ``x = (x_m, y_m)`` in local metres. Buildi
 
 How the stations take part. The paper has five negotiators: the two stations and three
 vehicles. A station is an ordinary agent whose private constraint
-:class:`negotiation.tasks.relay.FixedSite` pins its claim to its mast (any other position
+:class:`negotiation.paper.relay.negotiate.FixedSite` pins its claim to its mast (any other position
 is infeasible), so its offers are always its own circle; it accepts once the chain
 through the vehicles' circles links it to the other station. The task's two *terminals*
 are the stations' positions; a terminal is reached only through a disc (the gap from a
@@ -31,7 +31,7 @@ the vehicles' first round is spent claiming places that see both stations). Unde
 pressure an unlinkable configuration is eventually accepted at
 the best bridged fraction, so the negotiation ends either way.
 
-``g_i`` (:class:`negotiation.tasks.relay.RelayValuation`):
+``g_i`` (:class:`negotiation.paper.relay.negotiate.RelayValuation`):
 ``w_link (1 − gap/D) + w_margin Σ ρ(margin)/D − w_dist |x − pos_i|/D − w_obstacle [x in
 a building] − C_i`` with ``ρ`` a saturating concave reward of the overlap beyond the
 requirement with its two path neighbours (concave, so the vehicles spread the slack
@@ -64,8 +64,8 @@ from shapely import wkb
 from shapely.geometry.base import BaseGeometry
 
 from negotiation.errors import NegotiationInputError
+from negotiation.paper.relay.obstacles import ObstacleField
 from negotiation.task import Task, as_claims
-from negotiation.tasks.relay_geometry import ObstacleField
 
 # Route points offered to the search as first-generation candidates (public information).
 _ROUTE_SAMPLES = 24

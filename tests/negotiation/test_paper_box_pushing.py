@@ -17,10 +17,8 @@ from negotiation.agent import AgentState, NegotiationAgent
 from negotiation.errors import NegotiationInputError
 from negotiation.events import Outcome
 from negotiation.messages import Accept, Offer, Start, decode, encode
-from negotiation.runner import run_negotiation
-from negotiation.settings import NegotiationSettings
-from negotiation.tasks.box_dynamics import BoxModel
-from negotiation.tasks.box_pushing import (
+from negotiation.paper.box_pushing.dynamics import BoxModel
+from negotiation.paper.box_pushing.simulate import (
     LEGGED,
     LEGGED_ID,
     ROVER,
@@ -30,6 +28,8 @@ from negotiation.tasks.box_pushing import (
     push_agents,
     simulate_box_pushing,
 )
+from negotiation.runner import run_negotiation
+from negotiation.settings import NegotiationSettings
 
 
 @pytest.fixture(scope="module")

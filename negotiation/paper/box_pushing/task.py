@@ -1,6 +1,6 @@
 """The box-pushing task kind: one period's torque demand, divided as push point and force.
 
-See :mod:`negotiation.tasks.box_pushing` for the experiment (periodic renegotiation,
+See :mod:`negotiation.paper.box_pushing.simulate` for the experiment (periodic renegotiation,
 the box's dynamics, the emergent behaviour); this module is what plugs into
 :mod:`negotiation.task`: :class:`PushTask` (public), :class:`PushValuation` and
 :class:`MaxPushForce` (private).

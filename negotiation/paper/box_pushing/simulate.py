@@ -1,7 +1,7 @@
 """Box pushing: tight cooperation by periodic renegotiation (the paper's Fig. 8-9).
 
 A wheeled rover and a legged robot push one long side of a box to turn it toward a
-target heading. Every ``Δt = 3 s`` the planner of :mod:`negotiation.tasks.box_dynamics`
+target heading. Every ``Δt = 3 s`` the planner of :mod:`negotiation.paper.box_pushing.dynamics`
 (public: both robots see the box) says which torque ``τ*`` the box needs over the next
 period; that torque is the task ``T`` (``dim(T) = |τ*|``, N·m) and the two robots divide
 it by negotiating.
@@ -45,10 +45,10 @@ import numpy as np
 from negotiation.agent import NegotiationAgent, check_discount_factor
 from negotiation.errors import NegotiationInputError
 from negotiation.events import Observer
+from negotiation.paper.box_pushing.dynamics import BoxModel, wrap_angle_rad
+from negotiation.paper.box_pushing.task import MaxPushForce, PushTask, PushValuation, positive
 from negotiation.runner import run_negotiation
 from negotiation.settings import NegotiationSettings
-from negotiation.tasks.box_dynamics import BoxModel, wrap_angle_rad
-from negotiation.tasks.box_task import MaxPushForce, PushTask, PushValuation, positive
 
 __all__ = [
     "LEGGED",

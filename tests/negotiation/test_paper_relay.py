@@ -10,8 +10,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 
 from negotiation.errors import NegotiationInputError
 from negotiation.events import Outcome
-from negotiation.task import Task
-from negotiation.tasks.relay import (
+from negotiation.paper.relay.negotiate import (
     PAPER_STATION_DISTANCE_M,
     RelayTask,
     RelayValuation,
@@ -21,7 +20,8 @@ from negotiation.tasks.relay import (
     paper_scenario,
     relay_agents,
 )
-from negotiation.tasks.relay_geometry import ObstacleField
+from negotiation.paper.relay.obstacles import ObstacleField
+from negotiation.task import Task
 
 
 def assert_linked_chain(task: RelayTask, positions: dict[int, np.ndarray]) -> None:

@@ -1,7 +1,7 @@
 """Communication relay negotiation: valuations, station/vehicle agents, the paper's row.
 
 The task (stations, radio range, buildings, links, gaps, ``G``) is
-:class:`negotiation.tasks.relay_task.RelayTask`; read its module docstring first. This
+:class:`negotiation.paper.relay.task.RelayTask`; read its module docstring first. This
 module adds what is private to each agent and how a relay negotiation is set up:
 
 * :class:`RelayValuation`: ``g_i`` rewards linking the stations and the overlap margin
@@ -29,10 +29,10 @@ from shapely.geometry import box
 from negotiation.agent import NegotiationAgent, check_discount_factor
 from negotiation.errors import NegotiationInputError
 from negotiation.events import Observer, Outcome
+from negotiation.paper.relay.task import RelayChain, RelayLinks, RelayTask, as_point_m
 from negotiation.runner import NegotiationResult, run_negotiation
 from negotiation.settings import NegotiationSettings
 from negotiation.task import Constraint, Valuation, ValuationWeights, as_claims
-from negotiation.tasks.relay_task import RelayChain, RelayLinks, RelayTask, as_point_m
 
 __all__ = [
     "FixedSite",
