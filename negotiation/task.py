@@ -35,21 +35,14 @@ shares and the ``δ``-shrinking of counteroffers are all in these units. A task 
 "everything" is not ``dim_total`` (relay: the path may be longer than the station distance)
 still reports shares in these units; values above 1 are allowed.
 
-Paper table hook. ``tools/paper_table.py`` reproduces Table I. For each row it imports a
-task module lazily and calls its ``paper_experiment(seed: int) -> dict`` once per seed
-(10 seeds), then averages. The dict must hold ``steps`` (int, messages until agreement),
+The paper's experiments. ``tools/paper_table.py`` reproduces Table I with one
+``seed -> dict`` function per row (:mod:`negotiation.paper`: the area rows in
+:mod:`negotiation.paper.experiments`, the "Comm relay" row
+:func:`negotiation.paper.relay.negotiate.paper_experiment`), called once per seed (10
+seeds) and averaged. The dict holds ``steps`` (int, messages until agreement),
 ``time_s`` (float, wall time of the negotiation), ``dim_T`` (float, ``dim(T)`` in the
 paper's units), ``G`` (float, global coverage at agreement, before any repair) and
 ``G_repaired`` (float, after the exact repair, or equal to ``G`` when the kind has none).
-The "Comm relay" row calls ``negotiation.paper.relay.negotiate.paper_experiment``; if that module
-does not exist yet the row is printed as missing, not as an error::
-
-    import importlib
-    try:
-        relay = importlib.import_module("negotiation.paper.relay.negotiate")
-    except ModuleNotFoundError:
-        relay = None                    # the row is reported as "missing"
-    result = relay.paper_experiment(seed=3)   # {"steps": 9, "time_s": 0.01, ...}
 
 A minimal task, claims being sub-intervals ``[lo, hi]`` of ``[0, 1]``:
 

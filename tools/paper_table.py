@@ -3,8 +3,8 @@
 Prints our mean steps, wall time, dim(T), G and G/dim(T) (before and after the exact
 repair) beside the paper's figures, and the wall-time ratio. Checks the floors of
 issue 2 §5 (G/dim(T) ≥ 0.99 before repair on the area rows, exactly 1 after; every row
-≥ 10× faster than the paper) and exits 1 if one fails. A row whose task module does not
-exist yet (the relay) is reported as missing.
+≥ 10× faster than the paper) and exits 1 if one fails. The experiments are in
+:mod:`negotiation.paper`.
 
     python tools/paper_table.py            # the table
     python tools/paper_table.py --json     # one JSON object: {"rows": [...], ...}
@@ -13,7 +13,6 @@ exist yet (the relay) is reported as missing.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import sys
 from collections.abc import Callable
@@ -26,31 +25,24 @@ from negotiation.paper.experiments import (
     area_survey_experiment,
     no_fly_zone_experiment,
 )
+from negotiation.paper.relay.negotiate import paper_experiment as relay_experiment
 
 SPEEDUP_FLOOR = 10.0
 COVERAGE_FLOOR = 0.99
 AREA_ROWS = ("No fly zone", "Area Survey-3", "Area Survey-4")
 
 
-def _relay_experiment() -> Callable[[int], dict] | None:
-    try:
-        module = importlib.import_module("negotiation.paper.relay.negotiate")
-    except ModuleNotFoundError:
-        return None
-    return getattr(module, "paper_experiment", None)
-
-
-def experiments() -> dict[str, Callable[[int], dict] | None]:
-    """Row name → ``seed -> dict`` (None when the task module is missing)."""
+def experiments() -> dict[str, Callable[[int], dict]]:
+    """Row name → ``seed -> dict``."""
     return {
         "No fly zone": no_fly_zone_experiment,
         "Area Survey-3": partial(area_survey_experiment, 3),
         "Area Survey-4": partial(area_survey_experiment, 4),
-        "Comm relay": _relay_experiment(),
+        "Comm relay": relay_experiment,
     }
 
 
-def run_row(name: str, run: Callable[[int], dict] | None, seeds: int) -> dict:
+def run_row(name: str, run: Callable[[int], dict], seeds: int) -> dict:
     paper = PAPER_TABLE[name]
     row: dict = {
         "experiment": name,
@@ -60,13 +52,9 @@ def run_row(name: str, run: Callable[[int], dict] | None, seeds: int) -> dict:
         "paper_dim_T": paper["dim_T"],
         "paper_G": paper["G"],
     }
-    if run is None:
-        row.update(missing=True, steps=None, time_s=None, dim_T=None, G=None, G_repaired=None)
-        return row
     results = [run(seed) for seed in range(seeds)]
     for key in ("steps", "time_s", "dim_T", "G", "G_repaired"):
         row[key] = float(np.mean([r[key] for r in results]))
-    row["missing"] = False
     row["seeds"] = seeds
     row["agreed_runs"] = sum(1 for r in results if r.get("outcome", "agreed") == "agreed")
     row["max_time_s"] = float(max(r["time_s"] for r in results))
@@ -82,8 +70,6 @@ def run_row(name: str, run: Callable[[int], dict] | None, seeds: int) -> dict:
 def floor_failures(rows: list[dict]) -> list[str]:
     failures = []
     for row in rows:
-        if row["missing"]:
-            continue
         name = row["experiment"]
         if row["speedup"] < SPEEDUP_FLOOR:
             failures.append(f"{name}: only {row['speedup']:.1f}x faster than the paper")
@@ -95,10 +81,6 @@ def floor_failures(rows: list[dict]) -> list[str]:
     return failures
 
 
-def _fmt(value: float | None, spec: str) -> str:
-    return "missing" if value is None else format(value, spec)
-
-
 def print_table(rows: list[dict]) -> None:
     header = (f"{'experiment':<14} {'R':>2} | {'steps':>6} {'paper':>5} | {'time s':>7} "
               f"{'paper':>5} {'faster':>7} | {'dim(T)':>6} {'paper':>5} | {'G':>6} {'paper':>5}"
@@ -107,17 +89,12 @@ def print_table(rows: list[dict]) -> None:
     print("-" * len(header))
     for row in rows:
         paper_ratio = row["paper_G"] / row["paper_dim_T"]
-        if row["missing"]:
-            missing = "missing (task module not written yet)"
-            print(f"{row['experiment']:<14} {row['agents']:>2} | {missing:<40} paper: "
-                  f"{row['paper_steps']} steps, {row['paper_time_s']} s")
-            continue
         print(
             f"{row['experiment']:<14} {row['agents']:>2} | {row['steps']:>6.1f} "
             f"{row['paper_steps']:>5.0f} | {row['time_s']:>7.4f} {row['paper_time_s']:>5.2f} "
             f"{row['speedup']:>6.0f}x | {row['dim_T']:>6.3f} {row['paper_dim_T']:>5.2f} | "
             f"{row['G']:>6.4f} {row['paper_G']:>5.2f} | {row['G_over_dim_T']:>6.4f} "
-            f"{paper_ratio:>5.3f} {_fmt(row['G_repaired_over_dim_T'], '>8.6f')}"
+            f"{paper_ratio:>5.3f} {row['G_repaired_over_dim_T']:>8.6f}"
         )
     print("(means of the seeds; area rows in km², G before repair; 'faster' = paper time / ours)")
 

@@ -31,9 +31,8 @@ def test_paper_table_json():
     for row in rows:
         for key in ("agents", "paper_steps", "paper_time_s", "paper_dim_T", "paper_G"):
             assert key in row
-        if not row["missing"]:
-            for key in ("steps", "time_s", "dim_T", "G", "G_repaired"):
-                assert isinstance(row[key], float)
+        for key in ("steps", "time_s", "dim_T", "G", "G_repaired"):
+            assert isinstance(row[key], float)
     area = [row for row in rows if row["experiment"] != "Comm relay"]
     assert all(row["G"] >= 0.99 * row["dim_T"] for row in area)
 
