@@ -56,7 +56,8 @@ from negotiation.messages import (
 from negotiation.opponents import OpponentModel
 from negotiation.proposals import ProposalLevel
 from negotiation.settings import NegotiationSettings
-from negotiation.task import Task, Valuation
+from negotiation.task import Task
+from negotiation.valuation import Valuation
 
 # Ratios of successive offer sizes at or above this are "not shrinking" (a constrained
 # claim, a floor reached, float32 noise) and say nothing about the discount factor.

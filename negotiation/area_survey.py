@@ -33,9 +33,9 @@ from negotiation.events import NegotiationEvent, Observer, Outcome
 from negotiation.partition import repair_intervals
 from negotiation.runner import run_negotiation
 from negotiation.settings import NegotiationSettings
-from negotiation.task import Valuation, ValuationWeights
 from negotiation.tasks.area import AreaGeometry, AreaSurveyTask
 from negotiation.tasks.area_constraints import FlightCapacity, ForbiddenZone
+from negotiation.valuation import Valuation, ValuationWeights
 
 
 @dataclass(frozen=True)

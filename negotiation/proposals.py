@@ -20,7 +20,8 @@ import numpy as np
 from negotiation.claims import as_claims
 from negotiation.search import EvolutionSearch, SearchMemory
 from negotiation.settings import NegotiationSettings
-from negotiation.task import Task, Valuation
+from negotiation.task import Task
+from negotiation.valuation import Valuation
 
 
 class ProposalLevel:

@@ -18,9 +18,9 @@ How a concrete task kind plugs in (nothing in ``protocol.py`` / ``agent.py`` cha
    that make the search converge in fewer generations: ``limit_dim`` (project a claim onto
    ``dim ≤ max``) and ``suggestions`` (good first-generation candidates given the others'
    claims). ``canonical`` must map any real vector into a valid claim (clip, sort...).
-2. Private per-agent knowledge goes into a :class:`Valuation` (agent ``i``'s ``g_i``):
-   its position, its :class:`Constraint` objects (forbidden zones, a maximum force, a
-   flight capacity), its weights. Subclass :class:`Valuation` when the kind needs another
+2. Private per-agent knowledge goes into a :class:`negotiation.valuation.Valuation`
+   (agent ``i``'s ``g_i``): its position, its :class:`Constraint` objects (forbidden zones, a maximum force, a
+   flight capacity), its weights. Subclass it when the kind needs another
    formula (the relay *rewards* overlap between neighbours instead of penalising it):
    override ``values`` and, if "my share" is not ``dim(S) − dim(S ∩ ∪ others)``,
    ``exclusive_shares``. Never put private data in the task or in a claim: claims cross
@@ -73,6 +73,7 @@ A minimal task, claims being sub-intervals ``[lo, hi]`` of ``[0, 1]``:
     >>> task = Segment()
     >>> round(task.global_coverage(np.array([[0.0, 0.6], [0.5, 1.0]])), 9)  # 0.6 + 0.5 - 0.1
     1.0
+    >>> from negotiation.valuation import Valuation
     >>> Valuation(task).values(np.array([[0.0, 0.4]]), np.array([[0.5, 1.0]])).round(3)
     array([0.8])
 """
@@ -271,9 +272,4 @@ class Task(ABC):
         ).digest()
 
 
-# Agent-private parts, defined in negotiation.valuation and re-exported here so that a
-# task kind needs a single import (``from negotiation.task import Task, Valuation``).
-from negotiation.valuation import Constraint, Valuation, ValuationWeights  # noqa: E402
-
-__all__ = ["Constraint", "FloatArray", "Subtask", "Task", "Valuation", "ValuationWeights",
-           "as_claims"]
+__all__ = ["FloatArray", "Subtask", "Task", "as_claims"]

@@ -88,7 +88,7 @@ class Valuation:
     opponent (SPEC §3), so for two parties the overlap term is exactly SPEC's. Private: position, constraints and weights stay here.
 
     >>> import numpy as np
-    >>> from negotiation.task import Valuation
+    >>> from negotiation.valuation import Valuation
     >>> # (see the module docstring for a runnable example with a toy task)
     """
 

@@ -14,8 +14,8 @@ from negotiation.equilibrium import discount_factors_for_shares, equilibrium_sha
 from negotiation.errors import NegotiationInputError
 from negotiation.runner import run_negotiation
 from negotiation.settings import NegotiationSettings
-from negotiation.task import Valuation
 from negotiation.tasks.segment import SegmentTask
+from negotiation.valuation import Valuation
 
 
 def one_line(error: pytest.ExceptionInfo) -> str:

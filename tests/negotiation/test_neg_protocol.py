@@ -19,8 +19,8 @@ from negotiation.events import (
 from negotiation.messages import Offer, OkToNegotiate, Start, Withdraw, WithdrawReason, decode
 from negotiation.runner import run_negotiation
 from negotiation.settings import NegotiationSettings
-from negotiation.task import Valuation
 from negotiation.tasks.segment import SegmentTask
+from negotiation.valuation import Valuation
 
 
 def segment_agents(deltas, settings=None):

@@ -17,8 +17,8 @@ from negotiation.equilibrium import (
 from negotiation.events import Outcome
 from negotiation.runner import run_negotiation
 from negotiation.settings import NegotiationSettings
-from negotiation.task import Valuation
 from negotiation.tasks.segment import SegmentTask
+from negotiation.valuation import Valuation
 
 # From 0.9 up the more patient agent gets more whoever starts; below, the first-mover
 # advantage can beat patience (e.g. δ_s = 0.5, δ_r = 0.6 gives the starter 0.571).

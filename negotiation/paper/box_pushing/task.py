@@ -21,7 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from negotiation.errors import NegotiationInputError
-from negotiation.task import Task, Valuation, ValuationWeights, as_claims
+from negotiation.task import Task, as_claims
+from negotiation.valuation import Valuation, ValuationWeights
 
 
 def positive(value: float, what: str, example: str) -> float:

@@ -32,7 +32,8 @@ from negotiation.events import Observer, Outcome
 from negotiation.paper.relay.task import RelayChain, RelayLinks, RelayTask, as_point_m
 from negotiation.runner import NegotiationResult, run_negotiation
 from negotiation.settings import NegotiationSettings
-from negotiation.task import Constraint, Valuation, ValuationWeights, as_claims
+from negotiation.task import as_claims
+from negotiation.valuation import Constraint, Valuation, ValuationWeights
 
 __all__ = [
     "FixedSite",
