@@ -23,9 +23,9 @@ from fleet.planning import (
     write_plan_files,
 )
 from fleet.progress_watch import StallRule
-from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, format_review, open_viewer, read_run
 from fleet.run import FleetRun, RunOptions, RunResult
+from fleet.run_recorder import RunRecorder
 from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
 
 DEMO_FLEET = Path(__file__).parent / "data" / "demo_fleet.toml"

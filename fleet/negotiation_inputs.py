@@ -41,7 +41,7 @@ from fleet.config import FleetConfig, VehicleConfig
 from missions.coverage.spacing import CameraSpacing, SwathSpacing
 from missions.files import read_area
 from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
-from negotiation.area_survey import AreaAgentSpec
+from negotiation.area_negotiation import AreaAgentSpec
 from negotiation.tasks.area import AreaSurveyTask
 
 AreaGeometry = Polygon | MultiPolygon

@@ -47,7 +47,7 @@ from missions.flight_model import (
 )
 from missions.geodesy import GeoPoint, GeoPolygon
 from missions.mission import SurveyMission
-from negotiation.area_survey import AreaAgreement
+from negotiation.area_negotiation import AreaAgreement
 from negotiation.capabilities import capability_shares
 from negotiation.division.bargain import CutSettings
 from negotiation.division.pieces import Piece, as_region

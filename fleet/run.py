@@ -43,7 +43,7 @@ from fleet.planning import (
     whole_area_agreement,
 )
 from fleet.progress_watch import ProgressWatch, StallRule
-from fleet.recorder_bridge import RunRecorder
+from fleet.run_recorder import RunRecorder
 from fleet.run_state import Console, Negotiate, RunOptions, RunResult, VehicleRun
 from fleet.takeover import Takeover
 from fleet.vehicle_calls import (
@@ -67,7 +67,7 @@ from mavlink_io.vehicle import Vehicle
 from mavlink_io.wire import SigningConfig
 from missions.errors import MissionsError
 from missions.items import MavCmd
-from negotiation.area_survey import AreaAgreement
+from negotiation.area_negotiation import AreaAgreement
 
 __all__ = ["Console", "FleetRun", "RunOptions", "RunResult"]
 

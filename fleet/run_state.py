@@ -19,7 +19,7 @@ from fleet.vehicle_state import (
 )
 from mavlink_io.vehicle import Vehicle
 from missions.geodesy import GeoPoint
-from negotiation.area_survey import AreaAgreement
+from negotiation.area_negotiation import AreaAgreement
 
 Negotiate = Callable[..., AreaAgreement]
 

@@ -23,7 +23,7 @@ from fleet.coverage import footprint, unflown_part
 from fleet.mission_splice import last_position, remaining_survey_items, splice
 from fleet.negotiation_inputs import Survey
 from fleet.planning import PlanningError, plan_vehicle_mission
-from fleet.recorder_bridge import RunRecorder
+from fleet.run_recorder import RunRecorder
 from fleet.run_state import Negotiate, RunOptions, VehicleRun
 from fleet.vehicle_calls import resume_survey, start_survey
 from fleet.vehicle_state import Assignment, VehicleState

@@ -6,9 +6,9 @@ into. Knows nothing of MAVLink, Rerun or geodesy (see ``../shared/SPEC.md``).
 
 Where to start:
 
-* :func:`negotiation.area_survey.negotiate_area` — split a survey area among vehicles
-  (:class:`~negotiation.area_survey.AreaAgentSpec` in,
-  :class:`~negotiation.area_survey.AreaAgreement` out: claims, exact sub-areas, shares);
+* :func:`negotiation.area_negotiation.negotiate_area` — split a survey area among vehicles
+  (:class:`~negotiation.area_negotiation.AreaAgentSpec` in,
+  :class:`~negotiation.area_negotiation.AreaAgreement` out: claims, exact sub-areas, shares);
 * :class:`negotiation.agent.NegotiationAgent` — one participant as a message-driven
   state machine (``handle(message, now_s) -> [messages]``, ``poll(now_s)``), with
   :mod:`negotiation.messages` (value types, ``encode``/``decode``) for on-board use;

@@ -12,7 +12,7 @@ settings (seed) and the failure schedule.
 receiving and sending once the negotiation has reached that step (0 = mute from the
 start, never even answering ``Start``).
 
-    >>> # see negotiation.area_survey.negotiate_area for a complete use
+    >>> # see negotiation.area_negotiation.negotiate_area for a complete use
 """
 
 from __future__ import annotations

@@ -38,8 +38,8 @@ from fleet.planning import (
     negotiate_ground,
     plan_missions,
 )
-from fleet.recorder_bridge import RunRecorder
 from fleet.run import FleetRun, RunOptions
+from fleet.run_recorder import RunRecorder
 from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
 from missions.coverage.pipeline import plan_survey
 from missions.coverage.spacing import SwathSpacing

@@ -63,7 +63,7 @@ from mavlink_io.gcs import GroundStation
 from mavlink_io.sim import SimVehicle
 from mavlink_io.sim.geo import offset_m
 from mavlink_io.sim.kinematics import FixedWingFlight
-from mavlink_io.sim.vehicle_state import Behaviour, SimState, TrackPoint
+from mavlink_io.sim.vehicle_types import Behaviour, SimState, TrackPoint
 from mavlink_io.streams import StreamConfig
 from missions.coverage.cell_paths import LegKind
 from missions.geodesy import LocalFrame

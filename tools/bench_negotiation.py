@@ -20,7 +20,7 @@ import sys
 
 import numpy as np
 
-from negotiation.area_survey import AreaAgentSpec, negotiate_area
+from negotiation.area_negotiation import AreaAgentSpec, negotiate_area
 from negotiation.paper.experiments import survey_polygon
 from negotiation.settings import NegotiationSettings
 

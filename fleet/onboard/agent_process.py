@@ -14,7 +14,7 @@ heartbeat (MAV_TYPE_ONBOARD_CONTROLLER) so routers learn where it is, and signs 
 frame when the fleet file names a signing key (unsigned frames are then refused).
 
 Its agent id in the negotiation is its 1-based place in the ground station's ``Go``
-list, as :func:`negotiation.area_survey.negotiate_area` numbers agents, and its discount
+list, as :func:`negotiation.area_negotiation.negotiate_area` numbers agents, and its discount
 factor (unless the fleet file gives one) derives from the capabilities of exactly the
 vehicles in that list: so the same seed gives the same agreement as the ground mode
 among the same vehicles.
@@ -38,7 +38,7 @@ from fleet.config import FleetConfig, load_fleet
 from fleet.exit_codes import ExitCode
 from fleet.negotiation_inputs import load_survey
 from fleet.onboard.agent_session import AgentSession, SessionEnd
-from fleet.onboard.survey_setup import vehicle_system_ids
+from fleet.onboard.system_ids import vehicle_system_ids
 from mavlink_io.links import Link, open_link
 from mavlink_io.signing import signing_for_link
 from mavlink_io.tunnel import ONBOARD_COMPONENT_ID, RetransmitPolicy, TunnelEndpoint, TunnelStats

@@ -33,7 +33,7 @@ from fleet.onboard.control import (
 )
 from fleet.onboard.errors import OnboardSetupError
 from fleet.onboard.ordering import CausalFeed
-from fleet.onboard.survey_setup import vehicle_system_ids
+from fleet.onboard.system_ids import vehicle_system_ids
 from fleet.onboard.views import step_summary
 from mavlink_io.tunnel import (
     ONBOARD_COMPONENT_ID,
@@ -44,7 +44,7 @@ from mavlink_io.tunnel import (
 )
 from missions.errors import MissionsError
 from negotiation.agent import AgentState, NegotiationAgent
-from negotiation.area_survey import build_area_agent, team_discount_factors
+from negotiation.area_negotiation import build_area_agent, team_discount_factors
 from negotiation.errors import MessageDecodeError, NegotiationInputError, PartitionError
 from negotiation.events import (
     NegotiationEnded,

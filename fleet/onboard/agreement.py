@@ -1,6 +1,6 @@
 """The ground station's side of the end: agreed claims -> the same AreaAgreement as ground mode.
 
-On the ground, :func:`negotiation.area_survey.negotiate_area` repairs the agreed claims
+On the ground, :func:`negotiation.area_negotiation.negotiate_area` repairs the agreed claims
 into an exact partition knowing every vehicle's forbidden zones. On board nobody knows
 them all, so the repair is split (:func:`merge_final_claims`): the ground computes the
 repair without any zones (the cuts midway between neighbours); each agent computes the
@@ -27,7 +27,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from negotiation.area_survey import AreaAgentSpec, AreaAgreement, assemble_agreement
+from negotiation.area_negotiation import AreaAgentSpec, AreaAgreement, assemble_agreement
 from negotiation.errors import PartitionError
 from negotiation.partition import repair_intervals
 from negotiation.tasks.area import AreaSurveyTask
@@ -125,6 +125,6 @@ def area_agreement(
     **ending: object,
 ) -> AreaAgreement:
     """An :class:`AreaAgreement` built exactly as :func:`negotiate_area` builds it
-    (:func:`negotiation.area_survey.assemble_agreement`), from the claims the agents
+    (:func:`negotiation.area_negotiation.assemble_agreement`), from the claims the agents
     reported and their parts from :func:`repaired_parts`."""
     return assemble_agreement(task, specs, discount_factors, **ending)  # type: ignore[arg-type]

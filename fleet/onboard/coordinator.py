@@ -8,8 +8,8 @@ it, collects every agent's report of the end and closes the session. It routes t
 agents' TUNNEL frames between its links for them unless something else already does
 (a :class:`mavlink_io.gcs.GroundStation` built with ``route_between_links=True``).
 
-The result carries the same :class:`negotiation.area_survey.AreaAgreement` that the
-ground mode's :func:`negotiation.area_survey.negotiate_area` returns for the vehicles
+The result carries the same :class:`negotiation.area_negotiation.AreaAgreement` that the
+ground mode's :func:`negotiation.area_negotiation.negotiate_area` returns for the vehicles
 that took part (same seed, same agreement), plus what only an on-board run knows: who
 was left out, who refused, whether every report agreed, the tunnel's counts.
 
@@ -49,7 +49,7 @@ from fleet.onboard.control import (
 )
 from fleet.onboard.errors import OnboardSetupError
 from fleet.onboard.results import OnboardResult, Settled
-from fleet.onboard.survey_setup import vehicle_system_ids
+from fleet.onboard.system_ids import vehicle_system_ids
 from fleet.onboard.views import GroundView
 from fleet.planning import negotiate_ground
 from mavlink_io.gcs import GroundStation
@@ -63,7 +63,7 @@ from mavlink_io.tunnel import (
     TunnelEndpoint,
     TunnelFormatError,
 )
-from negotiation.area_survey import AreaAgentSpec, AreaAgreement, team_discount_factors
+from negotiation.area_negotiation import AreaAgentSpec, AreaAgreement, team_discount_factors
 from negotiation.errors import MessageDecodeError, PartitionError
 from negotiation.events import (
     NegotiationEnded,

@@ -8,7 +8,7 @@ import numpy as np
 
 from fleet.onboard.control import Report
 from mavlink_io.tunnel import TunnelStats
-from negotiation.area_survey import AreaAgreement
+from negotiation.area_negotiation import AreaAgreement
 from negotiation.events import Outcome
 
 

@@ -35,7 +35,7 @@ import rerun as rr
 
 from . import checks, schema
 from .errors import RecordingError
-from .recorder_core import (
+from .rrd_writer import (
     DEFAULT_BATCH_ROWS,
     RecorderCore,
     closed_ring,

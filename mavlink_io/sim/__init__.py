@@ -9,9 +9,10 @@ Example:
     ...     sim.state.mode
     'STABILIZE'
 
-Modules: :mod:`~mavlink_io.sim.vehicle` (kinematic model), ``flight_plan`` (items as
-segments), ``endpoint`` (sockets, peers), ``mission_server``, ``commands``,
-``telemetry``, ``faults``, ``simvehicle`` (the composition), ``fleet`` (many vehicles).
+Modules: :mod:`~mavlink_io.sim.vehicle_model` (kinematic model), ``vehicle_types`` (its
+value types), ``flight_plan`` (items as segments), ``endpoint`` (sockets, peers),
+``mission_server``, ``commands``, ``telemetry``, ``faults``, ``sim_vehicle`` (the
+composition), ``fleet`` (many vehicles).
 What makes each flavour behave like the real firmware, each from its source file:
 ``storage`` (what a mission item keeps), ``arming`` (arm and mode refusals),
 ``params`` (the PARAM protocol and stock tables); stock streams are
@@ -28,9 +29,9 @@ from mavlink_io.sim.config import (
 from mavlink_io.sim.endpoint import EndpointError
 from mavlink_io.sim.faults import RADIO_57600_BYTES_S, FaultConfigError, Faults, LinkImpairment
 from mavlink_io.sim.fleet import SimFleet
-from mavlink_io.sim.simvehicle import SimVehicle
-from mavlink_io.sim.vehicle import Behaviour, LandedState, MissionState, TrackPoint
-from mavlink_io.sim.vehicle_state import SimEvent, SimState
+from mavlink_io.sim.sim_vehicle import SimVehicle
+from mavlink_io.sim.vehicle_model import Behaviour, LandedState, MissionState, TrackPoint
+from mavlink_io.sim.vehicle_types import SimEvent, SimState
 
 __all__ = [
     "DEFAULT_HOME", "RADIO_57600_BYTES_S", "Behaviour", "EndpointError", "FaultConfigError",

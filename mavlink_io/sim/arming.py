@@ -44,7 +44,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from mavlink_io.sim.vehicle import VehicleRefused
+from mavlink_io.sim.vehicle_model import VehicleRefused
 from mavlink_io.wire import const
 
 FAILED = const("MAV_RESULT_FAILED")

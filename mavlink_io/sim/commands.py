@@ -24,7 +24,7 @@ from mavlink_io.autopilots import Autopilot, FlightIntent, UnknownModeError
 from mavlink_io.sim.arming import ArmRefusal, ModeRefused
 from mavlink_io.sim.modes import takeoff_is_own_mode
 from mavlink_io.sim.telemetry import ON_REQUEST
-from mavlink_io.sim.vehicle import VehicleModel, VehicleRefused
+from mavlink_io.sim.vehicle_model import VehicleModel, VehicleRefused
 from mavlink_io.wire import Message, build_message, const, message_id
 
 ACCEPTED = const("MAV_RESULT_ACCEPTED")

@@ -25,7 +25,7 @@ from mavlink_io.autopilots import autopilot_named
 from mavlink_io.autopilots.base import FIXED_WING_TYPES
 from mavlink_io.sim.kinematics import FixedWingFlight, flight_for
 from mavlink_io.sim.params import SEEDED_SETTINGS, ParamTable
-from mavlink_io.sim.vehicle import VehicleParams
+from mavlink_io.sim.vehicle_model import VehicleParams
 from mavlink_io.types import MavlinkIoError
 
 

@@ -24,7 +24,7 @@ from collections.abc import Callable, Iterator, Sequence
 
 from mavlink_io.sim import geo
 from mavlink_io.sim.config import SimConfigError, SimVehicleConfig
-from mavlink_io.sim.simvehicle import SimState, SimVehicle
+from mavlink_io.sim.sim_vehicle import SimState, SimVehicle
 
 _CLIENT_TIMEOUT_S = 30.0
 

@@ -14,7 +14,7 @@ names quoted so they can be compared with a real vehicle's parameter list):
   changes) and never stops or hovers: holding means loitering on a circle.
 
 The functions here are pure: they take a state and a time step and return the motion,
-so :mod:`mavlink_io.sim.vehicle` can step them at a fixed rate whatever the time scale.
+so :mod:`mavlink_io.sim.vehicle_model` can step them at a fixed rate whatever the time scale.
 
 Example:
     >>> copter = MultirotorFlight.arducopter()

@@ -23,7 +23,7 @@ vehicle's current home, whatever was uploaded there.
 
 Example (no sockets: ``send`` just collects the replies):
     >>> from mavlink_io.sim.config import MissionServerSettings
-    >>> from mavlink_io.sim.vehicle import VehicleModel, VehicleParams
+    >>> from mavlink_io.sim.vehicle_model import VehicleModel, VehicleParams
     >>> from mavlink_io.wire import build_message
     >>> replies = []
     >>> server = MissionServer(MissionServerSettings(), VehicleModel(VehicleParams(),
@@ -46,7 +46,7 @@ from typing import Any
 from mavlink_io.sim.config import MissionServerSettings
 from mavlink_io.sim.storage import ardupilot_param_error, stored_item
 from mavlink_io.sim.telemetry import status_text
-from mavlink_io.sim.vehicle import VehicleModel, VehicleRefused
+from mavlink_io.sim.vehicle_model import VehicleModel, VehicleRefused
 from mavlink_io.types import MissionItem, MissionResult, MissionType
 from mavlink_io.wire import Message, build_message, const
 

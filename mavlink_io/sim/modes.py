@@ -16,7 +16,7 @@ Example:
 from __future__ import annotations
 
 from mavlink_io.autopilots import Autopilot, FlightIntent, UnknownModeError
-from mavlink_io.sim.vehicle import Behaviour
+from mavlink_io.sim.vehicle_model import Behaviour
 
 # Search order matters where a firmware uses one mode for two intents: ArduPilot's
 # GUIDED is both GUIDED and TAKEOFF, PX4's LOITER both HOLD and GUIDED.

@@ -1,6 +1,6 @@
 """The simulated vehicle's telemetry: message builders and a per-stream rate schedule.
 
-Builders turn a :class:`~mavlink_io.sim.vehicle.VehicleState` (plus the firmware-facing
+Builders turn a :class:`~mavlink_io.sim.vehicle_model.VehicleState` (plus the firmware-facing
 facts in :class:`TelemetryContext`) into MAVLink messages in the units the spec uses
 (degrees × 1e7, millimetres, centimetres per second, centidegrees). The schedule runs on
 the wall clock, so a vehicle flying at 50× time scale still sends one heartbeat a second.
@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass
 
 from mavlink_io.sim.config import TelemetryRates
-from mavlink_io.sim.vehicle import LandedState, MissionState, VehicleState
+from mavlink_io.sim.vehicle_model import LandedState, MissionState, VehicleState
 from mavlink_io.wire import Message, build_message, const, message_id
 
 _LANDED = {

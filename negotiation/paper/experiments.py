@@ -17,7 +17,7 @@ import numpy as np
 from shapely import affinity
 from shapely.geometry import Polygon, box
 
-from negotiation.area_survey import AreaAgentSpec, negotiate_area
+from negotiation.area_negotiation import AreaAgentSpec, negotiate_area
 from negotiation.equilibrium import rubinstein_starter_share
 from negotiation.events import StepSummary
 from negotiation.settings import NegotiationSettings

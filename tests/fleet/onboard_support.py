@@ -25,7 +25,7 @@ from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.onboard import AgentOutcome, run_agent
 from fleet.planning import negotiate_ground
 from missions.files import read_area
-from negotiation.area_survey import AreaAgreement
+from negotiation.area_negotiation import AreaAgreement
 
 DEMO = files("fleet") / "data"
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from fleet.recording import RecordingError, read_run
-from fleet.recording.recorder_core import DEFAULT_BATCH_ROWS
+from fleet.recording.rrd_writer import DEFAULT_BATCH_ROWS
 
 CLI = [sys.executable, "-c", "import sys; from fleet.cli import main; sys.exit(main())"]
 # The writer logs forever (it never flushes or closes); the test kills it.

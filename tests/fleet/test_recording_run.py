@@ -9,10 +9,10 @@ from fleet_files import write_fleet
 
 from fleet.config import load_fleet
 from fleet.negotiation_inputs import load_survey, starts_from_config
-from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, format_review, read_run
 from fleet.recording.blueprint import shown_by, view_contents
 from fleet.run import FleetRun, RunOptions
+from fleet.run_recorder import RunRecorder
 from fleet.simulation import SimOptions, simulated_fleet
 
 pytestmark = pytest.mark.slow

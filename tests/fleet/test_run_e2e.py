@@ -9,9 +9,9 @@ from shapely.geometry import LineString
 
 from fleet.config import load_fleet
 from fleet.negotiation_inputs import load_survey, starts_from_config
-from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, read_run
 from fleet.run import FleetRun, RunOptions
+from fleet.run_recorder import RunRecorder
 from fleet.simulation import SimOptions, simulated_fleet
 from fleet.vehicle_state import VehicleState
 

@@ -12,9 +12,9 @@ from fleet.config import load_fleet
 from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.onboard.agent_process import run_agent
 from fleet.planning import negotiate_ground
-from fleet.recorder_bridge import RunRecorder
 from fleet.recording import Recorder, read_run
 from fleet.run import FleetRun, RunOptions
+from fleet.run_recorder import RunRecorder
 from fleet.simulation import SimOptions, simulated_fleet
 
 pytestmark = pytest.mark.slow

@@ -18,8 +18,8 @@ from fleet_files import write_fleet
 from fleet.config import load_fleet
 from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.progress_watch import StallRule
-from fleet.recorder_bridge import RunRecorder
 from fleet.run import FleetRun, RunOptions
+from fleet.run_recorder import RunRecorder
 from fleet.simulation import SimOptions, simulated_fleet
 from fleet.vehicle_calls import OnExit
 from fleet.vehicle_state import VehicleState

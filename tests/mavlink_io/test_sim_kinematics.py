@@ -9,8 +9,8 @@ import pytest
 
 from mavlink_io.sim import geo
 from mavlink_io.sim.kinematics import GRAVITY_M_S2, FixedWingFlight, MultirotorFlight
-from mavlink_io.sim.vehicle import Behaviour, LandedState, VehicleModel, VehicleParams
-from mavlink_io.sim.vehicle_state import VehicleState
+from mavlink_io.sim.vehicle_model import Behaviour, LandedState, VehicleModel, VehicleParams
+from mavlink_io.sim.vehicle_types import VehicleState
 from mavlink_io.types import MissionItem
 
 

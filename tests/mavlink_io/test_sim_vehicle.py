@@ -8,7 +8,7 @@ import pytest
 
 from mavlink_io.sim import geo
 from mavlink_io.sim.flight_plan import SegmentKind, plan_item
-from mavlink_io.sim.vehicle import (
+from mavlink_io.sim.vehicle_model import (
     Behaviour,
     LandedState,
     MissionState,

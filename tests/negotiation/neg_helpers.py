@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from negotiation.area_survey import AreaAgentSpec
+from negotiation.area_negotiation import AreaAgentSpec
 
 
 def vehicle(name: str, x: float, y: float, discount: float | None = None,

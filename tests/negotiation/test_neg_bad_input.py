@@ -9,7 +9,7 @@ from neg_helpers import vehicle
 from shapely.geometry import LineString, MultiPolygon, Polygon, box
 
 from negotiation.agent import NegotiationAgent
-from negotiation.area_survey import AreaAgentSpec, negotiate_area
+from negotiation.area_negotiation import AreaAgentSpec, negotiate_area
 from negotiation.equilibrium import discount_factors_for_shares, equilibrium_shares
 from negotiation.errors import NegotiationInputError
 from negotiation.runner import run_negotiation

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from neg_helpers import vehicle
 
-from negotiation.area_survey import negotiate_area
+from negotiation.area_negotiation import negotiate_area
 from negotiation.capabilities import capability_shares, makespan_s
 from negotiation.events import Outcome
 from negotiation.settings import NegotiationSettings

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from neg_helpers import vehicle
 from shapely.geometry import box
 
-from negotiation.area_survey import negotiate_area
+from negotiation.area_negotiation import negotiate_area
 from negotiation.errors import PartitionError
 from negotiation.partition import repair_intervals
 from negotiation.settings import NegotiationSettings

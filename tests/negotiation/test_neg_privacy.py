@@ -8,7 +8,7 @@ import shapely
 from neg_helpers import vehicle
 from shapely.geometry import box
 
-from negotiation.area_survey import build_area_agent, negotiate_area, team_discount_factors
+from negotiation.area_negotiation import build_area_agent, negotiate_area, team_discount_factors
 from negotiation.events import Outcome
 from negotiation.messages import Accept, Offer, decode, encode
 from negotiation.runner import run_negotiation

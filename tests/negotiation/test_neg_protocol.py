@@ -7,7 +7,7 @@ import pytest
 from neg_helpers import vehicle
 
 from negotiation.agent import AgentState, NegotiationAgent
-from negotiation.area_survey import negotiate_area
+from negotiation.area_negotiation import negotiate_area
 from negotiation.events import (
     AgentDecision,
     AgentDropped,

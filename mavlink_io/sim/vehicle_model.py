@@ -3,7 +3,7 @@
 It knows positions, modes as *behaviours* (fly the mission, hold, return, land, ...),
 the mission as :class:`~mavlink_io.types.MissionItem` values, a battery and the flown
 track. It knows nothing of sockets, frames or firmware mode numbers: the endpoint and
-the autopilot flavour sit around it (:mod:`mavlink_io.sim.simvehicle`).
+the autopilot flavour sit around it (:mod:`mavlink_io.sim.sim_vehicle`).
 
 How it moves depends on ``VehicleParams.flight``. ``None`` is an ideal point: straight
 legs at the cruise speed, climbs and descents at their rates, exact arrival at every
@@ -56,7 +56,7 @@ from mavlink_io.sim.kinematics import (
     multirotor_speed_step,
     turn_angle_deg,
 )
-from mavlink_io.sim.vehicle_state import (
+from mavlink_io.sim.vehicle_types import (
     Behaviour,
     LandedState,
     MissionState,

@@ -56,7 +56,7 @@ class VehicleParams:
     A simulated autopilot builds these from its parameter table
     (``SimVehicleConfig.vehicle_params``: cruise speed, climb and descent rates,
     altitudes and ``flight`` all come from mavlink_io/sim/params.py); the defaults here
-    serve a bare :class:`~mavlink_io.sim.vehicle.VehicleModel` (the ideal point).
+    serve a bare :class:`~mavlink_io.sim.vehicle_model.VehicleModel` (the ideal point).
     """
 
     cruise_speed_m_s: float = 10.0

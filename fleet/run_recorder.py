@@ -17,7 +17,7 @@ from fleet.planning import FleetPlan
 from fleet.recording import Recorder
 from missions.geodesy import GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
-from negotiation.area_survey import AreaAgreement
+from negotiation.area_negotiation import AreaAgreement
 from negotiation.events import (
     AgentDecision,
     AgentDropped,

@@ -36,8 +36,8 @@ from mavlink_io.sim.faults import DeathRequest, Faults, RebootRequest
 from mavlink_io.sim.mission_server import MissionServer
 from mavlink_io.sim.modes import behaviour_for_mode, mode_for_behaviour
 from mavlink_io.sim.radio import VehicleRadio
-from mavlink_io.sim.vehicle import Behaviour, TrackPoint, VehicleEvent, VehicleModel
-from mavlink_io.sim.vehicle_state import SimEvent, SimState, VehicleState
+from mavlink_io.sim.vehicle_model import Behaviour, TrackPoint, VehicleEvent, VehicleModel
+from mavlink_io.sim.vehicle_types import SimEvent, SimState, VehicleState
 from mavlink_io.types import MissionItem, MissionType
 from mavlink_io.wire import CodecStats, Message, const, message_id
 
