@@ -13,11 +13,11 @@
 Entity paths and timelines are named in :mod:`fleet.recording.schema`.
 """
 
-from .blueprint import build_blueprint
-from .errors import RecordingError
-from .plan_vs_flown import Gap, PlanVsFlown, VehicleComparison
-from .recorder import Recorder
-from .review import (
+from fleet.recording.blueprint import build_blueprint
+from fleet.recording.errors import RecordingError
+from fleet.recording.plan_vs_flown import Gap, PlanVsFlown, VehicleComparison
+from fleet.recording.recorder import Recorder
+from fleet.recording.review import (
     AgreementReview,
     EventReview,
     FlightReview,
@@ -28,8 +28,8 @@ from .review import (
     UploadReview,
     read_run,
 )
-from .review_text import format_review
-from .viewer import open_viewer, serve_web, viewer_command
+from fleet.recording.review_text import format_review
+from fleet.recording.viewer import open_viewer, serve_web, viewer_command
 
 __all__ = [
     "AgreementReview",

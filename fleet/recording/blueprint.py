@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 import rerun.blueprint as rrb
 
-from . import schema
+import fleet.recording.schema as schema
 
 # Tabs on the right, by name, for build_blueprint(info_tab=..., plots_tab=...).
 INFO_TABS = ("Legend", "Plan vs flown", "Run summary", "Run tables")

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import rerun as rr
 
-from . import schema
+import fleet.recording.schema as schema
 
 
 @dataclass

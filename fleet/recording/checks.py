@@ -23,7 +23,7 @@ from pathlib import PurePath
 
 import numpy as np
 
-from .errors import RecordingError
+from fleet.recording.errors import RecordingError
 
 TEXT_LOG_LEVELS = ("TRACE", "DEBUG", "INFO", "WARN", "ERROR", "CRITICAL")
 _MAX_NAME_CHARS = 64

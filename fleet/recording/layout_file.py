@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import schema
-from .blueprint import INFO_TABS, PLOT_TABS, build_blueprint
-from .errors import RecordingError
-from .review import read_run
+import fleet.recording.schema as schema
+from fleet.recording.blueprint import INFO_TABS, PLOT_TABS, build_blueprint
+from fleet.recording.errors import RecordingError
+from fleet.recording.review import read_run
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from . import schema
-from .plan_vs_flown import PlanVsFlown
+import fleet.recording.schema as schema
+from fleet.recording.plan_vs_flown import PlanVsFlown
 
 
 def legend_markdown(vehicles: Sequence[tuple[str, tuple[int, int, int]]],

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .recorder import Recorder
+from fleet.recording.recorder import Recorder
 
 _M_PER_DEG_LAT = 111_320.0
 

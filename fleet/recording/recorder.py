@@ -33,9 +33,10 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from . import checks, schema
-from .errors import RecordingError
-from .rrd_writer import (
+import fleet.recording.checks as checks
+import fleet.recording.schema as schema
+from fleet.recording.errors import RecordingError
+from fleet.recording.rrd_writer import (
     DEFAULT_BATCH_ROWS,
     RecorderCore,
     closed_ring,

@@ -22,10 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from . import schema
-from .errors import RecordingError
-from .plan_vs_flown import FlownTrack, PlanVsFlown, compare
-from .rrd_reader import EntityRows, RecordingContents, load_recording, one
+import fleet.recording.schema as schema
+from fleet.recording.errors import RecordingError
+from fleet.recording.plan_vs_flown import FlownTrack, PlanVsFlown, compare
+from fleet.recording.rrd_reader import EntityRows, RecordingContents, load_recording, one
 
 FAULT_LEVELS = ("WARN", "ERROR", "CRITICAL")
 _EARTH_RADIUS_M = 6_371_008.8

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .review import RunReview
+from fleet.recording.review import RunReview
 
 _MAX_EVENTS = 12
 

@@ -24,8 +24,8 @@ import pyarrow as pa
 import pyarrow.compute as pc
 from rerun.chunk import RrdReader
 
-from . import schema
-from .errors import RecordingError
+import fleet.recording.schema as schema
+from fleet.recording.errors import RecordingError
 
 _NS_PER_S = 1e9
 

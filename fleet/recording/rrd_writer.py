@@ -19,12 +19,13 @@ import numpy as np
 import rerun as rr
 import shapely.errors
 
-from . import checks, schema
-from .blueprint import build_blueprint
-from .buffers import MessageBuffer, SeriesBuffer, TrackBuffer
-from .errors import RecordingError
-from .legend import legend_markdown, plan_vs_flown_markdown
-from .plan_vs_flown import FlownTrack, compare
+import fleet.recording.checks as checks
+import fleet.recording.schema as schema
+from fleet.recording.blueprint import build_blueprint
+from fleet.recording.buffers import MessageBuffer, SeriesBuffer, TrackBuffer
+from fleet.recording.errors import RecordingError
+from fleet.recording.legend import legend_markdown, plan_vs_flown_markdown
+from fleet.recording.plan_vs_flown import FlownTrack, compare
 
 _P = ParamSpec("_P")
 _R = TypeVar("_R")

@@ -27,7 +27,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import IO, TextIO
 
-from .errors import RecordingError
+from fleet.recording.errors import RecordingError
 
 LOOPBACK = "127.0.0.1"
 # How long the viewer may take to open its ports (it loads the whole file first).

@@ -22,7 +22,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 
-from mavlink_io.sim import geo
+import mavlink_io.sim.geo as geo
 from mavlink_io.sim.config import SimConfigError, SimVehicleConfig
 from mavlink_io.sim.sim_vehicle import SimState, SimVehicle
 

@@ -26,8 +26,8 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import fields, replace
 
+import mavlink_io.sim.telemetry as telemetry
 from mavlink_io.autopilots import FlightIntent, UnknownModeError, autopilot_named
-from mavlink_io.sim import telemetry
 from mavlink_io.sim.arming import ArmRefusal, arm_refusal, mode_refusal
 from mavlink_io.sim.commands import CommandHandler
 from mavlink_io.sim.config import ARDUPILOT_STREAM_GROUPS, SimConfigError, SimVehicleConfig

@@ -35,7 +35,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from mavlink_io.sim import geo
+import mavlink_io.sim.geo as geo
 from mavlink_io.sim.flight_plan import (
     NAV_LOITER_TIME,
     NAV_LOITER_UNLIM,
