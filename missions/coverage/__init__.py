@@ -18,7 +18,6 @@ Example:
 from missions.coverage.build import MissionEnd
 from missions.coverage.decomposition import BoustrophedonDecomposition, NoDecomposition
 from missions.coverage.errors import (
-    MissionTooLongError,
     PlanningInputError,
     SwathWiderThanAreaError,
     UncoverableAreaError,
@@ -27,6 +26,7 @@ from missions.coverage.estimates import SurveyEstimates
 from missions.coverage.pipeline import plan_survey
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.turns import DubinsTurns, PointTurns
+from missions.errors import MissionTooLongError
 
 __all__ = [
     "BoustrophedonDecomposition",

@@ -1,7 +1,9 @@
 """Errors of the coverage pipeline, all :class:`missions.errors.MissionsError` (a ValueError).
 
 They live beside the pipeline rather than in :mod:`missions.errors` so that two engineers
-never edit one file at once; :mod:`missions.errors` stays the family's root.
+never edit one file at once; :mod:`missions.errors` stays the family's root (a mission
+longer than the vehicle stores is :class:`missions.errors.MissionTooLongError`, for the
+pipeline as for the mission files).
 
 Example:
     >>> from missions.errors import MissionsError
@@ -20,10 +22,6 @@ class PlanningInputError(MissionsError):
 
 class SwathWiderThanAreaError(PlanningInputError):
     """The swath is wider than the area is across at its narrowest."""
-
-
-class MissionTooLongError(MissionsError):
-    """The mission needs more items than the vehicle can store."""
 
 
 class UncoverableAreaError(MissionsError):

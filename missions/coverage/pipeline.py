@@ -45,7 +45,6 @@ from missions.coverage.decomposition import (
     is_sweepable,
 )
 from missions.coverage.errors import (
-    MissionTooLongError,
     PlanningInputError,
     SwathWiderThanAreaError,
     UncoverableAreaError,
@@ -72,7 +71,7 @@ from missions.coverage.swaths import (
 )
 from missions.coverage.turns import TurnModel, turn_model_for
 from missions.coverage.wing_paths import RUN_IN_FACTOR, WingPattern
-from missions.errors import InvalidPolygonError
+from missions.errors import InvalidPolygonError, MissionTooLongError
 from missions.flight_model import FixedWingModel, FlightModel, MultirotorModel, model_for
 from missions.mission import SurveyMission
 

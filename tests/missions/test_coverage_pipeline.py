@@ -11,6 +11,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 
+from missions import errors
 from missions.coverage import (
     CameraSpacing,
     MissionEnd,
@@ -187,6 +188,8 @@ def test_mission_positions_are_rounded_not_truncated():
 def test_mission_longer_than_the_vehicle_holds_is_refused():
     with pytest.raises(MissionTooLongError, match="holds 20"):
         _plan(box(0, 0, 500, 500), max_items=20)
+    # One class for the pipeline and the mission files: catching either catches both.
+    assert MissionTooLongError is errors.MissionTooLongError
 
 
 @pytest.mark.parametrize(
