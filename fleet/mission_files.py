@@ -19,6 +19,7 @@ from fleet.config import FleetConfig
 from fleet.planning import FleetPlan, write_plan_files
 from fleet.vehicle_state import Assignment
 from missions.files import write_text_atomically
+from missions.geodesy import GeoPoint
 from missions.items import MavCmd
 
 
@@ -63,5 +64,7 @@ def as_flown(plan: FleetPlan, assignments: Mapping[str, Assignment]) -> FleetPla
         mission = replace(vp.mission, items=tuple(a.items), waypoints_m=path_m)
         vehicles[name] = replace(vp, sub_area_m=a.piece_m,
                                  sub_area_geo=frame.geometry_to_geodetic(a.piece_m),
-                                 mission=mission)
+                                 mission=mission,
+                                 path_geo=tuple(GeoPoint(i.latitude_deg, i.longitude_deg)
+                                                for i in nav))
     return FleetPlan(plan.survey, plan.agreement, vehicles)

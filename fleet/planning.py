@@ -69,7 +69,8 @@ class PlanningError(ValueError):
 
 @dataclass
 class VehiclePlan:
-    """One vehicle's part: its sub-area and its mission."""
+    """One vehicle's part: its sub-area and its mission (``path_geo``: the mission's
+    waypoints as geodetic points, converted once for the files and the recording)."""
 
     name: str
     start: GeoPoint
@@ -79,6 +80,7 @@ class VehiclePlan:
     share: float
     predicted_share: float
     capability_share: float
+    path_geo: tuple[GeoPoint, ...]
 
 
 @dataclass
@@ -645,6 +647,7 @@ def plan_missions(config: FleetConfig, survey: Survey, agreement: AreaAgreement,
         plan.vehicles[name] = VehiclePlan(
             name=name, start=start, sub_area_m=sub_area,
             sub_area_geo=survey.frame.geometry_to_geodetic(sub_area), mission=mission,
+            path_geo=tuple(survey.frame.points_to_geodetic(mission.waypoints_m)),
             share=agreement.repaired_shares.get(name, 0.0),
             predicted_share=agreement.predicted_shares.get(name, 0.0),
             capability_share=agreement.capability_shares.get(name, 0.0),
@@ -728,9 +731,8 @@ def write_plan_files(config: FleetConfig, plan: FleetPlan, folder: Path) -> list
         wp_path = folder / f"{name}.waypoints"
         write_waypoints(wp_path, items, vp.start, capacity_items=v.max_items)
         written += [plan_path, wp_path]
-        path_geo = plan.survey.frame.points_to_geodetic(vp.mission.waypoints_m)
         shapes.append(VehicleShapes(
-            vehicle=name, areas=tuple(vp.sub_area_geo), path=tuple(path_geo),
+            vehicle=name, areas=tuple(vp.sub_area_geo), path=vp.path_geo,
             properties={
                 "share": round(vp.share, 6), "predicted_share": round(vp.predicted_share, 6),
                 "capability_share": round(vp.capability_share, 6),

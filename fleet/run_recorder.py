@@ -15,7 +15,7 @@ from fleet.config import FleetConfig
 from fleet.negotiation_inputs import Survey, altitude_for
 from fleet.planning import FleetPlan
 from fleet.recording import Recorder
-from missions.geodesy import GeoPolygon, LocalFrame
+from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
 from missions.mission import SurveyMission
 from negotiation.area_negotiation import AreaAgreement
 from negotiation.events import (
@@ -138,14 +138,14 @@ class RunRecorder:
         self.agreement(plan.agreement, t_s)
         for name, vp in plan.vehicles.items():
             rec.log_sub_area(name, _polygons(vp.sub_area_geo), t_s=t_s)
-            self._mission(name, vp.mission, plan.survey.frame, t_s)
+            self._mission(name, vp.mission, vp.path_geo, t_s)
 
-    def _mission(self, name: str, mission: SurveyMission, frame: LocalFrame, t_s: float) -> None:
+    def _mission(self, name: str, mission: SurveyMission, path_geo: Sequence[GeoPoint],
+                 t_s: float) -> None:
         rec = self.recorder
         assert rec is not None
         alt = mission.altitude_m
-        pts = frame.points_to_geodetic(mission.waypoints_m)
-        rec.log_mission(name, [(p.latitude_deg, p.longitude_deg, alt) for p in pts],
+        rec.log_mission(name, [(p.latitude_deg, p.longitude_deg, alt) for p in path_geo],
                         len(mission.items), mission.estimates.path_length_m,
                         mission.estimates.flight_time_s, t_s=t_s)
 
@@ -155,7 +155,7 @@ class RunRecorder:
         if rec is None:
             return
         rec.log_sub_area(name, _polygons(survey.frame.geometry_to_geodetic(piece)), t_s=t_s)
-        self._mission(name, mission, survey.frame, t_s)
+        self._mission(name, mission, survey.frame.points_to_geodetic(mission.waypoints_m), t_s)
 
     def upload_progress(self, name: str, sent: int, total: int, t_s: float) -> None:
         if self.recorder is not None:
