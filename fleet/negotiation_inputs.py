@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from typing import TypeAlias
 
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
@@ -44,7 +45,7 @@ from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
 from negotiation.area_negotiation import AreaAgentSpec
 from negotiation.tasks.area import AreaSurveyTask
 
-AreaGeometry = Polygon | MultiPolygon
+AreaGeometry: TypeAlias = Polygon | MultiPolygon
 
 
 class SurveyInputError(ValueError):
