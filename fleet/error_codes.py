@@ -21,12 +21,13 @@ from __future__ import annotations
 from fleet.config import ConfigError
 from fleet.errors import KeyFileError, LinkFailure, UploadFailure, UsageError
 from fleet.exit_codes import ExitCode
+from fleet.negotiation_inputs import SurveyInputError
 from fleet.onboard.errors import OnboardError, OnboardSetupError
 from fleet.planning import PlanningError
 from fleet.recording.errors import RecordingError
 from mavlink_io.connection_strings import ConnectionStringError, LinkError
 from mavlink_io.signing import SigningKeyError
-from mavlink_io.types import MavlinkIoError, MissionError
+from mavlink_io.types import MavlinkIoError, MissionError, TunnelFormatError, TunnelSetupError
 from missions.errors import MissionsError
 from negotiation.errors import NegotiationInputError
 
@@ -44,12 +45,16 @@ EXCEPTION_CODES: tuple[tuple[type[BaseException], ExitCode], ...] = (
     (MissionsError, ExitCode.CONFIG),
     (RecordingError, ExitCode.CONFIG),
     (OnboardSetupError, ExitCode.CONFIG),
+    (SurveyInputError, ExitCode.CONFIG),
     (LinkFailure, ExitCode.LINK),
     (LinkError, ExitCode.LINK),
     (ConnectionError, ExitCode.LINK),
     (PlanningError, ExitCode.NEGOTIATION),
     (NegotiationInputError, ExitCode.NEGOTIATION),
     (OnboardError, ExitCode.NEGOTIATION),
+    (TunnelSetupError, ExitCode.CONFIG),
+    # Another fleet-bridge version's frames: the on-board negotiation cannot go on.
+    (TunnelFormatError, ExitCode.NEGOTIATION),
     (UploadFailure, ExitCode.UPLOAD),
     (MissionError, ExitCode.UPLOAD),
     # Anything else a vehicle or link answered that we could not work with (a command

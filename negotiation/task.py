@@ -18,9 +18,9 @@ How a concrete task kind plugs in (nothing in ``agent.py`` / ``runner.py`` chang
    that make the search converge in fewer generations: ``limit_dim`` (project a claim onto
    ``dim ≤ max``) and ``suggestions`` (good first-generation candidates given the others'
    claims). ``canonical`` must map any real vector into a valid claim (clip, sort...).
-2. Private per-agent knowledge goes into a :class:`Valuation` (agent ``i``'s ``g_i``):
-   its position, its :class:`Constraint` objects (forbidden zones, a maximum force, a
-   flight capacity), its weights. Subclass :class:`Valuation` when the kind needs another
+2. Private per-agent knowledge goes into a :class:`negotiation.valuation.Valuation`
+   (agent ``i``'s ``g_i``): its position, its :class:`Constraint` objects (forbidden zones, a maximum force, a
+   flight capacity), its weights. Subclass it when the kind needs another
    formula (the relay *rewards* overlap between neighbours instead of penalising it):
    override ``values`` and, if "my share" is not ``dim(S) − dim(S ∩ ∪ others)``,
    ``exclusive_shares``. Never put private data in the task or in a claim: claims cross
@@ -35,21 +35,14 @@ shares and the ``δ``-shrinking of counteroffers are all in these units. A task 
 "everything" is not ``dim_total`` (relay: the path may be longer than the station distance)
 still reports shares in these units; values above 1 are allowed.
 
-Paper table hook. ``tools/paper_table.py`` reproduces Table I. For each row it imports a
-task module lazily and calls its ``paper_experiment(seed: int) -> dict`` once per seed
-(10 seeds), then averages. The dict must hold ``steps`` (int, messages until agreement),
+The paper's experiments. ``tools/paper_table.py`` reproduces Table I with one
+``seed -> dict`` function per row (:mod:`negotiation.paper`: the area rows in
+:mod:`negotiation.paper.experiments`, the "Comm relay" row
+:func:`negotiation.paper.relay.negotiate.paper_experiment`), called once per seed (10
+seeds) and averaged. The dict holds ``steps`` (int, messages until agreement),
 ``time_s`` (float, wall time of the negotiation), ``dim_T`` (float, ``dim(T)`` in the
 paper's units), ``G`` (float, global coverage at agreement, before any repair) and
 ``G_repaired`` (float, after the exact repair, or equal to ``G`` when the kind has none).
-The "Comm relay" row calls ``negotiation.tasks.relay.paper_experiment``; if that module
-does not exist yet the row is printed as missing, not as an error::
-
-    import importlib
-    try:
-        relay = importlib.import_module("negotiation.tasks.relay")
-    except ModuleNotFoundError:
-        relay = None                    # the row is reported as "missing"
-    result = relay.paper_experiment(seed=3)   # {"steps": 9, "time_s": 0.01, ...}
 
 A minimal task, claims being sub-intervals ``[lo, hi]`` of ``[0, 1]``:
 
@@ -80,6 +73,7 @@ A minimal task, claims being sub-intervals ``[lo, hi]`` of ``[0, 1]``:
     >>> task = Segment()
     >>> round(task.global_coverage(np.array([[0.0, 0.6], [0.5, 1.0]])), 9)  # 0.6 + 0.5 - 0.1
     1.0
+    >>> from negotiation.valuation import Valuation
     >>> Valuation(task).values(np.array([[0.0, 0.4]]), np.array([[0.5, 1.0]])).round(3)
     array([0.8])
 """
@@ -279,9 +273,4 @@ class Task(ABC):
         ).digest()
 
 
-# Agent-private parts, defined in negotiation.valuation and re-exported here so that a
-# task kind needs a single import (``from negotiation.task import Task, Valuation``).
-from negotiation.valuation import Constraint, Valuation, ValuationWeights  # noqa: E402
-
-__all__ = ["Constraint", "FloatArray", "Subtask", "Task", "Valuation", "ValuationWeights",
-           "as_claims"]
+__all__ = ["FloatArray", "Subtask", "Task", "as_claims"]

@@ -4,7 +4,7 @@
 for the ground station to open a session, builds this vehicle's
 :class:`negotiation.agent.NegotiationAgent` from the fleet file and *only its own*
 private constraints (its no-fly zones, its own discount factor), negotiates with the
-other vehicles' agents over TUNNEL (:mod:`fleet.onboard.tunnel`), reports the end to the
+other vehicles' agents over TUNNEL (:mod:`mavlink_io.tunnel.endpoint`), reports the end to the
 ground station and returns an :class:`AgentOutcome` whose ``exit_code`` a process can
 exit with. The session protocol is in :mod:`fleet.onboard.control`.
 
@@ -14,7 +14,7 @@ heartbeat (MAV_TYPE_ONBOARD_CONTROLLER) so routers learn where it is, and signs 
 frame when the fleet file names a signing key (unsigned frames are then refused).
 
 Its agent id in the negotiation is its 1-based place in the ground station's ``Go``
-list, as :func:`negotiation.area_survey.negotiate_area` numbers agents, and its discount
+list, as :func:`negotiation.area_negotiation.negotiate_area` numbers agents, and its discount
 factor (unless the fleet file gives one) derives from the capabilities of exactly the
 vehicles in that list: so the same seed gives the same agreement as the ground mode
 among the same vehicles.
@@ -36,11 +36,12 @@ from enum import StrEnum
 
 from fleet.config import FleetConfig, load_fleet
 from fleet.exit_codes import ExitCode
+from fleet.negotiation_inputs import load_survey
 from fleet.onboard.agent_session import AgentSession, SessionEnd
-from fleet.onboard.survey_setup import survey_setup, vehicle_system_ids
-from fleet.onboard.tunnel import ONBOARD_COMPONENT_ID, RetransmitPolicy, TunnelEndpoint, TunnelStats
+from fleet.onboard.system_ids import vehicle_system_ids
 from mavlink_io.links import Link, open_link
 from mavlink_io.signing import signing_for_link
+from mavlink_io.tunnel import ONBOARD_COMPONENT_ID, RetransmitPolicy, TunnelEndpoint, TunnelStats
 from mavlink_io.wire import Message
 from negotiation.events import Observer
 
@@ -186,7 +187,7 @@ def run_agent(
     ``timeout_s`` bounds the wait for the ground station to open a session (``None``:
     wait until ``stop`` is set). The vehicle's position is ``position_deg``, else the
     fleet file's ``start``, else the vehicle's own GLOBAL_POSITION_INT on the link,
-    else :func:`fleet.planning.default_start` (as the ground's plan would place it).
+    else :func:`fleet.negotiation_inputs.default_start` (as the ground's plan would place it).
     ``observer`` receives the negotiation's events as this agent sees them (its own
     decisions, the steps, drops), for an on-board recording; agent ``k`` in them is the
     ``k``-th vehicle of the ground's ``Go`` list, which ``observer_for(names)`` receives
@@ -198,8 +199,8 @@ def run_agent(
     """
     vehicle = config.vehicle(vehicle_name)
     system_id = vehicle_system_ids(config)[vehicle.name]
-    setup = survey_setup(config)
-    task = setup.task()
+    survey = load_survey(config, zones_of=())  # its own zones: read by the session, once
+    task = survey.task()
     key = config.signing_key()
     signing = signing_for_link(key) if key is not None else None
     link = open_link(connection, system_id=system_id, component_id=ONBOARD_COMPONENT_ID,
@@ -211,15 +212,15 @@ def run_agent(
 
             def position_m() -> tuple[float, float] | None:
                 if position_deg is not None:
-                    return setup.to_local(*position_deg)
+                    return survey.to_local(*position_deg)
                 if vehicle.start_deg is not None:
                     return None  # the spec reads the fleet file's start itself
                 # No start in the file: the vehicle's own position, if it reports one
                 # soon; else where the ground's plan would put it (default_start).
                 live = watch.wait(min(3.0, config.negotiation.agent_timeout_s))
-                return None if live is None else setup.to_local(*live)
+                return None if live is None else survey.to_local(*live)
 
-            session = AgentSession(config, vehicle.name, system_id, setup, task, tunnel,
+            session = AgentSession(config, vehicle.name, system_id, survey, task, tunnel,
                                    observer=observer, observer_for=observer_for,
                                    position_m=position_m,
                                    stop=stop or threading.Event())

@@ -9,11 +9,12 @@ import pytest
 from fleet_files import write_fleet
 
 from fleet.config import load_fleet
+from fleet.negotiation_inputs import load_survey, starts_from_config
 from fleet.onboard.agent_process import run_agent
-from fleet.planning import load_survey, negotiate_ground, starts_from_config
-from fleet.recorder_bridge import RunRecorder
+from fleet.planning import negotiate_ground
 from fleet.recording import Recorder, read_run
 from fleet.run import FleetRun, RunOptions
+from fleet.run_recorder import RunRecorder
 from fleet.simulation import SimOptions, simulated_fleet
 
 pytestmark = pytest.mark.slow
