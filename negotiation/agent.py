@@ -59,14 +59,6 @@ from negotiation.settings import NegotiationSettings
 from negotiation.task import Task
 from negotiation.valuation import Valuation
 
-# Ratios of successive offer sizes at or above this are "not shrinking" (a constrained
-# claim, a floor reached, float32 noise) and say nothing about the discount factor.
-_SHRINK_RATIO_MAX = 1.0 - 1e-5
-
-
-# Estimates below this are clipped: no sensible agent concedes 90 % per turn.
-_DISCOUNT_ESTIMATE_MIN = 0.1
-
 
 class AgentState(Enum):
     """Where the agent is in the protocol."""

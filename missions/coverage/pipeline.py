@@ -58,7 +58,7 @@ from missions.coverage.geometry import (
     simplify_to_scale,
 )
 from missions.coverage.route import Route, flown_length_m, plan_route
-from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
+from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, Spacing, SwathSpacing
 from missions.coverage.swaths import (
     AlignedSweepAngle,
     CellSweep,
@@ -374,7 +374,7 @@ def plan_survey(
     every vertex. Estimates and coverage are always judged on the original area.
     """
     area_m = _check_area(area_m)
-    if not hasattr(spacing, "resolve"):
+    if not isinstance(spacing, Spacing):
         raise PlanningInputError(
             f"spacing must be SwathSpacing or CameraSpacing, got {type(spacing).__name__}"
         )

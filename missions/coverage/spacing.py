@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 from missions.coverage.errors import PlanningInputError
 
@@ -65,6 +65,7 @@ class ResolvedSpacing:
     footprint_front_m: float | None = None
 
 
+@runtime_checkable
 class Spacing(Protocol):
     """A spacing input: resolves to a :class:`ResolvedSpacing` at a flight altitude."""
 
