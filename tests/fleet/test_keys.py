@@ -6,6 +6,7 @@ import json
 import stat
 import subprocess
 import sys
+from dataclasses import replace
 
 import pytest
 from fleet_files import write_fleet
@@ -73,13 +74,14 @@ def test_a_vehicle_that_signs_with_another_key_is_reported_with_what_to_do(tmp_p
     assert "no heartbeat" in result.detail and "pass its key with --over-key" in result.detail
 
 
-@pytest.mark.skip(reason="the simulator does not handle SETUP_SIGNING yet (simreal adds it "
-                  "in mavlink_io/sim); remove this skip when that is merged")
 @pytest.mark.slow
 def test_provision_then_clear_against_the_simulator(tmp_path):
     path = write_fleet(tmp_path, vehicles=2, signed=True)
     config = load_fleet(path)
-    with simulated_fleet(config, homes(config), SimOptions()) as sims:
+    # The vehicles start with no key (as from the factory): the fleet file's key is not
+    # theirs until it is provisioned.
+    unkeyed = replace(config, signing_key_file=None)
+    with simulated_fleet(unkeyed, homes(config), SimOptions()) as sims:
         out = fleet("keys", "provision", str(path), "--json")
         assert out.returncode == 0, out.stderr
         assert all(v["confirmed"] for v in json.loads(out.stdout)["vehicles"])

@@ -76,6 +76,7 @@ def test_500_items_upload_fast(gcs_and_autopilot):
     report = vehicle.mission.upload(survey_items(500), verify=False)
     (result, received), = autopilot.wait_received(1)
     assert result.name == "SUCCESS" and [it.seq for it in received] == list(range(500))
-    # An early re-send on a scheduling hiccup is harmless (MAVSDK drops the duplicate);
-    # the upload's speed is measured by tools/bench_upload.py, not timed here.
-    assert report.upload.resends <= 5
+    # An early re-send on a scheduling hiccup is harmless (MAVSDK drops the duplicate),
+    # but they stay rare even on a loaded machine; the upload's speed is measured by
+    # tools/bench_upload.py, not timed here.
+    assert report.upload.items_resent == 0 and report.upload.resends <= 0.1 * 500

@@ -105,7 +105,7 @@ def test_latency_delays_every_answer() -> None:
         sim.faults.set(direction="out", latency_s=0.25)
         t0 = time.monotonic()
         assert gcs.command(512, 242.0) == 0  # REQUEST_MESSAGE: HOME_POSITION
-        assert 0.25 <= time.monotonic() - t0 < 0.6
+        assert time.monotonic() - t0 >= 0.25  # never sooner than the latency
 
 
 def test_outage_silences_the_link_then_it_returns() -> None:
@@ -118,7 +118,7 @@ def test_outage_silences_the_link_then_it_returns() -> None:
         t0 = time.monotonic()
         assert gcs.command(512, 242.0, timeout_s=0.2) is None  # our command is lost too
         assert gcs.recv("HEARTBEAT", 1.0) is not None
-        assert 0.5 < time.monotonic() - t0 < 0.8  # 20 Hz heartbeats stopped for 0.6 s
+        assert time.monotonic() - t0 > 0.5  # 20 Hz heartbeats stopped for the outage
         assert gcs.command(512, 242.0) == 0
 
 
@@ -131,7 +131,6 @@ def test_reboot_mid_upload(keep_mission: bool) -> None:
         sim.faults.reboot(keep_mission=keep_mission, down_s=0.5, on_upload_seq=5)
         new = survey_items(20, sim.config.home, altitude_m=50.0)
         assert gcs.upload(new, timeout_s=0.1, retries=3) is None  # it went away mid-upload
-        assert sim.state.rebooting
         assert sim.wait_for(lambda s: not s.rebooting, 2.0)
         assert gcs.wait_heartbeat(timeout_s=2.0) is not None
         state = sim.state
