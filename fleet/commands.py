@@ -123,7 +123,7 @@ def _print_plan(summary: dict, console: TerminalConsole) -> None:
 
 def _live_starts(config: FleetConfig, console: TerminalConsole) -> dict:
     from mavlink_io.gcs import GroundStation
-    from mavlink_io.wire import SigningConfig
+    from mavlink_io.signing import SigningConfig
     from missions.geodesy import GeoPoint
 
     key = config.signing_key()

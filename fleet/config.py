@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from fleet.config_reader import ConfigError, TableReader, TomlLines
-from mavlink_io.connection_strings import parse_connection_string
+from mavlink_io.links import parse_connection_string
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from fleet.negotiation_inputs import SurveyInputError
 from fleet.onboard.errors import OnboardError, OnboardSetupError
 from fleet.planning import PlanningError
 from fleet.recording.errors import RecordingError
-from mavlink_io.connection_strings import ConnectionStringError, LinkError
+from mavlink_io.links import ConnectionStringError, LinkError
 from mavlink_io.signing import SigningKeyError
 from mavlink_io.types import MavlinkIoError, MissionError, TunnelFormatError, TunnelSetupError
 from missions.errors import MissionsError

@@ -22,10 +22,9 @@ from fleet.config import FleetConfig
 from fleet.errors import KeyFileError, LinkFailure
 from fleet.vehicle_calls import send_signing_key
 from mavlink_io.gcs import GroundStation
-from mavlink_io.signing import load_signing_key
+from mavlink_io.signing import SigningConfig, load_signing_key
 from mavlink_io.types import MavlinkIoError
 from mavlink_io.vehicle import Vehicle
-from mavlink_io.wire import SigningConfig
 
 KEY_BYTES = 32
 

@@ -39,7 +39,7 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
 from fleet.config import FleetConfig, VehicleConfig
-from missions.coverage.spacing import CameraSpacing, SwathSpacing
+from missions.coverage import CameraSpacing, SwathSpacing
 from missions.files import read_area
 from missions.geodesy import GeoPoint, GeoPolygon, LocalFrame
 from negotiation.area_negotiation import AreaAgentSpec

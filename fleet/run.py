@@ -59,12 +59,9 @@ from fleet.vehicle_calls import (
 from fleet.vehicle_state import Assignment, VehicleState
 from mavlink_io.autopilots import FlightIntent
 from mavlink_io.gcs import GroundStation, VehicleEvent
-from mavlink_io.streams import StreamConfig
-from mavlink_io.telemetry import Position, TelemetryValue
-from mavlink_io.transfer_common import TransferProgress
+from mavlink_io.signing import SigningConfig
 from mavlink_io.types import MavlinkIoError, MissionError
-from mavlink_io.vehicle import Vehicle
-from mavlink_io.wire import SigningConfig
+from mavlink_io.vehicle import Position, StreamConfig, TelemetryValue, TransferProgress, Vehicle
 from missions.errors import MissionsError
 from missions.items import MavCmd
 from negotiation.area_negotiation import AreaAgreement

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 from fleet.config import ConfigError, FleetConfig, VehicleConfig
-from mavlink_io.connection_strings import parse_connection_string
+from mavlink_io.links import parse_connection_string
 from mavlink_io.sim import SimFleet, SimVehicleConfig, TelemetryRates
 
 _MAV_TYPE_FIXED_WING = 1

@@ -10,8 +10,7 @@ from __future__ import annotations
 from enum import StrEnum
 
 from mavlink_io.autopilots import FlightIntent
-from mavlink_io.readiness import VehicleNotReadyError
-from mavlink_io.vehicle import Vehicle
+from mavlink_io.vehicle import Vehicle, VehicleNotReadyError
 from missions.geodesy import GeoPoint
 
 #: HEARTBEAT.system_status values meaning the autopilot is in a failsafe (MAV_STATE).

@@ -30,12 +30,13 @@ from mavlink_io.link_base import Link, LinkStats, Listener, wait_until
 from mavlink_io.links_serial import SerialLink
 from mavlink_io.links_tcp import TcpClientLink, TcpServerLink
 from mavlink_io.links_udp import UdpLink
-from mavlink_io.wire import MavCodec, SigningConfig
+from mavlink_io.wire import MavCodec, Message, SigningConfig
 
 GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = 190  # MAV_COMP_ID_MISSIONPLANNER, what QGroundControl uses
 
 __all__ = ["ConnectionStringError", "Link", "LinkAddress", "LinkError", "LinkStats", "Listener",
+           "Message",
            "SerialLink", "TcpClientLink", "TcpServerLink", "UdpLink", "open_link",
            "parse_connection_string", "wait_until"]
 

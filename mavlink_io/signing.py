@@ -70,3 +70,6 @@ def signing_for_link(
     ids = frozenset(message_id(name) for name in allow_unsigned)
     return SigningConfig(secret_key=raw, link_id=link_id, sign_outgoing=sign_outgoing,
                          allow_unsigned_ids=ids)
+
+
+__all__ = ["SigningConfig", "SigningKeyError", "load_signing_key", "signing_for_link"]

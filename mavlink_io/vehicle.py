@@ -42,10 +42,10 @@ from mavlink_io.mission_transfer import (
     upload_items,
 )
 from mavlink_io.ports import MessageFilter, RttEstimator, Subscription, SubscriptionTable
-from mavlink_io.readiness import Readiness, not_ready_error, readiness_of
+from mavlink_io.readiness import Readiness, VehicleNotReadyError, not_ready_error, readiness_of
 from mavlink_io.signing_setup import VehicleSigning
 from mavlink_io.streams import StreamConfig, StreamKeeper
-from mavlink_io.telemetry import Telemetry
+from mavlink_io.telemetry import Position, Telemetry, TelemetryValue
 from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
 from mavlink_io.wire import Message
 
@@ -284,4 +284,6 @@ class Vehicle:
                 f"type {self.vehicle_type} on {self.link.name} {state}>")
 
 
-__all__ = ["MissionList", "TransferProgress", "UploadReport", "Vehicle"]
+# What a caller of a vehicle meets, whichever module of this package defines it.
+__all__ = ["MissionList", "Position", "StreamConfig", "TelemetryValue", "TransferProgress",
+           "UploadReport", "Vehicle", "VehicleNotReadyError"]

@@ -39,10 +39,9 @@ from fleet.exit_codes import ExitCode
 from fleet.negotiation_inputs import load_survey
 from fleet.onboard.agent_session import AgentSession, SessionEnd
 from fleet.onboard.system_ids import vehicle_system_ids
-from mavlink_io.links import Link, open_link
+from mavlink_io.links import Link, Message, open_link
 from mavlink_io.signing import signing_for_link
 from mavlink_io.tunnel import ONBOARD_COMPONENT_ID, RetransmitPolicy, TunnelEndpoint, TunnelStats
-from mavlink_io.wire import Message
 from negotiation.events import Observer
 
 MAV_TYPE_ONBOARD_CONTROLLER = 18
