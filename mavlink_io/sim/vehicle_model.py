@@ -334,6 +334,21 @@ class VehicleModel:
         self._pending = []
         return events
 
+    def _plan_ran_dry(self, events: list[VehicleEvent], zero_time_items: int) -> bool:
+        """The plan's segments are flown: run its ``on_done`` (the next mission item, which
+        may queue new segments). False when there is nothing more to do this step, or when
+        more than ``_MAX_ZERO_TIME_ITEMS`` items in a row took no time (a mission that
+        jumps in a loop without flying: it is dropped and said)."""
+        done, self._plan.on_done = self._plan.on_done, None
+        if done is None:
+            return False
+        done(events)
+        if zero_time_items > _MAX_ZERO_TIME_ITEMS:
+            events.append(VehicleEvent("text", text="mission loops without flying"))
+            self._plan = _Plan()
+            return False
+        return True
+
     def _tick(self, events: list[VehicleEvent]) -> None:
         """One fixed tick of an airframe model."""
         start_s = (self._ticks - 1) * TICK_S
@@ -345,14 +360,8 @@ class VehicleModel:
             if remaining <= 1e-9 or not self._armed:
                 break
             if not self._plan.segments:
-                done, self._plan.on_done = self._plan.on_done, None
-                if done is None:
-                    break
-                done(events)
                 zero_time_guard += 1
-                if zero_time_guard > _MAX_ZERO_TIME_ITEMS:
-                    events.append(VehicleEvent("text", text="mission loops without flying"))
-                    self._plan = _Plan()
+                if not self._plan_ran_dry(events, zero_time_guard):
                     break
                 continue
             self._idle_center = None
@@ -672,15 +681,9 @@ class VehicleModel:
         zero_time_guard = 0
         while remaining > 1e-9 and self._armed:
             if not self._plan.segments:
-                done, self._plan.on_done = self._plan.on_done, None
-                if done is None:
-                    break  # nothing to do: waits (or hovers) for the rest of the step
-                done(events)
                 zero_time_guard += 1
-                if zero_time_guard > _MAX_ZERO_TIME_ITEMS:
-                    events.append(VehicleEvent("text", text="mission loops without flying"))
-                    self._plan = _Plan()
-                    break
+                if not self._plan_ran_dry(events, zero_time_guard):
+                    break  # nothing to do: waits (or hovers) for the rest of the step
                 continue
             used, finished = self._advance(self._plan.segments[0], remaining, dt_s)
             moved_any = moved_any or used > 0

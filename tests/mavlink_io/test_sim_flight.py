@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import pytest
 from test_sim_support import MiniGcs, quiet_config, start_mission, survey_items
@@ -12,6 +13,7 @@ from mavlink_io.autopilots import FlightIntent
 from mavlink_io.sim import MissionServerSettings, SimFleet, SimVehicle, TelemetryRates
 from mavlink_io.sim.geo import offset_m
 from mavlink_io.sim.kinematics import FixedWingFlight, MultirotorFlight
+from mavlink_io.sim.vehicle_model import Behaviour, VehicleModel, VehicleParams
 from mavlink_io.types import MissionItem, MissionResult, MissionType
 from mavlink_io.wire import message_id
 
@@ -260,3 +262,33 @@ def test_the_time_scale_changes_nothing_of_the_flight(vehicle_type: int) -> None
     assert len(slow) > 60 and len(slow) == len(fast)
     for a, b in zip(slow, fast, strict=True):
         assert a[4] == b[4] and a[:4] == pytest.approx(b[:4], abs=1e-9)
+
+
+
+def _jump_loop(home: tuple[float, float, float]) -> list[MissionItem]:
+    """A waypoint, then DO_CHANGE_SPEED and a DO_JUMP back to it forever: once there,
+    the loop's items take no time."""
+    (waypoint,) = survey_items(1, home)
+    return [waypoint,
+            MissionItem(seq=1, command=178, frame=2, param1=1.0, param2=5.0, param3=-1.0),
+            MissionItem(seq=2, command=177, frame=2, param1=1.0, param2=-1.0)]
+
+
+def test_a_mission_that_jumps_in_a_loop_without_flying_is_dropped_and_said() -> None:
+    with SimVehicle(quiet_config(autopilot="px4", time_scale=50.0)) as sim, \
+            MiniGcs(sim.connection_string) as gcs:
+        assert gcs.upload(_jump_loop(sim.config.home)) == MissionResult.ACCEPTED
+        start_mission(gcs, sim)
+        said = gcs.recv("STATUSTEXT", 10.0, lambda m: "loops without flying" in m.text)
+        assert said is not None
+        assert sim.errors == []
+
+
+def test_the_ideal_point_model_drops_a_jump_loop_too() -> None:
+    model = VehicleModel(VehicleParams(cruise_speed_m_s=10.0), home=(47.0, 8.0, 500.0))
+    model.load_mission([MissionItem(0, 22, altitude_m=20.0),
+                        *(replace(item, seq=item.seq + 1) for item in _jump_loop(model.home))])
+    model.set_behaviour(Behaviour.MISSION)
+    model.arm()
+    texts = [e.text for e in model.step(60.0) if e.kind == "text"]
+    assert "mission loops without flying" in texts
