@@ -447,7 +447,8 @@ def plan_survey(
         # the visibility graph joins; outside it, by request, up to turnaround_m.
         wing = WingPattern(radius,
                            flight_model.settle_distance_m * RUN_IN_FACTOR,
-                           turn_space_m(planning_area, turnaround_m, keep_out_m))
+                           turn_space_m(planning_area, turnaround_m, keep_out_m),
+                           area_m=planning_area)
     try:
         route = plan_cells(
             planning_area,

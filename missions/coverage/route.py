@@ -41,7 +41,7 @@ from missions.coverage.ordering import VARIANTS, order_cells
 from missions.coverage.swaths import CellSweep
 from missions.coverage.turns import Pose, TurnModel
 from missions.coverage.visibility import DEFAULT_INSET_M, VisibilityGraph
-from missions.coverage.wing_paths import WingPattern, approach, build_wing_cell_path
+from missions.coverage.wing_paths import WingPattern, approach, wing_cell_variants
 
 MIN_TRANSIT_LEG_M = 5.0
 """Transit corners closer than this to a neighbour are merged where the area allows."""
@@ -81,13 +81,11 @@ def cell_variants(
     min_spur_m: float = 0.0,
 ) -> list[CellPath]:
     """The four ways through one cell: pattern A, A reversed, pattern B, B reversed."""
+    if wing is not None:
+        return wing_cell_variants(sweep, wing)
     follow_boundary = spurs
     paths = []
     for left_to_right_first in (True, False):
-        if wing is not None:
-            path = build_wing_cell_path(sweep, left_to_right_first, wing)
-            paths.extend([path, path.reversed()])
-            continue
         path = build_cell_path(
             sweep,
             left_to_right_first,

@@ -81,12 +81,23 @@ class WingPattern:
     radius_m: float
     settle_m: float
     allowed_m: BaseGeometry
+    area_m: BaseGeometry | None = None
+    """Where a pass may lie (the area being surveyed; a one-way cell's returns are
+    passes off the cell's lanes); None: anywhere in ``allowed_m``."""
     _prepared: BaseGeometry = field(init=False, repr=False, compare=False)
+    _area_prepared: BaseGeometry = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         slack = self.allowed_m.buffer(GEOMETRY_TOLERANCE_M)
         shapely.prepare(slack)
         object.__setattr__(self, "_prepared", slack)
+        area = slack if self.area_m is None else self.area_m.buffer(GEOMETRY_TOLERANCE_M)
+        shapely.prepare(area)
+        object.__setattr__(self, "_area_prepared", area)
+
+    def holds_pass(self, start_m: np.ndarray, end_m: np.ndarray) -> bool:
+        """Whether a pass from ``start_m`` to ``end_m`` lies in the area."""
+        return bool(self._area_prepared.covers(LineString([start_m, end_m])))
 
     def detour(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Inner corners of the shortest way from ``a`` to ``b`` inside the allowed space
@@ -183,25 +194,169 @@ def approach(previous_m: np.ndarray, entry_m: np.ndarray, entry_heading_rad: flo
     return points
 
 
-def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
-                         pattern: WingPattern) -> CellPath:
-    """The fixed-wing path through ``sweep``'s passes (see the module docstring)."""
-    count = sweep.pass_count
-    order = pass_order(count, skip_stride(sweep.swath_width_m, pattern.radius_m))
-    first_sign = 1.0 if left_to_right_first else -1.0
-    signs = [first_sign * (-1.0) ** t for t in range(count)]
+SHORE_BLOCKED_FRACTION = 0.5
+"""A cell is flown one way (:func:`shore_side`) when at least this fraction of its
+passes cannot run out on one side and every pass can run in from the other."""
+
+
+def shore_side(sweep: CellSweep, pattern: WingPattern) -> int:
+    """Which end of ``sweep``'s passes is a shore: +1 the right ends (sweep frame), −1
+    the left ends, 0 neither.
+
+    A pass end is *blocked* when a straight run of the settle distance beyond it leaves
+    the allowed space (a hole's shore, a no-fly zone, the outline without
+    ``turnaround_m``). A pass that starts at a blocked end has no run-in: after the
+    lane change the plane is still converging on the line for about 1.5 L1 and leaves
+    strips uncovered (issue 8: the pond field's wing flew 96.6 % of its piece, the
+    gaps all in the cells above and below the pond). When most passes are blocked at
+    one end and none at the other, the cell is flown one way, every pass toward the
+    shore (:func:`build_wing_cell_path`).
+    """
+    if sweep.pass_count == 0:
+        return 0
     angle = math.radians(sweep.sweep_angle_deg)
     along = np.array([math.cos(angle), math.sin(angle)])
+    lefts = sweep.to_local(np.column_stack((sweep.x_left_m, sweep.ys_m)))
+    rights = sweep.to_local(np.column_stack((sweep.x_right_m, sweep.ys_m)))
+    settle = pattern.settle_m
+    blocked_left = sum(not pattern.fits(np.array([p, p - settle * along])) for p in lefts)
+    blocked_right = sum(not pattern.fits(np.array([p, p + settle * along])) for p in rights)
+    needed = max(1, math.ceil(SHORE_BLOCKED_FRACTION * sweep.pass_count))
+    if blocked_right >= needed and blocked_left == 0:
+        return 1
+    if blocked_left >= needed and blocked_right == 0:
+        return -1
+    return 0
+
+
+def wing_cell_variants(sweep: CellSweep, pattern: WingPattern) -> list[CellPath]:
+    """The four ways through one cell (:data:`.ordering.VARIANTS`): each pattern and its
+    reverse; a one-way cell (:func:`shore_side`) cannot be reversed (every pass would
+    start at the shore), so its variants are its two lane orders, each twice."""
+    first = build_wing_cell_path(sweep, True, pattern)
+    second = build_wing_cell_path(sweep, False, pattern)
+    if shore_side(sweep, pattern) != 0:
+        return [first, first, second, second]
+    return [first, first.reversed(), second, second.reversed()]
+
+
+@dataclass(frozen=True)
+class _Pass:
+    """One straight flight of the cell path (local m): nominal start and end, unit
+    direction and its sign along the sweep."""
+
+    start: np.ndarray
+    end: np.ndarray
+    direction: np.ndarray
+    sign: float
+
+
+def _turn_candidate(end: np.ndarray, start: np.ndarray, direction: np.ndarray, ext: float,
+                    radius_m: float) -> np.ndarray:
+    """The legs flown from pass end ``end`` (extended by ``ext`` along ``direction``)
+    round to the next pass's ``start`` (extended alike): ``end``, the curve's ends and
+    its kept inner points, ``start``."""
+    out_point = end + ext * direction
+    in_point = start + ext * direction
+    heading = math.atan2(direction[1], direction[0])
+    curve = _turn((out_point[0], out_point[1], heading),
+                  (in_point[0], in_point[1], heading + math.pi), radius_m)
+    # Judged on the legs flown: the kept turn points, not the finer curve, which a leg
+    # between two kept points may cut inside (a no-fly zone's corner).
+    kept = _spread(curve, MIN_TURN_LEG_FRACTION * radius_m)
+    return np.vstack([end, curve[:1], kept, curve[-1:], start])
+
+
+def _turn_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
+                    low_m: float, pattern: WingPattern,
+                    then_m: np.ndarray | None = None) -> float | None:
+    """How far past ``end`` (negative: before it) the turn to ``start`` can begin and
+    stay in the allowed space: the settle distance if it fits, else the largest fitting
+    value down to ``low_m`` (bisection), None if not even that fits. ``then_m``, the far
+    end of the next pass, makes that pass's leg part of the check (a one-way cell's
+    return, which is not inside the cell by construction)."""
+
+    def fits(ext: float) -> bool:
+        legs = _turn_candidate(end, start, direction, ext, pattern.radius_m)
+        if then_m is not None:
+            legs = np.vstack([legs, then_m])
+        return pattern.fits(legs)
+
+    if fits(pattern.settle_m):
+        return pattern.settle_m
+    if not fits(low_m):
+        return None
+    bad, good = pattern.settle_m, low_m
+    for _ in range(SEARCH_STEPS):
+        mid = 0.5 * (bad + good)
+        if fits(mid):
+            good = mid
+        else:
+            bad = mid
+    return good
+
+
+def _passes(sweep: CellSweep, left_to_right_first: bool, pattern: WingPattern,
+            side: int) -> tuple[list[_Pass], list[bool]]:
+    """The straight flights of the cell in flying order, and for each whether the
+    next pass's leg must be checked with the turn before it.
+
+    Both ways (``side`` 0): the skipped-line order, directions alternating. One way
+    (``side`` ±1, toward the shore): the lanes in order (``left_to_right_first``: from
+    the lowest across the sweep), each flown toward the shore and followed by a return
+    away from it on a line ``2R`` to one side (a U-turn of the turn radius at the
+    shore), the side whose U-turn reaches closer to the shore."""
+    angle = math.radians(sweep.sweep_angle_deg)
+    along = np.array([math.cos(angle), math.sin(angle)])
+    across = np.array([-along[1], along[0]])
 
     def local(x: float, y: float) -> np.ndarray:
         return sweep.to_local(np.array([[x, y]]))[0]
 
-    starts, ends = [], []
-    for t, index in enumerate(order):
-        left = local(float(sweep.x_left_m[index]), float(sweep.ys_m[index]))
-        right = local(float(sweep.x_right_m[index]), float(sweep.ys_m[index]))
-        starts.append(left if signs[t] > 0 else right)
-        ends.append(right if signs[t] > 0 else left)
+    lefts = [local(float(sweep.x_left_m[i]), float(sweep.ys_m[i])) for i in range(sweep.pass_count)]
+    rights = [local(float(sweep.x_right_m[i]), float(sweep.ys_m[i]))
+              for i in range(sweep.pass_count)]
+    count = sweep.pass_count
+    if side == 0:
+        order = pass_order(count, skip_stride(sweep.swath_width_m, pattern.radius_m))
+        first_sign = 1.0 if left_to_right_first else -1.0
+        passes = []
+        for t, index in enumerate(order):
+            sign = first_sign * (-1.0) ** t
+            start, end = (lefts[index], rights[index]) if sign > 0 else (rights[index], lefts[index])
+            passes.append(_Pass(start, end, sign * along, sign))
+        return passes, [False] * len(passes)
+    lanes = list(range(count)) if left_to_right_first else list(range(count - 1, -1, -1))
+    toward, away = float(side), -float(side)
+    passes, check_leg = [], []
+    for index in lanes:
+        start, end = (lefts[index], rights[index]) if side > 0 else (rights[index], lefts[index])
+        low = -0.45 * float(np.hypot(*(end - start)))
+        best: tuple[float, _Pass] | None = None
+        for offset in (2.0 * pattern.radius_m, -2.0 * pattern.radius_m):
+            back = _Pass(end + offset * across, start + offset * across, away * along, away)
+            if not pattern.holds_pass(back.start, back.end):
+                continue
+            ext = _turn_extension(end, back.start, toward * along, low, pattern, back.end)
+            if ext is not None and (best is None or ext > best[0] + GEOMETRY_TOLERANCE_M):
+                best = (ext, back)
+        if best is None:
+            # No return fits beside this lane (a thin cell, the outline close by): the
+            # cell is flown both ways after all.
+            return _passes(sweep, left_to_right_first, pattern, 0)
+        passes.extend([_Pass(start, end, toward * along, toward), best[1]])
+        check_leg.extend([False, True])
+    return passes, check_leg
+
+
+def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
+                         pattern: WingPattern) -> CellPath:
+    """The fixed-wing path through ``sweep``'s passes (see the module docstring), one
+    way toward a shore where :func:`shore_side` finds one."""
+    passes, check_leg = _passes(sweep, left_to_right_first, pattern, shore_side(sweep, pattern))
+    count = len(passes)
+    starts = [p.start for p in passes]
+    ends = [p.end for p in passes]
     lengths = [float(np.hypot(*(e - s))) for s, e in zip(starts, ends, strict=True)]
 
     # Extension at each pass end: > 0 runs past it, < 0 turns before it.
@@ -210,41 +365,21 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
     turns: list[np.ndarray] = []
     settle = pattern.settle_m
     for t in range(count - 1):
-        direction = signs[t] * along
+        direction = passes[t].direction
         # Turns pulled in from both ends of a pass leave at least a tenth of it.
         low = -0.45 * min(lengths[t], lengths[t + 1])
-
-        def candidate(ext: float, t: int = t, direction: np.ndarray = direction) -> np.ndarray:
-            out_point = ends[t] + ext * direction
-            in_point = starts[t + 1] + ext * direction
-            heading = math.atan2(direction[1], direction[0])
-            curve = _turn((out_point[0], out_point[1], heading),
-                          (in_point[0], in_point[1], heading + math.pi), pattern.radius_m)
-            # Judged on the legs flown: the kept turn points, not the finer curve, which
-            # a leg between two kept points may cut inside (a no-fly zone's corner).
-            kept = _spread(curve, MIN_TURN_LEG_FRACTION * pattern.radius_m)
-            return np.vstack([ends[t], curve[:1], kept, curve[-1:], starts[t + 1]])
-
-        if pattern.fits(candidate(settle)):
-            chosen = settle
-        elif not pattern.fits(candidate(low)):
+        chosen = _turn_extension(ends[t], starts[t + 1], direction, low, pattern,
+                                 ends[t + 1] if check_leg[t + 1] else None)
+        if chosen is None:
             # No turn at this radius fits (both ends on a pond's shore, a thin cell): the
             # waypoints go round inside the allowed space and the plane's real turn
             # shows up in the estimates' turn_outside_m.
             end_ext[t], start_ext[t + 1] = 0.0, 0.0
             turns.append(pattern.detour(ends[t], starts[t + 1]))
             continue
-        else:
-            bad, good = settle, low
-            for _ in range(SEARCH_STEPS):
-                mid = 0.5 * (bad + good)
-                if pattern.fits(candidate(mid)):
-                    good = mid
-                else:
-                    bad = mid
-            chosen = good
         end_ext[t], start_ext[t + 1] = chosen, chosen
-        turns.append(candidate(chosen)[2:-2])
+        turns.append(_turn_candidate(ends[t], starts[t + 1], direction, chosen,
+                                     pattern.radius_m)[2:-2])
 
     def lead(point: np.ndarray, direction: np.ndarray) -> float:
         """Run-in before the first pass / run-out after the last, as far as allowed."""
@@ -259,8 +394,8 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
                 bad = mid
         return good
 
-    start_ext[0] = lead(starts[0], -signs[0] * along)
-    end_ext[-1] = lead(ends[-1], signs[-1] * along)
+    start_ext[0] = lead(starts[0], -passes[0].direction)
+    end_ext[-1] = lead(ends[-1], passes[-1].direction)
 
     points: list[np.ndarray] = []
     roles: list[PointRole] = []
@@ -273,7 +408,7 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         roles.append(role)
 
     for t in range(count):
-        direction = signs[t] * along
+        direction = passes[t].direction
         start = starts[t] + min(start_ext[t], 0.0) * -direction
         end = ends[t] + min(end_ext[t], 0.0) * direction
         if start_ext[t] > GEOMETRY_TOLERANCE_M:
@@ -287,11 +422,12 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         if t < count - 1:
             for point in turns[t]:
                 emit(point, PointRole.TURN, LegKind.TURNAROUND)
+    first_dir, last_dir = passes[0].direction, passes[-1].direction
     return CellPath(
         points_m=np.array(points),
         roles=tuple(roles),
         leg_kinds=tuple(kinds),
-        entry_heading_rad=angle if signs[0] > 0 else angle + math.pi,
-        exit_heading_rad=angle if signs[-1] > 0 else angle + math.pi,
+        entry_heading_rad=math.atan2(first_dir[1], first_dir[0]),
+        exit_heading_rad=math.atan2(last_dir[1], last_dir[0]),
         pass_count=count,
     )
