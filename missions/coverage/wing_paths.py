@@ -99,6 +99,19 @@ class WingPattern:
         """Whether a pass from ``start_m`` to ``end_m`` lies in the area."""
         return bool(self._area_prepared.covers(LineString([start_m, end_m])))
 
+    def pass_end(self, start_m: np.ndarray, toward_m: np.ndarray) -> np.ndarray | None:
+        """Where a pass from ``start_m`` heading for ``toward_m`` leaves the area (up to
+        twice as far; a boundary a centimetre off the lane's own end moves it), None
+        when ``start_m`` is not in it."""
+        area = self.allowed_m if self.area_m is None else self.area_m
+        reach = LineString([start_m, start_m + 2.0 * (np.asarray(toward_m) - start_m)])
+        origin = shapely.points(start_m)
+        for piece in getattr(inside := area.intersection(reach), "geoms", [inside]):
+            if piece.geom_type == "LineString" and piece.distance(origin) <= GEOMETRY_TOLERANCE_M:
+                coords = np.asarray(piece.coords)
+                return coords[int(np.argmax(np.hypot(*(coords - start_m).T)))]
+        return None
+
     def detour(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Inner corners of the shortest way from ``a`` to ``b`` inside the allowed space
         (none when the straight leg fits)."""
@@ -254,8 +267,8 @@ class _Pass:
 def _turn_candidate(end: np.ndarray, start: np.ndarray, direction: np.ndarray, ext: float,
                     radius_m: float) -> np.ndarray:
     """The legs flown from pass end ``end`` (extended by ``ext`` along ``direction``)
-    round to the next pass's ``start`` (extended alike): ``end``, the curve's ends and
-    its kept inner points, ``start``."""
+    round to the next pass's ``start`` (extended alike): ``end`` (or where the pass
+    stops short of it), the curve's ends and its kept inner points, ``start`` (alike)."""
     out_point = end + ext * direction
     in_point = start + ext * direction
     heading = math.atan2(direction[1], direction[0])
@@ -264,7 +277,10 @@ def _turn_candidate(end: np.ndarray, start: np.ndarray, direction: np.ndarray, e
     # Judged on the legs flown: the kept turn points, not the finer curve, which a leg
     # between two kept points may cut inside (a no-fly zone's corner).
     kept = _spread(curve, MIN_TURN_LEG_FRACTION * radius_m)
-    return np.vstack([end, curve[:1], kept, curve[-1:], start])
+    # A turn pulled in (ext < 0) leaves the passes short of their nominal ends, which
+    # are not flown (a return's may lie in the pond).
+    back = min(ext, 0.0) * direction
+    return np.vstack([end + back, curve[:1], kept, curve[-1:], start + back])
 
 
 def _turn_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
@@ -334,12 +350,18 @@ def _passes(sweep: CellSweep, left_to_right_first: bool, pattern: WingPattern,
         low = -0.45 * float(np.hypot(*(end - start)))
         best: tuple[float, _Pass] | None = None
         for offset in (2.0 * pattern.radius_m, -2.0 * pattern.radius_m):
-            back = _Pass(end + offset * across, start + offset * across, away * along, away)
-            if not pattern.holds_pass(back.start, back.end):
+            back_start = end + offset * across
+            ext = _turn_extension(end, back_start, toward * along, low, pattern,
+                                  start + offset * across)
+            if ext is None:
                 continue
-            ext = _turn_extension(end, back.start, toward * along, low, pattern, back.end)
-            if ext is not None and (best is None or ext > best[0] + GEOMETRY_TOLERANCE_M):
-                best = (ext, back)
+            # The return runs from where its U-turn leaves it to the outline.
+            flown_from = back_start + min(ext, 0.0) * toward * along
+            back_end = pattern.pass_end(flown_from, start + offset * across)
+            if back_end is None or not pattern.fits(np.array([flown_from, back_end])):
+                continue
+            if best is None or ext > best[0] + GEOMETRY_TOLERANCE_M:
+                best = (ext, _Pass(back_start, back_end, away * along, away))
         if best is None:
             # No return fits beside this lane (a thin cell, the outline close by): the
             # cell is flown both ways after all.
