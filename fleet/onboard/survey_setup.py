@@ -15,8 +15,8 @@ never even loads the other vehicles' zone files.
     >>> setup = survey_setup(config)
     >>> round(setup.task().dim_total / 1e4, 1)       # hectares
     31.5
-    >>> wing = area_agent_spec(config, "octo", setup, private=True)
-    >>> len(wing.forbidden_zones), len(area_agent_spec(config, "octo", setup,
+    >>> wing = area_agent_spec(config, "wing", setup, private=True)
+    >>> len(wing.forbidden_zones), len(area_agent_spec(config, "wing", setup,
     ...                                                private=False).forbidden_zones)
     (1, 0)
 """
@@ -85,7 +85,7 @@ def vehicle_system_ids(config: FleetConfig) -> dict[str, int]:
     >>> from fleet.config import load_fleet
     >>> from importlib.resources import files
     >>> vehicle_system_ids(load_fleet(files("fleet") / "data" / "demo_fleet.toml"))
-    {'hexa': 1, 'quad': 2, 'octo': 3}
+    {'hexa': 1, 'quad': 2, 'wing': 3}
     """
     ids = {v.name: v.system_id if v.system_id is not None else index + 1
            for index, v in enumerate(config.vehicles)}

@@ -70,6 +70,12 @@ second-order law of period NAVL1_PERIOD and damping NAVL1_DAMPING, takes about 1
 to come within a couple of metres (bench_flight: strips 9 m wide and 125 m long left
 at every pass end with a run-in of one L1)."""
 
+BULB_RUN_IN_FACTOR = 2.0
+"""A pass entered from a bulb turn (a lane change under ``2R``: the plane swings out
+and loops back) gets twice the run-in where the room allows: it leaves the loop off
+its line and across it (``fleet demo``'s wing came onto a pass 11 m off after a run-in
+of 1.5 L1 and left a wedge of 430 m² uncovered)."""
+
 SEARCH_STEPS = 12
 """Bisection steps when a turn has to move inside (about 1 m on a 2 km pass)."""
 
@@ -286,9 +292,24 @@ def _turn_candidate(end: np.ndarray, start: np.ndarray, direction: np.ndarray, e
 def _turn_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
                     low_m: float, pattern: WingPattern,
                     then_m: np.ndarray | None = None) -> float | None:
+    """:func:`_search_extension` from the settle distance, or from
+    :data:`BULB_RUN_IN_FACTOR` times it for a bulb turn when that fits."""
+    offset = np.asarray(start, dtype=float) - np.asarray(end, dtype=float)
+    lateral = abs(float(offset[0] * direction[1] - offset[1] * direction[0]))
+    if lateral < 2.0 * pattern.radius_m - GEOMETRY_TOLERANCE_M:
+        longer = _search_extension(end, start, direction, BULB_RUN_IN_FACTOR * pattern.settle_m,
+                                   pattern.settle_m, pattern, then_m)
+        if longer is not None:
+            return longer
+    return _search_extension(end, start, direction, pattern.settle_m, low_m, pattern, then_m)
+
+
+def _search_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
+                      want_m: float, low_m: float, pattern: WingPattern,
+                      then_m: np.ndarray | None = None) -> float | None:
     """How far past ``end`` (negative: before it) the turn to ``start`` can begin and
-    stay in the allowed space: the settle distance if it fits, else the largest fitting
-    value down to ``low_m`` (bisection), None if not even that fits. ``then_m``, the far
+    stay in the allowed space: ``want_m`` if it fits, else the largest fitting value
+    down to ``low_m`` (bisection), None if not even that fits. ``then_m``, the far
     end of the next pass, makes that pass's leg part of the check (a one-way cell's
     return, which is not inside the cell by construction)."""
 
@@ -298,11 +319,11 @@ def _turn_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
             legs = np.vstack([legs, then_m])
         return pattern.fits(legs)
 
-    if fits(pattern.settle_m):
-        return pattern.settle_m
+    if fits(want_m):
+        return want_m
     if not fits(low_m):
         return None
-    bad, good = pattern.settle_m, low_m
+    bad, good = want_m, low_m
     for _ in range(SEARCH_STEPS):
         mid = 0.5 * (bad + good)
         if fits(mid):

@@ -140,7 +140,7 @@ def test_demo_runs_end_to_end_and_writes_its_recording(tmp_path):
     assert out.returncode == 0, out.stderr
     review = json.loads(out.stdout)
     assert review["kind"] == "demo"
-    assert sorted(review["no_fly_zones"]) == ["octo"]
+    assert sorted(review["no_fly_zones"]) == ["wing"]
     assert all(u["verified"] for u in review["uploads"].values())
     assert len(review["uploads"]) == 3
     assert review["covered_fraction"] >= 0.995
