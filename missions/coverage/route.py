@@ -112,7 +112,9 @@ def flown_length_m(path: CellPath, turns: TurnModel) -> float:
 
 
 def pass_poses(path: CellPath) -> list[tuple[Pose, Pose]]:
-    """(start pose, end pose) of each straight flown segment that begins a pass.
+    """(start pose, end pose) of each straight flown segment that begins a pass, or a
+    fixed wing's straight return outside the area (a one-way cell's, both ends
+    :attr:`PointRole.RETURN`: flown as straight as a pass, so timed like one).
 
     With turnaround legs the flown pass runs from the lead-in point to the overshoot
     point, as the vehicle is meant to fly it straight.
@@ -120,7 +122,8 @@ def pass_poses(path: CellPath) -> list[tuple[Pose, Pose]]:
     points, roles, kinds = path.points_m, path.roles, path.leg_kinds
     poses: list[tuple[Pose, Pose]] = []
     for index, kind in enumerate(kinds):
-        if kind != LegKind.PASS:
+        straight_return = roles[index] == roles[index + 1] == PointRole.RETURN
+        if kind != LegKind.PASS and not straight_return:
             continue
         first, last = index, index + 1
         if (

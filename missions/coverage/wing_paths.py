@@ -262,12 +262,13 @@ def wing_cell_variants(sweep: CellSweep, pattern: WingPattern) -> list[CellPath]
 @dataclass(frozen=True)
 class _Pass:
     """One straight flight of the cell path (local m): nominal start and end, unit
-    direction and its sign along the sweep."""
+    direction."""
 
     start: np.ndarray
     end: np.ndarray
     direction: np.ndarray
-    sign: float
+    in_area: bool = True
+    """False: a one-way cell's return outside the area, flown as turn room."""
 
 
 def _turn_candidate(end: np.ndarray, start: np.ndarray, direction: np.ndarray, ext: float,
@@ -361,35 +362,62 @@ def _passes(sweep: CellSweep, left_to_right_first: bool, pattern: WingPattern,
         for t, index in enumerate(order):
             sign = first_sign * (-1.0) ** t
             start, end = (lefts[index], rights[index]) if sign > 0 else (rights[index], lefts[index])
-            passes.append(_Pass(start, end, sign * along, sign))
+            passes.append(_Pass(start, end, sign * along))
         return passes, [False] * len(passes)
     lanes = list(range(count)) if left_to_right_first else list(range(count - 1, -1, -1))
-    toward, away = float(side), -float(side)
-    passes, check_leg = [], []
+    toward = float(side)
+    flights: list[tuple[_Pass, _Pass | None]] = []
     for index in lanes:
         start, end = (lefts[index], rights[index]) if side > 0 else (rights[index], lefts[index])
-        low = -0.45 * float(np.hypot(*(end - start)))
-        best: tuple[float, _Pass] | None = None
-        for offset in (2.0 * pattern.radius_m, -2.0 * pattern.radius_m):
-            back_start = end + offset * across
-            ext = _turn_extension(end, back_start, toward * along, low, pattern,
-                                  start + offset * across)
-            if ext is None:
-                continue
-            # The return runs from where its U-turn leaves it to the outline.
-            flown_from = back_start + min(ext, 0.0) * toward * along
-            back_end = pattern.pass_end(flown_from, start + offset * across)
-            if back_end is None or not pattern.fits(np.array([flown_from, back_end])):
-                continue
-            if best is None or ext > best[0] + GEOMETRY_TOLERANCE_M:
-                best = (ext, _Pass(back_start, back_end, away * along, away))
-        if best is None:
-            # No return fits beside this lane (a thin cell, the outline close by): the
-            # cell is flown both ways after all.
-            return _passes(sweep, left_to_right_first, pattern, 0)
-        passes.extend([_Pass(start, end, toward * along, toward), best[1]])
-        check_leg.extend([False, True])
+        flights.append((_Pass(start, end, toward * along),
+                        _return(start, end, toward * along, across, pattern)))
+    # The last lane needs no return (the cell is left from its shore end), so a lane
+    # with none (beside the outline, the other side in the pond) is flown last.
+    stranded = [k for k, (_, back) in enumerate(flights) if back is None]
+    if len(stranded) > 1:
+        # More than one lane has no room to return beside it (a thin cell): the cell
+        # is flown both ways after all.
+        return _passes(sweep, left_to_right_first, pattern, 0)
+    if stranded:
+        flights.append(flights.pop(stranded[0]))
+    passes, check_leg = [], []
+    for pass_, back in flights:
+        passes.append(pass_)
+        check_leg.append(False)
+        if back is not None:
+            passes.append(back)
+            check_leg.append(True)
     return passes, check_leg
+
+
+def _return(start: np.ndarray, end: np.ndarray, direction: np.ndarray, across: np.ndarray,
+            pattern: WingPattern) -> _Pass | None:
+    """The return beside a pass flown from ``start`` to ``end`` (at the shore): on the
+    line ``2R`` to one side, from where its U-turn leaves it to the outline (a pass,
+    when it lies in the area) or for the pass's length (turn room, when it does not);
+    of the two sides the one whose U-turn reaches closer to the shore, then the one in
+    the area. None when neither fits."""
+    low = -0.45 * float(np.hypot(*(end - start)))
+    best: tuple[float, bool, _Pass] | None = None
+    for offset in (2.0 * pattern.radius_m, -2.0 * pattern.radius_m):
+        back_start, far = end + offset * across, start + offset * across
+        # The U-turn is checked with the first half of the return; all of it below.
+        ext = _turn_extension(end, back_start, direction, low, pattern,
+                              0.5 * (back_start + far))
+        if ext is None:
+            continue
+        flown_from = back_start + min(ext, 0.0) * direction
+        back_end = pattern.pass_end(flown_from, far)
+        inside = back_end is not None and pattern.fits(np.array([flown_from, back_end]))
+        if not inside:
+            if not pattern.fits(np.array([flown_from, far])):
+                continue
+            back_end = far
+        assert back_end is not None
+        rank = (round(ext, 0), inside)
+        if best is None or rank > (round(best[0], 0), best[1]):
+            best = (ext, inside, _Pass(back_start, back_end, -direction, inside))
+    return best[2] if best is not None else None
 
 
 def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
@@ -454,12 +482,14 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         direction = passes[t].direction
         start = starts[t] + min(start_ext[t], 0.0) * -direction
         end = ends[t] + min(end_ext[t], 0.0) * direction
+        # A return outside the area is turn room, not a pass (flown straight all the same).
+        inside = passes[t].in_area
+        first_role = PointRole.PASS_START if inside else PointRole.RETURN
         if start_ext[t] > GEOMETRY_TOLERANCE_M:
             emit(starts[t] - start_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
-            emit(start, PointRole.PASS_START, LegKind.TURNAROUND)
-        else:
-            emit(start, PointRole.PASS_START, LegKind.TURNAROUND)
-        emit(end, PointRole.PASS_END, LegKind.PASS)
+        emit(start, first_role, LegKind.TURNAROUND)
+        emit(end, PointRole.PASS_END if inside else PointRole.RETURN,
+             LegKind.PASS if inside else LegKind.TURNAROUND)
         if end_ext[t] > GEOMETRY_TOLERANCE_M:
             emit(ends[t] + end_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
         if t < count - 1:
