@@ -269,6 +269,9 @@ class _Pass:
     direction: np.ndarray
     in_area: bool = True
     """False: a one-way cell's return outside the area, flown as turn room."""
+    is_return: bool = False
+    """A one-way cell's return: flown away from the shore after a U-turn, so without a
+    run-in; the cell's lanes are covered by the passes toward the shore."""
 
 
 def _turn_candidate(end: np.ndarray, start: np.ndarray, direction: np.ndarray, ext: float,
@@ -416,7 +419,7 @@ def _return(start: np.ndarray, end: np.ndarray, direction: np.ndarray, across: n
         assert back_end is not None
         rank = (round(ext, 0), inside)
         if best is None or rank > (round(best[0], 0), best[1]):
-            best = (ext, inside, _Pass(back_start, back_end, -direction, inside))
+            best = (ext, inside, _Pass(back_start, back_end, -direction, inside, True))
     return best[2] if best is not None else None
 
 
@@ -482,14 +485,14 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         direction = passes[t].direction
         start = starts[t] + min(start_ext[t], 0.0) * -direction
         end = ends[t] + min(end_ext[t], 0.0) * direction
-        # A return outside the area is turn room, not a pass (flown straight all the same).
-        inside = passes[t].in_area
-        first_role = PointRole.PASS_START if inside else PointRole.RETURN
+        # A one-way cell's return: its ends are RETURN waypoints; outside the area it
+        # is turn room, not a pass (flown straight all the same).
+        back = passes[t].is_return
         if start_ext[t] > GEOMETRY_TOLERANCE_M:
             emit(starts[t] - start_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
-        emit(start, first_role, LegKind.TURNAROUND)
-        emit(end, PointRole.PASS_END if inside else PointRole.RETURN,
-             LegKind.PASS if inside else LegKind.TURNAROUND)
+        emit(start, PointRole.RETURN if back else PointRole.PASS_START, LegKind.TURNAROUND)
+        emit(end, PointRole.RETURN if back else PointRole.PASS_END,
+             LegKind.PASS if passes[t].in_area else LegKind.TURNAROUND)
         if end_ext[t] > GEOMETRY_TOLERANCE_M:
             emit(ends[t] + end_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
         if t < count - 1:

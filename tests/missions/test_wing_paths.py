@@ -13,7 +13,16 @@ from shapely.geometry import LineString, Point, box
 from missions.coverage import SwathSpacing, plan_survey
 from missions.coverage.cell_paths import LegKind, PointRole
 from missions.coverage.geometry import polygons_of
-from missions.coverage.wing_paths import RUN_IN_FACTOR, pass_order, skip_stride
+from missions.coverage.pipeline import turn_space_m
+from missions.coverage.swaths import ParallelSwaths
+from missions.coverage.wing_paths import (
+    RUN_IN_FACTOR,
+    WingPattern,
+    pass_order,
+    shore_side,
+    skip_stride,
+    wing_cell_variants,
+)
 from missions.files import read_area
 from missions.flight_model import FixedWingModel, MultirotorModel, turn_radius_for
 from missions.geodesy import LocalFrame
@@ -150,3 +159,91 @@ def test_a_wing_keeps_its_passes_parallel_and_prefers_covering_to_saving_seconds
     mission = _wing(area, turnaround_m=150.0, start_m=start)
     assert len({round(angle, 6) % 180.0 for angle in mission.sweep_angles_deg}) == 1
     assert mission.estimates.covered_fraction >= 0.995
+
+
+def _run_ins(mission) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(run-in start, pass start, pass end) of every pass the plan relies on: each PASS
+    leg from a PASS_START waypoint (a one-way cell's returns begin at RETURN ones)."""
+    points, roles, kinds = mission.waypoints_m, mission.roles, mission.leg_kinds
+    found = []
+    for i, kind in enumerate(kinds):
+        if kind == LegKind.PASS and roles[i] == PointRole.PASS_START:
+            before = points[i - 1] if i > 0 and roles[i - 1] == PointRole.TURNAROUND else points[i]
+            found.append((before, points[i], points[i + 1]))
+    return found
+
+
+def _assert_every_pass_runs_in(mission, allowed) -> None:
+    """Each pass is preceded by a straight run-in on its own line, 1.5 settle distances
+    long (L1 converged before the pass begins), inside the allowed space."""
+    need_m = WING.settle_distance_m * RUN_IN_FACTOR
+    slack = allowed.buffer(1e-6)
+    short = []
+    for before, start, end in _run_ins(mission):
+        run_in_m = math.dist(before, start)
+        heading = np.subtract(end, start) / math.dist(start, end)
+        along = np.subtract(start, before) / max(run_in_m, 1e-9)
+        if run_in_m < need_m - 1e-6 or float(np.dot(heading, along)) < 1.0 - 1e-9:
+            short.append((tuple(np.round(start)), round(run_in_m, 1)))
+        assert slack.covers(LineString([before, start]))
+    assert not short, f"passes without a run-in of {need_m:.0f} m: {short}"
+
+
+def test_every_pass_beside_a_pond_starts_with_a_full_run_in():
+    # Issue 8: passes that began at the pond's shore had no room for a run-in, so the
+    # plane was still converging on the line along the first 1.5 L1 (bench_flight: the
+    # pond field's wing flew 96.6 % of its piece). The cells above and below the pond
+    # are now flown one way, every pass toward the shore.
+    mission = _wing(FIELD_WITH_POND, turnaround_m=250.0)
+    allowed = turn_space_m(FIELD_WITH_POND, 250.0)
+    _assert_every_pass_runs_in(mission, allowed)
+    e = mission.estimates
+    assert e.in_holes_m == 0.0 and e.outside_m == 0.0
+    assert e.covered_fraction >= 0.995
+    # The returns are there (the one-way cells) and none of them crosses the pond.
+    returns = [i for i, role in enumerate(mission.roles) if role == PointRole.RETURN]
+    assert len(returns) >= 4
+    assert shapely.union_all(_turn_legs(mission)).intersection(POND.buffer(-1e-6)).length == 0.0
+
+
+@pytest.mark.parametrize("shore", ["outline", "no_fly"])
+def test_a_cell_ending_at_a_shore_is_flown_one_way_toward_it(shore):
+    # One cell, passes along x from its open west edge to a shore at x = 1000: no room
+    # beyond the east edge, or a no-fly zone in the turn room there.
+    field = box(0, 0, 1000, 400)
+    if shore == "outline":
+        allowed = field.union(box(-250.0, -250.0, 0.0, 650.0))
+    else:
+        allowed = turn_space_m(field, 250.0, keep_out_m=box(1000.0, -300.0, 1100.0, 700.0))
+    pattern = WingPattern(RADIUS_M, WING.settle_distance_m * RUN_IN_FACTOR, allowed,
+                          area_m=field)
+    sweep = ParallelSwaths().generate(field, 54.0, 0.0)
+    assert shore_side(sweep, pattern) == 1
+    for path in wing_cell_variants(sweep, pattern):
+        points, roles, kinds = path.points_m, path.roles, path.leg_kinds
+        toward = [points[i + 1] - points[i] for i, kind in enumerate(kinds)
+                  if kind == LegKind.PASS and roles[i] == PointRole.PASS_START]
+        assert len(toward) == sweep.pass_count
+        assert all(d[0] > 0.0 for d in toward)  # every lane flown toward the shore
+        assert PointRole.RETURN in roles
+        assert pattern.fits(points)
+
+
+def test_a_field_without_a_shore_keeps_both_ways():
+    pattern = WingPattern(RADIUS_M, WING.settle_distance_m * RUN_IN_FACTOR,
+                          FIELD.buffer(250.0), area_m=FIELD)
+    sweep = ParallelSwaths().generate(FIELD, 54.0, 0.0)
+    assert shore_side(sweep, pattern) == 0
+    path = wing_cell_variants(sweep, pattern)[0]
+    assert PointRole.RETURN not in path.roles
+
+
+def test_the_demo_wing_runs_in_on_every_pass_around_its_pond():
+    path = Path(__file__).parents[2] / "fleet" / "data" / "demo_area.geojson"
+    polygons = read_area(path)
+    frame = LocalFrame.for_polygons(list(polygons))
+    area = shapely.union_all([frame.polygon_to_local(p) for p in polygons])
+    start = tuple(np.asarray(polygons_of(area)[0].exterior.coords)[0])
+    mission = _wing(area, turnaround_m=250.0, start_m=start, sweep_angle_deg=90.0)
+    _assert_every_pass_runs_in(mission, turn_space_m(area, 250.0))
+    assert mission.estimates.in_holes_m == 0.0
