@@ -252,9 +252,11 @@ def wing_cell_variants(sweep: CellSweep, pattern: WingPattern) -> list[CellPath]
     """The four ways through one cell (:data:`.ordering.VARIANTS`): each pattern and its
     reverse; a one-way cell (:func:`shore_side`) cannot be reversed (every pass would
     start at the shore), so its variants are its two lane orders, each twice."""
-    first = build_wing_cell_path(sweep, True, pattern)
-    second = build_wing_cell_path(sweep, False, pattern)
-    if shore_side(sweep, pattern) != 0:
+    side = shore_side(sweep, pattern)
+    returns: dict[int, _Pass | None] = {}  # a lane's return is the same in either order
+    first = build_wing_cell_path(sweep, True, pattern, side=side, returns=returns)
+    second = build_wing_cell_path(sweep, False, pattern, side=side, returns=returns)
+    if side != 0:
         return [first, first, second, second]
     return [first, first.reversed(), second, second.reversed()]
 
@@ -338,7 +340,8 @@ def _search_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
 
 
 def _passes(sweep: CellSweep, left_to_right_first: bool, pattern: WingPattern,
-            side: int) -> tuple[list[_Pass], list[bool]]:
+            side: int, returns: dict[int, _Pass | None] | None = None
+            ) -> tuple[list[_Pass], list[bool]]:
     """The straight flights of the cell in flying order, and for each whether the
     next pass's leg must be checked with the turn before it.
 
@@ -370,10 +373,12 @@ def _passes(sweep: CellSweep, left_to_right_first: bool, pattern: WingPattern,
     lanes = list(range(count)) if left_to_right_first else list(range(count - 1, -1, -1))
     toward = float(side)
     flights: list[tuple[_Pass, _Pass | None]] = []
+    known = {} if returns is None else returns
     for index in lanes:
         start, end = (lefts[index], rights[index]) if side > 0 else (rights[index], lefts[index])
-        flights.append((_Pass(start, end, toward * along),
-                        _return(start, end, toward * along, across, pattern)))
+        if index not in known:
+            known[index] = _return(start, end, toward * along, across, pattern)
+        flights.append((_Pass(start, end, toward * along), known[index]))
     # The last lane needs no return (the cell is left from its shore end), so a lane
     # with none (beside the outline, the other side in the pond) is flown last.
     stranded = [k for k, (_, back) in enumerate(flights) if back is None]
@@ -424,10 +429,14 @@ def _return(start: np.ndarray, end: np.ndarray, direction: np.ndarray, across: n
 
 
 def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
-                         pattern: WingPattern) -> CellPath:
+                         pattern: WingPattern, *, side: int | None = None,
+                         returns: dict[int, _Pass | None] | None = None) -> CellPath:
     """The fixed-wing path through ``sweep``'s passes (see the module docstring), one
-    way toward a shore where :func:`shore_side` finds one."""
-    passes, check_leg = _passes(sweep, left_to_right_first, pattern, shore_side(sweep, pattern))
+    way toward a shore where :func:`shore_side` finds one (``side``: its answer, when
+    known; ``returns``: the lanes' returns found so far, filled in)."""
+    if side is None:
+        side = shore_side(sweep, pattern)
+    passes, check_leg = _passes(sweep, left_to_right_first, pattern, side, returns)
     count = len(passes)
     starts = [p.start for p in passes]
     ends = [p.end for p in passes]
