@@ -19,9 +19,26 @@ Here:
   ``turnaround_m`` around it when the user allows turns outside, never a hole or a
   no-fly zone). Where a turn does not fit, both pass ends move back inside until it
   does: the vehicle turns inside the area and the covered fraction says what is lost.
+* **One way toward a shore.** A cell whose passes end at a shore on one side (a pond,
+  a no-fly zone, an outline without turn room) and have room on the other
+  (:func:`shore_side`) is flown one way: every pass toward the shore, entered with its
+  full run-in from the open side; at the shore a U-turn of the turn radius onto a
+  *return* ``2R`` to one side, flown back to the open side, where the next pass's
+  turn and run-in have room (:func:`_return`; outside the area a return is turn room,
+  not a pass). Flown both ways, every other pass would start at the shore with no
+  run-in and the plane would still be converging on its line for 1.5 L1 (issue 8:
+  the pond field's wing flew 96.6 % of its piece, the gaps all in the cells above and
+  below the pond). The other ways out were worse: a run-in over the pond is a leg over
+  a hole (the README and issue 8 forbid it, and ``in_holes_m`` is a floor); no sweep
+  angle keeps passes off the shore of a hole inside the area; cutting the cells
+  differently moves the pass ends, not the shore; a lap along the shore covers a band
+  one swath wide, not the 1.5 L1 (134 m at 22 m/s) the run-in needs. The returns cost
+  about one more pass per lane of those cells, and they are timed (they are flown
+  straight, like passes).
 
 Legs: run-in/run-out and turn legs are ``TURNAROUND`` legs (the room the vehicle needs
-to turn), passes are ``PASS``; turn waypoints have the role ``TURN``.
+to turn), passes are ``PASS``; turn waypoints have the role ``TURN``, a return's ends
+``RETURN`` (its leg a ``PASS`` inside the area, ``TURNAROUND`` outside).
 
 Example (a 1000 × 600 m field, 60 m swath, R = 50 m, 120 m of room allowed outside):
     >>> from shapely.geometry import box
