@@ -49,7 +49,7 @@ class PointRole(StrEnum):
     SPUR_TIP = "spur_tip"
     TURNAROUND = "turnaround"
     TURN = "turn"  # a fixed wing's lane-change waypoint (wing_paths)
-    RETURN = "return"  # the ends of a one-way cell's return, away from a shore (wing_paths)
+    RETURN = "return"  # the ends of a one-way cell's straight return from a shore (wing_paths)
 
 
 class LegKind(StrEnum):

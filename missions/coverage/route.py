@@ -113,8 +113,8 @@ def flown_length_m(path: CellPath, turns: TurnModel) -> float:
 
 def pass_poses(path: CellPath) -> list[tuple[Pose, Pose]]:
     """(start pose, end pose) of each straight flown segment that begins a pass, or a
-    fixed wing's straight return (a one-way cell's, both ends :attr:`PointRole.RETURN`,
-    a pass inside the area, turn room outside it: flown straight, so timed like one).
+    fixed wing's straight return (a one-way cell's, both ends :attr:`PointRole.RETURN`:
+    a turnaround leg, flown straight like a pass, so timed and covering like one).
 
     With turnaround legs the flown pass runs from the lead-in point to the overshoot
     point, as the vehicle is meant to fly it straight.

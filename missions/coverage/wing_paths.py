@@ -24,8 +24,8 @@ Here:
   (:func:`shore_side`) is flown one way: every pass toward the shore, entered with its
   full run-in from the open side; at the shore a U-turn of the turn radius onto a
   *return* ``2R`` to one side, flown back to the open side, where the next pass's
-  turn and run-in have room (:func:`_return`; outside the area a return is turn room,
-  not a pass). Flown both ways, every other pass would start at the shore with no
+  turn and run-in have room (:func:`_return`; inside the area where it fits, else in
+  the turn room). Flown both ways, every other pass would start at the shore with no
   run-in and the plane would still be converging on its line for 1.5 L1 (issue 8:
   the pond field's wing flew 96.6 % of its piece, the gaps all in the cells above and
   below the pond). The other ways out were worse: a run-in over the pond is a leg over
@@ -38,7 +38,7 @@ Here:
 
 Legs: run-in/run-out and turn legs are ``TURNAROUND`` legs (the room the vehicle needs
 to turn), passes are ``PASS``; turn waypoints have the role ``TURN``, a return's ends
-``RETURN`` (its leg a ``PASS`` inside the area, ``TURNAROUND`` outside).
+``RETURN`` (its leg a ``TURNAROUND`` leg: the way back to open room).
 
 Example (a 1000 × 600 m field, 60 m swath, R = 50 m, 120 m of room allowed outside):
     >>> from shapely.geometry import box
@@ -286,8 +286,6 @@ class _Pass:
     start: np.ndarray
     end: np.ndarray
     direction: np.ndarray
-    in_area: bool = True
-    """False: a one-way cell's return outside the area, flown as turn room."""
     is_return: bool = False
     """A one-way cell's return: flown away from the shore after a U-turn, so without a
     run-in; the cell's lanes are covered by the passes toward the shore."""
@@ -418,8 +416,8 @@ def _passes(sweep: CellSweep, left_to_right_first: bool, pattern: WingPattern,
 def _return(start: np.ndarray, end: np.ndarray, direction: np.ndarray, across: np.ndarray,
             pattern: WingPattern) -> _Pass | None:
     """The return beside a pass flown from ``start`` to ``end`` (at the shore): on the
-    line ``2R`` to one side, from where its U-turn leaves it to the outline (a pass,
-    when it lies in the area) or for the pass's length (turn room, when it does not);
+    line ``2R`` to one side, from where its U-turn leaves it to the outline (when it
+    lies in the area) or for the pass's length (in the turn room, when it does not);
     of the two sides the one whose U-turn reaches closer to the shore, then the one in
     the area. None when neither fits."""
     low = -0.45 * float(np.hypot(*(end - start)))
@@ -441,7 +439,7 @@ def _return(start: np.ndarray, end: np.ndarray, direction: np.ndarray, across: n
         assert back_end is not None
         rank = (round(ext, 0), inside)
         if best is None or rank > (round(best[0], 0), best[1]):
-            best = (ext, inside, _Pass(back_start, back_end, -direction, inside, True))
+            best = (ext, inside, _Pass(back_start, back_end, -direction, is_return=True))
     return best[2] if best is not None else None
 
 
@@ -511,14 +509,14 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         direction = passes[t].direction
         start = starts[t] + min(start_ext[t], 0.0) * -direction
         end = ends[t] + min(end_ext[t], 0.0) * direction
-        # A one-way cell's return: its ends are RETURN waypoints; outside the area it
-        # is turn room, not a pass (flown straight all the same).
+        # A one-way cell's return (RETURN waypoints) is the way back to open room, not a
+        # pass: it starts at a U-turn with no run-in. It is flown straight all the same.
         back = passes[t].is_return
         if start_ext[t] > GEOMETRY_TOLERANCE_M:
             emit(starts[t] - start_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
         emit(start, PointRole.RETURN if back else PointRole.PASS_START, LegKind.TURNAROUND)
         emit(end, PointRole.RETURN if back else PointRole.PASS_END,
-             LegKind.PASS if passes[t].in_area else LegKind.TURNAROUND)
+             LegKind.TURNAROUND if back else LegKind.PASS)
         if end_ext[t] > GEOMETRY_TOLERANCE_M:
             emit(ends[t] + end_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
         if t < count - 1:
