@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -247,3 +251,25 @@ def test_the_demo_wing_runs_in_on_every_pass_around_its_pond():
     mission = _wing(area, turnaround_m=250.0, start_m=start, sweep_angle_deg=90.0)
     _assert_every_pass_runs_in(mission, turn_space_m(area, 250.0))
     assert mission.estimates.in_holes_m == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_the_wing_covers_its_piece_in_flight_on_every_bench_field():
+    # Issue 8's simulator floor on bench_flight's fields (seed 1), above all the pond's,
+    # where passes starting at the shore had no run-in and the wing flew 96.6 % of its
+    # piece: planned, uploaded over MAVLink and flown by the simulator's L1 wing.
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run(
+        [sys.executable, str(root / "tools" / "bench_flight.py"), "--json", "--seed", "1",
+         "--fields", "3", "--time-scale", "100"],
+        capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(root)),
+        timeout=850, check=False)
+    assert done.returncode == 0, done.stderr
+    wings = {r["field"]: r for r in json.loads(done.stdout)["vehicles"]
+             if r["airframe"].startswith("fixed_wing")}
+    assert set(wings) == {"rectangle", "l_shape", "pond"}
+    for row in wings.values():
+        assert row["flown_coverage"] >= 0.995, row
+        assert 0.9 <= row["time_ratio"] <= 1.1, row
+        assert row["ended"] == "landed", row
