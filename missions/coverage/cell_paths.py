@@ -72,6 +72,9 @@ class CellPath:
     entry_heading_rad: float
     exit_heading_rad: float
     pass_count: int
+    lap: bool = False
+    """A fixed wing's lap along a hole's shore (:func:`.wing_paths.shore_lap`): flown
+    as one smooth polyline, no passes."""
 
     @property
     def length_m(self) -> float:
@@ -92,6 +95,7 @@ class CellPath:
             entry_heading_rad=self.exit_heading_rad + math.pi,
             exit_heading_rad=self.entry_heading_rad + math.pi,
             pass_count=self.pass_count,
+            lap=self.lap,
         )
 
     @property

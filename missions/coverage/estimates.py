@@ -39,7 +39,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Polygon
 
-from missions.coverage.cell_paths import LegKind, PointRole
+from missions.coverage.cell_paths import CellPath, LegKind, PointRole
 from missions.coverage.footprint import covered_fraction, covered_fraction_smooth
 from missions.coverage.geometry import (
     GEOMETRY_TOLERANCE_M,
@@ -119,7 +119,7 @@ def _flown_path(
         return max(model.flown_length_m(np.vstack(chain)) - borrowed, 0.0)
 
     for k, ((first, last), path) in enumerate(zip(route.cell_spans, route.cell_paths, strict=True)):
-        poses = pass_poses(path)
+        poses = _lap_poses(path) if path.lap else pass_poses(path)
         corners = points[previous_index : first + 1]
         length = transit_length(corners, previous_pass, poses[0])
         total += length
@@ -127,6 +127,19 @@ def _flown_path(
             survey += length
         all_samples.append(corners)
         inside: list[np.ndarray] = []
+        if path.lap:
+            # A shore lap: its polyline, corners rounded at the turn radius.
+            lap_length = model.flown_length_m(path.points_m)
+            total += lap_length
+            survey += lap_length
+            all_samples.append(path.points_m)
+            cell_samples.append([path.points_m])
+            previous_index, previous_pass = last, poses[-1]
+            if k == last_cell:
+                back = points[last:]
+                total += transit_length(back, previous_pass, None)
+                all_samples.append(back)
+            continue
         for index, (start, end) in enumerate(poses):
             inside.append(np.array([start[:2], end[:2]]))
             if index + 1 < len(poses):
@@ -144,6 +157,16 @@ def _flown_path(
             total += transit_length(back, previous_pass, None)
             all_samples.append(back)
     return total, survey, all_samples, cell_samples
+
+
+def _lap_poses(path: CellPath) -> list[tuple[Pose, Pose]]:
+    """A shore lap's first and last legs as poses (the transits beside it borrow them)."""
+    points = path.points_m
+    poses = []
+    for a, b in ((points[0], points[1]), (points[-2], points[-1])):
+        heading = math.atan2(b[1] - a[1], b[0] - a[0])
+        poses.append(((float(a[0]), float(a[1]), heading), (float(b[0]), float(b[1]), heading)))
+    return poses
 
 
 def _shortest_leg_m(route: Route) -> float:

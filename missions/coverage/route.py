@@ -36,12 +36,17 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
 from missions.coverage.cell_paths import CellPath, LegKind, PointRole, build_cell_path
 from missions.coverage.errors import UncoverableAreaError
-from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, holes_of, polyline_length_m
+from missions.coverage.geometry import (
+    GEOMETRY_TOLERANCE_M,
+    holes_of,
+    polygons_of,
+    polyline_length_m,
+)
 from missions.coverage.ordering import VARIANTS, order_cells
 from missions.coverage.swaths import CellSweep
 from missions.coverage.turns import Pose, TurnModel
 from missions.coverage.visibility import DEFAULT_INSET_M, VisibilityGraph
-from missions.coverage.wing_paths import WingPattern, approach, wing_cell_variants
+from missions.coverage.wing_paths import WingPattern, approach, shore_lap, wing_cell_variants
 
 MIN_TRANSIT_LEG_M = 5.0
 """Transit corners closer than this to a neighbour are merged where the area allows."""
@@ -54,7 +59,8 @@ class Route:
     ``leg_kinds[i]`` is the kind of the straight leg from point i to point i+1;
     ``cell_spans[k]`` is ``(first, last)`` point index of the k-th cell flown, whose
     path is ``cell_paths[k]`` and passes ``cell_sweeps[k]`` (the camera runs from first
-    to last); ``cell_order[k]`` is that cell's index in the input.
+    to last); ``cell_order[k]`` is that cell's index in the input. A fixed wing's shore
+    laps come after the cells: spans and paths (``lap`` True) with no sweep or order.
     """
 
     points_m: np.ndarray
@@ -101,8 +107,9 @@ def cell_variants(
 
 
 def flown_length_m(path: CellPath, turns: TurnModel) -> float:
-    """Length of a cell path as flown: passes straight, connections by the turn model."""
-    if turns.min_turn_radius_m == 0.0:
+    """Length of a cell path as flown: passes straight, connections by the turn model
+    (a shore lap: its polyline, whose corners turn a little each)."""
+    if turns.min_turn_radius_m == 0.0 or path.lap:
         return path.length_m
     poses = np.array(pass_poses(path), dtype=float).reshape(-1, 2, 3)
     straight = float(np.sum(np.hypot(*(poses[:, 1, :2] - poses[:, 0, :2]).T)))
@@ -211,13 +218,37 @@ def plan_route(
         builder.add_transit(corners)
         spans.append(builder.add_cell(variants[node]))
         previous_point = int(exit_[node])
-    builder.add_transit(graph.path_m(previous_point, 0), end_role=PointRole.START)
+    laps: list[CellPath] = []
+    if wing is not None and sweeps:
+        # A lap along each hole's shore after the cells (wing_paths.shore_lap).
+        here = np.asarray(points[previous_point], dtype=float)
+        for hole in polygons_of(holes):
+            lap = shore_lap(hole, sweeps[0].swath_width_m, wing, here)
+            if lap is None:
+                continue
+            hop = VisibilityGraph(area, [tuple(here), lap.entry_m], allow_outside=allow_outside,
+                                  inset_m=inset_m)
+            corners = hop.path_m(0, 1)
+            if len(corners) == 0:
+                continue
+            if len(corners) >= 2:
+                corners = _wing_transit(np.asarray(corners), lap.entry_heading_rad, wing)
+            builder.add_transit(corners)
+            spans.append(builder.add_cell(lap))
+            laps.append(lap)
+            here = np.asarray(lap.exit_m, dtype=float)
+    if laps:
+        home = VisibilityGraph(area, [tuple(here), tuple(map(float, start_m))],
+                               allow_outside=allow_outside, inset_m=inset_m)
+        builder.add_transit(home.path_m(0, 1), end_role=PointRole.START)
+    else:
+        builder.add_transit(graph.path_m(previous_point, 0), end_role=PointRole.START)
     return Route(
         points_m=np.array(builder.points),
         roles=tuple(builder.roles),
         leg_kinds=tuple(builder.kinds),
         cell_spans=tuple(spans),
-        cell_paths=tuple(variants[node] for node in order),
+        cell_paths=(*(variants[node] for node in order), *laps),
         cell_order=tuple(node // VARIANTS for node in order),
         cell_sweeps=tuple(sweeps[node // VARIANTS] for node in order),
     )

@@ -89,7 +89,8 @@ at every pass end with a run-in of one L1)."""
 
 BULB_RUN_IN_FACTOR = 2.0
 """A pass entered from a bulb turn (a lane change under ``2R``: the plane swings out
-and loops back) gets twice the run-in where the room allows: it leaves the loop off
+and loops back), and a cell's first pass (entered from an approach loop), get twice
+the run-in where the room allows: it leaves the loop off
 its line and across it (``fleet demo``'s wing came onto a pass 11 m off after a run-in
 of 1.5 L1 and left a wedge of 430 m² uncovered)."""
 
@@ -117,6 +118,10 @@ class WingPattern:
         area = slack if self.area_m is None else self.area_m.buffer(GEOMETRY_TOLERANCE_M)
         shapely.prepare(area)
         object.__setattr__(self, "_area_prepared", area)
+
+    def area_covers(self, geometry: BaseGeometry) -> bool:
+        """Whether ``geometry`` lies in the area."""
+        return bool(self._area_prepared.covers(geometry))
 
     def holds_pass(self, start_m: np.ndarray, end_m: np.ndarray) -> bool:
         """Whether a pass from ``start_m`` to ``end_m`` lies in the area."""
@@ -479,9 +484,11 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         turns.append(_turn_candidate(ends[t], starts[t + 1], direction, chosen,
                                      pattern.radius_m)[2:-2])
 
-    def lead(point: np.ndarray, direction: np.ndarray) -> float:
+    def lead(point: np.ndarray, direction: np.ndarray, want_m: float = settle) -> float:
         """Run-in before the first pass / run-out after the last, as far as allowed."""
-        if pattern.fits(np.array([point, point + settle * direction])):
+        if pattern.fits(np.array([point, point + want_m * direction])):
+            return want_m
+        if want_m > settle and pattern.fits(np.array([point, point + settle * direction])):
             return settle
         good, bad = 0.0, settle
         for _ in range(SEARCH_STEPS):
@@ -492,7 +499,9 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
                 bad = mid
         return good
 
-    start_ext[0] = lead(starts[0], -passes[0].direction)
+    # The cell is entered from an approach turn (:func:`approach`), which the plane
+    # leaves off its line as it leaves a bulb.
+    start_ext[0] = lead(starts[0], -passes[0].direction, BULB_RUN_IN_FACTOR * settle)
     end_ext[-1] = lead(ends[-1], passes[-1].direction)
 
     points: list[np.ndarray] = []
@@ -530,4 +539,64 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         entry_heading_rad=math.atan2(first_dir[1], first_dir[0]),
         exit_heading_rad=math.atan2(last_dir[1], last_dir[0]),
         pass_count=count,
+    )
+
+
+LAP_OVERLAP_LEGS = 1
+"""A shore lap flies on past its entry for this many legs, so the stretch where the
+plane was still turning onto it is flown again."""
+
+
+def shore_lap(hole: Polygon, swath_width_m: float, pattern: WingPattern,
+              near_m: np.ndarray) -> CellPath | None:
+    """A lap round ``hole`` half a swath off its shore, entered at the vertex nearest
+    ``near_m`` and flown counter-clockwise, or None when it leaves the allowed space (a
+    no-fly zone beside the hole, an outline without turn room). Its legs are
+    connections, or turnaround legs where it leaves the area (a hole near the outline).
+
+    The one-way cells' passes toward a shore stop where their U-turn fits, up to a turn
+    radius before it; the plane leaves strips at the pass ends and wedges where the
+    shore slants, which no pass reaches (``fleet demo``: 137 m² at the pond's corner).
+    The lap's footprint reaches the shore all round. Its corners are the buffer's, one
+    every 45° and merged to legs of at least a quarter of the turn radius.
+
+    >>> from shapely.geometry import Point, box
+    >>> pond = Point(0, 0).buffer(100.0, quad_segs=6)
+    >>> pattern = WingPattern(radius_m=50.0, settle_m=80.0, allowed_m=box(-500, -500, 500, 500).difference(pond), area_m=box(-500, -500, 500, 500).difference(pond))
+    >>> lap = shore_lap(pond, 60.0, pattern, np.array([400.0, 0.0]))
+    >>> bool(np.hypot(*lap.points_m.T).min() > 120.0), lap.lap, lap.pass_count
+    (True, True, 0)
+    """
+    ring = Polygon(hole.exterior).buffer(0.5 * swath_width_m, quad_segs=2)
+    ring = ring.simplify(0.01)  # collinear buffer points
+    if not isinstance(ring, Polygon) or ring.is_empty:
+        return None
+    points = np.asarray(ring.exterior.coords)[:-1]
+    if not ring.exterior.is_ccw:
+        points = points[::-1]
+    kept = [points[0]]
+    for point in points[1:]:
+        if math.dist(point, kept[-1]) >= MIN_TURN_LEG_FRACTION * pattern.radius_m:
+            kept.append(point)
+    points = np.array(kept)
+    if len(points) < 3:
+        return None
+    first = int(np.argmin(np.hypot(*(points - np.asarray(near_m)).T)))
+    loop = np.roll(points, -first, axis=0)
+    flown = np.vstack([loop, loop[: 1 + LAP_OVERLAP_LEGS]])
+    if not pattern.fits(flown):
+        return None
+    # Where the shore is close to the outline the lap runs in the turn room outside it.
+    kinds = tuple(LegKind.CONNECTION if pattern.area_covers(LineString(flown[i : i + 2]))
+                  else LegKind.TURNAROUND for i in range(len(flown) - 1))
+    heading_in = math.atan2(*(flown[1] - flown[0])[::-1])
+    heading_out = math.atan2(*(flown[-1] - flown[-2])[::-1])
+    return CellPath(
+        points_m=flown,
+        roles=(PointRole.BOUNDARY,) * len(flown),
+        leg_kinds=kinds,
+        entry_heading_rad=heading_in,
+        exit_heading_rad=heading_out,
+        pass_count=0,
+        lap=True,
     )
