@@ -311,6 +311,20 @@ def turn_space_m(area_m: Polygon | MultiPolygon, turnaround_m: float,
     return space
 
 
+def _hole_growth_m(area_m: Polygon | MultiPolygon, planning_m: Polygon | MultiPolygon) -> float:
+    """How far the holes planned on reach past the area's own (simplification grows them).
+
+    >>> from shapely.geometry import box
+    >>> field = box(0, 0, 100, 100)
+    >>> _hole_growth_m(field.difference(box(40, 40, 60, 60)), field.difference(box(39, 40, 60, 60)))
+    1.0
+    """
+    before, after = holes_of(area_m), holes_of(planning_m)
+    if before.is_empty or after.is_empty:
+        return 0.0
+    return float(shapely.hausdorff_distance(before.boundary, after.boundary))
+
+
 def _route_cost(route: Route, turns: TurnModel) -> float:
     transit = 0.0
     points = route.points_m
@@ -448,7 +462,8 @@ def plan_survey(
         wing = WingPattern(radius,
                            flight_model.settle_distance_m * RUN_IN_FACTOR,
                            turn_space_m(planning_area, turnaround_m, keep_out_m),
-                           area_m=planning_area)
+                           area_m=planning_area,
+                           shore_slack_m=_hole_growth_m(area_m, planning_area))
     try:
         route = plan_cells(
             planning_area,

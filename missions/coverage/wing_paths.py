@@ -106,8 +106,10 @@ class WingPattern:
     settle_m: float
     allowed_m: BaseGeometry
     area_m: BaseGeometry | None = None
-    """Where a pass may lie (the area being surveyed; a one-way cell's returns are
-    passes off the cell's lanes); None: anywhere in ``allowed_m``."""
+    """Where a pass may lie (the area being surveyed); None: anywhere in ``allowed_m``."""
+    shore_slack_m: float = 0.0
+    """How far the holes of the area planned on may lie beyond the real shores (the
+    simplification to the vehicle's scale grows them by up to its tolerance)."""
     _prepared: BaseGeometry = field(init=False, repr=False, compare=False)
     _area_prepared: BaseGeometry = field(init=False, repr=False, compare=False)
 
@@ -567,7 +569,9 @@ def shore_lap(hole: Polygon, swath_width_m: float, pattern: WingPattern,
     >>> bool(np.hypot(*lap.points_m.T).min() > 120.0), lap.lap, lap.pass_count
     (True, True, 0)
     """
-    ring = Polygon(hole.exterior).buffer(0.5 * swath_width_m, quad_segs=2)
+    # Half a swath off the real shore, which may lie inside the hole planned on.
+    offset = max(0.5 * swath_width_m - pattern.shore_slack_m, 0.25 * swath_width_m)
+    ring = Polygon(hole.exterior).buffer(offset, quad_segs=2)
     ring = ring.simplify(0.01)  # collinear buffer points
     if not isinstance(ring, Polygon) or ring.is_empty:
         return None

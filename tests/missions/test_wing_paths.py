@@ -210,6 +210,27 @@ def test_every_pass_beside_a_pond_starts_with_a_full_run_in():
     assert shapely.union_all(_turn_legs(mission)).intersection(POND.buffer(-1e-6)).length == 0.0
 
 
+def test_a_lap_along_the_ponds_shore_covers_what_the_passes_stop_short_of():
+    mission = _wing(FIELD_WITH_POND, turnaround_m=250.0)
+    points, roles = mission.waypoints_m, mission.roles
+    lap = np.array([p for p, role in zip(points, roles, strict=True)
+                    if role == PointRole.BOUNDARY])
+    # About half a swath (27 m) off the shore all round, never over the pond, and its
+    # footprint reaches the shore everywhere.
+    distance = shapely.distance(POND.exterior, shapely.points(lap))
+    assert len(lap) >= 8 and np.all((distance > 15.0) & (distance <= 27.0 + 1e-6))
+    assert LineString(lap).intersection(POND).length == 0.0
+    swept = LineString(lap).buffer(27.0)
+    assert swept.covers(POND.buffer(3.0).difference(POND))
+    assert mission.estimates.in_holes_m == 0.0 and mission.estimates.outside_m == 0.0
+
+
+def test_no_lap_where_it_would_cross_a_no_fly_zone():
+    farm = box(560, 300, 600, 600)  # 20 m off the pond's west shore
+    mission = _wing(FIELD_WITH_POND, turnaround_m=250.0, keep_out_m=farm)
+    assert PointRole.BOUNDARY not in mission.roles
+
+
 @pytest.mark.parametrize("shore", ["outline", "no_fly"])
 def test_a_cell_ending_at_a_shore_is_flown_one_way_toward_it(shore):
     # One cell, passes along x from its open west edge to a shore at x = 1000: no room
