@@ -7,6 +7,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -294,3 +295,73 @@ def test_the_wing_covers_its_piece_in_flight_on_every_bench_field():
         assert row["flown_coverage"] >= 0.995, row
         assert 0.9 <= row["time_ratio"] <= 1.1, row
         assert row["ended"] == "landed", row
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_wing_alone_on_a_field_with_a_pond_covers_it_in_flight(tmp_path):
+    # The whole of issue 8's pond case, flown: one ArduPlane (stock 45° bank, L1) given
+    # a field with a pond in its middle, planned, uploaded over MAVLink to the simulator
+    # and flown; the track (the simulator's own, at survey altitude) widened by half a
+    # swath must cover >= 99.5 % of the field, in 0.9-1.1 of the predicted time.
+    from fleet.config import load_fleet
+    from fleet.convert import to_wire_items
+    from fleet.coverage import footprint
+    from fleet.planning import (
+        load_survey,
+        negotiate_ground,
+        plan_missions,
+        starts_from_config,
+        swath_for,
+    )
+    from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
+    from fleet.vehicle_calls import start_survey
+    from mavlink_io.gcs import GroundStation
+
+    lat0, lon0 = 40.45, -3.75
+    m_lon = 111_320.0 * math.cos(math.radians(lat0))
+
+    def lonlat(x: float, y: float) -> list[float]:
+        return [lon0 + x / m_lon, lat0 + y / 111_132.0]
+
+    outer = [(0, 0), (900, 0), (900, 600), (0, 600), (0, 0)]
+    pond = [(450 + 90 * math.cos(a), 300 + 90 * math.sin(a))
+            for a in np.linspace(0, 2 * math.pi, 25)]
+    (tmp_path / "field.geojson").write_text(json.dumps(
+        {"type": "Polygon", "coordinates": [[lonlat(*p) for p in outer],
+                                             [lonlat(*p) for p in pond]]}))
+    start = lonlat(-60, -60)
+    (tmp_path / "fleet.toml").write_text(
+        '[survey]\narea = "field.geojson"\naltitude_m = 60\n\n[[vehicles]]\nname = "wing"\n'
+        'connection = "udpout:127.0.0.1:1"\nautopilot = "ardupilot"\ncruise_speed_m_s = 22\n'
+        'swath_m = 60\nendurance_s = 3600\nmin_turn_radius_m = 50\nturnaround_m = 250\n'
+        f"start = [{start[1]}, {start[0]}]\n")
+    config = with_free_ports(load_fleet(tmp_path / "fleet.toml"))
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    plan = plan_missions(config, survey, negotiate_ground(config, survey, starts), starts)
+    mission = plan.vehicles["wing"].mission
+    assert PointRole.RETURN in mission.roles and PointRole.BOUNDARY in mission.roles
+    homes = {n: (p.latitude_deg, p.longitude_deg) for n, p in starts.items()}
+    time_scale = 60.0
+    with simulated_fleet(config, homes, SimOptions(time_scale=time_scale)) as sims:
+        sim = sims.vehicles[0]
+        with GroundStation([config.vehicles[0].connection], heartbeat_period_s=0.5) as gcs:
+            vehicle = gcs.wait_for_vehicle(config.vehicles[0].system_id, 15.0)
+            vehicle.wait_ready(30.0)
+            report = vehicle.mission.upload(to_wire_items(mission.items), attempts=2)
+            assert getattr(report, "verified", False), report
+            start_survey(vehicle, 30.0)
+            predicted_s = mission.estimates.flight_time_s
+            deadline = time.monotonic() + 3.0 * predicted_s / time_scale + 60.0
+            while (not sim.track() or sim.state.armed) and time.monotonic() < deadline:
+                time.sleep(0.2)
+        track = sim.track()
+    assert not sim.state.armed, "the wing did not land within 3x its predicted time"
+    flown_s = track[-1].time_s - track[0].time_s
+    assert 0.9 <= flown_s / predicted_s <= 1.1, (flown_s, predicted_s)
+    track_m = [survey.frame.to_local(p.latitude_deg, p.longitude_deg) for p in track
+               if p.relative_altitude_m > 0.5]
+    covered = footprint(track_m, swath_for(config, config.vehicles[0])).intersection(
+        survey.area_m).area / survey.area_m.area
+    assert covered >= 0.995, covered
