@@ -31,10 +31,14 @@ Here:
   below the pond). The other ways out were worse: a run-in over the pond is a leg over
   a hole (the README and issue 8 forbid it, and ``in_holes_m`` is a floor); no sweep
   angle keeps passes off the shore of a hole inside the area; cutting the cells
-  differently moves the pass ends, not the shore; a lap along the shore covers a band
-  one swath wide, not the 1.5 L1 (134 m at 22 m/s) the run-in needs. The returns cost
-  about one more pass per lane of those cells, and they are timed (they are flown
+  differently moves the pass ends, not the shore; a lap along the shore alone covers a
+  band one swath wide, not the 1.5 L1 (134 m at 22 m/s) the run-in needs. The returns
+  cost about one more pass per lane of those cells, and they are timed (they are flown
   straight, like passes).
+* **A lap along each shore.** The passes toward a shore stop where their U-turn fits,
+  up to a turn radius short of it; after the cells the plane flies once round each
+  hole half a swath off its shore (:func:`shore_lap`, where it fits), which covers
+  those pass ends and the wedges where the shore slants.
 
 Legs: run-in/run-out and turn legs are ``TURNAROUND`` legs (the room the vehicle needs
 to turn), passes are ``PASS``; turn waypoints have the role ``TURN``, a return's ends
