@@ -21,11 +21,11 @@ each computed once:
     >>> round(public.task().dim_total / 1e4, 1)       # hectares
     31.5
     >>> sorted(public.swath_m), public.no_fly_m       # every swath, nobody's zones
-    (['hexa', 'octo', 'quad'], {})
-    >>> own = public.with_zones_of(config, ["octo"])
-    >>> len(agent_spec(config, own, "octo").forbidden_zones)
+    (['hexa', 'quad', 'wing'], {})
+    >>> own = public.with_zones_of(config, ["wing"])
+    >>> len(agent_spec(config, own, "wing").forbidden_zones)
     1
-    >>> agent_spec(config, own, "octo", private=False).forbidden_zones
+    >>> agent_spec(config, own, "wing", private=False).forbidden_zones
     ()
 """
 

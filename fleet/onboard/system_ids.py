@@ -16,7 +16,7 @@ def vehicle_system_ids(config: FleetConfig) -> dict[str, int]:
     >>> from fleet.config import load_fleet
     >>> from importlib.resources import files
     >>> vehicle_system_ids(load_fleet(files("fleet") / "data" / "demo_fleet.toml"))
-    {'hexa': 1, 'quad': 2, 'octo': 3}
+    {'hexa': 1, 'quad': 2, 'wing': 3}
     """
     ids = {v.name: v.system_id if v.system_id is not None else index + 1
            for index, v in enumerate(config.vehicles)}

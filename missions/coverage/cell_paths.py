@@ -50,6 +50,7 @@ class PointRole(StrEnum):
     SPUR_TIP = "spur_tip"
     TURNAROUND = "turnaround"
     TURN = "turn"  # a fixed wing's lane-change waypoint (wing_paths)
+    RETURN = "return"  # the ends of a one-way cell's straight return from a shore (wing_paths)
 
 
 class LegKind(StrEnum):
@@ -72,6 +73,9 @@ class CellPath:
     entry_heading_rad: float
     exit_heading_rad: float
     pass_count: int
+    lap: bool = False
+    """A fixed wing's lap along a hole's shore (:func:`.wing_paths.shore_lap`): flown
+    as one smooth polyline, no passes."""
 
     @property
     def length_m(self) -> float:
@@ -92,6 +96,7 @@ class CellPath:
             entry_heading_rad=self.exit_heading_rad + math.pi,
             exit_heading_rad=self.entry_heading_rad + math.pi,
             pass_count=self.pass_count,
+            lap=self.lap,
         )
 
     @property

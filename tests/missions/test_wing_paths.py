@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +18,16 @@ from shapely.geometry import LineString, Point, box
 from missions.coverage import SwathSpacing, plan_survey
 from missions.coverage.cell_paths import LegKind, PointRole
 from missions.coverage.geometry import polygons_of
-from missions.coverage.wing_paths import RUN_IN_FACTOR, pass_order, skip_stride
+from missions.coverage.pipeline import turn_space_m
+from missions.coverage.swaths import ParallelSwaths
+from missions.coverage.wing_paths import (
+    RUN_IN_FACTOR,
+    WingPattern,
+    pass_order,
+    shore_side,
+    skip_stride,
+    wing_cell_variants,
+)
 from missions.files import read_area
 from missions.flight_model import FixedWingModel, MultirotorModel, turn_radius_for
 from missions.geodesy import LocalFrame
@@ -150,3 +164,204 @@ def test_a_wing_keeps_its_passes_parallel_and_prefers_covering_to_saving_seconds
     mission = _wing(area, turnaround_m=150.0, start_m=start)
     assert len({round(angle, 6) % 180.0 for angle in mission.sweep_angles_deg}) == 1
     assert mission.estimates.covered_fraction >= 0.995
+
+
+def _run_ins(mission) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(run-in start, pass start, pass end) of every pass the plan relies on: each PASS
+    leg from a PASS_START waypoint (a one-way cell's returns begin at RETURN ones)."""
+    points, roles, kinds = mission.waypoints_m, mission.roles, mission.leg_kinds
+    found = []
+    for i, kind in enumerate(kinds):
+        if kind == LegKind.PASS and roles[i] == PointRole.PASS_START:
+            before = points[i - 1] if i > 0 and roles[i - 1] == PointRole.TURNAROUND else points[i]
+            found.append((before, points[i], points[i + 1]))
+    return found
+
+
+def _assert_every_pass_runs_in(mission, allowed) -> None:
+    """Each pass is preceded by a straight run-in on its own line, 1.5 settle distances
+    long (L1 converged before the pass begins), inside the allowed space."""
+    need_m = WING.settle_distance_m * RUN_IN_FACTOR
+    slack = allowed.buffer(1e-6)
+    short = []
+    for before, start, end in _run_ins(mission):
+        run_in_m = math.dist(before, start)
+        heading = np.subtract(end, start) / math.dist(start, end)
+        along = np.subtract(start, before) / max(run_in_m, 1e-9)
+        if run_in_m < need_m - 1e-6 or float(np.dot(heading, along)) < 1.0 - 1e-9:
+            short.append((tuple(np.round(start)), round(run_in_m, 1)))
+        assert slack.covers(LineString([before, start]))
+    assert not short, f"passes without a run-in of {need_m:.0f} m: {short}"
+
+
+def test_every_pass_beside_a_pond_starts_with_a_full_run_in():
+    # Issue 8: passes that began at the pond's shore had no room for a run-in, so the
+    # plane was still converging on the line along the first 1.5 L1 (bench_flight: the
+    # pond field's wing flew 96.6 % of its piece). The cells above and below the pond
+    # are now flown one way, every pass toward the shore.
+    mission = _wing(FIELD_WITH_POND, turnaround_m=250.0)
+    allowed = turn_space_m(FIELD_WITH_POND, 250.0)
+    _assert_every_pass_runs_in(mission, allowed)
+    e = mission.estimates
+    assert e.in_holes_m == 0.0 and e.outside_m == 0.0
+    assert e.covered_fraction >= 0.995
+    # The returns are there (the one-way cells) and none of them crosses the pond.
+    returns = [i for i, role in enumerate(mission.roles) if role == PointRole.RETURN]
+    assert len(returns) >= 4
+    assert shapely.union_all(_turn_legs(mission)).intersection(POND.buffer(-1e-6)).length == 0.0
+
+
+def test_a_lap_along_the_ponds_shore_covers_what_the_passes_stop_short_of():
+    mission = _wing(FIELD_WITH_POND, turnaround_m=250.0)
+    points, roles = mission.waypoints_m, mission.roles
+    lap = np.array([p for p, role in zip(points, roles, strict=True)
+                    if role == PointRole.BOUNDARY])
+    # About half a swath (27 m) off the shore all round, never over the pond, and its
+    # footprint reaches the shore everywhere.
+    distance = shapely.distance(POND.exterior, shapely.points(lap))
+    assert len(lap) >= 8 and np.all((distance > 15.0) & (distance <= 27.0 + 1e-6))
+    assert LineString(lap).intersection(POND).length == 0.0
+    swept = LineString(lap).buffer(27.0)
+    assert swept.covers(POND.buffer(3.0).difference(POND))
+    assert mission.estimates.in_holes_m == 0.0 and mission.estimates.outside_m == 0.0
+
+
+def test_no_lap_where_it_would_cross_a_no_fly_zone():
+    farm = box(560, 300, 600, 600)  # 20 m off the pond's west shore
+    mission = _wing(FIELD_WITH_POND, turnaround_m=250.0, keep_out_m=farm)
+    assert PointRole.BOUNDARY not in mission.roles
+
+
+@pytest.mark.parametrize("shore", ["outline", "no_fly"])
+def test_a_cell_ending_at_a_shore_is_flown_one_way_toward_it(shore):
+    # One cell, passes along x from its open west edge to a shore at x = 1000: no room
+    # beyond the east edge, or a no-fly zone in the turn room there.
+    field = box(0, 0, 1000, 400)
+    if shore == "outline":
+        allowed = field.union(box(-250.0, -250.0, 0.0, 650.0))
+    else:
+        allowed = turn_space_m(field, 250.0, keep_out_m=box(1000.0, -300.0, 1100.0, 700.0))
+    pattern = WingPattern(RADIUS_M, WING.settle_distance_m * RUN_IN_FACTOR, allowed,
+                          area_m=field)
+    sweep = ParallelSwaths().generate(field, 54.0, 0.0)
+    assert shore_side(sweep, pattern) == 1
+    for path in wing_cell_variants(sweep, pattern):
+        points, roles, kinds = path.points_m, path.roles, path.leg_kinds
+        toward = [points[i + 1] - points[i] for i, kind in enumerate(kinds)
+                  if kind == LegKind.PASS and roles[i] == PointRole.PASS_START]
+        assert len(toward) == sweep.pass_count
+        assert all(d[0] > 0.0 for d in toward)  # every lane flown toward the shore
+        assert PointRole.RETURN in roles
+        assert pattern.fits(points)
+
+
+def test_a_field_without_a_shore_keeps_both_ways():
+    pattern = WingPattern(RADIUS_M, WING.settle_distance_m * RUN_IN_FACTOR,
+                          FIELD.buffer(250.0), area_m=FIELD)
+    sweep = ParallelSwaths().generate(FIELD, 54.0, 0.0)
+    assert shore_side(sweep, pattern) == 0
+    path = wing_cell_variants(sweep, pattern)[0]
+    assert PointRole.RETURN not in path.roles
+
+
+def test_the_demo_wing_runs_in_on_every_pass_around_its_pond():
+    path = Path(__file__).parents[2] / "fleet" / "data" / "demo_area.geojson"
+    polygons = read_area(path)
+    frame = LocalFrame.for_polygons(list(polygons))
+    area = shapely.union_all([frame.polygon_to_local(p) for p in polygons])
+    start = tuple(np.asarray(polygons_of(area)[0].exterior.coords)[0])
+    mission = _wing(area, turnaround_m=250.0, start_m=start, sweep_angle_deg=90.0)
+    _assert_every_pass_runs_in(mission, turn_space_m(area, 250.0))
+    assert mission.estimates.in_holes_m == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_the_wing_covers_its_piece_in_flight_on_every_bench_field():
+    # Issue 8's simulator floor on bench_flight's fields (seed 1), above all the pond's,
+    # where passes starting at the shore had no run-in and the wing flew 96.6 % of its
+    # piece: planned, uploaded over MAVLink and flown by the simulator's L1 wing.
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run(
+        [sys.executable, str(root / "tools" / "bench_flight.py"), "--json", "--seed", "1",
+         "--fields", "3", "--time-scale", "100"],
+        capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(root)),
+        timeout=850, check=False)
+    assert done.returncode == 0, done.stderr
+    wings = {r["field"]: r for r in json.loads(done.stdout)["vehicles"]
+             if r["airframe"].startswith("fixed_wing")}
+    assert set(wings) == {"rectangle", "l_shape", "pond"}
+    for row in wings.values():
+        assert row["flown_coverage"] >= 0.995, row
+        assert 0.9 <= row["time_ratio"] <= 1.1, row
+        assert row["ended"] == "landed", row
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_wing_alone_on_a_field_with_a_pond_covers_it_in_flight(tmp_path):
+    # The whole of issue 8's pond case, flown: one ArduPlane (stock 45° bank, L1) given
+    # a field with a pond in its middle, planned, uploaded over MAVLink to the simulator
+    # and flown; the track (the simulator's own, at survey altitude) widened by half a
+    # swath must cover >= 99.5 % of the field, in 0.9-1.1 of the predicted time.
+    from fleet.config import load_fleet
+    from fleet.convert import to_wire_items
+    from fleet.coverage import footprint
+    from fleet.planning import (
+        load_survey,
+        negotiate_ground,
+        plan_missions,
+        starts_from_config,
+        swath_for,
+    )
+    from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
+    from fleet.vehicle_calls import start_survey
+    from mavlink_io.gcs import GroundStation
+
+    lat0, lon0 = 40.45, -3.75
+    m_lon = 111_320.0 * math.cos(math.radians(lat0))
+
+    def lonlat(x: float, y: float) -> list[float]:
+        return [lon0 + x / m_lon, lat0 + y / 111_132.0]
+
+    outer = [(0, 0), (900, 0), (900, 600), (0, 600), (0, 0)]
+    pond = [(450 + 90 * math.cos(a), 300 + 90 * math.sin(a))
+            for a in np.linspace(0, 2 * math.pi, 25)]
+    (tmp_path / "field.geojson").write_text(json.dumps(
+        {"type": "Polygon", "coordinates": [[lonlat(*p) for p in outer],
+                                             [lonlat(*p) for p in pond]]}))
+    start = lonlat(-60, -60)
+    (tmp_path / "fleet.toml").write_text(
+        '[survey]\narea = "field.geojson"\naltitude_m = 60\n\n[[vehicles]]\nname = "wing"\n'
+        'connection = "udpout:127.0.0.1:1"\nautopilot = "ardupilot"\ncruise_speed_m_s = 22\n'
+        'swath_m = 60\nendurance_s = 3600\nmin_turn_radius_m = 50\nturnaround_m = 250\n'
+        f"start = [{start[1]}, {start[0]}]\n")
+    config = with_free_ports(load_fleet(tmp_path / "fleet.toml"))
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    plan = plan_missions(config, survey, negotiate_ground(config, survey, starts), starts)
+    mission = plan.vehicles["wing"].mission
+    assert PointRole.RETURN in mission.roles and PointRole.BOUNDARY in mission.roles
+    homes = {n: (p.latitude_deg, p.longitude_deg) for n, p in starts.items()}
+    time_scale = 60.0
+    with simulated_fleet(config, homes, SimOptions(time_scale=time_scale)) as sims:
+        sim = sims.vehicles[0]
+        with GroundStation([config.vehicles[0].connection], heartbeat_period_s=0.5) as gcs:
+            vehicle = gcs.wait_for_vehicle(config.vehicles[0].system_id, 15.0)
+            vehicle.wait_ready(30.0)
+            report = vehicle.mission.upload(to_wire_items(mission.items), attempts=2)
+            assert getattr(report, "verified", False), report
+            start_survey(vehicle, 30.0)
+            predicted_s = mission.estimates.flight_time_s
+            deadline = time.monotonic() + 3.0 * predicted_s / time_scale + 60.0
+            while (not sim.track() or sim.state.armed) and time.monotonic() < deadline:
+                time.sleep(0.2)
+        track = sim.track()
+    assert not sim.state.armed, "the wing did not land within 3x its predicted time"
+    flown_s = track[-1].time_s - track[0].time_s
+    assert 0.9 <= flown_s / predicted_s <= 1.1, (flown_s, predicted_s)
+    track_m = [survey.frame.to_local(p.latitude_deg, p.longitude_deg) for p in track
+               if p.relative_altitude_m > 0.5]
+    covered = footprint(track_m, swath_for(config, config.vehicles[0])).intersection(
+        survey.area_m).area / survey.area_m.area
+    assert covered >= 0.995, covered
