@@ -14,8 +14,19 @@ at the speed at which the autopilot rounds it within its waypoint radius:
   The arc whose apex is ``r`` from a corner with heading change θ has the radius
   ``ρ = r cos(θ/2) / (1 − cos(θ/2))``, so the corner speed is ``√(a_c ρ)``.
 * PX4 (``FlightTaskAutoLineSmoothVel``, ``TrajMath::computeMaxSpeedInWaypoint``):
-  ``√(MPC_XY_TRAJ_P · MPC_ACC_HOR · NAV_ACC_RAD · tan(α/2))`` where α = π − θ is the
-  angle between the legs.
+  ``√(MPC_XY_TRAJ_P · MPC_ACC_HOR · r · tan(α/2))`` where α = π − θ is the angle between
+  the legs and ``r`` the waypoint's acceptance radius. A multicopter takes a waypoint's
+  param2 over ``NAV_ACC_RAD`` when it is > 0 (``src/modules/navigator/mission_block.cpp``:
+  ``is_mission_item_reached`` and ``mission_item_to_position_setpoint``; the smoothing
+  reads it from the setpoint triplet, ``PositionSmoothing::_getMaxXYSpeed``). PX4 starts
+  the next leg once within ``r``, so a corner is cut by about ``r sin(θ/2)``: 7 m at a
+  90° lane change with the stock 10 m, a strip the swath no longer covers at the area's
+  edge. :meth:`MultirotorModel.acceptance_radii_m` is therefore the radius each PX4
+  waypoint gets in its param2 (the mission builder writes it; the corner speed above
+  uses it): the one that cuts the corner by :data:`PX4_CORNER_CUT_M`, at least
+  ``corner_acceptance_m`` (2 m: a vehicle tracking its line within a metre still enters
+  it, so the item never stalls), at most ``NAV_ACC_RAD`` and half the shorter leg.
+  ArduCopter ignores param2 (it rounds by ``WPNAV_RADIUS``) and gets 0.
 
 Stock values: ArduCopter ``WPNAV_SPEED`` 1000 cm/s, ``WPNAV_ACCEL`` 250 cm/s²,
 ``WPNAV_JERK`` 1 m/s³, ``WPNAV_RADIUS`` 200 cm, ``WPNAV_SPEED_UP`` 250 cm/s,
@@ -61,6 +72,12 @@ from typing import Literal, Protocol
 import numpy as np
 
 GRAVITY_M_S2 = 9.80665
+
+PX4_CORNER_CUT_M = 0.5
+"""How far a PX4 multicopter may cut a corner inside its acceptance radius (metres)."""
+
+PX4_CORNER_ACCEPTANCE_M = 2.0
+"""The smallest acceptance radius written into a PX4 waypoint's param2 (metres)."""
 
 CornerRule = Literal["ardupilot", "px4"]
 
@@ -122,11 +139,19 @@ class MultirotorModel:
     land_speed_m_s: float = 0.5
     land_slow_below_m: float = 10.0
     corner_rule: CornerRule = "ardupilot"
+    corner_acceptance_m: float = 0.0
+    """PX4: the smallest acceptance radius written into a waypoint's param2 (0: none is
+    written and every corner is rounded by ``waypoint_radius_m``)."""
 
     def __post_init__(self) -> None:
         for name in ("speed_m_s", "acceleration_m_s2", "jerk_m_s3", "waypoint_radius_m",
                      "corner_acceleration_m_s2", "climb_m_s", "descent_m_s", "land_speed_m_s"):
             _require_positive(name, getattr(self, name))
+        if not (math.isfinite(self.corner_acceptance_m) and self.corner_acceptance_m >= 0.0):
+            raise ValueError("flight model: corner_acceptance_m must be zero or more")
+        if self.corner_acceptance_m > 0.0 and self.corner_rule != "px4":
+            raise ValueError("flight model: only PX4 takes a per-waypoint acceptance radius "
+                             "(ArduCopter rounds every corner by WPNAV_RADIUS)")
         if not (math.isfinite(self.land_slow_below_m) and self.land_slow_below_m >= 0.0):
             raise ValueError("flight model: land_slow_below_m must be zero or more")
 
@@ -147,7 +172,8 @@ class MultirotorModel:
         """PX4's stock ``MPC_*`` / ``NAV_ACC_RAD`` values (see the module docstring)."""
         values: dict = dict(acceleration_m_s2=3.0, jerk_m_s3=4.0, waypoint_radius_m=10.0,
                             corner_acceleration_m_s2=None, climb_m_s=3.0, descent_m_s=1.5,
-                            land_speed_m_s=0.7, land_slow_below_m=5.0)
+                            land_speed_m_s=0.7, land_slow_below_m=5.0,
+                            corner_acceptance_m=PX4_CORNER_ACCEPTANCE_M)
         values.update(overrides)
         if values["corner_acceleration_m_s2"] is None:
             # MPC_XY_TRAJ_P × MPC_ACC_HOR (FlightTaskAutoLineSmoothVel::_getMaxXYSpeed).
@@ -158,14 +184,61 @@ class MultirotorModel:
     def turn_radius_m(self) -> float:
         return 0.0
 
-    def corner_speed_m_s(self, heading_change_rad: float | np.ndarray) -> np.ndarray | float:
-        """The speed the autopilot passes a corner at (its cruise speed for a straight one)."""
+    @property
+    def simplify_scale_m(self) -> float:
+        """The scale the outline is simplified to: the autopilot's own corner rounding
+        (``WPNAV_RADIUS`` / ``NAV_ACC_RAD``), whatever radius the mission writes per
+        waypoint, so a change of that rule never moves the plan's geometry."""
+        return self.waypoint_radius_m
+
+    def _corner_radius_m(self, theta: np.ndarray,
+                         room_m: np.ndarray | float = math.inf) -> np.ndarray:
+        """The radius each corner is rounded by: ``waypoint_radius_m``, or with
+        ``corner_acceptance_m`` the param2 the mission writes (module docstring), for a
+        heading change ``theta`` with ``room_m`` of the shorter adjacent leg."""
+        theta = np.asarray(theta, dtype=float)
+        if self.corner_acceptance_m <= 0.0:
+            return np.full_like(theta, self.waypoint_radius_m)
+        with np.errstate(divide="ignore"):
+            cut = PX4_CORNER_CUT_M / np.sin(np.maximum(theta, 1e-9) / 2.0)
+        radius = np.minimum(np.minimum(cut, self.waypoint_radius_m), 0.5 * np.asarray(room_m))
+        return np.maximum(radius, min(self.corner_acceptance_m, self.waypoint_radius_m))
+
+    def acceptance_radii_m(self, points_m: np.ndarray) -> np.ndarray:
+        """The acceptance radius to write into each point's waypoint (param2), rounded to
+        0.1 m; 0 (the autopilot's own) at both ends, at repeated points, and for every
+        point of an autopilot that takes none (``corner_acceptance_m`` 0).
+
+        >>> square = np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 30.0], [0.0, 30.0]])
+        >>> MultirotorModel.px4(8.0).acceptance_radii_m(square).tolist()
+        [0.0, 2.0, 2.0, 0.0]
+        >>> MultirotorModel.ardupilot().acceptance_radii_m(square).tolist()
+        [0.0, 0.0, 0.0, 0.0]
+        """
+        points = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        radii = np.zeros(len(points))
+        if self.corner_acceptance_m <= 0.0 or len(points) < 3:
+            return radii
+        # Corners between distinct neighbours (repeated points carry no heading).
+        distinct = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-9])
+        index = np.nonzero(distinct)[0]
+        lengths, change = heading_changes_rad(points[index])
+        if len(change) == 0:
+            return radii
+        room = np.minimum(lengths[:-1], lengths[1:])
+        radii[index[1:-1]] = np.round(self._corner_radius_m(change, room), 1)
+        return radii
+
+    def corner_speed_m_s(self, heading_change_rad: float | np.ndarray,
+                         room_m: np.ndarray | float = math.inf) -> np.ndarray | float:
+        """The speed the autopilot passes a corner at (its cruise speed for a straight one);
+        ``room_m``: the shorter of its two legs (PX4's radius is at most half of it)."""
         theta = np.clip(np.asarray(heading_change_rad, dtype=float), 0.0, math.pi)
         with np.errstate(divide="ignore", invalid="ignore"):
             if self.corner_rule == "px4":
                 alpha = math.pi - theta
-                speed = np.sqrt(self.corner_acceleration_m_s2 * self.waypoint_radius_m
-                                * np.tan(alpha / 2.0))
+                radius = np.round(self._corner_radius_m(theta, room_m), 1)
+                speed = np.sqrt(self.corner_acceleration_m_s2 * radius * np.tan(alpha / 2.0))
             else:
                 half_cos = np.cos(theta / 2.0)
                 rho = self.waypoint_radius_m * half_cos / np.maximum(1.0 - half_cos, 1e-12)
@@ -235,7 +308,9 @@ class MultirotorModel:
         lengths, change = heading_changes_rad(points_m)
         if len(lengths) == 0:
             return 0.0
-        limit = np.concatenate([[0.0], np.atleast_1d(self.corner_speed_m_s(change)), [0.0]])
+        room = np.minimum(lengths[:-1], lengths[1:])
+        limit = np.concatenate([[0.0], np.atleast_1d(self.corner_speed_m_s(change, room)),
+                                [0.0]])
         # Forward then backward: a corner cannot be passed faster than the vehicle can
         # speed up to (or brake from) within the legs around it.
         speeds, legs = limit.tolist(), lengths.tolist()

@@ -129,16 +129,22 @@ class MultirotorFlight:
         return fillet.speed_m_s
 
     def corner_fillet(self, before: tuple[float, float], corner: tuple[float, float],
-                      after: tuple[float, float], cruise_m_s: float) -> Fillet | None:
+                      after: tuple[float, float], cruise_m_s: float,
+                      item_acceptance_m: float = 0.0) -> Fillet | None:
         """The turn flown through ``corner`` between the legs from ``before`` and to
         ``after`` (north/east metres): a circle tangent to both legs, flown at
         sqrt(a r); None when the course goes straight on or reverses (it stops there).
 
         ArduCopter: the apex passes WPNAV_RADIUS from the corner (the SCurve condition),
         r = R sin(h) / (1 - sin(h)) with h half the angle between the legs. PX4: the
-        tangent points lie NAV_ACC_RAD from the corner, r = d tan(h) (TrajMath
-        computeMaxSpeedInWaypoint draws the same circle). On short legs the turn shrinks
-        to start no earlier than half way along either leg.
+        tangent points lie the acceptance radius d from the corner, r = d tan(h) (TrajMath
+        computeMaxSpeedInWaypoint draws the same circle); d is ``item_acceptance_m``, the
+        waypoint's param2, when it is > 0, else NAV_ACC_RAD
+        (src/modules/navigator/mission_block.cpp: is_mission_item_reached takes
+        _mission_item.acceptance_radius over the parameter for a rotary wing, and
+        mission_item_to_position_setpoint hands it to the smoothing through the setpoint
+        triplet). ArduCopter ignores param2. On short legs the turn shrinks to start no
+        earlier than half way along either leg.
         """
         turn_deg = turn_angle_deg(*before, *corner, *after)
         if turn_deg < 0.5 or turn_deg > 179.0:
@@ -149,7 +155,8 @@ class MultirotorFlight:
             return None
         half = math.radians(180.0 - turn_deg) / 2.0
         if self.accepts_at_radius:
-            tangent_m = self.waypoint_radius_m
+            finite = math.isfinite(item_acceptance_m) and item_acceptance_m > 0.0
+            tangent_m = item_acceptance_m if finite else self.waypoint_radius_m
         else:
             s = math.sin(half)
             tangent_m = self.waypoint_radius_m * s / (1.0 - s) / math.tan(half)

@@ -897,8 +897,11 @@ class VehicleModel:
             if after is None or turn_deg is None:
                 seg.end_speed_m_s = 0.0
             else:
+                item = self._mission[seq]
+                # PX4 reads a waypoint's param2 as its acceptance radius (kinematics).
+                accept_m = float(item.param2) if item.command == NAV_WAYPOINT else 0.0
                 seg.fillet = flight.corner_fillet(here, target, self._local(*after),
-                                                  self._speed_m_s)
+                                                  self._speed_m_s, accept_m)
                 if seg.fillet is not None:
                     seg.end_speed_m_s = seg.fillet.speed_m_s
                 else:  # straight on at speed, or a reversal: stop

@@ -6,7 +6,9 @@ Layout, the way QGroundControl's survey item lays it out:
    fixed-wing, 15°; yaw NaN = keep the autopilot's heading mode);
 2. ``DO_CHANGE_SPEED`` (param1: 1 = ground speed for a multicopter, 0 = airspeed for a
    fixed-wing; param2 the speed; param3 −1 = throttle unchanged);
-3. ``NAV_WAYPOINT`` for every corner of the route; at each cell's first waypoint
+3. ``NAV_WAYPOINT`` for every corner of the route (param2: the acceptance radius the
+   flight model gives it, :meth:`missions.flight_model.MultirotorModel.acceptance_radii_m`;
+   0 = the autopilot's own, all but a PX4 multicopter); at each cell's first waypoint
    ``DO_SET_CAM_TRIGG_DIST`` (distance, 0, trigger once now = 1) starts the camera, at
    its last waypoint ``DO_SET_CAM_TRIGG_DIST`` 0 stops it, so that transits between
    cells take no pictures;
@@ -127,8 +129,17 @@ def build_items(
     trigger_distance_m: float | None,
     ending: MissionEnding,
     fixed_wing: bool,
+    acceptance_radii_m: np.ndarray | None = None,
 ) -> tuple[MissionItem, ...]:
-    """The mission items for ``route``; positions via ``frame`` (local metres → WGS84)."""
+    """The mission items for ``route``; positions via ``frame`` (local metres → WGS84).
+
+    ``acceptance_radii_m`` (one per route point, metres; None: all 0) goes into each
+    waypoint's param2."""
+    radii = np.zeros(len(route.points_m)) if acceptance_radii_m is None else \
+        np.asarray(acceptance_radii_m, dtype=float)
+    if radii.shape != (len(route.points_m),):
+        raise ValueError(f"acceptance_radii_m needs one radius per route point "
+                         f"({len(route.points_m)}), got shape {radii.shape}")
     latitudes, longitudes = frame.to_geodetic(route.points_m[:, 0], route.points_m[:, 1])
     lat_e7 = [deg_to_e7(float(value)) for value in np.atleast_1d(latitudes)]
     lon_e7 = [deg_to_e7(float(value)) for value in np.atleast_1d(longitudes)]
@@ -163,6 +174,7 @@ def build_items(
             add(
                 command=MavCmd.NAV_WAYPOINT,
                 frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
+                param2=float(radii[index]),
                 param4=math.nan,
                 latitude_e7=position[0],
                 longitude_e7=position[1],

@@ -288,13 +288,14 @@ def outline_area_m2(area: Polygon | MultiPolygon) -> float:
 
 
 def simplify_tolerance_m(model: FlightModel, swath_width_m: float) -> float:
-    """The vehicle's scale for :func:`.geometry.simplify_to_scale`: its waypoint radius
-    (a multirotor; ``WPNAV_RADIUS``, ``NAV_ACC_RAD``) or a quarter of its turn radius (a
-    fixed wing), at most a tenth of the swath so the footprint still reaches the edge."""
+    """The vehicle's scale for :func:`.geometry.simplify_to_scale`: its autopilot's corner
+    rounding (a multirotor, ``MultirotorModel.simplify_scale_m``: ``WPNAV_RADIUS``,
+    ``NAV_ACC_RAD``, not the radius written per waypoint) or a quarter of its turn radius
+    (a fixed wing), at most a tenth of the swath so the footprint still reaches the edge."""
     if model.turn_radius_m > 0.0:
         scale = 0.25 * model.turn_radius_m
     else:
-        scale = float(getattr(model, "waypoint_radius_m", 0.0))
+        scale = float(getattr(model, "simplify_scale_m", 0.0))
     return min(scale, 0.1 * swath_width_m)
 
 
@@ -501,6 +502,8 @@ def plan_survey(
             trigger_distance_m=resolved.trigger_distance_m,
             ending=ending,
             fixed_wing=fixed_wing,
+            acceptance_radii_m=(flight_model.acceptance_radii_m(route.points_m)
+                                if isinstance(flight_model, MultirotorModel) else None),
         )
         home = frame.point_to_geodetic(start[0], start[1])
         if max_items is not None and len(items) > max_items:

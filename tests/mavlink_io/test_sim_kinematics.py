@@ -99,6 +99,32 @@ def test_px4_accepts_a_waypoint_within_nav_acc_rad_and_cuts_the_corner() -> None
     assert math.dist(local(entered), (200.0, 0.0)) <= flight.waypoint_radius_m + 1.0
 
 
+@pytest.mark.parametrize("param2_m", [2.0, 5.5])
+def test_px4_takes_a_waypoint_param2_over_nav_acc_rad(param2_m: float) -> None:
+    # mission_block.cpp: a rotary wing's item acceptance radius (param2 > 0) replaces
+    # NAV_ACC_RAD, for the acceptance and for the corner speed the smoothing plans.
+    flight = MultirotorFlight.px4()
+    _, events, states = fly(copter(flight, mission_end="hold"),
+                            [wp(0, 0, 0), wp(1, 200, 0, param2=param2_m), wp(2, 200, 200)],
+                            120.0)
+    assert [e.seq for e in events if e.kind == "item_reached"] == [0, 1, 2]
+    closest = min(math.dist(local(s), (200.0, 0.0)) for s in states)
+    assert closest == pytest.approx(param2_m * (math.sqrt(2) - 1), abs=0.05)
+    at_corner = min(states, key=lambda s: math.dist(local(s), (200.0, 0.0)))
+    # sqrt(MPC_XY_TRAJ_P * MPC_ACC_HOR * param2 * tan 45 deg)
+    assert at_corner.ground_speed_m_s == pytest.approx(math.sqrt(0.5 * 3.0 * param2_m), abs=0.05)
+    entered = next(s for s in states if s.mission_seq == 2)
+    assert math.dist(local(entered), (200.0, 0.0)) <= param2_m + 1.0
+
+
+def test_arducopter_ignores_a_waypoint_param2() -> None:
+    flight = MultirotorFlight.arducopter()
+    _, _, states = fly(copter(flight, mission_end="hold"),
+                       [wp(0, 0, 0), wp(1, 200, 0, param2=8.0), wp(2, 200, 200)], 90.0)
+    closest = min(math.dist(local(s), (200.0, 0.0)) for s in states)
+    assert closest == pytest.approx(flight.waypoint_radius_m, abs=0.05)  # WPNAV_RADIUS
+
+
 def test_track_is_the_same_whatever_the_step_length() -> None:
     """The time scale only changes how much simulated time one call steps."""
     items = [wp(0, 0, 0), wp(1, 150, 0), wp(2, 150, 40), wp(3, 0, 40)]

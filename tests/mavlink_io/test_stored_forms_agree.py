@@ -27,6 +27,7 @@ def _items() -> list[MissionItem]:
     raw = [
         (16, 6, (0.0, 0.0, 0.0, NAN), located),            # NAV_WAYPOINT, yaw unchanged
         (16, 3, (2.0, 5.0, 0.0, 0.0), located),            # with a hold and an acceptance radius
+        (16, 6, (0.0, 5.7, 0.0, NAN), located),            # PX4's acceptance radius (not a float32)
         (17, 6, (0.0, 0.0, -60.0, NAN), located),          # NAV_LOITER_UNLIM counter-clockwise
         (17, 6, (0.0, 0.0, 75.5, NAN), located),
         (19, 6, (30.0, 0.0, 1.0, 0.0), located),           # NAV_LOITER_TIME

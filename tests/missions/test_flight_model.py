@@ -42,10 +42,13 @@ def test_corner_speed_falls_with_the_turn_angle():
         assert speeds[0] == model.speed_m_s and speeds[-1] == 0.0
         assert np.all(np.diff(speeds) <= 1e-12)
         assert 0.0 < speeds[4] < model.speed_m_s
-    # PX4: √(MPC_XY_TRAJ_P · MPC_ACC_HOR · NAV_ACC_RAD · tan(α/2)) with α = 90°.
+    # PX4: √(MPC_XY_TRAJ_P · MPC_ACC_HOR · r · tan(α/2)) with α = 90° and r the 2 m the
+    # mission writes into param2; NAV_ACC_RAD (10 m) when no radius is written.
     assert MultirotorModel.px4(speed_m_s=20.0).corner_speed_m_s(math.pi / 2) == pytest.approx(
-        math.sqrt(0.5 * 3.0 * 10.0 * 1.0)
+        math.sqrt(0.5 * 3.0 * 2.0 * 1.0)
     )
+    stock = MultirotorModel.px4(speed_m_s=20.0, corner_acceptance_m=0.0)
+    assert stock.corner_speed_m_s(math.pi / 2) == pytest.approx(math.sqrt(0.5 * 3.0 * 10.0))
     # A larger waypoint radius lets the vehicle carry more speed through the corner.
     wide = MultirotorModel.ardupilot(waypoint_radius_m=8.0)
     assert wide.corner_speed_m_s(math.pi / 2) > MultirotorModel.ardupilot().corner_speed_m_s(
@@ -215,3 +218,45 @@ def test_quick_lawnmower_time_agrees_with_the_planned_estimate(model, swath_m, t
                              altitude_m=40.0,
                              run_in_m=getattr(model, "settle_distance_m", 0.0))
     assert quick == pytest.approx(mission.estimates.flight_time_s, rel=0.1)
+
+
+def test_px4_acceptance_radii_cut_each_corner_by_half_a_metre_within_their_bounds():
+    px4 = MultirotorModel.px4(8.0)
+    # Two lane changes (90°), a shallow shore bend (10°), a straight-on point, then a 90°
+    # corner after a 3 m leg.
+    bend = math.radians(10.0)
+    heading = np.array([-math.cos(bend), math.sin(bend)])
+    p3 = np.array([140.0, 30.0])
+    p4 = p3 + 60.0 * heading
+    p5 = p4 + 3.0 * heading
+    p6 = p5 + 40.0 * np.array([heading[1], -heading[0]])
+    points = np.array([[0.0, 0.0], [200.0, 0.0], [200.0, 30.0], p3, p4, p5, p6])
+    radii = px4.acceptance_radii_m(points)
+    assert radii[0] == 0.0 and radii[-1] == 0.0
+    assert radii[1] == 2.0 and radii[2] == 2.0                   # lane changes: the floor
+    assert radii[3] == pytest.approx(0.5 / math.sin(bend / 2), abs=0.05)   # 5.7 m
+    assert radii[4] == 2.0 and radii[5] == 2.0   # half the 3 m leg is under the floor
+    # The corner speed is the one PX4 computes from the radius written there.
+    change, r = math.radians(10.0), float(radii[3])
+    assert px4.corner_speed_m_s(change) == pytest.approx(
+        min(8.0, math.sqrt(1.5 * r * math.tan((math.pi - change) / 2))), rel=1e-3)
+    # Repeated points get no radius and do not shift the others.
+    doubled = np.vstack([points[:2], points[1:2], points[2:]])
+    assert px4.acceptance_radii_m(doubled).tolist() == [radii[0], radii[1], 0.0,
+                                                        *radii[2:].tolist()]
+    # ArduCopter rounds by WPNAV_RADIUS whatever param2 holds, so nothing is written.
+    assert not MultirotorModel.ardupilot().acceptance_radii_m(points).any()
+    with pytest.raises(ValueError, match="only PX4"):
+        MultirotorModel.ardupilot(corner_acceptance_m=2.0)
+
+
+def test_px4_lane_changes_cost_the_time_of_their_written_radius():
+    # A lawnmower: the 2 m radius slows each lane change further than NAV_ACC_RAD would.
+    rows = [[x, 30.0 * k] for k in range(6) for x in ((0.0, 200.0) if k % 2 == 0
+                                                      else (200.0, 0.0))]
+    path = np.array(rows)
+    written = MultirotorModel.px4(8.0).path_time_s(path)
+    stock = MultirotorModel.px4(8.0, corner_acceptance_m=0.0).path_time_s(path)
+    assert written > stock + 5.0
+    # The outline is simplified to the autopilot's own rounding either way.
+    assert MultirotorModel.px4(8.0).simplify_scale_m == 10.0
