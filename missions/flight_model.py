@@ -79,6 +79,13 @@ PX4_CORNER_CUT_M = 0.5
 PX4_CORNER_ACCEPTANCE_M = 2.0
 """The smallest acceptance radius written into a PX4 waypoint's param2 (metres)."""
 
+PX4_LINE_ERROR_M = 0.75
+"""How far a stock PX4 multicopter strays off a pass (metres): on PX4 SIH (EKF2 on the
+simulated GPS) the offsets along 100-220 m passes at 6 m/s stayed within ±0.7 m (5th
+and 95th percentiles), wandering, not biased; passes spaced exactly one swath apart left
+0.6 % of the field in slivers between neighbours (measured with
+``tests/sitl/test_fleet_on_real_autopilots.py``). ArduCopter's SITL tracks within 0.05 m."""
+
 CornerRule = Literal["ardupilot", "px4"]
 
 
@@ -101,6 +108,11 @@ class FlightModel(Protocol):
     def climb_time_s(self, altitude_m: float) -> float: ...
 
     def descent_time_s(self, altitude_m: float) -> float: ...
+
+    def return_time_s(self, altitude_m: float) -> float:
+        """An RTL's vertical part from ``altitude_m``: any climb to the return altitude,
+        the descent and the landing."""
+        ...
 
 
 def _require_positive(name: str, value: float) -> None:
@@ -142,13 +154,30 @@ class MultirotorModel:
     corner_acceptance_m: float = 0.0
     """PX4: the smallest acceptance radius written into a waypoint's param2 (0: none is
     written and every corner is rounded by ``waypoint_radius_m``)."""
+    takeoff_speed_m_s: float = 0.0
+    """Climb rate near the ground during take-off (PX4 ``MPC_TKO_SPEED`` below
+    ``MPC_LAND_ALT1``, FlightTaskAuto.cpp); 0: ``climb_m_s`` all the way."""
+    takeoff_slow_below_m: float = 0.0
+    land_ramp_from_m: float = 0.0
+    """PX4: the descent slows linearly from ``descent_m_s`` at ``MPC_LAND_ALT1`` to
+    ``land_speed_m_s`` at ``MPC_LAND_ALT2`` (``land_slow_below_m``); 0: no ramp."""
+    return_altitude_m: float = 0.0
+    """The least height an RTL climbs to before it comes home (PX4: ``RTL_DESCEND_ALT``
+    30 m, what ``RTL_CONE_ANG`` 45° asks for near home, rtl_params.c; ArduCopter's
+    ``RTL_ALT`` 15 m is under every survey altitude here, so 0)."""
+    line_error_m: float = 0.0
+    """How far off its line the vehicle strays along a pass (its position estimate and
+    tracking); passes are planned twice this closer than the swath, so two neighbours
+    that stray apart leave no sliver between their footprints."""
 
     def __post_init__(self) -> None:
         for name in ("speed_m_s", "acceleration_m_s2", "jerk_m_s3", "waypoint_radius_m",
                      "corner_acceleration_m_s2", "climb_m_s", "descent_m_s", "land_speed_m_s"):
             _require_positive(name, getattr(self, name))
-        if not (math.isfinite(self.corner_acceptance_m) and self.corner_acceptance_m >= 0.0):
-            raise ValueError("flight model: corner_acceptance_m must be zero or more")
+        for name in ("corner_acceptance_m", "line_error_m", "takeoff_speed_m_s",
+                     "takeoff_slow_below_m", "land_ramp_from_m", "return_altitude_m"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"flight model: {name} must be zero or more")
         if self.corner_acceptance_m > 0.0 and self.corner_rule != "px4":
             raise ValueError("flight model: only PX4 takes a per-waypoint acceptance radius "
                              "(ArduCopter rounds every corner by WPNAV_RADIUS)")
@@ -173,7 +202,10 @@ class MultirotorModel:
         values: dict = dict(acceleration_m_s2=3.0, jerk_m_s3=4.0, waypoint_radius_m=10.0,
                             corner_acceleration_m_s2=None, climb_m_s=3.0, descent_m_s=1.5,
                             land_speed_m_s=0.7, land_slow_below_m=5.0,
-                            corner_acceptance_m=PX4_CORNER_ACCEPTANCE_M)
+                            corner_acceptance_m=PX4_CORNER_ACCEPTANCE_M,
+                            line_error_m=PX4_LINE_ERROR_M, takeoff_speed_m_s=1.5,
+                            takeoff_slow_below_m=10.0, land_ramp_from_m=10.0,
+                            return_altitude_m=30.0)
         values.update(overrides)
         if values["corner_acceleration_m_s2"] is None:
             # MPC_XY_TRAJ_P × MPC_ACC_HOR (FlightTaskAutoLineSmoothVel::_getMaxXYSpeed).
@@ -323,17 +355,105 @@ class MultirotorModel:
                 speeds[index] = self._reachable_m_s(speeds[index + 1], legs[index],
                                                     speeds[index])
         limit = np.array(speeds)
+        if self.corner_rule == "px4" and self.corner_acceptance_m > 0.0:
+            return self._px4_path_time_s(lengths, change, room, limit)
         return float(self.leg_times_s(lengths, limit[:-1], limit[1:]).sum())
 
+    def _px4_path_time_s(self, lengths: np.ndarray, change: np.ndarray, room: np.ndarray,
+                         limit: np.ndarray) -> float:
+        """PX4's way through the corners (module docstring), leg by leg.
+
+        PX4 brakes toward each waypoint on ``TrajMath::computeMaxSpeedFromDistance``:
+        the speed allowed at distance d from it solves ``v² + (4a²/j) v = 2ad + v_c²``
+        (a = ``MPC_ACC_HOR``, j = ``MPC_JERK_AUTO``, v_c its corner speed), so it starts
+        braking about twice as far out as an S-curve would, and it takes the next leg
+        once within the acceptance radius r (``mission_block.cpp``), at the speed that
+        curve allows there. Only the part of that velocity along the next leg carries
+        on (``PositionSmoothing``: the trajectory then heads for the next line); a
+        corner beyond 90° first brakes the rest to zero. Each leg is flown from r
+        before its first corner to r before its last, peaking at cruise when it can.
+        """
+        a, j, cap = self.acceleration_m_s2, self.jerk_m_s3, self.speed_m_s
+        b = 4.0 * a * a / j
+        corner_v = limit[1:]                      # at each leg's end
+        radius = np.concatenate([np.round(self._corner_radius_m(change, room), 1),
+                                 [min(self.corner_acceptance_m, self.waypoint_radius_m)]])
+
+        def allowed_m_s(distance_m: np.ndarray) -> np.ndarray:
+            root = np.sqrt(b * b + 8.0 * a * distance_m + 4.0 * corner_v * corner_v)
+            return np.maximum(0.5 * (root - b), corner_v)
+
+        def braking_from_m(speed: np.ndarray) -> np.ndarray:
+            return (speed * speed + b * speed - corner_v * corner_v) / (2.0 * a)
+
+        leave = allowed_m_s(radius)               # speed when the waypoint is taken
+        along = leave[:-1] * np.cos(change)
+        entry = np.concatenate([[0.0], np.maximum(along, 0.0)])
+        reverse_s = float(np.sum(2.0 * np.maximum(-along, 0.0) / a))
+        start_r = np.concatenate([[0.0], radius[:-1]])
+        distance = np.maximum(start_r + lengths - radius, 1e-6)
+        # The highest peak whose ramp up and braking curve fit in the leg.
+        floor = np.maximum(entry, leave)
+        low, high = floor.copy(), np.maximum(np.full_like(floor, cap), floor)
+
+        def need_m(peak: np.ndarray) -> np.ndarray:
+            return (self._change_distance_m(entry, peak)
+                    + np.maximum(braking_from_m(peak) - radius, 0.0))
+
+        fits_cap = need_m(high) <= distance
+        for _ in range(40):
+            mid = 0.5 * (low + high)
+            fits = need_m(mid) <= distance
+            low, high = np.where(fits, mid, low), np.where(fits, high, mid)
+        peak = np.where(fits_cap, np.maximum(np.full_like(floor, cap), floor), low)
+        ramp_m = self._change_distance_m(entry, peak)
+        brake_start_m = np.maximum(braking_from_m(peak), radius)
+        cruise_m = np.maximum(distance - ramp_m - (brake_start_m - radius), 0.0)
+
+        def curve(distance_m: np.ndarray) -> np.ndarray:
+            root = np.sqrt(b * b + 8.0 * a * distance_m + 4.0 * corner_v * corner_v)
+            return root + b * np.log(np.maximum(root - b, 1e-9))
+
+        braking_s = (curve(brake_start_m) - curve(radius)) / (2.0 * a)
+        short = ~(need_m(floor) <= distance)      # too short to reach even the floor speed
+        leg_s = np.where(short, distance / np.maximum(0.5 * (entry + leave), 0.1),
+                         self._change_time_s(peak - entry) + cruise_m / np.maximum(peak, 1e-9)
+                         + braking_s)
+        return float(leg_s.sum() + reverse_s)
+
     def climb_time_s(self, altitude_m: float) -> float:
-        """Take-off climb to ``altitude_m`` (``WPNAV_SPEED_UP`` / ``MPC_Z_V_AUTO_UP``)."""
-        return max(altitude_m, 0.0) / self.climb_m_s
+        """Take-off climb to ``altitude_m`` (``WPNAV_SPEED_UP`` / ``MPC_Z_V_AUTO_UP``; PX4
+        ``MPC_TKO_SPEED`` below ``MPC_LAND_ALT1``)."""
+        altitude_m = max(altitude_m, 0.0)
+        if self.takeoff_speed_m_s <= 0.0:
+            return altitude_m / self.climb_m_s
+        slow = min(altitude_m, self.takeoff_slow_below_m)
+        return slow / self.takeoff_speed_m_s + (altitude_m - slow) / self.climb_m_s
 
     def descent_time_s(self, altitude_m: float) -> float:
-        """Descent and landing from ``altitude_m``: fast, then ``LAND_SPEED`` near the ground."""
+        """Descent and landing from ``altitude_m``: fast, then ``LAND_SPEED`` near the
+        ground (PX4: a linear ramp down to ``MPC_LAND_SPEED`` between ``MPC_LAND_ALT1``
+        and ``MPC_LAND_ALT2``, mc_pos_control's multicopter_takeoff_land_params.c)."""
         altitude_m = max(altitude_m, 0.0)
         slow = min(altitude_m, self.land_slow_below_m)
-        return (altitude_m - slow) / self.descent_m_s + slow / self.land_speed_m_s
+        ramp_top = min(altitude_m, max(self.land_ramp_from_m, self.land_slow_below_m))
+        fast_s = (altitude_m - ramp_top) / self.descent_m_s
+        ramp_m = ramp_top - slow
+        v_top, v_low = self.descent_m_s, self.land_speed_m_s
+        span = self.land_ramp_from_m - self.land_slow_below_m
+        ramp_s = 0.0
+        if ramp_m > 0.0 and span > 0.0:
+            # v(h) linear in height: the time is span/(v_top − v_low) · ln(v(h1)/v(h0)).
+            v_at = v_low + (v_top - v_low) * ramp_m / span
+            ramp_s = (span / (v_top - v_low) * math.log(v_at / v_low)
+                      if abs(v_top - v_low) > 1e-9 else ramp_m / v_low)
+        return fast_s + ramp_s + slow / self.land_speed_m_s
+
+    def return_time_s(self, altitude_m: float) -> float:
+        """An RTL's climb to ``return_altitude_m`` (if below), then descent and landing."""
+        altitude_m = max(altitude_m, 0.0)
+        top = max(altitude_m, self.return_altitude_m)
+        return (top - altitude_m) / self.climb_m_s + self.descent_time_s(top)
 
 
 def turn_radius_for(speed_m_s: float, bank_deg: float = 45.0) -> float:
@@ -407,6 +527,9 @@ class FixedWingModel:
 
     def descent_time_s(self, altitude_m: float) -> float:
         return max(altitude_m, 0.0) / self.descent_m_s
+
+    def return_time_s(self, altitude_m: float) -> float:
+        return self.descent_time_s(altitude_m)
 
 
 def model_for(

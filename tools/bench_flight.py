@@ -20,14 +20,18 @@ team (ArduCopter quad, PX4 quad, ArduPlane wing) with the project's own planner
   prediction).
 
 With ``--sitl-arduplane PATH`` (a stock ArduPlane SITL binary the user built; nothing
-here builds it) the first field's wing mission is also flown on the real autopilot: one
-SITL process (``--sitl-instance``, ``--sitl-speedup``), started and stopped here, the
-same upload and start through ``mavlink_io.GroundStation``, GLOBAL_POSITION_INT asked at
-10 Hz and timed by the autopilot's clock; its row (``wing@sitl``) is measured as the
+here builds it) the first field's wing mission is also flown on the real autopilot, and
+with ``--sitl-arducopter PATH`` the first field's ArduPilot copter's: one SITL process at
+a time (``--sitl-instance``, ``--sitl-speedup``), started and stopped here, with the
+stock defaults ``sim_vehicle.py`` loads (``models/plane.parm``,
+``default_params/copter.parm``), the same upload and start through
+``mavlink_io.GroundStation``, GLOBAL_POSITION_INT asked at 10 Hz and timed by the
+autopilot's clock; its row (``wing@sitl``, ``copter@sitl``) is measured as the
 simulator's is and printed beside it.
 
 Run: ``python tools/bench_flight.py [--json] [--seed N] [--fields 3] [--time-scale 60]
-[--sitl-arduplane PATH [--sitl-defaults PARM] [--sitl-track CSV]]``.
+[--sitl-arduplane PATH] [--sitl-arducopter PATH] [--sitl-defaults-dir DIR]
+[--sitl-track CSV]``.
 """
 
 from __future__ import annotations
@@ -144,7 +148,7 @@ def _piece_fraction(path_m: Sequence[tuple[float, float]], swath_m: float,
 
 
 def fly_field(kind: str, outer: Ring, holes: list[Ring], seed: int, time_scale: float,
-              folder: Path, sitl: SitlPlane | None = None) -> list[dict[str, Any]]:
+              folder: Path, sitl: Sequence[SitlVehicle] = ()) -> list[dict[str, Any]]:
     config = with_free_ports(load_fleet(write_fleet(folder, outer, holes, seed)))
     survey = load_survey(config)
     starts = starts_from_config(config, survey)
@@ -192,27 +196,36 @@ def fly_field(kind: str, outer: Ring, holes: list[Ring], seed: int, time_scale: 
                         else "multirotor") + f"/{config.vehicle(n).autopilot}"
             rows.append(_row(kind, n, airframe, vp.mission, survey.frame, track_m, survey_m,
                              survey_items, swath, vp.sub_area_m, flown_s, how))
-    if sitl is not None:
-        wing = next((n for n in names if config.vehicle(n).min_turn_radius_m > 0), None)
-        if wing is not None:
-            vp = plan.vehicles[wing]
-            rows.append(fly_on_sitl(sitl, kind, wing, vp.mission,
-                                    (starts[wing].latitude_deg, starts[wing].longitude_deg),
-                                    survey.frame, swath_for(config, config.vehicle(wing)),
+    for one in sitl:
+        wanted = (lambda v: v.min_turn_radius_m > 0) if one.model == "plane" else \
+            (lambda v: v.min_turn_radius_m == 0 and v.autopilot == "ardupilot")
+        name = next((n for n in names if wanted(config.vehicle(n))), None)
+        if name is not None:
+            vp = plan.vehicles[name]
+            rows.append(fly_on_sitl(one, kind, name, vp.mission,
+                                    (starts[name].latitude_deg, starts[name].longitude_deg),
+                                    survey.frame, swath_for(config, config.vehicle(name)),
                                     vp.sub_area_m, folder))
     return rows
 
 
 @dataclass(frozen=True)
-class SitlPlane:
-    """A stock ArduPlane SITL binary (built by the user), its defaults file, the
-    instance (ports 5760 + 10 · instance) and the simulation speed-up."""
+class SitlVehicle:
+    """A stock ArduPilot SITL binary (built by the user), its ``--model`` (``plane`` or
+    ``quad``), its defaults file, the instance (ports 5760 + 10 · instance) and the
+    simulation speed-up."""
 
     binary: Path
+    model: str
     defaults: Path
     instance: int = 30
     speedup: float = 4.0
     track_csv: Path | None = None
+
+    @property
+    def airframe(self) -> str:
+        return "fixed_wing/arduplane-sitl" if self.model == "plane" else \
+            "multirotor/arducopter-sitl"
 
 
 @dataclass
@@ -223,10 +236,10 @@ class _SitlTrack:
     samples: list[tuple[float, float, float, float, bool, int]] = field(default_factory=list)
 
 
-def fly_on_sitl(sitl: SitlPlane, kind: str, name: str, mission: SurveyMission,
+def fly_on_sitl(sitl: SitlVehicle, kind: str, name: str, mission: SurveyMission,
                 home: tuple[float, float], frame: LocalFrame, swath_m: float,
                 piece: BaseGeometry, folder: Path) -> dict[str, Any]:
-    """Fly ``items`` on a real ArduPlane SITL started here (one process, stopped
+    """Fly ``items`` on a real ArduPilot SITL started here (one process, stopped
     afterwards) through the project's GroundStation, record GLOBAL_POSITION_INT at
     10 Hz (autopilot time), and measure it as the simulator's row is measured."""
     port = 5760 + 10 * sitl.instance
@@ -236,7 +249,7 @@ def fly_on_sitl(sitl: SitlPlane, kind: str, name: str, mission: SurveyMission,
     log = folder / "sitl.out"
     with open(log, "w") as out:
         proc = subprocess.Popen(
-            [str(sitl.binary), "--model", "plane", "-w", "-I", str(sitl.instance),
+            [str(sitl.binary), "--model", sitl.model, "-w", "-I", str(sitl.instance),
              "--speedup", f"{sitl.speedup:g}", "--home", f"{home[0]},{home[1]},600,0",
              "--defaults", str(sitl.defaults)],
             cwd=folder, stdout=out, stderr=subprocess.STDOUT)
@@ -252,7 +265,7 @@ def fly_on_sitl(sitl: SitlPlane, kind: str, name: str, mission: SurveyMission,
                 proc.wait(10)
 
 
-def _fly_sitl_mission(proc: subprocess.Popen, log: Path, port: int, sitl: SitlPlane,
+def _fly_sitl_mission(proc: subprocess.Popen, log: Path, port: int, sitl: SitlVehicle,
                       kind: str, name: str, mission: SurveyMission, frame: LocalFrame,
                       swath_m: float, piece: BaseGeometry) -> dict[str, Any]:
     items, predicted_s = mission.items, mission.estimates.flight_time_s
@@ -311,7 +324,7 @@ def _fly_sitl_mission(proc: subprocess.Popen, log: Path, port: int, sitl: SitlPl
             out.write("time_s,latitude_deg,longitude_deg,relative_altitude_m,armed,item\n")
             out.writelines(f"{t:.2f},{la:.7f},{lo:.7f},{alt:.2f},{int(arm)},{item}\n"
                            for t, la, lo, alt, arm, item in samples)
-    return _row(kind, f"{name}@sitl", "fixed_wing/arduplane-sitl", mission, frame, track_m,
+    return _row(kind, f"{name}@sitl", sitl.airframe, mission, frame, track_m,
                 survey_m, [s[5] for s in in_survey], swath_m, piece, flown_s, ended)
 
 
@@ -456,6 +469,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sitl-defaults", type=Path, metavar="PARM",
                         help="its defaults file (default: Tools/autotest/models/plane.parm "
                              "of the ArduPilot tree the binary was built in)")
+    parser.add_argument("--sitl-arducopter", type=Path, metavar="PATH",
+                        help="also fly the first field's ArduPilot copter on this stock "
+                             "ArduCopter SITL binary (opt-in; nothing here builds it)")
+    parser.add_argument("--sitl-copter-defaults", type=Path, metavar="PARM",
+                        help="its defaults file (default: Tools/autotest/default_params/"
+                             "copter.parm of the ArduPilot tree the binary was built in)")
     parser.add_argument("--sitl-instance", type=int, default=30)
     parser.add_argument("--sitl-speedup", type=float, default=4.0)
     parser.add_argument("--sitl-track", type=Path, metavar="CSV",
@@ -463,15 +482,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.fields < 1 or not args.time_scale > 0:
         parser.error("--fields must be >= 1 and --time-scale > 0")
-    sitl = None
-    if args.sitl_arduplane is not None:
-        sitl = _sitl_from_args(parser, args)
+    sitl = _sitl_from_args(parser, args)
     rows: list[dict] = []
     t0 = time.perf_counter()
     for index, (kind, outer, holes) in enumerate(seeded_fields(args.seed, args.fields)):
         with tempfile.TemporaryDirectory() as tmp:
             rows.extend(fly_field(kind, outer, holes, args.seed, args.time_scale, Path(tmp),
-                                  sitl if index == 0 else None))
+                                  sitl if index == 0 else ()))
     wall_s = time.perf_counter() - t0
     if args.json:
         print(json.dumps({"seed": args.seed, "time_scale": args.time_scale,
@@ -491,19 +508,31 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _sitl_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> SitlPlane:
-    binary = args.sitl_arduplane
-    if not binary.is_file():
-        parser.error(f"--sitl-arduplane {binary}: no such file; give a built arduplane SITL binary")
-    # <tree>/build/sitl/bin/arduplane -> <tree>/Tools/autotest/models/plane.parm
-    defaults = args.sitl_defaults or (binary.resolve().parents[3] / "Tools" / "autotest" /
-                                      "models" / "plane.parm")
-    if not defaults.is_file():
-        parser.error(f"--sitl-defaults {defaults}: no such file; give the plane.parm "
-                     "sim_vehicle.py would use")
+def _sitl_from_args(parser: argparse.ArgumentParser,
+                    args: argparse.Namespace) -> list[SitlVehicle]:
+    """The SITL vehicles asked for, each with the defaults sim_vehicle.py would load."""
     if not 0 <= args.sitl_instance <= 400 or not args.sitl_speedup > 0:
         parser.error("--sitl-instance must be 0..400 and --sitl-speedup > 0")
-    return SitlPlane(binary, defaults, args.sitl_instance, args.sitl_speedup, args.sitl_track)
+    asked = [(args.sitl_arduplane, "arduplane", "plane", args.sitl_defaults,
+              ("models", "plane.parm")),
+             (args.sitl_arducopter, "arducopter", "quad", args.sitl_copter_defaults,
+              ("default_params", "copter.parm"))]
+    vehicles = []
+    for binary, program, model, defaults, relative in asked:
+        if binary is None:
+            continue
+        if not binary.is_file():
+            parser.error(f"--sitl-{program} {binary}: no such file; give a built {program} "
+                         "SITL binary")
+        # <tree>/build/sitl/bin/<program> -> <tree>/Tools/autotest/...
+        defaults = defaults or binary.resolve().parents[3].joinpath("Tools", "autotest",
+                                                                      *relative)
+        if not defaults.is_file():
+            parser.error(f"{program} defaults {defaults}: no such file; give the "
+                         f"{relative[-1]} sim_vehicle.py would use")
+        vehicles.append(SitlVehicle(binary, model, defaults, args.sitl_instance,
+                                    args.sitl_speedup, args.sitl_track))
+    return vehicles
 
 
 if __name__ == "__main__":

@@ -112,7 +112,11 @@ def end_time_s(ending: MissionEnding, model: FlightModel, altitude_m: float) -> 
     longer than the last leg costs the run back out, a turn and the run in again.
     """
     if not ending.fixed_wing:
-        return 0.0 if ending.end == MissionEnd.LOITER else model.descent_time_s(altitude_m)
+        if ending.end == MissionEnd.LOITER:
+            return 0.0
+        if ending.end == MissionEnd.RTL:
+            return model.return_time_s(altitude_m)
+        return model.descent_time_s(altitude_m)
     if ending.approach_start_m is None:
         return 0.0
     extra = ending.approach_beyond_last_leg_m

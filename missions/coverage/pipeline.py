@@ -299,6 +299,19 @@ def simplify_tolerance_m(model: FlightModel, swath_width_m: float) -> float:
     return min(scale, 0.1 * swath_width_m)
 
 
+def pass_spacing_m(model: FlightModel, swath_width_m: float) -> float:
+    """How far apart the passes go: the swath, less twice what the vehicle strays off its
+    line (``MultirotorModel.line_error_m``; coverage is still counted with the full
+    swath), never under half the swath.
+
+    >>> from missions.flight_model import MultirotorModel
+    >>> pass_spacing_m(MultirotorModel.px4(6.0), 30.0), pass_spacing_m(MultirotorModel.ardupilot(), 30.0)
+    (28.5, 30.0)
+    """
+    error_m = float(getattr(model, "line_error_m", 0.0))
+    return max(swath_width_m - 2.0 * error_m, 0.5 * swath_width_m)
+
+
 def turn_space_m(area_m: Polygon | MultiPolygon, turnaround_m: float,
                  keep_out_m: BaseGeometry | None = None) -> BaseGeometry:
     """Where a fixed wing may run in and turn: the area, and ``turnaround_m`` around it,
@@ -452,7 +465,7 @@ def plan_survey(
     try:
         route = plan_cells(
             planning_area,
-            width,
+            pass_spacing_m(flight_model, width),
             start,
             turns,
             sweep_angle_deg=sweep_angle_deg,

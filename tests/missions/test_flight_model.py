@@ -260,3 +260,40 @@ def test_px4_lane_changes_cost_the_time_of_their_written_radius():
     assert written > stock + 5.0
     # The outline is simplified to the autopilot's own rounding either way.
     assert MultirotorModel.px4(8.0).simplify_scale_m == 10.0
+
+
+def test_px4_climbs_descends_and_returns_at_its_stock_rates():
+    px4 = MultirotorModel.px4(6.0)
+    # MPC_TKO_SPEED 1.5 m/s below MPC_LAND_ALT1 10 m, then MPC_Z_V_AUTO_UP 3 m/s.
+    assert px4.climb_time_s(25.0) == pytest.approx(10.0 / 1.5 + 15.0 / 3.0)
+    # MPC_Z_V_AUTO_DN 1.5 down to 10 m, a linear ramp to MPC_LAND_SPEED 0.7 at 5 m, then 0.7.
+    ramp_s = 5.0 / 0.8 * math.log(1.5 / 0.7)
+    assert px4.descent_time_s(30.0) == pytest.approx(20.0 / 1.5 + ramp_s + 5.0 / 0.7)
+    # RTL climbs to RTL_DESCEND_ALT 30 m first when lower (RTL_CONE_ANG near home).
+    assert px4.return_time_s(25.0) == pytest.approx(5.0 / 3.0 + px4.descent_time_s(30.0))
+    assert px4.return_time_s(40.0) == pytest.approx(px4.descent_time_s(40.0))
+    copter = MultirotorModel.ardupilot()
+    assert copter.climb_time_s(25.0) == pytest.approx(10.0)
+    assert copter.return_time_s(25.0) == copter.descent_time_s(25.0)
+
+
+def test_px4_brakes_on_its_trajectory_curve_and_takes_the_waypoint_at_its_radius():
+    px4 = MultirotorModel.px4(6.0)
+    a, j, b = 3.0, 4.0, 4.0 * 9.0 / 4.0
+    # One 200 m leg from rest: S-curve up to 6 m/s, cruise, then braking on
+    # computeMaxSpeedFromDistance (v² + b v = 2 a d) down to the 2 m acceptance radius.
+    ramp_s, ramp_m = 6.0 / a + a / j, 0.5 * 6.0 * (6.0 / a + a / j)
+    brake_from_m = (36.0 + b * 6.0) / (2.0 * a)
+    curve = lambda d: math.sqrt(b * b + 8 * a * d) + b * math.log(math.sqrt(b * b + 8 * a * d) - b)  # noqa: E731
+    expected = (ramp_s + (200.0 - 2.0 - ramp_m - (brake_from_m - 2.0)) / 6.0
+                + (curve(brake_from_m) - curve(2.0)) / (2.0 * a))
+    leg = np.array([[0.0, 0.0], [200.0, 0.0]])
+    assert px4.path_time_s(leg) == pytest.approx(expected, rel=1e-6)
+    # Braking twice as far out costs more than an S-curve at the same limits, although
+    # the leg ends 2 m short of its waypoint.
+    scurve = MultirotorModel.px4(6.0, corner_acceptance_m=0.0).path_time_s(leg)
+    assert px4.path_time_s(leg) > scurve
+    # A reversal stops and comes back; a straight-on point costs nothing.
+    spur = np.array([[0.0, 0.0], [100.0, 0.0], [60.0, 0.0]])
+    straight = np.array([[0.0, 0.0], [100.0, 0.0], [140.0, 0.0]])
+    assert px4.path_time_s(spur) > px4.path_time_s(straight) + 3.0

@@ -128,6 +128,26 @@ class FleetRunProcess:
         return self.proc.returncode, summary
 
 
+def flown_against_predicted(summary: dict, cwd: Path) -> dict[str, dict]:
+    """Per vehicle, ``fleet review --json``'s planned against flown figures of the run's
+    recording: predicted and flown (airborne) time, their ratio, own-piece coverage and
+    cross-track p95. Printed for the record (pytest -s)."""
+    done = subprocess.run(fleet_command("review", summary["recording"], "--json"), cwd=cwd,
+                          capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    vehicles = json.loads(done.stdout)["plan_vs_flown"]["vehicles"]
+    figures = {}
+    for name, v in vehicles.items():
+        predicted, flown = v["predicted_flight_time_s"], v["flown_flight_time_s"]
+        figures[name] = {
+            "predicted_s": round(predicted, 1), "flown_s": round(flown, 1),
+            "time_ratio": round(flown / predicted, 3),
+            "covered_fraction_of_piece": v["covered_fraction_of_piece"],
+            "cross_track_p95_m": v["cross_track_p95_m"]}
+    print(json.dumps({"plan_vs_flown": figures}))
+    return figures
+
+
 def copter_mode_after(connection: str, timeout_s: float = 30.0) -> tuple[int, bool]:
     """(custom_mode, armed) of the vehicle behind an ArduPilot SITL SERIAL0, read with
     plain pymavlink after the run has closed its link."""
@@ -213,6 +233,9 @@ def test_three_stock_arducopters_survey_the_field(three_copters, tmp_path):
     assert summary["covered_fraction"] >= 0.999
     for name in ("quad1.plan", "quad2.plan", "quad3.plan", "partition.geojson"):
         assert (tmp_path / "out" / name).exists()
+    # Issue 8's floor: each copter flies within 10 % of its predicted time.
+    for name, figures in flown_against_predicted(summary, tmp_path).items():
+        assert 0.9 <= figures["time_ratio"] <= 1.1, (name, figures)
 
 
 def test_a_copter_killed_mid_survey_has_its_remainder_flown_by_the_others(three_copters,
@@ -247,6 +270,106 @@ def test_a_run_that_times_out_leaves_every_copter_in_rtl(three_copters, tmp_path
         assert mode in (COPTER_CUSTOM_MODE["RTL"], COPTER_CUSTOM_MODE["LAND"]), mode
 
 
+class SecondLink:
+    """A second ground station on an ArduPilot SITL's SERIAL1 (the run holds SERIAL0),
+    plain pymavlink: what a test does to the vehicle behind the run's back."""
+
+    def __init__(self, connection: str, timeout_s: float) -> None:
+        os.environ.setdefault("MAVLINK20", "1")
+        from pymavlink import mavutil
+
+        # SITL opens SERIAL1 only once SERIAL0 (the run's link) is connected.
+        host, port = connection.split(":")[1], int(connection.rsplit(":", 1)[1])
+        deadline = time.monotonic() + timeout_s
+        while True:
+            with socket.socket() as probe:
+                if probe.connect_ex((host, port)) == 0:
+                    break
+            assert time.monotonic() < deadline, f"SITL never opened {connection}"
+            time.sleep(1.0)
+        self.m = mavutil.mavlink_connection(connection, source_system=252)
+        assert self.m.wait_heartbeat(timeout=30) is not None, f"no heartbeat on {connection}"
+
+    def wait_for_item(self, at_least: int, timeout_s: float) -> None:
+        deadline, asked = time.monotonic() + timeout_s, 0.0
+        while time.monotonic() < deadline:
+            if time.monotonic() - asked > 5.0:
+                self.m.mav.command_long_send(self.m.target_system, self.m.target_component,
+                                             511, 0, 42, 500_000, 0, 0, 0, 0, 0)
+                asked = time.monotonic()
+            msg = self.m.recv_match(type="MISSION_CURRENT", blocking=True, timeout=1.0)
+            if msg is not None and msg.seq >= at_least:
+                return
+        raise AssertionError(f"the vehicle never reached mission item {at_least}")
+
+    def set_param(self, name: str, value: float) -> None:
+        """PARAM_SET, confirmed by the PARAM_VALUE ArduPilot sends back."""
+        from pymavlink import mavutil
+
+        for _ in range(5):
+            self.m.mav.param_set_send(self.m.target_system, self.m.target_component,
+                                      name.encode(), value, mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
+            msg = self.m.recv_match(type="PARAM_VALUE", blocking=True, timeout=2.0)
+            while msg is not None and msg.param_id != name:
+                msg = self.m.recv_match(type="PARAM_VALUE", blocking=True, timeout=2.0)
+            if msg is not None and abs(msg.param_value - value) < 1e-3:
+                return
+        raise AssertionError(f"SITL did not take {name} = {value}")
+
+    def mode(self) -> tuple[int, bool]:
+        hb = self.m.recv_match(type="HEARTBEAT", blocking=True, timeout=10.0)
+        while hb is not None and hb.get_srcComponent() != 1:
+            hb = self.m.recv_match(type="HEARTBEAT", blocking=True, timeout=10.0)
+        assert hb is not None, "no heartbeat on the second link"
+        return int(hb.custom_mode), bool(hb.base_mode & 128)
+
+    def close(self) -> None:
+        self.m.close()
+
+
+@pytest.fixture
+def one_copter(tmp_path):
+    binary = binary_from_env("FLEET_SITL_ARDUCOPTER")
+    defaults = ardupilot_defaults(binary, "default_params/copter.parm")
+    instance = INSTANCE_BASE + 5
+    proc, conn = ardupilot_sitl(binary, model="quad", defaults=defaults, instance=instance,
+                                system_id=1, home=home_for(0), folder=tmp_path)
+    with proc:
+        wait_listening(proc, conn)
+        fleet = write_fleet(tmp_path, [("quad1", conn, "ardupilot")])
+        yield fleet, proc, conn, f"tcp:127.0.0.1:{5762 + 10 * instance}"
+
+
+def test_a_copter_that_stalls_is_named_held_sent_to_rtl_and_the_run_exits_7(one_copter,
+                                                                          tmp_path):
+    """A real stall: a wind stronger than the copter can fly against (the simulator's
+    SIM_WIND_SPD, set on SERIAL1; no autopilot parameter is touched) carries it away
+    from its current item in AUTO, MISSION_CURRENT stuck. The run names it, sends it to
+    hold, then RTL, and with no one left to fly its remainder exits 7; the vehicle is
+    read back in RTL with plain pymavlink."""
+    fleet, _proc, _conn, serial1 = one_copter
+    run = FleetRunProcess(["run", str(fleet), "--start", "--json", "--position-rate", "10",
+                           "--connect-timeout", "120", "--survey-timeout", "600",
+                           "--stall-after", "5"], tmp_path)
+    side = SecondLink(serial1, timeout_s=180)
+    try:
+        side.wait_for_item(3, timeout_s=300)
+        side.set_param("SIM_WIND_T", 1)       # the same wind at every height
+        side.set_param("SIM_WIND_DIR", 200)   # from the south-south-west
+        side.set_param("SIM_WIND_SPD", 30)    # m/s; the stock quad cannot make headway
+        run.wait_for_line(r"quad1: stalled \(.*\); sent to hold, then RTL", timeout_s=180)
+        side.set_param("SIM_WIND_SPD", 0)     # calm again, so RTL brings it home
+        code, summary = run.result(timeout_s=600)
+        mode, _armed = side.mode()
+    finally:
+        side.close()
+    assert code == 7, (code, summary.get("error"), run.lines[-20:])
+    (v,) = summary["vehicles"]
+    assert v["verified"] and v["attempts"] == 1, v
+    assert "stalled" in (v.get("error") or "") + json.dumps(v), v
+    assert mode == COPTER_CUSTOM_MODE["RTL"], mode
+
+
 def test_a_single_px4_sih_quad_flies_the_whole_field(tmp_path):
     build = binary_from_env("FLEET_SITL_PX4")
     proc, conn = px4_sih(build, instance=0, home=home_for(0), folder=tmp_path)
@@ -261,3 +384,6 @@ def test_a_single_px4_sih_quad_flies_the_whole_field(tmp_path):
     (v,) = summary["vehicles"]
     assert v["verified"] and v["attempts"] == 1 and v["state"] == "done", v
     assert summary["covered_fraction"] >= 0.999
+    # Issue 8's floor: PX4 flies within 10 % of the predicted time.
+    (figures,) = flown_against_predicted(summary, tmp_path).values()
+    assert 0.9 <= figures["time_ratio"] <= 1.1, figures
