@@ -78,6 +78,8 @@ def test_a_px4_quad_flies_its_written_acceptance_radii_and_covers_the_field(tmp_
         turn = math.acos(float(np.clip(u @ v / np.linalg.norm(u) / np.linalg.norm(v), -1, 1)))
         if not math.radians(60) < turn < math.radians(120) or w.param2 <= 0:
             continue
+        if sum(float(np.hypot(*(p - corner))) < 1.0 for p in points) > 1:
+            continue  # a spur's root, flown through on the way out
         half = (math.pi - turn) / 2.0
         apex_m = w.param2 / math.cos(half) - w.param2 * math.tan(half)
         stock_apex_m = apex_m * 10.0 / w.param2  # the same corner at NAV_ACC_RAD

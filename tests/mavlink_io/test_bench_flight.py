@@ -91,3 +91,30 @@ def test_the_wing_mission_on_a_real_arduplane_sitl_meets_the_issue_floor() -> No
     assert real["ended"] == "landed", real
     assert real["flown_coverage"] >= 0.99, real
     assert real["pass_cross_track_p95_m"] <= 10.0, real
+
+
+def test_bench_flight_names_a_missing_arducopter_binary_in_one_line(tmp_path: Path) -> None:
+    done = _bench("--sitl-arducopter", str(tmp_path / "arducopter"))
+    last = done.stderr.splitlines()[-1]
+    assert done.returncode == 2 and "--sitl-arducopter" in last and "no such file" in last
+
+
+@pytest.mark.sitl
+@pytest.mark.timeout(1000)
+@pytest.mark.skipif(not os.environ.get("FLEET_SITL_ARDUCOPTER"),
+                    reason="set FLEET_SITL_ARDUCOPTER to a stock ArduCopter SITL binary")
+def test_the_copter_mission_on_a_real_arducopter_sitl_meets_the_issue_floor() -> None:
+    """Issue 8's real-SITL floor for copters: ≥ 99.9 % of the piece and within 10 % of the
+    predicted time, landed on its own (stock copter.parm, 4x speed-up)."""
+    instance = next(i for i in range(30, 60) if _port_free(5760 + 10 * i))
+    done = _bench("--json", "--fields", "1", "--seed", "3", "--time-scale", "100",
+                  "--sitl-arducopter", os.environ["FLEET_SITL_ARDUCOPTER"],
+                  "--sitl-instance", str(instance), timeout_s=900.0)
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(done.stdout)["vehicles"]
+    real = next(r for r in rows if r["vehicle"] == "copter@sitl")
+    ours = next(r for r in rows if r["vehicle"] == "copter")
+    print(json.dumps({"ours": ours, "real": real}))
+    assert real["ended"] == "landed", real
+    assert real["flown_coverage"] >= 0.999, real
+    assert 0.9 <= real["time_ratio"] <= 1.1, real

@@ -57,11 +57,12 @@ def home_for(index: int) -> Home:
     return Home(lat, lon, 600.0, 0.0)
 
 
-def write_fleet(folder: Path, vehicles: list[tuple[str, str, str]]) -> Path:
+def write_fleet(folder: Path, vehicles: list[tuple[str, str, str]],
+                mode: str = "ground") -> Path:
     """``vehicles``: (name, connection, autopilot). Starts come from the vehicles."""
     write_field(folder)
     lines = ["[survey]", 'area = "field.geojson"', "altitude_m = 25", "",
-             "[negotiation]", 'mode = "ground"', "seed = 3", "",
+             "[negotiation]", f'mode = "{mode}"', "seed = 3", "agent_timeout_s = 20", "",
              "[output]", 'folder = "out"', ""]
     for i, (name, connection, autopilot) in enumerate(vehicles):
         home = home_for(i)
@@ -317,8 +318,12 @@ class SecondLink:
         raise AssertionError(f"SITL did not take {name} = {value}")
 
     def mode(self) -> tuple[int, bool]:
+        def from_vehicle(hb: object) -> bool:  # not the run's heartbeats, routed here
+            return (hb.get_srcSystem() == self.m.target_system  # type: ignore[attr-defined]
+                    and hb.get_srcComponent() == 1)  # type: ignore[attr-defined]
+
         hb = self.m.recv_match(type="HEARTBEAT", blocking=True, timeout=10.0)
-        while hb is not None and hb.get_srcComponent() != 1:
+        while hb is not None and not from_vehicle(hb):
             hb = self.m.recv_match(type="HEARTBEAT", blocking=True, timeout=10.0)
         assert hb is not None, "no heartbeat on the second link"
         return int(hb.custom_mode), bool(hb.base_mode & 128)
@@ -340,6 +345,59 @@ def one_copter(tmp_path):
         yield fleet, proc, conn, f"tcp:127.0.0.1:{5762 + 10 * instance}"
 
 
+def test_onboard_agents_negotiate_through_arducopter_routing(three_copters, tmp_path):
+    """negotiation.mode = "onboard": one ``fleet agent`` per vehicle on its ArduCopter's
+    SERIAL1 (a companion computer's port), the run on SERIAL0. Offers travel in TUNNEL
+    frames through each autopilot's own MAVLink routing and the ground station's router;
+    the run collects the agreement, uploads and verifies (no flight), and the agreement
+    is the one the ground station reaches with the same seed."""
+    fleet, processes = three_copters
+    ground = FleetRunProcess(["plan", str(fleet), "--out", "ground", "--json"], tmp_path)
+    ground_code, ground_summary = ground.result(timeout_s=300)
+    assert ground_code == 0, ground_summary.get("error")
+    onboard = write_fleet(tmp_path, [(f"quad{i + 1}", conn, "ardupilot")
+                                     for i, (_, conn) in enumerate(processes)], mode="onboard")
+    run = FleetRunProcess(["run", str(onboard), "--json", "--connect-timeout", "120"],
+                          tmp_path)
+    agents: list[subprocess.Popen[str]] = []
+    try:
+        for i, (_, conn) in enumerate(processes):
+            serial1 = conn.rsplit(":", 1)[0] + f":{5762 + 10 * (INSTANCE_BASE + i)}"
+            port = int(serial1.rsplit(":", 1)[1])
+            deadline = time.monotonic() + 120
+            while True:  # SITL opens SERIAL1 once SERIAL0 (the run) is connected
+                with socket.socket() as probe:
+                    if probe.connect_ex(("127.0.0.1", port)) == 0:
+                        break
+                assert time.monotonic() < deadline, f"SERIAL1 {serial1} never opened"
+                time.sleep(1.0)
+            agents.append(subprocess.Popen(
+                fleet_command("agent", "--connect", serial1, "--vehicle", f"quad{i + 1}",
+                              "--timeout", "300", str(onboard)),
+                cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+        code, summary = run.result(timeout_s=600)
+        agent_codes = [a.wait(timeout=60) for a in agents]
+    finally:
+        for a in agents:
+            if a.poll() is None:
+                a.kill()
+                a.wait(timeout=10)
+    print(json.dumps({"onboard_exit": code, "agent_exits": agent_codes,
+                      "shares": {v["name"]: v.get("share")
+                                 for v in (summary.get("plan") or {}).get("vehicles", [])},
+                      "ground_shares": {v["name"]: v.get("share")
+                                        for v in ground_summary["vehicles"]}}))
+    assert code == 0, (summary.get("error"), run.lines[-30:])
+    assert agent_codes == [0, 0, 0], [a.stderr.read()[-800:] for a in agents if a.stderr]
+    for v in summary["vehicles"]:
+        assert v["verified"] and v["attempts"] == 1, v
+    # The ground plan starts from the file's starts, the run from the vehicles' own
+    # positions (the same points within centimetres).
+    ground_shares = {v["name"]: v["share"] for v in ground_summary["vehicles"]}
+    for v in summary["plan"]["vehicles"]:
+        assert v["share"] == pytest.approx(ground_shares[v["name"]], abs=1e-3), v
+
+
 def test_a_copter_that_stalls_is_named_held_sent_to_rtl_and_the_run_exits_7(one_copter,
                                                                           tmp_path):
     """A real stall: a wind stronger than the copter can fly against (the simulator's
@@ -353,7 +411,7 @@ def test_a_copter_that_stalls_is_named_held_sent_to_rtl_and_the_run_exits_7(one_
                            "--stall-after", "5"], tmp_path)
     side = SecondLink(serial1, timeout_s=180)
     try:
-        side.wait_for_item(3, timeout_s=300)
+        side.wait_for_item(5, timeout_s=300)  # a few waypoints into its survey
         side.set_param("SIM_WIND_T", 1)       # the same wind at every height
         side.set_param("SIM_WIND_DIR", 200)   # from the south-south-west
         side.set_param("SIM_WIND_SPD", 30)    # m/s; the stock quad cannot make headway
@@ -366,7 +424,7 @@ def test_a_copter_that_stalls_is_named_held_sent_to_rtl_and_the_run_exits_7(one_
     assert code == 7, (code, summary.get("error"), run.lines[-20:])
     (v,) = summary["vehicles"]
     assert v["verified"] and v["attempts"] == 1, v
-    assert "stalled" in (v.get("error") or "") + json.dumps(v), v
+    assert "stalled" in str(v.get("error")), v
     assert mode == COPTER_CUSTOM_MODE["RTL"], mode
 
 
