@@ -79,6 +79,15 @@ PX4_CORNER_CUT_M = 0.5
 PX4_CORNER_ACCEPTANCE_M = 2.0
 """The smallest acceptance radius written into a PX4 waypoint's param2 (metres)."""
 
+PX4_LEG_SETTLE_S = 1.4
+"""Seconds a stock PX4 multicopter loses on each leg while it catches up with its
+trajectory (measured on PX4 SIH, 6 m/s cruise): it reaches 5 m/s as the S-curve says,
+then creeps to cruise over some 25 s while its velocity loop's integrator takes up the
+drag again (``MPC_XY_VEL_P_ACC`` 1.8, ``MPC_XY_VEL_I_ACC`` 0.4,
+multicopter_position_control_gain_params.c), a deficit of about 1 m/s decaying in 8-9 s:
+8.5 m behind, 1.4 s per leg. Passes of 180 m flew in 34.5-36 s against 32.9 s
+without it, lane changes of 28.5 m in 8-10 s against 7.7 s."""
+
 PX4_LINE_ERROR_M = 0.75
 """How far a stock PX4 multicopter strays off a pass (metres): on PX4 SIH (EKF2 on the
 simulated GPS) the offsets along 100-220 m passes at 6 m/s stayed within ±0.7 m (5th
@@ -165,6 +174,9 @@ class MultirotorModel:
     """The least height an RTL climbs to before it comes home (PX4: ``RTL_DESCEND_ALT``
     30 m, what ``RTL_CONE_ANG`` 45° asks for near home, rtl_params.c; ArduCopter's
     ``RTL_ALT`` 15 m is under every survey altitude here, so 0)."""
+    leg_settle_s: float = 0.0
+    """What each leg costs beyond its speed profile while the vehicle settles on it
+    (PX4: :data:`PX4_LEG_SETTLE_S`)."""
     line_error_m: float = 0.0
     """How far off its line the vehicle strays along a pass (its position estimate and
     tracking); passes are planned twice this closer than the swath, so two neighbours
@@ -174,7 +186,7 @@ class MultirotorModel:
         for name in ("speed_m_s", "acceleration_m_s2", "jerk_m_s3", "waypoint_radius_m",
                      "corner_acceleration_m_s2", "climb_m_s", "descent_m_s", "land_speed_m_s"):
             _require_positive(name, getattr(self, name))
-        for name in ("corner_acceptance_m", "line_error_m", "takeoff_speed_m_s",
+        for name in ("corner_acceptance_m", "line_error_m", "leg_settle_s", "takeoff_speed_m_s",
                      "takeoff_slow_below_m", "land_ramp_from_m", "return_altitude_m"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"flight model: {name} must be zero or more")
@@ -205,7 +217,7 @@ class MultirotorModel:
                             corner_acceptance_m=PX4_CORNER_ACCEPTANCE_M,
                             line_error_m=PX4_LINE_ERROR_M, takeoff_speed_m_s=1.5,
                             takeoff_slow_below_m=10.0, land_ramp_from_m=10.0,
-                            return_altitude_m=30.0)
+                            return_altitude_m=30.0, leg_settle_s=PX4_LEG_SETTLE_S)
         values.update(overrides)
         if values["corner_acceleration_m_s2"] is None:
             # MPC_XY_TRAJ_P × MPC_ACC_HOR (FlightTaskAutoLineSmoothVel::_getMaxXYSpeed).
@@ -419,7 +431,7 @@ class MultirotorModel:
         leg_s = np.where(short, distance / np.maximum(0.5 * (entry + leave), 0.1),
                          self._change_time_s(peak - entry) + cruise_m / np.maximum(peak, 1e-9)
                          + braking_s)
-        return float(leg_s.sum() + reverse_s)
+        return float(leg_s.sum() + reverse_s + self.leg_settle_s * len(leg_s))
 
     def climb_time_s(self, altitude_m: float) -> float:
         """Take-off climb to ``altitude_m`` (``WPNAV_SPEED_UP`` / ``MPC_Z_V_AUTO_UP``; PX4
@@ -608,6 +620,7 @@ def lawnmower_time_s(
         change_s = model.leg_times_s(np.full(lane_changes, spacing_m),
                                      np.full(lane_changes, corner), np.full(lane_changes, corner))
         transit_s = model.path_time_s(np.array([[0.0, 0.0], [transit_m, 0.0]])) if transit_m else 0.0
-        horizontal = float(pass_s.sum() + change_s.sum() + transit_s)
+        settle_s = model.leg_settle_s * (passes + lane_changes)
+        horizontal = float(pass_s.sum() + change_s.sum() + transit_s + settle_s)
         end = model.descent_time_s(altitude_m)
     return horizontal + model.climb_time_s(altitude_m) + end

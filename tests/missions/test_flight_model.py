@@ -11,6 +11,7 @@ from shapely.geometry import Point, box
 
 from missions.coverage import MissionEnd, PlanningInputError, SwathSpacing, plan_survey
 from missions.flight_model import (
+    PX4_LEG_SETTLE_S,
     FixedWingModel,
     MultirotorModel,
     model_for,
@@ -286,7 +287,8 @@ def test_px4_brakes_on_its_trajectory_curve_and_takes_the_waypoint_at_its_radius
     brake_from_m = (36.0 + b * 6.0) / (2.0 * a)
     curve = lambda d: math.sqrt(b * b + 8 * a * d) + b * math.log(math.sqrt(b * b + 8 * a * d) - b)  # noqa: E731
     expected = (ramp_s + (200.0 - 2.0 - ramp_m - (brake_from_m - 2.0)) / 6.0
-                + (curve(brake_from_m) - curve(2.0)) / (2.0 * a))
+                + (curve(brake_from_m) - curve(2.0)) / (2.0 * a)
+                + PX4_LEG_SETTLE_S)   # the measured catch-up after each leg's start
     leg = np.array([[0.0, 0.0], [200.0, 0.0]])
     assert px4.path_time_s(leg) == pytest.approx(expected, rel=1e-6)
     # Braking twice as far out costs more than an S-curve at the same limits, although
