@@ -35,6 +35,13 @@ from mavlink_io.sim.params import stock_settings
 
 GRAVITY_M_S2 = 9.80665
 
+PX4_SETTLE_S = 1.4
+"""Seconds a PX4 multicopter loses per leg trailing its trajectory (measured on PX4 SIH:
+180 m passes at 6 m/s took 34.5-36 s, 2.6 s more than the braking curve alone gives)."""
+
+SETTLE_TIME_CONSTANT_S = 8.5
+"""How fast that deficit decays (the same flights: 1 m/s after the ramp, 0.5 at 12 s)."""
+
 
 def wrap_pi(angle_rad: float) -> float:
     """An angle in -pi..pi."""
@@ -70,6 +77,8 @@ class MultirotorFlight:
     land_speed_m_s: float  # the last metres of a landing
     land_slow_below_m: float  # ... below this height
     rtl_loiter_s: float  # hover over home before descending at the end of an RTL
+    brakes_on_curve: bool = False  # PX4: computeMaxSpeedFromDistance, not an S-curve
+    settle_s: float = 0.0  # PX4: time lost per leg catching up with the trajectory
 
     @classmethod
     def arducopter(cls, settings: Mapping[str, float] | None = None) -> MultirotorFlight:
@@ -104,13 +113,43 @@ class MultirotorFlight:
         waypoint within it); MPC_LAND_SPEED below MPC_LAND_ALT2 (the ramp between
         MPC_LAND_ALT1 and ALT2 is left out); RTL_LAND_DELAY: how long it waits over home
         before landing (rtl_params.c; a negative value, loiter at RTL_DESCEND_ALT for
-        good, is flown as 0)."""
+        good, is flown as 0).
+
+        Braking toward a waypoint follows src/lib/mathlib/math/TrajMath.hpp
+        computeMaxSpeedFromDistance (:meth:`curve_speed_m_s`), and after each leg's
+        start the vehicle trails its trajectory by a speed deficit that its velocity
+        loop's integrator takes up (MPC_XY_VEL_I_ACC against the drag; measured on PX4
+        SIH: about 1 m/s at 6 m/s decaying in 8.5 s, :data:`PX4_SETTLE_S` per leg)."""
         s = _settings("px4", False, settings)
         return cls(accel_m_s2=s["accel_m_s2"], jerk_m_s3=s["jerk_m_s3"],
                    corner_accel_m_s2=s["corner_accel_share"] * s["accel_m_s2"],
                    waypoint_radius_m=s["waypoint_radius_m"], accepts_at_radius=True,
                    land_speed_m_s=s["land_speed_m_s"], land_slow_below_m=s["land_slow_below_m"],
-                   rtl_loiter_s=max(0.0, s["rtl_loiter_s"]))
+                   rtl_loiter_s=max(0.0, s["rtl_loiter_s"]), brakes_on_curve=True,
+                   settle_s=PX4_SETTLE_S)
+
+    def curve_speed_m_s(self, distance_m: float, end_speed_m_s: float) -> float:
+        """PX4's speed limit ``distance_m`` from its waypoint, to pass it at
+        ``end_speed_m_s``: v² + (4a²/j) v = 2 a d + v_end² (TrajMath.hpp
+        computeMaxSpeedFromDistance), never below the end speed.
+
+        >>> round(MultirotorFlight.px4().curve_speed_m_s(15.0, 0.0), 3)  # MPC_ACC_HOR 3, JERK 4
+        6.0
+        """
+        a, j = self.accel_m_s2, self.jerk_m_s3
+        b = 4.0 * a * a / j
+        ve = max(end_speed_m_s, 0.0)
+        root = math.sqrt(b * b + 8.0 * a * max(distance_m, 0.0) + 4.0 * ve * ve)
+        return max(0.5 * (root - b), ve)
+
+    def settle_deficit_m_s(self, cruise_m_s: float, leg_time_s: float) -> float:
+        """How far below its trajectory's speed the vehicle is ``leg_time_s`` into a leg:
+        a deficit decaying in :data:`SETTLE_TIME_CONSTANT_S` that loses ``settle_s``
+        seconds of cruise in all."""
+        if self.settle_s <= 0.0:
+            return 0.0
+        start_m_s = self.settle_s * cruise_m_s / SETTLE_TIME_CONSTANT_S
+        return start_m_s * math.exp(-max(leg_time_s, 0.0) / SETTLE_TIME_CONSTANT_S)
 
     def __post_init__(self) -> None:
         for name in ("accel_m_s2", "jerk_m_s3", "corner_accel_m_s2", "waypoint_radius_m",

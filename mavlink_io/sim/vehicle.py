@@ -450,10 +450,29 @@ class VehicleModel:
             tn, te = fillet.entry
             dn, de = tn - self._n_m, te - self._e_m
             d = math.hypot(dn, de)
-        cap = min(self._speed_m_s, flight.speed_for_distance_m_s(d, seg.end_speed_m_s))
-        if abs(dz) > 0.01:  # a straight 3-D line: the vertical rate limits the leg
-            cap = min(cap, rate * d / abs(dz))
-        flown_m = multirotor_speed_step(flight, self._speed, cap, budget_s, d, seg.end_speed_m_s)
+        if flight.brakes_on_curve and seg.kind is SegmentKind.GOTO:
+            # PX4: speed limited by the braking curve toward the waypoint itself, and
+            # short of the trajectory's by the settling deficit early in the leg.
+            to_wp = math.hypot(*(a - b for a, b in zip(
+                self._local(seg.latitude_deg, seg.longitude_deg), (self._n_m, self._e_m),
+                strict=True)))
+            seg.elapsed_s += budget_s
+            cruise = self._speed_m_s - flight.settle_deficit_m_s(self._speed_m_s, seg.elapsed_s)
+            # At least half a metre per second, so a stop ends (PX4 takes it within its
+            # acceptance radius, below).
+            cap = min(cruise, max(flight.curve_speed_m_s(to_wp, seg.end_speed_m_s), 0.5))
+            if abs(dz) > 0.01:
+                cap = min(cap, rate * d / abs(dz))
+            if fillet is None and seg.acceptance_m is not None and to_wp <= seg.acceptance_m:
+                self._speed.speed_m_s = min(self._speed.speed_m_s, cap)
+                return 0.0, True  # taken within the item's acceptance radius
+            flown_m = multirotor_speed_step(flight, self._speed, cap, budget_s)
+        else:
+            cap = min(self._speed_m_s, flight.speed_for_distance_m_s(d, seg.end_speed_m_s))
+            if abs(dz) > 0.01:  # a straight 3-D line: the vertical rate limits the leg
+                cap = min(cap, rate * d / abs(dz))
+            flown_m = multirotor_speed_step(flight, self._speed, cap, budget_s, d,
+                                            seg.end_speed_m_s)
         self._heading_deg = geo.heading_deg(dn, de)
         if flown_m >= d - 1e-9:
             mean_m_s = flown_m / budget_s
@@ -906,6 +925,8 @@ class VehicleModel:
                     seg.end_speed_m_s = seg.fillet.speed_m_s
                 else:  # straight on at speed, or a reversal: stop
                     seg.end_speed_m_s = self._speed_m_s if turn_deg < 90 else 0.0
+                    if flight.accepts_at_radius and accept_m > 0 and turn_deg >= 90:
+                        seg.acceptance_m = accept_m  # PX4 takes the stop within param2
         elif isinstance(flight, FixedWingFlight):
             # ArduPlane/navigation.cpp: next_turn_angle is 90 when no next waypoint. The
             # distance itself is worked out as it flies (WP_RADIUS may change meanwhile).

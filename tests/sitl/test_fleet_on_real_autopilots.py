@@ -37,7 +37,7 @@ LAT0, LON0 = 40.4500, -3.7500
 M_LAT = 111_132.0
 M_LON = 111_320.0 * math.cos(math.radians(LAT0))
 FIELD_M = [(0, 0), (240, 0), (240, 100), (160, 100), (160, 180), (0, 180)]  # an L, 0.035 km²
-COPTER_CUSTOM_MODE = {"RTL": 6, "LAND": 9, "AUTO": 3}
+COPTER_CUSTOM_MODE = {"RTL": 6, "LAND": 9, "AUTO": 3, "LOITER": 5}
 INSTANCE_BASE = 40  # SITL ports 6160+: clear of a developer's own SITL on 5760
 
 
@@ -317,6 +317,18 @@ class SecondLink:
                 return
         raise AssertionError(f"SITL did not take {name} = {value}")
 
+    def modes_until(self, last: int, timeout_s: float) -> list[int]:
+        """The vehicle's modes (custom_mode) as its heartbeats change, until ``last``."""
+        seen: list[int] = []
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            mode, _armed = self.mode()
+            if not seen or seen[-1] != mode:
+                seen.append(mode)
+            if mode == last:
+                return seen
+        raise AssertionError(f"the vehicle never switched to mode {last}: modes {seen}")
+
     def mode(self) -> tuple[int, bool]:
         def from_vehicle(hb: object) -> bool:  # not the run's heartbeats, routed here
             return (hb.get_srcSystem() == self.m.target_system  # type: ignore[attr-defined]
@@ -415,13 +427,20 @@ def test_a_copter_that_stalls_is_named_held_sent_to_rtl_and_the_run_exits_7(one_
         side.set_param("SIM_WIND_T", 1)       # the same wind at every height
         side.set_param("SIM_WIND_DIR", 200)   # from the south-south-west
         side.set_param("SIM_WIND_SPD", 30)    # m/s; the stock quad cannot make headway
-        run.wait_for_line(r"quad1: stalled \(.*\); sent to hold, then RTL", timeout_s=180)
+        # The run's hold (ArduCopter LOITER), then its RTL, as the vehicle reports them.
+        modes = side.modes_until(COPTER_CUSTOM_MODE["RTL"], timeout_s=180)
         side.set_param("SIM_WIND_SPD", 0)     # calm again, so RTL brings it home
         code, summary = run.result(timeout_s=600)
         mode, _armed = side.mode()
     finally:
         side.close()
+    print(json.dumps({"modes_after_the_wind": modes, "final_mode": mode,
+                      "stall_events": [e for e in summary.get("events", [])
+                                       if "stalled" in str(e)]}))
+    assert modes[-2:] == [COPTER_CUSTOM_MODE["LOITER"], COPTER_CUSTOM_MODE["RTL"]], modes
     assert code == 7, (code, summary.get("error"), run.lines[-20:])
+    assert any("quad1: stalled (" in str(e) and "sent to hold, then RTL" in str(e)
+               for e in summary["events"]), summary["events"]
     (v,) = summary["vehicles"]
     assert v["verified"] and v["attempts"] == 1, v
     assert "stalled" in str(v.get("error")), v
