@@ -117,6 +117,21 @@ def test_px4_takes_a_waypoint_param2_over_nav_acc_rad(param2_m: float) -> None:
     assert math.dist(local(entered), (200.0, 0.0)) <= param2_m + 1.0
 
 
+def test_px4_brakes_on_its_trajectory_curve_and_trails_its_trajectory_early_in_a_leg() -> None:
+    flight = MultirotorFlight.px4()
+    _, _, states = fly(copter(flight, mission_end="hold"), [wp(0, 0, 0), wp(1, 300, 0)], 120.0,
+                       dt_s=0.05)
+    on_leg = [s for s in states if s.relative_altitude_m >= 20.0 - 1e-9 and local(s)[0] > 0.1]
+    # TrajMath computeMaxSpeedFromDistance: 8 m out, v² + 9 v = 2 · 3 · 8 → 3.76 m/s (an
+    # S-curve at the same limits would still be at cruise: it needs 8.25 m from 6 m/s).
+    at_8m = min(on_leg, key=lambda s: abs(local(s)[0] - (300.0 - 8.0)))
+    assert at_8m.ground_speed_m_s == pytest.approx(flight.curve_speed_m_s(8.0, 0.0), abs=0.35)
+    assert flight.curve_speed_m_s(8.0, 0.0) == pytest.approx(3.76, abs=0.01)
+    # 150 m into the leg it is still short of cruise by the decaying deficit.
+    mid = min(on_leg, key=lambda s: abs(local(s)[0] - 150.0))
+    assert 10.0 - 0.5 < mid.ground_speed_m_s < 10.0 - 0.01
+
+
 def test_arducopter_ignores_a_waypoint_param2() -> None:
     flight = MultirotorFlight.arducopter()
     _, _, states = fly(copter(flight, mission_end="hold"),

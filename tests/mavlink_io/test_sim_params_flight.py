@@ -29,7 +29,8 @@ def test_stock_tables_give_the_stock_flight_models() -> None:
     px4 = SimVehicleConfig(autopilot="px4").vehicle_params()
     assert px4.flight == MultirotorFlight(
         accel_m_s2=3.0, jerk_m_s3=4.0, corner_accel_m_s2=1.5, waypoint_radius_m=10.0,
-        accepts_at_radius=True, land_speed_m_s=0.7, land_slow_below_m=5.0, rtl_loiter_s=0.0)
+        accepts_at_radius=True, land_speed_m_s=0.7, land_slow_below_m=5.0, rtl_loiter_s=0.0,
+        brakes_on_curve=True, settle_s=1.4)  # TrajMath.hpp; the catch-up measured on SIH
     assert (px4.climb_rate_m_s, px4.descent_rate_m_s) == (3.0, 1.5)  # MPC_Z_V_AUTO_UP/DN
     plane = SimVehicleConfig(vehicle_type=1).vehicle_params()
     assert plane.flight == FixedWingFlight(
