@@ -32,8 +32,12 @@ Stock values: ArduCopter ``WPNAV_SPEED`` 1000 cm/s, ``WPNAV_ACCEL`` 250 cm/s²,
 ``WPNAV_JERK`` 1 m/s³, ``WPNAV_RADIUS`` 200 cm, ``WPNAV_SPEED_UP`` 250 cm/s,
 ``WPNAV_SPEED_DN`` 150 cm/s, ``LAND_SPEED`` 50 cm/s below ``LAND_ALT_LOW`` 1000 cm;
 PX4 ``MPC_XY_CRUISE`` 5 m/s, ``MPC_ACC_HOR`` 3 m/s², ``MPC_JERK_AUTO`` 4 m/s³,
-``MPC_XY_TRAJ_P`` 0.5, ``NAV_ACC_RAD`` 10 m, ``MPC_Z_V_AUTO_UP`` 3 m/s,
-``MPC_Z_V_AUTO_DN`` 1.5 m/s, ``MPC_LAND_SPEED`` 0.7 m/s below ``MPC_LAND_ALT2`` 5 m.
+``MPC_XY_TRAJ_P`` 0.5, ``NAV_ACC_RAD`` 10 m, ``MPC_Z_V_AUTO_UP`` 3 m/s (``MPC_TKO_SPEED``
+1.5 m/s below ``MPC_LAND_ALT1`` 10 m on take-off), ``MPC_Z_V_AUTO_DN`` 1.5 m/s, ramping
+to ``MPC_LAND_SPEED`` 0.7 m/s at ``MPC_LAND_ALT2`` 5 m, an RTL at least
+``RTL_DESCEND_ALT`` 30 m high. PX4 brakes toward each waypoint on its trajectory's
+curve (``TrajMath::computeMaxSpeedFromDistance``) and loses :data:`PX4_LEG_SETTLE_S`
+per leg catching up with its trajectory (measured on PX4 SIH).
 
 **Fixed wing** (:class:`FixedWingModel`). Constant airspeed (ArduPlane
 ``AIRSPEED_CRUISE``, 22 m/s in ``Tools/autotest/models/plane.parm``); a corner of
