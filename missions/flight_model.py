@@ -333,9 +333,16 @@ class MultirotorModel:
 
     def leg_times_s(self, lengths_m: np.ndarray, entry_m_s: np.ndarray,
                     exit_m_s: np.ndarray) -> np.ndarray:
-        """Time of each leg flown from its entry to its exit speed, peaking at most at cruise."""
+        """Time of each leg flown from its entry to its exit speed, peaking at most at cruise
+        (PX4: braking on its curve, each waypoint taken at ``corner_acceptance_m``, and
+        ``leg_settle_s`` per leg, as :meth:`path_time_s`)."""
         lengths = np.asarray(lengths_m, dtype=float)
         u, w = np.asarray(entry_m_s, dtype=float), np.asarray(exit_m_s, dtype=float)
+        if self.corner_rule == "px4" and self.corner_acceptance_m > 0.0:
+            lengths, u, w = np.broadcast_arrays(lengths, u, w)
+            radius = np.full(lengths.shape, min(self.corner_acceptance_m,
+                                                self.waypoint_radius_m))
+            return self._px4_leg_times_s(lengths, u, w, radius, radius)
         cap = np.full_like(lengths, self.speed_m_s)
         full = self._change_distance_m(u, cap) + self._change_distance_m(cap, w)
         cruise_ok = full <= lengths
@@ -389,28 +396,40 @@ class MultirotorModel:
         corner beyond 90° first brakes the rest to zero. Each leg is flown from r
         before its first corner to r before its last, peaking at cruise when it can.
         """
-        a, j, cap = self.acceleration_m_s2, self.jerk_m_s3, self.speed_m_s
-        b = 4.0 * a * a / j
         corner_v = limit[1:]                      # at each leg's end
         radius = np.concatenate([np.round(self._corner_radius_m(change, room), 1),
                                  [min(self.corner_acceptance_m, self.waypoint_radius_m)]])
+        leave = self._px4_curve_m_s(radius, corner_v)   # speed when the waypoint is taken
+        along = leave[:-1] * np.cos(change)
+        entry = np.concatenate([[0.0], np.maximum(along, 0.0)])
+        reverse_s = float(np.sum(2.0 * np.maximum(-along, 0.0) / self.acceleration_m_s2))
+        start_r = np.concatenate([[0.0], radius[:-1]])
+        legs_s = self._px4_leg_times_s(lengths, entry, corner_v, radius, start_r)
+        return float(legs_s.sum() + reverse_s)
 
-        def allowed_m_s(distance_m: np.ndarray) -> np.ndarray:
-            root = np.sqrt(b * b + 8.0 * a * distance_m + 4.0 * corner_v * corner_v)
-            return np.maximum(0.5 * (root - b), corner_v)
+    def _px4_curve_m_s(self, distance_m: np.ndarray, corner_v: np.ndarray) -> np.ndarray:
+        """PX4's speed limit ``distance_m`` from a waypoint passed at ``corner_v``."""
+        a, j = self.acceleration_m_s2, self.jerk_m_s3
+        b = 4.0 * a * a / j
+        root = np.sqrt(b * b + 8.0 * a * distance_m + 4.0 * corner_v * corner_v)
+        return np.maximum(0.5 * (root - b), corner_v)
+
+    def _px4_leg_times_s(self, lengths: np.ndarray, entry: np.ndarray, corner_v: np.ndarray,
+                         radius: np.ndarray, start_r: np.ndarray) -> np.ndarray:
+        """Each leg from ``start_r`` before its first waypoint (at ``entry``) to ``radius``
+        before its last (passed at ``corner_v``), with ``leg_settle_s`` added."""
+        a, j, cap = self.acceleration_m_s2, self.jerk_m_s3, self.speed_m_s
+        b = 4.0 * a * a / j
 
         def braking_from_m(speed: np.ndarray) -> np.ndarray:
             return (speed * speed + b * speed - corner_v * corner_v) / (2.0 * a)
 
-        leave = allowed_m_s(radius)               # speed when the waypoint is taken
-        along = leave[:-1] * np.cos(change)
-        entry = np.concatenate([[0.0], np.maximum(along, 0.0)])
-        reverse_s = float(np.sum(2.0 * np.maximum(-along, 0.0) / a))
-        start_r = np.concatenate([[0.0], radius[:-1]])
+        leave = self._px4_curve_m_s(radius, corner_v)
         distance = np.maximum(start_r + lengths - radius, 1e-6)
         # The highest peak whose ramp up and braking curve fit in the leg.
         floor = np.maximum(entry, leave)
-        low, high = floor.copy(), np.maximum(np.full_like(floor, cap), floor)
+        top = np.maximum(np.full_like(floor, cap), floor)
+        low, high = floor.copy(), top.copy()
 
         def need_m(peak: np.ndarray) -> np.ndarray:
             return (self._change_distance_m(entry, peak)
@@ -421,7 +440,7 @@ class MultirotorModel:
             mid = 0.5 * (low + high)
             fits = need_m(mid) <= distance
             low, high = np.where(fits, mid, low), np.where(fits, high, mid)
-        peak = np.where(fits_cap, np.maximum(np.full_like(floor, cap), floor), low)
+        peak = np.where(fits_cap, top, low)
         ramp_m = self._change_distance_m(entry, peak)
         brake_start_m = np.maximum(braking_from_m(peak), radius)
         cruise_m = np.maximum(distance - ramp_m - (brake_start_m - radius), 0.0)
@@ -435,7 +454,7 @@ class MultirotorModel:
         leg_s = np.where(short, distance / np.maximum(0.5 * (entry + leave), 0.1),
                          self._change_time_s(peak - entry) + cruise_m / np.maximum(peak, 1e-9)
                          + braking_s)
-        return float(leg_s.sum() + reverse_s + self.leg_settle_s * len(leg_s))
+        return leg_s + self.leg_settle_s
 
     def climb_time_s(self, altitude_m: float) -> float:
         """Take-off climb to ``altitude_m`` (``WPNAV_SPEED_UP`` / ``MPC_Z_V_AUTO_UP``; PX4
@@ -624,7 +643,6 @@ def lawnmower_time_s(
         change_s = model.leg_times_s(np.full(lane_changes, spacing_m),
                                      np.full(lane_changes, corner), np.full(lane_changes, corner))
         transit_s = model.path_time_s(np.array([[0.0, 0.0], [transit_m, 0.0]])) if transit_m else 0.0
-        settle_s = model.leg_settle_s * (passes + lane_changes)
-        horizontal = float(pass_s.sum() + change_s.sum() + transit_s + settle_s)
+        horizontal = float(pass_s.sum() + change_s.sum() + transit_s)
         end = model.descent_time_s(altitude_m)
     return horizontal + model.climb_time_s(altitude_m) + end
