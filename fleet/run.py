@@ -63,7 +63,7 @@ from fleet.vehicle_state import Assignment, VehicleState
 from mavlink_io.autopilots import FlightIntent
 from mavlink_io.gcs import GroundStation, VehicleEvent
 from mavlink_io.streams import StreamConfig
-from mavlink_io.telemetry import Position, TelemetryValue
+from mavlink_io.telemetry import MissionProgress, Position, TelemetryValue
 from mavlink_io.transfer_common import TransferProgress
 from mavlink_io.types import MavlinkIoError, MissionError
 from mavlink_io.vehicle import Vehicle
@@ -482,7 +482,8 @@ class FleetRun:
             # The furthest item since this mission took effect: some autopilots reset
             # MISSION_CURRENT once landed and disarmed.
             self._furthest[r.name] = max(self._furthest.get(r.name, 0), index)
-        at_end = self._furthest.get(r.name, 0) >= r.assignment.return_index
+        at_end = (self._furthest.get(r.name, 0) >= r.assignment.return_index
+                  or self._past_last_waypoint(r.assignment, progress))
         if r.ever_airborne and telemetry.armed is False:
             if r.state is S.RECALLED:
                 r.advance(S.DONE, f"landed ({r.sm.reason})")
@@ -510,6 +511,18 @@ class FleetRun:
         stall = self._stall(r, index)
         if stall is not None:
             self._handle_stall(r, stall)
+
+    @staticmethod
+    def _past_last_waypoint(a: Assignment, progress: MissionProgress | None) -> bool:
+        """The last waypoint before the mission's end is current and reached. PX4 flies
+        its mission's RTL item in its RTL mode (src/modules/navigator/mission.cpp), and
+        that heartbeat can come before the MISSION_CURRENT that names the item, so the
+        RTL mode is then the mission's own end, not a failsafe."""
+        if progress is None or progress.reached_index is None:
+            return False
+        last = max((i for i in range(a.return_index) if a.target_of(i) is not None),
+                   default=-1)
+        return last >= 0 and progress.current_index >= last and progress.reached_index >= last
 
     def _landed_before_its_new_mission(self, r: VehicleRun) -> bool:
         """Landed in its mission mode at the start of an extended mission: it had finished
