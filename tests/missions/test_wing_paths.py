@@ -93,12 +93,13 @@ def test_turns_outside_never_cross_the_pond_or_a_no_fly_zone():
 
 def test_shore_points_are_simplified_for_every_airframe():
     wing = _wing(FIELD_WITH_POND, turnaround_m=150.0)
+    # Passes a swath apart (no line-error margin: with PX4's 0.75 m a pass meets the
+    # shore 0.17 m from a vertex, the case described below, which this test is not about).
+    px4 = MultirotorModel.px4(10.0, line_error_m=0.0)
     copter = plan_survey(FIELD_WITH_POND, SwathSpacing(35.0), (0.0, 0.0), altitude_m=50.0,
-                         speed_m_s=10.0, flight_model=MultirotorModel.px4(10.0),
-                         sweep_angle_deg=0.0)
+                         speed_m_s=10.0, flight_model=px4, sweep_angle_deg=0.0)
     raw = plan_survey(FIELD_WITH_POND, SwathSpacing(35.0), (0.0, 0.0), altitude_m=50.0,
-                      speed_m_s=10.0, flight_model=MultirotorModel.px4(10.0), simplify_m=0.0,
-                      sweep_angle_deg=0.0)
+                      speed_m_s=10.0, flight_model=px4, simplify_m=0.0, sweep_angle_deg=0.0)
     def short_legs(mission, below_m: float) -> int:
         legs = np.hypot(*np.diff(mission.waypoints_m, axis=0).T)
         return int(np.count_nonzero((legs > 1e-6) & (legs < below_m)))
