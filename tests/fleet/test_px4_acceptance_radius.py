@@ -90,3 +90,33 @@ def test_a_px4_quad_flies_its_written_acceptance_radii_and_covers_the_field(tmp_
             corner, w.param2, closest)
         checked += 1
     assert checked >= 4
+
+
+def test_the_rtl_mode_after_the_last_waypoint_is_the_missions_own_end():
+    """PX4 flies its mission's RTL item in its RTL mode, and on real PX4 SIH that
+    heartbeat once came before the MISSION_CURRENT naming the item: the run took it for
+    a failsafe ("lost ... failsafe (mode RTL) at item 23") after covering 100 %. Once
+    the last waypoint is current and reached, the mission is at its end."""
+    from shapely.geometry import box
+
+    from fleet.run import FleetRun
+    from fleet.vehicle_state import Assignment
+    from mavlink_io.telemetry import MissionProgress
+    from missions.items import MissionItem
+
+    items = (MissionItem(0, MavCmd.NAV_TAKEOFF, latitude_e7=404500000, longitude_e7=-37500000,
+                         altitude_m=25.0),
+             MissionItem(1, 178, frame=2, param1=1.0, param2=6.0),
+             *(MissionItem(i, MavCmd.NAV_WAYPOINT, param2=2.0, latitude_e7=404500000 + 900 * i,
+                           longitude_e7=-37500000, altitude_m=25.0) for i in (2, 3, 4)),
+             MissionItem(5, MavCmd.NAV_RETURN_TO_LAUNCH, frame=2))
+    a = Assignment(box(0, 0, 10, 10), items, 0)
+    assert a.return_index == 5
+
+    def at(current: int, reached: int | None) -> bool:
+        return FleetRun._past_last_waypoint(a, MissionProgress(current, reached, 6, 0.0))
+
+    assert at(4, 4)                 # the last waypoint reached: the RTL that follows is ours
+    assert not at(4, 3)             # flying the last leg: an RTL now is a failsafe
+    assert not at(3, 3) and not at(2, None)
+    assert not FleetRun._past_last_waypoint(a, None)
