@@ -45,7 +45,7 @@ from mavlink_io.ports import MessageFilter, RttEstimator, Subscription, Subscrip
 from mavlink_io.readiness import Readiness, VehicleNotReadyError, not_ready_error, readiness_of
 from mavlink_io.signing_setup import VehicleSigning
 from mavlink_io.streams import StreamConfig, StreamKeeper
-from mavlink_io.telemetry import Position, Telemetry, TelemetryValue
+from mavlink_io.telemetry import MissionProgress, Position, Telemetry, TelemetryValue
 from mavlink_io.types import MissionError, MissionItem, MissionResult, MissionType
 from mavlink_io.wire import Message
 
@@ -285,5 +285,5 @@ class Vehicle:
 
 
 # What a caller of a vehicle meets, whichever module of this package defines it.
-__all__ = ["MissionList", "Position", "StreamConfig", "TelemetryValue", "TransferProgress",
+__all__ = ["MissionList", "MissionProgress", "Position", "StreamConfig", "TelemetryValue", "TransferProgress",
            "UploadReport", "Vehicle", "VehicleNotReadyError"]

@@ -14,15 +14,30 @@ at the speed at which the autopilot rounds it within its waypoint radius:
   The arc whose apex is ``r`` from a corner with heading change θ has the radius
   ``ρ = r cos(θ/2) / (1 − cos(θ/2))``, so the corner speed is ``√(a_c ρ)``.
 * PX4 (``FlightTaskAutoLineSmoothVel``, ``TrajMath::computeMaxSpeedInWaypoint``):
-  ``√(MPC_XY_TRAJ_P · MPC_ACC_HOR · NAV_ACC_RAD · tan(α/2))`` where α = π − θ is the
-  angle between the legs.
+  ``√(MPC_XY_TRAJ_P · MPC_ACC_HOR · r · tan(α/2))`` where α = π − θ is the angle between
+  the legs and ``r`` the waypoint's acceptance radius. A multicopter takes a waypoint's
+  param2 over ``NAV_ACC_RAD`` when it is > 0 (``src/modules/navigator/mission_block.cpp``:
+  ``is_mission_item_reached`` and ``mission_item_to_position_setpoint``; the smoothing
+  reads it from the setpoint triplet, ``PositionSmoothing::_getMaxXYSpeed``). PX4 starts
+  the next leg once within ``r``, so a corner is cut by about ``r sin(θ/2)``: 7 m at a
+  90° lane change with the stock 10 m, a strip the swath no longer covers at the area's
+  edge. :meth:`MultirotorModel.acceptance_radii_m` is therefore the radius each PX4
+  waypoint gets in its param2 (the mission builder writes it; the corner speed above
+  uses it): the one that cuts the corner by :data:`PX4_CORNER_CUT_M`, at least
+  ``corner_acceptance_m`` (2 m: a vehicle tracking its line within a metre still enters
+  it, so the item never stalls), at most ``NAV_ACC_RAD`` and half the shorter leg.
+  ArduCopter ignores param2 (it rounds by ``WPNAV_RADIUS``) and gets 0.
 
 Stock values: ArduCopter ``WPNAV_SPEED`` 1000 cm/s, ``WPNAV_ACCEL`` 250 cm/s²,
 ``WPNAV_JERK`` 1 m/s³, ``WPNAV_RADIUS`` 200 cm, ``WPNAV_SPEED_UP`` 250 cm/s,
 ``WPNAV_SPEED_DN`` 150 cm/s, ``LAND_SPEED`` 50 cm/s below ``LAND_ALT_LOW`` 1000 cm;
 PX4 ``MPC_XY_CRUISE`` 5 m/s, ``MPC_ACC_HOR`` 3 m/s², ``MPC_JERK_AUTO`` 4 m/s³,
-``MPC_XY_TRAJ_P`` 0.5, ``NAV_ACC_RAD`` 10 m, ``MPC_Z_V_AUTO_UP`` 3 m/s,
-``MPC_Z_V_AUTO_DN`` 1.5 m/s, ``MPC_LAND_SPEED`` 0.7 m/s below ``MPC_LAND_ALT2`` 5 m.
+``MPC_XY_TRAJ_P`` 0.5, ``NAV_ACC_RAD`` 10 m, ``MPC_Z_V_AUTO_UP`` 3 m/s (``MPC_TKO_SPEED``
+1.5 m/s below ``MPC_LAND_ALT1`` 10 m on take-off), ``MPC_Z_V_AUTO_DN`` 1.5 m/s, ramping
+to ``MPC_LAND_SPEED`` 0.7 m/s at ``MPC_LAND_ALT2`` 5 m, an RTL at least
+``RTL_DESCEND_ALT`` 30 m high. PX4 brakes toward each waypoint on its trajectory's
+curve (``TrajMath::computeMaxSpeedFromDistance``) and loses :data:`PX4_LEG_SETTLE_S`
+per leg catching up with its trajectory (measured on PX4 SIH).
 
 **Fixed wing** (:class:`FixedWingModel`). Constant airspeed (ArduPlane
 ``AIRSPEED_CRUISE``, 22 m/s in ``Tools/autotest/models/plane.parm``); a corner of
@@ -62,6 +77,28 @@ import numpy as np
 
 GRAVITY_M_S2 = 9.80665
 
+PX4_CORNER_CUT_M = 0.5
+"""How far a PX4 multicopter may cut a corner inside its acceptance radius (metres)."""
+
+PX4_CORNER_ACCEPTANCE_M = 2.0
+"""The smallest acceptance radius written into a PX4 waypoint's param2 (metres)."""
+
+PX4_LEG_SETTLE_S = 1.4
+"""Seconds a stock PX4 multicopter loses on each leg while it catches up with its
+trajectory (measured on PX4 SIH, 6 m/s cruise): it reaches 5 m/s as the S-curve says,
+then creeps to cruise over some 25 s while its velocity loop's integrator takes up the
+drag again (``MPC_XY_VEL_P_ACC`` 1.8, ``MPC_XY_VEL_I_ACC`` 0.4,
+multicopter_position_control_gain_params.c), a deficit of about 1 m/s decaying in 8-9 s:
+8.5 m behind, 1.4 s per leg. Passes of 180 m flew in 34.5-36 s against 32.9 s
+without it, lane changes of 28.5 m in 8-10 s against 7.7 s."""
+
+PX4_LINE_ERROR_M = 0.75
+"""How far a stock PX4 multicopter strays off a pass (metres): on PX4 SIH (EKF2 on the
+simulated GPS) the offsets along 100-220 m passes at 6 m/s stayed within ±0.7 m (5th
+and 95th percentiles), wandering, not biased; passes spaced exactly one swath apart left
+0.6 % of the field in slivers between neighbours (measured with
+``tests/sitl/test_fleet_on_real_autopilots.py``). ArduCopter's SITL tracks within 0.05 m."""
+
 CornerRule = Literal["ardupilot", "px4"]
 
 
@@ -84,6 +121,11 @@ class FlightModel(Protocol):
     def climb_time_s(self, altitude_m: float) -> float: ...
 
     def descent_time_s(self, altitude_m: float) -> float: ...
+
+    def return_time_s(self, altitude_m: float) -> float:
+        """An RTL's vertical part from ``altitude_m``: any climb to the return altitude,
+        the descent and the landing."""
+        ...
 
 
 def _require_positive(name: str, value: float) -> None:
@@ -122,11 +164,39 @@ class MultirotorModel:
     land_speed_m_s: float = 0.5
     land_slow_below_m: float = 10.0
     corner_rule: CornerRule = "ardupilot"
+    corner_acceptance_m: float = 0.0
+    """PX4: the smallest acceptance radius written into a waypoint's param2 (0: none is
+    written and every corner is rounded by ``waypoint_radius_m``)."""
+    takeoff_speed_m_s: float = 0.0
+    """Climb rate near the ground during take-off (PX4 ``MPC_TKO_SPEED`` below
+    ``MPC_LAND_ALT1``, FlightTaskAuto.cpp); 0: ``climb_m_s`` all the way."""
+    takeoff_slow_below_m: float = 0.0
+    land_ramp_from_m: float = 0.0
+    """PX4: the descent slows linearly from ``descent_m_s`` at ``MPC_LAND_ALT1`` to
+    ``land_speed_m_s`` at ``MPC_LAND_ALT2`` (``land_slow_below_m``); 0: no ramp."""
+    return_altitude_m: float = 0.0
+    """The least height an RTL climbs to before it comes home (PX4: ``RTL_DESCEND_ALT``
+    30 m, what ``RTL_CONE_ANG`` 45° asks for near home, rtl_params.c; ArduCopter's
+    ``RTL_ALT`` 15 m is under every survey altitude here, so 0)."""
+    leg_settle_s: float = 0.0
+    """What each leg costs beyond its speed profile while the vehicle settles on it
+    (PX4: :data:`PX4_LEG_SETTLE_S`)."""
+    line_error_m: float = 0.0
+    """How far off its line the vehicle strays along a pass (its position estimate and
+    tracking); passes are planned twice this closer than the swath, so two neighbours
+    that stray apart leave no sliver between their footprints."""
 
     def __post_init__(self) -> None:
         for name in ("speed_m_s", "acceleration_m_s2", "jerk_m_s3", "waypoint_radius_m",
                      "corner_acceleration_m_s2", "climb_m_s", "descent_m_s", "land_speed_m_s"):
             _require_positive(name, getattr(self, name))
+        for name in ("corner_acceptance_m", "line_error_m", "leg_settle_s", "takeoff_speed_m_s",
+                     "takeoff_slow_below_m", "land_ramp_from_m", "return_altitude_m"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"flight model: {name} must be zero or more")
+        if self.corner_acceptance_m > 0.0 and self.corner_rule != "px4":
+            raise ValueError("flight model: only PX4 takes a per-waypoint acceptance radius "
+                             "(ArduCopter rounds every corner by WPNAV_RADIUS)")
         if not (math.isfinite(self.land_slow_below_m) and self.land_slow_below_m >= 0.0):
             raise ValueError("flight model: land_slow_below_m must be zero or more")
 
@@ -147,7 +217,11 @@ class MultirotorModel:
         """PX4's stock ``MPC_*`` / ``NAV_ACC_RAD`` values (see the module docstring)."""
         values: dict = dict(acceleration_m_s2=3.0, jerk_m_s3=4.0, waypoint_radius_m=10.0,
                             corner_acceleration_m_s2=None, climb_m_s=3.0, descent_m_s=1.5,
-                            land_speed_m_s=0.7, land_slow_below_m=5.0)
+                            land_speed_m_s=0.7, land_slow_below_m=5.0,
+                            corner_acceptance_m=PX4_CORNER_ACCEPTANCE_M,
+                            line_error_m=PX4_LINE_ERROR_M, takeoff_speed_m_s=1.5,
+                            takeoff_slow_below_m=10.0, land_ramp_from_m=10.0,
+                            return_altitude_m=30.0, leg_settle_s=PX4_LEG_SETTLE_S)
         values.update(overrides)
         if values["corner_acceleration_m_s2"] is None:
             # MPC_XY_TRAJ_P × MPC_ACC_HOR (FlightTaskAutoLineSmoothVel::_getMaxXYSpeed).
@@ -158,14 +232,61 @@ class MultirotorModel:
     def turn_radius_m(self) -> float:
         return 0.0
 
-    def corner_speed_m_s(self, heading_change_rad: float | np.ndarray) -> np.ndarray | float:
-        """The speed the autopilot passes a corner at (its cruise speed for a straight one)."""
+    @property
+    def simplify_scale_m(self) -> float:
+        """The scale the outline is simplified to: the autopilot's own corner rounding
+        (``WPNAV_RADIUS`` / ``NAV_ACC_RAD``), whatever radius the mission writes per
+        waypoint, so a change of that rule never moves the plan's geometry."""
+        return self.waypoint_radius_m
+
+    def _corner_radius_m(self, theta: np.ndarray,
+                         room_m: np.ndarray | float = math.inf) -> np.ndarray:
+        """The radius each corner is rounded by: ``waypoint_radius_m``, or with
+        ``corner_acceptance_m`` the param2 the mission writes (module docstring), for a
+        heading change ``theta`` with ``room_m`` of the shorter adjacent leg."""
+        theta = np.asarray(theta, dtype=float)
+        if self.corner_acceptance_m <= 0.0:
+            return np.full_like(theta, self.waypoint_radius_m)
+        with np.errstate(divide="ignore"):
+            cut = PX4_CORNER_CUT_M / np.sin(np.maximum(theta, 1e-9) / 2.0)
+        radius = np.minimum(np.minimum(cut, self.waypoint_radius_m), 0.5 * np.asarray(room_m))
+        return np.maximum(radius, min(self.corner_acceptance_m, self.waypoint_radius_m))
+
+    def acceptance_radii_m(self, points_m: np.ndarray) -> np.ndarray:
+        """The acceptance radius to write into each point's waypoint (param2), rounded to
+        0.1 m; 0 (the autopilot's own) at both ends, at repeated points, and for every
+        point of an autopilot that takes none (``corner_acceptance_m`` 0).
+
+        >>> square = np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 30.0], [0.0, 30.0]])
+        >>> MultirotorModel.px4(8.0).acceptance_radii_m(square).tolist()
+        [0.0, 2.0, 2.0, 0.0]
+        >>> MultirotorModel.ardupilot().acceptance_radii_m(square).tolist()
+        [0.0, 0.0, 0.0, 0.0]
+        """
+        points = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        radii = np.zeros(len(points))
+        if self.corner_acceptance_m <= 0.0 or len(points) < 3:
+            return radii
+        # Corners between distinct neighbours (repeated points carry no heading).
+        distinct = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-9])
+        index = np.nonzero(distinct)[0]
+        lengths, change = heading_changes_rad(points[index])
+        if len(change) == 0:
+            return radii
+        room = np.minimum(lengths[:-1], lengths[1:])
+        radii[index[1:-1]] = np.round(self._corner_radius_m(change, room), 1)
+        return radii
+
+    def corner_speed_m_s(self, heading_change_rad: float | np.ndarray,
+                         room_m: np.ndarray | float = math.inf) -> np.ndarray | float:
+        """The speed the autopilot passes a corner at (its cruise speed for a straight one);
+        ``room_m``: the shorter of its two legs (PX4's radius is at most half of it)."""
         theta = np.clip(np.asarray(heading_change_rad, dtype=float), 0.0, math.pi)
         with np.errstate(divide="ignore", invalid="ignore"):
             if self.corner_rule == "px4":
                 alpha = math.pi - theta
-                speed = np.sqrt(self.corner_acceleration_m_s2 * self.waypoint_radius_m
-                                * np.tan(alpha / 2.0))
+                radius = np.round(self._corner_radius_m(theta, room_m), 1)
+                speed = np.sqrt(self.corner_acceleration_m_s2 * radius * np.tan(alpha / 2.0))
             else:
                 half_cos = np.cos(theta / 2.0)
                 rho = self.waypoint_radius_m * half_cos / np.maximum(1.0 - half_cos, 1e-12)
@@ -212,9 +333,16 @@ class MultirotorModel:
 
     def leg_times_s(self, lengths_m: np.ndarray, entry_m_s: np.ndarray,
                     exit_m_s: np.ndarray) -> np.ndarray:
-        """Time of each leg flown from its entry to its exit speed, peaking at most at cruise."""
+        """Time of each leg flown from its entry to its exit speed, peaking at most at cruise
+        (PX4: braking on its curve, each waypoint taken at ``corner_acceptance_m``, and
+        ``leg_settle_s`` per leg, as :meth:`path_time_s`)."""
         lengths = np.asarray(lengths_m, dtype=float)
         u, w = np.asarray(entry_m_s, dtype=float), np.asarray(exit_m_s, dtype=float)
+        if self.corner_rule == "px4" and self.corner_acceptance_m > 0.0:
+            lengths, u, w = np.broadcast_arrays(lengths, u, w)
+            radius = np.full(lengths.shape, min(self.corner_acceptance_m,
+                                                self.waypoint_radius_m))
+            return self._px4_leg_times_s(lengths, u, w, radius, radius)
         cap = np.full_like(lengths, self.speed_m_s)
         full = self._change_distance_m(u, cap) + self._change_distance_m(cap, w)
         cruise_ok = full <= lengths
@@ -235,7 +363,9 @@ class MultirotorModel:
         lengths, change = heading_changes_rad(points_m)
         if len(lengths) == 0:
             return 0.0
-        limit = np.concatenate([[0.0], np.atleast_1d(self.corner_speed_m_s(change)), [0.0]])
+        room = np.minimum(lengths[:-1], lengths[1:])
+        limit = np.concatenate([[0.0], np.atleast_1d(self.corner_speed_m_s(change, room)),
+                                [0.0]])
         # Forward then backward: a corner cannot be passed faster than the vehicle can
         # speed up to (or brake from) within the legs around it.
         speeds, legs = limit.tolist(), lengths.tolist()
@@ -248,17 +378,117 @@ class MultirotorModel:
                 speeds[index] = self._reachable_m_s(speeds[index + 1], legs[index],
                                                     speeds[index])
         limit = np.array(speeds)
+        if self.corner_rule == "px4" and self.corner_acceptance_m > 0.0:
+            return self._px4_path_time_s(lengths, change, room, limit)
         return float(self.leg_times_s(lengths, limit[:-1], limit[1:]).sum())
 
+    def _px4_path_time_s(self, lengths: np.ndarray, change: np.ndarray, room: np.ndarray,
+                         limit: np.ndarray) -> float:
+        """PX4's way through the corners (module docstring), leg by leg.
+
+        PX4 brakes toward each waypoint on ``TrajMath::computeMaxSpeedFromDistance``:
+        the speed allowed at distance d from it solves ``v² + (4a²/j) v = 2ad + v_c²``
+        (a = ``MPC_ACC_HOR``, j = ``MPC_JERK_AUTO``, v_c its corner speed), so it starts
+        braking about twice as far out as an S-curve would, and it takes the next leg
+        once within the acceptance radius r (``mission_block.cpp``), at the speed that
+        curve allows there. Only the part of that velocity along the next leg carries
+        on (``PositionSmoothing``: the trajectory then heads for the next line); a
+        corner beyond 90° first brakes the rest to zero. Each leg is flown from r
+        before its first corner to r before its last, peaking at cruise when it can.
+        """
+        corner_v = limit[1:]                      # at each leg's end
+        radius = np.concatenate([np.round(self._corner_radius_m(change, room), 1),
+                                 [min(self.corner_acceptance_m, self.waypoint_radius_m)]])
+        leave = self._px4_curve_m_s(radius, corner_v)   # speed when the waypoint is taken
+        along = leave[:-1] * np.cos(change)
+        entry = np.concatenate([[0.0], np.maximum(along, 0.0)])
+        reverse_s = float(np.sum(2.0 * np.maximum(-along, 0.0) / self.acceleration_m_s2))
+        start_r = np.concatenate([[0.0], radius[:-1]])
+        legs_s = self._px4_leg_times_s(lengths, entry, corner_v, radius, start_r)
+        return float(legs_s.sum() + reverse_s)
+
+    def _px4_curve_m_s(self, distance_m: np.ndarray, corner_v: np.ndarray) -> np.ndarray:
+        """PX4's speed limit ``distance_m`` from a waypoint passed at ``corner_v``."""
+        a, j = self.acceleration_m_s2, self.jerk_m_s3
+        b = 4.0 * a * a / j
+        root = np.sqrt(b * b + 8.0 * a * distance_m + 4.0 * corner_v * corner_v)
+        return np.maximum(0.5 * (root - b), corner_v)
+
+    def _px4_leg_times_s(self, lengths: np.ndarray, entry: np.ndarray, corner_v: np.ndarray,
+                         radius: np.ndarray, start_r: np.ndarray) -> np.ndarray:
+        """Each leg from ``start_r`` before its first waypoint (at ``entry``) to ``radius``
+        before its last (passed at ``corner_v``), with ``leg_settle_s`` added."""
+        a, j, cap = self.acceleration_m_s2, self.jerk_m_s3, self.speed_m_s
+        b = 4.0 * a * a / j
+
+        def braking_from_m(speed: np.ndarray) -> np.ndarray:
+            return (speed * speed + b * speed - corner_v * corner_v) / (2.0 * a)
+
+        leave = self._px4_curve_m_s(radius, corner_v)
+        distance = np.maximum(start_r + lengths - radius, 1e-6)
+        # The highest peak whose ramp up and braking curve fit in the leg.
+        floor = np.maximum(entry, leave)
+        top = np.maximum(np.full_like(floor, cap), floor)
+        low, high = floor.copy(), top.copy()
+
+        def need_m(peak: np.ndarray) -> np.ndarray:
+            return (self._change_distance_m(entry, peak)
+                    + np.maximum(braking_from_m(peak) - radius, 0.0))
+
+        fits_cap = need_m(high) <= distance
+        for _ in range(40):
+            mid = 0.5 * (low + high)
+            fits = need_m(mid) <= distance
+            low, high = np.where(fits, mid, low), np.where(fits, high, mid)
+        peak = np.where(fits_cap, top, low)
+        ramp_m = self._change_distance_m(entry, peak)
+        brake_start_m = np.maximum(braking_from_m(peak), radius)
+        cruise_m = np.maximum(distance - ramp_m - (brake_start_m - radius), 0.0)
+
+        def curve(distance_m: np.ndarray) -> np.ndarray:
+            root = np.sqrt(b * b + 8.0 * a * distance_m + 4.0 * corner_v * corner_v)
+            return root + b * np.log(np.maximum(root - b, 1e-9))
+
+        braking_s = (curve(brake_start_m) - curve(radius)) / (2.0 * a)
+        short = ~(need_m(floor) <= distance)      # too short to reach even the floor speed
+        leg_s = np.where(short, distance / np.maximum(0.5 * (entry + leave), 0.1),
+                         self._change_time_s(peak - entry) + cruise_m / np.maximum(peak, 1e-9)
+                         + braking_s)
+        return leg_s + self.leg_settle_s
+
     def climb_time_s(self, altitude_m: float) -> float:
-        """Take-off climb to ``altitude_m`` (``WPNAV_SPEED_UP`` / ``MPC_Z_V_AUTO_UP``)."""
-        return max(altitude_m, 0.0) / self.climb_m_s
+        """Take-off climb to ``altitude_m`` (``WPNAV_SPEED_UP`` / ``MPC_Z_V_AUTO_UP``; PX4
+        ``MPC_TKO_SPEED`` below ``MPC_LAND_ALT1``)."""
+        altitude_m = max(altitude_m, 0.0)
+        if self.takeoff_speed_m_s <= 0.0:
+            return altitude_m / self.climb_m_s
+        slow = min(altitude_m, self.takeoff_slow_below_m)
+        return slow / self.takeoff_speed_m_s + (altitude_m - slow) / self.climb_m_s
 
     def descent_time_s(self, altitude_m: float) -> float:
-        """Descent and landing from ``altitude_m``: fast, then ``LAND_SPEED`` near the ground."""
+        """Descent and landing from ``altitude_m``: fast, then ``LAND_SPEED`` near the
+        ground (PX4: a linear ramp down to ``MPC_LAND_SPEED`` between ``MPC_LAND_ALT1``
+        and ``MPC_LAND_ALT2``, mc_pos_control's multicopter_takeoff_land_params.c)."""
         altitude_m = max(altitude_m, 0.0)
         slow = min(altitude_m, self.land_slow_below_m)
-        return (altitude_m - slow) / self.descent_m_s + slow / self.land_speed_m_s
+        ramp_top = min(altitude_m, max(self.land_ramp_from_m, self.land_slow_below_m))
+        fast_s = (altitude_m - ramp_top) / self.descent_m_s
+        ramp_m = ramp_top - slow
+        v_top, v_low = self.descent_m_s, self.land_speed_m_s
+        span = self.land_ramp_from_m - self.land_slow_below_m
+        ramp_s = 0.0
+        if ramp_m > 0.0 and span > 0.0:
+            # v(h) linear in height: the time is span/(v_top − v_low) · ln(v(h1)/v(h0)).
+            v_at = v_low + (v_top - v_low) * ramp_m / span
+            ramp_s = (span / (v_top - v_low) * math.log(v_at / v_low)
+                      if abs(v_top - v_low) > 1e-9 else ramp_m / v_low)
+        return fast_s + ramp_s + slow / self.land_speed_m_s
+
+    def return_time_s(self, altitude_m: float) -> float:
+        """An RTL's climb to ``return_altitude_m`` (if below), then descent and landing."""
+        altitude_m = max(altitude_m, 0.0)
+        top = max(altitude_m, self.return_altitude_m)
+        return (top - altitude_m) / self.climb_m_s + self.descent_time_s(top)
 
 
 def turn_radius_for(speed_m_s: float, bank_deg: float = 45.0) -> float:
@@ -332,6 +562,9 @@ class FixedWingModel:
 
     def descent_time_s(self, altitude_m: float) -> float:
         return max(altitude_m, 0.0) / self.descent_m_s
+
+    def return_time_s(self, altitude_m: float) -> float:
+        return self.descent_time_s(altitude_m)
 
 
 def model_for(

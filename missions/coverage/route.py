@@ -238,7 +238,8 @@ def plan_route(
             laps.append(lap)
             here = np.asarray(lap.exit_m, dtype=float)
     if laps:
-        home = VisibilityGraph(area, [tuple(here), tuple(map(float, start_m))],
+        home = VisibilityGraph(area, [(float(here[0]), float(here[1])),
+                                      (float(start_m[0]), float(start_m[1]))],
                                allow_outside=allow_outside, inset_m=inset_m)
         builder.add_transit(home.path_m(0, 1), end_role=PointRole.START)
     else:

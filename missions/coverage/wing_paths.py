@@ -575,8 +575,8 @@ def shore_lap(hole: Polygon, swath_width_m: float, pattern: WingPattern,
     """
     # Half a swath off the real shore, which may lie inside the hole planned on.
     offset = max(0.5 * swath_width_m - pattern.shore_slack_m, 0.25 * swath_width_m)
-    ring = Polygon(hole.exterior).buffer(offset, quad_segs=2)
-    ring = ring.simplify(0.01)  # collinear buffer points
+    grown = Polygon(hole.exterior).buffer(offset, quad_segs=2)
+    ring = grown.simplify(0.01)  # collinear buffer points
     if not isinstance(ring, Polygon) or ring.is_empty:
         return None
     points = np.asarray(ring.exterior.coords)[:-1]

@@ -11,6 +11,7 @@ from shapely.geometry import Point, box
 
 from missions.coverage import MissionEnd, PlanningInputError, SwathSpacing, plan_survey
 from missions.flight_model import (
+    PX4_LEG_SETTLE_S,
     FixedWingModel,
     MultirotorModel,
     model_for,
@@ -42,10 +43,13 @@ def test_corner_speed_falls_with_the_turn_angle():
         assert speeds[0] == model.speed_m_s and speeds[-1] == 0.0
         assert np.all(np.diff(speeds) <= 1e-12)
         assert 0.0 < speeds[4] < model.speed_m_s
-    # PX4: √(MPC_XY_TRAJ_P · MPC_ACC_HOR · NAV_ACC_RAD · tan(α/2)) with α = 90°.
+    # PX4: √(MPC_XY_TRAJ_P · MPC_ACC_HOR · r · tan(α/2)) with α = 90° and r the 2 m the
+    # mission writes into param2; NAV_ACC_RAD (10 m) when no radius is written.
     assert MultirotorModel.px4(speed_m_s=20.0).corner_speed_m_s(math.pi / 2) == pytest.approx(
-        math.sqrt(0.5 * 3.0 * 10.0 * 1.0)
+        math.sqrt(0.5 * 3.0 * 2.0 * 1.0)
     )
+    stock = MultirotorModel.px4(speed_m_s=20.0, corner_acceptance_m=0.0)
+    assert stock.corner_speed_m_s(math.pi / 2) == pytest.approx(math.sqrt(0.5 * 3.0 * 10.0))
     # A larger waypoint radius lets the vehicle carry more speed through the corner.
     wide = MultirotorModel.ardupilot(waypoint_radius_m=8.0)
     assert wide.corner_speed_m_s(math.pi / 2) > MultirotorModel.ardupilot().corner_speed_m_s(
@@ -215,3 +219,83 @@ def test_quick_lawnmower_time_agrees_with_the_planned_estimate(model, swath_m, t
                              altitude_m=40.0,
                              run_in_m=getattr(model, "settle_distance_m", 0.0))
     assert quick == pytest.approx(mission.estimates.flight_time_s, rel=0.1)
+
+
+def test_px4_acceptance_radii_cut_each_corner_by_half_a_metre_within_their_bounds():
+    px4 = MultirotorModel.px4(8.0)
+    # Two lane changes (90°), a shallow shore bend (10°), a straight-on point, then a 90°
+    # corner after a 3 m leg.
+    bend = math.radians(10.0)
+    heading = np.array([-math.cos(bend), math.sin(bend)])
+    p3 = np.array([140.0, 30.0])
+    p4 = p3 + 60.0 * heading
+    p5 = p4 + 3.0 * heading
+    p6 = p5 + 40.0 * np.array([heading[1], -heading[0]])
+    points = np.array([[0.0, 0.0], [200.0, 0.0], [200.0, 30.0], p3, p4, p5, p6])
+    radii = px4.acceptance_radii_m(points)
+    assert radii[0] == 0.0 and radii[-1] == 0.0
+    assert radii[1] == 2.0 and radii[2] == 2.0                   # lane changes: the floor
+    assert radii[3] == pytest.approx(0.5 / math.sin(bend / 2), abs=0.05)   # 5.7 m
+    assert radii[4] == 2.0 and radii[5] == 2.0   # half the 3 m leg is under the floor
+    # The corner speed is the one PX4 computes from the radius written there.
+    change, r = math.radians(10.0), float(radii[3])
+    assert px4.corner_speed_m_s(change) == pytest.approx(
+        min(8.0, math.sqrt(1.5 * r * math.tan((math.pi - change) / 2))), rel=1e-3)
+    # Repeated points get no radius and do not shift the others.
+    doubled = np.vstack([points[:2], points[1:2], points[2:]])
+    assert px4.acceptance_radii_m(doubled).tolist() == [radii[0], radii[1], 0.0,
+                                                        *radii[2:].tolist()]
+    # ArduCopter rounds by WPNAV_RADIUS whatever param2 holds, so nothing is written.
+    assert not MultirotorModel.ardupilot().acceptance_radii_m(points).any()
+    with pytest.raises(ValueError, match="only PX4"):
+        MultirotorModel.ardupilot(corner_acceptance_m=2.0)
+
+
+def test_px4_lane_changes_cost_the_time_of_their_written_radius():
+    # A lawnmower: the 2 m radius slows each lane change further than NAV_ACC_RAD would.
+    rows = [[x, 30.0 * k] for k in range(6) for x in ((0.0, 200.0) if k % 2 == 0
+                                                      else (200.0, 0.0))]
+    path = np.array(rows)
+    written = MultirotorModel.px4(8.0).path_time_s(path)
+    stock = MultirotorModel.px4(8.0, corner_acceptance_m=0.0).path_time_s(path)
+    assert written > stock + 5.0
+    # The outline is simplified to the autopilot's own rounding either way.
+    assert MultirotorModel.px4(8.0).simplify_scale_m == 10.0
+
+
+def test_px4_climbs_descends_and_returns_at_its_stock_rates():
+    px4 = MultirotorModel.px4(6.0)
+    # MPC_TKO_SPEED 1.5 m/s below MPC_LAND_ALT1 10 m, then MPC_Z_V_AUTO_UP 3 m/s.
+    assert px4.climb_time_s(25.0) == pytest.approx(10.0 / 1.5 + 15.0 / 3.0)
+    # MPC_Z_V_AUTO_DN 1.5 down to 10 m, a linear ramp to MPC_LAND_SPEED 0.7 at 5 m, then 0.7.
+    ramp_s = 5.0 / 0.8 * math.log(1.5 / 0.7)
+    assert px4.descent_time_s(30.0) == pytest.approx(20.0 / 1.5 + ramp_s + 5.0 / 0.7)
+    # RTL climbs to RTL_DESCEND_ALT 30 m first when lower (RTL_CONE_ANG near home).
+    assert px4.return_time_s(25.0) == pytest.approx(5.0 / 3.0 + px4.descent_time_s(30.0))
+    assert px4.return_time_s(40.0) == pytest.approx(px4.descent_time_s(40.0))
+    copter = MultirotorModel.ardupilot()
+    assert copter.climb_time_s(25.0) == pytest.approx(10.0)
+    assert copter.return_time_s(25.0) == copter.descent_time_s(25.0)
+
+
+def test_px4_brakes_on_its_trajectory_curve_and_takes_the_waypoint_at_its_radius():
+    px4 = MultirotorModel.px4(6.0)
+    a, j, b = 3.0, 4.0, 4.0 * 9.0 / 4.0
+    # One 200 m leg from rest: S-curve up to 6 m/s, cruise, then braking on
+    # computeMaxSpeedFromDistance (v² + b v = 2 a d) down to the 2 m acceptance radius.
+    ramp_s, ramp_m = 6.0 / a + a / j, 0.5 * 6.0 * (6.0 / a + a / j)
+    brake_from_m = (36.0 + b * 6.0) / (2.0 * a)
+    curve = lambda d: math.sqrt(b * b + 8 * a * d) + b * math.log(math.sqrt(b * b + 8 * a * d) - b)  # noqa: E731
+    expected = (ramp_s + (200.0 - 2.0 - ramp_m - (brake_from_m - 2.0)) / 6.0
+                + (curve(brake_from_m) - curve(2.0)) / (2.0 * a)
+                + PX4_LEG_SETTLE_S)   # the measured catch-up after each leg's start
+    leg = np.array([[0.0, 0.0], [200.0, 0.0]])
+    assert px4.path_time_s(leg) == pytest.approx(expected, rel=1e-6)
+    # Braking twice as far out costs more than an S-curve at the same limits, although
+    # the leg ends 2 m short of its waypoint.
+    scurve = MultirotorModel.px4(6.0, corner_acceptance_m=0.0).path_time_s(leg)
+    assert px4.path_time_s(leg) > scurve
+    # A reversal stops and comes back; a straight-on point costs nothing.
+    spur = np.array([[0.0, 0.0], [100.0, 0.0], [60.0, 0.0]])
+    straight = np.array([[0.0, 0.0], [100.0, 0.0], [140.0, 0.0]])
+    assert px4.path_time_s(spur) > px4.path_time_s(straight) + 3.0

@@ -37,7 +37,7 @@ LAT0, LON0 = 40.4500, -3.7500
 M_LAT = 111_132.0
 M_LON = 111_320.0 * math.cos(math.radians(LAT0))
 FIELD_M = [(0, 0), (240, 0), (240, 100), (160, 100), (160, 180), (0, 180)]  # an L, 0.035 km²
-COPTER_CUSTOM_MODE = {"RTL": 6, "LAND": 9, "AUTO": 3}
+COPTER_CUSTOM_MODE = {"RTL": 6, "LAND": 9, "AUTO": 3, "LOITER": 5}
 INSTANCE_BASE = 40  # SITL ports 6160+: clear of a developer's own SITL on 5760
 
 
@@ -57,11 +57,12 @@ def home_for(index: int) -> Home:
     return Home(lat, lon, 600.0, 0.0)
 
 
-def write_fleet(folder: Path, vehicles: list[tuple[str, str, str]]) -> Path:
+def write_fleet(folder: Path, vehicles: list[tuple[str, str, str]],
+                mode: str = "ground") -> Path:
     """``vehicles``: (name, connection, autopilot). Starts come from the vehicles."""
     write_field(folder)
     lines = ["[survey]", 'area = "field.geojson"', "altitude_m = 25", "",
-             "[negotiation]", 'mode = "ground"', "seed = 3", "",
+             "[negotiation]", f'mode = "{mode}"', "seed = 3", "agent_timeout_s = 20", "",
              "[output]", 'folder = "out"', ""]
     for i, (name, connection, autopilot) in enumerate(vehicles):
         home = home_for(i)
@@ -126,6 +127,26 @@ class FleetRunProcess:
                                                               "verified", "flown_m")}
                                        for v in summary.get("vehicles", [])]}))
         return self.proc.returncode, summary
+
+
+def flown_against_predicted(summary: dict, cwd: Path) -> dict[str, dict]:
+    """Per vehicle, ``fleet review --json``'s planned against flown figures of the run's
+    recording: predicted and flown (airborne) time, their ratio, own-piece coverage and
+    cross-track p95. Printed for the record (pytest -s)."""
+    done = subprocess.run(fleet_command("review", summary["recording"], "--json"), cwd=cwd,
+                          capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    vehicles = json.loads(done.stdout)["plan_vs_flown"]["vehicles"]
+    figures = {}
+    for name, v in vehicles.items():
+        predicted, flown = v["predicted_flight_time_s"], v["flown_flight_time_s"]
+        figures[name] = {
+            "predicted_s": round(predicted, 1), "flown_s": round(flown, 1),
+            "time_ratio": round(flown / predicted, 3),
+            "covered_fraction_of_piece": v["covered_fraction_of_piece"],
+            "cross_track_p95_m": v["cross_track_p95_m"]}
+    print(json.dumps({"plan_vs_flown": figures}))
+    return figures
 
 
 def copter_mode_after(connection: str, timeout_s: float = 30.0) -> tuple[int, bool]:
@@ -213,6 +234,9 @@ def test_three_stock_arducopters_survey_the_field(three_copters, tmp_path):
     assert summary["covered_fraction"] >= 0.999
     for name in ("quad1.plan", "quad2.plan", "quad3.plan", "partition.geojson"):
         assert (tmp_path / "out" / name).exists()
+    # Issue 8's floor: each copter flies within 10 % of its predicted time.
+    for name, figures in flown_against_predicted(summary, tmp_path).items():
+        assert 0.9 <= figures["time_ratio"] <= 1.1, (name, figures)
 
 
 def test_a_copter_killed_mid_survey_has_its_remainder_flown_by_the_others(three_copters,
@@ -247,6 +271,182 @@ def test_a_run_that_times_out_leaves_every_copter_in_rtl(three_copters, tmp_path
         assert mode in (COPTER_CUSTOM_MODE["RTL"], COPTER_CUSTOM_MODE["LAND"]), mode
 
 
+class SecondLink:
+    """A second ground station on an ArduPilot SITL's SERIAL1 (the run holds SERIAL0),
+    plain pymavlink: what a test does to the vehicle behind the run's back."""
+
+    def __init__(self, connection: str, timeout_s: float) -> None:
+        os.environ.setdefault("MAVLINK20", "1")
+        from pymavlink import mavutil
+
+        # SITL opens SERIAL1 only once SERIAL0 (the run's link) is connected.
+        host, port = connection.split(":")[1], int(connection.rsplit(":", 1)[1])
+        deadline = time.monotonic() + timeout_s
+        while True:
+            with socket.socket() as probe:
+                if probe.connect_ex((host, port)) == 0:
+                    break
+            assert time.monotonic() < deadline, f"SITL never opened {connection}"
+            time.sleep(1.0)
+        self.m = mavutil.mavlink_connection(connection, source_system=252)
+        assert self.m.wait_heartbeat(timeout=30) is not None, f"no heartbeat on {connection}"
+
+    def wait_for_item(self, at_least: int, timeout_s: float) -> None:
+        deadline, asked = time.monotonic() + timeout_s, 0.0
+        while time.monotonic() < deadline:
+            if time.monotonic() - asked > 5.0:
+                self.m.mav.command_long_send(self.m.target_system, self.m.target_component,
+                                             511, 0, 42, 500_000, 0, 0, 0, 0, 0)
+                asked = time.monotonic()
+            msg = self.m.recv_match(type="MISSION_CURRENT", blocking=True, timeout=1.0)
+            if msg is not None and msg.seq >= at_least:
+                return
+        raise AssertionError(f"the vehicle never reached mission item {at_least}")
+
+    def set_param(self, name: str, value: float) -> None:
+        """PARAM_SET, confirmed by the PARAM_VALUE ArduPilot sends back."""
+        from pymavlink import mavutil
+
+        for _ in range(5):
+            self.m.mav.param_set_send(self.m.target_system, self.m.target_component,
+                                      name.encode(), value, mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
+            msg = self.m.recv_match(type="PARAM_VALUE", blocking=True, timeout=2.0)
+            while msg is not None and msg.param_id != name:
+                msg = self.m.recv_match(type="PARAM_VALUE", blocking=True, timeout=2.0)
+            if msg is not None and abs(msg.param_value - value) < 1e-3:
+                return
+        raise AssertionError(f"SITL did not take {name} = {value}")
+
+    def modes_until(self, last: int, timeout_s: float) -> list[int]:
+        """The vehicle's modes (custom_mode) as its heartbeats change, until ``last``."""
+        seen: list[int] = []
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            mode, _armed = self.mode()
+            if not seen or seen[-1] != mode:
+                seen.append(mode)
+            if mode == last:
+                return seen
+        raise AssertionError(f"the vehicle never switched to mode {last}: modes {seen}")
+
+    def mode(self) -> tuple[int, bool]:
+        def from_vehicle(hb: object) -> bool:  # not the run's heartbeats, routed here
+            return (hb.get_srcSystem() == self.m.target_system  # type: ignore[attr-defined]
+                    and hb.get_srcComponent() == 1)  # type: ignore[attr-defined]
+
+        hb = self.m.recv_match(type="HEARTBEAT", blocking=True, timeout=10.0)
+        while hb is not None and not from_vehicle(hb):
+            hb = self.m.recv_match(type="HEARTBEAT", blocking=True, timeout=10.0)
+        assert hb is not None, "no heartbeat on the second link"
+        return int(hb.custom_mode), bool(hb.base_mode & 128)
+
+    def close(self) -> None:
+        self.m.close()
+
+
+@pytest.fixture
+def one_copter(tmp_path):
+    binary = binary_from_env("FLEET_SITL_ARDUCOPTER")
+    defaults = ardupilot_defaults(binary, "default_params/copter.parm")
+    instance = INSTANCE_BASE + 5
+    proc, conn = ardupilot_sitl(binary, model="quad", defaults=defaults, instance=instance,
+                                system_id=1, home=home_for(0), folder=tmp_path)
+    with proc:
+        wait_listening(proc, conn)
+        fleet = write_fleet(tmp_path, [("quad1", conn, "ardupilot")])
+        yield fleet, proc, conn, f"tcp:127.0.0.1:{5762 + 10 * instance}"
+
+
+def test_onboard_agents_negotiate_through_arducopter_routing(three_copters, tmp_path):
+    """negotiation.mode = "onboard": one ``fleet agent`` per vehicle on its ArduCopter's
+    SERIAL1 (a companion computer's port), the run on SERIAL0. Offers travel in TUNNEL
+    frames through each autopilot's own MAVLink routing and the ground station's router;
+    the run collects the agreement, uploads and verifies (no flight), and the agreement
+    is the one the ground station reaches with the same seed."""
+    fleet, processes = three_copters
+    ground = FleetRunProcess(["plan", str(fleet), "--out", "ground", "--json"], tmp_path)
+    ground_code, ground_summary = ground.result(timeout_s=300)
+    assert ground_code == 0, ground_summary.get("error")
+    onboard = write_fleet(tmp_path, [(f"quad{i + 1}", conn, "ardupilot")
+                                     for i, (_, conn) in enumerate(processes)], mode="onboard")
+    run = FleetRunProcess(["run", str(onboard), "--json", "--connect-timeout", "120"],
+                          tmp_path)
+    agents: list[subprocess.Popen[str]] = []
+    try:
+        for i, (_, conn) in enumerate(processes):
+            serial1 = conn.rsplit(":", 1)[0] + f":{5762 + 10 * (INSTANCE_BASE + i)}"
+            port = int(serial1.rsplit(":", 1)[1])
+            deadline = time.monotonic() + 120
+            while True:  # SITL opens SERIAL1 once SERIAL0 (the run) is connected
+                with socket.socket() as probe:
+                    if probe.connect_ex(("127.0.0.1", port)) == 0:
+                        break
+                assert time.monotonic() < deadline, f"SERIAL1 {serial1} never opened"
+                time.sleep(1.0)
+            agents.append(subprocess.Popen(
+                fleet_command("agent", "--connect", serial1, "--vehicle", f"quad{i + 1}",
+                              "--timeout", "300", str(onboard)),
+                cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+        code, summary = run.result(timeout_s=600)
+        agent_codes = [a.wait(timeout=60) for a in agents]
+    finally:
+        for a in agents:
+            if a.poll() is None:
+                a.kill()
+                a.wait(timeout=10)
+    print(json.dumps({"onboard_exit": code, "agent_exits": agent_codes,
+                      "shares": {v["name"]: v.get("share")
+                                 for v in (summary.get("plan") or {}).get("vehicles", [])},
+                      "ground_shares": {v["name"]: v.get("share")
+                                        for v in ground_summary["vehicles"]}}))
+    assert code == 0, (summary.get("error"), run.lines[-30:])
+    assert agent_codes == [0, 0, 0], [a.stderr.read()[-800:] for a in agents if a.stderr]
+    for v in summary["vehicles"]:
+        assert v["verified"] and v["attempts"] == 1, v
+    # The ground plan starts from the file's starts, the run from the vehicles' own
+    # positions (the same points within centimetres).
+    ground_shares = {v["name"]: v["share"] for v in ground_summary["vehicles"]}
+    for v in summary["plan"]["vehicles"]:
+        assert v["share"] == pytest.approx(ground_shares[v["name"]], abs=1e-3), v
+
+
+def test_a_copter_that_stalls_is_named_held_sent_to_rtl_and_the_run_exits_7(one_copter,
+                                                                          tmp_path):
+    """A real stall: a wind stronger than the copter can fly against (the simulator's
+    SIM_WIND_SPD, set on SERIAL1; no autopilot parameter is touched) carries it away
+    from its current item in AUTO, MISSION_CURRENT stuck. The run names it, sends it to
+    hold, then RTL, and with no one left to fly its remainder exits 7; the vehicle is
+    read back in RTL with plain pymavlink."""
+    fleet, _proc, _conn, serial1 = one_copter
+    run = FleetRunProcess(["run", str(fleet), "--start", "--json", "--position-rate", "10",
+                           "--connect-timeout", "120", "--survey-timeout", "600",
+                           "--stall-after", "5"], tmp_path)
+    side = SecondLink(serial1, timeout_s=180)
+    try:
+        side.wait_for_item(5, timeout_s=300)  # a few waypoints into its survey
+        side.set_param("SIM_WIND_T", 1)       # the same wind at every height
+        side.set_param("SIM_WIND_DIR", 200)   # from the south-south-west
+        side.set_param("SIM_WIND_SPD", 30)    # m/s; the stock quad cannot make headway
+        # The run's hold (ArduCopter LOITER), then its RTL, as the vehicle reports them.
+        modes = side.modes_until(COPTER_CUSTOM_MODE["RTL"], timeout_s=180)
+        side.set_param("SIM_WIND_SPD", 0)     # calm again, so RTL brings it home
+        code, summary = run.result(timeout_s=600)
+        mode, _armed = side.mode()
+    finally:
+        side.close()
+    print(json.dumps({"modes_after_the_wind": modes, "final_mode": mode,
+                      "stall_events": [e for e in summary.get("events", [])
+                                       if "stalled" in str(e)]}))
+    assert modes[-2:] == [COPTER_CUSTOM_MODE["LOITER"], COPTER_CUSTOM_MODE["RTL"]], modes
+    assert code == 7, (code, summary.get("error"), run.lines[-20:])
+    assert any("quad1: stalled (" in str(e) and "sent to hold, then RTL" in str(e)
+               for e in summary["events"]), summary["events"]
+    (v,) = summary["vehicles"]
+    assert v["verified"] and v["attempts"] == 1, v
+    assert "stalled" in str(v.get("error")), v
+    assert mode == COPTER_CUSTOM_MODE["RTL"], mode
+
+
 def test_a_single_px4_sih_quad_flies_the_whole_field(tmp_path):
     build = binary_from_env("FLEET_SITL_PX4")
     proc, conn = px4_sih(build, instance=0, home=home_for(0), folder=tmp_path)
@@ -261,3 +461,6 @@ def test_a_single_px4_sih_quad_flies_the_whole_field(tmp_path):
     (v,) = summary["vehicles"]
     assert v["verified"] and v["attempts"] == 1 and v["state"] == "done", v
     assert summary["covered_fraction"] >= 0.999
+    # Issue 8's floor: PX4 flies within 10 % of the predicted time.
+    (figures,) = flown_against_predicted(summary, tmp_path).values()
+    assert 0.9 <= figures["time_ratio"] <= 1.1, figures
