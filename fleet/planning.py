@@ -29,11 +29,16 @@ from shapely.geometry.base import BaseGeometry
 from fleet.config import FleetConfig, VehicleConfig
 from fleet.flight_models import flight_model_for
 from fleet.negotiation_inputs import Survey, altitude_for, spacing_for, swath_for
-from missions.coverage.build import DEFAULT_GLIDE_RATIO, MissionEnd
-from missions.coverage.errors import SwathWiderThanAreaError
-from missions.coverage.geometry import polygons_of
-from missions.coverage.pipeline import narrowest_width_m, plan_survey
-from missions.coverage.spacing import CameraSpacing, SwathSpacing
+from missions.coverage import (
+    DEFAULT_GLIDE_RATIO,
+    CameraSpacing,
+    MissionEnd,
+    SwathSpacing,
+    SwathWiderThanAreaError,
+    narrowest_width_m,
+    plan_survey,
+    polygons_of,
+)
 from missions.files import (
     VehicleShapes,
     write_geojson,

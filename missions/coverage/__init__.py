@@ -15,7 +15,7 @@ Example:
     (12, 1.0)
 """
 
-from missions.coverage.build import MissionEnd
+from missions.coverage.build import DEFAULT_GLIDE_RATIO, MissionEnd
 from missions.coverage.decomposition import BoustrophedonDecomposition, NoDecomposition
 from missions.coverage.errors import (
     PlanningInputError,
@@ -23,12 +23,14 @@ from missions.coverage.errors import (
     UncoverableAreaError,
 )
 from missions.coverage.estimates import SurveyEstimates
-from missions.coverage.pipeline import plan_survey
+from missions.coverage.geometry import polygons_of
+from missions.coverage.pipeline import narrowest_width_m, pass_spacing_m, plan_survey
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.turns import DubinsTurns, PointTurns
 from missions.errors import MissionTooLongError
 
 __all__ = [
+    "DEFAULT_GLIDE_RATIO",
     "BoustrophedonDecomposition",
     "CameraSpacing",
     "DubinsTurns",
@@ -42,5 +44,8 @@ __all__ = [
     "SwathSpacing",
     "SwathWiderThanAreaError",
     "UncoverableAreaError",
+    "narrowest_width_m",
+    "pass_spacing_m",
     "plan_survey",
+    "polygons_of",
 ]
