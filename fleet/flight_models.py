@@ -10,13 +10,24 @@ the stock values of the vehicle's autopilot (:mod:`missions.flight_model`) at it
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from fleet.config import VehicleConfig
-from missions.flight_model import FixedWingModel, MultirotorModel, model_for
+from missions.flight_model import (
+    ARDUPILOT_LINE_ERROR_M,
+    FixedWingModel,
+    MultirotorModel,
+    model_for,
+)
 
 
 def flight_model_for(vehicle: VehicleConfig) -> MultirotorModel | FixedWingModel:
-    """The flight model of ``vehicle`` (see the module docstring)."""
-    return model_for(
+    """The flight model of ``vehicle`` (see the module docstring).
+
+    An ArduCopter's passes allow for its reported position's error
+    (``ARDUPILOT_LINE_ERROR_M``: coverage is judged on what it reports).
+    """
+    model = model_for(
         speed_m_s=vehicle.cruise_speed_m_s,
         min_turn_radius_m=vehicle.min_turn_radius_m,
         autopilot=vehicle.autopilot,
@@ -25,3 +36,6 @@ def flight_model_for(vehicle: VehicleConfig) -> MultirotorModel | FixedWingModel
         climb_m_s=vehicle.climb_rate_m_s,
         descent_m_s=vehicle.descent_rate_m_s,
     )
+    if isinstance(model, MultirotorModel) and model.corner_rule == "ardupilot":
+        model = replace(model, line_error_m=ARDUPILOT_LINE_ERROR_M)
+    return model

@@ -36,6 +36,7 @@ from missions.coverage import (
     SwathSpacing,
     SwathWiderThanAreaError,
     narrowest_width_m,
+    pass_spacing_m,
     plan_survey,
     polygons_of,
 )
@@ -314,6 +315,7 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
     swath = swath_for(config, vehicle)
     radius = vehicle.min_turn_radius_m
     model = flight_model_for(vehicle)
+    pass_m = pass_spacing_m(model, swath)  # the planner's passes, inside the line error
     # A swath and a turn of margin: the planner's links and turns run along the piece's
     # boundary, so a piece touching the zone could still lead the path into it.
     zones = (shapely.union_all(list(no_fly_m)).buffer(ZONE_MARGIN_SWATHS * swath + radius)
@@ -364,8 +366,8 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
         distance = float(shapely.distance(piece.geometry, start))
         fixed_s = ends_s + transit_s(distance)
         width_m = piece.extent_m[1]
-        mower = (piece_lawnmower(piece, swath) if width_m <= DETAILED_PASSES * swath
-                 else even_lawnmower(piece, swath))
+        mower = (piece_lawnmower(piece, pass_m) if width_m <= DETAILED_PASSES * swath
+                 else even_lawnmower(piece, pass_m))
         if isinstance(model, FixedWingModel):
             # Without turnaround room the wing turns inside the piece: each pass ends a
             # turn radius short of the edge (missions/coverage/wing_paths.py).

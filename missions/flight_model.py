@@ -97,7 +97,17 @@ PX4_LINE_ERROR_M = 0.75
 simulated GPS) the offsets along 100-220 m passes at 6 m/s stayed within ±0.7 m (5th
 and 95th percentiles), wandering, not biased; passes spaced exactly one swath apart left
 0.6 % of the field in slivers between neighbours (measured with
-``tests/sitl/test_fleet_on_real_autopilots.py``). ArduCopter's SITL tracks within 0.05 m."""
+``tests/sitl/test_fleet_on_real_autopilots.py``)."""
+
+ARDUPILOT_LINE_ERROR_M = 0.25
+"""How far a stock ArduCopter's *reported* position strays off a pass (metres). It flies
+its line within 0.05 m (AC_WPNav's position controller on the SITL truth), but the
+GLOBAL_POSITION_INT it reports is the EKF's estimate on a noisy simulated GPS: three
+quads with passes exactly one swath apart left 0.3-0.7 m slivers between neighbours and
+covered 99.88-99.91 % (tests/sitl/test_fleet_on_real_autopilots.py), at the 99.9 %
+floor. Half a metre closer passes cost ~2 % more passes at a 30 m swath. The preset
+(the autopilot's own flight) keeps 0; the fleet adds it for each ArduCopter it plans for
+(fleet/flight_models.py)."""
 
 CornerRule = Literal["ardupilot", "px4"]
 

@@ -217,7 +217,8 @@ def plan_cells(
         FixedSweepAngle(sweep_angle_deg)
         if sweep_angle_deg is not None
         else AlignedSweepAngle() if wing_model is not None
-        else ShortestPathSweepAngle()
+        else ShortestPathSweepAngle(flight_model=flight_model
+                                    if isinstance(flight_model, MultirotorModel) else None)
     )
     routed = WING_ROUTED_CANDIDATES if wing_model is not None else ROUTED_CANDIDATES
     per_part: list[list[list[CellSweep]]] = []

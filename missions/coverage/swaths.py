@@ -37,6 +37,7 @@ from shapely.geometry import Polygon
 from missions.coverage.decomposition import is_sweepable
 from missions.coverage.geometry import edge_directions_deg, rotate_points, to_sweep_frame
 from missions.coverage.turns import TurnModel
+from missions.flight_model import MultirotorModel
 
 
 @dataclass(frozen=True)
@@ -111,6 +112,21 @@ class ParallelSwaths:
         )
 
 
+def boustrophedon_time_s(sweep: CellSweep, model: MultirotorModel) -> float:
+    """Seconds ``model`` takes to fly the cell's snake path (passes joined end to end),
+    corners included: what a multirotor's sweep direction should be chosen on, since
+    each lane change costs it a stop that a path length does not see."""
+    count = sweep.pass_count
+    if count == 0:
+        return 0.0
+    left = np.column_stack((sweep.x_left_m, sweep.ys_m))
+    right = np.column_stack((sweep.x_right_m, sweep.ys_m))
+    even = (np.arange(count) % 2 == 0)[:, None]
+    first, second = np.where(even, left, right), np.where(even, right, left)
+    points = np.stack([first, second], axis=1).reshape(-1, 2)
+    return float(model.path_time_s(points))
+
+
 def boustrophedon_cost_m(sweep: CellSweep, turns: TurnModel) -> float:
     """Length of the cell's snake path: passes plus pass-to-pass connections."""
     count = sweep.pass_count
@@ -160,10 +176,13 @@ class AlignedSweepAngle:
 
 @dataclass(frozen=True)
 class ShortestPathSweepAngle:
-    """The sweepable edge direction giving the shortest boustrophedon path in the cell."""
+    """The sweepable edge direction giving the shortest boustrophedon path in the cell:
+    shortest in time for a multirotor's ``flight_model`` (its lane changes cost stops),
+    else in length."""
 
     max_candidates: int = 8
     generator: SwathGenerator = ParallelSwaths()
+    flight_model: MultirotorModel | None = None
 
     def choose(
         self, cell: Polygon, swath_width_m: float, decomposition_angle_deg: float, turns: TurnModel
@@ -177,7 +196,9 @@ class ShortestPathSweepAngle:
             # The decomposition guarantees its own angle; others must be checked.
             if angle != candidates[0] and not is_sweepable(cell, angle):
                 continue
-            cost = boustrophedon_cost_m(self.generator.generate(cell, swath_width_m, angle), turns)
+            sweep = self.generator.generate(cell, swath_width_m, angle)
+            cost = (boustrophedon_cost_m(sweep, turns) if self.flight_model is None
+                    else boustrophedon_time_s(sweep, self.flight_model))
             # Prefer the decomposition angle on ties, so neighbouring cells stay aligned.
             if cost < best_cost - 1e-6:
                 best_angle, best_cost = angle, cost
