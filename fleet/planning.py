@@ -50,9 +50,14 @@ from missions.mission import SurveyMission
 from negotiation.area_survey import AreaAgentSpec, AreaAgreement
 from negotiation.capabilities import capability_shares
 from negotiation.division.bargain import CutSettings
-from negotiation.division.pieces import Piece, as_region
+from negotiation.division.pieces import Piece, SideLines, as_region
 from negotiation.division.recursive import Division, DivisionAgentSpec, divide_area
-from negotiation.division.time_model import PieceEstimate, PieceSeconds
+from negotiation.division.time_model import (
+    PieceEstimate,
+    PieceSeconds,
+    SideProfile,
+    SideSeconds,
+)
 from negotiation.events import NegotiationEvent, Outcome
 from negotiation.settings import NegotiationSettings
 from negotiation.tasks.area import AreaSurveyTask
@@ -211,12 +216,11 @@ class PieceLawnmower:
 
 class LegTimes:
     """A multirotor's leg times (its flight model's S-curve between the corner speeds at
-    both ends) tabulated once per vehicle, to the metre and to a twentieth of its cruise
-    speed: a negotiation times thousands of pieces' legs. A leg longer than
+    both ends) tabulated once per vehicle, to the metre, for legs that start and end at
+    rest or at its 90° corner speed (the only speeds a lawnmower's legs and transits
+    start and end at): a negotiation times thousands of pieces' legs. A leg longer than
     :attr:`long_m` cruises in its middle, so its time is the longest tabulated leg's plus
     the rest at cruise speed."""
-
-    SPEED_STEPS = 20
 
     def __init__(self, model: MultirotorModel) -> None:
         self.model = model
@@ -225,19 +229,19 @@ class LegTimes:
         speed, accel = model.speed_m_s, model.acceleration_m_s2
         self.long_m = math.ceil(speed * (speed / accel + accel / model.jerk_m_s3) + 1.0)
         lengths = np.arange(self.long_m + 1, dtype=float)
-        speeds = np.linspace(0.0, speed, self.SPEED_STEPS + 1)
-        grid_l, grid_in, grid_out = np.meshgrid(lengths, speeds, speeds, indexing="ij")
         self._c90 = float(model.corner_speed_m_s(math.pi / 2.0))
+        speeds = np.array([0.0, self._c90])
+        grid_l, grid_in, grid_out = np.meshgrid(lengths, speeds, speeds, indexing="ij")
         self._table = model.leg_times_s(grid_l.ravel(), grid_in.ravel(),
                                         grid_out.ravel()).reshape(grid_l.shape)
 
     def legs_s(self, lengths_m: np.ndarray, entry_m_s: np.ndarray | float,
                exit_m_s: np.ndarray | float) -> np.ndarray:
-        """Each leg's time between the given corner speeds (from the table)."""
+        """Each leg's time from the table, between rest (speed 0) or the 90° corner
+        speed (any other speed counts as that) at either end."""
         lengths = np.asarray(lengths_m, dtype=float)
-        scale = self.SPEED_STEPS / self.model.speed_m_s
-        entry = np.rint(np.asarray(entry_m_s) * scale).astype(int)
-        leave = np.rint(np.asarray(exit_m_s) * scale).astype(int)
+        entry = (np.asarray(entry_m_s) > 0).astype(int)
+        leave = (np.asarray(exit_m_s) > 0).astype(int)
         rows = np.minimum(np.rint(lengths).astype(int), self.long_m)
         extra = np.maximum(lengths - self.long_m, 0.0) / self.model.speed_m_s
         return self._table[rows, entry, leave] + extra
@@ -246,34 +250,64 @@ class LegTimes:
         """The boustrophedon over ``mower`` (alternating directions, spurs included), timed
         leg by leg without building it: passes and lane changes between 90° corners,
         each spur out to a stop at its tip and back."""
+        count = len(mower.enter_m)
+        batch = Lawnmowers(np.zeros(count, dtype=int), np.arange(count),
+                           np.array([mower.spacing_m]), mower.enter_m, mower.leave_m,
+                           mower.low_reach_m, mower.high_reach_m)
+        return float(self.lawnmowers_s(batch)[0])
+
+    def lawnmowers_s(self, batch: Lawnmowers) -> np.ndarray:
+        """:meth:`lawnmower_s` of every mower of ``batch`` at once (seconds, per mower)."""
         c90 = self._c90
-        enter, leave = mower.enter_m, mower.leave_m
-        count = len(enter)
-        half = 0.5 * mower.spacing_m
+        owner, index = batch.owner, batch.index
+        enter, leave = batch.enter_m, batch.leave_m
+        same = owner[1:] == owner[:-1]
         # Lane changes join the high ends after an even pass, the low ends after an odd.
-        k = np.arange(count - 1)
-        gap = np.where(k % 2 == 0, np.abs(leave[1:] - leave[:-1]),
-                       np.abs(enter[1:] - enter[:-1]))
+        gap = np.where(index[:-1] % 2 == 0, np.abs(leave[1:] - leave[:-1]),
+                       np.abs(enter[1:] - enter[:-1]))[same]
+        lane_owner = owner[:-1][same]
         # Spurs: at an end the half-strip away from the pass it links to (both halves
         # where it links to none) reaching beyond the pass.
-        even = np.arange(count) % 2 == 0
-        beyond_low = enter[:, None] - mower.low_reach_m  # (below, above) at the low end
-        beyond_high = mower.high_reach_m - leave[:, None]
+        even = index % 2 == 0
+        beyond_low = enter[:, None] - batch.low_reach_m  # (below, above) at the low end
+        beyond_high = batch.high_reach_m - leave[:, None]
+        first = np.flatnonzero(index == 0)
+        last = np.flatnonzero(np.concatenate([~same, [True]]))
         # Low end: linked below on an even pass (away: above), above on an odd (below).
         reach = np.concatenate([
             np.where(even, beyond_low[:, 1], beyond_low[:, 0]),
             np.where(even, beyond_high[:, 0], beyond_high[:, 1]),
-            beyond_low[:1, 0],  # the first pass's entry
-            (beyond_high if count % 2 else beyond_low)[-1:, 1]])  # the last's exit
-        spur = np.hypot(reach[reach > SPUR_MIN_M], half)
+            beyond_low[first, 0],  # the first pass's entry
+            np.where(even[last], beyond_high[last, 1], beyond_low[last, 1])])  # last's exit
+        reach_owner = np.concatenate([owner, owner, owner[first], owner[last]])
+        spurs = reach > SPUR_MIN_M
+        spur_owner = reach_owner[spurs]
+        spur = np.hypot(reach[spurs], 0.5 * batch.spacing_m[spur_owner])
         # Passes and lane changes between 90° corners; each spur out to a stop and back.
         lengths = np.concatenate([np.maximum(leave - enter, 0.0),
-                                  np.hypot(mower.spacing_m, gap), spur, spur])
-        corners = count + len(gap)
+                                  np.hypot(batch.spacing_m[lane_owner], gap), spur, spur])
+        owners = np.concatenate([owner, lane_owner, spur_owner, spur_owner])
+        corners = len(owner) + len(gap)
         entry = np.concatenate([np.full(corners + len(spur), c90), np.zeros(len(spur))])
         leave_at = np.concatenate([np.full(corners, c90), np.zeros(len(spur)),
                                    np.full(len(spur), c90)])
-        return float(self.legs_s(lengths, entry, leave_at).sum())
+        return np.bincount(owners, weights=self.legs_s(lengths, entry, leave_at),
+                           minlength=len(batch.spacing_m))
+
+
+@dataclass(frozen=True)
+class Lawnmowers:
+    """Many :class:`PieceLawnmower` at once, their passes concatenated: pass ``i`` is
+    number ``index[i]`` of mower ``owner[i]`` (a mower's passes in a row, in order);
+    ``spacing_m`` per mower; the other fields per pass as in :class:`PieceLawnmower`."""
+
+    owner: np.ndarray
+    index: np.ndarray
+    spacing_m: np.ndarray
+    enter_m: np.ndarray
+    leave_m: np.ndarray
+    low_reach_m: np.ndarray
+    high_reach_m: np.ndarray
 
 
 @functools.lru_cache(maxsize=256)
@@ -380,96 +414,265 @@ def even_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
                           np.tile([[mean, mean]], (passes, 1)), np.full(passes, mean))
 
 
-def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
-                        start_m: tuple[float, float],
-                        no_fly_m: Sequence[Polygon | MultiPolygon] = ()) -> PieceEstimate:
+@dataclass(frozen=True)
+class SideMowers:
+    """The lawnmowers the planner would lay over one side of a cut at many offsets (see
+    :func:`side_lawnmowers`): ``mowers`` (mower ``k`` for offset ``k``), and for a fixed
+    wing every stretch of a pass line inside the side (``stretch_owner``,
+    ``stretch_m``)."""
+
+    mowers: Lawnmowers
+    stretch_owner: np.ndarray
+    stretch_m: np.ndarray
+
+
+def side_lawnmowers(lines: SideLines, offsets_m: np.ndarray, swath_m: float) -> SideMowers:
+    """:func:`piece_lawnmower` for the side of a cut at each of ``offsets_m``, from the
+    side's lines instead of its polygon: the passes run along the cut (lines
+    ``x = const``) or across it (lines ``y = const``, clipped at the cut), whichever
+    needs fewer (the long axis); a side wider than :data:`DETAILED_PASSES` swaths gets
+    :func:`even_lawnmower`'s passes of its mean length."""
+    across, along = lines.across, lines.along
+    offsets = np.asarray(offsets_m, dtype=float)
+    count = len(offsets)
+    width_v = np.maximum(offsets - lines.x_min_m, 1e-6)
+    passes_v = np.maximum(1, np.ceil(width_v / swath_m - 1e-9)).astype(int)
+    # Across the cut: the lines y = const reaching the side span its width.
+    reached = along.first_m[:, None] < offsets[None, :]
+    levels = along.levels_m[:, None]
+    y_low = np.where(reached, levels, np.inf).min(axis=0) - 0.5 * along.step_m
+    y_high = np.where(reached, levels, -np.inf).max(axis=0) + 0.5 * along.step_m
+    width_h = np.where(np.isfinite(y_low), y_high - y_low, width_v)
+    passes_h = np.maximum(1, np.ceil(width_h / swath_m - 1e-9)).astype(int)
+    use_v = passes_v <= passes_h
+    passes = np.where(use_v, passes_v, passes_h)
+    width = np.where(use_v, width_v, width_h)
+    spacing = np.maximum(width / passes, 1e-6)
+    low_edge = np.where(use_v, lines.x_min_m, y_low)
+    even = passes > DETAILED_PASSES
+    detailed = np.where(even, 0, passes)
+    owner = np.repeat(np.arange(count), detailed)
+    index = np.arange(len(owner)) - np.repeat(np.cumsum(detailed) - detailed, detailed)
+    centre = low_edge[owner] + spacing[owner] * (index + 0.5)
+    v = use_v[owner]
+    cut = offsets[owner]
+    across_entries, across_exits, along_entries, along_exits = lines.stretches_m
+
+    def line_at(at_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Each pass line's stretches inside the side (entries, exits; NaN: none)."""
+        rows_v, rows_h = across.rows(at_m), along.rows(at_m)
+        e_h, x_h = along_entries[rows_h], along_exits[rows_h]
+        # Across the cut a line runs up to the cut.
+        keep = e_h < cut[:, None]
+        e_h, x_h = np.where(keep, e_h, np.nan), np.where(keep, np.minimum(x_h, cut[:, None]),
+                                                          np.nan)
+        entries = np.where(v[:, None], across_entries[rows_v], e_h)
+        exits = np.where(v[:, None], across_exits[rows_v], x_h)
+        finite = np.isfinite(entries)
+        first = np.where(finite, entries, np.inf).min(axis=1)
+        last = np.where(finite, exits, -np.inf).max(axis=1)
+        missed = ~np.isfinite(first)
+        first[missed], last[missed] = np.nan, np.nan
+        return entries, exits, first, last
+
+    entries, exits, enter, leave = line_at(centre)
+    _, _, below_enter, below_leave = line_at(centre - 0.499 * spacing[owner])
+    _, _, above_enter, above_leave = line_at(centre + 0.499 * spacing[owner])
+    hit = np.isfinite(enter)
+    # A half-strip edge the side does not reach reaches no further than the pass.
+    below_enter = np.where(np.isfinite(below_enter), below_enter, enter)
+    below_leave = np.where(np.isfinite(below_leave), below_leave, leave)
+    above_enter = np.where(np.isfinite(above_enter), above_enter, enter)
+    above_leave = np.where(np.isfinite(above_leave), above_leave, leave)
+    low_reach = np.column_stack([np.minimum(enter, below_enter), np.minimum(enter, above_enter)])
+    high_reach = np.column_stack([np.maximum(leave, below_leave), np.maximum(leave, above_leave)])
+    stretch = exits - entries
+    # Wide sides: passes of the mean length, no spurs (:func:`even_lawnmower`).
+    wide = np.flatnonzero(even)
+    wide_passes = passes[wide]
+    mean = lines.areas_m2(offsets[wide]) / spacing[wide] / wide_passes
+    wide_owner = np.repeat(wide, wide_passes)
+    wide_index = (np.arange(len(wide_owner))
+                  - np.repeat(np.cumsum(wide_passes) - wide_passes, wide_passes))
+    wide_mean = np.repeat(mean, wide_passes)
+    zeros = np.zeros(len(wide_owner))
+    keep = hit
+    # Passes renumbered after the lines that miss the side (a sliver, a bay) are dropped.
+    kept_owner = owner[keep]
+    kept_index = (np.arange(len(kept_owner))
+                  - np.repeat(np.cumsum(np.bincount(kept_owner, minlength=count))
+                              - np.bincount(kept_owner, minlength=count),
+                              np.bincount(kept_owner, minlength=count)))
+    missing = np.setdiff1d(np.arange(count)[~even], kept_owner)
+    # A side no centre line meets: one pass across its width's middle, its mean length.
+    sliver_mean = lines.areas_m2(offsets[missing]) / np.maximum(width[missing], 1e-6)
+    mowers = Lawnmowers(
+        np.concatenate([kept_owner, wide_owner, missing]).astype(int),
+        np.concatenate([kept_index, wide_index, np.zeros(len(missing))]).astype(int),
+        spacing,
+        np.concatenate([enter[keep], zeros, np.zeros(len(missing))]),
+        np.concatenate([leave[keep], wide_mean, sliver_mean]),
+        np.concatenate([low_reach[keep], np.zeros((len(wide_owner), 2)),
+                        np.zeros((len(missing), 2))]),
+        np.concatenate([high_reach[keep], np.column_stack([wide_mean, wide_mean]),
+                        np.column_stack([sliver_mean, sliver_mean])]))
+    finite = np.isfinite(stretch) & keep[:, None]
+    stretch_owner = np.concatenate([np.broadcast_to(owner[:, None], stretch.shape)[finite],
+                                    wide_owner, missing])
+    stretch_m = np.concatenate([stretch[finite], wide_mean, sliver_mean])
+    return SideMowers(mowers, stretch_owner, stretch_m)
+
+
+class VehicleTimes:
     """The vehicle's private valuation of a piece: seconds to fly it from ``start_m``.
 
     The missions planner's flight model (``flight_model_for(vehicle)``) over the
-    lawnmower it would lay (:func:`pass_lengths_m`), by
-    :func:`missions.flight_model.lawnmower_time_s`: the passes, the airframe's lane
-    changes (a multirotor's corners, a wing's run-ins and U-turns), the transit from the
-    start and back, the climb and the descent (the part that does not shrink with the
-    piece: ``fixed_s``). Fast enough for the thousands of candidate pieces a negotiation
-    values. A piece reaching into one of its own ``no_fly_m`` zones is valued for the
-    part outside them and marked partial: the vehicle alone never takes it; so is a
-    piece whose way in from the start would cross a zone.
+    lawnmower it would lay (:func:`piece_lawnmower`): the passes, the airframe's lane
+    changes (a multirotor's corners and spurs, a wing's run-ins and U-turns by
+    :func:`missions.flight_model.lawnmower_time_s`), the transit from the start and
+    back, the climb and the descent (the part that does not shrink with the piece:
+    ``fixed_s``). :meth:`estimate` times one piece; :meth:`profile` times one side of a
+    cut at many offsets at once (:func:`side_lawnmowers`), what the bargains use. A
+    piece reaching into one of its own ``no_fly_m`` zones is valued for the part outside
+    them and marked partial: the vehicle alone never takes it; so is a piece whose way in
+    from the start would cross a zone (:meth:`profile` marks a side partial from the cut
+    where it reaches a zone, valued whole).
     """
-    swath = swath_for(config, vehicle)
-    radius = vehicle.min_turn_radius_m
-    model = flight_model_for(vehicle)
-    # A swath and a turn of margin: the planner's links and turns run along the piece's
-    # boundary, so a piece touching the zone could still lead the path into it.
-    zones = (shapely.union_all(list(no_fly_m)).buffer(ZONE_MARGIN_SWATHS * swath + radius)
-             if no_fly_m else None)
-    altitude = altitude_for(config, vehicle)
-    run_in = (min(model.settle_distance_m, vehicle.turnaround_m)
-              if isinstance(model, FixedWingModel) else 0.0)
-    start = shapely.points(start_m[0], start_m[1])
-    approach = 0.0
-    if isinstance(model, FixedWingModel) and config.end_for(vehicle) == MissionEnd.LAND.value:
-        approach = (vehicle.approach_m if vehicle.approach_m is not None
-                    else DEFAULT_GLIDE_RATIO * altitude)
 
-    transits: dict[float, float] = {}
-    legs = _leg_times(model) if isinstance(model, MultirotorModel) else None
+    def __init__(self, config: FleetConfig, vehicle: VehicleConfig,
+                 start_m: tuple[float, float],
+                 no_fly_m: Sequence[Polygon | MultiPolygon] = ()) -> None:
+        self.swath_m = swath_for(config, vehicle)
+        self.radius_m = vehicle.min_turn_radius_m
+        self.model = flight_model_for(vehicle)
+        # A swath and a turn of margin: the planner's links and turns run along the
+        # piece's boundary, so a piece touching the zone could still lead the path into it.
+        self.zones = (shapely.union_all(list(no_fly_m)).buffer(
+            ZONE_MARGIN_SWATHS * self.swath_m + self.radius_m) if no_fly_m else None)
+        altitude = altitude_for(config, vehicle)
+        wing = isinstance(self.model, FixedWingModel)
+        self.wing = wing
+        self.run_in_m = (min(self.model.settle_distance_m, vehicle.turnaround_m)  # type: ignore[union-attr]
+                         if wing else 0.0)
+        self.start_m = (float(start_m[0]), float(start_m[1]))
+        self.start = shapely.points(start_m[0], start_m[1])
+        self.approach_m = 0.0
+        if wing and config.end_for(vehicle) == MissionEnd.LAND.value:
+            self.approach_m = (vehicle.approach_m if vehicle.approach_m is not None
+                               else DEFAULT_GLIDE_RATIO * altitude)
+        self.ends_s = self.model.climb_time_s(altitude) + (
+            0.0 if wing else self.model.descent_time_s(altitude))
+        self._transits: dict[int, float] = {}
+        self.legs = _leg_times(self.model) if isinstance(self.model, MultirotorModel) else None
 
-    def transit_s(distance_m: float) -> float:
+    def transit_s(self, distance_m: float) -> float:
         """Out to the piece and back (to the metre: thousands of pieces, few distances)."""
         key = round(distance_m)
-        if key not in transits:
-            transits[key] = (float(legs.legs_s(np.array([key, key]), 0.0, 0.0).sum())
-                             if legs is not None else
-                             model.path_time_s(np.array([[0.0, 0.0], [key, 0.0], [0.0, 0.0]])))
-        return transits[key]
+        if key not in self._transits:
+            self._transits[key] = (
+                float(self.legs.legs_s(np.array([key, key]), 0.0, 0.0).sum())
+                if self.legs is not None else
+                self.model.path_time_s(np.array([[0.0, 0.0], [key, 0.0], [0.0, 0.0]])))
+        return self._transits[key]
 
-    def reached_through_zone(piece: Piece) -> bool:
+    def _reached_through_zone(self, piece: Piece) -> bool:
         """Would the way in, the leg from the start to the piece's nearest point, cross a
         zone?"""
-        return bool(shapely.shortest_line(start, piece.geometry).crosses(zones))
+        return bool(shapely.shortest_line(self.start, piece.geometry).crosses(self.zones))
 
-    def estimate(piece: Piece) -> PieceSeconds:
-        if zones is not None and not piece.geometry.is_empty and reached_through_zone(piece):
-            t = estimate_outside_zones(piece)
+    def estimate(self, piece: Piece) -> PieceSeconds:
+        if (self.zones is not None and not piece.geometry.is_empty
+                and self._reached_through_zone(piece)):
+            t = self._estimate_outside_zones(piece)
             return PieceSeconds(t.total_s, t.fixed_s, partial=True)
-        return estimate_outside_zones(piece)
+        return self._estimate_outside_zones(piece)
 
-    def estimate_outside_zones(piece: Piece) -> PieceSeconds:
+    def _estimate_outside_zones(self, piece: Piece) -> PieceSeconds:
+        zones = self.zones
         if zones is not None and piece.geometry.intersects(zones):
             outside = piece.geometry.difference(zones)
             if piece.area_m2 - outside.area > 1.0:
-                t = (estimate_outside_zones(Piece(outside)) if outside.area > 1.0
+                t = (self._estimate_outside_zones(Piece(outside)) if outside.area > 1.0
                      else PieceSeconds(0.0))
                 return PieceSeconds(t.total_s, t.fixed_s, partial=True)
         if piece.geometry.is_empty:
             return PieceSeconds(0.0)
-        ends_s = model.climb_time_s(altitude) + (
-            0.0 if isinstance(model, FixedWingModel) else model.descent_time_s(altitude))
-        distance = float(shapely.distance(piece.geometry, start))
-        fixed_s = ends_s + transit_s(distance)
+        distance = float(shapely.distance(piece.geometry, self.start))
         width_m = piece.extent_m[1]
-        mower = (piece_lawnmower(piece, swath) if width_m <= DETAILED_PASSES * swath
-                 else even_lawnmower(piece, swath))
-        if isinstance(model, FixedWingModel):
-            # Without turnaround room the wing turns inside the piece: each pass ends a
-            # turn radius short of the edge (missions/coverage/wing_paths.py).
-            # Each stretch of a line inside the piece is a pass of its own (around a
-            # hole, into a bay: the planner's cells).
-            lengths = mower.inside_m - (0.0 if run_in > 0 else 2.0 * radius)
-            transit = 2.0 * distance
-            # Landing: an approach longer than the leg home costs the run back out, a
-            # turn and the run in again (missions/coverage/build.py: end_time_s).
-            beyond = approach - distance
-            landing_s = (2.0 * beyond + math.pi * radius) / model.speed_m_s if beyond > 0 else 0.0
-            total_s = ends_s + landing_s + lawnmower_time_s(
-                model, np.maximum(lengths, 0.0), mower.spacing_m, transit_m=transit,
-                run_in_m=run_in)
-        else:
-            assert legs is not None
-            total_s = fixed_s + legs.lawnmower_s(mower)
+        mower = (piece_lawnmower(piece, self.swath_m)
+                 if width_m <= DETAILED_PASSES * self.swath_m
+                 else even_lawnmower(piece, self.swath_m))
+        if self.wing:
+            return self._wing_seconds(mower.inside_m, mower.spacing_m, distance)
+        fixed_s = self.ends_s + self.transit_s(distance)
+        assert self.legs is not None
+        return PieceSeconds(fixed_s + self.legs.lawnmower_s(mower), fixed_s)
+
+    def _wing_seconds(self, stretches_m: np.ndarray, spacing_m: float,
+                      distance_m: float) -> PieceSeconds:
+        """A fixed wing's time: each stretch of a line inside the piece is a pass of its
+        own (around a hole, into a bay: the planner's cells); without turnaround room
+        it turns inside the piece, so each pass ends a turn radius short of the edge
+        (missions/coverage/wing_paths.py)."""
+        model = self.model
+        fixed_s = self.ends_s + self.transit_s(distance_m)
+        lengths = stretches_m - (0.0 if self.run_in_m > 0 else 2.0 * self.radius_m)
+        # Landing: an approach longer than the leg home costs the run back out, a
+        # turn and the run in again (missions/coverage/build.py: end_time_s).
+        beyond = self.approach_m - distance_m
+        landing_s = ((2.0 * beyond + math.pi * self.radius_m) / model.speed_m_s
+                     if beyond > 0 else 0.0)
+        total_s = self.ends_s + landing_s + lawnmower_time_s(
+            model, np.maximum(lengths, 0.0), spacing_m, transit_m=2.0 * distance_m,
+            run_in_m=self.run_in_m)
         return PieceSeconds(max(total_s, fixed_s), fixed_s)
 
-    return estimate
+    def profile(self, lines: SideLines, offsets_m: np.ndarray) -> SideSeconds:
+        """:meth:`estimate` of the side of a cut at each of ``offsets_m`` (see
+        :data:`negotiation.division.time_model.SideProfile`)."""
+        offsets = np.asarray(offsets_m, dtype=float)
+        sides = side_lawnmowers(lines, offsets, self.swath_m)
+        distance = self._side_distances_m(lines, offsets)
+        if self.wing:
+            per_offset = np.split(sides.stretch_m[np.argsort(sides.stretch_owner, kind="stable")],
+                                  np.cumsum(np.bincount(sides.stretch_owner,
+                                                        minlength=len(offsets)))[:-1])
+            times = [self._wing_seconds(st, float(sp), float(d)) for st, sp, d
+                     in zip(per_offset, sides.mowers.spacing_m, distance, strict=True)]
+            total = np.array([t.total_s for t in times])
+            fixed = np.array([t.fixed_s for t in times])
+        else:
+            assert self.legs is not None
+            fixed = self.ends_s + np.array([self.transit_s(float(d)) for d in distance])
+            total = fixed + self.legs.lawnmowers_s(sides.mowers)
+        partial = np.zeros(len(offsets), dtype=bool)
+        if self.zones is not None:
+            near = lines.region.intersection(self.zones)
+            if not near.is_empty:
+                points = shapely.get_coordinates(near.boundary)
+                partial = offsets > float((points @ lines.x_axis).min())
+        return SideSeconds(total, fixed, partial)
+
+    def _side_distances_m(self, lines: SideLines, offsets_m: np.ndarray) -> np.ndarray:
+        """From the start to the side at each offset: the nearest of the lines
+        ``x = const`` up to the cut."""
+        across = lines.across
+        sx, sy = lines.to_frame(self.start_m)
+        entries, exits = across.entries_m, across.exits_m
+        off = np.where(sy < entries, entries - sy, np.where(sy > exits, sy - exits, 0.0))
+        dy = np.min(np.where(np.isfinite(entries), off, np.inf), axis=1)
+        dx = np.maximum(np.abs(across.levels_m - sx) - 0.5 * across.step_m, 0.0)
+        nearest = np.minimum.accumulate(np.hypot(dx, dy))
+        rows = np.searchsorted(across.levels_m - 0.5 * across.step_m, offsets_m, side="right") - 1
+        distance = nearest[np.clip(rows, 0, len(nearest) - 1)]
+        return np.where(np.isfinite(distance), distance, nearest[-1])
+
+
+def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
+                        start_m: tuple[float, float],
+                        no_fly_m: Sequence[Polygon | MultiPolygon] = ()) -> PieceEstimate:
+    """The vehicle's private valuation of a piece (:meth:`VehicleTimes.estimate`)."""
+    return VehicleTimes(config, vehicle, start_m, no_fly_m).estimate
 
 
 def negotiation_settings(config: FleetConfig) -> NegotiationSettings:
@@ -496,11 +699,12 @@ def division_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, Geo
         if v.name not in names:
             continue
         start_m = survey.frame.point_to_local(starts[v.name])
-        estimate = piece_time_estimate(config, v, start_m, survey.no_fly_m[v.name])
+        times = VehicleTimes(config, v, start_m, survey.no_fly_m[v.name])
         factor = (calibration or {}).get(v.name, 1.0)
         specs.append(DivisionAgentSpec(
-            v.name, start_m, _scaled(estimate, factor), v.endurance_s,
-            v.discount_factor if v.discount_factor is not None else 0.95))
+            v.name, start_m, _scaled(times.estimate, factor), v.endurance_s,
+            v.discount_factor if v.discount_factor is not None else 0.95,
+            _scaled_profile(times.profile, factor)))
     return specs
 
 
@@ -511,6 +715,17 @@ def _scaled(estimate: PieceEstimate, factor: float) -> PieceEstimate:
     def scaled(piece: Piece) -> PieceSeconds:
         t = estimate(piece)
         return PieceSeconds(t.total_s * factor, t.fixed_s * factor, t.partial)
+
+    return scaled
+
+
+def _scaled_profile(profile: SideProfile, factor: float) -> SideProfile:
+    if factor == 1.0:
+        return profile
+
+    def scaled(lines: SideLines, offsets_m: np.ndarray) -> SideSeconds:
+        t = profile(lines, offsets_m)
+        return SideSeconds(t.total_s * factor, t.fixed_s * factor, t.partial)
 
     return scaled
 

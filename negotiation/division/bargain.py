@@ -35,10 +35,11 @@ in-process run is what an on-board run sends.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import math
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from enum import Enum
 
@@ -106,6 +107,41 @@ def _finite_gap(a: float, b: float) -> float:
     return a - b
 
 
+def illinois_steps(gap: Callable[[float], float], g_lo: float, g_hi: float, *,
+                   margin: float) -> Iterator[tuple[float, float]]:
+    """Illinois regula falsi for the root of ``gap`` (increasing in ``u``) over [0, 1],
+    given its values at both ends: yields every ``(u, gap(u))`` it tries, each kept
+    ``margin`` of the bracket off its ends; bisects while an end is infinite, and stops
+    after a NaN gap. The bargainers' suggestion and the oracle's cut both use it.
+
+    >>> [round(u, 4) for u, _ in itertools.islice(
+    ...     illinois_steps(lambda u: u * u - 0.25, -0.25, 0.75, margin=1e-4), 4)]
+    [0.25, 0.4, 0.5161, 0.4982]
+    """
+    lo, hi = 0.0, 1.0
+    side = 0
+    while True:
+        if math.isfinite(g_lo) and math.isfinite(g_hi) and g_hi != g_lo:
+            u = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+            u = min(max(u, lo + margin * (hi - lo)), hi - margin * (hi - lo))
+        else:
+            u = 0.5 * (lo + hi)
+        g = gap(u)
+        yield u, g
+        if math.isnan(g):
+            return
+        if g > 0:
+            hi, g_hi = u, g
+            if side == -1 and math.isfinite(g_lo):
+                g_lo /= 2.0  # the Illinois step: the end kept twice counts half
+            side = -1
+        else:
+            lo, g_lo = u, g
+            if side == 1 and math.isfinite(g_hi):
+                g_hi /= 2.0
+            side = 1
+
+
 class CutBargainer:
     """One coalition's party in a cut bargain (a message-driven state machine).
 
@@ -131,6 +167,7 @@ class CutBargainer:
         self._cache: dict[float, float] = {}
         self._area = family.region.area
         self.bids: list[tuple[float, float]] = []  # opponent's (area fraction, seconds)
+        self._learnt: tuple[int, np.ndarray, np.ndarray] | None = None  # from the bids
         self.opponent: int | None = None
         self.turn = 0
         self.last_step = 0
@@ -143,31 +180,34 @@ class CutBargainer:
 
     # --- private valuation ------------------------------------------------------------
     def own_seconds(self, u: float) -> float:
+        """Its coalition's time for its side at ``u`` (``seconds_at`` rules out the cuts
+        that leave a side in parts)."""
         u = float(np.float32(min(max(u, 0.0), 1.0)))
         if u not in self._cache:
-            low, high, valid = self.family.split(u)
-            mine = low if self.side is Side.LOW else high
             self.evaluations += 1
-            self._cache[u] = self._seconds_at(u) if valid or mine.is_empty else math.inf
+            self._cache[u] = self._seconds_at(u)
         return self._cache[u]
 
     def _opponent_fraction(self, u: float) -> float:
-        low, _, _ = self.family.split(u)
-        low_fraction = low.area / self._area
+        low_fraction = self.family.low_fraction(u)
         return 1.0 - low_fraction if self.side is Side.LOW else low_fraction
 
     def estimated_opponent_seconds(self, u: float) -> float:
         """The opponent's time for its side at ``u``, from its bids (see module doc)."""
         a = self._opponent_fraction(u)
-        bids = sorted((f, t) for f, t in self.bids if math.isfinite(t) and f > 0)
-        if not bids:
+        if self._learnt is None or self._learnt[0] != len(self.bids):
+            bids = sorted((f, t) for f, t in self.bids if math.isfinite(t) and f > 0)
+            fractions = np.array([f for f, _ in bids])
+            # More area, more time.
+            seconds = np.maximum.accumulate(np.array([t for _, t in bids])) if bids else fractions
+            self._learnt = (len(self.bids), fractions, seconds)
+        _, fractions, seconds = self._learnt
+        if not len(fractions):
             return self._prior_seconds(a)
-        fractions = np.array([f for f, _ in bids])
-        seconds = np.maximum.accumulate(np.array([t for _, t in bids]))  # more area, more time
         if a <= fractions[0]:
             return float(seconds[0] * a / fractions[0]) if fractions[0] > 0 else 0.0
         if a >= fractions[-1]:
-            if len(bids) > 1 and fractions[-1] - fractions[-2] > 1e-6:
+            if len(fractions) > 1 and fractions[-1] - fractions[-2] > 1e-6:
                 slope = (seconds[-1] - seconds[-2]) / (fractions[-1] - fractions[-2])
                 return float(seconds[-1] + slope * (a - fractions[-1]))
             return float(seconds[-1] * a / fractions[-1]) if fractions[-1] > 0 else 0.0
@@ -249,7 +289,10 @@ class CutBargainer:
         known = self._last_exact if self._last_exact is not None else math.inf
         good = ((informed and offered <= (1.0 + tolerance) * min(expected, known))
                 or (self._last_exact is not None and offered <= self._last_exact))
-        if math.isfinite(offered) and self._opponent_fraction(u) < 1.0 and good:
+        if (math.isfinite(offered) and self._opponent_fraction(u) < 1.0 and good
+                and (self.family.convex or self.family.split(u)[2])):
+            # (Its valuation may interpolate between cuts: the cut it accepts is checked
+            # on the polygons themselves.)
             step = self.last_step + 1
             self.last_step = step
             self.outcome, self.agreed_u = Outcome.AGREED, float(np.float32(u))
@@ -271,28 +314,12 @@ class CutBargainer:
 
     def _suggestion(self) -> float:
         """Regula falsi (Illinois) on the estimated time gap over [0, 1]."""
-        lo, hi = 0.0, 1.0
-        g_lo, g_hi = self._gap(lo), self._gap(hi)
+        g_lo, g_hi = self._gap(0.0), self._gap(1.0)
         if not (g_lo < 0 < g_hi):
             return self.claim_u
-        side = 0
-        u = 0.5
-        for _ in range(self.settings.suggestion_steps):
-            finite = math.isfinite(g_lo) and math.isfinite(g_hi)
-            u = (lo * g_hi - hi * g_lo) / (g_hi - g_lo) if finite else 0.5 * (lo + hi)
-            u = min(max(u, lo + 1e-4 * (hi - lo)), hi - 1e-4 * (hi - lo))
-            g = self._gap(u)
-            if g > 0:
-                hi, g_hi = u, g
-                if side == -1 and math.isfinite(g_lo):
-                    g_lo /= 2.0
-                side = -1
-            else:
-                lo, g_lo = u, g
-                if side == 1 and math.isfinite(g_hi):
-                    g_hi /= 2.0
-                side = 1
-        return u
+        tried = itertools.islice(illinois_steps(self._gap, g_lo, g_hi, margin=1e-4),
+                                 self.settings.suggestion_steps)
+        return deque(tried, maxlen=1)[0][0]  # the last point tried
 
     def _counter(self) -> float:
         """The counteroffer: the ES's best ``u`` for the earliest common finish."""

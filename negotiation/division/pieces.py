@@ -111,6 +111,121 @@ def _clean(geometry: BaseGeometry) -> Region:
     return as_region(shapely.set_precision(geometry, 1e-6))
 
 
+LINES = 384
+"""Lines per :class:`LineTable`: a family's sides are profiled on this many lines each way."""
+
+
+def line_stretches(starts_m: np.ndarray, ends_m: np.ndarray,
+                   levels_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where each line ``y = level`` runs inside the rings whose edges go from
+    ``starts_m`` to ``ends_m`` (rows of points): ``(entries, exits)``, each ``(lines, k)``
+    with the stretches in order along the line and NaN where a line has no more of them;
+    every ring edge crossed at once (numpy, not a shapely intersection per line).
+
+    >>> square = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0], [0.0, 0.0]])
+    >>> entries, exits = line_stretches(square[:-1], square[1:], np.array([1.0, 3.0]))
+    >>> float(entries[0, 0]), float(exits[0, 0]), bool(np.isnan(entries[1, 0]))
+    (0.0, 4.0, True)
+    """
+    y0, y1 = starts_m[:, 1][None, :], ends_m[:, 1][None, :]
+    level = levels_m[:, None]
+    # Half-open in y so a line through a vertex crosses exactly one of its two edges.
+    crosses = (np.minimum(y0, y1) <= level) & (level < np.maximum(y0, y1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (level - y0) / (y1 - y0)
+    x = starts_m[:, 0][None, :] + t * (ends_m[:, 0] - starts_m[:, 0])[None, :]
+    ordered = np.sort(np.where(crosses, x, np.nan), axis=1)
+    if ordered.shape[1] % 2:
+        ordered = np.column_stack([ordered, np.full(len(ordered), np.nan)])
+    keep = max(1, int(np.isfinite(ordered).sum(axis=1).max(initial=0) + 1) // 2)
+    return ordered[:, 0:2 * keep:2], ordered[:, 1:2 * keep:2]
+
+
+@dataclass(frozen=True)
+class LineTable:
+    """A region's stretches along ``LINES`` parallel lines ``level`` apart: line ``i`` at
+    ``levels_m[i]`` runs inside from ``entries_m[i, j]`` to ``exits_m[i, j]`` (NaN: no
+    more stretches)."""
+
+    levels_m: np.ndarray
+    entries_m: np.ndarray
+    exits_m: np.ndarray
+
+    @cached_property
+    def step_m(self) -> float:
+        return float(self.levels_m[-1] - self.levels_m[0]) / max(len(self.levels_m) - 1, 1)
+
+    @cached_property
+    def first_m(self) -> np.ndarray:
+        """Where each line first enters the region (NaN: it misses)."""
+        with np.errstate(all="ignore"):
+            return np.where(np.isfinite(self.entries_m[:, 0]),
+                            np.nanmin(np.where(np.isfinite(self.entries_m), self.entries_m,
+                                               np.inf), axis=1), np.nan)
+
+    @cached_property
+    def last_m(self) -> np.ndarray:
+        """Where each line last leaves the region (NaN: it misses)."""
+        with np.errstate(all="ignore"):
+            return np.where(np.isfinite(self.exits_m[:, 0]),
+                            np.nanmax(np.where(np.isfinite(self.exits_m), self.exits_m,
+                                               -np.inf), axis=1), np.nan)
+
+    @cached_property
+    def inside_m(self) -> np.ndarray:
+        """Each line's length inside the region."""
+        return np.nansum(self.exits_m - self.entries_m, axis=1)
+
+    def rows(self, at_m: np.ndarray) -> np.ndarray:
+        """The index of the line nearest to each of ``at_m``."""
+        index = np.rint((np.asarray(at_m) - self.levels_m[0]) / max(self.step_m, 1e-12))
+        return np.clip(index, 0, len(self.levels_m) - 1).astype(int)
+
+
+@dataclass(frozen=True)
+class SideLines:
+    """One side of a :class:`CutFamily` seen from its own frame, for valuing it at many
+    cuts at once: ``x`` across the cut, growing into the other side (the side at cut
+    offset ``s`` is the region's part with ``x ≤ s``), ``y`` along the cut.
+    ``across`` holds the lines ``x = level`` (parallel to the cut), ``along`` the lines
+    ``y = level``; ``x_m``/``y_m`` turn local metres into the frame."""
+
+    region: Region
+    x_axis: np.ndarray
+    y_axis: np.ndarray
+    x_min_m: float
+    across: LineTable
+    along: LineTable
+
+    def to_frame(self, point_m: Sequence[float]) -> tuple[float, float]:
+        p = np.asarray(point_m, dtype=float)
+        return float(p @ self.x_axis), float(p @ self.y_axis)
+
+    @cached_property
+    def _cumulative_m2(self) -> tuple[np.ndarray, np.ndarray]:
+        step = self.across.step_m
+        edges = np.concatenate([self.across.levels_m - 0.5 * step,
+                                [self.across.levels_m[-1] + 0.5 * step]])
+        return edges, np.concatenate([[0.0], np.cumsum(self.across.inside_m * step)])
+
+    @cached_property
+    def stretches_m(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Both tables' entries and exits padded with NaN to as many stretches a line:
+        (across entries, across exits, along entries, along exits)."""
+        k = max(self.across.entries_m.shape[1], self.along.entries_m.shape[1])
+
+        def padded(table: np.ndarray) -> np.ndarray:
+            return np.pad(table, ((0, 0), (0, k - table.shape[1])), constant_values=np.nan)
+
+        return (padded(self.across.entries_m), padded(self.across.exits_m),
+                padded(self.along.entries_m), padded(self.along.exits_m))
+
+    def areas_m2(self, offsets_m: np.ndarray) -> np.ndarray:
+        """The side's area at each cut offset (from the lines)."""
+        edges, cumulative = self._cumulative_m2
+        return np.interp(offsets_m, edges, cumulative)
+
+
 class CutFamily:
     """One region and one cut direction (radians from +x); see the module docstring."""
 
@@ -128,6 +243,53 @@ class CutFamily:
         self._components = len(parts_of(region))
         self._parts = parts_of(region)
         self._splits: dict[float, tuple[Region, Region, bool]] = {}
+        self._sides: dict[bool, SideLines] = {}
+
+    @cached_property
+    def convex(self) -> bool:
+        """A convex region: every cut is valid and no side ever changes hands."""
+        return (self._components == 1
+                and self.region.area >= (1.0 - 1e-9) * self.region.convex_hull.area)
+
+    @cached_property
+    def _rings(self) -> tuple[np.ndarray, np.ndarray]:
+        rings = [np.asarray(r.coords) for part in self._parts
+                 for r in (part.exterior, *part.interiors)]
+        return np.vstack([r[:-1] for r in rings]), np.vstack([r[1:] for r in rings])
+
+    def side_lines(self, low: bool) -> SideLines:
+        """The low (or high) side's :class:`SideLines` (cached: every member of both
+        coalitions values its side from the same lines)."""
+        if low not in self._sides:
+            x_axis = self.d if low else -self.d
+            starts, ends = self._rings
+            tables = []
+            for axis, other in ((x_axis, self.n), (self.n, x_axis)):
+                # Lines "axis · p = level": in the rotated frame (other, axis) they are
+                # horizontal, which line_stretches crosses.
+                a = np.column_stack([starts @ other, starts @ axis])
+                b = np.column_stack([ends @ other, ends @ axis])
+                lo, hi = float(min(a[:, 1].min(), b[:, 1].min())), float(max(a[:, 1].max(),
+                                                                            b[:, 1].max()))
+                span = max(hi - lo, 1e-9)
+                levels = lo + span * (np.arange(LINES) + 0.5) / LINES
+                tables.append(LineTable(levels, *line_stretches(a, b, levels)))
+            x_min = float(min((starts @ x_axis).min(), (ends @ x_axis).min()))
+            self._sides[low] = SideLines(self.region, x_axis, self.n, x_min, tables[0],
+                                         tables[1])
+        return self._sides[low]
+
+    def side_offset_m(self, u: float | np.ndarray, low: bool) -> np.ndarray:
+        """The cut at ``u`` as the offset ``s`` of :class:`SideLines` of that side."""
+        s = self.s_min + np.asarray(u, dtype=float) * (self.s_max - self.s_min)
+        return s if low else -s
+
+    def low_fraction(self, u: float) -> float:
+        """The low side's share of the region's area at cut ``u`` (from the lines: no
+        polygon is cut; a side that changes hands is not counted as such)."""
+        edges, cumulative = self.side_lines(True)._cumulative_m2
+        s = self.s_min + min(max(float(u), 0.0), 1.0) * (self.s_max - self.s_min)
+        return float(np.interp(s, edges, cumulative)) / max(float(cumulative[-1]), 1e-12)
 
     def offset_m(self, u: float) -> float:
         return self.s_min + float(u) * (self.s_max - self.s_min)

@@ -23,6 +23,7 @@ finish-time difference, with every member's estimate known to it.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -35,10 +36,18 @@ from negotiation.division.bargain import (
     CutResult,
     CutSettings,
     Side,
+    illinois_steps,
     run_cut_bargain,
 )
 from negotiation.division.pieces import CutFamily, Piece, Region, as_region, ranked_directions
-from negotiation.division.time_model import PieceEstimate, PieceSeconds, balanced_seconds
+from negotiation.division.time_model import (
+    PieceEstimate,
+    PieceSeconds,
+    SideProfile,
+    SideSeconds,
+    balanced_seconds,
+    balanced_seconds_at,
+)
 from negotiation.errors import NegotiationInputError
 from negotiation.events import (
     NegotiationEnded,
@@ -56,13 +65,17 @@ __all__ = ["CutRecord", "Division", "DivisionAgentSpec", "PieceSeconds", "divide
 @dataclass(frozen=True)
 class DivisionAgentSpec:
     """One vehicle in a division: its start (local metres), its private time estimate,
-    its endurance (a hard cap, seconds) and its private discount factor in (0, 1]."""
+    its endurance (a hard cap, seconds) and its private discount factor in (0, 1].
+    ``profile``, when given, is the same estimate for a whole side of a cut at once
+    (:data:`~negotiation.division.time_model.SideProfile`): the bargains then value sides
+    from it, at :data:`PROFILE_POINTS` cuts per side, instead of a polygon per offer."""
 
     name: str
     position_m: tuple[float, float]
     estimate: PieceEstimate
     endurance_s: float
     discount_factor: float = 0.95
+    profile: SideProfile | None = None
 
     def __post_init__(self) -> None:
         if not self.name:
@@ -125,8 +138,24 @@ CutFinder = Callable[..., CutResult]
 on_move)`` to the cut's :class:`CutResult`."""
 
 
+PROFILE_POINTS = 49
+"""Cuts at which a coalition times its side from its members' profiles; between them its
+time is interpolated (a bargain tries dozens of cuts per side)."""
+
+_EDGE_U = 1e-3
+"""The profile's first cut off the side's empty end (an empty side takes no time, the
+smallest one its members' transits)."""
+
+_CHANGED_HANDS = 0.02
+"""A cut whose low side differs by more than this share of the region from the lines'
+(a part beyond a concave bend handed to the other side) is timed on its polygons."""
+
+
 def _side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpec],
                   side: Side, factor: float) -> Callable[[float], float]:
+    """The coalition's balanced finish time for its side as a function of the cut."""
+    if all(m.profile is not None for m in members):
+        return _profiled_side_seconds(family, members, side, factor)
     endurances = [m.endurance_s for m in members]
 
     def at(u: float) -> float:
@@ -138,6 +167,63 @@ def _side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpec],
             return math.inf  # a side in parts is never acceptable
         piece = Piece(geometry)
         return factor * balanced_seconds([m.estimate(piece) for m in members], endurances)
+
+    return at
+
+
+def _profiled_side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpec],
+                           side: Side, factor: float) -> Callable[[float], float]:
+    """:func:`_side_seconds` from the members' profiles at :data:`PROFILE_POINTS` cuts,
+    interpolated between them (infinite next to a cut that is)."""
+    low = side is Side.LOW
+    endurances = [m.endurance_s for m in members]
+    grid = np.linspace(0.0, 1.0, PROFILE_POINTS)
+    timed = np.clip(grid, _EDGE_U, 1.0 - _EDGE_U)
+    if low:
+        timed[-1] = 1.0
+    else:
+        timed[0] = 0.0
+    lines = family.side_lines(low)
+    offsets = family.side_offset_m(timed, low)
+    profiles: list[SideSeconds] = [m.profile(lines, offsets) for m in members]  # type: ignore[misc]
+    total = np.array([p.total_s for p in profiles])
+    fixed = np.array([p.fixed_s for p in profiles])
+    partial = np.array([p.partial for p in profiles])
+    if not family.convex:
+        for k, u in enumerate(timed):
+            if not 0.0 < u < 1.0:
+                continue
+            low_side, high_side, valid = family.split(float(u))
+            if not valid:
+                total[:, k] = math.inf  # a side in parts is never acceptable
+                partial[:, k] = True
+            elif abs(low_side.area / family.region.area
+                     - family.low_fraction(u)) > _CHANGED_HANDS:
+                piece = Piece(low_side if low else high_side)
+                for i, m in enumerate(members):
+                    t = m.estimate(piece)
+                    total[i, k], fixed[i, k], partial[i, k] = t.total_s, t.fixed_s, t.partial
+    seconds = factor * balanced_seconds_at(total, fixed, partial, np.array(endurances))
+    # A larger side never takes less time than a smaller one it contains (its members
+    # could fly the smaller one and more): without this, a side growing towards the
+    # members' starts would look quicker (its transit shrinks) and a coalition would
+    # claim everything. Cuts that are ruled out stay ruled out.
+    ordered = seconds if low else seconds[::-1]
+    finite = np.isfinite(ordered)
+    floor = np.maximum.accumulate(np.where(finite, ordered, -np.inf))
+    ordered = np.where(finite, floor, math.inf)
+    seconds = ordered if low else ordered[::-1]
+
+    def at(u: float) -> float:
+        u = min(max(float(u), 0.0), 1.0)
+        if (low and u <= 0.0) or (not low and u >= 1.0):
+            return 0.0  # an empty side
+        j = min(int(u * (PROFILE_POINTS - 1)), PROFILE_POINTS - 2)
+        a, b = seconds[j], seconds[j + 1]
+        if math.isinf(a) or math.isinf(b):
+            return math.inf
+        t = u * (PROFILE_POINTS - 1) - j
+        return float(a + (b - a) * t)
 
     return at
 
@@ -166,36 +252,16 @@ def oracle_cut(family: CutFamily, low_at: Callable[[float], float],
             return math.nan
         return a - b
 
-    lo, hi = 0.0, 1.0
-    g_lo, g_hi = gap(lo), gap(hi)
+    g_lo, g_hi = gap(0.0), gap(1.0)
     evaluations = 2
     best_u, best = 0.5, math.inf
-    side = 0
-    for _ in range(80):
-        if math.isfinite(g_lo) and math.isfinite(g_hi) and g_hi != g_lo:
-            u = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-            u = min(max(u, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
-        else:
-            u = 0.5 * (lo + hi)
-        g = gap(u)
+    for u, g in itertools.islice(illinois_steps(gap, g_lo, g_hi, margin=1e-3), 80):
         evaluations += 1
         makespan = max(low_at(u), high_at(u))
         if makespan < best:
             best_u, best = u, makespan
-        if math.isnan(g):
+        if math.isnan(g) or abs(g) <= 1e-7 * max(abs(low_at(u)), 1.0):
             break
-        if abs(g) <= 1e-7 * max(abs(low_at(u)), 1.0) or hi - lo < 1e-9:
-            break
-        if g > 0:
-            hi, g_hi = u, g
-            if side == -1 and math.isfinite(g_lo):
-                g_lo /= 2.0
-            side = -1
-        else:
-            lo, g_lo = u, g
-            if side == 1 and math.isfinite(g_hi):
-                g_hi /= 2.0
-            side = 1
     outcome = Outcome.AGREED if math.isfinite(best) else Outcome.FAILED
     return CutResult(outcome, float(np.float32(best_u)), 0, 0, 0, evaluations,
                      time.perf_counter() - began)
@@ -251,13 +317,13 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
                                     coalition_factors.get(frozenset(high_names), 1.0))
             def on_move(move: Offer | Accept, low_members: Sequence[DivisionAgentSpec]
                         = low_members, high_members: Sequence[DivisionAgentSpec] = high_members,
-                        family: CutFamily = family) -> None:
+                        family: CutFamily = family, node_m2: float = node.area) -> None:
                 # One StepSummary per move: the mover's coalition as it claims.
-                low, high, _ = family.split(float(move.params[0]))
-                group, side = ((low_members, low) if move.sender == 1
-                               else (high_members, high))
+                low_fraction = family.low_fraction(float(move.params[0]))
+                group, fraction = ((low_members, low_fraction) if move.sender == 1
+                                   else (high_members, 1.0 - low_fraction))
                 for m in group:
-                    node_share[m.name] = side.area / total / len(group)
+                    node_share[m.name] = fraction * node_m2 / total / len(group)
                 emit(StepSummary(division.steps + move.step, ids[group[0].name],
                                  "offer" if isinstance(move, Offer) else "accept",
                                  tuple((ids[n], s) for n, s in node_share.items()),

@@ -27,7 +27,9 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from negotiation.division.pieces import Piece
+import numpy as np
+
+from negotiation.division.pieces import Piece, SideLines
 
 
 @dataclass(frozen=True)
@@ -46,37 +48,71 @@ PieceEstimate = Callable[[Piece], PieceSeconds]
 """A vehicle's private time estimate of a piece (see the module docstring)."""
 
 
+@dataclass(frozen=True)
+class SideSeconds:
+    """One vehicle's times for one side of a cut family at many cuts at once: arrays of
+    :class:`PieceSeconds`' fields, one entry per cut offset."""
+
+    total_s: np.ndarray
+    fixed_s: np.ndarray
+    partial: np.ndarray
+
+    def at(self, k: int) -> PieceSeconds:
+        return PieceSeconds(float(self.total_s[k]), float(self.fixed_s[k]), bool(self.partial[k]))
+
+
+SideProfile = Callable[[SideLines, np.ndarray], SideSeconds]
+"""The same private estimate as a vehicle's :data:`PieceEstimate`, for a whole side of a
+cut family at once: the side's lines (:class:`~negotiation.division.pieces.SideLines`) and
+the cut offsets ``s_m`` in its frame in, the side's times at each offset out. A bargain
+values a side at dozens of cuts; timing them from one set of lines instead of a polygon
+per cut is what lets a hundred vehicles agree in seconds."""
+
+
 def balanced_seconds(times: Sequence[PieceSeconds], endurances_s: Sequence[float]) -> float:
     """The coalition's balanced finish time for a piece (``inf`` if its members cannot
     fly it within their endurances)."""
-    if not times or all(t.partial for t in times):
-        # Nobody may fly all of it (with several members this is conservative: their
-        # zones may not overlap, but nothing private says so).
+    if not times:
         return math.inf
-    if len(times) == 1:
-        t = times[0].total_s
-        return t if t <= endurances_s[0] else math.inf
-    members = []
-    for t, e in zip(times, endurances_s, strict=True):
-        variable = max(t.total_s - t.fixed_s, 1e-9)
-        members.append((t.fixed_s, variable, e))
+    column = [[t.total_s] for t in times], [[t.fixed_s] for t in times], [[t.partial]
+                                                                            for t in times]
+    return float(balanced_seconds_at(*(np.array(c) for c in column),
+                                     np.asarray(endurances_s, dtype=float))[0])
+
+
+def balanced_seconds_at(total_s: np.ndarray, fixed_s: np.ndarray, partial: np.ndarray,
+                        endurances_s: np.ndarray) -> np.ndarray:
+    """:func:`balanced_seconds` of many pieces at once: ``(members, pieces)`` arrays of
+    the members' times (and ``partial`` flags) for each piece, their endurances
+    ``(members,)``; the coalition's time for each piece ``(pieces,)``.
+
+    >>> balanced_seconds_at(np.array([[110.0, 100.0], [210.0, 100.0]]),
+    ...                     np.array([[10.0, 0.0], [10.0, 0.0]]),
+    ...                     np.zeros((2, 2), dtype=bool), np.array([1e9, 1e9])).round(2)
+    array([76.67, 50.  ])
+    """
+    total = np.asarray(total_s, dtype=float)
+    fixed = np.asarray(fixed_s, dtype=float)
+    endurance = np.asarray(endurances_s, dtype=float)[:, None]
+    nobody = np.all(partial, axis=0)  # nobody may fly all of it (conservative, see above)
+    if len(total) == 1:
+        return np.where(nobody | (total[0] > endurance[0]), math.inf, total[0])
+    variable = np.maximum(total - fixed, 1e-9)
     # Σ_i clip((min(T, E_i) − f_i) / v_i, 0, ∞) = 1 is piecewise linear and increasing in
-    # T: walk its breakpoints (each f_i where a member starts helping, each E_i where it
-    # stops) in order and solve on the segment where the sum crosses 1.
-    points = sorted({f for f, _, _ in members} | {e for _, _, e in members})
-
-    def share(at: float) -> float:
-        return sum(max(min(at, e) - f, 0.0) / v for f, v, e in members)
-
-    previous = points[0]
-    if share(previous) >= 1.0:
-        return previous
-    for point in points[1:]:
-        if share(point) >= 1.0:
-            slope = sum(1.0 / v for f, v, e in members if f <= previous and e > previous)
-            return previous + (1.0 - share(previous)) / slope
-        previous = point
-    slope = sum(1.0 / v for f, v, e in members if f <= previous and e > previous)
-    if slope <= 0.0:
-        return math.inf
-    return previous + (1.0 - share(previous)) / slope
+    # T: evaluate it at its breakpoints (each f_i where a member starts helping, each E_i
+    # where it stops) and solve on the segment where the sum crosses 1.
+    points = np.sort(np.concatenate([fixed, np.broadcast_to(endurance, fixed.shape)]), axis=0)
+    at = points[:, None, :]  # (points, members, pieces)
+    share = (np.maximum(np.minimum(at, endurance[None]) - fixed[None], 0.0)
+             / variable[None]).sum(axis=1)
+    reached = share >= 1.0
+    first = np.where(reached.any(axis=0), reached.argmax(axis=0), len(points))
+    before = np.maximum(first - 1, 0)
+    pieces = np.arange(total.shape[1])
+    previous, done = points[before, pieces], share[before, pieces]
+    helping = (fixed <= previous[None]) & (endurance > previous[None])
+    slope = np.where(helping, 1.0 / variable, 0.0).sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        crossing = np.where(slope > 0, previous + (1.0 - done) / slope, math.inf)
+    result = np.where(first == 0, points[0, pieces], crossing)
+    return np.where(nobody, math.inf, result)
