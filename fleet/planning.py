@@ -785,8 +785,11 @@ def negotiate_ground(
                                        starts[n]).estimates.flight_time_s
                    for n, piece in division.pieces.items()}
         makespan = max(planned.values())
-        if best is None or makespan < best[0]:
-            best = (makespan, division, planned)
+        if best is not None and makespan >= best[0]:
+            # Calibrated by the pieces they had, the estimates missed the new pieces by
+            # more (large teams: every piece changes): no further round.
+            break
+        best = (makespan, division, planned)
         areas = {n: division.pieces[n].area for n in planned}
         if makespan <= (1.0 + BALANCED_WITHIN) * balanced_bound_s(areas, planned):
             break
