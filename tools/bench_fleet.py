@@ -23,13 +23,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import socket
+import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import shapely
-from shapely.geometry import LineString
+from shapely.geometry import LineString, Polygon
 
 from fleet.config import FleetConfig, load_fleet
 from fleet.coverage import covered_fraction, footprint
@@ -69,16 +72,23 @@ def _polygon(points: list[tuple[float, float]]) -> str:
     return json.dumps({"type": "Polygon", "coordinates": [ring]})
 
 
-def write_bench_fleet(folder: Path, vehicles: int = 4) -> Path:
+def write_bench_fleet(folder: Path, vehicles: int = 4,
+                      connections: list[str] | None = None) -> Path:
     (folder / "field.geojson").write_text(_polygon(FIELD_M))
     (folder / "nofly.geojson").write_text(_polygon(NOFLY_M))
     lines = ["[survey]", 'area = "field.geojson"', "altitude_m = 50", "",
              "[negotiation]", "seed = 1", ""]
     team = [TEAM[i % len(TEAM)] for i in range(vehicles)]
+    rim = Polygon(FIELD_M).buffer(30.0).exterior
     for i, (name, speed, swath, endurance, start, nofly) in enumerate(team):
+        if vehicles > len(TEAM):
+            # A large team waits spread along the field's rim, 30 m outside it.
+            point = rim.interpolate((i + 0.5) / vehicles, normalized=True)
+            start = (point.x, point.y)
         lon, lat = _lonlat(*start)
         lines += ["[[vehicles]]", f'name = "{name}{i if vehicles > 4 else ""}"',
-                  'connection = "udpout:127.0.0.1:1"', f"system_id = {i + 1}",
+                  f'connection = "{connections[i] if connections else "udpout:127.0.0.1:1"}"',
+                  f"system_id = {i + 1}",
                   f"cruise_speed_m_s = {speed}", f"swath_m = {swath}",
                   f"endurance_s = {endurance}", f"start = [{lat}, {lon}]"]
         if nofly and i < len(TEAM):
@@ -160,6 +170,65 @@ def eight_vehicles_verified_s(folder: Path) -> float:
     if not result.all_verified:
         raise SystemExit("bench_fleet: not every mission on the 8 vehicles was verified")
     return elapsed
+
+
+def hundred_vehicles_verified(folder: Path) -> dict:
+    """`fleet sim` with 100 vehicles (its own process, as a user runs it) and `fleet run`
+    against them: the time from the start of the run to every mission verified
+    (connect, negotiate, plan, upload, read back), and the plan's makespan against the
+    oracle's for the same fleet."""
+    config = _distinct_free_ports(load_fleet(write_bench_fleet(folder, vehicles=HUNDRED)))
+    path = write_bench_fleet(folder, vehicles=HUNDRED,
+                             connections=[v.connection for v in config.vehicles])
+    config = load_fleet(path)
+    sim = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from fleet.cli import main; sys.exit(main())",
+         "sim", str(path), "--duration", "600"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        assert sim.stderr is not None
+        for line in sim.stderr:  # it says so once every vehicle serves its link
+            if "simulated vehicles running" in line:
+                break
+        else:
+            raise SystemExit(f"bench_fleet: fleet sim exited {sim.wait()} before serving")
+        t0 = time.perf_counter()
+        result = FleetRun(config, RunRecorder(None),
+                          options=RunOptions(start=False, connect_timeout_s=60)).run()
+        elapsed = time.perf_counter() - t0
+    finally:
+        sim.terminate()
+        sim.wait(timeout=30)
+    if not result.all_verified:
+        raise SystemExit(f"bench_fleet: not every mission on the {HUNDRED} vehicles was verified")
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    assert result.plan is not None
+    return {"seconds": elapsed, "makespan_s": result.plan.makespan_s(),
+            "oracle_makespan_s": oracle_makespan_s(config, survey, starts),
+            "missions": len(result.plan.vehicles),
+            "negotiation_s": result.plan.agreement.wall_time_s}
+
+
+HUNDRED = 100
+
+
+def _distinct_free_ports(config: FleetConfig) -> FleetConfig:
+    """Every vehicle on its own free loopback UDP port, all held open while they are
+    chosen (closed one by one, a hundred picks can name the same port twice)."""
+    sockets = []
+    try:
+        for _ in config.vehicles:
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.bind(("127.0.0.1", 0))
+            sockets.append(s)
+        ports = [s.getsockname()[1] for s in sockets]
+    finally:
+        for s in sockets:
+            s.close()
+    return replace(config, vehicles=tuple(
+        replace(v, connection=f"udpout:127.0.0.1:{port}")
+        for v, port in zip(config.vehicles, ports, strict=True)))
 
 
 def main(argv: list[str] | None = None) -> int:

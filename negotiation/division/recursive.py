@@ -142,6 +142,10 @@ PROFILE_POINTS = 49
 """Cuts at which a coalition times its side from its members' profiles; between them its
 time is interpolated (a bargain tries dozens of cuts per side)."""
 
+VALIDITY_EVERY = 3
+"""On a concave region, every third profile cut is checked on the polygons (see
+:func:`_profiled_side_seconds`)."""
+
 _EDGE_U = 1e-3
 """The profile's first cut off the side's empty end (an empty side takes no time, the
 smallest one its members' transits)."""
@@ -190,19 +194,29 @@ def _profiled_side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpe
     fixed = np.array([p.fixed_s for p in profiles])
     partial = np.array([p.partial for p in profiles])
     if not family.convex:
-        for k, u in enumerate(timed):
+        # The polygons cut at every VALIDITY_EVERY-th cut only: a cut between two it
+        # finds in parts, or handed over, is too (the cut agreed is checked itself).
+        checked = range(0, PROFILE_POINTS, VALIDITY_EVERY)
+        for c in checked:
+            u = float(timed[c])
             if not 0.0 < u < 1.0:
                 continue
-            low_side, high_side, valid = family.split(float(u))
+            near = range(max(c - VALIDITY_EVERY + 1, 0), min(c + VALIDITY_EVERY, PROFILE_POINTS))
+            low_side, high_side, valid = family.split(u)
             if not valid:
-                total[:, k] = math.inf  # a side in parts is never acceptable
-                partial[:, k] = True
+                total[:, near] = math.inf  # a side in parts is never acceptable
+                partial[:, near] = True
             elif abs(low_side.area / family.region.area
                      - family.low_fraction(u)) > _CHANGED_HANDS:
-                piece = Piece(low_side if low else high_side)
-                for i, m in enumerate(members):
-                    t = m.estimate(piece)
-                    total[i, k], fixed[i, k], partial[i, k] = t.total_s, t.fixed_s, t.partial
+                for k in near:
+                    low_side, high_side, valid = family.split(float(timed[k]))
+                    piece = Piece(low_side if low else high_side)
+                    for i, m in enumerate(members):
+                        t = m.estimate(piece)
+                        total[i, k], fixed[i, k] = t.total_s, t.fixed_s
+                        partial[i, k] = t.partial or not valid
+                        if not valid:
+                            total[i, k] = math.inf
     seconds = factor * balanced_seconds_at(total, fixed, partial, np.array(endurances))
     # A larger side never takes less time than a smaller one it contains (its members
     # could fly the smaller one and more): without this, a side growing towards the

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import pytest
@@ -157,3 +158,76 @@ def test_local_adjustment_rebargains_the_last_cut_of_the_vehicle_finishing_last(
     assert abs(union.area - survey.area_m.area) <= 1e-6 * survey.area_m.area
     assert sum(p.area for p in division.pieces.values()) == pytest.approx(
         survey.area_m.area, rel=1e-6)
+
+
+@pytest.mark.parametrize("radius_m", [0.0, 30.0])
+def test_a_sides_profile_is_its_pieces_estimate(tmp_path, radius_m):
+    """What the bargains value (a side of a cut at many offsets at once, from the side's
+    lines) stays close to the estimate of the same side's polygon, both ways across a
+    rectangle and on a trapezoid's slanted ends, and marks where a zone comes in."""
+    import numpy as np
+    from shapely.geometry import Polygon, box
+
+    from fleet.planning import VehicleTimes
+    from negotiation.division.pieces import CutFamily, Piece
+
+    config = load_fleet(write_fleet(tmp_path, vehicles=2))
+    vehicle = replace(config.vehicles[0], min_turn_radius_m=radius_m, cruise_speed_m_s=
+                      16.0 if radius_m else 9.0)
+    config = replace(config, vehicles=(vehicle,))
+    survey = load_survey(config)
+    x, y = survey.frame.point_to_local(starts_from_config(config, survey)[vehicle.name])
+    zone = box(x + 500, y + 100, x + 560, y + 160)
+    times = VehicleTimes(config, vehicle, (x, y), [zone])
+    plain = VehicleTimes(config, vehicle, (x, y))
+    cuts = np.array([0.2, 0.4, 0.6, 0.8])
+    for region in (box(x + 100, y, x + 800, y + 300),
+                   Polygon([(x + 100, y), (x + 900, y), (x + 700, y + 400), (x + 300, y + 400)])):
+        for direction in (0.0, math.pi / 2):
+            family = CutFamily(region, direction)
+            for low in (True, False):
+                profile = times.profile(family.side_lines(low), family.side_offset_m(cuts, low))
+                for k, u in enumerate(cuts):
+                    side = family.split(float(u))[0 if low else 1]
+                    exact = plain.estimate(Piece(side))
+                    assert profile.total_s[k] == pytest.approx(exact.total_s, rel=0.12)
+                    assert profile.fixed_s[k] == pytest.approx(exact.fixed_s, rel=0.05, abs=2.0)
+                    reaches = side.intersects(times.zones)
+                    assert bool(profile.partial[k]) == reaches, (direction, low, u)
+
+
+@pytest.mark.slow
+def test_a_hundred_vehicles_agree_on_one_piece_each(tmp_path):
+    """The issue's scale through the fleet layer (flight-model estimates, span profiles,
+    calibration): 100 mixed vehicles, every seventh a fixed wing, spread along the rim of
+    a 1.5 km² L-shaped field, agree by recursive bargains; every piece connected, the
+    pieces tiling the field."""
+    from fleet_files import FIELD_M
+    from shapely import affinity
+    from shapely.geometry import Polygon
+
+    field = affinity.scale(Polygon(FIELD_M), 5.0, 5.0, origin=(0, 0))
+    (tmp_path / "big.geojson").write_text(polygon_geojson(list(field.exterior.coords)[:-1]))
+    config = load_fleet(write_fleet(tmp_path, vehicles=4))
+    rim = field.buffer(30.0).exterior
+    vehicles = []
+    for i in range(100):
+        base = config.vehicles[i % 3]  # the three without a zone
+        wing = i % 7 == 0
+        start = rim.interpolate((i + 0.5) / 100, normalized=True)
+        vehicles.append(replace(
+            base, name=f"v{i:03d}", system_id=i + 1, no_fly_zones=(),
+            cruise_speed_m_s=15.0 if wing else 6.0 + (i % 5),
+            min_turn_radius_m=25.0 if wing else 0.0, start_deg=tuple(latlon(start.x, start.y))))
+    config = replace(config, survey=replace(config.survey, area=tmp_path / "big.geojson"),
+                     vehicles=tuple(vehicles))
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    agreement = negotiate_ground(config, survey, starts)
+    assert agreement.outcome.value == "agreed"
+    pieces = [p for p in agreement.sub_areas.values() if p.area > 0]
+    assert len(pieces) >= 80  # a coalition may leave a member idle (its transit alone)
+    assert all(p.geom_type == "Polygon" for p in pieces)
+    union = shapely.union_all(pieces)
+    assert survey.area_m.symmetric_difference(union).area <= 1e-6 * survey.area_m.area
+    assert sum(p.area for p in pieces) == pytest.approx(survey.area_m.area, rel=1e-6)
