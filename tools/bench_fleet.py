@@ -181,17 +181,18 @@ def hundred_vehicles_verified(folder: Path) -> dict:
     path = write_bench_fleet(folder, vehicles=HUNDRED,
                              connections=[v.connection for v in config.vehicles])
     config = load_fleet(path)
-    sim = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from fleet.cli import main; sys.exit(main())",
-         "sim", str(path), "--duration", "600"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    log = folder / "sim.log"
+    with log.open("w") as sink:  # a pipe left unread would stall the simulator when full
+        sim = subprocess.Popen(
+            [sys.executable, "-c", "import sys; from fleet.cli import main; sys.exit(main())",
+             "sim", str(path), "--duration", "600"],
+            stdout=subprocess.DEVNULL, stderr=sink, text=True)
     try:
-        assert sim.stderr is not None
-        for line in sim.stderr:  # it says so once every vehicle serves its link
-            if "simulated vehicles running" in line:
-                break
-        else:
-            raise SystemExit(f"bench_fleet: fleet sim exited {sim.wait()} before serving")
+        while "simulated vehicles running" not in log.read_text():  # every link served
+            if sim.poll() is not None:
+                raise SystemExit(f"bench_fleet: fleet sim exited {sim.returncode}: "
+                                 f"{log.read_text().strip()[-300:]}")
+            time.sleep(0.1)
         t0 = time.perf_counter()
         result = FleetRun(config, RunRecorder(None),
                           options=RunOptions(start=False, connect_timeout_s=60)).run()
