@@ -688,6 +688,11 @@ divides again while the planned finish times are more than :data:`BALANCED_WITHI
 
 BALANCED_WITHIN = 0.01
 
+CALIBRATED_TEAM_MAX = 32
+"""Larger teams divide once (then the local adjustments): at 100 vehicles every round
+re-cuts every piece and the factors learnt on the old pieces miss the new ones by more
+(planned makespan / T* 1.36, 1.50, 1.58 over three rounds on a 4.6 km² star)."""
+
 
 def division_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                    names: Sequence[str],
@@ -772,7 +777,8 @@ def negotiate_ground(
     best: tuple[float, Division, dict[str, float]] | None = None
     total_wall_s = 0.0
     events: dict[int, list[NegotiationEvent]] = {}
-    for _ in range(CALIBRATION_ROUNDS if len(active) > 1 else 1):
+    rounds = CALIBRATION_ROUNDS if 1 < len(active) <= CALIBRATED_TEAM_MAX else 1
+    for _ in range(rounds):
         specs = division_specs(config, survey, starts, active, calibration)
         recorded: list[NegotiationEvent] = []
         division = divider(area, specs, settings, recorded.append, coalitions)
