@@ -813,9 +813,10 @@ def negotiate_ground(
 
 
 ADJUSTMENTS = 4
-"""Local adjustments at most after the calibration rounds (see :func:`_adjust_last_cuts`)."""
+"""Local adjustments at least allowed after the calibration rounds (one per ten vehicles
+in a larger team; see :func:`_adjust_last_cuts`)."""
 
-ADJUSTED_GROUP_MAX = 4
+ADJUSTED_GROUP_MAX = 16
 """The most vehicles a local adjustment divides again (each one's mission is re-planned)."""
 
 
@@ -823,20 +824,23 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
                       division: Division, planned: dict[str, float], settings: CutSettings,
                       divider: Callable[..., Division]) -> float:
     """Finish the division locally: the vehicle planned to finish last and the coalition
-    it was cut from last (the deepest cut where it stood alone; at most
-    :data:`ADJUSTED_GROUP_MAX` vehicles in all) divide their pieces again by the same
-    recursive bargains, each valuing with its estimate calibrated by the planner's time
-    for the piece it has; kept when the group's planned makespan drops. The rest of the
-    division stands. Returns the bargains' wall time (seconds)."""
+    it was cut from last (the deepest cut where it stood alone; once that group was
+    tried, the cut above it; at most :data:`ADJUSTED_GROUP_MAX` vehicles in all) divide
+    their pieces again by the same recursive bargains, each valuing with its estimate
+    calibrated by the planner's time for the piece it has; kept when the group's planned
+    makespan drops. The rest of the division stands. At most :data:`ADJUSTMENTS`
+    adjustments, or one per ten vehicles. Returns the bargains' wall time (seconds)."""
     wall_s = 0.0
     # The last cut of each vehicle: the one where it is a coalition by itself.
-    last_cut = {side[0]: frozenset(c.low + c.high) for c in division.cuts
-                for side in (c.low, c.high) if len(side) == 1}
+    # Every cut's coalitions together, smallest first: the groups a vehicle was cut in.
+    nodes = sorted({frozenset(c.low + c.high) for c in division.cuts}, key=len)
     tried: set[frozenset[str]] = set()
-    for _ in range(ADJUSTMENTS):
+    for _ in range(max(ADJUSTMENTS, len(planned) // 10)):
         worst = max(planned, key=lambda n: planned[n])
-        group = last_cut.get(worst)
-        if group is None or group in tried or len(group) > ADJUSTED_GROUP_MAX:
+        # Its last cut first; once that was tried, the cut above it.
+        group = next((g for g in nodes if worst in g and g not in tried
+                      and len(g) <= ADJUSTED_GROUP_MAX), None)
+        if group is None:
             return wall_s
         tried.add(group)
         names = sorted(group)
