@@ -12,10 +12,14 @@ private no-fly zone) surveys a 1.02 km² L-shaped field. Printed side by side:
   its waypoints split evenly and in order among the vehicles;
 * the covered fraction of the field by the simulated flown tracks, metres flown by a
   vehicle inside its own no-fly zone, and the time from the start of `fleet run` to all
-  missions verified on 8 simulated vehicles.
+  missions verified on 8 simulated vehicles;
+* ``hundred_vehicles_verified_s``: `fleet sim` with 100 vehicles in its own process and
+  `fleet run` against them, from the start of the run to every mission verified
+  (connect, negotiate, plan, upload, read back), with that plan's makespan beside the
+  oracle's (null, with ``hundred_vehicles.error``, when not every mission was verified).
 
 Run: ``python tools/bench_fleet.py`` (``--json`` for one JSON object, ``--no-flight`` to
-skip the simulated flights).
+skip the simulated flights, ``--no-hundred`` to skip the 100 vehicles).
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from shapely.geometry import LineString, Polygon
 
 from fleet.config import FleetConfig, load_fleet
 from fleet.coverage import covered_fraction, footprint
+from fleet.errors import LinkFailure, UploadFailure
 from fleet.planning import (
     load_survey,
     negotiate_ground,
@@ -46,6 +51,7 @@ from fleet.planning import (
 from fleet.recorder_bridge import RunRecorder
 from fleet.run import FleetRun, RunOptions
 from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
+from fleet.vehicle_state import VehicleState
 from missions.coverage.pipeline import plan_survey
 from missions.coverage.spacing import SwathSpacing
 from negotiation.division.recursive import oracle_divide
@@ -177,6 +183,7 @@ def hundred_vehicles_verified(folder: Path) -> dict:
     against them: the time from the start of the run to every mission verified
     (connect, negotiate, plan, upload, read back), and the plan's makespan against the
     oracle's for the same fleet."""
+    folder.mkdir(parents=True, exist_ok=True)
     config = _distinct_free_ports(load_fleet(write_bench_fleet(folder, vehicles=HUNDRED)))
     path = write_bench_fleet(folder, vehicles=HUNDRED,
                              connections=[v.connection for v in config.vehicles])
@@ -194,17 +201,24 @@ def hundred_vehicles_verified(folder: Path) -> dict:
                                  f"{log.read_text().strip()[-300:]}")
             time.sleep(0.1)
         t0 = time.perf_counter()
-        result = FleetRun(config, RunRecorder(None),
-                          options=RunOptions(start=False, connect_timeout_s=60)).run()
+        run = FleetRun(config, RunRecorder(None),
+                       options=RunOptions(start=False, connect_timeout_s=60))
+        try:
+            result = run.run()
+        except (LinkFailure, UploadFailure) as exc:
+            failed = [r for r in run.runs.values() if r.state is not VehicleState.VERIFIED]
+            return {"seconds": None, "error": f"{exc} ({len(failed)} of {HUNDRED} not "
+                    f"verified after {time.perf_counter() - t0:.0f} s)"}
         elapsed = time.perf_counter() - t0
     finally:
         sim.terminate()
         sim.wait(timeout=30)
-    if not result.all_verified:
-        raise SystemExit(f"bench_fleet: not every mission on the {HUNDRED} vehicles was verified")
     survey = load_survey(config)
     starts = starts_from_config(config, survey)
     assert result.plan is not None
+    if not result.all_verified:
+        verified = sum(r.state is VehicleState.VERIFIED for r in run.runs.values())
+        return {"seconds": None, "error": f"{verified} of {HUNDRED} missions verified"}
     return {"seconds": elapsed, "makespan_s": result.plan.makespan_s(),
             "oracle_makespan_s": oracle_makespan_s(config, survey, starts),
             "missions": len(result.plan.vehicles),
@@ -237,6 +251,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--no-flight", action="store_true", help="skip the simulated flights")
     parser.add_argument("--time-scale", type=float, default=40.0)
+    parser.add_argument("--no-hundred", action="store_true",
+                        help="skip the 100 simulated vehicles (fleet sim + fleet run)")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -252,6 +268,7 @@ def main(argv: list[str] | None = None) -> int:
         even = even_split_makespan_s(config, survey, starts)
         flight = None if args.no_flight else simulated_flight(config, args.time_scale)
         eight = eight_vehicles_verified_s(folder)
+        hundred = None if args.no_hundred else hundred_vehicles_verified(folder / "hundred")
     union = shapely.union_all([vp.sub_area_m for vp in plan.vehicles.values()])
     result = {
         "makespan_negotiated_s": round(negotiated, 1),
@@ -263,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
         else round(flight["covered_gcs_tracks"], 5),
         "nofly_flown_m": None if flight is None else round(flight["nofly_flown_m"], 3),
         "eight_vehicles_verified_s": round(eight, 3),
+        "hundred_vehicles_verified_s": None if hundred is None or hundred["seconds"] is None
+        else round(hundred["seconds"], 2),
+        "hundred_vehicles": hundred,
         "plan_time_s": round(plan_s, 3),
         "partition_area_error": abs(union.area - survey.area_m.area) / survey.area_m.area,
         "shares": {n: round(s, 4) for n, s in agreement.repaired_shares.items()},
@@ -288,6 +308,12 @@ def main(argv: list[str] | None = None) -> int:
               f"{flight['covered_gcs_tracks']:.4%} (ground station's telemetry); floor 99.5 %")
         print(f"flown inside own no-fly zone: {flight['nofly_flown_m']:.1f} m (floor 0)")
     print(f"`fleet run` to all missions verified, 8 simulated vehicles: {eight:.2f} s")
+    if hundred is not None:
+        print("`fleet sim` + `fleet run`, 100 simulated vehicles: "
+              + (f"all verified in {hundred['seconds']:.2f} s (floor < 30 s), makespan "
+                 f"{hundred['makespan_s']:.0f} s against the oracle's "
+                 f"{hundred['oracle_makespan_s']:.0f} s" if hundred["seconds"] is not None
+                 else f"not verified: {hundred['error']}"))
     print(f"shares {result['shares']}  capability {result['capability_shares']}")
     return 0
 
