@@ -178,3 +178,40 @@ def test_a_hundred_agents_agree_on_a_hundred_pieces():
     assert_exact_partition(division, field)
     assert max(c.depth for c in division.cuts) == 6  # 7 levels of two-party bargains
     assert division.makespan_s <= 1.05 * oracle_divide(field, agents).makespan_s
+
+
+def with_profile(agent: DivisionAgentSpec, speed_m_s: float, swath_m: float
+                 ) -> DivisionAgentSpec:
+    """The agent with a span profile of a flat-rate estimate (its side's area over
+    speed × swath, from the side's lines): what the bargains value when one is given."""
+    from dataclasses import replace
+
+    from negotiation.division.time_model import SideSeconds
+
+    def flat(piece: Piece) -> PieceSeconds:
+        return PieceSeconds(piece.area_m2 / (speed_m_s * swath_m))
+
+    def profile(lines, offsets_m):
+        seconds = lines.areas_m2(offsets_m) / (speed_m_s * swath_m)
+        return SideSeconds(seconds, np.zeros_like(seconds), np.zeros(len(seconds), bool))
+
+    return replace(agent, estimate=flat, profile=profile)
+
+
+@pytest.mark.parametrize("shape", sorted(SHAPES))
+def test_profiled_sides_agree_as_the_polygons_do(shape):
+    """Valued from span profiles (interpolated between cuts, concave regions checked on
+    the polygons), every field still gives one connected piece each, an exact partition
+    and finish times as balanced as the oracle's on the same profiles (a flat rate per
+    vehicle: the bargains alone decide the balance)."""
+    field = SHAPES[shape]
+    rng = np.random.default_rng(4)
+    agents = [with_profile(a, float(rng.uniform(6, 16)), float(rng.uniform(20, 50)))
+              for a in team(7, field, rng)]
+    division = divide_area(field, agents, CutSettings(seed=4))
+    assert division.outcome is Outcome.AGREED, division.failure
+    assert all(isinstance(p, Polygon) for p in division.pieces.values())
+    assert_exact_partition(division, field)
+    ratio = division.makespan_s / balanced_bound_s(division, field.area)
+    assert ratio <= 1.02, ratio  # a flat rate: the cuts alone decide the balance
+    assert division.makespan_s <= 1.01 * oracle_divide(field, agents).makespan_s
