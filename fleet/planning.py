@@ -50,7 +50,7 @@ from missions.mission import SurveyMission
 from negotiation.area_survey import AreaAgentSpec, AreaAgreement
 from negotiation.capabilities import capability_shares
 from negotiation.division.bargain import CutSettings
-from negotiation.division.pieces import Piece, SideLines, as_region
+from negotiation.division.pieces import Piece, SideLines, as_region, line_stretches
 from negotiation.division.recursive import Division, DivisionAgentSpec, divide_area
 from negotiation.division.time_model import (
     PieceEstimate,
@@ -325,26 +325,17 @@ def _spans_m(edges_m: tuple[np.ndarray, np.ndarray],
     """Where each horizontal line ``y = level`` meets the rings whose edges run from
     ``edges_m[0]`` to ``edges_m[1]`` (rows of points): ``(n, 4)`` rows
     ``(x_min, nan, x_max, nan)`` (nan everywhere when it misses), and the lengths of
-    the stretches inside along the lines, by crossing every
-    ring edge at once (lines against a polygon in shapely cost a millisecond a piece)."""
-    starts, ends = edges_m
-    y0, y1 = starts[:, 1][None, :], ends[:, 1][None, :]
-    level = levels_m[:, None]
-    crosses = (np.minimum(y0, y1) <= level) & (level <= np.maximum(y0, y1)) & (y0 != y1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (level - y0) / (y1 - y0)
-    x = starts[:, 0][None, :] + t * (ends[:, 0] - starts[:, 0])[None, :]
-    # Crossings in order along each line pair up into the stretches inside.
-    ordered = np.sort(np.where(crosses, x, np.nan), axis=1)
-    low = np.where(crosses, x, np.inf).min(axis=1)
-    high = np.where(crosses, x, -np.inf).max(axis=1)
+    the stretches inside along the lines (:func:`negotiation.division.pieces.line_stretches`:
+    every ring edge crossed at once; lines against a polygon in shapely cost a
+    millisecond a piece)."""
+    entries, exits = line_stretches(edges_m[0], edges_m[1], levels_m)
+    finite = np.isfinite(entries)
+    low = np.where(finite, entries, np.inf).min(axis=1)
+    high = np.where(finite, exits, -np.inf).max(axis=1)
     missed = ~np.isfinite(low)
     low[missed], high[missed] = np.nan, np.nan
-    if ordered.shape[1] % 2:
-        ordered = np.column_stack([ordered, np.full(len(ordered), np.nan)])
-    inside = ordered[:, 1::2] - ordered[:, 0::2]  # nan where a line has no more stretches
     nan = np.full_like(low, np.nan)
-    return np.column_stack([low, nan, high, nan]), inside
+    return np.column_stack([low, nan, high, nan]), exits - entries
 
 
 @functools.lru_cache(maxsize=4096)
@@ -552,8 +543,8 @@ class VehicleTimes:
         altitude = altitude_for(config, vehicle)
         wing = isinstance(self.model, FixedWingModel)
         self.wing = wing
-        self.run_in_m = (min(self.model.settle_distance_m, vehicle.turnaround_m)  # type: ignore[union-attr]
-                         if wing else 0.0)
+        self.run_in_m = (min(self.model.settle_distance_m, vehicle.turnaround_m)
+                         if isinstance(self.model, FixedWingModel) else 0.0)
         self.start_m = (float(start_m[0]), float(start_m[1]))
         self.start = shapely.points(start_m[0], start_m[1])
         self.approach_m = 0.0

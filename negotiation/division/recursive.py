@@ -189,7 +189,8 @@ def _profiled_side_seconds(family: CutFamily, members: Sequence[DivisionAgentSpe
         timed[0] = 0.0
     lines = family.side_lines(low)
     offsets = family.side_offset_m(timed, low)
-    profiles: list[SideSeconds] = [m.profile(lines, offsets) for m in members]  # type: ignore[misc]
+    profiles: list[SideSeconds] = [m.profile(lines, offsets) for m in members
+                                   if m.profile is not None]  # (every member has one)
     total = np.array([p.total_s for p in profiles])
     fixed = np.array([p.fixed_s for p in profiles])
     partial = np.array([p.partial for p in profiles])
