@@ -848,9 +848,14 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
         wall_s += local.wall_time_s
         if local.failure is not None or not local.pieces:
             return wall_s
-        retimed = {n: _planned_mission(config, survey, config.vehicle(n), piece,
-                                       starts[n]).estimates.flight_time_s
-                   for n, piece in local.pieces.items()}
+        try:
+            retimed = {n: _planned_mission(config, survey, config.vehicle(n), piece,
+                                           starts[n]).estimates.flight_time_s
+                       for n, piece in local.pieces.items()}
+        except PlanningError:
+            # A piece of the new division the planner cannot fly (e.g. a sliver hole
+            # left where the group's pieces met): the adjustment is not kept.
+            continue
         if max(retimed.values()) >= max(planned[n] for n in holding) - 1e-6:
             continue
         for n in holding:
