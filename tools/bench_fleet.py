@@ -12,10 +12,14 @@ private no-fly zone) surveys a 1.02 km² L-shaped field. Printed side by side:
   its waypoints split evenly and in order among the vehicles;
 * the covered fraction of the field by the simulated flown tracks, metres flown by a
   vehicle inside its own no-fly zone, and the time from the start of `fleet run` to all
-  missions verified on 8 simulated vehicles.
+  missions verified on 8 simulated vehicles;
+* ``hundred_vehicles_verified_s``: `fleet sim` with 100 vehicles in its own process and
+  `fleet run` against them, from the start of the run to every mission verified
+  (connect, negotiate, plan, upload, read back), with that plan's makespan beside the
+  oracle's (null, with ``hundred_vehicles.error``, when not every mission was verified).
 
 Run: ``python tools/bench_fleet.py`` (``--json`` for one JSON object, ``--no-flight`` to
-skip the simulated flights).
+skip the simulated flights, ``--no-hundred`` to skip the 100 vehicles).
 """
 
 from __future__ import annotations
@@ -23,16 +27,20 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import socket
+import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import shapely
-from shapely.geometry import LineString
+from shapely.geometry import LineString, Polygon
 
 from fleet.config import FleetConfig, load_fleet
 from fleet.coverage import covered_fraction, footprint
+from fleet.errors import LinkFailure, UploadFailure
 from fleet.negotiation_inputs import load_survey, starts_from_config, swath_for
 from fleet.planning import (
     negotiate_ground,
@@ -41,6 +49,7 @@ from fleet.planning import (
 from fleet.run import FleetRun, RunOptions
 from fleet.run_recorder import RunRecorder
 from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
+from fleet.vehicle_state import VehicleState
 from missions.coverage.pipeline import plan_survey
 from missions.coverage.spacing import SwathSpacing
 from negotiation.division.recursive import oracle_divide
@@ -67,16 +76,23 @@ def _polygon(points: list[tuple[float, float]]) -> str:
     return json.dumps({"type": "Polygon", "coordinates": [ring]})
 
 
-def write_bench_fleet(folder: Path, vehicles: int = 4) -> Path:
+def write_bench_fleet(folder: Path, vehicles: int = 4,
+                      connections: list[str] | None = None) -> Path:
     (folder / "field.geojson").write_text(_polygon(FIELD_M))
     (folder / "nofly.geojson").write_text(_polygon(NOFLY_M))
     lines = ["[survey]", 'area = "field.geojson"', "altitude_m = 50", "",
              "[negotiation]", "seed = 1", ""]
     team = [TEAM[i % len(TEAM)] for i in range(vehicles)]
+    rim = Polygon(FIELD_M).buffer(30.0).exterior
     for i, (name, speed, swath, endurance, start, nofly) in enumerate(team):
+        if vehicles > len(TEAM):
+            # A large team waits spread along the field's rim, 30 m outside it.
+            point = rim.interpolate((i + 0.5) / vehicles, normalized=True)
+            start = (point.x, point.y)
         lon, lat = _lonlat(*start)
         lines += ["[[vehicles]]", f'name = "{name}{i if vehicles > 4 else ""}"',
-                  'connection = "udpout:127.0.0.1:1"', f"system_id = {i + 1}",
+                  f'connection = "{connections[i] if connections else "udpout:127.0.0.1:1"}"',
+                  f"system_id = {i + 1}",
                   f"cruise_speed_m_s = {speed}", f"swath_m = {swath}",
                   f"endurance_s = {endurance}", f"start = [{lat}, {lon}]"]
         if nofly and i < len(TEAM):
@@ -160,11 +176,81 @@ def eight_vehicles_verified_s(folder: Path) -> float:
     return elapsed
 
 
+def hundred_vehicles_verified(folder: Path) -> dict:
+    """`fleet sim` with 100 vehicles (its own process, as a user runs it) and `fleet run`
+    against them: the time from the start of the run to every mission verified
+    (connect, negotiate, plan, upload, read back), and the plan's makespan against the
+    oracle's for the same fleet."""
+    folder.mkdir(parents=True, exist_ok=True)
+    config = _distinct_free_ports(load_fleet(write_bench_fleet(folder, vehicles=HUNDRED)))
+    path = write_bench_fleet(folder, vehicles=HUNDRED,
+                             connections=[v.connection for v in config.vehicles])
+    config = load_fleet(path)
+    log = folder / "sim.log"
+    with log.open("w") as sink:  # a pipe left unread would stall the simulator when full
+        sim = subprocess.Popen(
+            [sys.executable, "-c", "import sys; from fleet.cli import main; sys.exit(main())",
+             "sim", str(path), "--duration", "600"],
+            stdout=subprocess.DEVNULL, stderr=sink, text=True)
+    try:
+        while "simulated vehicles running" not in log.read_text():  # every link served
+            if sim.poll() is not None:
+                raise SystemExit(f"bench_fleet: fleet sim exited {sim.returncode}: "
+                                 f"{log.read_text().strip()[-300:]}")
+            time.sleep(0.1)
+        t0 = time.perf_counter()
+        run = FleetRun(config, RunRecorder(None),
+                       options=RunOptions(start=False, connect_timeout_s=60))
+        try:
+            result = run.run()
+        except (LinkFailure, UploadFailure) as exc:
+            failed = [r for r in run.runs.values() if r.state is not VehicleState.VERIFIED]
+            return {"seconds": None, "error": f"{exc} ({len(failed)} of {HUNDRED} not "
+                    f"verified after {time.perf_counter() - t0:.0f} s)"}
+        elapsed = time.perf_counter() - t0
+    finally:
+        sim.terminate()
+        sim.wait(timeout=30)
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    assert result.plan is not None
+    if not result.all_verified:
+        verified = sum(r.state is VehicleState.VERIFIED for r in run.runs.values())
+        return {"seconds": None, "error": f"{verified} of {HUNDRED} missions verified"}
+    return {"seconds": elapsed, "makespan_s": result.plan.makespan_s(),
+            "oracle_makespan_s": oracle_makespan_s(config, survey, starts),
+            "missions": len(result.plan.vehicles),
+            "negotiation_s": result.plan.agreement.wall_time_s}
+
+
+HUNDRED = 100
+
+
+def _distinct_free_ports(config: FleetConfig) -> FleetConfig:
+    """Every vehicle on its own free loopback UDP port, all held open while they are
+    chosen (closed one by one, a hundred picks can name the same port twice)."""
+    sockets = []
+    try:
+        for _ in config.vehicles:
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.bind(("127.0.0.1", 0))
+            sockets.append(s)
+        ports = [s.getsockname()[1] for s in sockets]
+    finally:
+        for s in sockets:
+            s.close()
+    return replace(config, vehicles=tuple(
+        replace(v, connection=f"udpout:127.0.0.1:{port}")
+        for v, port in zip(config.vehicles, ports, strict=True)))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--no-flight", action="store_true", help="skip the simulated flights")
     parser.add_argument("--time-scale", type=float, default=40.0)
+    parser.add_argument("--no-hundred", action="store_true",
+                        help="skip the 100 simulated vehicles (fleet sim + fleet run)")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -180,6 +266,7 @@ def main(argv: list[str] | None = None) -> int:
         even = even_split_makespan_s(config, survey, starts)
         flight = None if args.no_flight else simulated_flight(config, args.time_scale)
         eight = eight_vehicles_verified_s(folder)
+        hundred = None if args.no_hundred else hundred_vehicles_verified(folder / "hundred")
     union = shapely.union_all([vp.sub_area_m for vp in plan.vehicles.values()])
     result = {
         "makespan_negotiated_s": round(negotiated, 1),
@@ -191,6 +278,9 @@ def main(argv: list[str] | None = None) -> int:
         else round(flight["covered_gcs_tracks"], 5),
         "nofly_flown_m": None if flight is None else round(flight["nofly_flown_m"], 3),
         "eight_vehicles_verified_s": round(eight, 3),
+        "hundred_vehicles_verified_s": None if hundred is None or hundred["seconds"] is None
+        else round(hundred["seconds"], 2),
+        "hundred_vehicles": hundred,
         "plan_time_s": round(plan_s, 3),
         "partition_area_error": abs(union.area - survey.area_m.area) / survey.area_m.area,
         "shares": {n: round(s, 4) for n, s in agreement.repaired_shares.items()},
@@ -216,6 +306,12 @@ def main(argv: list[str] | None = None) -> int:
               f"{flight['covered_gcs_tracks']:.4%} (ground station's telemetry); floor 99.5 %")
         print(f"flown inside own no-fly zone: {flight['nofly_flown_m']:.1f} m (floor 0)")
     print(f"`fleet run` to all missions verified, 8 simulated vehicles: {eight:.2f} s")
+    if hundred is not None:
+        print("`fleet sim` + `fleet run`, 100 simulated vehicles: "
+              + (f"all verified in {hundred['seconds']:.2f} s (floor < 30 s), makespan "
+                 f"{hundred['makespan_s']:.0f} s against the oracle's "
+                 f"{hundred['oracle_makespan_s']:.0f} s" if hundred["seconds"] is not None
+                 else f"not verified: {hundred['error']}"))
     print(f"shares {result['shares']}  capability {result['capability_shares']}")
     return 0
 
