@@ -154,9 +154,11 @@ class MissionList:
             cancel.set()
 
 
-# What another attempt may cure: a lossy link, a read-back spoiled by it, a restart.
+# What another attempt may cure: a lossy link, a read-back spoiled by it, a restart, and
+# MAV_MISSION_ERROR, which ArduPilot also answers to a copy of the last item that a lossy
+# link delivered after the upload ended (GCS_Common.cpp: any item outside an upload).
 _RETRYABLE = frozenset({MissionResult.TIMEOUT, MissionResult.VERIFY_MISMATCH,
-                        MissionResult.VEHICLE_REBOOTED})
+                        MissionResult.VEHICLE_REBOOTED, MissionResult.ERROR})
 
 
 def _renumbered(items: Sequence[MissionItem], mission_type: MissionType) -> list[MissionItem]:

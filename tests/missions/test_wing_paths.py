@@ -308,13 +308,8 @@ def test_a_wing_alone_on_a_field_with_a_pond_covers_it_in_flight(tmp_path):
     from fleet.config import load_fleet
     from fleet.convert import to_wire_items
     from fleet.coverage import footprint
-    from fleet.planning import (
-        load_survey,
-        negotiate_ground,
-        plan_missions,
-        starts_from_config,
-        swath_for,
-    )
+    from fleet.negotiation_inputs import load_survey, starts_from_config, swath_for
+    from fleet.planning import negotiate_ground, plan_missions
     from fleet.simulation import SimOptions, simulated_fleet, with_free_ports
     from fleet.vehicle_calls import start_survey
     from mavlink_io.gcs import GroundStation
