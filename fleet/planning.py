@@ -55,14 +55,19 @@ from missions.geodesy import GeoPoint, GeoPolygon
 from missions.mission import SurveyMission
 from negotiation.area_negotiation import AreaAgreement
 from negotiation.capabilities import capability_shares
-from negotiation.division.bargain import CutSettings
-from negotiation.division.pieces import Piece, SideLines, as_region, line_stretches
-from negotiation.division.recursive import Division, DivisionAgentSpec, divide_area
-from negotiation.division.time_model import (
+from negotiation.division import (
+    CutSettings,
+    Division,
+    DivisionAgentSpec,
+    Piece,
     PieceEstimate,
     PieceSeconds,
+    SideLines,
     SideProfile,
     SideSeconds,
+    as_region,
+    divide_area,
+    line_stretches,
 )
 from negotiation.events import NegotiationEvent, Outcome
 from negotiation.settings import NegotiationSettings

@@ -5,3 +5,24 @@ division) and :func:`negotiation.division.recursive.oracle_divide` (the centrali
 optimiser over the same partition family and time model); ``docs/division.md`` argues
 the choice of the family.
 """
+
+from negotiation.division.bargain import CutSettings
+from negotiation.division.pieces import Piece, SideLines, as_region, line_stretches
+from negotiation.division.recursive import Division, DivisionAgentSpec, divide_area, oracle_divide
+from negotiation.division.time_model import PieceEstimate, PieceSeconds, SideProfile, SideSeconds
+
+__all__ = [
+    "CutSettings",
+    "Division",
+    "DivisionAgentSpec",
+    "Piece",
+    "PieceEstimate",
+    "PieceSeconds",
+    "SideLines",
+    "SideProfile",
+    "SideSeconds",
+    "as_region",
+    "divide_area",
+    "line_stretches",
+    "oracle_divide",
+]
