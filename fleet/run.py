@@ -515,11 +515,10 @@ class FleetRun:
         its mission's RTL item in its RTL mode (src/modules/navigator/mission.cpp), and
         that heartbeat can come before the MISSION_CURRENT that names the item, so the
         RTL mode is then the mission's own end, not a failsafe."""
-        if progress is None or progress.reached_index is None:
+        last = a.last_waypoint_index
+        if progress is None or progress.reached_index is None or last is None:
             return False
-        last = max((i for i in range(a.return_index) if a.target_of(i) is not None),
-                   default=-1)
-        return last >= 0 and progress.current_index >= last and progress.reached_index >= last
+        return progress.current_index >= last and progress.reached_index >= last
 
     def _landed_before_its_new_mission(self, r: VehicleRun) -> bool:
         """Landed in its mission mode at the start of an extended mission: it had finished

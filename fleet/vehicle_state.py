@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from functools import cached_property
 
 from shapely.geometry import MultiPolygon, Polygon
 
@@ -136,6 +137,13 @@ class Assignment:
     def return_index(self) -> int:
         """The first index of the final RTL/land/loiter (the survey ends before it)."""
         return self.final_index if self.ending is not None else len(self.items)
+
+    @cached_property
+    def last_waypoint_index(self) -> int | None:
+        """The index of the last item before the mission's end that the vehicle flies to
+        (None if there is none); derived once, since a run looks at it on every poll."""
+        return max((i for i in range(self.return_index) if self.target_of(i) is not None),
+                   default=None)
 
     def target_of(self, index: int) -> tuple[float, float] | None:
         """The (lat, lon) the vehicle flies to for item ``index``, if it has one."""
