@@ -314,6 +314,17 @@ passes of its mean length (:func:`even_lawnmower`): its ends' spurs and shape ar
 per cent of its time, and the detailed lines cost a millisecond a member."""
 
 
+def is_wide(width_m: float | np.ndarray, swath_m: float) -> bool | np.ndarray:
+    """Whether a piece (or side) this wide gets :func:`even_lawnmower`'s passes: wider
+    than :data:`DETAILED_PASSES` swaths. Decided on the swath, not on the pass spacing,
+    so that the one-piece estimate and the side profile switch at the same width.
+
+    >>> is_wide(400.0, 25.0), is_wide(401.0, 25.0)
+    (False, True)
+    """
+    return width_m > DETAILED_PASSES * swath_m
+
+
 def even_lawnmower(piece: Piece, swath_m: float) -> PieceLawnmower:
     """``ceil(width / swath)`` passes of the piece's mean length (area over spacing,
     shared out), no spurs: the quick lawnmower of a large piece."""
@@ -339,30 +350,31 @@ class SideMowers:
     stretch_m: np.ndarray
 
 
-def side_lawnmowers(lines: SideLines, offsets_m: np.ndarray, swath_m: float) -> SideMowers:
+def side_lawnmowers(lines: SideLines, offsets_m: np.ndarray, spacing_m: float,
+                    swath_m: float) -> SideMowers:
     """:func:`piece_lawnmower` for the side of a cut at each of ``offsets_m``, from the
     side's lines instead of its polygon: the passes run along the cut (lines
     ``x = const``) or across it (lines ``y = const``, clipped at the cut), whichever
-    needs fewer (the long axis); a side wider than :data:`DETAILED_PASSES` swaths gets
-    :func:`even_lawnmower`'s passes of its mean length."""
+    needs fewer (the long axis), at most ``spacing_m`` apart; a side :func:`is_wide` for
+    its ``swath_m`` gets :func:`even_lawnmower`'s passes of its mean length."""
     across, along = lines.across, lines.along
     offsets = np.asarray(offsets_m, dtype=float)
     count = len(offsets)
     width_v = np.maximum(offsets - lines.x_min_m, 1e-6)
-    passes_v = np.maximum(1, np.ceil(width_v / swath_m - 1e-9)).astype(int)
+    passes_v = np.maximum(1, np.ceil(width_v / spacing_m - 1e-9)).astype(int)
     # Across the cut: the lines y = const reaching the side span its width.
     reached = along.first_m[:, None] < offsets[None, :]
     levels = along.levels_m[:, None]
     y_low = np.where(reached, levels, np.inf).min(axis=0) - 0.5 * along.step_m
     y_high = np.where(reached, levels, -np.inf).max(axis=0) + 0.5 * along.step_m
     width_h = np.where(np.isfinite(y_low), y_high - y_low, width_v)
-    passes_h = np.maximum(1, np.ceil(width_h / swath_m - 1e-9)).astype(int)
+    passes_h = np.maximum(1, np.ceil(width_h / spacing_m - 1e-9)).astype(int)
     use_v = passes_v <= passes_h
     passes = np.where(use_v, passes_v, passes_h)
     width = np.where(use_v, width_v, width_h)
     spacing = np.maximum(width / passes, 1e-6)
     low_edge = np.where(use_v, lines.x_min_m, y_low)
-    even = passes > DETAILED_PASSES
+    even = is_wide(width, swath_m)
     detailed = np.where(even, 0, passes)
     owner = np.repeat(np.arange(count), detailed)
     index = np.arange(len(owner)) - np.repeat(np.cumsum(detailed) - detailed, detailed)
@@ -515,7 +527,7 @@ class VehicleTimes:
         distance = float(shapely.distance(piece.geometry, self.start))
         width_m = piece.extent_m[1]
         mower = (piece_lawnmower(piece, self.pass_m)
-                 if width_m <= DETAILED_PASSES * self.swath_m
+                 if not is_wide(width_m, self.swath_m)
                  else even_lawnmower(piece, self.pass_m))
         if self.wing:
             return self._wing_seconds(mower.inside_m, mower.spacing_m, distance)
@@ -546,7 +558,7 @@ class VehicleTimes:
         """:meth:`estimate` of the side of a cut at each of ``offsets_m`` (see
         :data:`negotiation.division.time_model.SideProfile`)."""
         offsets = np.asarray(offsets_m, dtype=float)
-        sides = side_lawnmowers(lines, offsets, self.pass_m)
+        sides = side_lawnmowers(lines, offsets, self.pass_m, self.swath_m)
         distance = self._side_distances_m(lines, offsets)
         if self.wing:
             per_offset = np.split(sides.stretch_m[np.argsort(sides.stretch_owner, kind="stable")],
