@@ -164,41 +164,6 @@ def copter_mode_after(connection: str, timeout_s: float = 30.0) -> tuple[int, bo
         m.close()
 
 
-def wait_for_mission_item(connection: str, at_least: int, timeout_s: float) -> bool:
-    """Whether the vehicle behind ``connection`` reaches mission item ``at_least``, read with
-    plain pymavlink (MISSION_CURRENT asked at 2 Hz on this link: stock ArduCopter streams
-    nothing unasked)."""
-    os.environ.setdefault("MAVLINK20", "1")
-    from pymavlink import mavutil
-
-    # SITL opens SERIAL1 only once SERIAL0 (the run's link) is connected.
-    host, port = connection.split(":")[1], int(connection.rsplit(":", 1)[1])
-    deadline = time.monotonic() + timeout_s
-    while True:
-        with socket.socket() as probe:
-            if probe.connect_ex((host, port)) == 0:
-                break
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(1.0)
-    m = mavutil.mavlink_connection(connection, source_system=251)
-    try:
-        if m.wait_heartbeat(timeout=30) is None:
-            return False
-        asked = 0.0
-        while time.monotonic() < deadline:
-            if time.monotonic() - asked > 5.0:
-                m.mav.command_long_send(m.target_system, m.target_component, 511, 0,
-                                        42, 500_000, 0, 0, 0, 0, 0)  # MISSION_CURRENT, 2 Hz
-                asked = time.monotonic()
-            msg = m.recv_match(type="MISSION_CURRENT", blocking=True, timeout=1.0)
-            if msg is not None and msg.seq >= at_least:
-                return True
-        return False
-    finally:
-        m.close()
-
-
 @pytest.fixture
 def three_copters(tmp_path):
     binary = binary_from_env("FLEET_SITL_ARDUCOPTER")
@@ -247,7 +212,11 @@ def test_a_copter_killed_mid_survey_has_its_remainder_flown_by_the_others(three_
     # Kill quad2 once it is a few items into its survey, watched on its SERIAL1 (the run
     # holds SERIAL0) with plain pymavlink.
     serial1 = processes[1][1].rsplit(":", 1)[0] + f":{5762 + 10 * (INSTANCE_BASE + 1)}"
-    assert wait_for_mission_item(serial1, at_least=4, timeout_s=600), run.lines[-20:]
+    watch = SecondLink(serial1, timeout_s=600)
+    try:
+        watch.wait_for_item(4, timeout_s=600)
+    finally:
+        watch.close()
     processes[1][0].kill()
     code, summary = run.result(timeout_s=1300)
     by_name = {v["name"]: v for v in summary["vehicles"]}
@@ -271,6 +240,19 @@ def test_a_run_that_times_out_leaves_every_copter_in_rtl(three_copters, tmp_path
         assert mode in (COPTER_CUSTOM_MODE["RTL"], COPTER_CUSTOM_MODE["LAND"]), mode
 
 
+def wait_until_serial1_opens(connection: str, timeout_s: float) -> None:
+    """Wait for an ArduPilot SITL's SERIAL1 (``tcp:HOST:PORT``) to accept connections: it
+    opens only once SERIAL0 (the run's link) is connected."""
+    host, port = connection.split(":")[1], int(connection.rsplit(":", 1)[1])
+    deadline = time.monotonic() + timeout_s
+    while True:
+        with socket.socket() as probe:
+            if probe.connect_ex((host, port)) == 0:
+                return
+        assert time.monotonic() < deadline, f"SITL never opened {connection}"
+        time.sleep(1.0)
+
+
 class SecondLink:
     """A second ground station on an ArduPilot SITL's SERIAL1 (the run holds SERIAL0),
     plain pymavlink: what a test does to the vehicle behind the run's back."""
@@ -279,15 +261,7 @@ class SecondLink:
         os.environ.setdefault("MAVLINK20", "1")
         from pymavlink import mavutil
 
-        # SITL opens SERIAL1 only once SERIAL0 (the run's link) is connected.
-        host, port = connection.split(":")[1], int(connection.rsplit(":", 1)[1])
-        deadline = time.monotonic() + timeout_s
-        while True:
-            with socket.socket() as probe:
-                if probe.connect_ex((host, port)) == 0:
-                    break
-            assert time.monotonic() < deadline, f"SITL never opened {connection}"
-            time.sleep(1.0)
+        wait_until_serial1_opens(connection, timeout_s)
         self.m = mavutil.mavlink_connection(connection, source_system=252)
         assert self.m.wait_heartbeat(timeout=30) is not None, f"no heartbeat on {connection}"
 
@@ -375,14 +349,7 @@ def test_onboard_agents_negotiate_through_arducopter_routing(three_copters, tmp_
     try:
         for i, (_, conn) in enumerate(processes):
             serial1 = conn.rsplit(":", 1)[0] + f":{5762 + 10 * (INSTANCE_BASE + i)}"
-            port = int(serial1.rsplit(":", 1)[1])
-            deadline = time.monotonic() + 120
-            while True:  # SITL opens SERIAL1 once SERIAL0 (the run) is connected
-                with socket.socket() as probe:
-                    if probe.connect_ex(("127.0.0.1", port)) == 0:
-                        break
-                assert time.monotonic() < deadline, f"SERIAL1 {serial1} never opened"
-                time.sleep(1.0)
+            wait_until_serial1_opens(serial1, 120)
             agents.append(subprocess.Popen(
                 fleet_command("agent", "--connect", serial1, "--vehicle", f"quad{i + 1}",
                               "--timeout", "300", str(onboard)),
