@@ -239,10 +239,14 @@ def test_arduplane_mission_ends_in_rtl_loitering_over_home_and_stays_armed() -> 
 @pytest.mark.parametrize("vehicle_type", [2, 1])
 def test_the_time_scale_changes_nothing_of_the_flight(vehicle_type: int) -> None:
     """The airframe models step at a fixed tick of simulated time: at 100x and at 500x the
-    track relative to the arming is the same, point for point."""
+    track relative to the mission's first movement is the same, point for point."""
     def flown(time_scale: float) -> list[tuple[float, float, float, float, int]]:
+        # A track point every tick (0.1 s): the flight starts at a tick, so the samples
+        # are the same ticks whatever the wall-clock gap between arming and the mode
+        # switch (that gap is wall time x scale, and ArduCopter refuses to arm in AUTO,
+        # mavlink_io/sim/arming.py, so a GCS sends two commands).
         with SimVehicle(quiet_config(vehicle_type=vehicle_type, time_scale=time_scale,
-                                     cruise_speed_m_s=12.0)) as sim, \
+                                     cruise_speed_m_s=12.0, track_interval_s=0.1)) as sim, \
                 MiniGcs(sim.connection_string) as gcs:
             legs = survey_items(6, sim.config.home, spacing_e7=3000, altitude_m=40.0)
             items = [MissionItem(0, 22, frame=6, altitude_m=40.0),
@@ -253,16 +257,19 @@ def test_the_time_scale_changes_nothing_of_the_flight(vehicle_type: int) -> None
                 == MissionResult.ACCEPTED
             start_mission(gcs, sim)
             assert sim.wait_for(lambda s: s.armed, 5.0)
-            first = sim.track()[0].time_s
-            assert sim.wait_for(lambda s: s.sim_time_s > first + 150.0, 30.0)
+            parked = sim.track()[0]
+            assert sim.wait_for(lambda s: s.sim_time_s > parked.time_s + 160.0, 30.0)
+            moving = [p for p in sim.track()
+                      if (p.latitude_deg, p.longitude_deg, p.relative_altitude_m)
+                      != (parked.latitude_deg, parked.longitude_deg, parked.relative_altitude_m)]
+            first = moving[0].time_s
             return [(p.time_s - first, p.latitude_deg, p.longitude_deg, p.relative_altitude_m,
-                     p.mission_seq) for p in sim.track() if p.time_s <= first + 140.0]
+                     p.mission_seq) for p in moving if p.time_s <= first + 140.0]
 
     slow, fast = flown(100.0), flown(500.0)
-    assert len(slow) > 60 and len(slow) == len(fast)
+    assert len(slow) > 600 and len(slow) == len(fast)
     for a, b in zip(slow, fast, strict=True):
         assert a[4] == b[4] and a[:4] == pytest.approx(b[:4], abs=1e-9)
-
 
 
 def _jump_loop(home: tuple[float, float, float]) -> list[MissionItem]:
