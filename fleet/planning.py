@@ -602,6 +602,15 @@ def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
     return VehicleTimes(config, vehicle, start_m, no_fly_m).estimate
 
 
+def transit_area_for(survey: Survey, name: str) -> Polygon | MultiPolygon:
+    """Where vehicle ``name``'s transits may run: the survey area less its own no-fly
+    zones."""
+    zones = survey.no_fly_m.get(name, ())
+    if not zones:
+        return survey.area_m
+    return as_region(survey.area_m.difference(shapely.union_all(list(zones))))
+
+
 def negotiation_settings(config: FleetConfig) -> NegotiationSettings:
     return NegotiationSettings(seed=config.negotiation.seed,
                                max_steps=config.negotiation.max_steps,
@@ -921,6 +930,7 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
             flight_model=flight_model_for(vehicle), approach_m=vehicle.approach_m,
             land_start=vehicle.land_start,
             keep_out_m=shapely.union_all(list(zones)) if zones else None,
+            transit_area_m=transit_area,
         )
 
     def plan_any_width(turnaround_m: float) -> SurveyMission:
@@ -939,6 +949,13 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
                         turnaround_m, along)
 
     zones = survey.no_fly_m.get(vehicle.name, ())
+    # A multirotor's way in, between cells and home runs over the whole survey (other
+    # vehicles' pieces included), round its bends, never through its own zones. A fixed
+    # wing's stays in its piece where it can: its run-ins and turns are laid against the
+    # piece, and over the survey its chosen pattern covered 99.0 % instead of 100 % on
+    # bench_flight's L-shaped field.
+    transit_area = (transit_area_for(survey, vehicle.name) if vehicle.min_turn_radius_m == 0
+                    else None)
     try:
         mission = plan_any_width(vehicle.turnaround_m)
         if vehicle.turnaround_m > 0 and _into_zones_m(mission, zones) > 0:

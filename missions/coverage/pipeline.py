@@ -199,8 +199,12 @@ def plan_cells(
     wing: WingPattern | None = None,
     min_spur_m: float = 0.0,
     flight_model: FlightModel | None = None,
+    transit_area_m: Polygon | MultiPolygon | None = None,
+    keep_out_m: BaseGeometry | None = None,
 ) -> Route:
     """Decompose, sweep and route ``area_m``: the local-metre part of the pipeline.
+    ``transit_area_m``: where transits may run, never through ``keep_out_m``
+    (:func:`.route.plan_route`).
 
     Candidate routes are compared on their flown length, or, given a multirotor's
     ``flight_model``, on its predicted time (corners and spurs cost what they cost). A
@@ -249,7 +253,8 @@ def plan_cells(
     def route_for(choice: list[list[CellSweep]]) -> Route:
         sweeps = [sweep for part in choice for sweep in part]
         return plan_route(sweeps, area_m, start_m, turns, spurs=spurs, turnaround_m=turnaround_m,
-                          wing=wing, min_spur_m=min_spur_m)
+                          wing=wing, min_spur_m=min_spur_m, transit_area=transit_area_m,
+                          keep_out=keep_out_m)
 
     # Route the best-scored choice, then try each part's runner-up in turn.
     def cost_of(route: Route) -> float:
@@ -373,6 +378,7 @@ def plan_survey(
     land_start: bool = False,
     keep_out_m: BaseGeometry | None = None,
     simplify_m: float | None = None,
+    transit_area_m: Polygon | MultiPolygon | None = None,
 ) -> SurveyMission:
     """Plan one vehicle's lawnmower survey of ``area_m`` (local metres, east/north).
 
@@ -401,6 +407,11 @@ def plan_survey(
     fly as waypoints (:func:`.geometry.simplify_to_scale`; the area only shrinks, holes
     only grow); None takes the vehicle's scale (:func:`simplify_tolerance_m`), 0 keeps
     every vertex. Estimates and coverage are always judged on the original area.
+
+    ``transit_area_m`` (the whole survey area around a vehicle's piece, less its no-fly
+    zones) is where the way from the start, between cells and home may run: over the
+    survey, around its bends and holes; None keeps transits inside ``area_m`` where they
+    can stay. It is simplified to the vehicle's scale like the area.
     """
     area_m = _check_area(area_m)
     if not isinstance(spacing, Spacing):
@@ -495,6 +506,10 @@ def plan_survey(
             wing=wing,
             min_spur_m=2.0 * tolerance,
             flight_model=flight_model,
+            transit_area_m=(None if transit_area_m is None
+                            else _check_area(simplify_to_scale(_check_area(transit_area_m),
+                                                               tolerance))),
+            keep_out_m=keep_out_m,
         )
     except shapely.errors.GEOSException as error:
         raise UncoverableAreaError(

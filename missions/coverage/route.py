@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon
+from shapely.geometry.base import BaseGeometry
 
 from missions.coverage.cell_paths import CellPath, LegKind, PointRole, build_cell_path
 from missions.coverage.errors import UncoverableAreaError
@@ -162,10 +163,20 @@ def plan_route(
     inset_m: float = DEFAULT_INSET_M,
     wing: WingPattern | None = None,
     min_spur_m: float = 0.0,
+    transit_area: Polygon | MultiPolygon | None = None,
+    keep_out: BaseGeometry | None = None,
 ) -> Route:
-    """Order the cells, pick each cell's variant, and join everything with transits."""
+    """Order the cells, pick each cell's variant, and join everything with transits.
+
+    ``transit_area`` (containing ``area``: the whole survey area, say) is where transits
+    may run at no extra cost; without it transits stay inside ``area`` where they can.
+    A vehicle whose start lies outside its own piece but inside the survey flies straight
+    over the survey to its piece, instead of charging every metre outside its piece
+    (hundreds of metres of detour to spare a few outside it). No transit crosses
+    ``keep_out`` (the vehicle's no-fly zones), inside the area or outside it."""
     sweeps = [sweep for sweep in sweeps if sweep.pass_count > 0]
     holes = holes_of(area)
+    domain = area if transit_area is None else as_domain(transit_area, area)
     variants: list[CellPath] = []
     for sweep in sweeps:
         variants.extend(
@@ -176,11 +187,16 @@ def plan_route(
     points: list[tuple[float, float]] = [(float(start_m[0]), float(start_m[1]))]
     for path in variants:
         points.extend([path.entry_m, path.exit_m])
-    start_inside = area.buffer(GEOMETRY_TOLERANCE_M).covers(Point(start_m))
-    needs_outside = isinstance(area, MultiPolygon) and len(area.geoms) > 1
+    start_inside = domain.buffer(GEOMETRY_TOLERANCE_M).covers(Point(start_m))
+    needs_outside = isinstance(domain, MultiPolygon) and len(domain.geoms) > 1
     # Turnaround points lie outside the area by request: the graph must reach them.
     allow_outside = needs_outside or not start_inside or turnaround_m > 0.0
-    graph = VisibilityGraph(area, points, allow_outside=allow_outside, inset_m=inset_m)
+    # An outside start's way in may be oblique (the link allowance) for a multirotor; a
+    # fixed wing's way in is its turn onto the first pass (_wing_transit), laid from the
+    # area's nearest point as before.
+    free_link = not start_inside and wing is None
+    graph = VisibilityGraph(domain, points, allow_outside=allow_outside, inset_m=inset_m,
+                            link_point=0 if free_link else None, blocked=keep_out)
     distance = graph.distances()
     entry = 1 + 2 * np.arange(len(variants))
     exit_ = entry + 1
@@ -226,8 +242,8 @@ def plan_route(
             lap = shore_lap(hole, sweeps[0].swath_width_m, wing, here)
             if lap is None:
                 continue
-            hop = VisibilityGraph(area, [tuple(here), lap.entry_m], allow_outside=allow_outside,
-                                  inset_m=inset_m)
+            hop = VisibilityGraph(domain, [tuple(here), lap.entry_m],
+                                  allow_outside=allow_outside, inset_m=inset_m, blocked=keep_out)
             corners = hop.path_m(0, 1)
             if len(corners) == 0:
                 continue
@@ -238,9 +254,10 @@ def plan_route(
             laps.append(lap)
             here = np.asarray(lap.exit_m, dtype=float)
     if laps:
-        home = VisibilityGraph(area, [(float(here[0]), float(here[1])),
+        home = VisibilityGraph(domain, [(float(here[0]), float(here[1])),
                                       (float(start_m[0]), float(start_m[1]))],
-                               allow_outside=allow_outside, inset_m=inset_m)
+                               allow_outside=allow_outside, inset_m=inset_m,
+                               link_point=1 if free_link else None, blocked=keep_out)
         builder.add_transit(home.path_m(0, 1), end_role=PointRole.START)
     else:
         builder.add_transit(graph.path_m(previous_point, 0), end_role=PointRole.START)
@@ -253,6 +270,21 @@ def plan_route(
         cell_order=tuple(node // VARIANTS for node in order),
         cell_sweeps=tuple(sweeps[node // VARIANTS] for node in order),
     )
+
+
+def as_domain(transit_area: Polygon | MultiPolygon,
+              area: Polygon | MultiPolygon) -> Polygon | MultiPolygon:
+    """The transits' domain: ``transit_area`` with ``area`` in it (a piece simplified to
+    the vehicle's scale may poke a hair beyond the survey it came from).
+
+    >>> from shapely.geometry import box
+    >>> as_domain(box(0, 0, 100, 10), box(0, 0, 50, 10.001)).bounds
+    (0.0, 0.0, 100.0, 10.001)
+    """
+    joined = transit_area.union(area)
+    if isinstance(joined, (Polygon, MultiPolygon)):
+        return joined
+    return area
 
 
 def _wing_transit(corners: np.ndarray, entry_heading_rad: float,

@@ -10,7 +10,8 @@ When the points cannot all be joined inside the area (a MultiPolygon's disjoint 
 or a start outside it), ``allow_outside=True`` widens the domain to the convex hull
 minus the holes, keeps every corner as a node, and charges each metre outside the area
 ``outside_penalty`` metres: paths still leave the area only where they must, and never
-cross a hole.
+cross a hole. ``link_point`` names a start outside the area whose way in is not charged
+up to an allowance (:meth:`VisibilityGraph._link_allowance_m`).
 
 Example (around a square hole in a square field):
     >>> from shapely.geometry import box
@@ -31,6 +32,7 @@ from typing import cast
 import numpy as np
 import shapely
 from shapely.geometry import MultiPoint, MultiPolygon, Polygon
+from shapely.geometry.base import BaseGeometry
 
 from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, holes_of, polygons_of, rings_of
 
@@ -64,6 +66,13 @@ def inset_corners(area: Polygon | MultiPolygon, inset_m: float, reflex_only: boo
     return np.vstack(corners) if corners else np.empty((0, 2))
 
 
+LINK_ALLOWANCE_FACTOR = 2.0
+LINK_ALLOWANCE_M = 25.0
+"""A start outside the area may reach it by a first stretch outside of up to twice its
+distance to the area plus this, at no penalty (:meth:`VisibilityGraph._link_allowance_m`):
+an oblique way in, not a way round across a bay."""
+
+
 class VisibilityGraph:
     """All-pairs shortest paths among ``points`` (indices 0..k-1) through the free space."""
 
@@ -75,9 +84,12 @@ class VisibilityGraph:
         allow_outside: bool = False,
         inset_m: float = DEFAULT_INSET_M,
         outside_penalty: float = 1000.0,
+        link_point: int | None = None,
+        blocked: BaseGeometry | None = None,
     ) -> None:
         self.point_count = len(points)
         area_slack = area.buffer(GEOMETRY_TOLERANCE_M)
+        domain_slack: BaseGeometry
         if allow_outside:
             hull = MultiPoint(list(points)).union(area).convex_hull
             domain = hull.difference(holes_of(area))
@@ -85,6 +97,14 @@ class VisibilityGraph:
         else:
             domain_slack = area_slack
         corners = inset_corners(area, inset_m, reflex_only=not allow_outside)
+        if blocked is not None and not blocked.is_empty:
+            # No-fly zones: never crossed, inside or outside the area; paths bend round
+            # their corners (moved off them into the free space).
+            domain_slack = domain_slack.difference(blocked)
+            frame = MultiPoint(list(points)).union(area).union(blocked).envelope.buffer(1.0)
+            around = frame.difference(blocked)
+            if isinstance(around, (Polygon, MultiPolygon)):
+                corners = np.vstack([corners, inset_corners(around, inset_m, reflex_only=True)])
         if len(corners):
             shapely.prepare(domain_slack)
             corners = corners[shapely.covers(domain_slack, shapely.points(corners))]
@@ -103,6 +123,9 @@ class VisibilityGraph:
             shapely.prepare(area_slack)
             outside = np.zeros(len(segments))
             outside[visible] = shapely.length(shapely.difference(segments[visible], area_slack))
+            if link_point is not None:
+                outside -= self._link_allowance_m(link_point, first, second, segments, visible,
+                                                  area_slack)
             cost = np.where(visible, lengths + outside_penalty * outside, np.inf)
         distance = np.full((count, count), np.inf)
         distance[first, second] = cost
@@ -116,6 +139,35 @@ class VisibilityGraph:
             successor = np.where(better, successor[:, k : k + 1], successor)
         self._distance = distance
         self._successor = successor
+
+    def _link_allowance_m(self, point: int, first: np.ndarray, second: np.ndarray,
+                          segments: np.ndarray, visible: np.ndarray,
+                          area_slack: Polygon | MultiPolygon) -> np.ndarray:
+        """Per segment, the outside metres not charged: on a segment from ``point`` (a
+        start outside the area), its first stretch outside, up to
+        :data:`LINK_ALLOWANCE_FACTOR` × the point's distance to the area +
+        :data:`LINK_ALLOWANCE_M`. The way in from outside is unavoidable and need not be
+        the perpendicular: charging it in full would send a transit hundreds of metres
+        round the area to spare a few metres of an oblique way in."""
+        allowance = np.zeros(len(segments))
+        origin = shapely.points(self.nodes[point])
+        reach_m = float(shapely.distance(origin, area_slack))
+        if reach_m <= 0.0:
+            return allowance
+        cap_m = LINK_ALLOWANCE_FACTOR * reach_m + LINK_ALLOWANCE_M
+        from_point = np.flatnonzero(visible & ((first == point) | (second == point)))
+        if len(from_point) == 0:
+            return allowance
+        inside = shapely.intersection(segments[from_point], area_slack)
+        coords, owner = shapely.get_coordinates(inside, return_index=True)
+        # The first stretch outside ends where the segment first meets the area.
+        entry_m = np.full(len(from_point), np.inf)
+        if len(coords):
+            np.minimum.at(entry_m, owner, np.hypot(*(coords - self.nodes[point]).T))
+        lengths = np.hypot(*(self.nodes[second[from_point]] - self.nodes[first[from_point]]).T)
+        run_m = np.minimum(entry_m, lengths)
+        allowance[from_point] = np.minimum(run_m, cap_m)
+        return allowance
 
     def distance_m(self, i: int, j: int) -> float:
         """Cost of the best path from point i to point j (metres, penalties included)."""
@@ -136,3 +188,4 @@ class VisibilityGraph:
             if len(order) > len(self.nodes) + 1:
                 break
         return self.nodes[order]
+

@@ -1,0 +1,69 @@
+"""Transits: the way from the start to a vehicle's piece, between its cells and home.
+
+Issue 9: "Transits stay inside the survey area and out of the vehicle's own no-fly
+zones, including between pieces and around concave bends", without detours.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from shapely.geometry import LineString, Polygon, box
+
+from missions.coverage import SwathSpacing, plan_survey
+from missions.coverage.visibility import VisibilityGraph
+
+# A C-shaped survey area: the lower arm, the back (x < 200) and the upper arm.
+C_FIELD = Polygon([(0, 0), (600, 0), (600, 150), (200, 150), (200, 350), (600, 350),
+                   (600, 500), (0, 500)])
+UPPER_ARM = box(300, 350, 600, 500)
+IN_LOWER_ARM = (500.0, 75.0)
+
+
+def test_a_start_outside_its_piece_goes_in_obliquely_instead_of_round_the_piece():
+    # A piece from bench_division's U-04 whose start is 40 m off its slanted west edge.
+    # Charging the oblique way home's few extra metres outside the piece at 1000x sent
+    # it 220 m east to the far corner and back, 757 m of transit in all.
+    piece = Polygon([(-689.0, 2.0), (-480.0, -36.0), (-621.0, -281.0), (-712.0, -124.0),
+                     (-709.0, -106.0)])
+    start = (-739.9, -53.5)
+    mission = plan_survey(piece, SwathSpacing(42.0), start, altitude_m=40.0, speed_m_s=7.0)
+    e = mission.estimates
+    assert e.path_length_m - e.survey_path_length_m < 320.0
+    points = mission.waypoints_m
+    assert np.hypot(*(points[1] - points[0])) < 60.0  # straight in
+    assert np.hypot(*(points[-1] - points[-2])) < 260.0  # straight home
+
+
+def test_the_link_allowance_does_not_let_a_transit_cross_a_bay():
+    # A start in the C's bay 20 m below the upper arm: the straight way to the lower
+    # arm crosses 180 m of the bay, beyond the way-in allowance (2 x 20 + 25 m), so it
+    # goes in to the upper arm and round the C's back.
+    graph = VisibilityGraph(C_FIELD, [(400.0, 330.0), (590.0, 75.0)], allow_outside=True,
+                            link_point=0)
+    path = LineString(graph.path_m(0, 1))
+    assert path.difference(C_FIELD.buffer(0.5)).length < 2.0 * 20.0 + 25.0
+    assert path.length > 600.0
+
+
+def test_transits_run_over_the_survey_and_round_its_bends():
+    """A vehicle starting in the lower arm of a C whose piece is the upper arm flies
+    round the C's back with the survey area as its transit area; without it (its piece
+    alone) the way in crosses the bay, outside the survey."""
+    def outside_m(transit_area: Polygon | None) -> float:
+        mission = plan_survey(UPPER_ARM, SwathSpacing(30.0), IN_LOWER_ARM, altitude_m=40.0,
+                              speed_m_s=8.0, transit_area_m=transit_area)
+        return float(LineString(mission.waypoints_m).difference(C_FIELD.buffer(0.5)).length)
+
+    assert outside_m(C_FIELD) == 0.0
+    assert outside_m(None) > 100.0
+
+
+def test_no_transit_crosses_the_vehicles_own_zone_even_outside_the_area():
+    """A zone straddling the area's edge between the start and the area: the way in
+    bends round it, in and out of the area alike."""
+    area = box(0, 0, 300, 200)
+    zone = box(100, -60, 200, 40)
+    start = (150.0, -100.0)
+    mission = plan_survey(area.difference(zone), SwathSpacing(25.0), start, altitude_m=40.0,
+                          speed_m_s=8.0, keep_out_m=zone, transit_area_m=area.difference(zone))
+    assert LineString(mission.waypoints_m).intersection(zone.buffer(-0.01)).length == 0.0
