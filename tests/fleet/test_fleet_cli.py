@@ -98,7 +98,7 @@ def test_run_json_against_simulated_vehicles(tmp_path):
     survey = load_survey(config)
     homes = {n: (p.latitude_deg, p.longitude_deg)
              for n, p in starts_from_config(config, survey).items()}
-    with simulated_fleet(config, homes, SimOptions(time_scale=40, position_rate_hz=40)):
+    with simulated_fleet(config, homes, SimOptions(time_scale=100, position_rate_hz=40)):
         out = fleet("run", str(path), "--start", "--json", "--out", str(tmp_path / "run"))
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
