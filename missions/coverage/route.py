@@ -281,6 +281,10 @@ def as_domain(transit_area: Polygon | MultiPolygon,
     >>> as_domain(box(0, 0, 100, 10), box(0, 0, 50, 10.001)).bounds
     (0.0, 0.0, 100.0, 10.001)
     """
+    if transit_area.buffer(GEOMETRY_TOLERANCE_M).covers(area):
+        # Unioned, a staircase piece a hair off the survey's edge would add every step as
+        # a corner (hundreds of graph nodes: minutes of shortest paths).
+        return transit_area
     joined = transit_area.union(area)
     if isinstance(joined, (Polygon, MultiPolygon)):
         return joined
