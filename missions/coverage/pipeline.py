@@ -57,7 +57,7 @@ from missions.coverage.geometry import (
     polygons_of,
     simplify_to_scale,
 )
-from missions.coverage.route import Route, flown_length_m, plan_route
+from missions.coverage.route import Route, as_domain, flown_length_m, plan_route
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, Spacing, SwathSpacing
 from missions.coverage.swaths import (
     AlignedSweepAngle,
@@ -250,10 +250,13 @@ def plan_cells(
             )
         per_part.append(usable[:routed])
 
+    # Once for every candidate route: the same piece in the same transit area.
+    domain = None if transit_area_m is None else as_domain(transit_area_m, area_m)
+
     def route_for(choice: list[list[CellSweep]]) -> Route:
         sweeps = [sweep for part in choice for sweep in part]
         return plan_route(sweeps, area_m, start_m, turns, spurs=spurs, turnaround_m=turnaround_m,
-                          wing=wing, min_spur_m=min_spur_m, transit_area=transit_area_m,
+                          wing=wing, min_spur_m=min_spur_m, transit_area=domain,
                           keep_out=keep_out_m)
 
     # Route the best-scored choice, then try each part's runner-up in turn.

@@ -168,15 +168,15 @@ def plan_route(
 ) -> Route:
     """Order the cells, pick each cell's variant, and join everything with transits.
 
-    ``transit_area`` (containing ``area``: the whole survey area, say) is where transits
-    may run at no extra cost; without it transits stay inside ``area`` where they can.
+    ``transit_area`` (containing ``area``, see :func:`as_domain`: the whole survey area,
+    say) is where transits may run at no extra cost; without it transits stay inside ``area`` where they can.
     A vehicle whose start lies outside its own piece but inside the survey flies straight
     over the survey to its piece, instead of charging every metre outside its piece
     (hundreds of metres of detour to spare a few outside it). No transit crosses
     ``keep_out`` (the vehicle's no-fly zones), inside the area or outside it."""
     sweeps = [sweep for sweep in sweeps if sweep.pass_count > 0]
     holes = holes_of(area)
-    domain = area if transit_area is None else as_domain(transit_area, area)
+    domain = area if transit_area is None else transit_area
     variants: list[CellPath] = []
     for sweep in sweeps:
         variants.extend(

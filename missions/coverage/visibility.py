@@ -124,8 +124,8 @@ class VisibilityGraph:
             outside = np.zeros(len(segments))
             outside[visible] = shapely.length(shapely.difference(segments[visible], area_slack))
             if link_point is not None:
-                outside -= self._link_allowance_m(link_point, first, second, segments, visible,
-                                                  area_slack)
+                outside -= self._link_allowance_m(link_point, first, second, segments, lengths,
+                                                  visible, area_slack)
             cost = np.where(visible, lengths + outside_penalty * outside, np.inf)
         distance = np.full((count, count), np.inf)
         distance[first, second] = cost
@@ -141,7 +141,7 @@ class VisibilityGraph:
         self._successor = successor
 
     def _link_allowance_m(self, point: int, first: np.ndarray, second: np.ndarray,
-                          segments: np.ndarray, visible: np.ndarray,
+                          segments: np.ndarray, lengths: np.ndarray, visible: np.ndarray,
                           area_slack: Polygon | MultiPolygon) -> np.ndarray:
         """Per segment, the outside metres not charged: on a segment from ``point`` (a
         start outside the area), its first stretch outside, up to
@@ -164,8 +164,7 @@ class VisibilityGraph:
         entry_m = np.full(len(from_point), np.inf)
         if len(coords):
             np.minimum.at(entry_m, owner, np.hypot(*(coords - self.nodes[point]).T))
-        lengths = np.hypot(*(self.nodes[second[from_point]] - self.nodes[first[from_point]]).T)
-        run_m = np.minimum(entry_m, lengths)
+        run_m = np.minimum(entry_m, lengths[from_point])
         allowance[from_point] = np.minimum(run_m, cap_m)
         return allowance
 
@@ -188,4 +187,3 @@ class VisibilityGraph:
             if len(order) > len(self.nodes) + 1:
                 break
         return self.nodes[order]
-

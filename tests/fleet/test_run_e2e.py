@@ -18,6 +18,9 @@ from fleet.vehicle_state import VehicleState
 pytestmark = pytest.mark.slow
 
 FAST = SimOptions(time_scale=40.0, position_rate_hz=40.0)
+# For the longer flights: the models step at a fixed tick of simulated time, so the
+# flight is the same at 100x.
+FASTER = SimOptions(time_scale=100.0, position_rate_hz=40.0)
 
 
 def homes(config):
@@ -118,9 +121,8 @@ def test_vehicle_whose_upload_cannot_be_verified_is_reported_and_never_started(t
 
     config = load_fleet(write_fleet(tmp_path, vehicles=2))
     h = homes(config)
-    # Faster than FAST: the vehicle that can fly surveys the whole field alone.
-    faster = SimOptions(time_scale=100.0, position_rate_hz=40.0)
-    configs = [sim_config_for(v, i, h[v.name], faster, None)
+    # FASTER: the vehicle that can fly surveys the whole field alone.
+    configs = [sim_config_for(v, i, h[v.name], FASTER, None)
                for i, v in enumerate(config.vehicles)]
     # The second vehicle has room for 5 items only: its mission is refused (NO_SPACE).
     configs[1] = replace(configs[1], mission_server=MissionServerSettings(mission_capacity=5))
@@ -168,8 +170,7 @@ def test_a_plane_whose_mission_ends_circling_home_is_done_once_it_got_there(tmp_
                                  'min_turn_radius_m = 20.0\nend = "rtl"'))
     config = load_fleet(path)
     assert config.vehicles[0].min_turn_radius_m == 20.0
-    with simulated_fleet(config, homes(config), SimOptions(time_scale=100.0,
-                                                           position_rate_hz=40.0)):
+    with simulated_fleet(config, homes(config), FASTER):
         result = FleetRun(config, RunRecorder(None),
                           options=RunOptions(start=True, connect_timeout_s=10,
                                              survey_timeout_s=90)).run()
