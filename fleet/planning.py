@@ -32,6 +32,7 @@ from fleet.negotiation_inputs import Survey, altitude_for, spacing_for, swath_fo
 from missions.coverage import (
     DEFAULT_GLIDE_RATIO,
     CameraSpacing,
+    GeodesicDistances,
     MissionEnd,
     SwathSpacing,
     SwathWiderThanAreaError,
@@ -65,6 +66,7 @@ from negotiation.division import (
     SideLines,
     SideProfile,
     SideSeconds,
+    TreeNode,
     as_region,
     divide_area,
     line_stretches,
@@ -466,7 +468,8 @@ class VehicleTimes:
 
     def __init__(self, config: FleetConfig, vehicle: VehicleConfig,
                  start_m: tuple[float, float],
-                 no_fly_m: Sequence[Polygon | MultiPolygon] = ()) -> None:
+                 no_fly_m: Sequence[Polygon | MultiPolygon] = (),
+                 transit_area_m: Polygon | MultiPolygon | None = None) -> None:
         self.swath_m = swath_for(config, vehicle)
         self.radius_m = vehicle.min_turn_radius_m
         self.model = flight_model_for(vehicle)
@@ -483,6 +486,12 @@ class VehicleTimes:
                          if isinstance(self.model, FixedWingModel) else 0.0)
         self.start_m = (float(start_m[0]), float(start_m[1]))
         self.start = shapely.points(start_m[0], start_m[1])
+        # The planner's transits go round the survey's bends and holes: the way to a
+        # piece beyond a bay is longer than the straight line to it.
+        self.reach = (GeodesicDistances(transit_area_m, self.start_m,
+                                        blocked=shapely.union_all(list(no_fly_m))
+                                        if no_fly_m else None)
+                      if transit_area_m is not None else None)
         self.approach_m = 0.0
         if wing and config.end_for(vehicle) == MissionEnd.LAND.value:
             self.approach_m = (vehicle.approach_m if vehicle.approach_m is not None
@@ -524,7 +533,7 @@ class VehicleTimes:
                 return PieceSeconds(t.total_s, t.fixed_s, partial=True)
         if piece.geometry.is_empty:
             return PieceSeconds(0.0)
-        distance = float(shapely.distance(piece.geometry, self.start))
+        distance = self._distance_m(piece)
         width_m = piece.extent_m[1]
         mower = (piece_lawnmower(piece, self.pass_m)
                  if not is_wide(width_m, self.swath_m)
@@ -534,6 +543,34 @@ class VehicleTimes:
         fixed_s = self.ends_s + self.transit_s(distance)
         assert self.legs is not None
         return PieceSeconds(fixed_s + self.legs.lawnmower_s(mower), fixed_s)
+
+    DETOUR_SPACING_M = 25.0
+    """Outline points this far apart (or :data:`DETOUR_POINTS_MAX` of them) are where a
+    piece's way round is measured, when the straight way in is not flyable."""
+
+    def _detour_m(self, points_m: np.ndarray) -> float:
+        """How much longer than straight the way to the nearest of ``points_m`` is (0
+        without a transit area, or when no way round is found)."""
+        if self.reach is None or len(points_m) == 0:
+            return 0.0
+        way = self.reach.distances_m(points_m)
+        straight = np.hypot(*(np.asarray(points_m) - np.asarray(self.start_m)).T)
+        finite = np.isfinite(way)
+        if not finite.any():
+            return 0.0
+        return max(float(way[finite].min()) - float(straight.min()), 0.0)
+
+    def _distance_m(self, piece: Piece) -> float:
+        """From the start to the piece the way the planner's transits go."""
+        straight = float(shapely.distance(piece.geometry, self.start))
+        if self.reach is None or straight == 0.0:
+            return straight
+        if self.reach.sees(shapely.shortest_line(self.start, piece.geometry)):
+            return straight  # the straight way in is flyable: no detour
+        outline = shapely.boundary(piece.geometry)
+        spacing = max(self.DETOUR_SPACING_M, float(outline.length) / DETOUR_POINTS_MAX)
+        return straight + self._detour_m(shapely.get_coordinates(
+            shapely.segmentize(outline, spacing)))
 
     def _wing_seconds(self, stretches_m: np.ndarray, spacing_m: float,
                       distance_m: float) -> PieceSeconds:
@@ -589,17 +626,43 @@ class VehicleTimes:
         off = np.where(sy < entries, entries - sy, np.where(sy > exits, sy - exits, 0.0))
         dy = np.min(np.where(np.isfinite(entries), off, np.inf), axis=1)
         dx = np.maximum(np.abs(across.levels_m - sx) - 0.5 * across.step_m, 0.0)
-        nearest = np.minimum.accumulate(np.hypot(dx, dy))
+        nearest = np.hypot(dx, dy)
+        if self.reach is not None:
+            # Round the bends: each line's detour measured at its ends, on every
+            # DETOUR_EVERY-th line (the rest take their neighbours').
+            sampled = np.arange(0, len(nearest), DETOUR_EVERY)
+            ends = np.stack([across.first_m[sampled], across.last_m[sampled]], axis=1)
+            level = np.repeat(across.levels_m[sampled, None], 2, axis=1)
+            ok = np.isfinite(ends)
+            frame = np.column_stack([level[ok], ends[ok]])
+            points = frame @ np.vstack([lines.x_axis, lines.y_axis])
+            if len(points):
+                way = self.reach.distances_m(points)
+                straight = np.hypot(*(points - np.asarray(self.start_m)).T)
+                excess = np.full(ends.shape, np.inf)
+                excess[ok] = np.where(np.isfinite(way), way - straight, 0.0)
+                line_excess = np.maximum(np.min(excess, axis=1), 0.0)
+                line_excess = np.where(np.isfinite(line_excess), line_excess, 0.0)
+                nearest = nearest + np.interp(np.arange(len(nearest)), sampled, line_excess)
+        nearest = np.minimum.accumulate(nearest)
         rows = np.searchsorted(across.levels_m - 0.5 * across.step_m, offsets_m, side="right") - 1
         distance = nearest[np.clip(rows, 0, len(nearest) - 1)]
         return np.where(np.isfinite(distance), distance, nearest[-1])
 
 
+DETOUR_EVERY = 8
+"""A side's lines whose way round is measured: every eighth (:meth:`VehicleTimes.profile`)."""
+
+DETOUR_POINTS_MAX = 96
+"""A polygon's way round is measured at this many outline points at most."""
+
+
 def piece_time_estimate(config: FleetConfig, vehicle: VehicleConfig,
                         start_m: tuple[float, float],
-                        no_fly_m: Sequence[Polygon | MultiPolygon] = ()) -> PieceEstimate:
+                        no_fly_m: Sequence[Polygon | MultiPolygon] = (),
+                        transit_area_m: Polygon | MultiPolygon | None = None) -> PieceEstimate:
     """The vehicle's private valuation of a piece (:meth:`VehicleTimes.estimate`)."""
-    return VehicleTimes(config, vehicle, start_m, no_fly_m).estimate
+    return VehicleTimes(config, vehicle, start_m, no_fly_m, transit_area_m).estimate
 
 
 def transit_area_for(survey: Survey, name: str) -> Polygon | MultiPolygon:
@@ -640,7 +703,8 @@ def division_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, Geo
         if v.name not in names:
             continue
         start_m = survey.frame.point_to_local(starts[v.name])
-        times = VehicleTimes(config, v, start_m, survey.no_fly_m[v.name])
+        times = VehicleTimes(config, v, start_m, survey.no_fly_m[v.name],
+                             transit_area_for(survey, v.name))
         factor = (calibration or {}).get(v.name, 1.0)
         specs.append(DivisionAgentSpec(
             v.name, start_m, _scaled(times.estimate, factor), v.endurance_s,
@@ -738,6 +802,10 @@ def negotiate_ground(
         _learn(division, planned, areas, calibration, coalitions)
     assert best is not None
     _, division, planned = best
+    if 1 < len(active) <= CALIBRATED_TEAM_MAX:
+        division, planned, wall_s = _rebalance(config, survey, starts, area, division,
+                                               planned, settings, divider, events)
+        total_wall_s += wall_s
     if len(active) > 1:
         total_wall_s += _adjust_last_cuts(config, survey, starts, division, planned, settings,
                                           divider)
@@ -746,6 +814,98 @@ def negotiate_ground(
         if observer is not None:
             observer(event)
     return division_agreement(area, config, active, dropped, division, planned)
+
+
+class PlannedRate:
+    """A vehicle's valuation learnt from its last planned mission: any piece at the
+    seconds per square metre that mission took (its way out, turns and climb spread
+    over its area), with the closed-form estimate's word on what it may not fly (its
+    zones).
+
+        >>> from shapely.geometry import box
+        >>> flat = lambda p: PieceSeconds(100.0 + p.area_m2 / 100.0, 100.0)
+        >>> rate = PlannedRate(flat, Piece(box(0, 0, 100, 100)), 300.0)
+        >>> rate.estimate(Piece(box(0, 0, 50, 100))).total_s
+        150.0
+    """
+
+    def __init__(self, estimate: PieceEstimate, piece: Piece, planned_s: float) -> None:
+        self._estimate = estimate
+        self.seconds_per_m2 = planned_s / max(piece.area_m2, 1e-9)
+
+    def estimate(self, piece: Piece) -> PieceSeconds:
+        partial = self._estimate(piece).partial if not piece.geometry.is_empty else False
+        return PieceSeconds(self.seconds_per_m2 * piece.area_m2, 0.0, partial)
+
+
+def _unzoned(piece: Piece) -> PieceSeconds:
+    return PieceSeconds(0.0)
+
+
+def _score(division: Division, planned: Mapping[str, float]) -> float:
+    """How a division is judged: its planned makespan, times the square root of its
+    makespan over its balanced bound (a division a little quicker but far out of
+    balance, one vehicle done long before the others, does not win)."""
+    makespan = max(planned.values())
+    bound = balanced_bound_s({n: division.pieces[n].area for n in planned}, planned)
+    return makespan * math.sqrt(makespan / bound) if bound > 0 else makespan
+
+
+REBALANCE_ROUNDS = 5
+"""Rounds of :func:`_rebalance` at most."""
+
+
+def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+               area: Polygon | MultiPolygon, division: Division, planned: dict[str, float],
+               settings: CutSettings, divider: Callable[..., Division],
+               events: dict[int, list[NegotiationEvent]]
+               ) -> tuple[Division, dict[str, float], float]:
+    """Bargain every cut of the division's tree again (same directions, same
+    coalitions), each vehicle valuing a piece at the rate its last planned mission
+    flew (:class:`PlannedRate`): a coalition then values a side at its area over its
+    members' summed rates, so each cut moves to where the coalitions' planned rates
+    finish together. The tree stays, so each round's pieces are near the last's and
+    the rates learnt on them fit. At most
+    :data:`REBALANCE_ROUNDS` rounds; returns the best division by :func:`_score`, its
+    planned times and the bargains' wall time (each division's events into
+    ``events``, by its id)."""
+    wall_s = 0.0
+    best = (_score(division, planned), division, planned)
+    current, times = division, planned
+    for _ in range(REBALANCE_ROUNDS):
+        specs = []
+        for spec in division_specs(config, survey, starts, list(times)):
+            # A vehicle without zones is never partial: its valuation needs no polygon.
+            rate = PlannedRate(spec.estimate if survey.no_fly_m[spec.name] else _unzoned,
+                               Piece(current.pieces[spec.name]), times[spec.name])
+            specs.append(DivisionAgentSpec(spec.name, spec.position_m, rate.estimate,
+                                           spec.endurance_s, spec.discount_factor))
+        if len(specs) < 2:
+            break
+        # Vehicles left without a piece stay out; the tree's nodes without them.
+        tree: dict[frozenset[str], TreeNode] = {}
+        for node, kept in current.tree.items():
+            members = frozenset(n for n in node if n in times)
+            low = tuple(n for n in kept.low if n in times)
+            if 0 < len(low) < len(members):
+                tree[members] = TreeNode(kept.direction_rad, low)
+        recorded: list[NegotiationEvent] = []
+        again = divider(area, specs, settings, recorded.append, tree=tree)
+        events[id(again)] = recorded
+        wall_s += again.wall_time_s
+        if again.failure is not None:
+            break
+        try:
+            retimed = {n: _planned_mission(config, survey, config.vehicle(n), piece,
+                                           starts[n]).estimates.flight_time_s
+                       for n, piece in again.pieces.items()}
+        except PlanningError:
+            break
+        score = _score(again, retimed)
+        if score < best[0]:
+            best = (score, again, retimed)
+        current, times = again, retimed
+    return best[1], best[2], wall_s
 
 
 ADJUSTMENTS = 4
@@ -763,8 +923,8 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
     it was cut from last (the deepest cut where it stood alone; once that group was
     tried, the cut above it; at most :data:`ADJUSTED_GROUP_MAX` vehicles in all) divide
     their pieces again by the same recursive bargains, each valuing with its estimate
-    calibrated by the planner's time for the piece it has; kept when the group's planned
-    makespan drops. The rest of the division stands. At most :data:`ADJUSTMENTS`
+    calibrated by the planner's time for the piece it has; kept when the whole
+    division's :func:`_score` drops. The rest of the division stands. At most :data:`ADJUSTMENTS`
     adjustments, or one per ten vehicles. Returns the bargains' wall time (seconds)."""
     wall_s = 0.0
     # The last cut of each vehicle: the one where it is a coalition by itself.
@@ -785,8 +945,9 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
         calibration = {}
         for n in holding:  # a vehicle left idle has nothing to calibrate by
             start_m = survey.frame.point_to_local(starts[n])
-            raw = piece_time_estimate(config, config.vehicle(n), start_m,
-                                      survey.no_fly_m[n])(Piece(division.pieces[n])).total_s
+            raw = piece_time_estimate(config, config.vehicle(n), start_m, survey.no_fly_m[n],
+                                      transit_area_for(survey, n))(
+                                          Piece(division.pieces[n])).total_s
             calibration[n] = planned[n] / raw if raw > 0 else 1.0
         specs = division_specs(config, survey, starts, names, calibration)
         local = divider(as_region(region), specs, settings)
@@ -801,7 +962,14 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
             # A piece of the new division the planner cannot fly (e.g. a sliver hole
             # left where the group's pieces met): the adjustment is not kept.
             continue
-        if max(retimed.values()) >= max(planned[n] for n in holding) - 1e-6:
+        # Judged on the whole division: a group better balanced but later than the
+        # others' makespan is no gain.
+        after_pieces = {n: p for n, p in division.pieces.items() if n not in holding}
+        after_pieces.update(local.pieces)
+        after_planned = {n: t for n, t in planned.items() if n not in holding}
+        after_planned.update(retimed)
+        if (_score(Division(division.outcome, after_pieces, {}), after_planned)
+                >= _score(division, planned) - 1e-6):
             continue
         for n in holding:
             division.pieces.pop(n, None)

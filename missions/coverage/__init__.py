@@ -27,9 +27,11 @@ from missions.coverage.geometry import polygons_of
 from missions.coverage.pipeline import narrowest_width_m, pass_spacing_m, plan_survey
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.turns import DubinsTurns, PointTurns
+from missions.coverage.visibility import GeodesicDistances
 from missions.errors import MissionTooLongError
 
 __all__ = [
+    "GeodesicDistances",
     "DEFAULT_GLIDE_RATIO",
     "BoustrophedonDecomposition",
     "CameraSpacing",

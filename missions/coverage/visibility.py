@@ -31,7 +31,7 @@ from typing import cast
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiPoint, MultiPolygon, Polygon
+from shapely.geometry import MultiPoint, MultiPolygon, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from missions.coverage.geometry import GEOMETRY_TOLERANCE_M, holes_of, polygons_of, rings_of
@@ -168,6 +168,11 @@ class VisibilityGraph:
         allowance[from_point] = np.minimum(run_m, cap_m)
         return allowance
 
+    def costs_from(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Every node of the graph (points, then corners) and the cost of the best path
+        from point ``i`` to it."""
+        return self.nodes, self._distance[i]
+
     def distance_m(self, i: int, j: int) -> float:
         """Cost of the best path from point i to point j (metres, penalties included)."""
         return float(self._distance[i, j])
@@ -187,3 +192,94 @@ class VisibilityGraph:
             if len(order) > len(self.nodes) + 1:
                 break
         return self.nodes[order]
+
+
+class GeodesicDistances:
+    """Distances from one origin (a vehicle's start) to any points, the way the route
+    stage's transits fly (:func:`.route.plan_route` over the survey area): straight
+    where the area allows (an outside start's way in within its link allowance), else
+    round the area's corners, the visibility graph's shortest paths from the origin.
+
+    Example (round the inner corner of an L, (50, 50): 2 × √(100² + 25²)):
+        >>> from shapely.geometry import box
+        >>> field = box(0, 0, 200, 50).union(box(0, 0, 50, 200))
+        >>> reach = GeodesicDistances(field, (150.0, 25.0), inset_m=0.0)
+        >>> [round(float(d), 1) for d in reach.distances_m(np.array([[150.0, 45.0], [25.0, 150.0]]))]
+        [20.0, 206.2]
+    """
+
+    def __init__(self, area: Polygon | MultiPolygon, origin_m: tuple[float, float], *,
+                 inset_m: float = DEFAULT_INSET_M, blocked: BaseGeometry | None = None) -> None:
+        self._origin = np.asarray(origin_m, dtype=float)
+        self._area_slack: BaseGeometry = area.buffer(GEOMETRY_TOLERANCE_M)
+        if blocked is not None and not blocked.is_empty:
+            self._area_slack = self._area_slack.difference(blocked)
+        shapely.prepare(self._area_slack)
+        origin = Point(float(self._origin[0]), float(self._origin[1]))
+        reach_m = float(shapely.distance(origin, self._area_slack))
+        # Seen from the origin: the area, and from outside it the disc its way in may
+        # cross (the link allowance), less the holes.
+        if reach_m > 0:
+            disc: BaseGeometry = origin.buffer(LINK_ALLOWANCE_FACTOR * reach_m + LINK_ALLOWANCE_M, 16)
+            disc = disc.difference(holes_of(area))
+            if blocked is not None and not blocked.is_empty:
+                disc = disc.difference(blocked)
+            self._seen_from_origin = self._area_slack.union(disc)
+            shapely.prepare(self._seen_from_origin)
+        else:
+            self._seen_from_origin = self._area_slack
+        self._convex = (isinstance(area, Polygon) and not area.interiors
+                        and area.area >= (1.0 - 1e-9) * area.convex_hull.area
+                        and (blocked is None or blocked.is_empty))
+        if self._convex:
+            self._nodes, self._costs = np.empty((0, 2)), np.empty(0)
+            return
+        graph = VisibilityGraph(area, [tuple(self._origin)], allow_outside=reach_m > 0,
+                                inset_m=inset_m, link_point=0 if reach_m > 0 else None,
+                                blocked=blocked)
+        nodes, costs = graph.costs_from(0)
+        keep = np.isfinite(costs)
+        keep[0] = False  # the origin itself: the direct check
+        self._nodes, self._costs = nodes[keep], costs[keep]
+
+    def sees(self, segment: BaseGeometry) -> bool:
+        """Whether a transit could fly ``segment`` (a line from the origin) straight: it
+        stays in the area (or, from outside, in the way-in allowance) and off the
+        blocked zones."""
+        return self._convex or bool(shapely.covers(self._seen_from_origin, segment))
+
+    def distances_m(self, points_m: np.ndarray, groups: np.ndarray | None = None) -> np.ndarray:
+        """Metres from the origin to each of ``points_m`` (n, 2); inf where no way leads.
+        A point the origin does not see is reached round the area's corners, or through
+        a point of its own group (``groups``, one label per point; None: all one group)
+        that the origin sees: a pass's far end through its near one, as the planner's
+        graph routes through cell entries."""
+        points = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        direct = np.hypot(*(points - self._origin).T)
+        if self._convex or len(points) == 0:
+            return direct
+        segments = shapely.linestrings(
+            np.stack([np.broadcast_to(self._origin, points.shape), points], axis=1))
+        result = np.where(shapely.covers(self._seen_from_origin, segments), direct, np.inf)
+        hidden = np.flatnonzero(~np.isfinite(result))
+        if len(hidden) == 0:
+            return result
+        label = np.zeros(len(points), dtype=int) if groups is None else np.asarray(groups)
+        seen = np.flatnonzero(np.isfinite(result))
+        # Candidate ways: (via, to) pairs, via a corner or a seen point of the same group.
+        corner_via = np.repeat(np.arange(len(self._nodes)), len(hidden))
+        corner_to = np.tile(hidden, len(self._nodes))
+        same = label[seen][:, None] == label[hidden][None, :]
+        seen_via, hidden_to = np.nonzero(same)
+        via_points = np.vstack([self._nodes[corner_via], points[seen[seen_via]]])
+        via_costs = np.concatenate([self._costs[corner_via], result[seen[seen_via]]])
+        to = np.concatenate([corner_to, hidden[hidden_to]])
+        if len(to) == 0:
+            return result
+        ways = shapely.linestrings(np.stack([via_points, points[to]], axis=1))
+        length = np.hypot(*(points[to] - via_points).T)
+        cost = np.where(shapely.covers(self._area_slack, ways), via_costs + length, np.inf)
+        best = np.full(len(points), np.inf)
+        np.minimum.at(best, to, cost)
+        result[hidden] = best[hidden]
+        return result

@@ -8,8 +8,20 @@ the choice of the family.
 
 from negotiation.division.bargain import CutSettings
 from negotiation.division.pieces import Piece, SideLines, as_region, line_stretches
-from negotiation.division.recursive import Division, DivisionAgentSpec, divide_area, oracle_divide
-from negotiation.division.time_model import PieceEstimate, PieceSeconds, SideProfile, SideSeconds
+from negotiation.division.recursive import (
+    Division,
+    DivisionAgentSpec,
+    TreeNode,
+    divide_area,
+    oracle_divide,
+)
+from negotiation.division.time_model import (
+    PieceEstimate,
+    PieceSeconds,
+    SideProfile,
+    SideSeconds,
+    balanced_seconds,
+)
 
 __all__ = [
     "CutSettings",
@@ -21,7 +33,9 @@ __all__ = [
     "SideLines",
     "SideProfile",
     "SideSeconds",
+    "TreeNode",
     "as_region",
+    "balanced_seconds",
     "divide_area",
     "line_stretches",
     "oracle_divide",

@@ -26,7 +26,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,8 +58,8 @@ from negotiation.events import (
 )
 from negotiation.messages import Accept, Offer
 
-__all__ = ["CutRecord", "Division", "DivisionAgentSpec", "PieceSeconds", "divide_area",
-           "oracle_divide"]
+__all__ = ["CutRecord", "Division", "DivisionAgentSpec", "PieceSeconds", "TreeNode",
+           "divide_area", "oracle_divide"]
 
 
 @dataclass(frozen=True)
@@ -128,6 +128,21 @@ class Division:
     @property
     def makespan_s(self) -> float:
         return max(self.seconds.values(), default=0.0)
+
+    @property
+    def tree(self) -> dict[frozenset[str], TreeNode]:
+        """The tree's shape: each cut's direction and low coalition, keyed by the members
+        of the node it divided. Handed to a later division (``tree``), it keeps the same
+        nodes and coalitions, so only the cut positions move."""
+        return {frozenset(c.low + c.high): TreeNode(c.direction_rad, c.low) for c in self.cuts}
+
+
+@dataclass(frozen=True)
+class TreeNode:
+    """One node of a division's tree: its cut direction and the low side's coalition."""
+
+    direction_rad: float
+    low: tuple[str, ...]
 
 
 DIRECTION_ATTEMPTS = 4
@@ -282,9 +297,34 @@ def oracle_cut(family: CutFamily, low_at: Callable[[float], float],
                      time.perf_counter() - began)
 
 
+def _coalitions(family: CutFamily, members: Sequence[DivisionAgentSpec], k: int,
+                kept: TreeNode | None) -> tuple[list[DivisionAgentSpec], list[DivisionAgentSpec]]:
+    """The low side's ``k`` members and the high side's, for a node cut by ``family``:
+    those kept from an earlier division's tree when it had this direction, else by the
+    order of their starts along the cut direction (each side's piece is the one nearer
+    its members' starts)."""
+    if kept is not None and kept.direction_rad == family.direction_rad:
+        low = [m for m in members if m.name in kept.low]
+        return low, [m for m in members if m.name not in kept.low]
+    ordered = sorted(members, key=lambda m: (float(np.dot(m.position_m, family.d)), m.name))
+    return ordered[:k], ordered[k:]
+
+
+def _node_directions(node: Region, fraction: float, kept: float | None) -> Iterator[float]:
+    """The directions a node tries, in order: the one ``kept`` from an earlier division
+    first (the same tree), then :func:`ranked_directions` (computed only if needed: on a
+    concave region ranking checks cuts on polygons)."""
+    if kept is not None:
+        yield kept
+    for direction in ranked_directions(node, (fraction, fraction)):
+        if direction != kept:
+            yield direction
+
+
 def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSettings,
             finder: CutFinder, observer: Observer | None = None,
-            coalition_factors: Mapping[frozenset[str], float] | None = None) -> Division:
+            coalition_factors: Mapping[frozenset[str], float] | None = None,
+            tree: Mapping[frozenset[str], TreeNode] | None = None) -> Division:
     if not agents:
         raise NegotiationInputError("a division needs at least one vehicle")
     names = [a.name for a in agents]
@@ -314,16 +354,17 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
                     division.pieces[m.name] = node
                     division.seconds[m.name] = m.estimate(Piece(node)).total_s
             continue
-        k = len(members) // 2
         best: tuple[tuple[bool, float], tuple] | None = None
-        for attempt, direction in enumerate(
-                ranked_directions(node, (k / len(members), k / len(members)))):
+        kept = (tree or {}).get(frozenset(m.name for m in members))
+        # A kept node keeps its coalitions' sizes too (a tree pruned of idle vehicles
+        # has uneven ones).
+        k = len(kept.low) if kept is not None else len(members) // 2
+        for attempt, direction in enumerate(_node_directions(
+                node, k / len(members), None if kept is None else kept.direction_rad)):
             # Another direction when a bargain finds no cut both coalitions can fly (a
             # private zone, an endurance): at most DIRECTION_ATTEMPTS of them.
-            axis = np.array([math.cos(direction), math.sin(direction)])
-            ordered = sorted(members, key=lambda m: (float(np.dot(m.position_m, axis)), m.name))
-            low_members, high_members = ordered[:k], ordered[k:]
             family = CutFamily(node, direction)
+            low_members, high_members = _coalitions(family, members, k, kept)
             low_names = tuple(m.name for m in low_members)
             high_names = tuple(m.name for m in high_members)
             low_at = _side_seconds(family, low_members, Side.LOW,
@@ -416,20 +457,24 @@ def _names(names: Sequence[str]) -> str:
 
 def divide_area(area: Region, agents: Sequence[DivisionAgentSpec],
                 settings: CutSettings | None = None, observer: Observer | None = None,
-                coalition_factors: Mapping[frozenset[str], float] | None = None
+                coalition_factors: Mapping[frozenset[str], float] | None = None,
+                tree: Mapping[frozenset[str], TreeNode] | None = None
                 ) -> Division:
     """The negotiated division of ``area`` (local metres) among ``agents``; ``observer``
     gets a ``StepSummary`` per agreed cut. ``coalition_factors`` ({member names: factor})
     scale a coalition's balanced finish time: what it learnt from an earlier division
-    (its measured time over its estimate), private to the coalition."""
+    (its measured time over its estimate), private to the coalition. ``tree``
+    (:attr:`Division.tree` of an earlier division) keeps that division's shape: each
+    node tries its earlier direction first, with its earlier coalitions."""
     return _divide(area, agents, settings or CutSettings(), negotiated_cut, observer,
-                   coalition_factors)
+                   coalition_factors, tree)
 
 
 def oracle_divide(area: Region, agents: Sequence[DivisionAgentSpec],
                   settings: CutSettings | None = None, observer: Observer | None = None,
-                  coalition_factors: Mapping[frozenset[str], float] | None = None
+                  coalition_factors: Mapping[frozenset[str], float] | None = None,
+                  tree: Mapping[frozenset[str], TreeNode] | None = None
                   ) -> Division:
     """The centralised min-makespan division over the same family and time model."""
     return _divide(area, agents, settings or CutSettings(), oracle_cut, observer,
-                   coalition_factors)
+                   coalition_factors, tree)

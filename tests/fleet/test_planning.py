@@ -230,3 +230,75 @@ def test_a_hundred_vehicles_agree_on_one_piece_each(tmp_path):
     union = shapely.union_all(pieces)
     assert survey.area_m.symmetric_difference(union).area <= 1e-6 * survey.area_m.area
     assert sum(p.area for p in pieces) == pytest.approx(survey.area_m.area, rel=1e-6)
+
+
+def _c_field(tmp_path, vehicles: int):
+    """A C open to the east (arms 150 m wide, bay 200 m), vehicles without zones."""
+    c_shape = [(0, 0), (600, 0), (600, 150), (200, 150), (200, 350), (600, 350), (600, 500),
+               (0, 500)]
+    (tmp_path / "c.geojson").write_text(polygon_geojson(c_shape))
+    config = load_fleet(write_fleet(tmp_path, vehicles=vehicles))
+    return replace(config, survey=replace(config.survey, area=tmp_path / "c.geojson"),
+                   vehicles=tuple(replace(v, no_fly_zones=()) for v in config.vehicles))
+
+
+def test_the_estimate_goes_round_the_bay_as_the_planner_does(tmp_path):
+    """A copter starting in the C's lower arm, its piece the tip of the upper arm: the
+    straight line crosses the bay; the planner's transit and the estimate's go round
+    through the C's back, and the estimate's time stays near the planned one."""
+    from shapely.geometry import box
+
+    from fleet.planning import piece_time_estimate, plan_vehicle_mission, transit_area_for
+    from negotiation.division.pieces import Piece
+
+    config = _c_field(tmp_path, 1)
+    survey = load_survey(config)
+    vehicle = config.vehicles[0]
+    minx, miny, maxx, maxy = survey.area_m.bounds
+    start_m = (maxx - 20.0, miny + 75.0)  # in the lower arm, by its open end
+    start = survey.frame.point_to_geodetic(*start_m)
+    piece = survey.area_m.intersection(box(maxx - 150.0, maxy - 150.0, maxx, maxy))
+    straight = piece_time_estimate(config, vehicle, start_m)(Piece(piece))
+    around = piece_time_estimate(config, vehicle, start_m, (),
+                                 transit_area_for(survey, vehicle.name))(Piece(piece))
+    planned = plan_vehicle_mission(config, survey, vehicle, piece, start)
+    flown_transit_m = planned.estimates.path_length_m - planned.estimates.survey_path_length_m
+    # Straight across the bay is 200 m; round the back each way about 2 x 400 + 200 m.
+    assert flown_transit_m > 1500.0
+    assert around.fixed_s > straight.fixed_s + 60.0
+    assert abs(around.total_s / planned.estimates.flight_time_s - 1.0) < 0.15
+    assert around.total_s / planned.estimates.flight_time_s - 1.0 > (
+        straight.total_s / planned.estimates.flight_time_s - 1.0)
+
+
+def test_rebalance_rounds_bring_the_planned_finish_times_together(tmp_path):
+    """Five copters on the C: the rebalance rounds (each cut bargained again at the
+    vehicles' planned rates, the tree kept) bring the planned makespan nearer the
+    balanced bound T* at about the same makespan; the pieces still tile."""
+    import fleet.planning as planning
+
+    config = _c_field(tmp_path, 5)
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+
+    def judged(rounds: int) -> tuple[float, float]:
+        saved = planning.REBALANCE_ROUNDS
+        planning.REBALANCE_ROUNDS = rounds
+        try:
+            agreement = negotiate_ground(config, survey, starts)
+            fleet_plan = plan_missions(config, survey, agreement, starts)
+        finally:
+            planning.REBALANCE_ROUNDS = saved
+        times = {n: vp.mission.estimates.flight_time_s for n, vp in fleet_plan.vehicles.items()}
+        areas = {n: vp.sub_area_m.area for n, vp in fleet_plan.vehicles.items()}
+        union = shapely.union_all([vp.sub_area_m for vp in fleet_plan.vehicles.values()])
+        assert survey.area_m.symmetric_difference(union).area <= 1e-6 * survey.area_m.area
+        return max(times.values()), planning.balanced_bound_s(areas, times)
+
+    without, without_bound = judged(0)
+    makespan, bound = judged(planning.REBALANCE_ROUNDS)
+    # Judged as the rounds judge (planning._score): the makespan, times the square root
+    # of the makespan over T*; here 489.5 s at 1.113 x T* without, 491.6 s at 1.089 with.
+    assert makespan * math.sqrt(makespan / bound) < without * math.sqrt(without / without_bound)
+    assert makespan / bound < without / without_bound - 0.01
+    assert makespan <= 1.01 * without

@@ -215,3 +215,60 @@ def test_profiled_sides_agree_as_the_polygons_do(shape):
     ratio = division.makespan_s / balanced_bound_s(division, field.area)
     assert ratio <= 1.02, ratio  # a flat rate: the cuts alone decide the balance
     assert division.makespan_s <= 1.01 * oracle_divide(field, agents).makespan_s
+
+
+def test_a_kept_tree_keeps_every_node_and_coalition():
+    """A later division handed the tree of an earlier one (the planning's rebalance
+    rounds) cuts the same nodes with the same coalitions in the same directions; only
+    the cuts move."""
+    rng = np.random.default_rng(5)
+    field = SHAPES["L"]
+    agents = team(9, field, rng)
+    first = divide_area(field, agents, CutSettings(seed=5))
+    # Every vehicle believes itself up to 30 % slower or faster than it did.
+    scaled = [DivisionAgentSpec(a.name, a.position_m, _scaled(a.estimate, f), a.endurance_s)
+              for a, f in zip(agents, rng.uniform(0.7, 1.3, len(agents)), strict=True)]
+    again = divide_area(field, scaled, CutSettings(seed=5), tree=first.tree)
+    assert again.outcome is Outcome.AGREED
+    assert_exact_partition(again, field)
+
+    def shape(d):
+        return {node: (t.direction_rad, frozenset(t.low)) for node, t in d.tree.items()}
+
+    assert shape(again) == shape(first)
+    assert any(abs(a.u - b.u) > 1e-3 for a, b in zip(first.cuts, again.cuts, strict=True))
+    # Without the tree the same beliefs choose coalitions afresh (here: another shape).
+    fresh = divide_area(field, scaled, CutSettings(seed=5))
+    assert fresh.outcome is Outcome.AGREED
+
+
+def test_a_pruned_tree_keeps_its_uneven_coalitions():
+    """A tree with a vehicle taken out (it was left idle) keeps the remaining node's
+    uneven coalitions: 2 against 1, not re-split 1 against 2 by start order."""
+    rng = np.random.default_rng(2)
+    field = box(0, 0, 900, 300)
+    agents = team(4, field, rng)
+    first = divide_area(field, agents, CutSettings(seed=2))
+    root = next(c for c in first.cuts if c.depth == 0)
+    assert len(root.low) == len(root.high) == 2
+    gone = root.high[0]  # the root's coalitions become 2 (low) against 1
+    pruned = {}
+    for node, kept in first.tree.items():
+        members = frozenset(n for n in node if n != gone)
+        low = tuple(n for n in kept.low if n != gone)
+        if 0 < len(low) < len(members):
+            pruned[members] = type(kept)(kept.direction_rad, low)
+    rest = [a for a in agents if a.name != gone]
+    again = divide_area(field, rest, CutSettings(seed=2), tree=pruned)
+    assert again.outcome is Outcome.AGREED
+    assert_exact_partition(again, field)
+    assert len(pruned[frozenset(n for n in root.low + root.high if n != gone)].low) == 2
+    for node, kept in pruned.items():
+        assert again.tree[node].low == kept.low
+
+
+def _scaled(estimate, factor: float):
+    def scaled(piece: Piece) -> PieceSeconds:
+        t = estimate(piece)
+        return PieceSeconds(t.total_s * factor, t.fixed_s * factor, t.partial)
+    return scaled
