@@ -2,8 +2,8 @@
 
 A seeded suite of fields (convex, concave, holed, C/U/L shapes, stars, long strips;
 0.1–5 km²; latitudes from 60° S to 65° N) and teams of 2 to 100 mixed vehicles
-(multirotors and fixed wings: speeds 6–18 m/s, swaths 25–60 m, turn radii 0–40 m;
-clustered and spread starts). Per case, every division is planned with the same
+(multirotors and fixed wings: speeds 6–18 m/s, swaths 25–60 m, turn radii 0–40 m, a
+wing's turnaround room outside its piece three turn radii; clustered and spread starts). Per case, every division is planned with the same
 lawnmower pipeline and judged by the missions' own flight-time estimates:
 
 * ours: ``fleet.planning.negotiate_ground`` (recursive cuts, each bargained between two
@@ -57,6 +57,10 @@ from negotiation.tasks.area import AreaSurveyTask
 
 TEAM_SIZES = (2, 3, 5, 8, 16, 32, 64, 100)
 SHAPES = ("convex", "concave", "holed", "C", "U", "L", "star", "strip")
+WING_TURNAROUND_RADII = 3.0
+"""A fixed wing's turnaround room outside its piece (``turnaround_m``), in turn radii:
+the issue's explicit per-vehicle option; without it a wing turns inside its piece and
+leaves its corners unflown (fleet coverage 0.96-0.99 on this suite)."""
 DARP_AGENTS_MAX = 16
 """(d) is planned for teams up to this size (its staircase pieces are slow to plan)."""
 LATITUDES = (-60.0, -33.9, -1.0, 12.5, 40.4, 52.0, 65.0)
@@ -167,6 +171,7 @@ def write_case(folder: Path, case: Case) -> FleetConfig:
         VehicleConfig(name=v["name"], connection="udpout:127.0.0.1:1",
                       cruise_speed_m_s=v["speed"], endurance_s=36000.0, swath_m=v["swath"],
                       min_turn_radius_m=v["radius"],
+                      turnaround_m=WING_TURNAROUND_RADII * v["radius"],
                       start_deg=_latlon(frame, v["start_m"]))
         for v in team(case, field, rng))
     return FleetConfig(path=folder / f"{case.name}.toml",
@@ -266,10 +271,11 @@ def darp_split_s(config: FleetConfig, survey: Survey, starts: dict,
     return max(_times(config, survey, starts, pieces).values())
 
 
-def _outside_m(survey: Survey, waypoints_m: np.ndarray) -> float:
-    """Metres of the path outside the survey area (the legs from and back to a start
-    outside the area are the unavoidable way in and out, not counted)."""
-    area = survey.area_m.buffer(0.5)
+def _outside_m(survey: Survey, waypoints_m: np.ndarray, turnaround_m: float = 0.0) -> float:
+    """Metres of the path outside the survey's outer limit: the area, and a wing's
+    turnaround room around it (the legs from and back to a start outside the area are
+    the unavoidable way in and out, not counted)."""
+    area = survey.area_m.buffer(0.5 + turnaround_m, join_style="mitre", mitre_limit=2.0)
     points = [p for p in waypoints_m]
     inside = [i for i, p in enumerate(points) if area.covers(Point(p))]
     if len(inside) < 2:
@@ -322,8 +328,9 @@ def run_case(folder: Path, case: Case) -> dict:
         pieces_max=max(len(getattr(vp.sub_area_m, "geoms", [vp.sub_area_m]))
                        for vp in plan.vehicles.values()),
         covered_fraction=round(covered, 5),
-        outside_m=round(sum(_outside_m(survey, vp.mission.waypoints_m)
-                            for vp in plan.vehicles.values()), 2),
+        outside_m=round(sum(_outside_m(survey, vp.mission.waypoints_m,
+                                       config.vehicle(n).turnaround_m)
+                            for n, vp in plan.vehicles.items()), 2),
         negotiation_s=round(agreement.wall_time_s, 3),
         partition_error=round(abs(union.area - survey.area_m.area) / survey.area_m.area
                               + overlap / survey.area_m.area, 9),
