@@ -802,9 +802,12 @@ def negotiate_ground(
         _learn(division, planned, areas, calibration, coalitions)
     assert best is not None
     _, division, planned = best
-    if 1 < len(active) <= CALIBRATED_TEAM_MAX:
-        division, planned, wall_s = _rebalance(config, survey, starts, area, division,
-                                               planned, settings, divider, events)
+    if len(active) > 1:
+        rounds = (REBALANCE_ROUNDS if len(active) <= CALIBRATED_TEAM_MAX
+                  else LARGE_TEAM_REBALANCE_ROUNDS)
+        division, planned, wall_s = _rebalance(
+            config, survey, starts, area, division, planned, settings, divider, events,
+            rounds, profiled=len(active) > CALIBRATED_TEAM_MAX)
         total_wall_s += wall_s
     if len(active) > 1:
         total_wall_s += _adjust_last_cuts(config, survey, starts, division, planned, settings,
@@ -824,18 +827,29 @@ class PlannedRate:
 
         >>> from shapely.geometry import box
         >>> flat = lambda p: PieceSeconds(100.0 + p.area_m2 / 100.0, 100.0)
-        >>> rate = PlannedRate(flat, Piece(box(0, 0, 100, 100)), 300.0)
+        >>> rate = PlannedRate(flat, None, Piece(box(0, 0, 100, 100)), 300.0)
         >>> rate.estimate(Piece(box(0, 0, 50, 100))).total_s
         150.0
     """
 
-    def __init__(self, estimate: PieceEstimate, piece: Piece, planned_s: float) -> None:
+    def __init__(self, estimate: PieceEstimate, profile: SideProfile | None, piece: Piece,
+                 planned_s: float) -> None:
         self._estimate = estimate
+        self._profile = profile
         self.seconds_per_m2 = planned_s / max(piece.area_m2, 1e-9)
 
     def estimate(self, piece: Piece) -> PieceSeconds:
         partial = self._estimate(piece).partial if not piece.geometry.is_empty else False
         return PieceSeconds(self.seconds_per_m2 * piece.area_m2, 0.0, partial)
+
+    def profile(self, lines: SideLines, offsets_m: np.ndarray) -> SideSeconds:
+        """:meth:`estimate` of a side at many cuts (its areas from the lines; partial
+        from the closed-form profile where the vehicle has zones)."""
+        offsets = np.asarray(offsets_m, dtype=float)
+        total = self.seconds_per_m2 * lines.areas_m2(offsets)
+        partial = (self._profile(lines, offsets).partial if self._profile is not None
+                   else np.zeros(len(offsets), dtype=bool))
+        return SideSeconds(total, np.zeros(len(offsets)), partial)
 
 
 def _unzoned(piece: Piece) -> PieceSeconds:
@@ -852,34 +866,43 @@ def _score(division: Division, planned: Mapping[str, float]) -> float:
 
 
 REBALANCE_ROUNDS = 5
+"""Rebalance rounds at most for a team of up to :data:`CALIBRATED_TEAM_MAX`."""
+
+LARGE_TEAM_REBALANCE_ROUNDS = 1
+"""Rebalance rounds for a larger team: each round plans every vehicle's mission again
+(a hundred plans), and the bargains' own seconds count towards the agreement's."""
 """Rounds of :func:`_rebalance` at most."""
 
 
 def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                area: Polygon | MultiPolygon, division: Division, planned: dict[str, float],
                settings: CutSettings, divider: Callable[..., Division],
-               events: dict[int, list[NegotiationEvent]]
-               ) -> tuple[Division, dict[str, float], float]:
+               events: dict[int, list[NegotiationEvent]], rounds: int,
+               profiled: bool) -> tuple[Division, dict[str, float], float]:
     """Bargain every cut of the division's tree again (same directions, same
     coalitions), each vehicle valuing a piece at the rate its last planned mission
     flew (:class:`PlannedRate`): a coalition then values a side at its area over its
     members' summed rates, so each cut moves to where the coalitions' planned rates
     finish together. The tree stays, so each round's pieces are near the last's and
-    the rates learnt on them fit. At most
-    :data:`REBALANCE_ROUNDS` rounds; returns the best division by :func:`_score`, its
-    planned times and the bargains' wall time (each division's events into
-    ``events``, by its id)."""
+    the rates learnt on them fit. At most ``rounds`` rounds; returns the best division
+    by :func:`_score`, its planned times and the bargains' wall time (each division's
+    events into ``events``, by its id). ``profiled``: the bargains value sides from
+    the rates' profiles (lines, not polygons: what a large team needs to agree in
+    seconds; on 2-16 vehicles the polygons balanced a little better)."""
     wall_s = 0.0
     best = (_score(division, planned), division, planned)
     current, times = division, planned
-    for _ in range(REBALANCE_ROUNDS):
+    for _ in range(rounds):
         specs = []
         for spec in division_specs(config, survey, starts, list(times)):
             # A vehicle without zones is never partial: its valuation needs no polygon.
-            rate = PlannedRate(spec.estimate if survey.no_fly_m[spec.name] else _unzoned,
+            zoned = bool(survey.no_fly_m[spec.name])
+            rate = PlannedRate(spec.estimate if zoned else _unzoned,
+                               spec.profile if zoned else None,
                                Piece(current.pieces[spec.name]), times[spec.name])
             specs.append(DivisionAgentSpec(spec.name, spec.position_m, rate.estimate,
-                                           spec.endurance_s, spec.discount_factor))
+                                           spec.endurance_s, spec.discount_factor,
+                                           rate.profile if profiled else None))
         if len(specs) < 2:
             break
         # Vehicles left without a piece stay out; the tree's nodes without them.

@@ -302,3 +302,30 @@ def test_rebalance_rounds_bring_the_planned_finish_times_together(tmp_path):
     assert makespan * math.sqrt(makespan / bound) < without * math.sqrt(without / without_bound)
     assert makespan / bound < without / without_bound - 0.01
     assert makespan <= 1.01 * without
+
+
+def test_a_planned_rates_profile_is_its_pieces_estimate():
+    """A large team's rebalance values sides from PlannedRate's profile (lines, not
+    polygons): at every cut it gives the seconds its estimate gives the side's polygon,
+    on a concave field too."""
+    import numpy as np
+    from shapely.geometry import Polygon, box
+
+    from fleet.planning import PlannedRate
+    from negotiation.division.pieces import CutFamily, Piece
+
+    def unzoned(piece: Piece):
+        from negotiation.division.time_model import PieceSeconds
+        return PieceSeconds(0.0)
+
+    rate = PlannedRate(unzoned, None, Piece(box(0, 0, 200, 100)), 400.0)  # 0.02 s/m²
+    field = Polygon([(0, 0), (900, 0), (900, 600), (600, 600), (600, 250), (300, 250),
+                     (300, 600), (0, 600)])
+    family = CutFamily(field, math.radians(20.0))
+    us = np.linspace(0.1, 0.9, 9)
+    for low in (True, False):
+        profile = rate.profile(family.side_lines(low), family.side_offset_m(us, low))
+        for u, seconds in zip(us, profile.total_s, strict=True):
+            side = family.split(float(u))[0 if low else 1]
+            assert seconds == pytest.approx(rate.estimate(Piece(side)).total_s, rel=0.01)
+        assert not profile.partial.any()
