@@ -868,6 +868,9 @@ def _score(division: Division, planned: Mapping[str, float]) -> float:
 REBALANCE_ROUNDS = 5
 """Rebalance rounds at most for a team of up to :data:`CALIBRATED_TEAM_MAX`."""
 
+REBALANCE_PATIENCE = 2
+"""Rounds in a row without a better score after which the rebalance stops."""
+
 LARGE_TEAM_REBALANCE_ROUNDS = 1
 """Rebalance rounds for a larger team: each round plans every vehicle's mission again
 (a hundred plans), and the bargains' own seconds count towards the agreement's."""
@@ -884,7 +887,9 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
     flew (:class:`PlannedRate`): a coalition then values a side at its area over its
     members' summed rates, so each cut moves to where the coalitions' planned rates
     finish together. The tree stays, so each round's pieces are near the last's and
-    the rates learnt on them fit. At most ``rounds`` rounds; returns the best division
+    the rates learnt on them fit. At most ``rounds`` rounds, none once the planned
+    finish times are within :data:`BALANCED_WITHIN` of T*, and none after
+    :data:`REBALANCE_PATIENCE` rounds without a better score; returns the best division
     by :func:`_score`, its planned times and the bargains' wall time (each division's
     events into ``events``, by its id). ``profiled``: the bargains value sides from
     the rates' profiles (lines, not polygons: what a large team needs to agree in
@@ -892,7 +897,11 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
     wall_s = 0.0
     best = (_score(division, planned), division, planned)
     current, times = division, planned
+    stale = 0
     for _ in range(rounds):
+        areas = {n: current.pieces[n].area for n in times}
+        if max(times.values()) <= (1.0 + BALANCED_WITHIN) * balanced_bound_s(areas, times):
+            break  # balanced already: nothing to move
         specs = []
         for spec in division_specs(config, survey, starts, list(times)):
             # A vehicle without zones is never partial: its valuation needs no polygon.
@@ -926,7 +935,11 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
             break
         score = _score(again, retimed)
         if score < best[0]:
-            best = (score, again, retimed)
+            best, stale = (score, again, retimed), 0
+        else:
+            stale += 1
+            if stale >= REBALANCE_PATIENCE:
+                break
         current, times = again, retimed
     return best[1], best[2], wall_s
 
