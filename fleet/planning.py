@@ -787,9 +787,7 @@ def negotiate_ground(
         if division.failure is not None:
             raise PlanningError(f"the division failed: {division.failure}; check the "
                                 "vehicles' endurance and the area")
-        planned = {n: _planned_mission(config, survey, config.vehicle(n), piece,
-                                       starts[n]).estimates.flight_time_s
-                   for n, piece in division.pieces.items()}
+        planned = _planned_times(config, survey, starts, division)
         makespan = max(planned.values())
         if best is not None and makespan >= best[0]:
             # Calibrated by the pieces they had, the estimates missed the new pieces by
@@ -928,9 +926,7 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
         if again.failure is not None:
             break
         try:
-            retimed = {n: _planned_mission(config, survey, config.vehicle(n), piece,
-                                           starts[n]).estimates.flight_time_s
-                       for n, piece in again.pieces.items()}
+            retimed = _planned_times(config, survey, starts, again)
         except PlanningError:
             break
         score = _score(again, retimed)
@@ -991,9 +987,7 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
         if local.failure is not None or not local.pieces:
             return wall_s
         try:
-            retimed = {n: _planned_mission(config, survey, config.vehicle(n), piece,
-                                           starts[n]).estimates.flight_time_s
-                       for n, piece in local.pieces.items()}
+            retimed = _planned_times(config, survey, starts, local)
         except PlanningError:
             # A piece of the new division the planner cannot fly (e.g. a sliver hole
             # left where the group's pieces met): the adjustment is not kept.
@@ -1077,6 +1071,15 @@ def division_agreement(area: Polygon | MultiPolygon, config: FleetConfig,
 
 _MISSIONS: dict[tuple[object, ...], SurveyMission] = {}
 """Missions planned while calibrating, reused by :func:`plan_missions` (same inputs)."""
+
+
+def _planned_times(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                   division: Division) -> dict[str, float]:
+    """Each piece's planned flight time (seconds), by vehicle; a piece the planner cannot
+    fly raises :class:`PlanningError`."""
+    return {n: _planned_mission(config, survey, config.vehicle(n), piece,
+                                starts[n]).estimates.flight_time_s
+            for n, piece in division.pieces.items()}
 
 
 def _planned_mission(config: FleetConfig, survey: Survey, vehicle: VehicleConfig,
