@@ -821,7 +821,7 @@ class PlannedRate:
     """A vehicle's valuation learnt from its last planned mission: any piece at the
     seconds per square metre that mission took (its way out, turns and climb spread
     over its area), with the closed-form estimate's word on what it may not fly (its
-    zones).
+    zones; ``estimate`` None for a vehicle without any).
 
         >>> from shapely.geometry import box
         >>> flat = lambda p: PieceSeconds(100.0 + p.area_m2 / 100.0, 100.0)
@@ -830,14 +830,15 @@ class PlannedRate:
         150.0
     """
 
-    def __init__(self, estimate: PieceEstimate, profile: SideProfile | None, piece: Piece,
-                 planned_s: float) -> None:
+    def __init__(self, estimate: PieceEstimate | None, profile: SideProfile | None,
+                 piece: Piece, planned_s: float) -> None:
         self._estimate = estimate
         self._profile = profile
         self.seconds_per_m2 = planned_s / max(piece.area_m2, 1e-9)
 
     def estimate(self, piece: Piece) -> PieceSeconds:
-        partial = self._estimate(piece).partial if not piece.geometry.is_empty else False
+        partial = (self._estimate is not None and not piece.geometry.is_empty
+                   and self._estimate(piece).partial)
         return PieceSeconds(self.seconds_per_m2 * piece.area_m2, 0.0, partial)
 
     def profile(self, lines: SideLines, offsets_m: np.ndarray) -> SideSeconds:
@@ -848,10 +849,6 @@ class PlannedRate:
         partial = (self._profile(lines, offsets).partial if self._profile is not None
                    else np.zeros(len(offsets), dtype=bool))
         return SideSeconds(total, np.zeros(len(offsets)), partial)
-
-
-def _unzoned(piece: Piece) -> PieceSeconds:
-    return PieceSeconds(0.0)
 
 
 def _score(division: Division, planned: Mapping[str, float]) -> float:
@@ -904,7 +901,7 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
         for spec in division_specs(config, survey, starts, list(times)):
             # A vehicle without zones is never partial: its valuation needs no polygon.
             zoned = bool(survey.no_fly_m[spec.name])
-            rate = PlannedRate(spec.estimate if zoned else _unzoned,
+            rate = PlannedRate(spec.estimate if zoned else None,
                                spec.profile if zoned else None,
                                Piece(current.pieces[spec.name]), times[spec.name])
             specs.append(DivisionAgentSpec(spec.name, spec.position_m, rate.estimate,

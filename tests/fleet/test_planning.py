@@ -314,11 +314,7 @@ def test_a_planned_rates_profile_is_its_pieces_estimate():
     from fleet.planning import PlannedRate
     from negotiation.division.pieces import CutFamily, Piece
 
-    def unzoned(piece: Piece):
-        from negotiation.division.time_model import PieceSeconds
-        return PieceSeconds(0.0)
-
-    rate = PlannedRate(unzoned, None, Piece(box(0, 0, 200, 100)), 400.0)  # 0.02 s/m²
+    rate = PlannedRate(None, None, Piece(box(0, 0, 200, 100)), 400.0)  # 0.02 s/m²
     field = Polygon([(0, 0), (900, 0), (900, 600), (600, 600), (600, 250), (300, 250),
                      (300, 600), (0, 600)])
     family = CutFamily(field, math.radians(20.0))
