@@ -60,6 +60,7 @@ from fleet.vehicle_state import Assignment, VehicleState
 from mavlink_io.autopilots import FlightIntent
 from mavlink_io.gcs import GroundStation, VehicleEvent
 from mavlink_io.signing import SigningConfig
+from mavlink_io.tunnel import ONBOARD_COMPONENT_ID
 from mavlink_io.types import MavlinkIoError, MissionError
 from mavlink_io.vehicle import (
     MissionProgress,
@@ -151,8 +152,13 @@ class FleetRun:
         try:
             rate = self.options.position_rate_hz
             streams = StreamConfig(rates_hz={"GLOBAL_POSITION_INT": rate}) if rate else None
+            # The station relays only the on-board agents' frames between the vehicles
+            # (their offers travel through it); the autopilots' telemetry is for the
+            # station alone: relayed, a hundred vehicles' links would each carry the whole
+            # fleet's traffic.
             gcs = GroundStation(connections, signing=signing, lost_after_s=self.options.lost_after_s,
-                                heartbeat_period_s=0.5, route_between_links=True,
+                                heartbeat_period_s=0.5, route_between_links=onboard,
+                                relayed_components=(ONBOARD_COMPONENT_ID,),
                                 stream_config=streams)
         except (ValueError, MavlinkIoError, OSError) as exc:
             raise LinkFailure(f"cannot open the vehicles' links: {exc}") from None

@@ -18,7 +18,7 @@ import concurrent.futures
 import logging
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 from mavlink_io.commands import CommandConfig
@@ -75,6 +75,7 @@ class GroundStation:
         transfer_config: TransferConfig | None = None,
         command_config: CommandConfig | None = None,
         route_between_links: bool = False,
+        relayed_components: Collection[int] | None = None,
         request_telemetry: bool = True,
         stream_config: StreamConfig | None = None,
     ) -> None:
@@ -109,8 +110,9 @@ class GroundStation:
         except Exception:
             self.close()
             raise
-        self.router = Router(self.links, own_system_id=system_id) if route_between_links \
-            else None
+        self.router = Router(self.links, own_system_id=system_id,
+                             relayed_components=relayed_components) \
+            if route_between_links else None
         self._thread = threading.Thread(target=self._tick_loop, daemon=True,
                                         name=f"gcs {system_id} heartbeat")
         self._thread.start()

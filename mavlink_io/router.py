@@ -8,6 +8,12 @@ end-to-end signing survives. Within one link that serves several peers (udpin, t
 addressed frames are relayed too: that is how the companion computers of two vehicles
 on one ground-station port exchange TUNNEL messages.
 
+``relayed_components`` narrows what crosses: only frames sent by those components (the
+vehicles' companion computers, say) are relayed. A station with a hundred vehicles that
+relayed every autopilot's telemetry to every other vehicle would send each link the
+whole fleet's traffic (100 vehicles: about 99 times its own), which no radio carries
+and which starved the simulator of a 100-vehicle `fleet run`.
+
 Example:
     >>> from mavlink_io.links import open_link
     >>> with open_link("udpin:127.0.0.1:0") as a, open_link("udpin:127.0.0.1:0") as b:
@@ -19,7 +25,7 @@ Example:
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 
 from mavlink_io.links import Link, TcpServerLink, UdpLink
@@ -39,10 +45,14 @@ def _multi_peer(link: Link) -> bool:
 
 
 class Router:
-    """Forward frames among ``links``; frames for ``own_system_id`` stay local."""
+    """Forward frames among ``links``; frames for ``own_system_id`` stay local; with
+    ``relayed_components``, only frames from those source components are relayed."""
 
-    def __init__(self, links: Sequence[Link], *, own_system_id: int | None = None) -> None:
+    def __init__(self, links: Sequence[Link], *, own_system_id: int | None = None,
+                 relayed_components: Collection[int] | None = None) -> None:
         self.own_system_id = own_system_id
+        self.relayed_components = (frozenset(relayed_components)
+                                   if relayed_components is not None else None)
         self._lock = threading.Lock()
         self._links: list[Link] = []
         self._removers: list[Callable[[], None]] = []
@@ -70,6 +80,11 @@ class Router:
         src = msg.get_srcSystem()
         with self._lock:
             self._routes[src] = link
+        if (self.relayed_components is not None
+                and msg.get_srcComponent() not in self.relayed_components):
+            self._not_forwarded += 1
+            return
+        with self._lock:
             target = getattr(msg, "target_system", 0) or 0
             route = self._routes.get(target) if target else None
             links = list(self._links)

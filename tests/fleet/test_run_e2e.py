@@ -84,6 +84,9 @@ def test_vehicle_that_never_answers_is_left_out_and_the_rest_split_the_whole_are
     union = shapely.union_all([vp.sub_area_m for vp in result.plan.vehicles.values()])
     assert abs(union.area - run.survey.area_m.area) < 1e-6 * run.survey.area_m.area
     assert all(result.vehicles[v.name].verified for v in live)
+    # Negotiated at the station: it relays nothing between the vehicles' links (relayed,
+    # 100 vehicles' telemetry to every other vehicle starved `fleet sim`).
+    assert run.gcs is not None and run.gcs.router is None
 
 
 def test_vehicle_lost_mid_survey_has_its_remainder_flown_by_the_others(tmp_path):

@@ -104,3 +104,27 @@ def test_signed_frames_stay_verifiable_end_to_end():
         tunnels = y.messages("TUNNEL")
         assert len(tunnels) == 1 and y.codec.stats.bad_signature_rejected == 0
         x.close(), y.close()
+
+
+def test_only_the_named_components_are_relayed():
+    """The autopilots' telemetry stays with the station; the companions' frames cross."""
+    with GroundStation(["udpin:127.0.0.1:0", "udpin:127.0.0.1:0"], heartbeat_period_s=5.0,
+                       route_between_links=True, relayed_components=(191,)) as gcs:
+        port_a, port_b = (link.local_port for link in gcs.links)
+        x, y = Peer(port_a, 1), Peer(port_b, 2)
+        autopilot = MavCodec(1, 1)
+        x.hello()
+        y.hello()
+        assert wait_until(lambda: len(gcs.router.routes) == 2, 2.0)
+        y.frames()
+        position = autopilot.encode(autopilot.build(
+            "GLOBAL_POSITION_INT", time_boot_ms=1, lat=0, lon=0, alt=0, relative_alt=0,
+            vx=0, vy=0, vz=0, hdg=0))
+        x.sock.sendto(position, ("127.0.0.1", port_a))  # from the autopilot (component 1)
+        x.tunnel(2, b"offer")
+        received = y.frames()
+        assert position not in received
+        assert [bytes(m.payload[:5]) for f in received for m in y.codec.decode_datagram(f)
+                if m.get_type() == "TUNNEL"] == [b"offer"]
+        assert gcs.router.stats.forwarded == 1
+        x.close(), y.close()
