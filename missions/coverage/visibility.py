@@ -276,10 +276,23 @@ class GeodesicDistances:
         to = np.concatenate([corner_to, hidden[hidden_to]])
         if len(to) == 0:
             return result
-        ways = shapely.linestrings(np.stack([via_points, points[to]], axis=1))
-        length = np.hypot(*(points[to] - via_points).T)
-        cost = np.where(shapely.covers(self._area_slack, ways), via_costs + length, np.inf)
+        cost = via_costs + np.hypot(*(points[to] - via_points).T)
+        # Each point's ways cheapest first: the first one flyable is its shortest, so
+        # the covers test (most of the time spent here) runs on a few ways per point,
+        # not on one per corner.
+        order = np.lexsort((cost, to))
+        to, cost, via_points = to[order], cost[order], via_points[order]
+        first = np.flatnonzero(np.r_[True, to[1:] != to[:-1]])
+        ends = np.r_[first[1:], len(to)]
         best = np.full(len(points), np.inf)
-        np.minimum.at(best, to, cost)
+        candidate = first.copy()
+        while len(candidate):
+            ways = shapely.linestrings(np.stack([via_points[candidate], points[to[candidate]]],
+                                                axis=1))
+            flyable = shapely.covers(self._area_slack, ways)
+            best[to[candidate[flyable]]] = cost[candidate[flyable]]
+            nxt = candidate[~flyable] + 1
+            alive = nxt < ends[~flyable]
+            candidate, ends = nxt[alive], ends[~flyable][alive]
         result[hidden] = best[hidden]
         return result

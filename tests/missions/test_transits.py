@@ -67,3 +67,29 @@ def test_no_transit_crosses_the_vehicles_own_zone_even_outside_the_area():
     mission = plan_survey(area.difference(zone), SwathSpacing(25.0), start, altitude_m=40.0,
                           speed_m_s=8.0, keep_out_m=zone, transit_area_m=area.difference(zone))
     assert LineString(mission.waypoints_m).intersection(zone.buffer(-0.01)).length == 0.0
+
+
+def test_geodesic_distances_round_a_hole_are_the_shortest_flyable_ways():
+    """Behind a square pond the way goes round its nearer corners; a point seen straight
+    is its straight distance; a point in no free space has no way (inf). Every way is
+    the shortest over all the corners, checked against a brute-force search."""
+    from missions.coverage.visibility import GeodesicDistances
+
+    field = box(0, 0, 200, 100).difference(box(80, 30, 120, 70))
+    reach = GeodesicDistances(field, (10.0, 50.0), inset_m=0.0)
+    rng = np.random.default_rng(4)
+    targets = np.vstack([[[190.0, 50.0], [10.0, 90.0], [100.0, 50.0]],
+                         rng.uniform((0, 0), (200, 100), (60, 2))])
+    got = reach.distances_m(targets)
+    behind = 2 * np.hypot(70.0, 20.0) + 40.0  # (10, 50) -> (80, 30) -> (120, 30) -> (190, 50)
+    assert abs(got[0] - behind) < 1e-6
+    assert abs(got[1] - 40.0) < 1e-9
+    assert np.isinf(got[2])  # inside the pond
+    graph = VisibilityGraph(field, [(10.0, 50.0)], inset_m=0.0)
+    nodes, costs = graph.costs_from(0)
+    slack = field.buffer(1e-6)
+    for point, way in zip(targets, got, strict=True):
+        options = [c + float(np.hypot(*(point - n))) for n, c in zip(nodes, costs, strict=True)
+                   if np.isfinite(c) and slack.covers(LineString([tuple(n), tuple(point)]))]
+        best = min(options, default=np.inf)
+        assert (np.isinf(way) and np.isinf(best)) or abs(way - best) < 1e-6, (point, way, best)
