@@ -290,6 +290,15 @@ class FleetRun:
             self.console.line(f"{name}: {vp.share:.1%} of the area, {len(vp.mission.items)} items, "
                               f"{vp.mission.estimates.path_length_m:.0f} m, "
                               f"~{vp.mission.estimates.flight_time_s / 60:.1f} min")
+        idle = [n for n in names if n not in self.plan.vehicles and self.runs[n].state is S.READY]
+        for name in idle:
+            # Its transit and climb would cost more than its share saves (a hundred
+            # vehicles on a 1 km² field): it stays on the ground, and says so.
+            self.runs[name].advance(S.IDLE, "the division gave it no piece: the others "
+                                    "finish sooner without it")
+        if idle:
+            self.console.line(f"{len(idle)} vehicle(s) not needed, staying on the ground: "
+                              f"{', '.join(idle[:5])}{', …' if len(idle) > 5 else ''}")
         self._write_files()
 
     def _negotiate_onboard(self, names: list[str]) -> AreaAgreement:

@@ -35,6 +35,7 @@ class VehicleState(StrEnum):
     CONNECTING = "connecting"  #: waiting for its heartbeat and a position
     READY = "ready"  #: answered, with a position: takes part in the negotiation
     LEFT_OUT = "left_out"  #: never answered, no position, or its agent did not join
+    IDLE = "idle"  #: ready, but the division gave it no piece: the others finish sooner
     PLANNED = "planned"  #: has a piece and a mission
     UPLOADING = "uploading"
     VERIFIED = "verified"  #: the mission read back equal to what was sent
@@ -55,8 +56,9 @@ S = VehicleState
 #: that was DONE, or FLYING its final return, is started again on its extended mission.
 TRANSITIONS: dict[VehicleState, frozenset[VehicleState]] = {
     S.CONNECTING: frozenset({S.READY, S.LEFT_OUT}),
-    S.READY: frozenset({S.PLANNED, S.LEFT_OUT}),
+    S.READY: frozenset({S.PLANNED, S.IDLE, S.LEFT_OUT}),
     S.LEFT_OUT: frozenset(),
+    S.IDLE: frozenset(),
     S.PLANNED: frozenset({S.UPLOADING}),
     S.UPLOADING: frozenset({S.VERIFIED, S.NOT_VERIFIED}),
     S.VERIFIED: frozenset({S.UPLOADING, S.STARTING}),

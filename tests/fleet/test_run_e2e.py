@@ -89,6 +89,31 @@ def test_vehicle_that_never_answers_is_left_out_and_the_rest_split_the_whole_are
     assert run.gcs is not None and run.gcs.router is None
 
 
+def test_a_vehicle_the_division_leaves_without_a_piece_is_idle_and_the_run_is_ok(tmp_path):
+    """The quad waits 4 km away: its way there and back alone outlasts the hexa's whole
+    survey, so it gets no piece. It stays on the ground as `idle`, and says why; the
+    run is ok."""
+    from fleet_files import latlon
+
+    path = write_fleet(tmp_path, vehicles=2)
+    text = path.read_text()
+    near = f"start = [{latlon(340, -20)[0]}, {latlon(340, -20)[1]}]"
+    assert near in text
+    path.write_text(text.replace(near, f"start = [{latlon(4340, -20)[0]}, "
+                                       f"{latlon(4340, -20)[1]}]"))
+    config = load_fleet(path)
+    with simulated_fleet(config, homes(config), FAST):
+        run = FleetRun(config, RunRecorder(None),
+                       options=RunOptions(start=False, connect_timeout_s=10))
+        result = run.run()
+    quad = result.vehicles["quad"]
+    assert quad.state is VehicleState.IDLE and "no piece" in quad.sm.reason
+    assert quad.error is None and not quad.verified
+    assert set(result.plan.vehicles) == {"hexa"}
+    assert result.all_verified and result.outcome == "ok"
+    assert result.summary()["vehicles"][1]["state"] == "idle"
+
+
 def test_vehicle_lost_mid_survey_has_its_remainder_flown_by_the_others(tmp_path):
     config = load_fleet(write_fleet(tmp_path))
     with simulated_fleet(config, homes(config), FAST) as sims:

@@ -44,7 +44,7 @@ def test_a_whole_flight_and_the_terminal_states():
               S.RECALLED, S.DONE):
         sm.advance(s)
     assert [s for s, _ in sm.history][0] is S.CONNECTING and sm.state is S.DONE
-    for terminal in (S.LEFT_OUT, S.NOT_VERIFIED, S.LOST, S.FAILED):
+    for terminal in (S.LEFT_OUT, S.IDLE, S.NOT_VERIFIED, S.LOST, S.FAILED):
         assert TRANSITIONS[terminal] == frozenset()
     # A vehicle lost cannot be "done"; one never verified is never started.
     assert S.DONE not in TRANSITIONS[S.LOST]
