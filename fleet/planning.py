@@ -66,7 +66,6 @@ from negotiation.division import (
     SideLines,
     SideProfile,
     SideSeconds,
-    TreeNode,
     as_region,
     divide_area,
     line_stretches,
@@ -864,13 +863,18 @@ class PlannedRate:
         return SideSeconds(total, np.zeros(len(offsets)), partial)
 
 
-def _score(division: Division, planned: Mapping[str, float]) -> float:
-    """How a division is judged: its planned makespan, times the square root of its
-    makespan over its balanced bound (a division a little quicker but far out of
-    balance, one vehicle done long before the others, does not win)."""
+def _score(areas_m2: Mapping[str, float], planned: Mapping[str, float]) -> float:
+    """How a division is judged, from its pieces' areas and planned times (by vehicle):
+    its planned makespan, times the square root of its makespan over its balanced bound
+    (a division a little quicker but far out of balance, one vehicle done long before
+    the others, does not win)."""
     makespan = max(planned.values())
-    bound = balanced_bound_s({n: division.pieces[n].area for n in planned}, planned)
+    bound = balanced_bound_s({n: areas_m2[n] for n in planned}, planned)
     return makespan * math.sqrt(makespan / bound) if bound > 0 else makespan
+
+
+def _areas_m2(division: Division) -> dict[str, float]:
+    return {n: p.area for n, p in division.pieces.items()}
 
 
 REBALANCE_ROUNDS = 5
@@ -903,7 +907,7 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
     the rates' profiles (lines, not polygons: what a large team needs to agree in
     seconds; on 2-16 vehicles the polygons balanced a little better)."""
     wall_s = 0.0
-    best = (_score(division, planned), division, planned)
+    best = (_score(_areas_m2(division), planned), division, planned)
     current, times = division, planned
     stale = 0
     for _ in range(rounds):
@@ -923,14 +927,8 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
         if len(specs) < 2:
             break
         # Vehicles left without a piece stay out; the tree's nodes without them.
-        tree: dict[frozenset[str], TreeNode] = {}
-        for node, kept in current.tree.items():
-            members = frozenset(n for n in node if n in times)
-            low = tuple(n for n in kept.low if n in times)
-            if 0 < len(low) < len(members):
-                tree[members] = TreeNode(kept.direction_rad, low)
         recorded: list[NegotiationEvent] = []
-        again = divider(area, specs, settings, recorded.append, tree=tree)
+        again = divider(area, specs, settings, recorded.append, tree=current.tree_of(times))
         events[id(again)] = recorded
         wall_s += again.wall_time_s
         if again.failure is not None:
@@ -939,7 +937,7 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
             retimed = _planned_times(config, survey, starts, again)
         except PlanningError:
             break
-        score = _score(again, retimed)
+        score = _score(_areas_m2(again), retimed)
         if score < best[0]:
             best, stale = (score, again, retimed), 0
         else:
@@ -1004,12 +1002,12 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
             continue
         # Judged on the whole division: a group better balanced but later than the
         # others' makespan is no gain.
-        after_pieces = {n: p for n, p in division.pieces.items() if n not in holding}
-        after_pieces.update(local.pieces)
+        after_areas = {n: a for n, a in _areas_m2(division).items() if n not in holding}
+        after_areas.update(_areas_m2(local))
         after_planned = {n: t for n, t in planned.items() if n not in holding}
         after_planned.update(retimed)
-        if (_score(Division(division.outcome, after_pieces, {}), after_planned)
-                >= _score(division, planned) - 1e-6):
+        if (_score(after_areas, after_planned)
+                >= _score(_areas_m2(division), planned) - 1e-6):
             continue
         for n in holding:
             division.pieces.pop(n, None)

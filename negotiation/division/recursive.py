@@ -26,7 +26,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -135,6 +135,25 @@ class Division:
         of the node it divided. Handed to a later division (``tree``), it keeps the same
         nodes and coalitions, so only the cut positions move."""
         return {frozenset(c.low + c.high): TreeNode(c.direction_rad, c.low) for c in self.cuts}
+
+    def tree_of(self, names: Collection[str]) -> dict[frozenset[str], TreeNode]:
+        """:attr:`tree` with only ``names`` left in it (the vehicles that got a piece):
+        each node without the others, a node left with one vehicle or one side gone.
+        The uneven coalitions that leaves are kept as they are.
+
+            >>> d = Division(Outcome.AGREED, {}, {}, cuts=[
+            ...     CutRecord(0, ("a", "b"), ("c",), 0.0, 0.5, ((0, 0), (0, 1)), 1, 1, 3),
+            ...     CutRecord(1, ("a",), ("b",), 1.0, 0.5, ((0, 0), (1, 0)), 1, 1, 3)])
+            >>> d.tree_of({"a", "c"})
+            {frozenset({'a', 'c'}): TreeNode(direction_rad=0.0, low=('a',))}
+        """
+        out: dict[frozenset[str], TreeNode] = {}
+        for node, kept in self.tree.items():
+            members = frozenset(n for n in node if n in names)
+            low = tuple(n for n in kept.low if n in names)
+            if 0 < len(low) < len(members):
+                out[members] = TreeNode(kept.direction_rad, low)
+        return out
 
 
 @dataclass(frozen=True)
