@@ -498,7 +498,6 @@ class VehicleTimes:
         self.ends_s = self.model.climb_time_s(altitude) + (
             0.0 if wing else self.model.descent_time_s(altitude))
         self._transits: dict[int, float] = {}
-        self._ways: dict[tuple[int, int], float] = {}
         self.legs = _leg_times(self.model) if isinstance(self.model, MultirotorModel) else None
 
     def transit_s(self, distance_m: float) -> float:
@@ -617,18 +616,6 @@ class VehicleTimes:
                 partial = offsets > float((points @ lines.x_axis).min())
         return SideSeconds(total, fixed, partial)
 
-    def _ways_m(self, points_m: np.ndarray) -> np.ndarray:
-        """:meth:`GeodesicDistances.distances_m` to line ends, each measured once (to the
-        metre): a cut's two sides share their lines' ends, and its bargains and the
-        coalitions' choices ask for them again."""
-        assert self.reach is not None
-        keys = [(round(float(x)), round(float(y))) for x, y in points_m]
-        missing = [i for i, key in enumerate(keys) if key not in self._ways]
-        if missing:
-            for i, way in zip(missing, self.reach.distances_m(points_m[missing]), strict=True):
-                self._ways[keys[i]] = float(way)
-        return np.array([self._ways[key] for key in keys])
-
     def _side_distances_m(self, lines: SideLines, offsets_m: np.ndarray) -> np.ndarray:
         """From the start to the side at each offset: the nearest of the lines
         ``x = const`` up to the cut."""
@@ -649,7 +636,7 @@ class VehicleTimes:
             frame = np.column_stack([level[ok], ends[ok]])
             points = frame @ np.vstack([lines.x_axis, lines.y_axis])
             if len(points):
-                way = self._ways_m(points)
+                way = self.reach.distances_m(points)
                 straight = np.hypot(*(points - np.asarray(self.start_m)).T)
                 excess = np.full(ends.shape, np.inf)
                 excess[ok] = np.where(np.isfinite(way), way - straight, 0.0)
