@@ -7,6 +7,8 @@ from collections.abc import Iterable
 
 from mavlink_io.types import MissionItem as WireItem
 from mavlink_io.types import MissionType
+from mavlink_io.vehicle import fence_items
+from missions.geo_types import GeoPoint, GeoPolygon
 from missions.items import MissionItem as PlanItem
 
 
@@ -35,3 +37,13 @@ def to_plan_items(items: Iterable[WireItem]) -> list[PlanItem]:
         )
         for i in items
     ]
+
+
+def to_fence_items(fence: GeoPolygon) -> list[WireItem]:
+    """A vehicle's geofence (:attr:`fleet.planning.VehiclePlan.fence_geo`) as fence list
+    items: its exterior an inclusion polygon, each hole an exclusion one."""
+    def ring(points: Iterable[GeoPoint]) -> list[tuple[float, float]]:
+        return [(p.latitude_deg, p.longitude_deg) for p in points]
+
+    return fence_items(inclusion=[ring(fence.exterior)],
+                       exclusion=[ring(hole) for hole in fence.holes])

@@ -54,6 +54,7 @@ from missions.flight_model import (
 )
 from missions.geodesy import GeoPoint, GeoPolygon
 from missions.mission import SurveyMission
+from missions.outer_limit import outer_limit_m
 from negotiation.area_negotiation import AreaAgreement
 from negotiation.capabilities import capability_shares
 from negotiation.division import (
@@ -98,6 +99,9 @@ class VehiclePlan:
     predicted_share: float
     capability_share: float
     path_geo: tuple[GeoPoint, ...]
+    #: The survey's outer limit as this vehicle's geofence (an inclusion polygon, its own
+    #: no-fly zones as exclusions), for a vehicle given turnaround room; else None.
+    fence_geo: GeoPolygon | None = None
 
 
 @dataclass
@@ -1111,8 +1115,33 @@ def plan_missions(config: FleetConfig, survey: Survey, agreement: AreaAgreement,
             share=agreement.repaired_shares.get(name, 0.0),
             predicted_share=agreement.predicted_shares.get(name, 0.0),
             capability_share=agreement.capability_shares.get(name, 0.0),
+            fence_geo=fence_for(survey, vehicle, start, mission),
         )
     return plan
+
+
+FENCE_MARGIN_M = 20.0
+"""How far outside its planned path and its turnaround room a vehicle's fence lies at
+least (a wing: its turn radius if larger; what it may drift in a gust or a late turn)."""
+
+
+def fence_for(survey: Survey, vehicle: VehicleConfig, start: GeoPoint,
+              mission: SurveyMission) -> GeoPolygon | None:
+    """The survey's outer limit as ``vehicle``'s geofence (see
+    :mod:`missions.outer_limit`), for a vehicle given turnaround room; None otherwise."""
+    if vehicle.turnaround_m <= 0:
+        return None
+    start_m = survey.frame.point_to_local(start)
+    path = [(float(start_m[0]), float(start_m[1]))] + [
+        (float(x), float(y)) for x, y in mission.waypoints_m]
+    try:
+        limit = outer_limit_m(survey.area_m, vehicle.turnaround_m, path,
+                              margin_m=max(FENCE_MARGIN_M, vehicle.min_turn_radius_m),
+                              keep_out_m=survey.no_fly_m.get(vehicle.name, ()))
+    except ValueError as exc:
+        raise PlanningError(f"vehicle {vehicle.name!r}: {exc}") from None
+    (fence,) = survey.frame.geometry_to_geodetic(limit)
+    return fence
 
 
 def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleConfig,
@@ -1195,7 +1224,8 @@ def write_plan_files(config: FleetConfig, plan: FleetPlan, folder: Path) -> list
         plan_path = folder / f"{name}.plan"
         write_qgc_plan(plan_path, items, vp.start, capacity_items=v.max_items,
                        firmware_type=firmware, vehicle_type=mav_type,
-                       cruise_speed_m_s=v.cruise_speed_m_s, hover_speed_m_s=v.cruise_speed_m_s)
+                       cruise_speed_m_s=v.cruise_speed_m_s, hover_speed_m_s=v.cruise_speed_m_s,
+                       fence_polygons=[vp.fence_geo] if vp.fence_geo is not None else [])
         wp_path = folder / f"{name}.waypoints"
         write_waypoints(wp_path, items, vp.start, capacity_items=v.max_items)
         written += [plan_path, wp_path]

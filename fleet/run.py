@@ -22,6 +22,7 @@ one armed in AUTO with no one watching.
 
 from __future__ import annotations
 
+import concurrent.futures
 import threading
 import time
 from collections.abc import Callable
@@ -30,7 +31,7 @@ from dataclasses import replace
 from shapely.geometry import Point
 
 from fleet.config import FleetConfig, VehicleConfig
-from fleet.convert import to_wire_items
+from fleet.convert import to_fence_items, to_wire_items
 from fleet.coverage import SURVEY_ALTITUDE_FRACTION, covered_fraction, footprint
 from fleet.errors import LinkFailure, UploadFailure
 from fleet.mission_files import MissionFiles
@@ -71,6 +72,7 @@ from mavlink_io.vehicle import (
     Vehicle,
 )
 from missions.errors import MissionsError
+from missions.geo_types import GeoPolygon
 from missions.items import MavCmd
 from negotiation.area_negotiation import AreaAgreement
 
@@ -378,6 +380,8 @@ class FleetRun:
                 r.upload_s = result.total_s
                 if not r.verified:
                     r.upload_error = "read-back did not match what was sent"
+        self._upload_fences([r for r in by_id.values() if r.verified])
+        for r in by_id.values():
             if r.verified:
                 r.advance(S.VERIFIED)
             else:
@@ -386,6 +390,37 @@ class FleetRun:
             self.rec.upload_result(r.name, r.verified, r.attempts, r.upload_error, self.now_s())
         if not any(r.verified for r in runs):
             raise UploadFailure("no mission could be uploaded and verified; see the errors above")
+
+    def _upload_fences(self, runs: list[VehicleRun]) -> None:
+        """Each vehicle given turnaround room gets the survey's outer limit as its
+        geofence (the one in its ``.plan``), read back intact, or it does not fly: a
+        wing that turns outside the area without it is held by nothing. The autopilot's
+        fence stays as its owner set it enabled or not (``FENCE_ENABLE``)."""
+        fenced = [(r, fence) for r in runs if self.plan is not None and r.vehicle is not None
+                  and (vp := self.plan.vehicles.get(r.name)) is not None
+                  and (fence := vp.fence_geo) is not None]
+        if not fenced:
+            return
+
+        def upload(r: VehicleRun, fence: GeoPolygon) -> None:
+            assert r.vehicle is not None
+            items = to_fence_items(fence)
+            try:
+                report = r.vehicle.fence.upload(items, verify=True,
+                                                attempts=self.options.upload_attempts)
+            except MissionError as exc:
+                r.verified, r.upload_error = False, f"geofence upload failed: {exc}"
+                return
+            r.fence_items = report.items if report.verified else 0
+            if not report.verified:
+                r.verified, r.upload_error = False, "geofence read-back not checked"
+            else:
+                self.event("info", f"{r.name}: geofence (the survey's outer limit) uploaded "
+                           f"and verified ({report.items} items)")
+
+        with concurrent.futures.ThreadPoolExecutor(max_workers=min(16, len(fenced))) as pool:
+            for future in [pool.submit(upload, r, fence) for r, fence in fenced]:
+                future.result()
 
     # --- flight -----------------------------------------------------------------------
 

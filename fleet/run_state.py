@@ -68,6 +68,7 @@ class VehicleRun:
     attempts: int = 0
     upload_s: float = 0.0
     upload_error: str | None = None
+    fence_items: int = 0  # its geofence's items, uploaded and read back intact (0: none)
     track_m: list[tuple[float, float]] = field(default_factory=list)
     flown_m: float = 0.0
     ever_airborne: bool = False  # seen armed since its start
@@ -124,6 +125,7 @@ class VehicleRun:
             "verified": self.verified, "attempts": self.attempts,
             "upload_s": round(self.upload_s, 3), "upload_error": self.upload_error,
             "items": len(a.items) if a else 0, "revision": a.revision if a else None,
+            "fence_items": self.fence_items,
             "started": self.started, "finished": self.state is VehicleState.DONE,
             "lost": self.state is VehicleState.LOST, "flown_m": round(self.flown_m, 1),
         }

@@ -31,7 +31,7 @@ from mavlink_io.autopilots import Autopilot, autopilot_for
 from mavlink_io.boot_watch import BootWatch
 from mavlink_io.commands import Action, CommandConfig, CommandSender
 from mavlink_io.links import Link
-from mavlink_io.mission_items import readback_difference
+from mavlink_io.mission_items import fence_items, readback_difference
 from mavlink_io.mission_transfer import (
     ProgressCallback,
     TransferConfig,
@@ -288,4 +288,4 @@ class Vehicle:
 
 # What a caller of a vehicle meets, whichever module of this package defines it.
 __all__ = ["MissionList", "MissionProgress", "Position", "StreamConfig", "TelemetryValue", "TransferProgress",
-           "UploadReport", "Vehicle", "VehicleNotReadyError"]
+           "UploadReport", "Vehicle", "VehicleNotReadyError", "fence_items"]

@@ -114,6 +114,38 @@ def test_a_vehicle_the_division_leaves_without_a_piece_is_idle_and_the_run_is_ok
     assert result.summary()["vehicles"][1]["state"] == "idle"
 
 
+def test_a_vehicle_with_turnaround_room_gets_the_outer_limit_as_its_geofence(tmp_path):
+    """The wing turns up to 30 m outside the field: its .plan carries the survey's outer
+    limit as an inclusion fence round its whole path (start and home included), and the
+    run uploads that fence and reads it back before the mission counts as verified. The
+    others have no turnaround room and get no fence."""
+    import json
+
+    from mavlink_io.types import MissionType
+
+    config = load_fleet(write_fleet(tmp_path, extra_vehicle_keys={2: "turnaround_m = 30"}))
+    with simulated_fleet(config, homes(config), FAST) as sims:
+        run = FleetRun(config, RunRecorder(None),
+                       options=RunOptions(start=False, connect_timeout_s=10,
+                                          out_folder=tmp_path / "out"))
+        result = run.run()
+        stored = {v.name: s.mission(MissionType.FENCE)
+                  for v, s in zip(config.vehicles, sims.vehicles, strict=True)}
+    assert result.all_verified
+    wing = result.plan.vehicles["wing"]
+    assert wing.fence_geo is not None and result.vehicles["wing"].fence_items > 0
+    assert len(stored["wing"]) == result.vehicles["wing"].fence_items
+    assert stored["hexa"] == [] and result.vehicles["hexa"].fence_items == 0
+    plan_file = next(p for p in result.files if p.name == "wing.plan")
+    fences = json.loads(plan_file.read_text())["geoFence"]["polygons"]
+    assert [f["inclusion"] for f in fences][0] is True
+    survey = run.survey
+    ring = [survey.frame.to_local(lat, lon) for lat, lon in fences[0]["polygon"]]
+    limit = shapely.Polygon([(float(x), float(y)) for x, y in ring])
+    path = LineString(wing.mission.waypoints_m)
+    assert limit.covers(path) and limit.covers(survey.area_m.buffer(30.0))
+
+
 def test_vehicle_lost_mid_survey_has_its_remainder_flown_by_the_others(tmp_path):
     config = load_fleet(write_fleet(tmp_path))
     with simulated_fleet(config, homes(config), FAST) as sims:
