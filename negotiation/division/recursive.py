@@ -144,8 +144,8 @@ class Division:
             >>> d = Division(Outcome.AGREED, {}, {}, cuts=[
             ...     CutRecord(0, ("a", "b"), ("c",), 0.0, 0.5, ((0, 0), (0, 1)), 1, 1, 3),
             ...     CutRecord(1, ("a",), ("b",), 1.0, 0.5, ((0, 0), (1, 0)), 1, 1, 3)])
-            >>> d.tree_of({"a", "c"})
-            {frozenset({'a', 'c'}): TreeNode(direction_rad=0.0, low=('a',))}
+            >>> [(sorted(node), kept.low) for node, kept in d.tree_of({"a", "c"}).items()]
+            [(['a', 'c'], ('a',))]
         """
         out: dict[frozenset[str], TreeNode] = {}
         for node, kept in self.tree.items():
