@@ -128,7 +128,9 @@ def test_streams_are_requested_again_when_a_lost_link_comes_back(station):
         sv.go_silent(False)
         assert wait_until(lambda: "back" in events, 3.0)
         assert wait_until(lambda: len(interval_requests(sv, "GLOBAL_POSITION_INT")) > asked, 5.0)
-        assert interval_requests(sv, "ESTIMATOR_STATUS")  # PX4's estimator message
+        # PX4's estimator message: its request follows the position's, not with it (the
+        # suite under load once looked between the two).
+        assert wait_until(lambda: interval_requests(sv, "ESTIMATOR_STATUS"), 5.0)
 
 
 def test_a_quiet_simulator_streams_what_the_station_asks_for_and_becomes_ready():
