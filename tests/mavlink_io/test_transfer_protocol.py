@@ -51,7 +51,10 @@ def test_count_is_resent_until_requests_start(gcs):
     with vehicle_for(gcs, Script(ignore_counts=2)) as sv:
         v = gcs.wait_for_vehicle(1, timeout_s=3)
         report = v.mission.upload(waypoints(5))
-        assert sv.counts_seen == 3 and report.upload.resends == 2
+        # It ignored two counts and answered the third; on a loaded machine one more
+        # may leave before its first request arrives (CI once counted 3 resends).
+        assert report.verified
+        assert sv.counts_seen >= 3 and 2 <= report.upload.resends <= sv.counts_seen
 
 
 def test_legacy_request_is_answered_with_item_int(gcs):
