@@ -121,7 +121,10 @@ def test_vehicle_that_disappears_is_lost_and_comes_back():
         sim.faults.outage(1.6)
         assert wait_until(lambda: vehicle.lost, 2.5)
         assert wait_until(lambda: not vehicle.lost, 3.0)
-        assert events[:2] == ["discovered", "lost"] and events[-1] == "back"
+        # "discovered" may come before the listener is added (the first heartbeat races
+        # add_listener: CI once saw only lost, back); lost, then back, is the point here.
+        seen = [e for e in events if e != "discovered"]
+        assert seen[0] == "lost" and seen[-1] == "back"
         assert vehicle.mission.upload(survey(10, cfg.home)).verified
 
 
