@@ -202,6 +202,31 @@ def test_vehicle_whose_upload_cannot_be_verified_is_reported_and_never_started(t
     assert result.covered_fraction is not None and result.covered_fraction >= 0.99
 
 
+def test_a_vehicle_whose_geofence_is_refused_stays_on_the_ground(tmp_path):
+    """The wing's autopilot has room for 3 fence items only: its fence is refused, so its
+    mission does not count as verified (it would turn outside the area held by nothing);
+    the others' missions are unaffected."""
+    from dataclasses import replace
+
+    from fleet.simulation import sim_config_for
+    from mavlink_io.sim import MissionServerSettings, SimFleet
+
+    config = load_fleet(write_fleet(tmp_path, extra_vehicle_keys={2: "turnaround_m = 30"}))
+    h = homes(config)
+    configs = [sim_config_for(v, i, h[v.name], FAST, None)
+               for i, v in enumerate(config.vehicles)]
+    configs[2] = replace(configs[2], mission_server=replace(
+        MissionServerSettings.for_autopilot("ardupilot"), fence_capacity=3))
+    with SimFleet(configs):
+        result = FleetRun(config, RunRecorder(None),
+                          options=RunOptions(start=False, connect_timeout_s=10)).run()
+    wing = result.vehicles["wing"]
+    assert wing.state is VehicleState.NOT_VERIFIED and not wing.verified
+    assert "geofence upload failed" in (wing.upload_error or "") and wing.fence_items == 0
+    assert all(result.vehicles[n].verified for n in ("hexa", "quad"))
+    assert not result.all_verified
+
+
 def test_tcp_udpin_and_udpout_vehicles_in_one_fleet(tmp_path):
     import re
 
