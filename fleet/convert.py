@@ -39,11 +39,13 @@ def to_plan_items(items: Iterable[WireItem]) -> list[PlanItem]:
     ]
 
 
+def lat_lon(points: Iterable[GeoPoint]) -> list[tuple[float, float]]:
+    """Geodetic points as ``(latitude_deg, longitude_deg)`` pairs (a ring, a path)."""
+    return [(p.latitude_deg, p.longitude_deg) for p in points]
+
+
 def to_fence_items(fence: GeoPolygon) -> list[WireItem]:
     """A vehicle's geofence (:attr:`fleet.planning.VehiclePlan.fence_geo`) as fence list
     items: its exterior an inclusion polygon, each hole an exclusion one."""
-    def ring(points: Iterable[GeoPoint]) -> list[tuple[float, float]]:
-        return [(p.latitude_deg, p.longitude_deg) for p in points]
-
-    return fence_items(inclusion=[ring(fence.exterior)],
-                       exclusion=[ring(hole) for hole in fence.holes])
+    return fence_items(inclusion=[lat_lon(fence.exterior)],
+                       exclusion=[lat_lon(hole) for hole in fence.holes])

@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig
+from fleet.convert import lat_lon
 from fleet.negotiation_inputs import Survey, altitude_for
 from fleet.planning import FleetPlan
 from fleet.recording import Recorder
@@ -28,13 +29,9 @@ from negotiation.events import (
 )
 
 
-def _ring(points: Sequence) -> list[tuple[float, float]]:
-    return [(p.latitude_deg, p.longitude_deg) for p in points]
-
-
 def _polygons(polys: Sequence[GeoPolygon]) -> list[list[tuple[float, float]]]:
     """Every ring (exteriors and holes) of ``polys``, as the recorder's map draws them."""
-    return [_ring(r) for p in polys for r in (p.exterior, *p.holes)]
+    return [lat_lon(r) for p in polys for r in (p.exterior, *p.holes)]
 
 
 class RunRecorder:
@@ -74,12 +71,12 @@ class RunRecorder:
              "swath_m": survey.swath_m[v.name], "altitude_m": altitude_for(config, v)}
             for v in config.vehicles], config.negotiation.seed, mode or config.negotiation.mode)
         for poly in survey.area_geo:
-            rec.log_area(_ring(poly.exterior), [_ring(h) for h in poly.holes])
+            rec.log_area(lat_lon(poly.exterior), [lat_lon(h) for h in poly.holes])
         for name, zones in survey.no_fly_geo.items():
             if private_zones_of is not None and name not in private_zones_of:
                 continue
             for z in zones:
-                rec.log_no_fly_zone(name, _ring(z.exterior))
+                rec.log_no_fly_zone(name, lat_lon(z.exterior))
 
     def negotiation_observer(self, agreement_names: Sequence[str],
                              ids: dict[int, str] | None = None
