@@ -22,7 +22,6 @@ one armed in AUTO with no one watching.
 
 from __future__ import annotations
 
-import concurrent.futures
 import threading
 import time
 from collections.abc import Callable
@@ -62,7 +61,7 @@ from mavlink_io.autopilots import FlightIntent
 from mavlink_io.gcs import GroundStation, VehicleEvent
 from mavlink_io.signing import SigningConfig
 from mavlink_io.tunnel import ONBOARD_COMPONENT_ID
-from mavlink_io.types import MavlinkIoError, MissionError
+from mavlink_io.types import MavlinkIoError, MissionError, MissionType
 from mavlink_io.vehicle import (
     MissionProgress,
     Position,
@@ -72,7 +71,6 @@ from mavlink_io.vehicle import (
     Vehicle,
 )
 from missions.errors import MissionsError
-from missions.geo_types import GeoPolygon
 from missions.items import MavCmd
 from negotiation.area_negotiation import AreaAgreement
 
@@ -396,31 +394,29 @@ class FleetRun:
         geofence (the one in its ``.plan``), read back intact, or it does not fly: a
         wing that turns outside the area without it is held by nothing. The autopilot's
         fence stays as its owner set it enabled or not (``FENCE_ENABLE``)."""
-        fenced = [(r, fence) for r in runs if self.plan is not None and r.vehicle is not None
-                  and (vp := self.plan.vehicles.get(r.name)) is not None
-                  and (fence := vp.fence_geo) is not None]
-        if not fenced:
+        assert self.plan is not None and self.gcs is not None
+        fenced: dict[int, VehicleRun] = {}
+        fences = {}
+        for r in runs:
+            vp = self.plan.vehicles.get(r.name)
+            if r.vehicle is not None and vp is not None and vp.fence_geo is not None:
+                fenced[r.vehicle.system_id] = r
+                fences[r.vehicle.system_id] = to_fence_items(vp.fence_geo)
+        if not fences:
             return
-
-        def upload(r: VehicleRun, fence: GeoPolygon) -> None:
-            assert r.vehicle is not None
-            items = to_fence_items(fence)
-            try:
-                report = r.vehicle.fence.upload(items, verify=True,
-                                                attempts=self.options.upload_attempts)
-            except MissionError as exc:
-                r.verified, r.upload_error = False, f"geofence upload failed: {exc}"
-                return
-            r.fence_items = report.items if report.verified else 0
-            if not report.verified:
+        results = self.gcs.upload_missions(fences, verify=True,
+                                           attempts=self.options.upload_attempts,
+                                           mission_type=MissionType.FENCE)
+        for sysid, r in fenced.items():
+            result = results.get(sysid)
+            if isinstance(result, MissionError):
+                r.verified, r.upload_error = False, f"geofence upload failed: {result}"
+            elif result is None or not result.verified:
                 r.verified, r.upload_error = False, "geofence read-back not checked"
             else:
+                r.fence_items = result.items
                 self.event("info", f"{r.name}: geofence (the survey's outer limit) uploaded "
-                           f"and verified ({report.items} items)")
-
-        with concurrent.futures.ThreadPoolExecutor(max_workers=min(16, len(fenced))) as pool:
-            for future in [pool.submit(upload, r, fence) for r, fence in fenced]:
-                future.result()
+                           f"and verified ({result.items} items)")
 
     # --- flight -----------------------------------------------------------------------
 

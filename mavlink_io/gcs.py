@@ -27,7 +27,7 @@ from mavlink_io.mission_transfer import ProgressCallback, TransferConfig
 from mavlink_io.router import Router
 from mavlink_io.signing_setup import SigningProblem
 from mavlink_io.streams import StreamConfig
-from mavlink_io.types import MavlinkIoError, MissionError, MissionItem
+from mavlink_io.types import MavlinkIoError, MissionError, MissionItem, MissionType
 from mavlink_io.vehicle import UploadReport, Vehicle
 from mavlink_io.wire import Message, SigningConfig
 
@@ -211,16 +211,18 @@ class GroundStation:
         verify: bool = True,
         attempts: int = 1,
         progress: Callable[[int], ProgressCallback] | None = None,
+        mission_type: MissionType = MissionType.MISSION,
     ) -> dict[int, UploadReport | MissionError]:
         """Upload to several vehicles at once, one thread each, so a slow link holds up
-        only its own vehicle. ``progress(system_id)`` may return a callback per vehicle.
-        Returns each vehicle's report, or the MissionError it ended with."""
+        only its own vehicle. ``progress(system_id)`` may return a callback per vehicle;
+        ``mission_type`` names the list (mission, fence or rally). Returns each vehicle's
+        report, or the MissionError it ended with."""
         vehicles = {sysid: self.vehicle(sysid) for sysid in plans}
 
         def one(sysid: int) -> UploadReport:
             cb = progress(sysid) if progress else None
-            return vehicles[sysid].mission.upload(plans[sysid], verify=verify, progress=cb,
-                                                  attempts=attempts)
+            return vehicles[sysid].list_of(mission_type).upload(
+                plans[sysid], verify=verify, progress=cb, attempts=attempts)
 
         results: dict[int, UploadReport | MissionError] = {}
         with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, len(plans)),

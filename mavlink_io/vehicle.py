@@ -208,6 +208,12 @@ class Vehicle:
         #: Provision or clear the vehicle's MAVLink 2 signing key over SETUP_SIGNING.
         self.signing = VehicleSigning(self)
 
+    def list_of(self, mission_type: MissionType) -> MissionList:
+        """The capability object of one list: :attr:`mission`, :attr:`fence` or
+        :attr:`rally`."""
+        return {MissionType.MISSION: self.mission, MissionType.FENCE: self.fence,
+                MissionType.RALLY: self.rally}[mission_type]
+
     # --- MessagePort ----------------------------------------------------------------
 
     @property
