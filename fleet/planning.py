@@ -1094,15 +1094,19 @@ def _planned_mission(config: FleetConfig, survey: Survey, vehicle: VehicleConfig
 
 
 def plan_missions(config: FleetConfig, survey: Survey, agreement: AreaAgreement,
-                  starts: Mapping[str, GeoPoint]) -> FleetPlan:
-    """A lawnmower mission for every vehicle that got a sub-area."""
+                  starts: Mapping[str, GeoPoint],
+                  missions: Mapping[str, SurveyMission] | None = None) -> FleetPlan:
+    """A lawnmower mission for every vehicle that got a sub-area (``missions``: ones
+    already planned for these pieces, by vehicle, e.g. by
+    :class:`fleet.planning_worker.PlanningWorker`)."""
     plan = FleetPlan(survey, agreement)
     for name, sub_area in agreement.sub_areas.items():
         if sub_area.is_empty or sub_area.area <= 0:
             continue
         vehicle = config.vehicle(name)
         start = starts[name]
-        mission = _planned_mission(config, survey, vehicle, sub_area, start)
+        mission = ((missions or {}).get(name)
+                   or _planned_mission(config, survey, vehicle, sub_area, start))
         if mission.estimates.flight_time_s > vehicle.endurance_s:
             raise PlanningError(
                 f"vehicle {name!r} needs {mission.estimates.flight_time_s:.0f} s to fly its "

@@ -42,6 +42,7 @@ from fleet.planning import (
     plan_missions,
     whole_area_agreement,
 )
+from fleet.planning_worker import PlanningWorker
 from fleet.progress_watch import ProgressWatch, StallRule
 from fleet.run_recorder import RunRecorder
 from fleet.run_state import Console, Negotiate, RunOptions, RunResult, VehicleRun
@@ -72,6 +73,7 @@ from mavlink_io.vehicle import (
 )
 from missions.errors import MissionsError
 from missions.items import MavCmd
+from missions.mission import SurveyMission
 from negotiation.area_negotiation import AreaAgreement
 
 __all__ = ["Console", "FleetRun", "RunOptions", "RunResult"]
@@ -82,6 +84,9 @@ S = VehicleState
 LOITER_DONE_RADIUS_M = 150.0
 #: How long the run waits for a vehicle to report the mode it was sent to.
 MODE_CONFIRM_S = 3.0
+#: A larger ground negotiation runs in a planning process of its own (see
+#: :mod:`fleet.planning_worker`).
+PLANNING_PROCESS_MIN_VEHICLES = 16
 
 
 class FleetRun:
@@ -111,6 +116,7 @@ class FleetRun:
         self._signing_problems: list[str] = []  # why silent vehicles were, if signing
         self._answered: set[str] = set()  # vehicles whose heartbeat came (ready or not)
         self._lock = threading.Lock()
+        self._worker: PlanningWorker | None = None
 
     # --- helpers ----------------------------------------------------------------------
 
@@ -163,18 +169,36 @@ class FleetRun:
         except (ValueError, MavlinkIoError, OSError) as exc:
             raise LinkFailure(f"cannot open the vehicles' links: {exc}") from None
         self.gcs = gcs
-        with gcs:
-            gcs.add_listener(self._on_vehicle_event)
-            try:
-                self._stages(gcs, connections)
-            except BaseException as exc:
-                # Whatever ends the run early (Ctrl-C, SIGTERM, a bug), nothing stays in
-                # AUTO unwatched.
-                why = "interrupted" if isinstance(exc, KeyboardInterrupt) else \
-                    f"run ended by an error ({type(exc).__name__})"
-                self._give_up(why)
-                raise
+        if self._plans_in_worker():
+            self._worker = PlanningWorker()
+        try:
+            with gcs:
+                gcs.add_listener(self._on_vehicle_event)
+                try:
+                    self._stages(gcs, connections)
+                except BaseException as exc:
+                    # Whatever ends the run early (Ctrl-C, SIGTERM, a bug), nothing stays
+                    # in AUTO unwatched.
+                    why = "interrupted" if isinstance(exc, KeyboardInterrupt) else \
+                        f"run ended by an error ({type(exc).__name__})"
+                    self._give_up(why)
+                    raise
+        finally:
+            if self._worker is not None:
+                self._worker.close()
+                self._worker = None
         return self.result()
+
+    def _plans_in_worker(self) -> bool:
+        """Whether the first negotiation and planning run in a :class:`PlanningWorker`:
+        as ``options.planning_process`` says, else for a ground negotiation among more
+        than :data:`PLANNING_PROCESS_MIN_VEHICLES` vehicles (a smaller one agrees in
+        well under a second, less than the worker takes to start)."""
+        if self.config.negotiation.mode == "onboard" or self.negotiate is not negotiate_ground:
+            return False
+        if self.options.planning_process is not None:
+            return self.options.planning_process
+        return len(self.config.vehicles) > PLANNING_PROCESS_MIN_VEHICLES
 
     def _stages(self, gcs: GroundStation, connections: list[str]) -> None:
         self._connect(gcs, connections)
@@ -271,17 +295,26 @@ class FleetRun:
             start = self.runs[n].start
             assert start is not None, f"{n} is ready, so make_ready gave it a start"
             starts[n] = start
+        missions: dict[str, SurveyMission] | None = None
         if len(names) == 1:
             self.console.line(f"{names[0]} is the only vehicle: it takes the whole area")
             agreement = whole_area_agreement(self.survey, names[0])
         elif self.config.negotiation.mode == "onboard":
             self.console.line(f"negotiating among {', '.join(names)} (onboard)")
             agreement = self._negotiate_onboard(names)
+        elif self._worker is not None:
+            self.console.line(f"negotiating among {', '.join(names)} (ground)")
+            planned = self._worker.negotiate_and_plan(self.config, starts, names)
+            observer = self.rec.negotiation_observer(agreement_names=names)
+            if observer is not None:
+                for event in planned.events:
+                    observer(event)
+            agreement, missions = planned.agreement, planned.missions
         else:
             self.console.line(f"negotiating among {', '.join(names)} (ground)")
             agreement = self.negotiate(self.config, self.survey, starts, names=names,
                                        observer=self.rec.negotiation_observer(agreement_names=names))
-        self.plan = plan_missions(self.config, self.survey, agreement, starts)
+        self.plan = plan_missions(self.config, self.survey, agreement, starts, missions)
         self.rec.plan(self.config, self.plan, self.now_s())
         for name, vp in self.plan.vehicles.items():
             r = self.runs[name]

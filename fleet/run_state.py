@@ -43,6 +43,9 @@ class RunOptions:
     #: GLOBAL_POSITION_INT rate asked of every vehicle (None: the autopilot module's,
     #: 5 Hz); a simulation faster than real time wants more for a smooth track.
     position_rate_hz: float | None = None
+    #: Negotiate and plan in a process of their own (None: for more than 16 vehicles
+    #: negotiating at the ground station; :mod:`fleet.planning_worker`).
+    planning_process: bool | None = None
 
 
 class Console:
