@@ -220,9 +220,16 @@ class ArduPilot(Autopilot):
         - NAV_LOITER_UNLIM / LOITER_TIME / LOITER_TO_ALT, CONDITION_DELAY / DISTANCE,
           DO_JUMP: as their storage says (below).
 
-        Other commands are compared as sent. Fence and rally lists are stored elsewhere
-        (AC_PolyFence_loader, AP_Rally) and are compared as sent.
+        Other commands are compared as sent. Fence lists are stored by
+        AC_PolyFence_loader and read back by
+        libraries/GCS_MAVLink/MissionItemProtocol_Fence.cpp (get_item_as_mission_item)
+        from a zeroed packet: the command, x and y, and param1 (a polygon vertex's
+        vertex count, a uint8; a circle's radius); frame 0, z 0, autocontinue 0 (seen on
+        ArduPlane SITL: the fence read back with autocontinue 0 against the 1 sent).
+        Rally lists are compared as sent.
         """
+        if item.mission_type is MissionType.FENCE:
+            return _fence_form(item)
         if item.mission_type is not MissionType.MISSION:
             return item
         plane = _family(vehicle_type) == "plane"
@@ -291,3 +298,22 @@ AUTOPILOT = ArduPilot()
 __all__ = ["AUTOPILOT", "COPTER_TYPES", "DATA_STREAM_EXTENDED_STATUS", "DATA_STREAM_EXTRA1",
            "DATA_STREAM_EXTRA2", "DATA_STREAM_EXTRA3", "DATA_STREAM_POSITION",
            "MAV_AUTOPILOT_ARDUPILOTMEGA", "ArduPilot"]
+
+
+_FENCE_VERTICES = frozenset({5001, 5002})  # MAV_CMD_NAV_FENCE_POLYGON_VERTEX_IN/EXCLUSION
+_FENCE_CIRCLES = frozenset({5003, 5004})  # MAV_CMD_NAV_FENCE_CIRCLE_IN/EXCLUSION
+_FENCE_RETURN_POINT = 5000
+
+
+def _fence_form(item: MissionItem) -> MissionItem:
+    """A fence item as ArduPilot reads it back (:meth:`ArduPilot.stored_form`)."""
+    if item.command in _FENCE_VERTICES:
+        param1 = float(c_uint(item.param1, 8))
+    elif item.command in _FENCE_CIRCLES:
+        param1 = f32(item.param1)
+    elif item.command == _FENCE_RETURN_POINT:
+        param1 = 0.0
+    else:
+        return item  # not a fence command: compared as sent
+    return replace(item, frame=_GLOBAL, param1=param1, param2=0.0, param3=0.0, param4=0.0,
+                   altitude_m=0.0, autocontinue=False)

@@ -28,6 +28,7 @@ from mavlink_io.autopilots.base import (
     StartSequence,
     StreamRequest,
     UnknownModeError,
+    c_uint,
     f32,
 )
 from mavlink_io.types import MissionItem, MissionType
@@ -161,9 +162,15 @@ class PX4(Autopilot):
         - the yaw comes back as degrees(wrap_2pi(radians(p4))), NaN kept.
 
         Items in MAV_FRAME_MISSION (DO_CHANGE_SPEED, RTL, camera...) keep all seven
-        params as sent (x and y rounded to integers, which they are already). Fence and
-        rally lists are compared as sent.
+        params as sent (x and y rounded to integers, which they are already). A fence
+        item is kept as a mission_fence_point_s (send_mission_item, the FENCE case) and
+        sent from a zeroed mission_item_s: its position, its altitude (a float32), param1
+        (a polygon vertex's vertex count, a circle's radius), the frame re-derived as
+        absolute (MAV_FRAME_GLOBAL_INT: the twin of GLOBAL) and autocontinue 0. Rally
+        lists are compared as sent.
         """
+        if item.mission_type is MissionType.FENCE:
+            return _fence_form(item)
         if item.mission_type is not MissionType.MISSION or item.frame not in _GLOBAL_FRAMES:
             return item
         cmd = item.command
@@ -242,3 +249,17 @@ AUTOPILOT = PX4()
 """The PX4 conventions (an immutable singleton)."""
 
 __all__ = ["AUTOPILOT", "MAV_AUTOPILOT_PX4", "PX4", "pack_custom_mode", "unpack_custom_mode"]
+
+
+_FENCE_COMMANDS = frozenset({5000, 5001, 5002, 5003, 5004})  # MAV_CMD_NAV_FENCE_*
+
+
+def _fence_form(item: MissionItem) -> MissionItem:
+    """A fence item as PX4 reads it back (:meth:`PX4.stored_form`)."""
+    if item.command not in _FENCE_COMMANDS or item.frame not in _GLOBAL_FRAMES:
+        return item
+    vertex = item.command in (5001, 5002)
+    param1 = float(c_uint(item.param1, 16)) if vertex else (
+        0.0 if item.command == 5000 else f32(item.param1))
+    return replace(item, frame=5, param1=param1, param2=0.0, param3=0.0,
+                   param4=0.0, altitude_m=f32(item.altitude_m), autocontinue=False)

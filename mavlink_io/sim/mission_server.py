@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mavlink_io.sim.config import MissionServerSettings
-from mavlink_io.sim.storage import ardupilot_param_error, stored_item
+from mavlink_io.sim.storage import ardupilot_param_error, stored_fence_item, stored_item
 from mavlink_io.sim.telemetry import status_text
 from mavlink_io.sim.vehicle_model import VehicleModel, VehicleRefused
 from mavlink_io.types import MissionItem, MissionResult, MissionType
@@ -326,7 +326,11 @@ class MissionServer:
 
     def _stored(self, item: MissionItem, mtype: MissionType) -> MissionItem:
         """What the autopilot keeps of an accepted item (see :mod:`mavlink_io.sim.storage`)."""
-        if mtype is not MissionType.MISSION or not self.settings.store_as_autopilot:
+        if not self.settings.store_as_autopilot:
+            return item
+        if mtype is MissionType.FENCE:
+            return stored_fence_item(self._autopilot, item)
+        if mtype is not MissionType.MISSION:
             return item
         return stored_item(self._autopilot, self._vehicle_type, item)
 

@@ -65,12 +65,49 @@ _FIXED_WING_TYPES = frozenset({1, 19, 20, 21, 22, 23, 24, 25})  # MAV_TYPE_FIXED
 
 
 def stored_item(autopilot: str, vehicle_type: int, item: MissionItem) -> MissionItem:
-    """``item`` as the autopilot stores it and returns it on download (mission items only;
-    fence and rally lists are kept as sent)."""
+    """``item`` of the mission list as the autopilot stores it and returns it on
+    download (a fence item: :func:`stored_fence_item`; rally lists are kept as sent)."""
     if autopilot == "ardupilot":
         return _ardupilot(vehicle_type, item)
     if autopilot == "px4":
         return _px4(item)
+    return item
+
+
+def stored_fence_item(autopilot: str, item: MissionItem) -> MissionItem:
+    """A fence list item as the autopilot stores it and returns it on download.
+
+    ArduPilot keeps an AC_PolyFenceItem (type, lat/lon as int32, a uint8 vertex count, a
+    float radius; libraries/AC_Fence/AC_PolyFence_loader.h) and rebuilds the item from a
+    zeroed packet (libraries/GCS_MAVLink/MissionItemProtocol_Fence.cpp:
+    get_item_as_mission_item): command, x, y and param1 only, so frame 0, z 0 and
+    autocontinue 0. PX4 keeps a mission_fence_point_s and sends it from a zeroed
+    mission_item_s (src/modules/mavlink/mavlink_mission.cpp: send_mission_item,
+    format_mavlink_mission_item): position, altitude (float32), param1, frame
+    MAV_FRAME_GLOBAL_INT (5) and autocontinue 0.
+
+        >>> from mavlink_io.types import MissionItem, MissionType
+        >>> vertex = MissionItem(0, 5001, frame=0, param1=4.0, latitude_e7=404500000,
+        ...                      longitude_e7=-37500000, mission_type=MissionType.FENCE)
+        >>> stored = stored_fence_item("ardupilot", vertex)
+        >>> stored.autocontinue, stored.param1, stored.frame
+        (False, 4.0, 0)
+        >>> stored_fence_item("px4", vertex).frame
+        5
+    """
+    if item.command not in (5000, 5001, 5002, 5003, 5004):
+        return item
+    vertex = item.command in (5001, 5002)
+    if autopilot == "ardupilot":
+        param1 = _u8(item.param1) if vertex else (
+            0.0 if item.command == 5000 else _f32(item.param1))
+        return replace(item, frame=0, param1=param1, param2=0.0, param3=0.0, param4=0.0,
+                       altitude_m=0.0, autocontinue=False)
+    if autopilot == "px4":
+        param1 = _u16(item.param1) if vertex else (
+            0.0 if item.command == 5000 else _f32(item.param1))
+        return replace(item, frame=5, param1=param1, param2=0.0, param3=0.0, param4=0.0,
+                       altitude_m=_f32(item.altitude_m), autocontinue=False)
     return item
 
 

@@ -8,6 +8,7 @@ until this test compared them."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -61,3 +62,31 @@ def test_nav_land_reads_back_its_direction_not_its_yaw():
     for model in (autopilot_named("ardupilot").stored_form(land, PLANE),
                   stored_item("ardupilot", PLANE, land)):
         assert model.param4 == 1.0
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_client_and_simulator_agree_on_what_the_autopilot_stores_of_a_fence(autopilot):
+    """The geofence the planner writes (fleet.convert.to_fence_items: an inclusion and an
+    exclusion polygon) read back as the firmware rebuilds it: ArduPlane SITL returned
+    autocontinue 0 for every vertex sent with 1, and the fence failed verification until
+    the client knew (MissionItemProtocol_Fence.cpp)."""
+    from mavlink_io.mission_items import fence_items, readback_difference
+    from mavlink_io.sim.storage import stored_fence_item
+
+    items = fence_items(inclusion=[[(40.45, -3.75), (40.46, -3.75), (40.46, -3.74)]],
+                        exclusion=[[(40.452, -3.748), (40.453, -3.748), (40.453, -3.747),
+                                    (40.452, -3.747)]])
+    client = autopilot_named(autopilot)
+    simulated = [stored_fence_item(autopilot, item) for item in items]
+    assert all(not s.autocontinue for s in simulated)
+    assert [s.param1 for s in simulated] == [3.0] * 3 + [4.0] * 4
+    for item, stored in zip(items, simulated, strict=True):
+        assert item_difference(client.stored_form(item, PLANE), stored) is None
+    # What the upload checks: the read-back is what the autopilot stores of what was sent,
+    assert readback_difference(items, simulated,
+                               lambda it: client.stored_form(it, PLANE)) is None
+    # and a moved vertex still fails it.
+    moved = [*simulated[:2], replace(simulated[2], latitude_e7=simulated[2].latitude_e7 + 50),
+             *simulated[3:]]
+    assert "latitude_e7" in str(readback_difference(items, moved,
+                                                    lambda it: client.stored_form(it, PLANE)))

@@ -431,3 +431,71 @@ def test_a_single_px4_sih_quad_flies_the_whole_field(tmp_path):
     # Issue 8's floor: PX4 flies within 10 % of the predicted time.
     (figures,) = flown_against_predicted(summary, tmp_path).values()
     assert 0.9 <= figures["time_ratio"] <= 1.1, figures
+
+
+def read_fence_items(connection: str, system_id: int, timeout_s: float = 30.0) -> list:
+    """The fence list a vehicle stores, read over the mission protocol with plain
+    pymavlink (mission_type FENCE), after the run has closed its link."""
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    fence = mavutil.mavlink.MAV_MISSION_TYPE_FENCE
+    m = mavutil.mavlink_connection(connection, source_system=250)
+    try:
+        assert m.wait_heartbeat(timeout=timeout_s) is not None
+        m.mav.mission_request_list_send(system_id, 1, fence)
+        count = m.recv_match(type="MISSION_COUNT", blocking=True, timeout=10)
+        assert count is not None and count.mission_type == fence, count
+        items = []
+        for seq in range(count.count):
+            for _ in range(5):  # a request lost on a busy link is asked again
+                m.mav.mission_request_int_send(system_id, 1, seq, fence)
+                item = m.recv_match(type="MISSION_ITEM_INT", blocking=True, timeout=3)
+                if item is not None and item.seq == seq and item.mission_type == fence:
+                    items.append(item)
+                    break
+            else:
+                raise AssertionError(f"fence item {seq} never came")
+        m.mav.mission_ack_send(system_id, 1, 0, fence)
+        return items
+    finally:
+        m.close()
+
+
+def test_a_stock_arduplane_stores_the_outer_limit_fence_as_the_plan_has_it(tmp_path):
+    """A fixed wing given turnaround room gets the survey's outer limit as its geofence:
+    `fleet run` uploads it to a stock ArduPlane and verifies it against what the plane
+    stores before the mission counts as verified. Read back afterwards with plain
+    pymavlink, the plane's fence is the .plan's geoFence: the same polygons, vertex for
+    vertex to 1e-7 degrees, an inclusion and the count of each polygon in param1."""
+    binary = binary_from_env("FLEET_SITL_ARDUPLANE")
+    defaults = ardupilot_defaults(binary, "models/plane.parm")
+    proc, conn = ardupilot_sitl(binary, model="plane", defaults=defaults,
+                                instance=INSTANCE_BASE, system_id=1, home=home_for(0),
+                                folder=tmp_path)
+    with proc:
+        wait_listening(proc, conn)
+        fleet = write_fleet(tmp_path, [("wing", conn, "ardupilot")])
+        text = fleet.read_text().replace(
+            "cruise_speed_m_s = 6", "cruise_speed_m_s = 18\nmin_turn_radius_m = 40\n"
+            "turnaround_m = 60")
+        fleet.write_text(text)
+        run = FleetRunProcess(["run", str(fleet), "--json", "--connect-timeout", "120"],
+                              tmp_path)
+        code, summary = run.result(timeout_s=600)
+        assert code == 0, (summary.get("error"), run.lines[-30:])
+        (v,) = summary["vehicles"]
+        assert v["verified"] and v["fence_items"] > 0, v
+        items = read_fence_items(conn, 1)
+    plan = json.loads((tmp_path / "out" / "wing.plan").read_text())
+    polygons = plan["geoFence"]["polygons"]
+    expected = [(5001 if p["inclusion"] else 5002, len(p["polygon"]), lat, lon)
+                for p in polygons for lat, lon in p["polygon"]]
+    stored = [(int(i.command), round(i.param1), i.x * 1e-7, i.y * 1e-7) for i in items]
+    print(json.dumps({"fence_items": len(items), "polygons": len(polygons)}))
+    assert len(stored) == len(expected) == v["fence_items"]
+    assert stored[0][0] == 5001  # the outer limit: an inclusion
+    for (cmd, n, lat, lon), (want_cmd, want_n, want_lat, want_lon) in zip(stored, expected,
+                                                                          strict=True):
+        assert (cmd, n) == (want_cmd, want_n)
+        assert abs(lat - want_lat) <= 1.01e-7 and abs(lon - want_lon) <= 1.01e-7
