@@ -353,20 +353,28 @@ class MultirotorModel:
             radius = np.full(lengths.shape, min(self.corner_acceptance_m,
                                                 self.waypoint_radius_m))
             return self._px4_leg_times_s(lengths, u, w, radius, radius)
-        cap = np.full_like(lengths, self.speed_m_s)
+        lengths, u, w = np.broadcast_arrays(lengths, u, w)
+        shape = lengths.shape
+        lengths, u, w = lengths.ravel(), u.ravel(), w.ravel()
+        cap = np.full(lengths.shape, self.speed_m_s)
         full = self._change_distance_m(u, cap) + self._change_distance_m(cap, w)
-        cruise_ok = full <= lengths
-        low, high = np.maximum(u, w), cap.copy()
-        for _ in range(40):
-            mid = 0.5 * (low + high)
-            fits = self._change_distance_m(u, mid) + self._change_distance_m(mid, w) <= lengths
-            low, high = np.where(fits, mid, low), np.where(fits, high, mid)
-        peak = np.where(cruise_ok, cap, low)
+        peak = cap.copy()
+        # The peak of a leg too short to reach cruise, by bisection (only those: in a
+        # lawnmower most legs are passes that reach it).
+        short = np.nonzero(~(full <= lengths))[0]
+        if len(short):
+            su, sw, sl = u[short], w[short], lengths[short]
+            low, high = np.maximum(su, sw), cap[short]
+            for _ in range(40):
+                mid = 0.5 * (low + high)
+                fits = self._change_distance_m(su, mid) + self._change_distance_m(mid, sw) <= sl
+                low, high = np.where(fits, mid, low), np.where(fits, high, mid)
+            peak[short] = low
         ramps = self._change_time_s(peak - u) + self._change_time_s(peak - w)
         ramp_distance = self._change_distance_m(u, peak) + self._change_distance_m(peak, w)
         with np.errstate(divide="ignore", invalid="ignore"):
             cruise = np.where(peak > 0.0, np.maximum(lengths - ramp_distance, 0.0) / peak, 0.0)
-        return ramps + cruise
+        return (ramps + cruise).reshape(shape)
 
     def path_time_s(self, points_m: np.ndarray) -> float:
         """From rest at the first point to rest at the last, through every corner."""
