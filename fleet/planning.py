@@ -28,6 +28,7 @@ from shapely.geometry.base import BaseGeometry
 
 from fleet.config import FleetConfig, VehicleConfig
 from fleet.flight_models import flight_model_for
+from fleet.fork_pool import ForkPool
 from fleet.negotiation_inputs import Survey, altitude_for, spacing_for, swath_for
 from missions.coverage import (
     DEFAULT_GLIDE_RATIO,
@@ -774,50 +775,57 @@ def negotiate_ground(
     if len(active) == 1 and survey.no_fly_m[active[0]]:
         # Alone, it flies all but its own zones (nobody else could fly them).
         area = as_region(area.difference(shapely.union_all(list(survey.no_fly_m[active[0]]))))
-    settings = CutSettings(seed=config.negotiation.seed)
-    calibration = {n: 1.0 for n in active}
-    coalitions: dict[frozenset[str], float] = {}
-    best: tuple[float, Division, dict[str, float]] | None = None
-    total_wall_s = 0.0
-    events: dict[int, list[NegotiationEvent]] = {}
-    rounds = CALIBRATION_ROUNDS if 1 < len(active) <= CALIBRATED_TEAM_MAX else 1
-    for _ in range(rounds):
-        specs = division_specs(config, survey, starts, active, calibration)
-        recorded: list[NegotiationEvent] = []
-        division = divider(area, specs, settings, recorded.append, coalitions)
-        events[id(division)] = recorded
-        total_wall_s += division.wall_time_s
-        if division.failure is not None:
-            raise PlanningError(f"the division failed: {division.failure}; check the "
-                                "vehicles' endurance and the area")
-        planned = _planned_times(config, survey, starts, division)
-        makespan = max(planned.values())
-        if best is not None and makespan >= best[0]:
-            # Calibrated by the pieces they had, the estimates missed the new pieces by
-            # more (large teams: every piece changes): no further round.
-            break
-        best = (makespan, division, planned)
-        areas = {n: division.pieces[n].area for n in planned}
-        if makespan <= (1.0 + BALANCED_WITHIN) * balanced_bound_s(areas, planned):
-            break
-        _learn(division, planned, areas, calibration, coalitions)
-    assert best is not None
-    _, division, planned = best
-    if len(active) > 1:
-        rounds = (REBALANCE_ROUNDS if len(active) <= CALIBRATED_TEAM_MAX
-                  else LARGE_TEAM_REBALANCE_ROUNDS)
-        division, planned, wall_s = _rebalance(
-            config, survey, starts, area, division, planned, settings, divider, events,
-            rounds, profiled=len(active) > CALIBRATED_TEAM_MAX)
-        total_wall_s += wall_s
-    if len(active) > 1:
-        total_wall_s += _adjust_last_cuts(config, survey, starts, division, planned, settings,
-                                          divider)
-    division.wall_time_s = total_wall_s
-    for event in events[id(division)]:  # the observer sees the division that is kept
-        if observer is not None:
-            observer(event)
-    return division_agreement(area, config, active, dropped, division, planned)
+    # A large team plans a hundred missions a round: on every core (see fleet.fork_pool).
+    pool = (ForkPool(functools.partial(_plan_task, config, survey, starts))
+            if len(active) > PARALLEL_PLANNING_MIN_VEHICLES else None)
+    try:
+        settings = CutSettings(seed=config.negotiation.seed)
+        calibration = {n: 1.0 for n in active}
+        coalitions: dict[frozenset[str], float] = {}
+        best: tuple[float, Division, dict[str, float]] | None = None
+        total_wall_s = 0.0
+        events: dict[int, list[NegotiationEvent]] = {}
+        rounds = CALIBRATION_ROUNDS if 1 < len(active) <= CALIBRATED_TEAM_MAX else 1
+        for _ in range(rounds):
+            specs = division_specs(config, survey, starts, active, calibration)
+            recorded: list[NegotiationEvent] = []
+            division = divider(area, specs, settings, recorded.append, coalitions)
+            events[id(division)] = recorded
+            total_wall_s += division.wall_time_s
+            if division.failure is not None:
+                raise PlanningError(f"the division failed: {division.failure}; check the "
+                                    "vehicles' endurance and the area")
+            planned = _planned_times(config, survey, starts, division, pool)
+            makespan = max(planned.values())
+            if best is not None and makespan >= best[0]:
+                # Calibrated by the pieces they had, the estimates missed the new pieces by
+                # more (large teams: every piece changes): no further round.
+                break
+            best = (makespan, division, planned)
+            areas = {n: division.pieces[n].area for n in planned}
+            if makespan <= (1.0 + BALANCED_WITHIN) * balanced_bound_s(areas, planned):
+                break
+            _learn(division, planned, areas, calibration, coalitions)
+        assert best is not None
+        _, division, planned = best
+        if len(active) > 1:
+            rounds = (REBALANCE_ROUNDS if len(active) <= CALIBRATED_TEAM_MAX
+                      else LARGE_TEAM_REBALANCE_ROUNDS)
+            division, planned, wall_s = _rebalance(
+                config, survey, starts, area, division, planned, settings, divider, events,
+                rounds, profiled=len(active) > CALIBRATED_TEAM_MAX, pool=pool)
+            total_wall_s += wall_s
+        if len(active) > 1:
+            total_wall_s += _adjust_last_cuts(config, survey, starts, division, planned, settings,
+                                              divider, pool)
+        division.wall_time_s = total_wall_s
+        for event in events[id(division)]:  # the observer sees the division that is kept
+            if observer is not None:
+                observer(event)
+        return division_agreement(area, config, active, dropped, division, planned)
+    finally:
+        if pool is not None:
+            pool.close()
 
 
 class PlannedRate:
@@ -884,7 +892,8 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
                area: Polygon | MultiPolygon, division: Division, planned: dict[str, float],
                settings: CutSettings, divider: Callable[..., Division],
                events: dict[int, list[NegotiationEvent]], rounds: int,
-               profiled: bool) -> tuple[Division, dict[str, float], float]:
+               profiled: bool, pool: ForkPool | None = None
+               ) -> tuple[Division, dict[str, float], float]:
     """Bargain every cut of the division's tree again (same directions, same
     coalitions), each vehicle valuing a piece at the rate its last planned mission
     flew (:class:`PlannedRate`): a coalition then values a side at its area over its
@@ -925,7 +934,7 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
         if again.failure is not None:
             break
         try:
-            retimed = _planned_times(config, survey, starts, again)
+            retimed = _planned_times(config, survey, starts, again, pool)
         except PlanningError:
             break
         score = _score(_areas_m2(again), retimed)
@@ -939,6 +948,9 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
     return best[1], best[2], wall_s
 
 
+PARALLEL_PLANNING_MIN_VEHICLES = 16
+"""A team larger than this plans its missions on every core while it negotiates."""
+
 ADJUSTMENTS = 4
 """Local adjustments at least allowed after the calibration rounds (one per ten vehicles
 in a larger team; see :func:`_adjust_last_cuts`)."""
@@ -946,10 +958,15 @@ in a larger team; see :func:`_adjust_last_cuts`)."""
 ADJUSTED_GROUP_MAX = 16
 """The most vehicles a local adjustment divides again (each one's mission is re-planned)."""
 
+STRAGGLER_FIXED_FRACTION = 0.5
+"""A vehicle planned last whose estimate for its piece is at least this much fixed time
+(transit, climb) is a straggler: its group's adjustment also tries dividing the group's
+pieces without it, and keeps the better of the two."""
+
 
 def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                       division: Division, planned: dict[str, float], settings: CutSettings,
-                      divider: Callable[..., Division]) -> float:
+                      divider: Callable[..., Division], pool: ForkPool | None = None) -> float:
     """Finish the division locally: the vehicle planned to finish last and the coalition
     it was cut from last (the deepest cut where it stood alone; once that group was
     tried, the cut above it; at most :data:`ADJUSTED_GROUP_MAX` vehicles in all) divide
@@ -962,6 +979,7 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
     # Every cut's coalitions together, smallest first: the groups a vehicle was cut in.
     nodes = sorted({frozenset(c.low + c.high) for c in division.cuts}, key=len)
     tried: set[frozenset[str]] = set()
+    stood_down: set[str] = set()  # stragglers an adjustment left without a piece
     for _ in range(max(ADJUSTMENTS, len(planned) // 10)):
         worst = max(planned, key=lambda n: planned[n])
         # Its last cut first; once that was tried, the cut above it.
@@ -970,42 +988,56 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
         if group is None:
             return wall_s
         tried.add(group)
-        names = sorted(group)
-        holding = [n for n in names if n in division.pieces]
-        region = shapely.union_all([division.pieces[n] for n in holding])
-        calibration = {}
+        holding = [n for n in sorted(group) if n in division.pieces]
+        raw = {}
         for n in holding:  # a vehicle left idle has nothing to calibrate by
             start_m = survey.frame.point_to_local(starts[n])
-            raw = piece_time_estimate(config, config.vehicle(n), start_m, survey.no_fly_m[n],
-                                      transit_area_for(survey, n))(
-                                          Piece(division.pieces[n])).total_s
-            calibration[n] = planned[n] / raw if raw > 0 else 1.0
-        specs = division_specs(config, survey, starts, names, calibration)
-        local = divider(as_region(region), specs, settings)
-        wall_s += local.wall_time_s
-        if local.failure is not None or not local.pieces:
-            return wall_s
-        try:
-            retimed = _planned_times(config, survey, starts, local)
-        except PlanningError:
-            # A piece of the new division the planner cannot fly (e.g. a sliver hole
-            # left where the group's pieces met): the adjustment is not kept.
+            raw[n] = piece_time_estimate(config, config.vehicle(n), start_m,
+                                         survey.no_fly_m[n], transit_area_for(survey, n))(
+                                             Piece(division.pieces[n]))
+        region = as_region(shapely.union_all([division.pieces[n] for n in holding]))
+        members = [n for n in sorted(group) if n not in stood_down]
+        candidates = [members]
+        if (len(holding) > 1
+                and raw[worst].fixed_s >= STRAGGLER_FIXED_FRACTION * raw[worst].total_s):
+            # A straggler, its time mostly its way there and back: the group also
+            # divides without it, and the better of the two is kept (a far, slow vehicle
+            # was left a sliver: 92 m² in 647 s beside the others' 400 s).
+            candidates.append([n for n in members if n != worst])
+        best: tuple[float, Division, dict[str, float], list[str]] | None = None
+        for names in candidates:
+            calibration = {n: planned[n] / raw[n].total_s if raw[n].total_s > 0 else 1.0
+                           for n in holding if n in names}
+            specs = division_specs(config, survey, starts, names, calibration)
+            local = divider(region, specs, settings)
+            wall_s += local.wall_time_s
+            if local.failure is not None or not local.pieces:
+                continue
+            try:
+                retimed = _planned_times(config, survey, starts, local, pool)
+            except PlanningError:
+                # A piece of the new division the planner cannot fly (e.g. a sliver hole
+                # left where the group's pieces met): not a candidate.
+                continue
+            # Judged on the whole division: a group better balanced but later than the
+            # others' makespan is no gain.
+            after_areas = {n: a for n, a in _areas_m2(division).items() if n not in holding}
+            after_areas.update(_areas_m2(local))
+            after_planned = {n: t for n, t in planned.items() if n not in holding}
+            after_planned.update(retimed)
+            score = _score(after_areas, after_planned)
+            if best is None or score < best[0]:
+                best = (score, local, retimed, names)
+        if best is None or best[0] >= _score(_areas_m2(division), planned) - 1e-6:
             continue
-        # Judged on the whole division: a group better balanced but later than the
-        # others' makespan is no gain.
-        after_areas = {n: a for n, a in _areas_m2(division).items() if n not in holding}
-        after_areas.update(_areas_m2(local))
-        after_planned = {n: t for n, t in planned.items() if n not in holding}
-        after_planned.update(retimed)
-        if (_score(after_areas, after_planned)
-                >= _score(_areas_m2(division), planned) - 1e-6):
-            continue
+        _, local, retimed, names = best
         for n in holding:
             division.pieces.pop(n, None)
             division.seconds.pop(n, None)
             planned.pop(n, None)
         division.pieces.update(local.pieces)
         division.seconds.update(local.seconds)
+        stood_down.update(n for n in members if n not in names)
         # Its messages count; its moves are not StepSummaries of the kept division's
         # recording (steps stay the tree's).
         division.messages += local.messages
@@ -1073,24 +1105,49 @@ _MISSIONS: dict[tuple[object, ...], SurveyMission] = {}
 
 
 def _planned_times(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
-                   division: Division) -> dict[str, float]:
+                   division: Division, pool: ForkPool | None = None) -> dict[str, float]:
     """Each piece's planned flight time (seconds), by vehicle; a piece the planner cannot
-    fly raises :class:`PlanningError`."""
+    fly raises :class:`PlanningError`. ``pool``: plans the missions not planned yet on
+    every core (the same missions: the pool's workers run :func:`plan_vehicle_mission`
+    on the same inputs)."""
+    if pool is not None and pool.forked:
+        missing = [(n, shapely.to_wkb(piece)) for n, piece in division.pieces.items()
+                   if _mission_key(config, survey, n, starts[n], piece) not in _MISSIONS]
+        for (n, _), mission in zip(missing, pool.map(missing), strict=True):
+            _remember(_mission_key(config, survey, n, starts[n], division.pieces[n]), mission)
     return {n: _planned_mission(config, survey, config.vehicle(n), piece,
                                 starts[n]).estimates.flight_time_s
             for n, piece in division.pieces.items()}
 
 
+def _mission_key(config: FleetConfig, survey: Survey, name: str, start: GeoPoint,
+                 area_m: Polygon | MultiPolygon) -> tuple[object, ...]:
+    return (id(config), id(survey), name, start, shapely.to_wkb(area_m))
+
+
+def _remember(key: tuple[object, ...], mission: SurveyMission) -> None:
+    if len(_MISSIONS) > 1024:
+        _MISSIONS.clear()
+    _MISSIONS[key] = mission
+
+
 def _planned_mission(config: FleetConfig, survey: Survey, vehicle: VehicleConfig,
                      area_m: Polygon | MultiPolygon, start: GeoPoint) -> SurveyMission:
-    key = (id(config), id(survey), vehicle.name, start, shapely.to_wkb(area_m))
+    key = _mission_key(config, survey, vehicle.name, start, area_m)
     mission = _MISSIONS.get(key)
     if mission is None:
-        if len(_MISSIONS) > 1024:
-            _MISSIONS.clear()
         mission = plan_vehicle_mission(config, survey, vehicle, area_m, start)
-        _MISSIONS[key] = mission
+        _remember(key, mission)
     return mission
+
+
+def _plan_task(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+               task: tuple[str, bytes]) -> SurveyMission:
+    """One mission for a :class:`ForkPool` worker: (vehicle name, its piece as WKB)."""
+    name, wkb = task
+    piece = shapely.from_wkb(wkb)
+    assert isinstance(piece, Polygon | MultiPolygon), piece.geom_type
+    return plan_vehicle_mission(config, survey, config.vehicle(name), piece, starts[name])
 
 
 def plan_missions(config: FleetConfig, survey: Survey, agreement: AreaAgreement,

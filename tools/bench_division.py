@@ -290,12 +290,14 @@ def run_case(folder: Path, case: Case) -> dict:
     starts = starts_from_config(config, survey)
     row: dict = {"field": case.name, "agents": case.agents, "area_km2": case.area_km2,
                  "latitude_deg": case.latitude_deg, "clustered": case.clustered}
+    began = time.perf_counter()
     try:
         agreement = negotiate_ground(config, survey, starts)
         plan = plan_missions(config, survey, agreement, starts)
     except PlanningError as exc:
         row.update(outcome="failed", failure=str(exc))
         return row
+    agreed_s = time.perf_counter() - began
     times = {n: vp.mission.estimates.flight_time_s for n, vp in plan.vehicles.items()}
     areas = {n: vp.sub_area_m.area for n, vp in plan.vehicles.items()}
     makespan = max(times.values())
@@ -327,11 +329,16 @@ def run_case(folder: Path, case: Case) -> dict:
                          if case.agents <= DARP_AGENTS_MAX else None),
         pieces_max=max(len(getattr(vp.sub_area_m, "geoms", [vp.sub_area_m]))
                        for vp in plan.vehicles.values()),
+        # The smallest piece against the mean one: a sliver is a vehicle flying its whole
+        # way out and back for next to nothing.
+        smallest_piece_of_mean=round(min(areas.values()) * len(areas) / sum(areas.values()), 4),
+        idle=len(config.vehicles) - len(plan.vehicles),
         covered_fraction=round(covered, 5),
         outside_m=round(sum(_outside_m(survey, vp.mission.waypoints_m,
                                        config.vehicle(n).turnaround_m)
                             for n, vp in plan.vehicles.items()), 2),
         negotiation_s=round(agreement.wall_time_s, 3),
+        agreement_s=round(agreed_s, 3),
         partition_error=round(abs(union.area - survey.area_m.area) / survey.area_m.area
                               + overlap / survey.area_m.area, 9),
         steps=agreement.steps,
@@ -353,6 +360,10 @@ def summary(rows: list[dict]) -> dict:
         "agreed_fraction": len(agreed) / len(rows) if rows else 0.0,
         "estimate_error_max": max((r["estimate_error"] for r in agreed), default=None),
         "coverage_min": min((r["covered_fraction"] for r in agreed), default=None),
+        "smallest_piece_of_mean_min": min((r["smallest_piece_of_mean"] for r in agreed),
+                                          default=None),
+        "hundred_agreement_s_max": max((r["agreement_s"] for r in agreed
+                                        if r["agents"] == 100), default=None),
     }
 
 
@@ -376,9 +387,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(rows)} cases in {time.perf_counter() - began:.0f} s: agreed "
           f"{result['agreed_fraction']:.3f}, ratio worst {result['worst_ratio']} median "
           f"{result['median_ratio']}, worst makespan / oracle {result['worst_oracle_ratio']}")
-    hundred = [r["negotiation_s"] for r in rows if r["agents"] == 100 and "negotiation_s" in r]
+    hundred = [r for r in rows if r["agents"] == 100 and "negotiation_s" in r]
     if hundred:
-        print(f"100 agents: negotiation {max(hundred):.2f} s (worst)")
+        print(f"100 agents (worst): bargains {max(r['negotiation_s'] for r in hundred):.2f} s, "
+              f"agreement with its planned missions {max(r['agreement_s'] for r in hundred):.2f} s")
     return 0
 
 

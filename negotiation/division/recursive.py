@@ -27,7 +27,7 @@ import itertools
 import math
 import time
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -413,12 +413,18 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
             division.wire_bytes += result.wire_bytes
             division.evaluations += result.evaluations
             if result.outcome is Outcome.AGREED and result.u is not None:
+                agreed_u = result.u
+                stood_down = _stood_down(agreed_u, low_at, high_at,
+                                         family.low_fraction(agreed_u))
+                if stood_down is not None:
+                    result, agreed_u = replace(result, u=stood_down), stood_down
                 # An agreement that leaves a coalition nothing (its members' zones or
                 # transits rule out every cut of this direction) makes the node try its
-                # next direction; the best agreement is kept, pieces for all first.
-                low_piece, high_piece, _ = family.split(result.u)
-                idle = low_piece.is_empty or high_piece.is_empty
-                score = (idle, max(low_at(result.u), high_at(result.u)))
+                # next direction; the best agreement is kept, pieces for all first. A
+                # coalition stood down is no such failure: the node is done.
+                low_piece, high_piece, _ = family.split(agreed_u)
+                idle = (low_piece.is_empty or high_piece.is_empty) and stood_down is None
+                score = (idle, max(low_at(agreed_u), high_at(agreed_u)))
                 if best is None or score < best[0]:
                     best = (score, (direction, low_members, high_members, family, low_at,
                                     high_at, result, low_names, high_names))
@@ -467,6 +473,53 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
                           sum(p.area for p in division.pieces.values()),
                           division.wall_time_s))
     return division
+
+
+STAND_DOWN_WITHIN = 0.02
+"""A coalition with a sliver of an agreed cut's node (under :data:`STAND_DOWN_SHARE` of
+its area) whose part saves less than this share of the cut's makespan (the other side
+alone would finish within it) is stood down: it gets nothing."""
+
+STAND_DOWN_SHARE = 0.05
+"""The largest share of a node a stood-down side may have had: only slivers. A cut
+agreed within the bargains' tolerance is not exactly balanced, and judged against it a
+side with a real share looked as dispensable as one with a sliver (a wing was left
+alone with its quad partner's 40 % of the field, 382 s against about 300 s; a strip's
+coalition of 5 gave up its 30 %, and the makespan grew by 18 %)."""
+
+
+def _stood_down(u: float, low_at: Callable[[float], float],
+                high_at: Callable[[float], float], low_fraction: float) -> float | None:
+    """The cut that gives the whole node to one side, when the other has a sliver
+    (:data:`STAND_DOWN_SHARE`) that saves less than :data:`STAND_DOWN_WITHIN` of the
+    agreed cut's makespan (else None).
+
+    Both coalitions know every number this takes: each one's first claim was a bid for
+    the whole node, and the agreed cut's bids are its makespan. Without it, a coalition
+    whose transit alone is as long as the other side's whole node ends with a sliver
+    (e.g. 28 m² flown in 393 s beside 328 s for the others; 3 m² on a 100-vehicle L).
+
+        >>> wing = lambda u: 407.0 * u  # the low side, from its whole node's 407 s
+        >>> quad = lambda u: 0.0 if u >= 1 else 393.0 + 300.0 * (1 - u)  # 393 s away
+        >>> _stood_down(0.985, wing, quad, 0.985)  # 401 s against 407 s: quad stays down
+        1.0
+        >>> _stood_down(0.5, lambda u: 300.0 * u, lambda u: 300.0 * (1 - u), 0.5) is None
+        True
+    """
+    if u <= 0.0 or u >= 1.0:
+        return None  # one side has the whole node already
+    split_s = max(low_at(u), high_at(u))
+    if not math.isfinite(split_s) or split_s <= 0.0:
+        return None
+    ends = []
+    if low_fraction < STAND_DOWN_SHARE:
+        ends.append((high_at(0.0), 0.0))  # the low coalition stands down
+    if 1.0 - low_fraction < STAND_DOWN_SHARE:
+        ends.append((low_at(1.0), 1.0))
+    if not ends:
+        return None
+    seconds, end = min(ends)
+    return end if seconds <= (1.0 + STAND_DOWN_WITHIN) * split_s else None
 
 
 def _names(names: Sequence[str]) -> str:

@@ -159,6 +159,66 @@ def test_local_adjustment_rebargains_the_last_cut_of_the_vehicle_finishing_last(
         survey.area_m.area, rel=1e-6)
 
 
+@pytest.mark.parametrize("straggler_rule", [True, False])
+def test_a_straggler_finishing_last_on_its_transit_is_stood_down(tmp_path, monkeypatch,
+                                                                 straggler_rule):
+    """A quad waiting 2 km away finishes last, mostly on its way there and back. Its
+    group's bargains keep leaving it a sliver (the divider here carves one for it, as an
+    estimate that misjudges its transit would): the adjustment also divides the group's
+    pieces without it, keeps that, and the quad stays on the ground. Without that
+    candidate it keeps a sliver and the makespan stays its transit."""
+    import fleet.planning as planning
+    from fleet.planning import _adjust_last_cuts, _planned_mission, division_specs
+    from negotiation.division.bargain import CutSettings
+    from negotiation.division.recursive import divide_area
+
+    if not straggler_rule:
+        monkeypatch.setattr(planning, "STRAGGLER_FIXED_FRACTION", 2.0)  # never a straggler
+    path = write_fleet(tmp_path, vehicles=3)
+    text = path.read_text()
+    near = f"start = [{latlon(340, -20)[0]}, {latlon(340, -20)[1]}]"
+    assert near in text
+    path.write_text(text.replace(near, f"start = [{latlon(2340, -20)[0]}, "
+                                       f"{latlon(2340, -20)[1]}]"))
+    config = load_fleet(path)
+    config = replace(config, vehicles=tuple(replace(v, no_fly_zones=())
+                                            for v in config.vehicles))
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    names = [v.name for v in config.vehicles]
+    settings = CutSettings(seed=config.negotiation.seed)
+
+    def sliver_for_the_quad(region, specs, settings, *args, **kwargs):
+        division = divide_area(region, specs, settings, *args, **kwargs)
+        if "quad" in {s.name for s in specs} and len(specs) > 1:
+            donor = max((n for n in division.pieces if n != "quad"),
+                        key=lambda n: division.pieces[n].area)
+            minx, miny, maxx, maxy = division.pieces[donor].bounds
+            cut = shapely.box(minx - 1.0, miny - 1.0, minx + 0.02 * (maxx - minx), maxy + 1.0)
+            sliver = division.pieces[donor].intersection(cut)
+            division.pieces[donor] = division.pieces[donor].difference(cut)
+            division.pieces["quad"] = sliver
+        return division
+
+    # The quad believes its way out costs nothing: it takes a share as if it were near.
+    division = divide_area(survey.area_m, division_specs(config, survey, starts, names,
+                                                         {"quad": 0.2}), settings)
+    planned = {n: _planned_mission(config, survey, config.vehicle(n), piece,
+                                   starts[n]).estimates.flight_time_s
+               for n, piece in division.pieces.items()}
+    assert max(planned, key=planned.__getitem__) == "quad"
+    before = max(planned.values())
+    _adjust_last_cuts(config, survey, starts, division, planned, settings, sliver_for_the_quad)
+    union = shapely.union_all(list(division.pieces.values()))
+    assert abs(union.area - survey.area_m.area) <= 1e-6 * survey.area_m.area
+    if straggler_rule:
+        assert set(division.pieces) == {"hexa", "wing"} and set(planned) == {"hexa", "wing"}
+        assert max(planned.values()) < 0.6 * before
+    else:
+        assert "quad" in division.pieces and division.pieces["quad"].area < 0.05 * union.area
+        assert max(planned, key=planned.__getitem__) == "quad"
+
+
 @pytest.mark.parametrize("radius_m", [0.0, 30.0])
 def test_a_sides_profile_is_its_pieces_estimate(tmp_path, radius_m):
     """What the bargains value (a side of a cut at many offsets at once, from the side's
@@ -225,7 +285,11 @@ def test_a_hundred_vehicles_agree_on_one_piece_each(tmp_path):
     agreement = negotiate_ground(config, survey, starts)
     assert agreement.outcome.value == "agreed"
     pieces = [p for p in agreement.sub_areas.values() if p.area > 0]
-    assert len(pieces) >= 80  # a coalition may leave a member idle (its transit alone)
+    # A vehicle whose part would save little (its way in and back as long as the others'
+    # whole pieces) is stood down rather than given a sliver: no slivers, most flying.
+    assert len(pieces) >= 60
+    mean = sum(p.area for p in pieces) / len(pieces)
+    assert min(p.area for p in pieces) >= 0.01 * mean  # it was 3 m² of a mean 20,000
     assert all(p.geom_type == "Polygon" for p in pieces)
     union = shapely.union_all(pieces)
     assert survey.area_m.symmetric_difference(union).area <= 1e-6 * survey.area_m.area

@@ -272,3 +272,21 @@ def _scaled(estimate, factor: float):
         t = estimate(piece)
         return PieceSeconds(t.total_s * factor, t.fixed_s * factor, t.partial)
     return scaled
+
+
+@pytest.mark.parametrize(("far_m", "both_fly"), [(1200.0, True), (1410.0, False)])
+def test_a_vehicle_whose_part_saves_under_two_percent_is_stood_down(far_m, both_fly):
+    """A slow vehicle far off: 1200 m away its part still saves 5 % of the near one's
+    time and it flies it; 1410 m away the balanced cut would give it 1424 m² (0.8 %) to
+    save 4 s of 482: it gets nothing, not a sliver it spends 478 s on."""
+    field = box(0, 0, 600, 300)
+    far_at = (600.0 + far_m, 150.0)
+    agents = [DivisionAgentSpec("near", (-20.0, 150.0), lawnmower(10, 40, (-20.0, 150.0)), 1e6),
+              DivisionAgentSpec("far", far_at, lawnmower(6, 30, far_at), 1e6)]
+    division = divide_area(field, agents, CutSettings(seed=3))
+    assert division.outcome is Outcome.AGREED
+    assert set(division.pieces) == ({"near", "far"} if both_fly else {"near"})
+    if both_fly:
+        assert division.pieces["far"].area > 0.04 * field.area
+    else:
+        assert division.pieces["near"].equals(field)
