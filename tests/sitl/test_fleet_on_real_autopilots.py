@@ -499,3 +499,34 @@ def test_a_stock_arduplane_stores_the_outer_limit_fence_as_the_plan_has_it(tmp_p
                                                                           strict=True):
         assert (cmd, n) == (want_cmd, want_n)
         assert abs(lat - want_lat) <= 1.01e-7 and abs(lon - want_lon) <= 1.01e-7
+
+
+def test_a_px4_sih_stores_the_fence_as_the_client_expects(tmp_path):
+    """The fence list through PX4's mission protocol: our client uploads an inclusion and
+    an exclusion polygon and verifies them against what PX4 stores (frame GLOBAL_INT,
+    autocontinue 0: mavlink_mission.cpp, send_mission_item's FENCE case); read back with
+    plain pymavlink, the vertices are the ones sent."""
+    os.environ.setdefault("MAVLINK20", "1")
+    from mavlink_io.gcs import GroundStation
+    from mavlink_io.mission_items import fence_items
+    from mavlink_io.types import MissionType
+
+    build = binary_from_env("FLEET_SITL_PX4")
+    proc, conn = px4_sih(build, instance=0, home=home_for(0), folder=tmp_path)
+    ring = [tuple(reversed(lonlat(x, y))) for x, y in FIELD_M]
+    zone = [tuple(reversed(lonlat(x, y))) for x, y in [(40, 40), (80, 40), (80, 80), (40, 80)]]
+    items = fence_items(inclusion=[ring], exclusion=[zone])
+    with proc:
+        with GroundStation([conn]) as gcs:
+            vehicle = gcs.wait_for_vehicle(timeout_s=120)
+            report = vehicle.list_of(MissionType.FENCE).upload(items, verify=True, attempts=3)
+            system_id = vehicle.system_id
+        stored = read_fence_items("udpin:127.0.0.1:14550", system_id)
+    print(json.dumps({"fence_items": len(stored), "attempts": report.attempts,
+                      "frames": sorted({int(i.frame) for i in stored}),
+                      "autocontinue": sorted({int(i.autocontinue) for i in stored})}))
+    assert report.attempts == 1
+    assert len(stored) == len(items) == len(ring) + len(zone)
+    for sent, got in zip(items, stored, strict=True):
+        assert int(got.command) == sent.command and round(got.param1) == sent.param1
+        assert (got.x, got.y) == (sent.latitude_e7, sent.longitude_e7)
