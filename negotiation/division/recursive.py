@@ -165,6 +165,7 @@ class TreeNode:
 
 
 DIRECTION_ATTEMPTS = 4
+_SAME_DIRECTION_RAD = 1e-3
 """Cut directions a node tries before its division fails."""
 
 CutFinder = Callable[..., CutResult]
@@ -333,10 +334,25 @@ def _node_directions(node: Region, fraction: float, kept: float | None) -> Itera
     """The directions a node tries, in order: the one ``kept`` from an earlier division
     first (the same tree), then :func:`ranked_directions` (computed only if needed: on a
     concave region ranking checks cuts on polygons)."""
-    if kept is not None:
-        yield kept
-    for direction in ranked_directions(node, (fraction, fraction)):
-        if direction != kept:
+    tried: list[float] = []
+
+    def candidates() -> Iterator[float]:
+        ranked = ranked_directions(node, (fraction, fraction))
+        first = kept if kept is not None else (ranked[0] if ranked else None)
+        if first is None:
+            return
+        yield first
+        # Then across it: the most different cut when the first left a side nothing (a
+        # private zone on that side); the ranked ones lean the same way (0°, 15°, 165°,
+        # 30° on an L whose second axis gave the zone's owner a real piece).
+        yield first + math.pi / 2.0 if first < math.pi / 2.0 else first - math.pi / 2.0
+        yield from ranked
+
+    for direction in candidates():
+        # Two edges along the same line give the same direction twice (to 1e-12 rad).
+        if all(abs(math.remainder(direction - t, math.pi)) > _SAME_DIRECTION_RAD
+               for t in tried):
+            tried.append(direction)
             yield direction
 
 
@@ -421,10 +437,13 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
                 # An agreement that leaves a coalition nothing (its members' zones or
                 # transits rule out every cut of this direction) makes the node try its
                 # next direction; the best agreement is kept, pieces for all first. A
-                # coalition stood down is no such failure: the node is done.
+                # coalition stood down competes on its makespan: another direction may
+                # give it a real piece (a wing whose zone left it only slivers across
+                # the field had one along it: 807 s alone against 450 s shared).
                 low_piece, high_piece, _ = family.split(agreed_u)
-                idle = (low_piece.is_empty or high_piece.is_empty) and stood_down is None
-                score = (idle, max(low_at(agreed_u), high_at(agreed_u)))
+                idle = low_piece.is_empty or high_piece.is_empty
+                score = (idle and stood_down is None,
+                         max(low_at(agreed_u), high_at(agreed_u)))
                 if best is None or score < best[0]:
                     best = (score, (direction, low_members, high_members, family, low_at,
                                     high_at, result, low_names, high_names))

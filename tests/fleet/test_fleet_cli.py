@@ -93,7 +93,7 @@ def test_review_of_a_broken_file(tmp_path):
 
 @pytest.mark.slow
 def test_run_json_against_simulated_vehicles(tmp_path):
-    path = write_fleet(tmp_path, vehicles=2)
+    path = write_fleet(tmp_path, vehicles=3)
     config = load_fleet(path)
     survey = load_survey(config)
     homes = {n: (p.latitude_deg, p.longitude_deg)

@@ -180,6 +180,10 @@ def test_vehicle_whose_upload_cannot_be_verified_is_reported_and_never_started(t
     from mavlink_io.sim import MissionServerSettings, SimFleet
 
     config = load_fleet(write_fleet(tmp_path, vehicles=2))
+    # Without its zone the quad has a real piece of the field (with it, every cut left it
+    # a sliver of its side and it stands down: idle, nothing to refuse).
+    config = replace(config, vehicles=tuple(replace(v, no_fly_zones=())
+                                            for v in config.vehicles))
     h = homes(config)
     # FASTER: the vehicle that can fly surveys the whole field alone.
     configs = [sim_config_for(v, i, h[v.name], FASTER, None)
