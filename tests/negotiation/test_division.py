@@ -290,3 +290,20 @@ def test_a_vehicle_whose_part_saves_under_two_percent_is_stood_down(far_m, both_
         assert division.pieces["far"].area > 0.04 * field.area
     else:
         assert division.pieces["near"].equals(field)
+
+
+def test_a_nodes_second_direction_is_across_its_first_and_none_repeats():
+    """An L's two edges along one line gave its first direction twice, and the next ranked
+    ones leaned the same way (0°, 0°, 15°, 165°): a vehicle whose zone left it slivers
+    across the field never got the cut along it. Now the second is across the first, and
+    no direction is tried twice."""
+    from negotiation.division.recursive import _node_directions
+
+    region = box(0, 0, 1600, 600).union(box(0, 0, 1000, 1100))
+    directions = list(_node_directions(region, 0.5, None))
+    assert abs(abs(math.remainder(directions[1] - directions[0], math.pi)) - math.pi / 2) < 1e-9
+    gaps = [abs(math.remainder(a - b, math.pi)) for i, a in enumerate(directions)
+            for b in directions[:i]]
+    assert min(gaps) > 1e-3
+    kept = list(_node_directions(region, 0.5, 0.3))
+    assert kept[0] == 0.3 and abs(kept[1] - (0.3 + math.pi / 2)) < 1e-12
