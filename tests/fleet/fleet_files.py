@@ -72,3 +72,14 @@ def write_fleet(folder: Path, *, vehicles: int = 3, mode: str = "ground", signed
     path = folder / "fleet.toml"
     path.write_text("\n".join(lines))
     return path
+
+
+def move_quad(path: Path, x_m: float) -> Path:
+    """The fleet file at ``path`` with the quad's start moved east to ``x_m`` (from 340 m:
+    a vehicle far from the field)."""
+    text = path.read_text()
+    near = f"start = [{latlon(340, -20)[0]}, {latlon(340, -20)[1]}]"
+    assert near in text, "the quad's start is where write_fleet puts it"
+    path.write_text(text.replace(near, f"start = [{latlon(x_m, -20)[0]}, "
+                                       f"{latlon(x_m, -20)[1]}]"))
+    return path

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import pytest
 import shapely
-from fleet_files import latlon, polygon_geojson, write_fleet
+from fleet_files import latlon, move_quad, polygon_geojson, write_fleet
 from shapely.geometry import LineString, Point
 
 from fleet.config import load_fleet
@@ -130,20 +130,26 @@ def test_piece_estimate_tracks_the_planners_flight_time(tmp_path, radius_m):
         assert valued == pytest.approx(planned.estimates.flight_time_s, rel=0.12)
 
 
+def _zoneless(path):
+    """The fleet file's vehicles without their zones, its survey, starts, names and the
+    cut settings of its seed."""
+    from negotiation.division.bargain import CutSettings
+
+    config = load_fleet(path)
+    config = replace(config, vehicles=tuple(replace(v, no_fly_zones=())
+                                            for v in config.vehicles))
+    survey = load_survey(config)
+    return (config, survey, starts_from_config(config, survey),
+            [v.name for v in config.vehicles], CutSettings(seed=config.negotiation.seed))
+
+
 def test_local_adjustment_rebargains_the_last_cut_of_the_vehicle_finishing_last(tmp_path):
     """A division valued with a wrong private factor (one vehicle believes itself twice
     as slow) is finished by bargaining the last cut again with calibrated estimates: the
     planned makespan drops and the pieces still tile the area."""
     from fleet.planning import _adjust_last_cuts, _planned_mission, division_specs
-    from negotiation.division.bargain import CutSettings
 
-    config = load_fleet(write_fleet(tmp_path, vehicles=2))
-    config = replace(config, vehicles=tuple(replace(v, no_fly_zones=())
-                                            for v in config.vehicles))
-    survey = load_survey(config)
-    starts = starts_from_config(config, survey)
-    names = [v.name for v in config.vehicles]
-    settings = CutSettings(seed=config.negotiation.seed)
+    config, survey, starts, names, settings = _zoneless(write_fleet(tmp_path, vehicles=2))
     wrong = division_specs(config, survey, starts, names, {names[0]: 0.5})
     from negotiation.division.recursive import divide_area
     division = divide_area(survey.area_m, wrong, settings)
@@ -169,24 +175,12 @@ def test_a_straggler_finishing_last_on_its_transit_is_stood_down(tmp_path, monke
     candidate it keeps a sliver and the makespan stays its transit."""
     import fleet.planning as planning
     from fleet.planning import _adjust_last_cuts, _planned_mission, division_specs
-    from negotiation.division.bargain import CutSettings
     from negotiation.division.recursive import divide_area
 
     if not straggler_rule:
         monkeypatch.setattr(planning, "STRAGGLER_FIXED_FRACTION", 2.0)  # never a straggler
-    path = write_fleet(tmp_path, vehicles=3)
-    text = path.read_text()
-    near = f"start = [{latlon(340, -20)[0]}, {latlon(340, -20)[1]}]"
-    assert near in text
-    path.write_text(text.replace(near, f"start = [{latlon(2340, -20)[0]}, "
-                                       f"{latlon(2340, -20)[1]}]"))
-    config = load_fleet(path)
-    config = replace(config, vehicles=tuple(replace(v, no_fly_zones=())
-                                            for v in config.vehicles))
-    survey = load_survey(config)
-    starts = starts_from_config(config, survey)
-    names = [v.name for v in config.vehicles]
-    settings = CutSettings(seed=config.negotiation.seed)
+    config, survey, starts, names, settings = _zoneless(
+        move_quad(write_fleet(tmp_path, vehicles=3), 2340))
 
     def sliver_for_the_quad(region, specs, settings, *args, **kwargs):
         division = divide_area(region, specs, settings, *args, **kwargs)

@@ -93,15 +93,9 @@ def test_a_vehicle_the_division_leaves_without_a_piece_is_idle_and_the_run_is_ok
     """The quad waits 4 km away: its way there and back alone outlasts the hexa's whole
     survey, so it gets no piece. It stays on the ground as `idle`, and says why; the
     run is ok."""
-    from fleet_files import latlon
+    from fleet_files import move_quad
 
-    path = write_fleet(tmp_path, vehicles=2)
-    text = path.read_text()
-    near = f"start = [{latlon(340, -20)[0]}, {latlon(340, -20)[1]}]"
-    assert near in text
-    path.write_text(text.replace(near, f"start = [{latlon(4340, -20)[0]}, "
-                                       f"{latlon(4340, -20)[1]}]"))
-    config = load_fleet(path)
+    config = load_fleet(move_quad(write_fleet(tmp_path, vehicles=2), 4340))
     with simulated_fleet(config, homes(config), FAST):
         run = FleetRun(config, RunRecorder(None),
                        options=RunOptions(start=False, connect_timeout_s=10))
