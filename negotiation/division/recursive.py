@@ -165,8 +165,10 @@ class TreeNode:
 
 
 DIRECTION_ATTEMPTS = 4
-_SAME_DIRECTION_RAD = 1e-3
 """Cut directions a node tries before its division fails."""
+
+_SAME_DIRECTION_RAD = 1e-3
+"""Directions closer than this (modulo a half turn) are one direction, tried once."""
 
 CutFinder = Callable[..., CutResult]
 """``(family, low_at, high_at, low_delta, high_delta, negotiation_id, settings,
@@ -331,22 +333,29 @@ def _coalitions(family: CutFamily, members: Sequence[DivisionAgentSpec], k: int,
 
 
 def _node_directions(node: Region, fraction: float, kept: float | None) -> Iterator[float]:
-    """The directions a node tries, in order: the one ``kept`` from an earlier division
-    first (the same tree), then :func:`ranked_directions` (computed only if needed: on a
-    concave region ranking checks cuts on polygons)."""
+    """The directions a node tries, in order, none twice: the one ``kept`` from an
+    earlier division first (the same tree), else the best of :func:`ranked_directions`;
+    then the direction across it; then the ranked ones (computed only if needed after a
+    kept one: on a concave region ranking checks cuts on polygons)."""
     tried: list[float] = []
 
+    def across(first: float) -> float:
+        # The most different cut when the first left a side nothing (a private zone on
+        # that side); the ranked ones lean the same way (0°, 15°, 165°, 30° on an L
+        # whose second axis gave the zone's owner a real piece).
+        return first + math.pi / 2.0 if first < math.pi / 2.0 else first - math.pi / 2.0
+
     def candidates() -> Iterator[float]:
-        ranked = ranked_directions(node, (fraction, fraction))
-        first = kept if kept is not None else (ranked[0] if ranked else None)
-        if first is None:
+        if kept is not None:
+            yield kept
+            yield across(kept)
+            yield from ranked_directions(node, (fraction, fraction))
             return
-        yield first
-        # Then across it: the most different cut when the first left a side nothing (a
-        # private zone on that side); the ranked ones lean the same way (0°, 15°, 165°,
-        # 30° on an L whose second axis gave the zone's owner a real piece).
-        yield first + math.pi / 2.0 if first < math.pi / 2.0 else first - math.pi / 2.0
-        yield from ranked
+        ranked = ranked_directions(node, (fraction, fraction))
+        if ranked:
+            yield ranked[0]
+            yield across(ranked[0])
+            yield from ranked[1:]
 
     for direction in candidates():
         # Two edges along the same line give the same direction twice (to 1e-12 rad).
