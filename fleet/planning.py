@@ -1110,14 +1110,21 @@ def _planned_times(config: FleetConfig, survey: Survey, starts: Mapping[str, Geo
     fly raises :class:`PlanningError`. ``pool``: plans the missions not planned yet on
     every core (the same missions: the pool's workers run :func:`plan_vehicle_mission`
     on the same inputs)."""
-    if pool is not None and pool.forked:
-        missing = [(n, shapely.to_wkb(piece)) for n, piece in division.pieces.items()
-                   if _mission_key(config, survey, n, starts[n], piece) not in _MISSIONS]
-        for (n, _), mission in zip(missing, pool.map(missing), strict=True):
-            _remember(_mission_key(config, survey, n, starts[n], division.pieces[n]), mission)
-    return {n: _planned_mission(config, survey, config.vehicle(n), piece,
-                                starts[n]).estimates.flight_time_s
+    keys = {n: _mission_key(config, survey, n, starts[n], piece)
             for n, piece in division.pieces.items()}
+    planned: dict[str, SurveyMission] = {n: _MISSIONS[k] for n, k in keys.items()
+                                         if k in _MISSIONS}
+    missing = [n for n in keys if n not in planned]
+    if pool is not None and pool.forked:
+        # The key ends with the piece's WKB: what a worker rebuilds it from.
+        missions = pool.map([(n, keys[n][-1]) for n in missing])
+    else:
+        missions = [plan_vehicle_mission(config, survey, config.vehicle(n),
+                                         division.pieces[n], starts[n]) for n in missing]
+    for n, mission in zip(missing, missions, strict=True):
+        _remember(keys[n], mission)
+        planned[n] = mission
+    return {n: planned[n].estimates.flight_time_s for n in division.pieces}
 
 
 def _mission_key(config: FleetConfig, survey: Survey, name: str, start: GeoPoint,
@@ -1141,6 +1148,16 @@ def _planned_mission(config: FleetConfig, survey: Survey, vehicle: VehicleConfig
     return mission
 
 
+def agreement_missions(config: FleetConfig, survey: Survey, agreement: AreaAgreement,
+                       starts: Mapping[str, GeoPoint]) -> dict[str, SurveyMission]:
+    """The mission of every vehicle that got a sub-area, by name (those planned while
+    negotiating are reused)."""
+    return {name: _planned_mission(config, survey, config.vehicle(name), sub_area,
+                                   starts[name])
+            for name, sub_area in agreement.sub_areas.items()
+            if not sub_area.is_empty and sub_area.area > 0}
+
+
 def _plan_task(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                task: tuple[str, bytes]) -> SurveyMission:
     """One mission for a :class:`ForkPool` worker: (vehicle name, its piece as WKB)."""
@@ -1153,17 +1170,16 @@ def _plan_task(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
 def plan_missions(config: FleetConfig, survey: Survey, agreement: AreaAgreement,
                   starts: Mapping[str, GeoPoint],
                   missions: Mapping[str, SurveyMission] | None = None) -> FleetPlan:
-    """A lawnmower mission for every vehicle that got a sub-area (``missions``: ones
-    already planned for these pieces, by vehicle, e.g. by
+    """A lawnmower mission for every vehicle that got a sub-area (``missions``: the
+    :func:`agreement_missions` of this agreement, already planned, e.g. by
     :class:`fleet.planning_worker.PlanningWorker`)."""
+    if missions is None:
+        missions = agreement_missions(config, survey, agreement, starts)
     plan = FleetPlan(survey, agreement)
-    for name, sub_area in agreement.sub_areas.items():
-        if sub_area.is_empty or sub_area.area <= 0:
-            continue
+    for name, mission in missions.items():
+        sub_area = agreement.sub_areas[name]
         vehicle = config.vehicle(name)
         start = starts[name]
-        mission = ((missions or {}).get(name)
-                   or _planned_mission(config, survey, vehicle, sub_area, start))
         if mission.estimates.flight_time_s > vehicle.endurance_s:
             raise PlanningError(
                 f"vehicle {name!r} needs {mission.estimates.flight_time_s:.0f} s to fly its "

@@ -29,7 +29,7 @@ from typing import BinaryIO
 
 from fleet.config import FleetConfig
 from fleet.negotiation_inputs import load_survey
-from fleet.planning import PlanningError, negotiate_ground, plan_missions
+from fleet.planning import PlanningError, agreement_missions, negotiate_ground
 from missions.geo_types import GeoPoint
 from missions.mission import SurveyMission
 from negotiation.area_negotiation import AreaAgreement
@@ -55,12 +55,13 @@ class PlannedFleet:
 
 def negotiate_and_plan(config: FleetConfig, starts: Mapping[str, GeoPoint],
                        names: Sequence[str]) -> PlannedFleet:
-    """What the worker computes for one request (in any process)."""
+    """What the worker computes for one request (in any process): the agreement and
+    its missions; the run makes its plan of them (fences, geodetic paths, the
+    endurance check) with :func:`fleet.planning.plan_missions`."""
     survey = load_survey(config)
     events: list[NegotiationEvent] = []
     agreement = negotiate_ground(config, survey, starts, names=names, observer=events.append)
-    plan = plan_missions(config, survey, agreement, starts)
-    return PlannedFleet(agreement, {n: vp.mission for n, vp in plan.vehicles.items()},
+    return PlannedFleet(agreement, agreement_missions(config, survey, agreement, starts),
                         tuple(events))
 
 

@@ -302,18 +302,18 @@ class FleetRun:
         elif self.config.negotiation.mode == "onboard":
             self.console.line(f"negotiating among {', '.join(names)} (onboard)")
             agreement = self._negotiate_onboard(names)
-        elif self._worker is not None:
-            self.console.line(f"negotiating among {', '.join(names)} (ground)")
-            planned = self._worker.negotiate_and_plan(self.config, starts, names)
-            observer = self.rec.negotiation_observer(agreement_names=names)
-            if observer is not None:
-                for event in planned.events:
-                    observer(event)
-            agreement, missions = planned.agreement, planned.missions
         else:
             self.console.line(f"negotiating among {', '.join(names)} (ground)")
-            agreement = self.negotiate(self.config, self.survey, starts, names=names,
-                                       observer=self.rec.negotiation_observer(agreement_names=names))
+            observer = self.rec.negotiation_observer(agreement_names=names)
+            if self._worker is not None:
+                planned = self._worker.negotiate_and_plan(self.config, starts, names)
+                if observer is not None:
+                    for event in planned.events:
+                        observer(event)
+                agreement, missions = planned.agreement, planned.missions
+            else:
+                agreement = self.negotiate(self.config, self.survey, starts, names=names,
+                                           observer=observer)
         self.plan = plan_missions(self.config, self.survey, agreement, starts, missions)
         self.rec.plan(self.config, self.plan, self.now_s())
         for name, vp in self.plan.vehicles.items():
