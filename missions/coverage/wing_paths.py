@@ -302,23 +302,41 @@ class _Pass:
     run-in; the cell's lanes are covered by the passes toward the shore."""
 
 
-def _turn_candidate(end: np.ndarray, start: np.ndarray, direction: np.ndarray, ext: float,
-                    radius_m: float) -> np.ndarray:
-    """The legs flown from pass end ``end`` (extended by ``ext`` along ``direction``)
-    round to the next pass's ``start`` (extended alike): ``end`` (or where the pass
-    stops short of it), the curve's ends and its kept inner points, ``start`` (alike)."""
-    out_point = end + ext * direction
-    in_point = start + ext * direction
-    heading = math.atan2(direction[1], direction[0])
-    curve = _turn((out_point[0], out_point[1], heading),
-                  (in_point[0], in_point[1], heading + math.pi), radius_m)
-    # Judged on the legs flown: the kept turn points, not the finer curve, which a leg
-    # between two kept points may cut inside (a no-fly zone's corner).
-    kept = _spread(curve, MIN_TURN_LEG_FRACTION * radius_m)
-    # A turn pulled in (ext < 0) leaves the passes short of their nominal ends, which
-    # are not flown (a return's may lie in the pond).
-    back = min(ext, 0.0) * direction
-    return np.vstack([end + back, curve[:1], kept, curve[-1:], start + back])
+class _TurnLegs:
+    """The legs flown from pass end ``end`` round to the next pass's ``start``, both
+    extended by ``ext`` along ``direction`` (:meth:`at`): ``end`` (or where the pass
+    stops short of it), the curve's ends and its kept inner points, ``start`` (alike).
+
+    The turn's poses move together along the pass, so its Dubins curve only moves with
+    them: it is sampled once, and each extension a search tries is that curve shifted
+    (a wing's planning tried some 20,000 extensions on a 100-vehicle star, most of its
+    time in sampling the same curves again).
+
+        >>> legs = _TurnLegs(np.array([0.0, 0.0]), np.array([0.0, 60.0]),
+        ...                  np.array([1.0, 0.0]), 30.0)
+        >>> legs.at(10.0)[0].tolist(), legs.at(10.0)[-1].tolist()
+        ([0.0, 0.0], [0.0, 60.0])
+        >>> bool(np.allclose(legs.at(10.0)[1:-1], legs.at(0.0)[1:-1] + [10.0, 0.0]))
+        True
+    """
+
+    def __init__(self, end: np.ndarray, start: np.ndarray, direction: np.ndarray,
+                 radius_m: float) -> None:
+        self.end, self.start, self.direction = end, start, direction
+        heading = math.atan2(direction[1], direction[0])
+        curve = _turn((end[0], end[1], heading), (start[0], start[1], heading + math.pi),
+                      radius_m)
+        # Judged on the legs flown: the kept turn points, not the finer curve, which a
+        # leg between two kept points may cut inside (a no-fly zone's corner).
+        kept = _spread(curve, MIN_TURN_LEG_FRACTION * radius_m)
+        self._turn = np.vstack([curve[:1], kept, curve[-1:]])
+
+    def at(self, ext: float) -> np.ndarray:
+        # A turn pulled in (ext < 0) leaves the passes short of their nominal ends,
+        # which are not flown (a return's may lie in the pond).
+        back = min(ext, 0.0) * self.direction
+        return np.vstack([self.end + back, self._turn + ext * self.direction,
+                          self.start + back])
 
 
 def _turn_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
@@ -345,8 +363,10 @@ def _search_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
     end of the next pass, makes that pass's leg part of the check (a one-way cell's
     return, which is not inside the cell by construction)."""
 
+    turn = _TurnLegs(end, start, direction, pattern.radius_m)
+
     def fits(ext: float) -> bool:
-        legs = _turn_candidate(end, start, direction, ext, pattern.radius_m)
+        legs = turn.at(ext)
         if then_m is not None:
             legs = np.vstack([legs, then_m])
         return pattern.fits(legs)
@@ -487,8 +507,8 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
             turns.append(pattern.detour(ends[t], starts[t + 1]))
             continue
         end_ext[t], start_ext[t + 1] = chosen, chosen
-        turns.append(_turn_candidate(ends[t], starts[t + 1], direction, chosen,
-                                     pattern.radius_m)[2:-2])
+        turns.append(_TurnLegs(ends[t], starts[t + 1], direction,
+                               pattern.radius_m).at(chosen)[2:-2])
 
     def lead(point: np.ndarray, direction: np.ndarray, want_m: float = settle) -> float:
         """Run-in before the first pass / run-out after the last, as far as allowed."""
