@@ -122,7 +122,11 @@ class VisibilityGraph:
         if allow_outside and np.any(visible):
             shapely.prepare(area_slack)
             outside = np.zeros(len(segments))
-            outside[visible] = shapely.length(shapely.difference(segments[visible], area_slack))
+            # Only the segments leaving the area have a length outside it (the covers
+            # test on the prepared area is far quicker than the difference it spares).
+            leaving = np.flatnonzero(visible)
+            leaving = leaving[~shapely.covers(area_slack, segments[leaving])]
+            outside[leaving] = shapely.length(shapely.difference(segments[leaving], area_slack))
             if link_point is not None:
                 outside -= self._link_allowance_m(link_point, first, second, segments, lengths,
                                                   visible, area_slack)
