@@ -17,6 +17,7 @@ takeovers, beside the link threads).
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
 import threading
@@ -28,6 +29,16 @@ __all__ = ["ForkPool", "can_fork"]
 
 _WORK: Callable[[Any], Any] | None = None
 """The function the forked workers call: set before they fork, inherited by them."""
+
+
+WORKER_NICENESS = 10
+"""The workers run this much nicer than the caller: the caller's own work goes on while
+they plan (the bargains, whose pieces they are given as they are settled), and it is
+what everything else waits for."""
+
+
+def _start_worker() -> None:
+    os.nice(WORKER_NICENESS)
 
 
 def _call(task: Any) -> Any:
@@ -54,7 +65,7 @@ class ForkPool:
         if can_fork():
             _WORK = work
             self._pool = multiprocessing.get_context("fork").Pool(
-                processes or min(os.cpu_count() or 1, 4))
+                processes or min(os.cpu_count() or 1, 4), initializer=_start_worker)
 
     @property
     def forked(self) -> bool:
@@ -65,10 +76,29 @@ class ForkPool:
             return [self._work(t) for t in tasks]
         return self._pool.map(_call, tasks, chunksize=1)
 
-    def close(self) -> None:
+    def submit(self, task: Any) -> Callable[[], Any]:
+        """``work(task)``, started on a worker now (after the tasks already given); the
+        function returned waits for its result, or raises what the call raised. In
+        this process, the call runs when its result is asked for.
+
+            >>> with ForkPool(abs, processes=2) as pool:
+            ...     result = pool.submit(-4)
+            ...     result()
+            4
+        """
+        if self._pool is None:
+            return functools.partial(self._work, task)
+        return self._pool.apply_async(_call, (task,)).get
+
+    def close(self, discard: bool = False) -> None:
+        """Wait for the workers' tasks, then end them (``discard``: end them now, the
+        tasks not finished with them)."""
         global _WORK
         if self._pool is not None:
-            self._pool.close()
+            if discard:
+                self._pool.terminate()
+            else:
+                self._pool.close()
             self._pool.join()
             self._pool = None
             _WORK = None

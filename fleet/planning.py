@@ -697,18 +697,42 @@ re-cuts every piece and the factors learnt on the old pieces miss the new ones b
 (planned makespan / T* 1.36, 1.50, 1.58 over three rounds on a 4.6 km² star)."""
 
 
+class Valuations:
+    """Every vehicle's :class:`VehicleTimes` for one negotiation, each built once: a
+    negotiation divides again and again (calibration, rebalance, adjustments) with the
+    same vehicles, starts and area, and building one (its way round the area's bends, a
+    visibility graph) took a fifth of a 100-vehicle division's time, each time."""
+
+    def __init__(self, config: FleetConfig, survey: Survey,
+                 starts: Mapping[str, GeoPoint]) -> None:
+        self._config, self._survey, self._starts = config, survey, starts
+        self._times: dict[str, VehicleTimes] = {}
+
+    def times(self, name: str) -> VehicleTimes:
+        times = self._times.get(name)
+        if times is None:
+            survey = self._survey
+            times = VehicleTimes(self._config, self._config.vehicle(name),
+                                 survey.frame.point_to_local(self._starts[name]),
+                                 survey.no_fly_m[name], transit_area_for(survey, name))
+            self._times[name] = times
+        return times
+
+
 def division_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                    names: Sequence[str],
-                   calibration: Mapping[str, float] | None = None) -> list[DivisionAgentSpec]:
+                   calibration: Mapping[str, float] | None = None,
+                   valuations: Valuations | None = None) -> list[DivisionAgentSpec]:
     """One division agent per named vehicle (fleet-file order) with its private estimate,
-    scaled by its ``calibration`` factor (planned seconds over estimated seconds)."""
+    scaled by its ``calibration`` factor (planned seconds over estimated seconds);
+    ``valuations``: the negotiation's, else built for this call."""
+    valuations = valuations or Valuations(config, survey, starts)
     specs = []
     for v in config.vehicles:
         if v.name not in names:
             continue
-        start_m = survey.frame.point_to_local(starts[v.name])
-        times = VehicleTimes(config, v, start_m, survey.no_fly_m[v.name],
-                             transit_area_for(survey, v.name))
+        times = valuations.times(v.name)
+        start_m = times.start_m
         factor = (calibration or {}).get(v.name, 1.0)
         specs.append(DivisionAgentSpec(
             v.name, start_m, _scaled(times.estimate, factor), v.endurance_s,
@@ -778,6 +802,9 @@ def negotiate_ground(
     # A large team plans a hundred missions a round: on every core (see fleet.fork_pool).
     pool = (ForkPool(functools.partial(_plan_task, config, survey, starts))
             if len(active) > PARALLEL_PLANNING_MIN_VEHICLES else None)
+    valuations = Valuations(config, survey, starts)
+    ahead = (PlannedAhead(config, survey, starts, pool)
+             if pool is not None and pool.forked else None)
     try:
         settings = CutSettings(seed=config.negotiation.seed)
         calibration = {n: 1.0 for n in active}
@@ -787,15 +814,16 @@ def negotiate_ground(
         events: dict[int, list[NegotiationEvent]] = {}
         rounds = CALIBRATION_ROUNDS if 1 < len(active) <= CALIBRATED_TEAM_MAX else 1
         for _ in range(rounds):
-            specs = division_specs(config, survey, starts, active, calibration)
+            specs = division_specs(config, survey, starts, active, calibration, valuations)
             recorded: list[NegotiationEvent] = []
-            division = divider(area, specs, settings, recorded.append, coalitions)
+            division = divider(area, specs, settings, recorded.append, coalitions,
+                               on_piece=ahead)
             events[id(division)] = recorded
             total_wall_s += division.wall_time_s
             if division.failure is not None:
                 raise PlanningError(f"the division failed: {division.failure}; check the "
                                     "vehicles' endurance and the area")
-            planned = _planned_times(config, survey, starts, division, pool)
+            planned = _planned_times(config, survey, starts, division, pool, ahead)
             makespan = max(planned.values())
             if best is not None and makespan >= best[0]:
                 # Calibrated by the pieces they had, the estimates missed the new pieces by
@@ -813,11 +841,12 @@ def negotiate_ground(
                       else LARGE_TEAM_REBALANCE_ROUNDS)
             division, planned, wall_s = _rebalance(
                 config, survey, starts, area, division, planned, settings, divider, events,
-                rounds, profiled=len(active) > CALIBRATED_TEAM_MAX, pool=pool)
+                rounds, profiled=len(active) > CALIBRATED_TEAM_MAX, pool=pool,
+                valuations=valuations, ahead=ahead)
             total_wall_s += wall_s
         if len(active) > 1:
             total_wall_s += _adjust_last_cuts(config, survey, starts, division, planned, settings,
-                                              divider, pool)
+                                              divider, pool, valuations, ahead)
         division.wall_time_s = total_wall_s
         for event in events[id(division)]:  # the observer sees the division that is kept
             if observer is not None:
@@ -825,7 +854,8 @@ def negotiate_ground(
         return division_agreement(area, config, active, dropped, division, planned)
     finally:
         if pool is not None:
-            pool.close()
+            # Missions still started (a division that failed) are not waited for.
+            pool.close(discard=ahead is not None and ahead.waiting)
 
 
 class PlannedRate:
@@ -892,7 +922,8 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
                area: Polygon | MultiPolygon, division: Division, planned: dict[str, float],
                settings: CutSettings, divider: Callable[..., Division],
                events: dict[int, list[NegotiationEvent]], rounds: int,
-               profiled: bool, pool: ForkPool | None = None
+               profiled: bool, pool: ForkPool | None = None,
+               valuations: Valuations | None = None, ahead: PlannedAhead | None = None
                ) -> tuple[Division, dict[str, float], float]:
     """Bargain every cut of the division's tree again (same directions, same
     coalitions), each vehicle valuing a piece at the rate its last planned mission
@@ -915,7 +946,7 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
         if max(times.values()) <= (1.0 + BALANCED_WITHIN) * balanced_bound_s(areas, times):
             break  # balanced already: nothing to move
         specs = []
-        for spec in division_specs(config, survey, starts, list(times)):
+        for spec in division_specs(config, survey, starts, list(times), None, valuations):
             # A vehicle without zones is never partial: its valuation needs no polygon.
             zoned = bool(survey.no_fly_m[spec.name])
             rate = PlannedRate(spec.estimate if zoned else None,
@@ -928,13 +959,14 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
             break
         # Vehicles left without a piece stay out; the tree's nodes without them.
         recorded: list[NegotiationEvent] = []
-        again = divider(area, specs, settings, recorded.append, tree=current.tree_of(times))
+        again = divider(area, specs, settings, recorded.append, tree=current.tree_of(times),
+                        on_piece=ahead)
         events[id(again)] = recorded
         wall_s += again.wall_time_s
         if again.failure is not None:
             break
         try:
-            retimed = _planned_times(config, survey, starts, again, pool)
+            retimed = _planned_times(config, survey, starts, again, pool, ahead)
         except PlanningError:
             break
         score = _score(_areas_m2(again), retimed)
@@ -966,7 +998,9 @@ pieces without it, and keeps the better of the two."""
 
 def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                       division: Division, planned: dict[str, float], settings: CutSettings,
-                      divider: Callable[..., Division], pool: ForkPool | None = None) -> float:
+                      divider: Callable[..., Division], pool: ForkPool | None = None,
+                      valuations: Valuations | None = None,
+                      ahead: PlannedAhead | None = None) -> float:
     """Finish the division locally: the vehicle planned to finish last and the coalition
     it was cut from last (the deepest cut where it stood alone; once that group was
     tried, the cut above it; at most :data:`ADJUSTED_GROUP_MAX` vehicles in all) divide
@@ -975,6 +1009,7 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
     division's :func:`_score` drops. The rest of the division stands. At most :data:`ADJUSTMENTS`
     adjustments, or one per ten vehicles. Returns the bargains' wall time (seconds)."""
     wall_s = 0.0
+    valuations = valuations or Valuations(config, survey, starts)
     # The last cut of each vehicle: the one where it is a coalition by itself.
     # Every cut's coalitions together, smallest first: the groups a vehicle was cut in.
     nodes = sorted({frozenset(c.low + c.high) for c in division.cuts}, key=len)
@@ -991,10 +1026,7 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
         holding = [n for n in sorted(group) if n in division.pieces]
         raw = {}
         for n in holding:  # a vehicle left idle has nothing to calibrate by
-            start_m = survey.frame.point_to_local(starts[n])
-            raw[n] = piece_time_estimate(config, config.vehicle(n), start_m,
-                                         survey.no_fly_m[n], transit_area_for(survey, n))(
-                                             Piece(division.pieces[n]))
+            raw[n] = valuations.times(n).estimate(Piece(division.pieces[n]))
         region = as_region(shapely.union_all([division.pieces[n] for n in holding]))
         members = [n for n in sorted(group) if n not in stood_down]
         candidates = [members]
@@ -1008,13 +1040,13 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
         for names in candidates:
             calibration = {n: planned[n] / raw[n].total_s if raw[n].total_s > 0 else 1.0
                            for n in holding if n in names}
-            specs = division_specs(config, survey, starts, names, calibration)
-            local = divider(region, specs, settings)
+            specs = division_specs(config, survey, starts, names, calibration, valuations)
+            local = divider(region, specs, settings, on_piece=ahead)
             wall_s += local.wall_time_s
             if local.failure is not None or not local.pieces:
                 continue
             try:
-                retimed = _planned_times(config, survey, starts, local, pool)
+                retimed = _planned_times(config, survey, starts, local, pool, ahead)
             except PlanningError:
                 # A piece of the new division the planner cannot fly (e.g. a sliver hole
                 # left where the group's pieces met): not a candidate.
@@ -1104,20 +1136,57 @@ _MISSIONS: dict[tuple[object, ...], SurveyMission] = {}
 """Missions planned while calibrating, reused by :func:`plan_missions` (same inputs)."""
 
 
+class PlannedAhead:
+    """Missions started on a :class:`ForkPool`'s workers while the bargains go on: the
+    division's ``on_piece`` (:data:`negotiation.division.recursive.PieceSettled`) hands
+    each piece over as soon as it is settled, and :func:`_planned_times` collects the
+    missions. A 100-vehicle division bargains on one core for seconds while the other
+    idles; its hundred plans then waited for the last cut."""
+
+    def __init__(self, config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                 pool: ForkPool) -> None:
+        self._config, self._survey, self._starts, self._pool = config, survey, starts, pool
+        self._pending: dict[tuple[object, ...], Callable[[], SurveyMission]] = {}
+
+    def __call__(self, name: str, piece: Polygon | MultiPolygon) -> None:
+        key = _mission_key(self._config, self._survey, name, self._starts[name], piece)
+        if key not in _MISSIONS and key not in self._pending:
+            # The key ends with the piece's WKB: what a worker rebuilds it from.
+            self._pending[key] = self._pool.submit((name, key[-1]))
+
+    def started(self, key: tuple[object, ...]) -> bool:
+        return key in self._pending
+
+    @property
+    def waiting(self) -> bool:
+        """Whether some mission started was never collected (a division that failed)."""
+        return bool(self._pending)
+
+    def collect(self, key: tuple[object, ...]) -> SurveyMission:
+        """The mission :meth:`started` for ``key`` (waits for it; raises what its
+        planning raised)."""
+        return self._pending.pop(key)()
+
+
 def _planned_times(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
-                   division: Division, pool: ForkPool | None = None) -> dict[str, float]:
+                   division: Division, pool: ForkPool | None = None,
+                   ahead: PlannedAhead | None = None) -> dict[str, float]:
     """Each piece's planned flight time (seconds), by vehicle; a piece the planner cannot
     fly raises :class:`PlanningError`. ``pool``: plans the missions not planned yet on
     every core (the same missions: the pool's workers run :func:`plan_vehicle_mission`
-    on the same inputs)."""
+    on the same inputs); ``ahead``: those already started while the division went on."""
     keys = {n: _mission_key(config, survey, n, starts[n], piece)
             for n, piece in division.pieces.items()}
     planned: dict[str, SurveyMission] = {n: _MISSIONS[k] for n, k in keys.items()
                                          if k in _MISSIONS}
     missing = [n for n in keys if n not in planned]
     if pool is not None and pool.forked:
-        # The key ends with the piece's WKB: what a worker rebuilds it from.
-        missions = pool.map([(n, keys[n][-1]) for n in missing])
+        results: dict[str, Callable[[], SurveyMission]] = {}
+        for n in missing:
+            results[n] = (functools.partial(ahead.collect, keys[n])
+                          if ahead is not None and ahead.started(keys[n])
+                          else pool.submit((n, keys[n][-1])))
+        missions = [results[n]() for n in missing]
     else:
         missions = [plan_vehicle_mission(config, survey, config.vehicle(n),
                                          division.pieces[n], starts[n]) for n in missing]

@@ -58,8 +58,8 @@ from negotiation.events import (
 )
 from negotiation.messages import Accept, Offer
 
-__all__ = ["CutRecord", "Division", "DivisionAgentSpec", "PieceSeconds", "TreeNode",
-           "divide_area", "oracle_divide"]
+__all__ = ["CutRecord", "Division", "DivisionAgentSpec", "PieceSeconds", "PieceSettled",
+           "TreeNode", "divide_area", "oracle_divide"]
 
 
 @dataclass(frozen=True)
@@ -173,6 +173,12 @@ _SAME_DIRECTION_RAD = 1e-3
 CutFinder = Callable[..., CutResult]
 """``(family, low_at, high_at, low_delta, high_delta, negotiation_id, settings,
 on_move)`` to the cut's :class:`CutResult`."""
+
+PieceSettled = Callable[[str, Region], None]
+"""``(vehicle name, its piece)``, called as soon as the piece's last cut is agreed,
+while the bargains go on below the tree's other nodes: the caller may start work on it
+(the ground station plans its mission meanwhile). Every piece of a division that
+succeeds is told once; a division that fails afterwards keeps none of them."""
 
 
 PROFILE_POINTS = 49
@@ -368,7 +374,8 @@ def _node_directions(node: Region, fraction: float, kept: float | None) -> Itera
 def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSettings,
             finder: CutFinder, observer: Observer | None = None,
             coalition_factors: Mapping[frozenset[str], float] | None = None,
-            tree: Mapping[frozenset[str], TreeNode] | None = None) -> Division:
+            tree: Mapping[frozenset[str], TreeNode] | None = None,
+            on_piece: PieceSettled | None = None) -> Division:
     if not agents:
         raise NegotiationInputError("a division needs at least one vehicle")
     names = [a.name for a in agents]
@@ -397,6 +404,8 @@ def _divide(area: Region, agents: Sequence[DivisionAgentSpec], settings: CutSett
                 if not node.is_empty:
                     division.pieces[m.name] = node
                     division.seconds[m.name] = m.estimate(Piece(node)).total_s
+                    if on_piece is not None:
+                        on_piece(m.name, node)
             continue
         best: tuple[tuple[bool, float], tuple] | None = None
         kept = (tree or {}).get(frozenset(m.name for m in members))
@@ -558,23 +567,24 @@ def _names(names: Sequence[str]) -> str:
 def divide_area(area: Region, agents: Sequence[DivisionAgentSpec],
                 settings: CutSettings | None = None, observer: Observer | None = None,
                 coalition_factors: Mapping[frozenset[str], float] | None = None,
-                tree: Mapping[frozenset[str], TreeNode] | None = None
-                ) -> Division:
+                tree: Mapping[frozenset[str], TreeNode] | None = None,
+                on_piece: PieceSettled | None = None) -> Division:
     """The negotiated division of ``area`` (local metres) among ``agents``; ``observer``
     gets a ``StepSummary`` per agreed cut. ``coalition_factors`` ({member names: factor})
     scale a coalition's balanced finish time: what it learnt from an earlier division
     (its measured time over its estimate), private to the coalition. ``tree``
     (:attr:`Division.tree` of an earlier division) keeps that division's shape: each
-    node tries its earlier direction first, with its earlier coalitions."""
+    node tries its earlier direction first, with its earlier coalitions. ``on_piece``
+    is told each piece as soon as its last cut is agreed (see :data:`PieceSettled`)."""
     return _divide(area, agents, settings or CutSettings(), negotiated_cut, observer,
-                   coalition_factors, tree)
+                   coalition_factors, tree, on_piece)
 
 
 def oracle_divide(area: Region, agents: Sequence[DivisionAgentSpec],
                   settings: CutSettings | None = None, observer: Observer | None = None,
                   coalition_factors: Mapping[frozenset[str], float] | None = None,
-                  tree: Mapping[frozenset[str], TreeNode] | None = None
-                  ) -> Division:
+                  tree: Mapping[frozenset[str], TreeNode] | None = None,
+                  on_piece: PieceSettled | None = None) -> Division:
     """The centralised min-makespan division over the same family and time model."""
     return _divide(area, agents, settings or CutSettings(), oracle_cut, observer,
-                   coalition_factors, tree)
+                   coalition_factors, tree, on_piece)

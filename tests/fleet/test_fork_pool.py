@@ -88,3 +88,75 @@ def test_missions_planned_on_the_pool_are_the_ones_planned_in_process(tmp_path):
     assert out["forked"] is True
     assert out["pooled"] == out["alone"] and len(out["alone"]) == 4
     assert out["same_items"]
+
+
+def test_a_task_submitted_runs_at_once_on_a_nicer_worker_and_discarding_ends_it(tmp_path):
+    """``submit`` starts the call at once in another process, which runs nicer than the
+    caller (whose bargains the workers must not slow); ``close(discard=True)`` does not
+    wait for a task still running (a division that failed: its pieces' missions)."""
+    out = _run("""
+        import json, os, time
+        from fleet.fork_pool import ForkPool, WORKER_NICENESS
+
+        def work(task):
+            if task == "sleep":
+                time.sleep(30)
+            return (os.getpid(), os.nice(0))
+
+        pool = ForkPool(work, processes=2)
+        began = time.monotonic()
+        result = pool.submit("who")
+        pid, niceness = result()
+        pool.submit("sleep")
+        pool.close(discard=True)
+        print(json.dumps({"other": pid != os.getpid(), "nicer": niceness - os.nice(0),
+                          "expected": WORKER_NICENESS, "closed_s": time.monotonic() - began}))
+    """, tmp_path)
+    assert out["other"] and out["nicer"] == out["expected"] > 0
+    assert out["closed_s"] < 10.0
+
+
+def test_pieces_planned_while_the_division_goes_on_are_the_missions_planned_after(tmp_path):
+    """A division hands each piece to the pool as soon as it is settled (``on_piece``):
+    every piece once, the missions started before the last cut is agreed, and the
+    planned times collected afterwards are those planned in process, to the bit."""
+    out = _run("""
+        import functools, json
+        from pathlib import Path
+        from fleet_files import write_fleet
+        from fleet.config import load_fleet
+        from fleet.fork_pool import ForkPool
+        from fleet.negotiation_inputs import load_survey, starts_from_config
+        import fleet.planning as fp
+        from negotiation.division.bargain import CutSettings
+        from negotiation.division.recursive import divide_area
+
+        config = load_fleet(write_fleet(Path("."), vehicles=4))
+        survey = load_survey(config)
+        starts = starts_from_config(config, survey)
+        names = [v.name for v in config.vehicles]
+        specs = fp.division_specs(config, survey, starts, names)
+        with ForkPool(functools.partial(fp._plan_task, config, survey, starts),
+                      processes=2) as pool:
+            ahead = fp.PlannedAhead(config, survey, starts, pool)
+            told = []
+
+            def on_piece(name, piece):
+                told.append(name)
+                ahead(name, piece)
+
+            division = divide_area(survey.area_m, specs, CutSettings(seed=1),
+                                   on_piece=on_piece)
+            started = all(ahead.started(fp._mission_key(config, survey, n, starts[n], p))
+                          for n, p in division.pieces.items())
+            pooled = fp._planned_times(config, survey, starts, division, pool, ahead)
+            waiting = ahead.waiting
+        fp._MISSIONS.clear()
+        alone = fp._planned_times(config, survey, starts, division)
+        print(json.dumps({"told": sorted(told), "pieces": sorted(division.pieces),
+                          "started": started, "waiting": waiting,
+                          "pooled": pooled, "alone": alone}))
+    """, tmp_path)
+    assert out["told"] == out["pieces"] and len(out["pieces"]) == 4
+    assert out["started"] and not out["waiting"]
+    assert out["pooled"] == out["alone"]

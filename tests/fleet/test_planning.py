@@ -383,3 +383,33 @@ def test_a_planned_rates_profile_is_its_pieces_estimate():
             side = family.split(float(u))[0 if low else 1]
             assert seconds == pytest.approx(rate.estimate(Piece(side)).total_s, rel=0.01)
         assert not profile.partial.any()
+
+
+def test_a_negotiation_builds_each_vehicles_valuation_once(tmp_path, monkeypatch):
+    """Calibration rounds, the rebalance and the adjustments divide again and again with
+    the same vehicles and starts: each vehicle's private valuation (its way round the
+    area's bends) is built once per negotiation, not once per division."""
+    import fleet.planning as planning
+    from negotiation.division.recursive import divide_area
+
+    built: list[str] = []
+    original = planning.VehicleTimes.__init__
+
+    def counting(self, config, vehicle, *args, **kwargs):
+        built.append(vehicle.name)
+        original(self, config, vehicle, *args, **kwargs)
+
+    divisions = []
+
+    def counting_divider(*args, **kwargs):
+        divisions.append(1)
+        return divide_area(*args, **kwargs)
+
+    monkeypatch.setattr(planning.VehicleTimes, "__init__", counting)
+    config = load_fleet(write_fleet(tmp_path, vehicles=3))
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    agreement = negotiate_ground(config, survey, starts, divider=counting_divider)
+    assert agreement.outcome.value == "agreed"
+    assert len(divisions) >= 2
+    assert sorted(built) == sorted(v.name for v in config.vehicles)
