@@ -289,14 +289,24 @@ class GeodesicDistances:
         first = np.flatnonzero(np.r_[True, to[1:] != to[:-1]])
         ends = np.r_[first[1:], len(to)]
         best = np.full(len(points), np.inf)
-        candidate = first.copy()
-        while len(candidate):
-            ways = shapely.linestrings(np.stack([via_points[candidate], points[to[candidate]]],
-                                                axis=1))
+        # Rounds of 1, 2, 4, … ways per point still unresolved: a few rounds of shapely
+        # calls, not one per way tried (a point behind a hole tried a dozen), and at
+        # most twice the covers tests of trying them one by one.
+        batch = 1
+        while len(first):
+            count = np.minimum(ends - first, batch)
+            owner = np.repeat(np.arange(len(first)), count)
+            tried = first[owner] + (np.arange(len(owner)) - np.repeat(np.cumsum(count) - count,
+                                                                      count))
+            ways = shapely.linestrings(np.stack([via_points[tried], points[to[tried]]], axis=1))
             flyable = shapely.covers(self._area_slack, ways)
-            best[to[candidate[flyable]]] = cost[candidate[flyable]]
-            nxt = candidate[~flyable] + 1
-            alive = nxt < ends[~flyable]
-            candidate, ends = nxt[alive], ends[~flyable][alive]
+            # Each point's first flyable way of its batch is its cheapest.
+            hit = np.full(len(first), len(tried))
+            np.minimum.at(hit, owner[flyable], np.flatnonzero(flyable))
+            found = hit < len(tried)
+            best[to[tried[hit[found]]]] = cost[tried[hit[found]]]
+            left = ~found & (first + count < ends)
+            first, ends = (first + count)[left], ends[left]
+            batch *= 2
         result[hidden] = best[hidden]
         return result
