@@ -73,8 +73,33 @@ distance to the area plus this, at no penalty (:meth:`VisibilityGraph._link_allo
 an oblique way in, not a way round across a bay."""
 
 
+def way_in_m(area: Polygon | MultiPolygon, point_m: tuple[float, float],
+             inset_m: float) -> np.ndarray:
+    """For a point outside ``area``: the area's nearest point to it, moved ``inset_m``
+    on into the area, as a ``(1, 2)`` node (``(0, 2)`` for a point inside).
+
+    Without it, an outside start whose straight way to a pass runs along the boundary
+    (its first stretch outside longer than the link allowance) could only enter at a
+    corner of the area: a quad parked 40 m off a strip's long side flew to the strip's
+    far corner and back, 2.7 km for a piece 360 m away.
+
+        >>> from shapely.geometry import box
+        >>> way_in_m(box(0, 0, 100, 100), (50.0, -40.0), 0.05).round(3).tolist()
+        [[50.0, 0.05]]
+    """
+    origin = Point(float(point_m[0]), float(point_m[1]))
+    reach_m = float(shapely.distance(origin, area))
+    if reach_m <= 0.0:
+        return np.empty((0, 2))
+    _, nearest = shapely.shortest_line(origin, area).coords
+    toward = (np.asarray(nearest) - np.asarray(point_m, dtype=float)) / reach_m
+    return (np.asarray(nearest) + inset_m * toward).reshape(1, 2)
+
+
 class VisibilityGraph:
-    """All-pairs shortest paths among ``points`` (indices 0..k-1) through the free space."""
+    """All-pairs shortest paths among ``points`` (indices 0..k-1) through the free space;
+    a ``link_point`` outside the area also has its way in (:func:`way_in_m`) as a node.
+    """
 
     def __init__(
         self,
@@ -97,6 +122,8 @@ class VisibilityGraph:
         else:
             domain_slack = area_slack
         corners = inset_corners(area, inset_m, reflex_only=not allow_outside)
+        if link_point is not None:
+            corners = np.vstack([corners, way_in_m(area, points[link_point], inset_m)])
         if blocked is not None and not blocked.is_empty:
             # No-fly zones: never crossed, inside or outside the area; paths bend round
             # their corners (moved off them into the free space).

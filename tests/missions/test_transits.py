@@ -34,6 +34,25 @@ def test_a_start_outside_its_piece_goes_in_obliquely_instead_of_round_the_piece(
     assert np.hypot(*(points[-1] - points[-2])) < 260.0  # straight home
 
 
+def test_a_start_off_a_long_side_goes_in_across_it_not_round_a_far_corner():
+    """A quad parked 40 m off a strip's long side, its piece 500 m down the strip: the
+    straight way to the piece runs outside along the side (far beyond the link
+    allowance), so it goes in across the side and on inside. With only the area's corners
+    to bend at, it flew to the strip's far corner and back (bench_division's strip-07:
+    2.7 km of transit for a piece 360 m away, twice its estimated time)."""
+    strip = box(0, 0, 2000, 200)
+    piece = box(1000, 0, 1300, 30)  # along the side: no oblique way in within allowance
+    start = (1800.0, -40.0)
+    mission = plan_survey(piece, SwathSpacing(10.0), start, altitude_m=40.0, speed_m_s=8.0,
+                          transit_area_m=strip)
+    e = mission.estimates
+    # Out 540 m and home from the piece's far end 840 m (round the far corner: 2365 m).
+    assert e.path_length_m - e.survey_path_length_m < 1400.0
+    assert mission.waypoints_m[:, 0].max() <= 1800.0 + 1.0  # never towards the far corner
+    assert np.hypot(*(mission.waypoints_m[1] - mission.waypoints_m[0])) < 41.0  # in across
+    assert LineString(mission.waypoints_m).difference(strip.buffer(0.5)).length < 2 * 41.0
+
+
 def test_the_link_allowance_does_not_let_a_transit_cross_a_bay():
     # A start in the C's bay 20 m below the upper arm: the straight way to the lower
     # arm crosses 180 m of the bay, beyond the way-in allowance (2 x 20 + 25 m), so it
