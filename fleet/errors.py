@@ -1,5 +1,5 @@
 """The fleet package's own errors, raised where the problem is found and printed by the
-CLI as one line. Which exit code each means is in :data:`fleet.exit_codes.EXCEPTION_CODES`
+CLI as one line. Which exit code each means is in :data:`fleet.error_codes.EXCEPTION_CODES`
 (the one table, with every other package's errors)."""
 
 from __future__ import annotations

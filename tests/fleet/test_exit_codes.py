@@ -10,7 +10,13 @@ import pytest
 from fleet_files import write_fleet
 
 from fleet.config import ConfigError
-from fleet.error_codes import EXCEPTION_CODES, error_line, exit_code_for
+from fleet.error_codes import (
+    EXCEPTION_CODES,
+    class_name,
+    error_line,
+    exception_class,
+    exit_code_for,
+)
 from fleet.errors import KeyFileError, LinkFailure, UploadFailure, UsageError
 from fleet.exit_codes import ExitCode
 from fleet.onboard.agent_process import EXIT_CODES, AgentStatus
@@ -52,9 +58,27 @@ def test_an_unexpected_error_is_a_bug_report_never_a_configuration_error():
 
 def test_the_table_rows_are_reachable_in_order():
     # A row after a row of one of its base classes would never match.
-    kinds = [kind for kind, _ in EXCEPTION_CODES]
+    kinds = [exception_class(name) for name, _ in EXCEPTION_CODES]
     for i, later in enumerate(kinds):
         assert not any(issubclass(later, earlier) for earlier in kinds[:i]), later
+
+
+def test_every_row_names_the_class_where_it_is_defined():
+    # The rows are names (the CLI starts without importing the packages): a class that
+    # moves or is renamed must fail here, not turn its errors into "internal error".
+    for name, _ in EXCEPTION_CODES:
+        assert class_name(exception_class(name)) == name
+
+
+def test_the_command_line_starts_without_the_packages():
+    # fleet --help and the codes of the table, without shapely, pyproj, Rerun or
+    # pymavlink (1.6 s before the first line of any command).
+    script = ("import sys, fleet.cli; fleet.cli.build_parser().format_help(); "
+              "print(sorted(m for m in ('shapely', 'pyproj', 'rerun', 'pymavlink') "
+              "if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60, check=True)
+    assert done.stdout.strip() == "[]"
 
 
 def test_the_agent_uses_the_same_codes():
