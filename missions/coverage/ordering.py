@@ -113,8 +113,8 @@ def _two_opt(start: np.ndarray, transit: np.ndarray, end: np.ndarray, inner: np.
         unvisited.discard(node // VARIANTS)
         cost_from = transit[node]
     for _ in range(20):
-        sequence = _reverse_segments(sequence, start, transit, end)
-        sequence = _move_cells(sequence, start, transit, end)
+        sequence = _reverse_segments(sequence, start, transit, end, inner)
+        sequence = _move_cells(sequence, start, transit, end, inner)
         _, revised = _viterbi([node // VARIANTS for node in sequence], start, transit, end, inner)
         if revised == sequence:
             break
@@ -123,36 +123,52 @@ def _two_opt(start: np.ndarray, transit: np.ndarray, end: np.ndarray, inner: np.
 
 
 def _reverse_segments(sequence: list[int], start: np.ndarray, transit: np.ndarray,
-                      end: np.ndarray) -> list[int]:
+                      end: np.ndarray, inner: np.ndarray) -> list[int]:
     """2-opt: reverse stretches of the tour while that shortens it.
 
-    Variants come in pairs flown in opposite directions (``node ^ 1``), and transit
-    costs are symmetric (exit of a to entry of b = entry of b's reverse to ... a's
-    reverse), so reversing a stretch only changes the two legs at its ends.
+    Reversing a stretch flies each of its cells the other way (variant ``node ^ 1``) in
+    the opposite order: the two legs at its ends change, and so do the legs inside it
+    and its cells' own costs where flying a cell one way differs from the other (a fixed
+    wing's one-way cells and returns; a tour judged on the end legs alone reversed
+    such a stretch back and forth for ever). Every stretch from ``i`` is judged at once;
+    the best is taken while it saves.
     """
     count = len(sequence)
     improved = True
     while improved:
         improved = False
         for i in range(count):
-            before = start[sequence[i]] if i == 0 else transit[sequence[i - 1], sequence[i]]
-            for j in range(i, count):
-                after = (
-                    end[sequence[j]] if j == count - 1 else transit[sequence[j], sequence[j + 1]]
-                )
-                first, last = sequence[j] ^ 1, sequence[i] ^ 1
-                new_before = start[first] if i == 0 else transit[sequence[i - 1], first]
-                new_after = end[last] if j == count - 1 else transit[last, sequence[j + 1]]
-                if new_before + new_after < before + after - 1e-9:
-                    sequence[i : j + 1] = [node ^ 1 for node in reversed(sequence[i : j + 1])]
-                    improved = True
-                    before = start[sequence[i]] if i == 0 else transit[sequence[i - 1], sequence[i]]
+            seq = np.asarray(sequence)
+            flipped = seq ^ 1
+            js = np.arange(i, count)
+            last = js == count - 1
+            following = seq[np.minimum(js + 1, count - 1)]
+            if i == 0:
+                before, new_before = start[seq[0]], start[flipped[js]]
+            else:
+                before, new_before = transit[seq[i - 1], seq[i]], transit[seq[i - 1], flipped[js]]
+            after = np.where(last, end[seq[js]], transit[seq[js], following])
+            new_after = np.where(last, end[flipped[i]], transit[flipped[i], following])
+            # Legs k -> k + 1 inside the stretch i..j, as flown and reversed.
+            inside = np.concatenate([[0.0], np.cumsum(transit[seq[i:-1], seq[i + 1:]])])
+            inside_reversed = np.concatenate(
+                [[0.0], np.cumsum(transit[flipped[i + 1:], flipped[i:-1]])])
+            cells = np.cumsum(inner[flipped[i:]] - inner[seq[i:]])
+            with np.errstate(invalid="ignore"):
+                delta = ((new_before + new_after + inside_reversed + cells)
+                         - (before + after + inside))
+            delta = np.where(np.isnan(delta), np.inf, delta)
+            j = int(np.argmin(delta))
+            if delta[j] < -1e-9:
+                sequence[i : i + j + 1] = [int(node) ^ 1 for node in reversed(seq[i : i + j + 1])]
+                improved = True
     return sequence
 
 
 def _move_cells(sequence: list[int], start: np.ndarray, transit: np.ndarray,
-                end: np.ndarray) -> list[int]:
-    """Or-opt: move single cells (either way round) to where they cost least."""
+                end: np.ndarray, inner: np.ndarray) -> list[int]:
+    """Or-opt: move single cells (either way round, its own cost counted) to where they
+    cost least."""
 
     def leg(a: int | None, b: int | None) -> float:
         if a is None and b is None:
@@ -177,7 +193,8 @@ def _move_cells(sequence: list[int], start: np.ndarray, transit: np.ndarray,
                 a = rest[k - 1] if k > 0 else None
                 b = rest[k] if k < len(rest) else None
                 for candidate in (node, node ^ 1):
-                    gain = saving - (leg(a, candidate) + leg(candidate, b) - leg(a, b))
+                    gain = saving - (leg(a, candidate) + leg(candidate, b) - leg(a, b)
+                                     + float(inner[candidate] - inner[node]))
                     if gain > best_gain:
                         best_gain, best_move = gain, (k, candidate)
             if best_move is not None:

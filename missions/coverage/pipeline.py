@@ -273,14 +273,28 @@ def plan_cells(
     choice = [options[0] for options in per_part]
     best = route_for(choice)
     best_cost = cost_of(best)
-    for index, options in enumerate(per_part):
-        for alternative in options[1:]:
-            trial = choice[:index] + [alternative] + choice[index + 1 :]
-            route = route_for(trial)
-            cost = cost_of(route)
-            if cost < best_cost - 1e-6:
-                choice, best, best_cost = trial, route, cost
+    trials = [(index, alternative) for index in _largest_first(area_m)
+              for alternative in per_part[index][1:]][:RUNNER_UP_TRIALS_MAX]
+    for index, alternative in trials:
+        trial = choice[:index] + [alternative] + choice[index + 1 :]
+        route = route_for(trial)
+        cost = cost_of(route)
+        if cost < best_cost - 1e-6:
+            choice, best, best_cost = trial, route, cost
     return best
+
+
+RUNNER_UP_TRIALS_MAX = 12
+"""Runner-up patterns routed at most, the largest parts' first: each trial routes the
+whole area again, and a piece in 24 parts (a grid division's) routed 73 times, minutes
+for one mission. Up to three parts of a wing, and twelve of a multirotor, try them all."""
+
+
+def _largest_first(area_m: Polygon | MultiPolygon) -> list[int]:
+    """The indices of the area's parts (:func:`polygons_of` order), largest first (ties in
+    that order)."""
+    parts = polygons_of(area_m)
+    return sorted(range(len(parts)), key=lambda k: (-parts[k].area, k))
 
 
 #: The most of an area (a fraction) that simplifying its outline to the vehicle's scale

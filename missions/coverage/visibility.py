@@ -73,6 +73,59 @@ distance to the area plus this, at no penalty (:meth:`VisibilityGraph._link_allo
 an oblique way in, not a way round across a bay."""
 
 
+def outside_lengths_m(starts_m: np.ndarray, ends_m: np.ndarray,
+                      region: Polygon | MultiPolygon) -> np.ndarray:
+    """The length of each segment ``starts_m[i] → ends_m[i]`` outside ``region`` (its
+    boundary counts as inside), as ``shapely.difference`` gives it, without a polygon
+    overlay per segment: each segment is cut where it meets one of the region's edges
+    (the edges it may meet found by an STR tree) and each stretch judged by its
+    midpoint. A visibility graph among the corners of a piece in 24 parts has some
+    45,000 segments leaving it: their differences took minutes.
+
+        >>> from shapely.geometry import box
+        >>> region = box(0, 0, 10, 10).union(box(20, 0, 30, 10))
+        >>> outside_lengths_m(np.array([[-5.0, 5.0], [5.0, 5.0], [5.0, 0.0]]),
+        ...                   np.array([[35.0, 5.0], [8.0, 5.0], [25.0, 0.0]]), region).tolist()
+        [20.0, 0.0, 10.0]
+    """
+    a = np.asarray(starts_m, dtype=float).reshape(-1, 2)
+    b = np.asarray(ends_m, dtype=float).reshape(-1, 2)
+    if len(a) == 0:
+        return np.zeros(0)
+    rings = [np.asarray(ring.coords) for part in polygons_of(region)
+             for ring in [part.exterior, *part.interiors]]
+    edge_a = np.vstack([ring[:-1] for ring in rings])
+    edge_b = np.vstack([ring[1:] for ring in rings])
+    tree = shapely.STRtree(cast(np.ndarray, shapely.linestrings(np.stack([edge_a, edge_b],
+                                                                         axis=1))))
+    segment, edge = tree.query(shapely.linestrings(np.stack([a, b], axis=1)),
+                               predicate="intersects")
+    r = b[segment] - a[segment]
+    q, e = edge_a[edge] - a[segment], edge_b[edge] - edge_a[edge]
+    cross = r[:, 0] * e[:, 1] - r[:, 1] * e[:, 0]
+    length2 = np.maximum(np.einsum("ij,ij->i", r, r), 1e-300)
+    crossing = np.abs(cross) > 1e-12 * np.sqrt(length2 * np.einsum("ij,ij->i", e, e))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        at = np.where(crossing, (q[:, 0] * e[:, 1] - q[:, 1] * e[:, 0]) / cross, np.nan)
+    # An edge along the segment: its two ends, where the stretch on the boundary begins
+    # and ends.
+    along = ~crossing
+    near = np.einsum("ij,ij->i", q, r)[along] / length2[along]
+    far = np.einsum("ij,ij->i", q + e, r)[along] / length2[along]
+    owners = np.concatenate([np.arange(len(a)), segment[crossing], segment[along],
+                             segment[along], np.arange(len(a))])
+    cuts = np.clip(np.concatenate([np.zeros(len(a)), at[crossing], near, far,
+                                   np.ones(len(a))]), 0.0, 1.0)
+    order = np.lexsort((cuts, owners))
+    owners, cuts = owners[order], cuts[order]
+    same = owners[1:] == owners[:-1]
+    lo, hi, who = cuts[:-1][same], cuts[1:][same], owners[:-1][same]
+    mid = a[who] + 0.5 * (lo + hi)[:, None] * (b[who] - a[who])
+    out = ~shapely.intersects_xy(region, mid[:, 0], mid[:, 1])
+    span = (hi - lo) * np.hypot(*(b[who] - a[who]).T)
+    return np.bincount(who[out], weights=span[out], minlength=len(a))
+
+
 def way_in_m(area: Polygon | MultiPolygon, point_m: tuple[float, float],
              inset_m: float) -> np.ndarray:
     """For a point outside ``area``: the area's nearest point to it, moved ``inset_m``
@@ -153,7 +206,8 @@ class VisibilityGraph:
             # test on the prepared area is far quicker than the difference it spares).
             leaving = np.flatnonzero(visible)
             leaving = leaving[~shapely.covers(area_slack, segments[leaving])]
-            outside[leaving] = shapely.length(shapely.difference(segments[leaving], area_slack))
+            outside[leaving] = outside_lengths_m(self.nodes[first[leaving]],
+                                                 self.nodes[second[leaving]], area_slack)
             if link_point is not None:
                 outside -= self._link_allowance_m(link_point, first, second, segments, lengths,
                                                   visible, area_slack)

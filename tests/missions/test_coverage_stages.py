@@ -232,6 +232,34 @@ def test_exact_ordering_matches_brute_force(cells):
     assert _tour_cost(found, start, transit, end, inner) == pytest.approx(best)
 
 
+@pytest.mark.timeout(60)
+def test_heuristic_ordering_ends_on_cells_whose_two_ways_differ():
+    """Beyond the exact limit, on cells whose ways differ (a fixed wing's one-way cells:
+    a cell and its reverse cost differently, inside and between): the search ends (it
+    had reversed one stretch back and forth for ever, a 24-part piece never planned)
+    and its tour is near the exact one."""
+    from missions.coverage.ordering import _held_karp, _two_opt
+
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        cells = 11
+        nodes = cells * VARIANTS
+        # Each cell: two patterns, each flown either way (variant ^ 1: the ends swapped).
+        ends = rng.uniform(0, 1000, (cells * 2, 2, 2))
+        points = np.stack([ends[n // 2] if n % 2 == 0 else ends[n // 2][::-1]
+                           for n in range(nodes)])  # each node's entry and exit
+        transit = np.hypot(*(points[:, None, 1] - points[None, :, 0]).transpose(2, 0, 1))
+        transit *= rng.uniform(1.0, 1.6, transit.shape)  # one way dearer than the other
+        start = np.hypot(*points[:, 0].T) * rng.uniform(1.0, 1.3, nodes)
+        end = np.hypot(*points[:, 1].T)
+        inner = rng.uniform(100.0, 400.0, nodes)
+        found = _two_opt(start, transit, end, inner, cells)
+        exact = _held_karp(start, transit, end, inner, cells)
+        assert sorted(n // VARIANTS for n in found) == list(range(cells))
+        assert (_tour_cost(found, start, transit, end, inner)
+                <= 1.25 * _tour_cost(exact, start, transit, end, inner))
+
+
 def test_heuristic_ordering_visits_every_cell_once():
     rng = np.random.default_rng(11)
     cells = 14
