@@ -112,3 +112,29 @@ def test_geodesic_distances_round_a_hole_are_the_shortest_flyable_ways():
                    if np.isfinite(c) and slack.covers(LineString([tuple(n), tuple(point)]))]
         best = min(options, default=np.inf)
         assert (np.isinf(way) and np.isinf(best)) or abs(way - best) < 1e-6, (point, way, best)
+
+
+def test_the_length_outside_is_the_differences_on_random_regions_and_segments():
+    """outside_lengths_m (segments cut at the region's edges) against shapely's
+    difference, segment by segment: random unions of boxes and discs, some holed,
+    segments crossing them, along their edges and through their corners."""
+    import shapely
+    from shapely.geometry import Point
+
+    from missions.coverage.visibility import outside_lengths_m
+
+    rng = np.random.default_rng(3)
+    for trial in range(12):
+        corners = rng.uniform(0, 200, (int(rng.integers(1, 9)), 2))
+        parts = [box(*c, *(c + rng.uniform(5, 40, 2))) for c in corners]
+        region = shapely.union_all([*parts, Point(rng.uniform(0, 200, 2)).buffer(20.0)])
+        if trial % 3 == 0:
+            region = region.difference(Point(100, 100).buffer(15.0))
+        a = rng.uniform(-20, 220, (400, 2))
+        b = rng.uniform(-20, 220, (400, 2))
+        ring = np.asarray(parts[0].exterior.coords)
+        a[:4], b[:4] = ring[:4], ring[1:5]  # along the first box's edges
+        a[4], b[4] = ring[0] - 10.0, ring[2] + 10.0  # through two of its corners
+        expected = shapely.length(shapely.difference(
+            shapely.linestrings(np.stack([a, b], axis=1)), region))
+        assert np.allclose(outside_lengths_m(a, b, region), expected, atol=1e-6)
