@@ -378,8 +378,9 @@ def main(argv: list[str] | None = None) -> int:
         for case in suite(args.quick):
             row = run_case(Path(tmp), case)
             rows.append(row)
-            if not args.json:
-                print(json.dumps(row), flush=True)
+            # With --json the one object comes at the end; the cases as they finish go
+            # to stderr (a full run takes minutes).
+            print(json.dumps(row), flush=True, file=sys.stderr if args.json else sys.stdout)
     result = summary(rows)
     if args.json:
         print(json.dumps(result, indent=1))
