@@ -416,3 +416,38 @@ def test_a_negotiation_builds_each_vehicles_valuation_once(tmp_path, monkeypatch
     assert agreement.outcome.value == "agreed"
     assert len(divisions) >= 2
     assert sorted(built) == sorted(v.name for v in config.vehicles)
+
+
+def test_an_adjustment_never_divides_a_group_whose_pieces_no_longer_meet(tmp_path):
+    """A group inside one that an earlier adjustment divided again holds pieces that
+    need not meet: dividing them would leave a vehicle a piece in parts (holed-34 of
+    bench_division, 64 vehicles: two pieces in two parts each). Here the node of the
+    outer two of three strips, the last to finish among them: it is passed over, and
+    every piece stays in one part."""
+    import fleet.planning as planning
+    from negotiation.division.recursive import CutRecord, Division, divide_area
+    from negotiation.events import Outcome
+
+    config, survey, starts, names, settings = _zoneless(write_fleet(tmp_path, vehicles=3))
+    minx, miny, maxx, maxy = survey.area_m.bounds
+    width = (maxx - minx) / 3.0
+    strips = [survey.area_m.intersection(shapely.box(minx + k * width, miny - 1.0,
+                                                     minx + (k + 1) * width, maxy + 1.0))
+              for k in range(3)]
+    a, b, c = names
+    division = Division(Outcome.AGREED, {a: strips[0], b: strips[1], c: strips[2]},
+                        {a: 1.0, b: 1.0, c: 1.0}, cuts=[
+                            CutRecord(0, (a, c), (b,), 0.0, 0.5, ((0, 0), (0, 1)), 1, 1, 1),
+                            CutRecord(1, (a,), (c,), 0.0, 0.5, ((0, 0), (0, 1)), 1, 1, 1)])
+    planned = planning._planned_times(config, survey, starts, division)
+    planned[c] = 10.0 * max(planned.values())  # c finishes last: its group {a, c} first
+    regions = []
+
+    def recording_divider(region, *args, **kwargs):
+        regions.append(region)
+        return divide_area(region, *args, **kwargs)
+
+    planning._adjust_last_cuts(config, survey, starts, division, planned, settings,
+                               recording_divider)
+    assert regions and all(r.geom_type == "Polygon" for r in regions)
+    assert all(p.geom_type == "Polygon" for p in division.pieces.values())
