@@ -38,6 +38,10 @@ from negotiation.events import NegotiationEvent
 __all__ = ["PlannedFleet", "PlanningWorker", "PlanningWorkerError"]
 
 
+WORKER_EXIT_WAIT_S = 2.0
+"""How long a planning process whose pipe closed is given to end, for its exit status."""
+
+
 class PlanningWorkerError(PlanningError):
     """The planning process ended before it answered (a failure of the plan itself is
     the worker's :class:`fleet.planning.PlanningError`, raised again as it was)."""
@@ -98,7 +102,12 @@ class PlanningWorker:
             stdin.flush()
             ok, answer = pickle.load(stdout)
         except (OSError, EOFError, pickle.UnpicklingError) as exc:
-            code = self._process.poll()
+            # Its pipe closes as it dies, a moment before its exit status is there to
+            # read (a loaded machine gave "EOFError" for a SIGKILL): wait for it briefly.
+            try:
+                code: int | None = self._process.wait(timeout=WORKER_EXIT_WAIT_S)
+            except subprocess.TimeoutExpired:
+                code = None
             why = f"exit {code}" if code is not None else type(exc).__name__
             raise PlanningWorkerError(
                 f"the planning process ended before it answered ({why}); its error, if "
