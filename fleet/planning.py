@@ -70,6 +70,7 @@ from negotiation.division import (
     SideSeconds,
     as_region,
     divide_area,
+    in_parts_beyond,
     line_stretches,
 )
 from negotiation.events import NegotiationEvent, Outcome
@@ -1024,15 +1025,15 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
             return wall_s
         tried.add(group)
         holding = [n for n in sorted(group) if n in division.pieces]
-        raw = {}
-        for n in holding:  # a vehicle left idle has nothing to calibrate by
-            raw[n] = valuations.times(n).estimate(Piece(division.pieces[n]))
         region = as_region(shapely.union_all([division.pieces[n] for n in holding]))
-        if _parts_beyond_the_area(region, survey.area_m):
+        if in_parts_beyond(region, polygons_of(survey.area_m)):
             # A group inside one an earlier adjustment divided again: its pieces need not
             # meet any more, and dividing them would leave a vehicle a piece in parts
             # (holed-34, 64 vehicles: two pieces in two parts each).
             continue
+        raw = {}
+        for n in holding:  # a vehicle left idle has nothing to calibrate by
+            raw[n] = valuations.times(n).estimate(Piece(division.pieces[n]))
         members = [n for n in sorted(group) if n not in stood_down]
         candidates = [members]
         if (len(holding) > 1
@@ -1081,25 +1082,6 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
         division.wire_bytes += local.wire_bytes
         planned.update(retimed)
     return wall_s
-
-
-def _parts_beyond_the_area(region: Polygon | MultiPolygon,
-                           area: Polygon | MultiPolygon) -> bool:
-    """Whether ``region`` is in more parts than the parts of ``area`` it covers (a piece
-    of it would be in parts where the area is not).
-
-        >>> from shapely.geometry import box
-        >>> field = box(0, 0, 100, 10)
-        >>> _parts_beyond_the_area(box(0, 0, 10, 10).union(box(50, 0, 60, 10)), field)
-        True
-        >>> _parts_beyond_the_area(box(0, 0, 60, 10), field)
-        False
-    """
-    parts = polygons_of(region)
-    if len(parts) <= 1:
-        return False
-    covered = sum(1 for part in polygons_of(area) if part.intersection(region).area > 1.0)
-    return len(parts) > covered
 
 
 def _learn(division: Division, planned: Mapping[str, float], areas: Mapping[str, float],

@@ -7,7 +7,13 @@ the choice of the family.
 """
 
 from negotiation.division.bargain import CutSettings
-from negotiation.division.pieces import Piece, SideLines, as_region, line_stretches
+from negotiation.division.pieces import (
+    Piece,
+    SideLines,
+    as_region,
+    in_parts_beyond,
+    line_stretches,
+)
 from negotiation.division.recursive import (
     Division,
     DivisionAgentSpec,
@@ -37,6 +43,7 @@ __all__ = [
     "as_region",
     "balanced_seconds",
     "divide_area",
+    "in_parts_beyond",
     "line_stretches",
     "oracle_divide",
 ]

@@ -56,6 +56,29 @@ def parts_of(geometry: BaseGeometry) -> list[Polygon]:
     return polygons
 
 
+def in_parts_beyond(side: BaseGeometry, area_parts: Sequence[Polygon]) -> bool:
+    """Whether ``side`` is in more parts than the parts of the area (``area_parts``, its
+    :func:`parts_of`) it overlaps: a piece in parts where the area is not.
+
+        >>> from shapely.geometry import box
+        >>> field = [box(0, 0, 100, 10)]
+        >>> in_parts_beyond(box(0, 0, 10, 10).union(box(50, 0, 60, 10)), field)
+        True
+        >>> in_parts_beyond(box(0, 0, 60, 10), field)
+        False
+        >>> in_parts_beyond(box(0, 0, 10, 10).union(box(50, 0, 60, 10)),
+        ...                 [box(0, 0, 20, 10), box(40, 0, 100, 10)])  # one in each
+        False
+    """
+    parts = parts_of(side)
+    if len(parts) <= 1:
+        return False
+    if len(area_parts) == 1:
+        return True
+    touched = sum(1 for p in area_parts if p.intersection(side).area > _SLIVER_M2)
+    return len(parts) > touched
+
+
 def as_region(geometry: BaseGeometry) -> Region:
     """``geometry`` as a Polygon or MultiPolygon without noise parts (may be empty)."""
     polygons = parts_of(geometry)
@@ -240,8 +263,8 @@ class CutFamily:
         margin = 1.0 + float(np.ptp(along) + np.ptp(across))
         self._t_min, self._t_max = float(across.min()) - margin, float(across.max()) + margin
         self._below = self.s_min - margin
-        self._components = len(parts_of(region))
         self._parts = parts_of(region)
+        self._components = len(self._parts)
         self._splits: dict[float, tuple[Region, Region, bool]] = {}
         self._sides: dict[bool, SideLines] = {}
 
@@ -309,13 +332,7 @@ class CutFamily:
 
     def _valid(self, side: Region) -> bool:
         """Connected, or no more parts than the area parts it touches."""
-        parts = parts_of(side)
-        if len(parts) <= 1:
-            return True
-        if self._components == 1:
-            return False
-        touched = sum(1 for p in self._parts if p.intersection(side).area > _SLIVER_M2)
-        return len(parts) <= touched
+        return not in_parts_beyond(side, self._parts)
 
     def split(self, u: float) -> tuple[Region, Region, bool]:
         """(low side, high side, valid) at cut ``u`` (clipped to [0, 1]); cached."""
