@@ -339,31 +339,28 @@ class _TurnLegs:
                           self.start + back])
 
 
-def _turn_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
-                    low_m: float, pattern: WingPattern,
+def _turn_extension(turn: _TurnLegs, low_m: float, pattern: WingPattern,
                     then_m: np.ndarray | None = None) -> float | None:
     """:func:`_search_extension` from the settle distance, or from
     :data:`BULB_RUN_IN_FACTOR` times it for a bulb turn when that fits."""
-    offset = np.asarray(start, dtype=float) - np.asarray(end, dtype=float)
+    direction = turn.direction
+    offset = np.asarray(turn.start, dtype=float) - np.asarray(turn.end, dtype=float)
     lateral = abs(float(offset[0] * direction[1] - offset[1] * direction[0]))
     if lateral < 2.0 * pattern.radius_m - GEOMETRY_TOLERANCE_M:
-        longer = _search_extension(end, start, direction, BULB_RUN_IN_FACTOR * pattern.settle_m,
+        longer = _search_extension(turn, BULB_RUN_IN_FACTOR * pattern.settle_m,
                                    pattern.settle_m, pattern, then_m)
         if longer is not None:
             return longer
-    return _search_extension(end, start, direction, pattern.settle_m, low_m, pattern, then_m)
+    return _search_extension(turn, pattern.settle_m, low_m, pattern, then_m)
 
 
-def _search_extension(end: np.ndarray, start: np.ndarray, direction: np.ndarray,
-                      want_m: float, low_m: float, pattern: WingPattern,
+def _search_extension(turn: _TurnLegs, want_m: float, low_m: float, pattern: WingPattern,
                       then_m: np.ndarray | None = None) -> float | None:
-    """How far past ``end`` (negative: before it) the turn to ``start`` can begin and
-    stay in the allowed space: ``want_m`` if it fits, else the largest fitting value
-    down to ``low_m`` (bisection), None if not even that fits. ``then_m``, the far
-    end of the next pass, makes that pass's leg part of the check (a one-way cell's
-    return, which is not inside the cell by construction)."""
-
-    turn = _TurnLegs(end, start, direction, pattern.radius_m)
+    """How far past the turn's ``end`` (negative: before it) it can begin towards its
+    ``start`` and stay in the allowed space: ``want_m`` if it fits, else the largest
+    fitting value down to ``low_m`` (bisection), None if not even that fits.
+    ``then_m``, the far end of the next pass, makes that pass's leg part of the check
+    (a one-way cell's return, which is not inside the cell by construction)."""
 
     def fits(ext: float) -> bool:
         legs = turn.at(ext)
@@ -456,8 +453,8 @@ def _return(start: np.ndarray, end: np.ndarray, direction: np.ndarray, across: n
     for offset in (2.0 * pattern.radius_m, -2.0 * pattern.radius_m):
         back_start, far = end + offset * across, start + offset * across
         # The U-turn is checked with the first half of the return; all of it below.
-        ext = _turn_extension(end, back_start, direction, low, pattern,
-                              0.5 * (back_start + far))
+        ext = _turn_extension(_TurnLegs(end, back_start, direction, pattern.radius_m), low,
+                              pattern, 0.5 * (back_start + far))
         if ext is None:
             continue
         flown_from = back_start + min(ext, 0.0) * direction
@@ -497,8 +494,8 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         direction = passes[t].direction
         # Turns pulled in from both ends of a pass leave at least a tenth of it.
         low = -0.45 * min(lengths[t], lengths[t + 1])
-        chosen = _turn_extension(ends[t], starts[t + 1], direction, low, pattern,
-                                 ends[t + 1] if check_leg[t + 1] else None)
+        turn = _TurnLegs(ends[t], starts[t + 1], direction, pattern.radius_m)
+        chosen = _turn_extension(turn, low, pattern, ends[t + 1] if check_leg[t + 1] else None)
         if chosen is None:
             # No turn at this radius fits (both ends on a pond's shore, a thin cell): the
             # waypoints go round inside the allowed space and the plane's real turn
@@ -507,8 +504,7 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
             turns.append(pattern.detour(ends[t], starts[t + 1]))
             continue
         end_ext[t], start_ext[t + 1] = chosen, chosen
-        turns.append(_TurnLegs(ends[t], starts[t + 1], direction,
-                               pattern.radius_m).at(chosen)[2:-2])
+        turns.append(turn.at(chosen)[2:-2])
 
     def lead(point: np.ndarray, direction: np.ndarray, want_m: float = settle) -> float:
         """Run-in before the first pass / run-out after the last, as far as allowed."""
