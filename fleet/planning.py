@@ -42,6 +42,7 @@ from missions.coverage import (
     plan_survey,
     polygons_of,
 )
+from missions.coverage.pipeline import turn_space_m
 from missions.files import (
     VehicleShapes,
     write_geojson,
@@ -1314,6 +1315,7 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
             land_start=vehicle.land_start,
             keep_out_m=shapely.union_all(list(zones)) if zones else None,
             transit_area_m=transit_area,
+            way_out_area_m=way_out_area,
         )
 
     def plan_any_width(turnaround_m: float) -> SurveyMission:
@@ -1334,11 +1336,22 @@ def plan_vehicle_mission(config: FleetConfig, survey: Survey, vehicle: VehicleCo
     zones = survey.no_fly_m.get(vehicle.name, ())
     # A multirotor's way in, between cells and home runs over the whole survey (other
     # vehicles' pieces included), round its bends, never through its own zones. A fixed
-    # wing's stays in its piece where it can: its run-ins and turns are laid against the
-    # piece, and over the survey its chosen pattern covered 99.0 % instead of 100 % on
-    # bench_flight's L-shaped field.
-    transit_area = (transit_area_for(survey, vehicle.name) if vehicle.min_turn_radius_m == 0
-                    else None)
+    # wing's transits between cells stay in its piece where they can: its run-ins and
+    # turns are laid against the piece, and over the survey its chosen pattern covered
+    # 99.0 % instead of 100 % on bench_flight's L-shaped field. Its way out and home run
+    # over the survey and its turnaround room round it (its outer limit, the fence):
+    # straight to its piece, a wing's way home crossed a bay of a U-shaped survey
+    # (bench_division's U-20, 42.8 m outside the limit); kept inside the survey itself,
+    # a start beside a strip went in and along it, and its landing approach had a last
+    # leg of 35 m to line up on (40 s more).
+    survey_transits = transit_area_for(survey, vehicle.name)
+    wing = vehicle.min_turn_radius_m > 0
+    transit_area = None if wing else survey_transits
+    way_out_area = None
+    if wing:
+        room = turn_space_m(survey_transits, vehicle.turnaround_m,
+                            shapely.union_all(list(zones)) if zones else None)
+        way_out_area = room if isinstance(room, Polygon | MultiPolygon) else survey_transits
     try:
         mission = plan_any_width(vehicle.turnaround_m)
         if vehicle.turnaround_m > 0 and _into_zones_m(mission, zones) > 0:

@@ -68,6 +68,7 @@ from missions.coverage.swaths import (
     SwathGenerator,
     SweepAngleChooser,
     boustrophedon_cost_m,
+    reaching_the_outline,
 )
 from missions.coverage.turns import TurnModel, turn_model_for
 from missions.coverage.wing_paths import RUN_IN_FACTOR, WingPattern
@@ -200,11 +201,12 @@ def plan_cells(
     min_spur_m: float = 0.0,
     flight_model: FlightModel | None = None,
     transit_area_m: Polygon | MultiPolygon | None = None,
+    way_out_area_m: Polygon | MultiPolygon | None = None,
     keep_out_m: BaseGeometry | None = None,
 ) -> Route:
     """Decompose, sweep and route ``area_m``: the local-metre part of the pipeline.
-    ``transit_area_m``: where transits may run, never through ``keep_out_m``
-    (:func:`.route.plan_route`).
+    ``transit_area_m``: where transits may run, ``way_out_area_m``: where only the way
+    from the start and home may, never through ``keep_out_m`` (:func:`.route.plan_route`).
 
     Candidate routes are compared on their flown length, or, given a multirotor's
     ``flight_model``, on its predicted time (corners and spurs cost what they cost). A
@@ -248,16 +250,31 @@ def plan_cells(
                 "the area could not be split into cells sweepable with straight passes; "
                 "simplify its outline (remove near-duplicate or collinear vertices)"
             )
-        per_part.append(usable[:routed])
+        if wing is not None:
+            # No spurs: a wing's passes run on over steps in the outline (where its
+            # room allows) to cover the bands beside them.
+            per_part.append([[reaching_the_outline(sweep, wing.allowed_m, wing.settle_m)
+                              for sweep in sweeps]
+                             for sweeps in usable[:routed]])
+        else:
+            per_part.append(usable[:routed])
 
     # Once for every candidate route: the same piece in the same transit area.
     domain = None if transit_area_m is None else as_domain(transit_area_m, area_m)
+    way_out = None
+    if way_out_area_m is not None:
+        # A wing's first run-in and last run-out may lie in its turnaround room beyond
+        # the survey: its way out and home run over both.
+        around = (way_out_area_m if wing is None
+                  else shapely.union(way_out_area_m, wing.allowed_m))
+        way_out = as_domain(around if isinstance(around, Polygon | MultiPolygon)
+                            else way_out_area_m, area_m)
 
     def route_for(choice: list[list[CellSweep]]) -> Route:
         sweeps = [sweep for part in choice for sweep in part]
         return plan_route(sweeps, area_m, start_m, turns, spurs=spurs, turnaround_m=turnaround_m,
                           wing=wing, min_spur_m=min_spur_m, transit_area=domain,
-                          keep_out=keep_out_m)
+                          way_out_area=way_out, keep_out=keep_out_m)
 
     # Route the best-scored choice, then try each part's runner-up in turn.
     def cost_of(route: Route) -> float:
@@ -396,6 +413,7 @@ def plan_survey(
     keep_out_m: BaseGeometry | None = None,
     simplify_m: float | None = None,
     transit_area_m: Polygon | MultiPolygon | None = None,
+    way_out_area_m: Polygon | MultiPolygon | None = None,
 ) -> SurveyMission:
     """Plan one vehicle's lawnmower survey of ``area_m`` (local metres, east/north).
 
@@ -428,7 +446,9 @@ def plan_survey(
     ``transit_area_m`` (the whole survey area around a vehicle's piece, less its no-fly
     zones) is where the way from the start, between cells and home may run: over the
     survey, around its bends and holes; None keeps transits inside ``area_m`` where they
-    can stay. It is simplified to the vehicle's scale like the area.
+    can stay. ``way_out_area_m`` is where only the way from the start to the first cell
+    and home may run (a fixed wing's, whose transits between cells stay in its piece:
+    :func:`.route.plan_route`). Both are simplified to the vehicle's scale like the area.
     """
     area_m = _check_area(area_m)
     if not isinstance(spacing, Spacing):
@@ -525,6 +545,9 @@ def plan_survey(
             flight_model=flight_model,
             transit_area_m=(None if transit_area_m is None
                             else _check_area(simplify_to_scale(_check_area(transit_area_m),
+                                                               tolerance))),
+            way_out_area_m=(None if way_out_area_m is None
+                            else _check_area(simplify_to_scale(_check_area(way_out_area_m),
                                                                tolerance))),
             keep_out_m=keep_out_m,
         )

@@ -46,7 +46,11 @@ from missions.coverage.geometry import (
 from missions.coverage.ordering import VARIANTS, order_cells
 from missions.coverage.swaths import CellSweep
 from missions.coverage.turns import Pose, TurnModel
-from missions.coverage.visibility import DEFAULT_INSET_M, VisibilityGraph
+from missions.coverage.visibility import (
+    DEFAULT_INSET_M,
+    GeodesicDistances,
+    VisibilityGraph,
+)
 from missions.coverage.wing_paths import WingPattern, approach, shore_lap, wing_cell_variants
 
 MIN_TRANSIT_LEG_M = 5.0
@@ -125,7 +129,8 @@ def pass_poses(path: CellPath) -> list[tuple[Pose, Pose]]:
     a turnaround leg, flown straight like a pass, so timed and covering like one).
 
     With turnaround legs the flown pass runs from the lead-in point to the overshoot
-    point, as the vehicle is meant to fly it straight.
+    point, as the vehicle is meant to fly it straight (a fixed wing's may be two legs
+    long at either end: its reach over a step in the outline, then its run-in).
     """
     points, roles, kinds = path.points_m, path.roles, path.leg_kinds
     poses: list[tuple[Pose, Pose]] = []
@@ -134,22 +139,37 @@ def pass_poses(path: CellPath) -> list[tuple[Pose, Pose]]:
         if kind != LegKind.PASS and not straight_return:
             continue
         first, last = index, index + 1
-        if (
+        line = (points[index], points[index + 1])
+        # Run-ins and run-outs on the pass's own line (not the overshoot of the pass
+        # before, on its line, which a turnaround leg also joins).
+        while (
             first > 0
             and kinds[first - 1] == LegKind.TURNAROUND
             and roles[first - 1] == PointRole.TURNAROUND
+            and (first == index or _on_line(line, points[first - 1]))
         ):
             first -= 1
-        if (
+        while (
             last < len(kinds)
             and kinds[last] == LegKind.TURNAROUND
             and roles[last + 1] == PointRole.TURNAROUND
+            and (last == index + 1 or _on_line(line, points[last + 1]))
         ):
             last += 1
         a, b = points[first], points[last]
         heading = math.atan2(b[1] - a[1], b[0] - a[0])
         poses.append(((float(a[0]), float(a[1]), heading), (float(b[0]), float(b[1]), heading)))
     return poses
+
+
+def _on_line(line: tuple[np.ndarray, np.ndarray], point: np.ndarray) -> bool:
+    """Whether ``point`` lies on the straight line through ``line``'s two points."""
+    (ax, ay), (bx, by) = line
+    length = math.hypot(bx - ax, by - ay)
+    if length <= GEOMETRY_TOLERANCE_M:
+        return False
+    cross = (bx - ax) * (point[1] - ay) - (by - ay) * (point[0] - ax)
+    return abs(cross) / length <= 1e-6 * max(1.0, length)
 
 
 def plan_route(
@@ -164,6 +184,7 @@ def plan_route(
     wing: WingPattern | None = None,
     min_spur_m: float = 0.0,
     transit_area: Polygon | MultiPolygon | None = None,
+    way_out_area: Polygon | MultiPolygon | None = None,
     keep_out: BaseGeometry | None = None,
 ) -> Route:
     """Order the cells, pick each cell's variant, and join everything with transits.
@@ -173,7 +194,13 @@ def plan_route(
     A vehicle whose start lies outside its own piece but inside the survey flies straight
     over the survey to its piece, instead of charging every metre outside its piece
     (hundreds of metres of detour to spare a few outside it). No transit crosses
-    ``keep_out`` (the vehicle's no-fly zones), inside the area or outside it."""
+    ``keep_out`` (the vehicle's no-fly zones), inside the area or outside it.
+
+    ``way_out_area`` (containing ``area``) is where only the way from the start to the
+    first cell and the way home may run, when the transits between cells stay in
+    ``transit_area`` (or ``area``): a fixed wing's run-ins and turns are laid against its
+    piece, but its straight way out and home, over the survey, must go round the
+    survey's bays, not across them (a wing's piece seen alone has no bay to go round)."""
     sweeps = [sweep for sweep in sweeps if sweep.pass_count > 0]
     holes = holes_of(area)
     domain = area if transit_area is None else transit_area
@@ -200,6 +227,13 @@ def plan_route(
     distance = graph.distances()
     entry = 1 + 2 * np.arange(len(variants))
     exit_ = entry + 1
+    ways_out = (None if way_out_area is None or way_out_area is domain
+                else _WaysOut(way_out_area, start_m, inset_m, keep_out))
+    if ways_out is not None:
+        # The legs from and back to the start run over the way-out area: their lengths
+        # there, not round the piece's own outline.
+        distance[0, entry] = ways_out.reach.distances_m(np.asarray(points)[entry])
+        distance[exit_, 0] = ways_out.reach.distances_m(np.asarray(points)[exit_])
     # A hair of the start leg's length breaks ties toward the entry nearest the start
     # (a round trip often costs the same entered from either end).
     start_cost = distance[0, entry] * (1.0 + 1e-9)
@@ -228,9 +262,15 @@ def plan_route(
     spans: list[tuple[int, int]] = []
     previous_point = 0
     for node in order:
-        corners = graph.path_m(previous_point, int(entry[node]))
+        from_start = previous_point == 0 and ways_out is not None
+        corners = (ways_out.path_m(start_m, points[int(entry[node])], leaving=True)
+                   if from_start and ways_out is not None
+                   else graph.path_m(previous_point, int(entry[node])))
         if wing is not None and len(corners) >= 2:
-            corners = _wing_transit(corners, variants[node].entry_heading_rad, wing)
+            # The way out was laid in the way-out area, off the vehicle's zones: only
+            # the turn onto the first pass is added to it.
+            corners = _wing_transit(corners, variants[node].entry_heading_rad, wing,
+                                    keep_in_turn_space=not from_start)
         builder.add_transit(corners)
         spans.append(builder.add_cell(variants[node]))
         previous_point = int(exit_[node])
@@ -253,7 +293,11 @@ def plan_route(
             spans.append(builder.add_cell(lap))
             laps.append(lap)
             here = np.asarray(lap.exit_m, dtype=float)
-    if laps:
+    if ways_out is not None:
+        last = here if laps else np.asarray(points[previous_point], dtype=float)
+        builder.add_transit(ways_out.path_m(start_m, (float(last[0]), float(last[1])),
+                                            leaving=False), end_role=PointRole.START)
+    elif laps:
         home = VisibilityGraph(domain, [(float(here[0]), float(here[1])),
                                       (float(start_m[0]), float(start_m[1]))],
                                allow_outside=allow_outside, inset_m=inset_m,
@@ -292,19 +336,51 @@ def as_domain(transit_area: Polygon | MultiPolygon,
 
 
 def _wing_transit(corners: np.ndarray, entry_heading_rad: float,
-                  wing: WingPattern) -> np.ndarray:
+                  wing: WingPattern, *, keep_in_turn_space: bool = True) -> np.ndarray:
     """A fixed wing's transit to a cell entry: legs that leave the wing's allowed space
     (the graph knows the area, not the no-fly zones beside it that a run-out reaches)
-    go round inside it, and the plane turns onto its first pass before the run-in, not
-    at it (:func:`.wing_paths.approach`)."""
+    go round inside it (unless not ``keep_in_turn_space``: a way out laid over the
+    survey), and the plane turns onto its first pass before the run-in, not at it
+    (:func:`.wing_paths.approach`)."""
     kept = [corners[0]]
     for a, b in zip(corners[:-1], corners[1:], strict=True):
-        if not wing.fits(np.array([a, b])):
+        if keep_in_turn_space and not wing.fits(np.array([a, b])):
             kept.extend(wing.detour(a, b))
         kept.append(b)
     path = np.array(kept)
     return np.vstack([path[:-1], approach(path[-2], path[-1], entry_heading_rad, wing),
                       path[-1:]])
+
+
+class _WaysOut:
+    """The way from the start to the first cell and home, over the way-out area: the
+    start's distances to every cell end (:class:`.visibility.GeodesicDistances`, one
+    graph from the start), and the path to the ends chosen. A start outside the area goes
+    in at its nearest stretch of boundary (:func:`.visibility.way_in_m`, a node of the
+    graph): without it a wing's way in from a start west of a C went to the corner its
+    straight line reached with the fewest metres outside, 700 m east. Unlike a
+    multirotor's, a wing's way in is not let off obliquely (the link allowance): met at a
+    slant, the first pass of ``test_run_e2e``'s field lost its first metres (flown
+    coverage 0.984 → 0.97)."""
+
+    def __init__(self, area: Polygon | MultiPolygon, start_m: tuple[float, float],
+                 inset_m: float, keep_out: BaseGeometry | None) -> None:
+        self.area = area
+        self.inset_m = inset_m
+        self.keep_out = keep_out
+        self.reach = GeodesicDistances(area, (float(start_m[0]), float(start_m[1])),
+                                       inset_m=inset_m, blocked=keep_out)
+        self.start_inside = area.buffer(GEOMETRY_TOLERANCE_M).covers(Point(start_m))
+
+    def path_m(self, start_m: tuple[float, float], end_m: tuple[float, float],
+               leaving: bool) -> np.ndarray:
+        """Corners from the start to ``end_m`` (``leaving``) or from ``end_m`` home."""
+        ends = [(float(start_m[0]), float(start_m[1])), (float(end_m[0]), float(end_m[1]))]
+        graph = VisibilityGraph(self.area, ends, allow_outside=not self.start_inside,
+                                inset_m=self.inset_m,
+                                link_point=None if self.start_inside else 0,
+                                blocked=self.keep_out, link_allowance=False)
+        return graph.path_m(0, 1) if leaving else graph.path_m(1, 0)
 
 
 class _RouteBuilder:

@@ -27,15 +27,21 @@ Example (a 200 m × 120 m field, 10 m swath: 12 passes of 200 m along its long s
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon
+from shapely.geometry import LineString, Polygon
+from shapely.geometry.base import BaseGeometry
 
 from missions.coverage.decomposition import is_sweepable
-from missions.coverage.geometry import edge_directions_deg, rotate_points, to_sweep_frame
+from missions.coverage.geometry import (
+    GEOMETRY_TOLERANCE_M,
+    edge_directions_deg,
+    rotate_points,
+    to_sweep_frame,
+)
 from missions.coverage.turns import TurnModel
 from missions.flight_model import MultirotorModel
 
@@ -46,6 +52,9 @@ class CellSweep:
 
     ``ys_m[i]`` is pass i's offset across the sweep; it runs from ``x_left_m[i]`` to
     ``x_right_m[i]`` on the cell's boundary. ``cell_sweep`` is the cell in that frame.
+    ``reach_left_m[i]`` and ``reach_right_m[i]`` (None: nothing beyond the ends) are how
+    far past its ends a fixed wing flies pass i on its line, before it turns, to cover
+    the cell beside a step in its outline (:func:`reaching_the_outline`).
     """
 
     cell: Polygon
@@ -55,6 +64,8 @@ class CellSweep:
     ys_m: np.ndarray
     x_left_m: np.ndarray
     x_right_m: np.ndarray
+    reach_left_m: np.ndarray | None = None
+    reach_right_m: np.ndarray | None = None
 
     @property
     def pass_count(self) -> int:
@@ -67,6 +78,71 @@ class CellSweep:
     def to_local(self, points_sweep: np.ndarray) -> np.ndarray:
         """Points ``(n, 2)`` from this cell's sweep frame back to local metres."""
         return rotate_points(points_sweep, self.sweep_angle_deg)
+
+
+def reaching_the_outline(sweep: CellSweep, allowed_m: BaseGeometry,
+                         min_reach_m: float = 1.0) -> CellSweep:
+    """``sweep`` with each pass's reach (:class:`CellSweep`): how far past its ends the
+    cell lies within half a spacing of its line, as far as the line stays in
+    ``allowed_m`` (a fixed wing's room: the area, its turnaround room, never a hole or a
+    no-fly zone). Reaches up to ``min_reach_m`` are left out (a wing's run-in flies
+    that far on its line anyway; a slanted end reaches a little beyond its line's end).
+
+    A pass running boundary to boundary leaves uncovered the band of a cell beside a
+    step in its outline (an edge parallel to the passes, between two of them): the
+    pass below ends its footprint short of the step, the pass above runs only where the
+    cell reaches its line. A multirotor flies spurs into such bands; a fixed wing has
+    none, so the pass above runs on over the step before it turns, its footprint
+    covering the band (bench_division's star-46: a wing covered 96.3 % of its piece).
+
+    Example (a step at y = 50 between passes at y = 20 and y = 60, 40 m apart: the upper
+    pass reaches 150 m on over the step when the room allows, not at all without room):
+        >>> from shapely.geometry import box
+        >>> step = box(0, 0, 200, 50).union(box(150, 0, 200, 80))
+        >>> sweep = ParallelSwaths().generate(step, 40.0, 0.0)
+        >>> sweep.ys_m.tolist(), sweep.x_left_m.round(6).tolist()
+        ([20.0, 60.0], [0.0, 150.0])
+        >>> reaching_the_outline(sweep, step.buffer(30.0)).reach_left_m.round(6).tolist()
+        [0.0, 150.0]
+        >>> reaching_the_outline(sweep, step).reach_left_m.round(6).tolist()
+        [0.0, 0.0]
+    """
+    count = sweep.pass_count
+    if count == 0:
+        return sweep
+    half = 0.5 * sweep.swath_width_m
+    cell = sweep.cell_sweep
+    minx, _, maxx, _ = cell.bounds
+    bands = shapely.box(np.full(count, minx - 1.0), sweep.ys_m - half,
+                        np.full(count, maxx + 1.0), sweep.ys_m + half)
+    reach = shapely.bounds(shapely.intersection(bands, cell))
+    want_left = np.nan_to_num(sweep.x_left_m - reach[:, 0], nan=0.0)
+    want_right = np.nan_to_num(reach[:, 2] - sweep.x_right_m, nan=0.0)
+    left, right = np.zeros(count), np.zeros(count)
+    if np.any(want_left > min_reach_m) or np.any(want_right > min_reach_m):
+        room = to_sweep_frame(allowed_m, sweep.sweep_angle_deg).buffer(GEOMETRY_TOLERANCE_M)
+        shapely.prepare(room)
+        for i, y in enumerate(sweep.ys_m):
+            if want_left[i] > min_reach_m:
+                left[i] = sweep.x_left_m[i] - _reach_along(
+                    room, y, sweep.x_left_m[i], sweep.x_left_m[i] - want_left[i])
+            if want_right[i] > min_reach_m:
+                right[i] = _reach_along(room, y, sweep.x_right_m[i],
+                                        sweep.x_right_m[i] + want_right[i]) - sweep.x_right_m[i]
+    return replace(sweep, reach_left_m=left, reach_right_m=right)
+
+
+def _reach_along(room: BaseGeometry, y: float, from_x: float, to_x: float) -> float:
+    """How far from ``from_x`` toward ``to_x`` the line at ``y`` stays in ``room``."""
+    inside = room.intersection(LineString([(from_x, y), (to_x, y)]))
+    for part in shapely.get_parts(inside):
+        xs = shapely.get_coordinates(part)[:, 0]
+        if len(xs) and np.min(np.abs(xs - from_x)) <= GEOMETRY_TOLERANCE_M:
+            # The stretch that starts at the pass's end: its far end (a hair of the
+            # room's slack is no reach).
+            far = float(xs.min() if to_x < from_x else xs.max())
+            return far if abs(far - from_x) > 2.0 * GEOMETRY_TOLERANCE_M else from_x
+    return from_x
 
 
 class SwathGenerator(Protocol):

@@ -151,7 +151,8 @@ def way_in_m(area: Polygon | MultiPolygon, point_m: tuple[float, float],
 
 class VisibilityGraph:
     """All-pairs shortest paths among ``points`` (indices 0..k-1) through the free space;
-    a ``link_point`` outside the area also has its way in (:func:`way_in_m`) as a node.
+    a ``link_point`` outside the area also has its way in (:func:`way_in_m`) as a node,
+    and (``link_allowance``) its first stretch outside uncharged up to the allowance.
     """
 
     def __init__(
@@ -164,6 +165,7 @@ class VisibilityGraph:
         outside_penalty: float = 1000.0,
         link_point: int | None = None,
         blocked: BaseGeometry | None = None,
+        link_allowance: bool = True,
     ) -> None:
         self.point_count = len(points)
         area_slack = area.buffer(GEOMETRY_TOLERANCE_M)
@@ -208,7 +210,7 @@ class VisibilityGraph:
             leaving = leaving[~shapely.covers(area_slack, segments[leaving])]
             outside[leaving] = outside_lengths_m(self.nodes[first[leaving]],
                                                  self.nodes[second[leaving]], area_slack)
-            if link_point is not None:
+            if link_point is not None and link_allowance:
                 outside -= self._link_allowance_m(link_point, first, second, segments, lengths,
                                                   visible, area_slack)
             cost = np.where(visible, lengths + outside_penalty * outside, np.inf)

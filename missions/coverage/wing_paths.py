@@ -298,6 +298,10 @@ class _Pass:
     end: np.ndarray
     direction: np.ndarray
     is_return: bool = False
+    # How far the line must be flown on before its start and past its end to cover
+    # the cell beside a step in the outline (CellSweep's reach); 0: the settle distance.
+    reach_start_m: float = 0.0
+    reach_end_m: float = 0.0
     """A one-way cell's return: flown away from the shore after a U-turn, so without a
     run-in; the cell's lanes are covered by the passes toward the shore."""
 
@@ -404,14 +408,22 @@ def _passes(sweep: CellSweep, left_to_right_first: bool, pattern: WingPattern,
     rights = [local(float(sweep.x_right_m[i]), float(sweep.ys_m[i]))
               for i in range(sweep.pass_count)]
     count = sweep.pass_count
+    reach_left = (sweep.reach_left_m if sweep.reach_left_m is not None else np.zeros(count))
+    reach_right = (sweep.reach_right_m if sweep.reach_right_m is not None else np.zeros(count))
     if side == 0:
         order = pass_order(count, skip_stride(sweep.swath_width_m, pattern.radius_m))
         first_sign = 1.0 if left_to_right_first else -1.0
         passes = []
         for t, index in enumerate(order):
             sign = first_sign * (-1.0) ** t
-            start, end = (lefts[index], rights[index]) if sign > 0 else (rights[index], lefts[index])
-            passes.append(_Pass(start, end, sign * along))
+            if sign > 0:
+                passes.append(_Pass(lefts[index], rights[index], along,
+                                    reach_start_m=float(reach_left[index]),
+                                    reach_end_m=float(reach_right[index])))
+            else:
+                passes.append(_Pass(rights[index], lefts[index], -along,
+                                    reach_start_m=float(reach_right[index]),
+                                    reach_end_m=float(reach_left[index])))
         return passes, [False] * len(passes)
     lanes = list(range(count)) if left_to_right_first else list(range(count - 1, -1, -1))
     toward = float(side)
@@ -481,8 +493,10 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         side = shore_side(sweep, pattern)
     passes, check_leg = _passes(sweep, left_to_right_first, pattern, side, returns)
     count = len(passes)
-    starts = [p.start for p in passes]
-    ends = [p.end for p in passes]
+    # Each pass flown on over a step in the outline where it reaches one (its reach):
+    # its turns and run-ins are laid from there.
+    starts = [p.start - p.reach_start_m * p.direction for p in passes]
+    ends = [p.end + p.reach_end_m * p.direction for p in passes]
     lengths = [float(np.hypot(*(e - s))) for s, e in zip(starts, ends, strict=True)]
 
     # Extension at each pass end: > 0 runs past it, < 0 turns before it.
@@ -545,9 +559,18 @@ def build_wing_cell_path(sweep: CellSweep, left_to_right_first: bool,
         back = passes[t].is_return
         if start_ext[t] > GEOMETRY_TOLERANCE_M:
             emit(starts[t] - start_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
+        # The stretch flown on over a step, before the pass and after it, is run-in and
+        # run-out (outside the cell, in the turn room), flown straight like the pass.
+        core_start, core_end = passes[t].start, passes[t].end
+        if float(np.dot(core_start - start, direction)) > GEOMETRY_TOLERANCE_M:
+            emit(start, PointRole.TURNAROUND, LegKind.TURNAROUND)
+            start = core_start
         emit(start, PointRole.RETURN if back else PointRole.PASS_START, LegKind.TURNAROUND)
-        emit(end, PointRole.RETURN if back else PointRole.PASS_END,
+        beyond = float(np.dot(end - core_end, direction)) > GEOMETRY_TOLERANCE_M
+        emit(core_end if beyond else end, PointRole.RETURN if back else PointRole.PASS_END,
              LegKind.TURNAROUND if back else LegKind.PASS)
+        if beyond:
+            emit(end, PointRole.TURNAROUND, LegKind.TURNAROUND)
         if end_ext[t] > GEOMETRY_TOLERANCE_M:
             emit(ends[t] + end_ext[t] * direction, PointRole.TURNAROUND, LegKind.TURNAROUND)
         if t < count - 1:

@@ -11,6 +11,7 @@ from shapely.geometry import LineString, Polygon, box
 
 from missions.coverage import SwathSpacing, plan_survey
 from missions.coverage.visibility import VisibilityGraph
+from missions.flight_model import FixedWingModel
 
 # A C-shaped survey area: the lower arm, the back (x < 200) and the upper arm.
 C_FIELD = Polygon([(0, 0), (600, 0), (600, 150), (200, 150), (200, 350), (600, 350),
@@ -75,6 +76,29 @@ def test_transits_run_over_the_survey_and_round_its_bends():
 
     assert outside_m(C_FIELD) == 0.0
     assert outside_m(None) > 100.0
+
+
+def test_a_wings_way_out_and_home_go_round_the_surveys_bay_not_across_it():
+    """A fixed wing parked 40 m past the tip of a U's left arm, its piece the right
+    arm: its transits between passes stay in its piece, but its way out and home run
+    over the survey (``way_out_area_m``), down the left arm, across the bottom and up.
+    Seen from its piece alone the straight way home crossed the bay, outside the survey
+    (bench_division's U-20: 42.8 m, C-35: 479 m)."""
+    u_field = box(0, 0, 600, 600).difference(box(200, 200, 400, 600))
+    right_arm = box(400, 0, 600, 600)
+    start = (100.0, 640.0)
+    wing = FixedWingModel(speed_m_s=16.0, turn_radius_m=30.0)
+
+    def outside_m(way_out_area: Polygon | None) -> float:
+        mission = plan_survey(right_arm, SwathSpacing(40.0), start, altitude_m=60.0,
+                              speed_m_s=16.0, min_turn_radius_m=30.0, turnaround_m=0.0,
+                              flight_model=wing, way_out_area_m=way_out_area)
+        path = LineString(mission.waypoints_m)
+        return float(path.difference(u_field.buffer(0.5)).length)
+
+    # Only the 40 m from the start to the left arm's tip (and back) is outside.
+    assert outside_m(u_field) <= 2 * 40.0 + 1.0
+    assert outside_m(None) > 2 * 40.0 + 100.0
 
 
 def test_no_transit_crosses_the_vehicles_own_zone_even_outside_the_area():

@@ -137,6 +137,38 @@ def test_a_transit_around_the_pond_costs_about_its_length():
         e.flown_path_length_m / 22.0 + e.climb_time_s + e.end_time_s)
 
 
+def test_a_wing_flies_on_over_a_step_in_the_outline_to_cover_the_band_beside_it():
+    """A T-shaped field swept along its bar: the pass above the bar's top edge runs only
+    over the stem, the one below ends its footprint 25 m short of that edge, and a wing
+    has no spurs. With turn room outside the field the upper pass is flown on over the
+    bar on both sides, as run-in and run-out, before it turns (bench_division's
+    star-46: a wing covered 96.3 % of its piece; here 97.4 % before)."""
+    field = box(0, 0, 1000, 250).union(box(400, 0, 600, 330))
+    wing = FixedWingModel(speed_m_s=16.0, turn_radius_m=25.0)
+
+    def plan(turnaround_m: float):
+        return plan_survey(field, SwathSpacing(60.0), (-40.0, 0.0), altitude_m=60.0,
+                           speed_m_s=16.0, min_turn_radius_m=25.0, turnaround_m=turnaround_m,
+                           flight_model=wing, sweep_angle_deg=0.0)
+
+    mission = plan(80.0)
+    e = mission.estimates
+    assert e.covered_fraction >= 0.999
+    assert e.outside_m == 0.0 and e.in_holes_m == 0.0
+    allowed = field.buffer(80.0 + 1e-6, join_style="mitre", mitre_limit=2.0)
+    assert allowed.covers(LineString(mission.waypoints_m[1:-1]))
+    # The stretch over the bar is turnaround legs (in the turn room), the pass is the stem.
+    kinds, roles = mission.leg_kinds, mission.roles
+    points = mission.waypoints_m
+    over_bar = [k for k, kind in enumerate(kinds)
+                if kind == LegKind.TURNAROUND and PointRole.TURNAROUND in roles[k:k + 2]
+                and points[k][1] > 250.0 and abs(points[k][1] - points[k + 1][1]) < 1e-6
+                and abs(points[k][0] - points[k + 1][0]) > 300.0]
+    assert len(over_bar) == 2
+    # Without room outside the field the pass cannot run on over the bar.
+    assert plan(0.0).estimates.covered_fraction < 0.97
+
+
 @pytest.mark.parametrize("turnaround_m", [0.0, 150.0])
 @pytest.mark.parametrize(
     "path", [Path(__file__).parent / "data" / "field_with_hole.geojson",
