@@ -41,8 +41,8 @@ from missions.coverage import (
     pass_spacing_m,
     plan_survey,
     polygons_of,
+    turn_space_m,
 )
-from missions.coverage.pipeline import turn_space_m
 from missions.files import (
     VehicleShapes,
     write_geojson,

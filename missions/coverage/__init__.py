@@ -24,7 +24,7 @@ from missions.coverage.errors import (
 )
 from missions.coverage.estimates import SurveyEstimates
 from missions.coverage.geometry import polygons_of
-from missions.coverage.pipeline import narrowest_width_m, pass_spacing_m, plan_survey
+from missions.coverage.pipeline import narrowest_width_m, pass_spacing_m, plan_survey, turn_space_m
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.turns import DubinsTurns, PointTurns
 from missions.coverage.visibility import GeodesicDistances
@@ -49,5 +49,6 @@ __all__ = [
     "narrowest_width_m",
     "pass_spacing_m",
     "plan_survey",
+    "turn_space_m",
     "polygons_of",
 ]
