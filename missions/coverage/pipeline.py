@@ -57,7 +57,7 @@ from missions.coverage.geometry import (
     polygons_of,
     simplify_to_scale,
 )
-from missions.coverage.route import Route, as_domain, flown_length_m, plan_route
+from missions.coverage.route import Route, WaysOut, as_domain, flown_length_m, plan_route
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, Spacing, SwathSpacing
 from missions.coverage.swaths import (
     AlignedSweepAngle,
@@ -267,14 +267,14 @@ def plan_cells(
         # the survey: its way out and home run over both.
         around = (way_out_area_m if wing is None
                   else shapely.union(way_out_area_m, wing.allowed_m))
-        way_out = as_domain(around if isinstance(around, Polygon | MultiPolygon)
-                            else way_out_area_m, area_m)
+        way_out = WaysOut(as_domain(around if isinstance(around, Polygon | MultiPolygon)
+                                    else way_out_area_m, area_m), start_m, keep_out=keep_out_m)
 
     def route_for(choice: list[list[CellSweep]]) -> Route:
         sweeps = [sweep for part in choice for sweep in part]
         return plan_route(sweeps, area_m, start_m, turns, spurs=spurs, turnaround_m=turnaround_m,
                           wing=wing, min_spur_m=min_spur_m, transit_area=domain,
-                          way_out_area=way_out, keep_out=keep_out_m)
+                          ways_out=way_out, keep_out=keep_out_m)
 
     # Route the best-scored choice, then try each part's runner-up in turn.
     def cost_of(route: Route) -> float:

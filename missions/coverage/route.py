@@ -32,6 +32,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
@@ -184,7 +185,7 @@ def plan_route(
     wing: WingPattern | None = None,
     min_spur_m: float = 0.0,
     transit_area: Polygon | MultiPolygon | None = None,
-    way_out_area: Polygon | MultiPolygon | None = None,
+    ways_out: WaysOut | None = None,
     keep_out: BaseGeometry | None = None,
 ) -> Route:
     """Order the cells, pick each cell's variant, and join everything with transits.
@@ -196,11 +197,12 @@ def plan_route(
     (hundreds of metres of detour to spare a few outside it). No transit crosses
     ``keep_out`` (the vehicle's no-fly zones), inside the area or outside it.
 
-    ``way_out_area`` (containing ``area``) is where only the way from the start to the
-    first cell and the way home may run, when the transits between cells stay in
-    ``transit_area`` (or ``area``): a fixed wing's run-ins and turns are laid against its
-    piece, but its straight way out and home, over the survey, must go round the
-    survey's bays, not across them (a wing's piece seen alone has no bay to go round)."""
+    ``ways_out`` (:class:`WaysOut`, over an area containing ``area``) lays only the way
+    from the start to the first cell and the way home, when the transits between cells
+    stay in ``transit_area`` (or ``area``): a fixed wing's run-ins and turns are laid
+    against its piece, but its straight way out and home, over the survey, must go round
+    the survey's bays, not across them (a wing's piece seen alone has no bay to go
+    round)."""
     sweeps = [sweep for sweep in sweeps if sweep.pass_count > 0]
     holes = holes_of(area)
     domain = area if transit_area is None else transit_area
@@ -227,13 +229,11 @@ def plan_route(
     distance = graph.distances()
     entry = 1 + 2 * np.arange(len(variants))
     exit_ = entry + 1
-    ways_out = (None if way_out_area is None or way_out_area is domain
-                else _WaysOut(way_out_area, start_m, inset_m, keep_out))
     if ways_out is not None:
         # The legs from and back to the start run over the way-out area: their lengths
         # there, not round the piece's own outline.
-        distance[0, entry] = ways_out.reach.distances_m(np.asarray(points)[entry])
-        distance[exit_, 0] = ways_out.reach.distances_m(np.asarray(points)[exit_])
+        distance[0, entry] = ways_out.distances_m(np.asarray(points)[entry])
+        distance[exit_, 0] = ways_out.distances_m(np.asarray(points)[exit_])
     # A hair of the start leg's length breaks ties toward the entry nearest the start
     # (a round trip often costs the same entered from either end).
     start_cost = distance[0, entry] * (1.0 + 1e-9)
@@ -263,7 +263,7 @@ def plan_route(
     previous_point = 0
     for node in order:
         from_start = previous_point == 0 and ways_out is not None
-        corners = (ways_out.path_m(start_m, points[int(entry[node])], leaving=True)
+        corners = (ways_out.path_m(points[int(entry[node])], leaving=True)
                    if from_start and ways_out is not None
                    else graph.path_m(previous_point, int(entry[node])))
         if wing is not None and len(corners) >= 2:
@@ -271,7 +271,7 @@ def plan_route(
             # the turn onto the first pass is added to it.
             corners = _wing_transit(corners, variants[node].entry_heading_rad, wing,
                                     keep_in_turn_space=not from_start)
-        builder.add_transit(corners)
+        builder.add_transit(corners, laid_in=ways_out.slack if from_start and ways_out else None)
         spans.append(builder.add_cell(variants[node]))
         previous_point = int(exit_[node])
     laps: list[CellPath] = []
@@ -295,8 +295,8 @@ def plan_route(
             here = np.asarray(lap.exit_m, dtype=float)
     if ways_out is not None:
         last = here if laps else np.asarray(points[previous_point], dtype=float)
-        builder.add_transit(ways_out.path_m(start_m, (float(last[0]), float(last[1])),
-                                            leaving=False), end_role=PointRole.START)
+        builder.add_transit(ways_out.path_m((float(last[0]), float(last[1])), leaving=False),
+                            end_role=PointRole.START, laid_in=ways_out.slack)
     elif laps:
         home = VisibilityGraph(domain, [(float(here[0]), float(here[1])),
                                       (float(start_m[0]), float(start_m[1]))],
@@ -352,35 +352,57 @@ def _wing_transit(corners: np.ndarray, entry_heading_rad: float,
                       path[-1:]])
 
 
-class _WaysOut:
-    """The way from the start to the first cell and home, over the way-out area: the
-    start's distances to every cell end (:class:`.visibility.GeodesicDistances`, one
-    graph from the start), and the path to the ends chosen. A start outside the area goes
-    in at its nearest stretch of boundary (:func:`.visibility.way_in_m`, a node of the
-    graph): without it a wing's way in from a start west of a C went to the corner its
-    straight line reached with the fewest metres outside, 700 m east. Unlike a
-    multirotor's, a wing's way in is not let off obliquely (the link allowance): met at a
-    slant, the first pass of ``test_run_e2e``'s field lost its first metres (flown
-    coverage 0.984 → 0.97)."""
+class WaysOut:
+    """A vehicle's way from its start to its first cell and home, over ``area`` (a fixed
+    wing's outer limit: the survey and its turnaround room, less its no-fly zones
+    ``keep_out``), for every route a piece's planning tries: the start's distances to
+    the cell ends (:class:`.visibility.GeodesicDistances`, one graph from the start) and
+    the paths to the ends chosen, each laid once.
 
-    def __init__(self, area: Polygon | MultiPolygon, start_m: tuple[float, float],
-                 inset_m: float, keep_out: BaseGeometry | None) -> None:
+    A start outside the area goes in at its nearest stretch of boundary
+    (:func:`.visibility.way_in_m`, a node of the graph): without it a wing's way in from
+    a start west of a C went to the corner its straight line reached with the fewest
+    metres outside, 700 m east. Unlike a multirotor's, a wing's way in is not let off
+    obliquely (the link allowance): met at a slant, the first pass of ``test_run_e2e``'s
+    field lost its first metres (flown coverage 0.984 → 0.97).
+
+    Example (round the inner corner of an L from a start in its foot):
+        >>> from shapely.geometry import box
+        >>> ways = WaysOut(box(0, 0, 200, 50).union(box(0, 0, 50, 200)), (150.0, 25.0),
+        ...                inset_m=0.0)
+        >>> ways.path_m((25.0, 150.0), leaving=True).round(6).tolist()
+        [[150.0, 25.0], [50.0, 50.0], [25.0, 150.0]]
+    """
+
+    def __init__(self, area: Polygon | MultiPolygon, start_m: tuple[float, float], *,
+                 inset_m: float = DEFAULT_INSET_M, keep_out: BaseGeometry | None = None) -> None:
         self.area = area
+        self.start_m = (float(start_m[0]), float(start_m[1]))
         self.inset_m = inset_m
         self.keep_out = keep_out
-        self.reach = GeodesicDistances(area, (float(start_m[0]), float(start_m[1])),
-                                       inset_m=inset_m, blocked=keep_out)
-        self.start_inside = area.buffer(GEOMETRY_TOLERANCE_M).covers(Point(start_m))
+        self._reach = GeodesicDistances(area, self.start_m, inset_m=inset_m, blocked=keep_out)
+        self.slack = area.buffer(GEOMETRY_TOLERANCE_M)
+        shapely.prepare(self.slack)
+        self._start_inside = self.slack.covers(Point(self.start_m))
+        self._paths: dict[tuple[float, float, bool], np.ndarray] = {}
 
-    def path_m(self, start_m: tuple[float, float], end_m: tuple[float, float],
-               leaving: bool) -> np.ndarray:
+    def distances_m(self, points_m: np.ndarray) -> np.ndarray:
+        """Metres from the start to each of ``points_m`` (n, 2) over the area."""
+        return self._reach.distances_m(points_m)
+
+    def path_m(self, end_m: tuple[float, float] | Sequence[float], leaving: bool) -> np.ndarray:
         """Corners from the start to ``end_m`` (``leaving``) or from ``end_m`` home."""
-        ends = [(float(start_m[0]), float(start_m[1])), (float(end_m[0]), float(end_m[1]))]
-        graph = VisibilityGraph(self.area, ends, allow_outside=not self.start_inside,
-                                inset_m=self.inset_m,
-                                link_point=None if self.start_inside else 0,
-                                blocked=self.keep_out, link_allowance=False)
-        return graph.path_m(0, 1) if leaving else graph.path_m(1, 0)
+        end = (float(end_m[0]), float(end_m[1]))
+        key = (end[0], end[1], leaving)
+        path = self._paths.get(key)
+        if path is None:
+            graph = VisibilityGraph(self.area, [self.start_m, end],
+                                    allow_outside=not self._start_inside, inset_m=self.inset_m,
+                                    link_point=None if self._start_inside else 0,
+                                    blocked=self.keep_out, link_allowance=False)
+            path = graph.path_m(0, 1) if leaving else graph.path_m(1, 0)
+            self._paths[key] = path
+        return path.copy()
 
 
 class _RouteBuilder:
@@ -400,9 +422,14 @@ class _RouteBuilder:
         self.points.append(np.asarray(point, dtype=float))
         self.roles.append(role)
 
-    def add_transit(self, corners: np.ndarray, end_role: PointRole | None = None) -> None:
-        """Corners from the current point (excluded) to the next target (included)."""
-        corners = self._without_micro_legs(np.asarray(corners, dtype=float))
+    def add_transit(self, corners: np.ndarray, end_role: PointRole | None = None,
+                    laid_in: BaseGeometry | None = None) -> None:
+        """Corners from the current point (excluded) to the next target (included), laid
+        in ``laid_in`` (None: the area; a way out over the survey: its area with a hair of
+        slack, where a corner beside the start may be merged only if the shortcut stays
+        in it)."""
+        region = self.area_slack if laid_in is None else laid_in
+        corners = self._without_micro_legs(np.asarray(corners, dtype=float), region)
         for index, corner in enumerate(corners[1:], start=1):
             last = index == len(corners) - 1
             leg = LineString([corners[index - 1], corner])
@@ -414,10 +441,10 @@ class _RouteBuilder:
                 return
             self.add_point(corner, end_role if last and end_role else PointRole.TRANSIT, kind)
 
-    def _without_micro_legs(self, corners: np.ndarray) -> np.ndarray:
+    def _without_micro_legs(self, corners: np.ndarray, region: BaseGeometry) -> np.ndarray:
         """Drop inner corners within :data:`MIN_TRANSIT_LEG_M` of a neighbour (an inset
         corner beside the start, two shore vertices) where the shortcut is as inside
-        the area as the legs it replaces."""
+        ``region`` as the legs it replaces."""
         kept = [corners[0]]
         for index in range(1, len(corners) - 1):
             corner, following = corners[index], corners[index + 1]
@@ -427,7 +454,7 @@ class _RouteBuilder:
             ):
                 shortcut = LineString([kept[-1], following])
                 legs = LineString([kept[-1], corner, following])
-                if self.area_slack.covers(shortcut) or not self.area_slack.covers(legs):
+                if region.covers(shortcut) or not region.covers(legs):
                     continue
             kept.append(corner)
         kept.append(corners[-1])

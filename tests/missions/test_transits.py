@@ -7,9 +7,10 @@ zones, including between pieces and around concave bends", without detours.
 from __future__ import annotations
 
 import numpy as np
+from shapely import wkt
 from shapely.geometry import LineString, Polygon, box
 
-from missions.coverage import SwathSpacing, plan_survey
+from missions.coverage import SwathSpacing, plan_survey, turn_space_m
 from missions.coverage.visibility import VisibilityGraph
 from missions.flight_model import FixedWingModel
 
@@ -99,6 +100,26 @@ def test_a_wings_way_out_and_home_go_round_the_surveys_bay_not_across_it():
     # Only the 40 m from the start to the left arm's tip (and back) is outside.
     assert outside_m(u_field) <= 2 * 40.0 + 1.0
     assert outside_m(None) > 2 * 40.0 + 100.0
+
+
+def test_a_wings_way_home_keeps_the_corner_beside_its_start_that_keeps_it_inside():
+    """bench_division's star-14: a wing's way home over the star and its turnaround room
+    bends at a corner 4 m before its start, outside its own piece. Merged away as a
+    micro-leg (judged against the piece, which neither leg is in), the last leg cut
+    across the notch between two of the star's points, 42 m beyond the outer limit."""
+    star = wkt.loads(
+        "POLYGON ((-1646.9 844.4, -1000.3 -139.5, -1444.2 -1229.9, -308.7 -919.0, "
+        "591.2 -1678.2, 646.4 -502.2, 1646.5 119.1, 545.1 535.0, 263.3 1678.2, "
+        "-472.6 759.2, -1646.9 844.4))")
+    piece = wkt.loads("POLYGON ((-308.7 -919.0, -316.2 -921.1, -205.4 -417.8, 20.5 -467.6, "
+                      "-114.9 -1082.5, -308.7 -919.0))")
+    turnaround_m = 72.4
+    mission = plan_survey(piece, SwathSpacing(44.9), (86.5, -1304.8), altitude_m=40.0,
+                          speed_m_s=16.86, min_turn_radius_m=24.14, turnaround_m=turnaround_m,
+                          flight_model=FixedWingModel(speed_m_s=16.86, turn_radius_m=24.14),
+                          way_out_area_m=turn_space_m(star, turnaround_m))
+    limit = star.buffer(turnaround_m + 0.5, join_style="mitre", mitre_limit=2.0)
+    assert LineString(mission.waypoints_m).difference(limit).length == 0.0
 
 
 def test_no_transit_crosses_the_vehicles_own_zone_even_outside_the_area():
