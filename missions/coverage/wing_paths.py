@@ -298,12 +298,13 @@ class _Pass:
     end: np.ndarray
     direction: np.ndarray
     is_return: bool = False
-    # How far the line must be flown on before its start and past its end to cover
-    # the cell beside a step in the outline (CellSweep's reach); 0: the settle distance.
-    reach_start_m: float = 0.0
-    reach_end_m: float = 0.0
     """A one-way cell's return: flown away from the shore after a U-turn, so without a
     run-in; the cell's lanes are covered by the passes toward the shore."""
+    reach_start_m: float = 0.0
+    """How far the line is flown on before ``start`` to cover the cell beside a step in
+    the outline (:attr:`.swaths.CellSweep.reach_left_m`); 0: none, the run-in only."""
+    reach_end_m: float = 0.0
+    """The same past ``end``."""
 
 
 class _TurnLegs:
