@@ -264,14 +264,13 @@ class CutFamily:
         self._t_min, self._t_max = float(across.min()) - margin, float(across.max()) + margin
         self._below = self.s_min - margin
         self._parts = parts_of(region)
-        self._components = len(self._parts)
         self._splits: dict[float, tuple[Region, Region, bool]] = {}
         self._sides: dict[bool, SideLines] = {}
 
     @cached_property
     def convex(self) -> bool:
         """A convex region: every cut is valid and no side ever changes hands."""
-        return (self._components == 1
+        return (len(self._parts) == 1
                 and self.region.area >= (1.0 - 1e-9) * self.region.convex_hull.area)
 
     @cached_property
