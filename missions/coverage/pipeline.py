@@ -86,6 +86,14 @@ UNCOVERED_WEIGHT = 10.0
 """A fixed wing's route that leaves 1 % of its area uncovered counts as 10 % slower:
 the gap costs another vehicle a trip of its own."""
 
+COVERED_FLOOR = 0.999
+"""The share of its piece a fixed wing's route should cover (the fleet's floor)."""
+
+BELOW_FLOOR_WEIGHT = 100.0
+"""What each share of the piece left uncovered below :data:`COVERED_FLOOR` weighs on
+top of :data:`UNCOVERED_WEIGHT`: bench_division's star-38 wing chose passes that left
+0.33 % of its piece (a star's point) for 13 % less time, and the fleet covered 99.84 %."""
+
 
 def _require_number(
     name: str, value: object, unit: str, *, positive: bool, allow_zero: bool = False
@@ -212,7 +220,8 @@ def plan_cells(
     ``flight_model``, on its predicted time (corners and spurs cost what they cost). A
     fixed wing's (``wing`` and its ``flight_model``) keep every cell at the decomposition
     angle, and :data:`WING_ROUTED_CANDIDATES` angles are routed and compared on predicted
-    time weighted by what they leave uncovered (:data:`UNCOVERED_WEIGHT`): where a turn
+    time weighted by what they leave uncovered (:data:`UNCOVERED_WEIGHT`, more below
+    :data:`COVERED_FLOOR`): where a turn
     cannot fit, a slanted pass loses a wedge at the edge that a time-only choice ignores.
     """
     decomposition = decomposition or BoustrophedonDecomposition()
@@ -283,8 +292,10 @@ def plan_cells(
         if wing_model is not None:
             figures = estimate(route, area_m, swath_width_m=swath_width_m, turns=turns,
                                speed_m_s=wing_model.speed_m_s, flight_model=wing_model)
+            uncovered = 1.0 - figures.covered_fraction
             return figures.flight_time_s * (
-                1.0 + UNCOVERED_WEIGHT * (1.0 - figures.covered_fraction))
+                1.0 + UNCOVERED_WEIGHT * uncovered
+                + BELOW_FLOOR_WEIGHT * max(uncovered - (1.0 - COVERED_FLOOR), 0.0))
         return _route_cost(route, turns)
 
     choice = [options[0] for options in per_part]

@@ -169,6 +169,39 @@ def test_a_wing_flies_on_over_a_step_in_the_outline_to_cover_the_band_beside_it(
     assert plan(0.0).estimates.covered_fraction < 0.97
 
 
+def test_a_wing_gives_seconds_for_coverage_only_above_the_fleets_floor(monkeypatch):
+    """bench_division's star-38: a wing's piece ending in one of the star's points. Its
+    quickest pattern stops a pass short of the point, where the turn to the next pass
+    must stay clear of the notch beside it, and covers 99.57 % of the piece; weighed at
+    10 % of time per 1 % uncovered it won, and the fleet covered 99.84 %. Below the
+    floor (99.9 %) the gap weighs ten times more: the wing takes passes that reach the
+    point, 15 % slower."""
+    from shapely import wkt
+
+    import missions.coverage.pipeline as pipeline
+
+    star = wkt.loads(
+        "POLYGON ((13.5 400.2, -126.3 146.2, -414.7 117.4, -216.4 -94.0, -278.1 -377.2, "
+        "-15.8 -253.9, 234.5 -400.2, 198.3 -112.6, 414.7 80.3, 130.0 134.8, 13.5 400.2))")
+    piece = wkt.loads("POLYGON ((116.6 -331.3, 19.5 -274.5, 46.3 325.4, 130.0 134.8, "
+                      "280.6 106.0, 198.8 -112.2, 198.3 -112.6, 234.5 -400.2, 116.6 -331.3))")
+    turnaround_m = 83.9
+
+    def plan():
+        return plan_survey(piece, SwathSpacing(53.4), (265.3, -324.4), altitude_m=40.0,
+                           speed_m_s=16.94, min_turn_radius_m=27.98, turnaround_m=turnaround_m,
+                           flight_model=FixedWingModel(speed_m_s=16.94, turn_radius_m=27.98),
+                           way_out_area_m=turn_space_m(star, turnaround_m))
+
+    kept = plan().estimates
+    assert kept.covered_fraction >= pipeline.COVERED_FLOOR
+    assert kept.outside_m == 0.0
+    monkeypatch.setattr(pipeline, "BELOW_FLOOR_WEIGHT", 0.0)
+    quicker = plan().estimates
+    assert quicker.covered_fraction < 0.997
+    assert quicker.flight_time_s < kept.flight_time_s
+
+
 @pytest.mark.parametrize("turnaround_m", [0.0, 150.0])
 @pytest.mark.parametrize(
     "path", [Path(__file__).parent / "data" / "field_with_hole.geojson",
