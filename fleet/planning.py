@@ -356,6 +356,12 @@ class SideMowers:
     mowers: Lawnmowers
     stretch_owner: np.ndarray
     stretch_m: np.ndarray
+    end_points_m: np.ndarray
+    """Per offset, the first and the last pass's ends (``(offsets, 4, 2)``: first
+    pass's entry and exit end, last pass's alike; local metres; NaN for a side timed
+    as even passes), and :attr:`pass_counts` its passes: where the way out and home
+    join it (:func:`tour_m`)."""
+    pass_counts: np.ndarray
 
 
 def side_lawnmowers(lines: SideLines, offsets_m: np.ndarray, spacing_m: float,
@@ -453,7 +459,47 @@ def side_lawnmowers(lines: SideLines, offsets_m: np.ndarray, spacing_m: float,
     stretch_owner = np.concatenate([np.broadcast_to(owner[:, None], stretch.shape)[finite],
                                     wide_owner, missing])
     stretch_m = np.concatenate([stretch[finite], wide_mean, sliver_mean])
-    return SideMowers(mowers, stretch_owner, stretch_m)
+    # The first and last kept pass of each detailed side: their ends in local metres.
+    ends = np.full((count, 4, 2), np.nan)
+    counts = np.bincount(kept_owner, minlength=count)
+    if len(kept_owner):
+        level, at_enter, at_leave = centre[keep], enter[keep], leave[keep]
+        on_v = v[keep]
+
+        def world(along_m: np.ndarray) -> np.ndarray:
+            x = np.where(on_v, level, along_m)
+            y = np.where(on_v, along_m, level)
+            return x[:, None] * lines.x_axis[None, :] + y[:, None] * lines.y_axis[None, :]
+
+        entry_points, exit_points = world(at_enter), world(at_leave)
+        first = kept_index == 0
+        last = kept_index == counts[kept_owner] - 1
+        ends[kept_owner[first], 0], ends[kept_owner[first], 1] = (entry_points[first],
+                                                                  exit_points[first])
+        ends[kept_owner[last], 2], ends[kept_owner[last], 3] = (entry_points[last],
+                                                                exit_points[last])
+    return SideMowers(mowers, stretch_owner, stretch_m, ends, counts)
+
+
+def tour_m(start_m: tuple[float, float], end_points_m: np.ndarray,
+           pass_counts: np.ndarray) -> np.ndarray:
+    """The straight way from ``start_m`` to a lawnmower and home from where it ends, the
+    shorter of its patterns: entered at an end of its first pass (or its last, the same
+    ways reversed), a boustrophedon of an odd number of passes ends at the other end of
+    the last pass, of an even number at the same end. ``end_points_m`` ``(k, 4, 2)``:
+    the first pass's two ends, the last pass's two (NaN: unknown, the result NaN).
+
+        >>> ends = np.array([[[0.0, 0.0], [100.0, 0.0], [0.0, 40.0], [100.0, 40.0]]])
+        >>> tour_m((-30.0, 0.0), ends, np.array([2])).round(1).tolist()  # home from (0, 40)
+        [80.0]
+        >>> tour_m((-30.0, 0.0), ends, np.array([3])).round(1).tolist()  # from (100, 40)
+        [166.0]
+    """
+    d = np.hypot(end_points_m[..., 0] - start_m[0], end_points_m[..., 1] - start_m[1])
+    odd = np.asarray(pass_counts) % 2 == 1
+    same = np.minimum(d[:, 0] + d[:, 2], d[:, 1] + d[:, 3])
+    other = np.minimum(d[:, 0] + d[:, 3], d[:, 1] + d[:, 2])
+    return np.where(odd, other, same)
 
 
 class VehicleTimes:
@@ -504,17 +550,19 @@ class VehicleTimes:
                                else DEFAULT_GLIDE_RATIO * altitude)
         self.ends_s = self.model.climb_time_s(altitude) + (
             0.0 if wing else self.model.descent_time_s(altitude))
-        self._transits: dict[int, float] = {}
+        self._transits: dict[tuple[int, int], float] = {}
         self.legs = _leg_times(self.model) if isinstance(self.model, MultirotorModel) else None
 
-    def transit_s(self, distance_m: float) -> float:
-        """Out to the piece and back (to the metre: thousands of pieces, few distances)."""
-        key = round(distance_m)
+    def transit_s(self, distance_m: float, home_m: float | None = None) -> float:
+        """Out to the piece and back, ``home_m`` the way back if not the same (to the
+        metre: thousands of pieces, few distances)."""
+        key = (round(distance_m), round(distance_m if home_m is None else home_m))
         if key not in self._transits:
             self._transits[key] = (
-                float(self.legs.legs_s(np.array([key, key]), 0.0, 0.0).sum())
+                float(self.legs.legs_s(np.array(key, dtype=float), 0.0, 0.0).sum())
                 if self.legs is not None else
-                self.model.path_time_s(np.array([[0.0, 0.0], [key, 0.0], [0.0, 0.0]])))
+                self.model.path_time_s(np.array([[0.0, 0.0], [key[0], 0.0],
+                                                 [key[0] - key[1], 0.0]])))
         return self._transits[key]
 
     def _reached_through_zone(self, piece: Piece) -> bool:
@@ -544,11 +592,33 @@ class VehicleTimes:
         mower = (piece_lawnmower(piece, self.pass_m)
                  if not is_wide(width_m, self.swath_m)
                  else even_lawnmower(piece, self.pass_m))
+        home = distance
+        if not is_wide(width_m, self.swath_m) and len(mower.ys_m):
+            # Home from where the lawnmower ends, not from its nearest point.
+            home += self._home_beyond_m(mower, float(shapely.distance(piece.geometry,
+                                                                      self.start)))
         if self.wing:
-            return self._wing_seconds(mower.inside_m, mower.spacing_m, distance)
+            return self._wing_seconds(mower.inside_m, mower.spacing_m, distance, home)
+        # The way home beyond the way out grows with the piece (it is the lawnmower's
+        # length): a coalition member flying a share of the piece does not pay it whole.
         fixed_s = self.ends_s + self.transit_s(distance)
+        total_s = self.ends_s + self.transit_s(distance, home)
         assert self.legs is not None
-        return PieceSeconds(fixed_s + self.legs.lawnmower_s(mower), fixed_s)
+        return PieceSeconds(total_s + self.legs.lawnmower_s(mower), fixed_s)
+
+    def _home_beyond_m(self, mower: PieceLawnmower, straight_m: float) -> float:
+        """How much further than twice ``straight_m`` (the start's distance to the
+        piece) the way out to ``mower``'s first pass and home from its last is
+        (:func:`tour_m`): after an odd number of passes a multirotor is at the far end
+        of its piece (convex-16: its quads' ways home were 2.7x what twice the distance
+        to their pieces gave, their estimates 26 % short)."""
+        c, s_ = math.cos(mower.angle_rad), math.sin(mower.angle_rad)
+        ys = mower.ys_m[[0, 0, -1, -1]]
+        xs = np.array([mower.enter_m[0], mower.leave_m[0], mower.enter_m[-1],
+                       mower.leave_m[-1]])
+        ends = np.column_stack([xs * c - ys * s_, xs * s_ + ys * c])[None]
+        tour = float(tour_m(self.start_m, ends, np.array([len(mower.ys_m)]))[0])
+        return max(tour - 2.0 * straight_m, 0.0) if math.isfinite(tour) else 0.0
 
     DETOUR_SPACING_M = 25.0
     """Outline points this far apart (or :data:`DETOUR_POINTS_MAX` of them) are where a
@@ -579,21 +649,23 @@ class VehicleTimes:
             shapely.segmentize(outline, spacing)))
 
     def _wing_seconds(self, stretches_m: np.ndarray, spacing_m: float,
-                      distance_m: float) -> PieceSeconds:
+                      distance_m: float, home_m: float | None = None) -> PieceSeconds:
         """A fixed wing's time: each stretch of a line inside the piece is a pass of its
         own (around a hole, into a bay: the planner's cells); without turnaround room
         it turns inside the piece, so each pass ends a turn radius short of the edge
-        (missions/coverage/wing_paths.py)."""
+        (missions/coverage/wing_paths.py). ``home_m``: the way home from where its
+        passes end, if not ``distance_m``."""
         model = self.model
-        fixed_s = self.ends_s + self.transit_s(distance_m)
+        home = distance_m if home_m is None else home_m
+        fixed_s = self.ends_s + self.transit_s(distance_m)  # (see _estimate_outside_zones)
         lengths = stretches_m - (0.0 if self.run_in_m > 0 else 2.0 * self.radius_m)
         # Landing: an approach longer than the leg home costs the run back out, a
         # turn and the run in again (missions/coverage/build.py: end_time_s).
-        beyond = self.approach_m - distance_m
+        beyond = self.approach_m - home
         landing_s = ((2.0 * beyond + math.pi * self.radius_m) / model.speed_m_s
                      if beyond > 0 else 0.0)
         total_s = self.ends_s + landing_s + lawnmower_time_s(
-            model, np.maximum(lengths, 0.0), spacing_m, transit_m=2.0 * distance_m,
+            model, np.maximum(lengths, 0.0), spacing_m, transit_m=distance_m + home,
             run_in_m=self.run_in_m)
         return PieceSeconds(max(total_s, fixed_s), fixed_s)
 
@@ -602,19 +674,24 @@ class VehicleTimes:
         :data:`negotiation.division.time_model.SideProfile`)."""
         offsets = np.asarray(offsets_m, dtype=float)
         sides = side_lawnmowers(lines, offsets, self.pass_m, self.swath_m)
-        distance = self._side_distances_m(lines, offsets)
+        distance, straight = self._side_distances_m(lines, offsets)
+        # Home from where each side's lawnmower ends (:meth:`_home_beyond_m`).
+        tour = tour_m(self.start_m, sides.end_points_m, sides.pass_counts)
+        home = distance + np.where(np.isfinite(tour), np.maximum(tour - 2.0 * straight, 0.0),
+                                   0.0)
         if self.wing:
             per_offset = np.split(sides.stretch_m[np.argsort(sides.stretch_owner, kind="stable")],
                                   np.cumsum(np.bincount(sides.stretch_owner,
                                                         minlength=len(offsets)))[:-1])
-            times = [self._wing_seconds(st, float(sp), float(d)) for st, sp, d
-                     in zip(per_offset, sides.mowers.spacing_m, distance, strict=True)]
+            times = [self._wing_seconds(st, float(sp), float(d), float(h)) for st, sp, d, h
+                     in zip(per_offset, sides.mowers.spacing_m, distance, home, strict=True)]
             total = np.array([t.total_s for t in times])
             fixed = np.array([t.fixed_s for t in times])
         else:
             assert self.legs is not None
             fixed = self.ends_s + np.array([self.transit_s(float(d)) for d in distance])
-            total = fixed + self.legs.lawnmowers_s(sides.mowers)
+            total = self.ends_s + self.legs.lawnmowers_s(sides.mowers) + np.array(
+                [self.transit_s(float(d), float(h)) for d, h in zip(distance, home, strict=True)])
         partial = np.zeros(len(offsets), dtype=bool)
         if self.zones is not None:
             near = lines.region.intersection(self.zones)
@@ -623,9 +700,10 @@ class VehicleTimes:
                 partial = offsets > float((points @ lines.x_axis).min())
         return SideSeconds(total, fixed, partial)
 
-    def _side_distances_m(self, lines: SideLines, offsets_m: np.ndarray) -> np.ndarray:
+    def _side_distances_m(self, lines: SideLines,
+                          offsets_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """From the start to the side at each offset: the nearest of the lines
-        ``x = const`` up to the cut."""
+        ``x = const`` up to the cut, the way the transits go and straight."""
         across = lines.across
         sx, sy = lines.to_frame(self.start_m)
         entries, exits = across.entries_m, across.exits_m
@@ -633,6 +711,7 @@ class VehicleTimes:
         dy = np.min(np.where(np.isfinite(entries), off, np.inf), axis=1)
         dx = np.maximum(np.abs(across.levels_m - sx) - 0.5 * across.step_m, 0.0)
         nearest = np.hypot(dx, dy)
+        nearest_straight = nearest
         if self.reach is not None:
             # Round the bends: each line's detour measured at its ends, on every
             # DETOUR_EVERY-th line (the rest take their neighbours').
@@ -650,10 +729,15 @@ class VehicleTimes:
                 line_excess = np.maximum(np.min(excess, axis=1), 0.0)
                 line_excess = np.where(np.isfinite(line_excess), line_excess, 0.0)
                 nearest = nearest + np.interp(np.arange(len(nearest)), sampled, line_excess)
-        nearest = np.minimum.accumulate(nearest)
-        rows = np.searchsorted(across.levels_m - 0.5 * across.step_m, offsets_m, side="right") - 1
-        distance = nearest[np.clip(rows, 0, len(nearest) - 1)]
-        return np.where(np.isfinite(distance), distance, nearest[-1])
+        rows = np.clip(np.searchsorted(across.levels_m - 0.5 * across.step_m, offsets_m,
+                                       side="right") - 1, 0, len(nearest) - 1)
+
+        def up_to_cut(per_line: np.ndarray) -> np.ndarray:
+            per_line = np.minimum.accumulate(per_line)
+            distance = per_line[rows]
+            return np.where(np.isfinite(distance), distance, per_line[-1])
+
+        return up_to_cut(nearest), up_to_cut(nearest_straight)
 
 
 DETOUR_EVERY = 8

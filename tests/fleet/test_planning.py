@@ -130,6 +130,35 @@ def test_piece_estimate_tracks_the_planners_flight_time(tmp_path, radius_m):
         assert valued == pytest.approx(planned.estimates.flight_time_s, rel=0.12)
 
 
+@pytest.mark.parametrize("width_m", [45.0, 70.0, 95.0, 120.0])
+def test_a_multirotors_estimate_flies_home_from_where_its_lawnmower_ends(tmp_path, width_m):
+    """A strip 600 m long beside the start, 2 to 5 passes wide: after an odd number of
+    passes the multirotor is at the strip's far end and flies the 600 m home from there.
+    Timed as twice the distance to the strip, the estimate was 19 % (3 passes) and 13 %
+    (5) short of the planner's flight time."""
+    from shapely.geometry import box
+
+    from fleet.planning import piece_time_estimate, plan_vehicle_mission
+    from negotiation.division.pieces import Piece
+
+    config = load_fleet(write_fleet(tmp_path, vehicles=2))
+    vehicle = replace(config.vehicles[0], cruise_speed_m_s=9.0)
+    config = replace(config, vehicles=(vehicle,))
+    survey = load_survey(config)
+    start = starts_from_config(config, survey)[vehicle.name]
+    x, y = survey.frame.point_to_local(start)
+    piece = box(x + 40, y - 10, x + 640, y - 10 + width_m)
+    planned = plan_vehicle_mission(config, survey, vehicle, piece, start).estimates
+    estimate = piece_time_estimate(config, vehicle, (x, y))
+    valued = estimate(Piece(piece))
+    assert valued.total_s == pytest.approx(planned.flight_time_s, rel=0.05)
+    # The way home beyond the way out is the lawnmower's, not fixed time: a coalition
+    # member flying a share of a large side does not pay it whole (charged as fixed,
+    # bench_division's U-20 left 16 of its 64 vehicles idle and flew 1050 s, not 338 s).
+    two_passes = estimate(Piece(box(x + 40, y - 10, x + 640, y + 30)))
+    assert valued.fixed_s == pytest.approx(two_passes.fixed_s, abs=1e-9)
+
+
 def _zoneless(path):
     """The fleet file's vehicles without their zones, its survey, starts, names and the
     cut settings of its seed."""
