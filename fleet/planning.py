@@ -945,37 +945,43 @@ def negotiate_ground(
 
 
 class PlannedRate:
-    """A vehicle's valuation learnt from its last planned mission: any piece at the
-    seconds per square metre that mission took (its way out, turns and climb spread
-    over its area), with the closed-form estimate's word on what it may not fly (its
-    zones; ``estimate`` None for a vehicle without any).
+    """A vehicle's valuation learnt from its last planned mission: any piece at that
+    mission's ``fixed_s`` (its way there and back and its climb, as its estimate has them
+    for the piece it had; at most :data:`REBALANCE_FIXED_MAX` of the mission) plus the
+    seconds per square metre the rest of the mission took, with the closed-form
+    estimate's word on what it may not fly (its zones; ``estimate`` None for a vehicle
+    without any). Spread over the area too, the fixed time made a vehicle far from its
+    piece look as if half the piece took it half the time, and the rounds moved too
+    little area off a late vehicle and too much onto an early one.
 
         >>> from shapely.geometry import box
         >>> flat = lambda p: PieceSeconds(100.0 + p.area_m2 / 100.0, 100.0)
-        >>> rate = PlannedRate(flat, None, Piece(box(0, 0, 100, 100)), 300.0)
+        >>> rate = PlannedRate(flat, None, Piece(box(0, 0, 100, 100)), 300.0, 100.0)
         >>> rate.estimate(Piece(box(0, 0, 50, 100))).total_s
-        150.0
+        200.0
     """
 
     def __init__(self, estimate: PieceEstimate | None, profile: SideProfile | None,
-                 piece: Piece, planned_s: float) -> None:
+                 piece: Piece, planned_s: float, fixed_s: float = 0.0) -> None:
         self._estimate = estimate
         self._profile = profile
-        self.seconds_per_m2 = planned_s / max(piece.area_m2, 1e-9)
+        self.fixed_s = min(max(fixed_s, 0.0), REBALANCE_FIXED_MAX * planned_s)
+        self.seconds_per_m2 = (planned_s - self.fixed_s) / max(piece.area_m2, 1e-9)
 
     def estimate(self, piece: Piece) -> PieceSeconds:
         partial = (self._estimate is not None and not piece.geometry.is_empty
                    and self._estimate(piece).partial)
-        return PieceSeconds(self.seconds_per_m2 * piece.area_m2, 0.0, partial)
+        return PieceSeconds(self.fixed_s + self.seconds_per_m2 * piece.area_m2,
+                            self.fixed_s, partial)
 
     def profile(self, lines: SideLines, offsets_m: np.ndarray) -> SideSeconds:
         """:meth:`estimate` of a side at many cuts (its areas from the lines; partial
         from the closed-form profile where the vehicle has zones)."""
         offsets = np.asarray(offsets_m, dtype=float)
-        total = self.seconds_per_m2 * lines.areas_m2(offsets)
+        total = self.fixed_s + self.seconds_per_m2 * lines.areas_m2(offsets)
         partial = (self._profile(lines, offsets).partial if self._profile is not None
                    else np.zeros(len(offsets), dtype=bool))
-        return SideSeconds(total, np.zeros(len(offsets)), partial)
+        return SideSeconds(total, np.full(len(offsets), self.fixed_s), partial)
 
 
 def _score(areas_m2: Mapping[str, float], planned: Mapping[str, float]) -> float:
@@ -994,6 +1000,11 @@ def _areas_m2(division: Division) -> dict[str, float]:
 
 REBALANCE_ROUNDS = 5
 """Rebalance rounds at most for a team of up to :data:`CALIBRATED_TEAM_MAX`."""
+
+REBALANCE_FIXED_MAX = 0.8
+"""The largest share of a planned mission :class:`PlannedRate` counts as fixed time: the
+rest scales with the area (the estimate's fixed time is its own; a piece is never all
+transit)."""
 
 REBALANCE_PATIENCE = 2
 """Rounds in a row without a better score after which the rebalance stops."""
@@ -1024,6 +1035,7 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
     the rates' profiles (lines, not polygons: what a large team needs to agree in
     seconds; on 2-16 vehicles the polygons balanced a little better)."""
     wall_s = 0.0
+    valuations = valuations or Valuations(config, survey, starts)
     best = (_score(_areas_m2(division), planned), division, planned)
     current, times = division, planned
     stale = 0
@@ -1035,9 +1047,11 @@ def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoin
         for spec in division_specs(config, survey, starts, list(times), None, valuations):
             # A vehicle without zones is never partial: its valuation needs no polygon.
             zoned = bool(survey.no_fly_m[spec.name])
+            piece = Piece(current.pieces[spec.name])
+            fixed_s = valuations.times(spec.name).estimate(piece).fixed_s
             rate = PlannedRate(spec.estimate if zoned else None,
                                spec.profile if zoned else None,
-                               Piece(current.pieces[spec.name]), times[spec.name])
+                               piece, times[spec.name], fixed_s)
             specs.append(DivisionAgentSpec(spec.name, spec.position_m, rate.estimate,
                                            spec.endurance_s, spec.discount_factor,
                                            rate.profile if profiled else None))

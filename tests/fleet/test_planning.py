@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 
@@ -358,13 +359,14 @@ def test_the_estimate_goes_round_the_bay_as_the_planner_does(tmp_path):
         straight.total_s / planned.estimates.flight_time_s - 1.0)
 
 
-def test_rebalance_rounds_bring_the_planned_finish_times_together(tmp_path):
-    """Five copters on the C, divided once: the rebalance rounds (each cut bargained
-    again at the vehicles' planned rates, the tree kept) give a division nearer the
-    balanced bound T* and quicker, better by the score the rounds judge by
-    (planning._score); the pieces still tile. (Judged through the whole negotiation
-    the later local adjustments blur it: on this field they reach the same makespan
-    within 0.5 % from either.)"""
+def test_rebalance_rounds_keep_the_best_division_by_the_score(tmp_path, monkeypatch):
+    """Four vehicles on the C, divided once: the rebalance rounds (each cut bargained
+    again at the vehicles' planned rates, the tree kept) return the division of the
+    best score (planning._score) among the first and the rounds', never a worse one;
+    its pieces tile. Here the wing's planned time rises with less area (its piece's
+    shape changes its route: 120,045 m² in 665 s after 125,989 m² in 517 s), so no
+    round beats the first. test_a_rebalance_that_keeps_the_fixed_time_fixed_... shows
+    the rounds balancing where times follow the area."""
     import fleet.planning as planning
     from negotiation.division.bargain import CutSettings
     from negotiation.division.recursive import divide_area
@@ -377,21 +379,72 @@ def test_rebalance_rounds_bring_the_planned_finish_times_together(tmp_path):
     first = divide_area(survey.area_m, planning.division_specs(config, survey, starts, names),
                         settings)
     planned = planning._planned_times(config, survey, starts, first)
+    rounds: list[float] = []
+    real_score = planning._score
+
+    def score(areas, seconds):
+        rounds.append(real_score(areas, seconds))
+        return rounds[-1]
+
+    monkeypatch.setattr(planning, "_score", score)
     again, times, _ = planning._rebalance(config, survey, starts, survey.area_m, first,
                                           planned, settings, divide_area, {},
                                           planning.REBALANCE_ROUNDS, profiled=False)
-
-    def ratio(division, seconds):
-        return max(seconds.values()) / planning.balanced_bound_s(planning._areas_m2(division),
-                                                                 seconds)
-
-    # 483.6 s at 1.163 x T* before, 478.4 s at 1.156 after.
-    assert (planning._score(planning._areas_m2(again), times)
-            < planning._score(planning._areas_m2(first), planned))
-    assert ratio(again, times) < ratio(first, planned)
-    assert max(times.values()) < max(planned.values())
+    assert len(rounds) >= 2  # the first division's score and at least one round's
+    assert real_score(planning._areas_m2(again), times) == min(rounds)
     union = shapely.union_all(list(again.pieces.values()))
     assert survey.area_m.symmetric_difference(union).area <= 1e-6 * survey.area_m.area
+
+
+def test_a_rebalance_that_keeps_the_fixed_time_fixed_balances_in_a_round(tmp_path, monkeypatch):
+    """Four vehicles whose planned time is exactly their way there and back plus a rate
+    per square metre, divided first as if the way took nothing: the rebalance values
+    each at its estimate's fixed time plus the rest of its planned time spread over its
+    area, and the finish times meet in its first round. Spread over the area, the
+    fixed time made a far vehicle look as if half its piece took it half the time: the
+    round moved too little off it and stopped short of T*."""
+    from types import SimpleNamespace
+
+    from shapely.geometry import box
+
+    import fleet.planning as planning
+    from negotiation.division.bargain import CutSettings
+    from negotiation.division.pieces import Piece
+    from negotiation.division.recursive import DivisionAgentSpec, PieceSeconds, divide_area
+
+    config, survey, _, names, settings = _zoneless(write_fleet(tmp_path, vehicles=4))
+    field = box(0, 0, 1000, 400)
+    fixed_s = dict(zip(names, (150.0, 20.0, 80.0, 5.0), strict=True))
+    rate_m2_s = dict(zip(names, (100.0, 150.0, 400.0, 120.0), strict=True))
+    starts_m = dict(zip(names, ((-50.0, 0.0), (1050.0, 0.0), (-50.0, 400.0),
+                                (1050.0, 400.0)), strict=True))
+
+    def seconds(name, piece):
+        return PieceSeconds(fixed_s[name] + piece.area_m2 / rate_m2_s[name], fixed_s[name])
+
+    times = {n: SimpleNamespace(start_m=starts_m[n], estimate=functools.partial(seconds, n),
+                                profile=None) for n in names}
+    monkeypatch.setattr(planning.Valuations, "times", lambda self, name: times[name])
+    monkeypatch.setattr(planning, "_planned_times", lambda *a, **k: {
+        n: seconds(n, Piece(p)).total_s for n, p in a[3].pieces.items()})
+    flat = [DivisionAgentSpec(n, starts_m[n], lambda p, n=n: PieceSeconds(
+        p.area_m2 / rate_m2_s[n]), 1e6) for n in names]
+    first = divide_area(field, flat, CutSettings(seed=settings.seed))
+    planned = planning._planned_times(config, survey, {}, first)
+    bound = planning.balanced_bound_s(planning._areas_m2(first), planned)
+    assert max(planned.values()) > 1.1 * bound
+
+    def rebalanced(fixed_max):
+        monkeypatch.setattr(planning, "REBALANCE_FIXED_MAX", fixed_max)
+        division, after, _ = planning._rebalance(
+            config, survey, {}, field, first, dict(planned), settings, divide_area, {}, 1,
+            profiled=False)
+        return max(after.values()) / planning.balanced_bound_s(planning._areas_m2(division),
+                                                               after)
+
+    # After one round: 1.001 x T* against 1.029.
+    assert rebalanced(planning.REBALANCE_FIXED_MAX) < 1.01
+    assert rebalanced(0.0) > 1.02  # the fixed time spread over the area
 
 
 def test_a_planned_rates_profile_is_its_pieces_estimate():
@@ -404,7 +457,13 @@ def test_a_planned_rates_profile_is_its_pieces_estimate():
     from fleet.planning import PlannedRate
     from negotiation.division.pieces import CutFamily, Piece
 
-    rate = PlannedRate(None, None, Piece(box(0, 0, 200, 100)), 400.0)  # 0.02 s/m²
+    # 100 s of its 400 s fixed (its way there and back), the rest 0.015 s/m².
+    rate = PlannedRate(None, None, Piece(box(0, 0, 200, 100)), 400.0, 100.0)
+    assert rate.estimate(Piece(box(0, 0, 100, 100))).total_s == pytest.approx(250.0)
+    assert rate.estimate(Piece(box(0, 0, 100, 100))).fixed_s == pytest.approx(100.0)
+    # Never all fixed: a piece's time grows with it.
+    capped = PlannedRate(None, None, Piece(box(0, 0, 200, 100)), 400.0, 1000.0)
+    assert capped.estimate(Piece(box(0, 0, 100, 100))).total_s == pytest.approx(360.0)
     field = Polygon([(0, 0), (900, 0), (900, 600), (600, 600), (600, 250), (300, 250),
                      (300, 600), (0, 600)])
     family = CutFamily(field, math.radians(20.0))
@@ -414,6 +473,7 @@ def test_a_planned_rates_profile_is_its_pieces_estimate():
         for u, seconds in zip(us, profile.total_s, strict=True):
             side = family.split(float(u))[0 if low else 1]
             assert seconds == pytest.approx(rate.estimate(Piece(side)).total_s, rel=0.01)
+        assert np.all(profile.fixed_s == 100.0)
         assert not profile.partial.any()
 
 
