@@ -140,6 +140,7 @@ def test_a_vehicle_with_turnaround_room_gets_the_outer_limit_as_its_geofence(tmp
     assert limit.covers(path) and limit.covers(survey.area_m.buffer(30.0))
 
 
+@pytest.mark.slow
 def test_vehicle_lost_mid_survey_has_its_remainder_flown_by_the_others(tmp_path):
     config = load_fleet(write_fleet(tmp_path))
     with simulated_fleet(config, homes(config), FAST) as sims:

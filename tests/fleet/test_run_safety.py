@@ -106,6 +106,7 @@ def fly_on_past_an_item(sim, user_index: int, north_m: float = 3000.0) -> None:
         model.set_current(current)
 
 
+@pytest.mark.slow
 def test_a_vehicle_that_flies_away_from_its_current_item_is_stalled_held_then_sent_home(
         tmp_path):
     config = load_fleet(one_vehicle(tmp_path))
@@ -144,6 +145,7 @@ def test_a_vehicle_that_flies_away_from_its_current_item_is_stalled_held_then_se
     assert survey.area_m.area > 0 and r.flown_m < 20_000
 
 
+@pytest.mark.slow
 def test_a_vehicle_that_took_over_a_piece_and_is_lost_hands_over_its_whole_remainder(
         tmp_path):
     path = write_fleet(tmp_path)

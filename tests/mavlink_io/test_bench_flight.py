@@ -37,6 +37,7 @@ def rows() -> list[dict[str, Any]]:
     return json.loads(done.stdout)["vehicles"]
 
 
+@pytest.mark.slow
 def test_bench_flight_reports_every_vehicle_and_the_wing_that_strays(rows: list) -> None:
     assert {r["airframe"] for r in rows} == {"multirotor/ardupilot", "multirotor/px4",
                                              "fixed_wing/ardupilot"}
@@ -53,6 +54,7 @@ def test_bench_flight_reports_every_vehicle_and_the_wing_that_strays(rows: list)
     assert wing["cross_track_p95_m"] > max(r["cross_track_p95_m"] for r in copters)
 
 
+@pytest.mark.slow
 def test_every_vehicle_covers_its_piece_in_flight_within_the_predicted_time(rows: list) -> None:
     """Issue 8's floors in the simulator: ≥ 99.5 % of each piece flown, time within 10 %,
     every run ended on its own."""
