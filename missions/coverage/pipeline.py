@@ -530,14 +530,25 @@ def plan_survey(
         # area as it is. (A hole that grows is surveyed up to its shore by the passes'
         # footprints, so it does not count.)
         planning_area = area_m
+    way_out_planning = (None if way_out_area_m is None
+                        else _check_area(simplify_to_scale(_check_area(way_out_area_m),
+                                                           tolerance)))
     wing = None
     if explicit_wing:
         assert isinstance(flight_model, FixedWingModel)
         # Run-ins and turns inside the area stay in the planning area, whose transits
         # the visibility graph joins; outside it, by request, up to turnaround_m.
+        room = turn_space_m(planning_area, turnaround_m, keep_out_m)
+        if way_out_area_m is not None and turnaround_m > 0.0:
+            # Grown on its own, a piece's room reaches past the survey's (the outer
+            # limit, unsimplified: simplified it would shrink) where a cut meets the
+            # outline at a slant, at the mitred corner: bench_division's convex-24 wing
+            # turned onto its first pass 7.8 m beyond it.
+            room = shapely.intersection(room, shapely.union(_check_area(way_out_area_m),
+                                                            planning_area))
         wing = WingPattern(radius,
                            flight_model.settle_distance_m * RUN_IN_FACTOR,
-                           turn_space_m(planning_area, turnaround_m, keep_out_m),
+                           room,
                            area_m=planning_area,
                            shore_slack_m=_hole_growth_m(area_m, planning_area))
     try:
@@ -557,9 +568,7 @@ def plan_survey(
             transit_area_m=(None if transit_area_m is None
                             else _check_area(simplify_to_scale(_check_area(transit_area_m),
                                                                tolerance))),
-            way_out_area_m=(None if way_out_area_m is None
-                            else _check_area(simplify_to_scale(_check_area(way_out_area_m),
-                                                               tolerance))),
+            way_out_area_m=way_out_planning,
             keep_out_m=keep_out_m,
         )
     except shapely.errors.GEOSException as error:
