@@ -689,9 +689,11 @@ class VehicleTimes:
             fixed = np.array([t.fixed_s for t in times])
         else:
             assert self.legs is not None
-            fixed = self.ends_s + np.array([self.transit_s(float(d)) for d in distance])
-            total = self.ends_s + self.legs.lawnmowers_s(sides.mowers) + np.array(
-                [self.transit_s(float(d), float(h)) for d, h in zip(distance, home, strict=True)])
+            # transit_s's legs for every offset at once (to the metre as it does).
+            out_s = self.legs.legs_s(np.rint(distance), 0.0, 0.0)
+            fixed = self.ends_s + 2.0 * out_s
+            total = (self.ends_s + out_s + self.legs.legs_s(np.rint(home), 0.0, 0.0)
+                     + self.legs.lawnmowers_s(sides.mowers))
         partial = np.zeros(len(offsets), dtype=bool)
         if self.zones is not None:
             near = lines.region.intersection(self.zones)
