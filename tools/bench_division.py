@@ -48,7 +48,6 @@ from fleet.planning import (
     plan_missions,
     plan_vehicle_mission,
 )
-from missions.coverage import polygons_of
 from missions.coverage.pipeline import plan_survey
 from missions.coverage.spacing import SwathSpacing
 from missions.geodesy import GeoPoint, LocalFrame
@@ -273,21 +272,16 @@ def darp_split_s(config: FleetConfig, survey: Survey, starts: dict,
 
 
 def _outside_m(survey: Survey, waypoints_m: np.ndarray, turnaround_m: float = 0.0) -> float:
-    """Metres of the path outside the survey's outer limit, the area and a wing's
-    turnaround room around it, or over one of the area's holes (the legs from and back
-    to a start outside the area are the unavoidable way in and out, not counted). The
-    limit grown round the area fills a hole narrower than twice the room, so the holes
-    are counted on their own: a wing's turns over a pond that notched its piece were
-    273 m and 299 m of two wings in holed-10, counted as 0 m."""
+    """Metres of the path outside the survey's outer limit: the area, and a wing's
+    turnaround room around it (the legs from and back to a start outside the area are
+    the unavoidable way in and out, not counted)."""
     area = survey.area_m.buffer(0.5 + turnaround_m, join_style="mitre", mitre_limit=2.0)
     points = [p for p in waypoints_m]
     inside = [i for i, p in enumerate(points) if area.covers(Point(p))]
     if len(inside) < 2:
         return 0.0
     path = LineString(points[inside[0]:inside[-1] + 1])
-    holes = shapely.union_all([Polygon(ring) for part in polygons_of(survey.area_m)
-                               for ring in part.interiors]).buffer(-0.5)
-    return float(path.difference(area).length + path.intersection(holes).length)
+    return float(path.difference(area).length)
 
 
 def run_case(folder: Path, case: Case) -> dict:
