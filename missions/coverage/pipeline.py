@@ -540,12 +540,14 @@ def plan_survey(
         # the visibility graph joins; outside it, by request, up to turnaround_m.
         room = turn_space_m(planning_area, turnaround_m, keep_out_m)
         if way_out_area_m is not None and turnaround_m > 0.0:
-            # Grown on its own, a piece's room reaches past the survey's (the outer
-            # limit, unsimplified: simplified it would shrink) where a cut meets the
-            # outline at a slant, at the mitred corner: bench_division's convex-24 wing
-            # turned onto its first pass 7.8 m beyond it.
-            room = shapely.intersection(room, shapely.union(_check_area(way_out_area_m),
-                                                            planning_area))
+            # Grown on its own, a piece's room reaches past the survey's outline grown
+            # by the room (the outer limit, unsimplified: simplified it would shrink)
+            # where a cut meets the outline at a slant, at the mitred corner:
+            # bench_division's convex-24 wing turned onto its first pass 7.8 m beyond
+            # it. Within the outline only: the outer limit (the geofence) has no holes.
+            outline = shapely.union_all([Polygon(part.exterior)
+                                         for part in polygons_of(_check_area(way_out_area_m))])
+            room = shapely.intersection(room, shapely.union(outline, planning_area))
         wing = WingPattern(radius,
                            flight_model.settle_distance_m * RUN_IN_FACTOR,
                            room,

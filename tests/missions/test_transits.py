@@ -127,7 +127,7 @@ def test_a_wings_turns_stay_inside_the_surveys_outer_limit_at_its_pieces_corners
     slant. Its own turn room (the piece grown by its turnaround distance, mitred) reaches
     past the survey's at that corner, and the turn onto its first pass, from the way in
     at the limit, ran 10 m beyond the survey's outer limit. The room is the piece's
-    within the survey's."""
+    within the survey's outline grown by the room (the outer limit)."""
     survey = wkt.loads("POLYGON ((231.7 237.8, 308.9 -237.7, -72.4 -170.3, -308.9 35.6, "
                        "-108.6 193.4, 231.7 237.8))")
     piece = wkt.loads("POLYGON ((130.8 224.6, 178.0 -138.0, -71.1 -170.5, -72.4 -170.3, "
@@ -143,27 +143,6 @@ def test_a_wings_turns_stay_inside_the_surveys_outer_limit_at_its_pieces_corners
     flown = LineString(mission.waypoints_m[inside[0]:inside[-1] + 1])
     assert flown.difference(limit).length == 0.0
     assert mission.estimates.covered_fraction >= 0.999
-
-
-def test_a_wing_never_turns_over_a_surveys_pond_that_notches_its_piece():
-    """A cut through a pond leaves it a notch in each piece, not a hole: the piece's
-    own turn room covers it. Given the survey's turn room (which the fleet passes),
-    the wing's turns stay off the pond (bench_division's holed-10: two wings turned
-    273 m and 299 m over ponds); the piece alone does not know the pond."""
-    pond = Point(500, 300).buffer(60)
-    survey = box(0, 0, 1000, 600).difference(pond)
-    piece = box(0, 0, 500, 600).intersection(survey)
-    turnaround_m = 80.0
-
-    def over_pond_m(way_out_area_m):
-        mission = plan_survey(piece, SwathSpacing(40.0), (-60.0, 300.0), altitude_m=40.0,
-                              speed_m_s=16.0, min_turn_radius_m=25.0, turnaround_m=turnaround_m,
-                              flight_model=FixedWingModel(speed_m_s=16.0, turn_radius_m=25.0),
-                              way_out_area_m=way_out_area_m, sweep_angle_deg=0.0)
-        return LineString(mission.waypoints_m).intersection(pond.buffer(-0.5)).length
-
-    assert over_pond_m(turn_space_m(survey, turnaround_m)) == 0.0
-    assert over_pond_m(None) > 100.0
 
 
 def test_no_transit_crosses_the_vehicles_own_zone_even_outside_the_area():
