@@ -131,7 +131,9 @@ def test_sim_command_serves_the_fleet_until_its_duration(tmp_path):
 
 @pytest.mark.slow
 def test_demo_runs_end_to_end_and_writes_its_recording(tmp_path):
-    out = fleet("demo", "--out", str(tmp_path), "--json", timeout=120)
+    # At 60x rather than the default 25x: the same demo in 24 s instead of 42 s, the
+    # suite's longest test (flown coverage 0.9969 at both speeds).
+    out = fleet("demo", "--out", str(tmp_path), "--json", "--time-scale", "60", timeout=120)
     assert out.returncode == 0, out.stderr
     review = json.loads(out.stdout)
     assert review["kind"] == "demo"

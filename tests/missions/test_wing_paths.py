@@ -404,7 +404,7 @@ def test_a_wing_alone_on_a_field_with_a_pond_covers_it_in_flight(tmp_path):
     mission = plan.vehicles["wing"].mission
     assert PointRole.RETURN in mission.roles and PointRole.BOUNDARY in mission.roles
     homes = {n: (p.latitude_deg, p.longitude_deg) for n, p in starts.items()}
-    time_scale = 60.0
+    time_scale = 100.0
     with simulated_fleet(config, homes, SimOptions(time_scale=time_scale)) as sims:
         sim = sims.vehicles[0]
         with GroundStation([config.vehicles[0].connection], heartbeat_period_s=0.5) as gcs:
