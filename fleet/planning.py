@@ -502,6 +502,12 @@ def tour_m(start_m: tuple[float, float], end_points_m: np.ndarray,
     return np.where(odd, other, same)
 
 
+def _beyond_m(tour_m: np.ndarray, straight_m: np.ndarray) -> np.ndarray:
+    """How much longer than twice the straight distance to a lawnmower its tour is
+    (:func:`tour_m`; 0 where the tour is unknown)."""
+    return np.where(np.isfinite(tour_m), np.maximum(tour_m - 2.0 * straight_m, 0.0), 0.0)
+
+
 class VehicleTimes:
     """The vehicle's private valuation of a piece: seconds to fly it from ``start_m``.
 
@@ -589,11 +595,11 @@ class VehicleTimes:
             return PieceSeconds(0.0)
         distance = self._distance_m(piece)
         width_m = piece.extent_m[1]
-        mower = (piece_lawnmower(piece, self.pass_m)
-                 if not is_wide(width_m, self.swath_m)
-                 else even_lawnmower(piece, self.pass_m))
+        wide = is_wide(width_m, self.swath_m)
+        mower = (even_lawnmower(piece, self.pass_m) if wide
+                 else piece_lawnmower(piece, self.pass_m))
         home = distance
-        if not is_wide(width_m, self.swath_m) and len(mower.ys_m):
+        if not wide and len(mower.ys_m):
             # Home from where the lawnmower ends, not from its nearest point.
             home += self._home_beyond_m(mower, float(shapely.distance(piece.geometry,
                                                                       self.start)))
@@ -617,8 +623,8 @@ class VehicleTimes:
         xs = np.array([mower.enter_m[0], mower.leave_m[0], mower.enter_m[-1],
                        mower.leave_m[-1]])
         ends = np.column_stack([xs * c - ys * s_, xs * s_ + ys * c])[None]
-        tour = float(tour_m(self.start_m, ends, np.array([len(mower.ys_m)]))[0])
-        return max(tour - 2.0 * straight_m, 0.0) if math.isfinite(tour) else 0.0
+        tour = tour_m(self.start_m, ends, np.array([len(mower.ys_m)]))
+        return float(_beyond_m(tour, np.array([straight_m]))[0])
 
     DETOUR_SPACING_M = 25.0
     """Outline points this far apart (or :data:`DETOUR_POINTS_MAX` of them) are where a
@@ -676,9 +682,8 @@ class VehicleTimes:
         sides = side_lawnmowers(lines, offsets, self.pass_m, self.swath_m)
         distance, straight = self._side_distances_m(lines, offsets)
         # Home from where each side's lawnmower ends (:meth:`_home_beyond_m`).
-        tour = tour_m(self.start_m, sides.end_points_m, sides.pass_counts)
-        home = distance + np.where(np.isfinite(tour), np.maximum(tour - 2.0 * straight, 0.0),
-                                   0.0)
+        home = distance + _beyond_m(
+            tour_m(self.start_m, sides.end_points_m, sides.pass_counts), straight)
         if self.wing:
             per_offset = np.split(sides.stretch_m[np.argsort(sides.stretch_owner, kind="stable")],
                                   np.cumsum(np.bincount(sides.stretch_owner,
