@@ -37,10 +37,12 @@ from missions.coverage import (
     MissionEnd,
     SwathSpacing,
     SwathWiderThanAreaError,
+    lane_changes_m,
     narrowest_width_m,
     pass_spacing_m,
     plan_survey,
     polygons_of,
+    run_ins_m,
     turn_space_m,
 )
 from missions.files import (
@@ -540,16 +542,30 @@ class VehicleTimes:
         altitude = altitude_for(config, vehicle)
         wing = isinstance(self.model, FixedWingModel)
         self.wing = wing
-        self.run_in_m = (min(self.model.settle_distance_m, vehicle.turnaround_m)
-                         if isinstance(self.model, FixedWingModel) else 0.0)
+        # A wing's run-ins and run-outs: at its lane changes, before its first pass and
+        # after its last (missions/coverage/wing_paths.py).
+        self.run_ins_m = (run_ins_m(self.radius_m, self.model.settle_distance_m,
+                                    vehicle.turnaround_m)
+                          if isinstance(self.model, FixedWingModel) else (0.0, 0.0, 0.0))
         self.start_m = (float(start_m[0]), float(start_m[1]))
         self.start = shapely.points(start_m[0], start_m[1])
+        blocked = shapely.union_all(list(no_fly_m)) if no_fly_m else None
+        # A wing's way out and home run over its outer limit, the area and its turn room
+        # (plan_vehicle_mission's way_out_area): from a start outside it, home is the leg
+        # in from the limit's nearest point, the way in (missions/coverage/route.py:
+        # WaysOut); from inside it, straight where the limit allows.
+        ways_area = transit_area_m
+        self.way_in_leg_m: float | None = None
+        if wing and transit_area_m is not None:
+            room = turn_space_m(transit_area_m, vehicle.turnaround_m, blocked)
+            if isinstance(room, Polygon | MultiPolygon) and not room.is_empty:
+                ways_area = room
+                way_in = float(shapely.distance(self.start, room))
+                self.way_in_leg_m = way_in if way_in > 0 else None
         # The planner's transits go round the survey's bends and holes: the way to a
         # piece beyond a bay is longer than the straight line to it.
-        self.reach = (GeodesicDistances(transit_area_m, self.start_m,
-                                        blocked=shapely.union_all(list(no_fly_m))
-                                        if no_fly_m else None)
-                      if transit_area_m is not None else None)
+        self.reach = (GeodesicDistances(ways_area, self.start_m, blocked=blocked)
+                      if ways_area is not None else None)
         self.approach_m = 0.0
         if wing and config.end_for(vehicle) == MissionEnd.LAND.value:
             self.approach_m = (vehicle.approach_m if vehicle.approach_m is not None
@@ -599,12 +615,22 @@ class VehicleTimes:
         mower = (even_lawnmower(piece, self.pass_m) if wide
                  else piece_lawnmower(piece, self.pass_m))
         home = distance
+        ends = None
         if not wide and len(mower.ys_m):
             # Home from where the lawnmower ends, not from its nearest point.
-            home += self._home_beyond_m(mower, float(shapely.distance(piece.geometry,
-                                                                      self.start)))
+            ends = self._mower_ends_m(mower)
+            home += float(_beyond_m(tour_m(self.start_m, ends, np.array([len(mower.ys_m)])),
+                                    np.array([float(shapely.distance(piece.geometry,
+                                                                     self.start))]))[0])
         if self.wing:
-            return self._wing_seconds(mower.inside_m, mower.spacing_m, distance, home)
+            last_leg = (float(self._last_legs_m(ends, np.array([len(mower.ys_m)]))[0])
+                        if ends is not None and self.approach_m > 0 else None)
+            lanes = len(mower.ys_m) - 1
+            turns = ((float(lane_changes_m(mower.ys_m, mower.enter_m, mower.leave_m,
+                                           self.radius_m, mower.spacing_m)), lanes)
+                     if lanes > 0 else None)
+            return self._wing_seconds(mower.inside_m, mower.spacing_m, distance, home,
+                                      turns, last_leg)
         # The way home beyond the way out grows with the piece (it is the lawnmower's
         # length): a coalition member flying a share of the piece does not pay it whole.
         fixed_s = self.ends_s + self.transit_s(distance)
@@ -612,19 +638,50 @@ class VehicleTimes:
         assert self.legs is not None
         return PieceSeconds(total_s + self.legs.lawnmower_s(mower), fixed_s)
 
-    def _home_beyond_m(self, mower: PieceLawnmower, straight_m: float) -> float:
-        """How much further than twice ``straight_m`` (the start's distance to the
-        piece) the way out to ``mower``'s first pass and home from its last is
-        (:func:`tour_m`): after an odd number of passes a multirotor is at the far end
-        of its piece (convex-16: its quads' ways home were 2.7x what twice the distance
-        to their pieces gave, their estimates 26 % short)."""
+    @staticmethod
+    def _mower_ends_m(mower: PieceLawnmower) -> np.ndarray:
+        """The ends of ``mower``'s first and last passes in local metres, ``(1, 4, 2)``
+        as :func:`tour_m` takes them: home is from where the lawnmower ends, not from
+        the piece's nearest point (after an odd number of passes a multirotor is at the
+        far end of its piece; convex-16: its quads' ways home were 2.7x what twice the
+        distance to their pieces gave, their estimates 26 % short)."""
         c, s_ = math.cos(mower.angle_rad), math.sin(mower.angle_rad)
         ys = mower.ys_m[[0, 0, -1, -1]]
         xs = np.array([mower.enter_m[0], mower.leave_m[0], mower.enter_m[-1],
                        mower.leave_m[-1]])
-        ends = np.column_stack([xs * c - ys * s_, xs * s_ + ys * c])[None]
-        tour = tour_m(self.start_m, ends, np.array([len(mower.ys_m)]))
-        return float(_beyond_m(tour, np.array([straight_m]))[0])
+        return np.column_stack([xs * c - ys * s_, xs * s_ + ys * c])[None]
+
+    def _last_legs_m(self, end_points_m: np.ndarray, pass_counts: np.ndarray) -> np.ndarray:
+        """The last straight leg of the way home from each lawnmower (``(k, 4, 2)`` ends
+        as :func:`tour_m` takes them; NaN ends: inf), along which a fixed wing's landing
+        approach lies: from a start outside the wing's outer limit the way in
+        (:attr:`way_in_leg_m`), else the straight way from the end its :func:`tour_m`
+        pattern leaves from (entered at its end nearer the start). Taken as the whole
+        way home, a wing landing at a start 160 m off the area was 30-40 s short
+        (bench_division's C-03; missions/coverage/build.py: ``mission_end_for``)."""
+        points = end_points_m.reshape(-1, 2)
+        finite = np.isfinite(points).all(axis=1)
+        legs = np.full(len(points), np.inf)
+        if finite.any():
+            if self.way_in_leg_m is not None:
+                legs[finite] = self.way_in_leg_m
+            else:
+                legs[finite] = np.hypot(*(points[finite] - np.asarray(self.start_m)).T)
+        first = legs.reshape(-1, 4)
+        d = np.hypot(end_points_m[..., 0] - self.start_m[0], end_points_m[..., 1] - self.start_m[1])
+        odd = np.asarray(pass_counts) % 2 == 1
+        # tour_m's patterns: odd, ends 0-3 or 1-2; even, ends 0-2 or 1-3.
+        pair_a = np.where(odd, d[:, 0] + d[:, 3], d[:, 0] + d[:, 2])
+        pair_b = np.where(odd, d[:, 1] + d[:, 2], d[:, 1] + d[:, 3])
+        use_a = pair_a <= pair_b
+        # Of the pattern's two ends it enters at the one nearer the start (the route's
+        # tie-break, missions/coverage/route.py) and leaves for home from the other.
+        enter = np.where(use_a, 0, 1)
+        leave = np.where(use_a, np.where(odd, 3, 2), np.where(odd, 2, 3))
+        rows = np.arange(len(d))
+        swap = d[rows, leave] < d[rows, enter]
+        home_end = np.where(swap, enter, leave)
+        return first[rows, home_end]
 
     DETOUR_SPACING_M = 25.0
     """Outline points this far apart (or :data:`DETOUR_POINTS_MAX` of them) are where a
@@ -655,24 +712,38 @@ class VehicleTimes:
             shapely.segmentize(outline, spacing)))
 
     def _wing_seconds(self, stretches_m: np.ndarray, spacing_m: float,
-                      distance_m: float, home_m: float | None = None) -> PieceSeconds:
+                      distance_m: float, home_m: float | None = None,
+                      lane_changes: tuple[float, int] | None = None,
+                      last_leg_m: float | None = None) -> PieceSeconds:
         """A fixed wing's time: each stretch of a line inside the piece is a pass of its
         own (around a hole, into a bay: the planner's cells); without turnaround room
         it turns inside the piece, so each pass ends a turn radius short of the edge
         (missions/coverage/wing_paths.py). ``home_m``: the way home from where its
-        passes end, if not ``distance_m``."""
+        passes end, if not ``distance_m``. ``lane_changes``: how long the lane changes
+        between the pass lines are in all, and how many, timed in the planner's pass
+        order between their staggered ends (:func:`missions.coverage.lane_changes_m`);
+        any further stretches' are the mean U-turn.
+        ``last_leg_m``: the way home's last straight leg (:meth:`_last_legs_m`), if
+        known, else the whole way home."""
         model = self.model
         home = distance_m if home_m is None else home_m
         fixed_s = self.ends_s + self.transit_s(distance_m)  # (see _estimate_outside_zones)
-        lengths = stretches_m - (0.0 if self.run_in_m > 0 else 2.0 * self.radius_m)
+        # Run on past both ends of each pass (or turned inside: the pass shorter), and the
+        # first run-in and last run-out as the room allows.
+        run_in, first, last = self.run_ins_m
+        lengths = stretches_m + 2.0 * min(run_in, 0.0)
+        leads_m = first + last - 2.0 * max(run_in, 0.0)
         # Landing: an approach longer than the leg home costs the run back out, a
         # turn and the run in again (missions/coverage/build.py: end_time_s).
-        beyond = self.approach_m - home
+        last_leg = home if last_leg_m is None or not math.isfinite(last_leg_m) else last_leg_m
+        beyond = self.approach_m - min(last_leg, home)
         landing_s = ((2.0 * beyond + math.pi * self.radius_m) / model.speed_m_s
                      if beyond > 0 else 0.0)
+        timed_m, timed = lane_changes if lane_changes is not None else (0.0, 0)
         total_s = self.ends_s + landing_s + lawnmower_time_s(
-            model, np.maximum(lengths, 0.0), spacing_m, transit_m=distance_m + home,
-            run_in_m=self.run_in_m)
+            model, np.maximum(lengths, 0.0), spacing_m, transit_m=distance_m + home + leads_m,
+            run_in_m=max(run_in, 0.0), timed_lane_changes_m=timed_m,
+            timed_lane_changes=timed)
         return PieceSeconds(max(total_s, fixed_s), fixed_s)
 
     def profile(self, lines: SideLines, offsets_m: np.ndarray) -> SideSeconds:
@@ -681,15 +752,20 @@ class VehicleTimes:
         offsets = np.asarray(offsets_m, dtype=float)
         sides = side_lawnmowers(lines, offsets, self.pass_m, self.swath_m)
         distance, straight = self._side_distances_m(lines, offsets)
-        # Home from where each side's lawnmower ends (:meth:`_home_beyond_m`).
+        # Home from where each side's lawnmower ends (:meth:`_mower_ends_m`).
         home = distance + _beyond_m(
             tour_m(self.start_m, sides.end_points_m, sides.pass_counts), straight)
         if self.wing:
             per_offset = np.split(sides.stretch_m[np.argsort(sides.stretch_owner, kind="stable")],
                                   np.cumsum(np.bincount(sides.stretch_owner,
                                                         minlength=len(offsets)))[:-1])
-            times = [self._wing_seconds(st, float(sp), float(d), float(h)) for st, sp, d, h
-                     in zip(per_offset, sides.mowers.spacing_m, distance, home, strict=True)]
+            turns = self._side_lane_changes_m(sides.mowers, len(offsets))
+            last_legs = (self._last_legs_m(sides.end_points_m, sides.pass_counts)
+                         if self.approach_m > 0 else np.full(len(offsets), np.inf))
+            times = [self._wing_seconds(st, float(sp), float(d), float(h), t, float(g))
+                     for st, sp, d, h, t, g
+                     in zip(per_offset, sides.mowers.spacing_m, distance, home, turns,
+                            last_legs, strict=True)]
             total = np.array([t.total_s for t in times])
             fixed = np.array([t.fixed_s for t in times])
         else:
@@ -706,6 +782,26 @@ class VehicleTimes:
                 points = shapely.get_coordinates(near.boundary)
                 partial = offsets > float((points @ lines.x_axis).min())
         return SideSeconds(total, fixed, partial)
+
+    def _side_lane_changes_m(self, mowers: Lawnmowers,
+                             count: int) -> list[tuple[float, int] | None]:
+        """Each of ``count`` side lawnmowers' lane changes between its pass lines, as
+        :meth:`_wing_seconds` takes them (:func:`missions.coverage.lane_changes_m`, the
+        mowers of as many passes at once)."""
+        passes = np.bincount(mowers.owner, minlength=count)
+        order = np.lexsort((mowers.index, mowers.owner))  # each mower's passes in a row
+        first = np.cumsum(passes) - passes
+        result: list[tuple[float, int] | None] = [None] * count
+        for lines in np.unique(passes[passes > 1]):
+            owners = np.flatnonzero(passes == lines)
+            at = order[first[owners][:, None] + np.arange(lines)[None, :]]
+            spacing = mowers.spacing_m[owners]
+            metres = lane_changes_m((mowers.index[at] + 0.5) * spacing[:, None],
+                                    mowers.enter_m[at], mowers.leave_m[at], self.radius_m,
+                                    spacing)
+            for k, m in zip(owners, metres, strict=True):
+                result[k] = (float(m), int(lines) - 1)
+        return result
 
     def _side_distances_m(self, lines: SideLines,
                           offsets_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

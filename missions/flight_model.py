@@ -623,6 +623,8 @@ def lawnmower_time_s(
     transit_m: float = 0.0,
     altitude_m: float = 0.0,
     run_in_m: float = 0.0,
+    timed_lane_changes_m: float = 0.0,
+    timed_lane_changes: int = 0,
 ) -> float:
     """A quick estimate of a lawnmower's flight time without planning it (seconds).
 
@@ -632,8 +634,11 @@ def lawnmower_time_s(
     to its 90° corner speed at both ends of each pass and each lane change; a fixed wing
     flies each pass with ``run_in_m`` at both ends and each lane change as a U-turn at
     its radius (the skipped-line pattern's lane change when passes are closer than
-    ``2R``: the mean jump of ``k − ½`` lanes). ``plan_survey``'s estimate is the
-    reference; this stays within about 10 % of it on convex fields.
+    ``2R``: the mean jump of ``k − ½`` lanes); ``timed_lane_changes`` of them are
+    ``timed_lane_changes_m`` long in all when the caller knows the passes' ends
+    (``missions.coverage.lane_changes_m``: the planner's pass order, its turns between
+    staggered ends). ``plan_survey``'s estimate
+    is the reference; this stays within about 10 % of it on convex fields.
 
     >>> copter = MultirotorModel.ardupilot(8.0)
     >>> round(lawnmower_time_s(copter, [400.0] * 10, 30.0, altitude_m=40.0))
@@ -652,7 +657,9 @@ def lawnmower_time_s(
             turn = math.pi * radius + jump - 2.0 * radius
         else:  # a bulb: out, round and back in (about a 240° loop)
             turn = (4.0 * math.pi / 3.0) * radius + jump
-        flown = lengths.sum() + 2.0 * run_in_m * passes + turn * lane_changes + transit_m
+        timed = min(timed_lane_changes, lane_changes)
+        turns = timed_lane_changes_m + turn * (lane_changes - timed)
+        flown = lengths.sum() + 2.0 * run_in_m * passes + turns + transit_m
         horizontal = flown / model.speed_m_s
         end = 0.0
     else:

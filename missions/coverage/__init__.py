@@ -28,6 +28,7 @@ from missions.coverage.pipeline import narrowest_width_m, pass_spacing_m, plan_s
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.turns import DubinsTurns, PointTurns
 from missions.coverage.visibility import GeodesicDistances
+from missions.coverage.wing_paths import lane_changes_m, run_ins_m
 from missions.errors import MissionTooLongError
 
 __all__ = [
@@ -46,9 +47,11 @@ __all__ = [
     "SwathSpacing",
     "SwathWiderThanAreaError",
     "UncoverableAreaError",
+    "lane_changes_m",
     "narrowest_width_m",
     "pass_spacing_m",
     "plan_survey",
     "turn_space_m",
     "polygons_of",
+    "run_ins_m",
 ]

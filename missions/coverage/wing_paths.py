@@ -61,6 +61,7 @@ Example (a 1000 × 600 m field, 60 m swath, R = 50 m, 120 m of room allowed outs
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -193,6 +194,79 @@ def pass_order(count: int, stride: int) -> list[int]:
         base += size
         block += 1
     return order
+
+
+def run_ins_m(radius_m: float, settle_distance_m: float,
+              turnaround_m: float) -> tuple[float, float, float]:
+    """How far a wing's passes run on past their ends, as :func:`build_wing_cell_path`
+    lays them with ``turnaround_m`` of room beyond the area: at each end of a lane change
+    :data:`RUN_IN_FACTOR` settle distances where the turn's far side (a turn radius
+    on) still fits, negative (the turn pulled inside) with less room than a radius;
+    before the first pass its approach's run-in, :data:`BULB_RUN_IN_FACTOR` times as
+    long, and after the last the run-out, each as far as the room reaches. Returns
+    ``(lane change, first, last)`` in metres.
+
+        >>> run_ins_m(30.0, 70.0, 90.0)  # 105 m wanted: 60 fit before the turn
+        (60.0, 90.0, 90.0)
+        >>> run_ins_m(30.0, 70.0, 0.0)  # no room: turns a radius inside
+        (-30.0, 0.0, 0.0)
+    """
+    wanted = RUN_IN_FACTOR * settle_distance_m
+    return (min(wanted, turnaround_m - radius_m), min(BULB_RUN_IN_FACTOR * wanted, turnaround_m),
+            min(wanted, turnaround_m))
+
+
+def lane_changes_m(ys_m: np.ndarray, enter_m: np.ndarray, leave_m: np.ndarray,
+                   radius_m: float, spacing_m: float | np.ndarray) -> np.ndarray:
+    """The length of a wing's lane changes (run-ins and run-outs not counted) over passes
+    ``spacing_m`` apart on the lines ``y = ys_m`` from ``enter_m`` to ``leave_m`` (one
+    pass per line, the lines in order; a row each for many lawnmowers of as many passes,
+    ``spacing_m`` one per row), flown in :func:`pass_order` as :func:`build_wing_cell_path`
+    flies them: each the Dubins curve from one pass's end to the next's start, whose ends
+    are staggered where the piece's edge slants (a U-turn of ``πR`` plus the straight
+    ``hypot(stagger, lateral − 2R)``; a bulb loop, ``(4π/3)R`` plus the lateral and the
+    stagger, under ``2R``); of the two first directions the shorter. Timed as U-turns of
+    the mean skipped-line jump alone, a wing's lane changes on a slanted piece were a
+    third short (bench_division's U-44: 557 m a lane change planned, 285 m estimated).
+
+        >>> ys = np.array([0.0, 40.0, 80.0, 120.0])
+        >>> square = lane_changes_m(ys, np.zeros(4), np.full(4, 500.0), 30.0, 40.0)
+        >>> slanted = lane_changes_m(ys, ys, 500.0 + ys, 30.0, 40.0)
+        >>> round(float(square)), round(float(slanted - square)) > 100
+        (394, True)
+    """
+    ys, enter, leave = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (ys_m, enter_m, leave_m))
+    rows, count = ys.shape
+    total = np.zeros(rows)
+    if count < 2:
+        return total if np.ndim(ys_m) > 1 else total[0]
+    spacing = np.broadcast_to(np.asarray(spacing_m, dtype=float), (rows,))
+    # skip_stride for every row at once.
+    lanes = np.ceil(2.0 * radius_m / np.maximum(spacing, 1e-6) - 1e-9)
+    strides = np.where(lanes <= 1, 1, lanes + 1).astype(int)
+    for stride in np.unique(strides):
+        row = strides == stride
+        a, b, even = _lane_change_pairs(count, int(stride))
+        lateral = np.abs(ys[row][:, a] - ys[row][:, b])
+        # Pass t flown towards +x ends at its leave, the next (towards -x) starts at its own.
+        at_leave = np.abs(leave[row][:, a] - leave[row][:, b])
+        at_enter = np.abs(enter[row][:, a] - enter[row][:, b])
+        turn = lateral >= 2.0 * radius_m
+        fixed = np.where(turn, math.pi * radius_m, (4.0 * math.pi / 3.0) * radius_m + lateral)
+        straight = lateral - 2.0 * radius_m
+        staggered = [np.sum(np.where(turn, np.hypot(stagger, straight), stagger), axis=1)
+                     for stagger in (np.where(even, at_leave, at_enter),
+                                     np.where(even, at_enter, at_leave))]
+        total[row] = fixed.sum(axis=1) + np.minimum(*staggered)
+    return total if np.ndim(ys_m) > 1 else total[0]
+
+
+@functools.lru_cache(maxsize=1024)
+def _lane_change_pairs(count: int, stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The lines each lane change of :func:`pass_order` leaves and joins, and whether it
+    is an even one (after a pass in the first direction)."""
+    order = np.asarray(pass_order(count, stride))
+    return order[:-1], order[1:], np.arange(count - 1) % 2 == 0
 
 
 def _spread(curve: np.ndarray, min_leg_m: float) -> np.ndarray:

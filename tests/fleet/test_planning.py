@@ -131,6 +131,37 @@ def test_piece_estimate_tracks_the_planners_flight_time(tmp_path, radius_m):
         assert valued == pytest.approx(planned.estimates.flight_time_s, rel=0.12)
 
 
+@pytest.mark.parametrize(("slant_m", "off_m"), [(0.0, 150.0), (400.0, 150.0), (500.0, 20.0)])
+def test_a_wings_estimate_times_its_turns_between_slanted_ends_and_its_landing(
+        tmp_path, slant_m, off_m):
+    """A fixed wing with turn room over a parallelogram whose ends slant ``slant_m`` over
+    500 m, starting ``off_m`` off its corner: its valuation stays within 5 % of the
+    planner's flight time. Timed as the mean skipped-line U-turn, its lane changes
+    missed the stagger between the ends of the passes it flies in a row (the planner's
+    pass order), and its landing took the whole way home as the leg its approach lies
+    on, not the way in from the outer limit: 11.7 % and 6.8 % short at 400 m and 500 m
+    of slant."""
+    from shapely.geometry import Polygon
+
+    from fleet.planning import piece_time_estimate, plan_vehicle_mission, transit_area_for
+    from negotiation.division.pieces import Piece
+
+    path = write_fleet(tmp_path, vehicles=2)
+    field = [(0.0, 0.0), (900.0, 0.0), (900.0 + slant_m, 500.0), (slant_m, 500.0)]
+    (tmp_path / "field.geojson").write_text(polygon_geojson(field))
+    config = load_fleet(path)
+    wing = replace(config.vehicles[0], min_turn_radius_m=30.0, cruise_speed_m_s=16.0,
+                   turnaround_m=90.0, swath_m=40.0, start_deg=tuple(latlon(-off_m, -off_m)))
+    config = replace(config, vehicles=(wing,))
+    survey = load_survey(config)
+    start = starts_from_config(config, survey)[wing.name]
+    estimate = piece_time_estimate(config, wing, survey.frame.point_to_local(start),
+                                   transit_area_m=transit_area_for(survey, wing.name))
+    piece = Polygon(survey.area_m.exterior)
+    planned = plan_vehicle_mission(config, survey, wing, piece, start).estimates.flight_time_s
+    assert estimate(Piece(piece)).total_s == pytest.approx(planned, rel=0.05)
+
+
 @pytest.mark.parametrize("width_m", [45.0, 70.0, 95.0, 120.0])
 def test_a_multirotors_estimate_flies_home_from_where_its_lawnmower_ends(tmp_path, width_m):
     """A strip 600 m long beside the start, 2 to 5 passes wide: after an odd number of

@@ -23,7 +23,10 @@ from missions.coverage.swaths import ParallelSwaths
 from missions.coverage.wing_paths import (
     RUN_IN_FACTOR,
     WingPattern,
+    build_wing_cell_path,
+    lane_changes_m,
     pass_order,
+    run_ins_m,
     shore_side,
     skip_stride,
     wing_cell_variants,
@@ -426,3 +429,44 @@ def test_a_wing_alone_on_a_field_with_a_pond_covers_it_in_flight(tmp_path):
     covered = footprint(track_m, swath_for(config, config.vehicles[0])).intersection(
         survey.area_m).area / survey.area_m.area
     assert covered >= 0.995, covered
+
+
+@pytest.mark.parametrize("slant_m", [0.0, 200.0, 400.0])
+def test_lane_changes_m_is_what_the_wing_path_flies_between_its_passes(slant_m):
+    """The estimate's lane changes (the planner's pass order, Dubins curves between the
+    passes' staggered ends, plus a run-out and a run-in each) are the path's own within
+    2 % on a parallelogram whose ends slant ``slant_m`` over 480 m; the mean skipped-line
+    U-turn the estimate had was 7 % short of it on the rectangle and 21 % at 400 m."""
+    from shapely.geometry import Polygon
+
+    radius, settle, swath = 30.0, 80.0, 40.0
+    field = Polygon([(0, 0), (1200, 0), (1200 + slant_m, 480), (slant_m, 480)])
+    pattern = WingPattern(radius_m=radius, settle_m=settle, allowed_m=field.buffer(600.0))
+    sweep = ParallelSwaths().generate(field, swath, 0.0)
+    path = build_wing_cell_path(sweep, True, pattern)
+    legs = np.hypot(*np.diff(path.points_m, axis=0).T)
+    ends = [i for i, r in enumerate(path.roles) if r == PointRole.PASS_END]
+    starts = [i for i, r in enumerate(path.roles) if r == PointRole.PASS_START]
+    flown = sum(float(legs[e:s].sum()) for e, s in zip(ends[:-1], starts[1:], strict=True))
+    estimated = (float(lane_changes_m(sweep.ys_m, sweep.x_left_m, sweep.x_right_m, radius, swath))
+                 + 2.0 * settle * (sweep.pass_count - 1))
+    assert sweep.pass_count == 12 and skip_stride(swath, radius) == 3
+    assert estimated == pytest.approx(flown, rel=0.02)
+
+
+def test_run_ins_m_is_how_far_the_wing_path_runs_past_its_passes():
+    """With room for the whole run-in the passes run on 1.5 settle distances at every lane
+    change; with less, as far as the turn's far side (a radius on) stays in the room."""
+    from shapely.geometry import Polygon
+
+    radius, settle = 30.0, 60.0
+    field = Polygon([(0, 0), (1000, 0), (1000, 400), (0, 400)])
+    for room_m in (400.0, 100.0):
+        pattern = WingPattern(radius_m=radius, settle_m=RUN_IN_FACTOR * settle,
+                              allowed_m=field.buffer(room_m, join_style="mitre"))
+        path = build_wing_cell_path(ParallelSwaths().generate(field, 80.0, 0.0), True, pattern)
+        # Each pass end's run-out: the leg from PASS_END to the next point.
+        runs = [float(np.hypot(*(path.points_m[i + 1] - path.points_m[i])))
+                for i, r in enumerate(path.roles[:-1]) if r == PointRole.PASS_END]
+        expected = run_ins_m(radius, settle, room_m)[0]
+        assert np.median(runs) == pytest.approx(expected, abs=1.0), room_m
