@@ -1026,8 +1026,7 @@ def negotiate_ground(
         assert best is not None
         _, division, planned = best
         if len(active) > 1:
-            rounds = (REBALANCE_ROUNDS if len(active) <= CALIBRATED_TEAM_MAX
-                      else LARGE_TEAM_REBALANCE_ROUNDS)
+            rounds = rebalance_rounds(len(active))
             division, planned, wall_s = _rebalance(
                 config, survey, starts, area, division, planned, settings, divider, events,
                 rounds, profiled=len(active) > CALIBRATED_TEAM_MAX, pool=pool,
@@ -1112,10 +1111,26 @@ transit)."""
 REBALANCE_PATIENCE = 2
 """Rounds in a row without a better score after which the rebalance stops."""
 
-LARGE_TEAM_REBALANCE_ROUNDS = 1
-"""Rebalance rounds for a larger team: each round plans every vehicle's mission again
-(a hundred plans), and the bargains' own seconds count towards the agreement's."""
-"""Rounds of :func:`_rebalance` at most."""
+LARGE_TEAM_REBALANCE_ROUNDS = 3
+"""Rebalance rounds at most for a team of up to :data:`HUNDRED_TEAM_MIN` - 1 vehicles
+beyond :data:`CALIBRATED_TEAM_MAX` (a team divided once): on bench_division's six
+teams of 64, three rounds left makespans 4.4 % shorter (geometric mean; none longer)
+than one, for about 3 s more."""
+
+HUNDRED_TEAM_MIN = 65
+"""From this many vehicles a team has one rebalance round: each round plans every
+vehicle's mission again (a hundred plans), and a hundred vehicles agree in under 10 s."""
+
+
+def rebalance_rounds(vehicles: int) -> int:
+    """Rebalance rounds at most for a team of ``vehicles``.
+
+    >>> rebalance_rounds(16), rebalance_rounds(64), rebalance_rounds(100)
+    (5, 3, 1)
+    """
+    if vehicles <= CALIBRATED_TEAM_MAX:
+        return REBALANCE_ROUNDS
+    return LARGE_TEAM_REBALANCE_ROUNDS if vehicles < HUNDRED_TEAM_MIN else 1
 
 
 def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
