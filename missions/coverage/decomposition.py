@@ -65,8 +65,11 @@ def _probe_step_m(polygon: Polygon) -> float:
     return 1e-6 * max(maxx - minx, maxy - miny, 1.0)
 
 
-def critical_vertices(polygon_sweep: Polygon) -> list[CriticalVertex]:
-    """The split/merge events of a polygon already rotated into the sweep frame."""
+def critical_vertices(polygon_sweep: Polygon, steps: bool = False) -> list[CriticalVertex]:
+    """The split/merge events of a polygon already rotated into the sweep frame; with
+    ``steps``, also every flat of a step (a run of boundary along the passes between a
+    rise and a fall: an L's inner corner), whose cut leaves the passes on either side of
+    it in cells of their own."""
     step = _probe_step_m(polygon_sweep)
     # Vertices this close across the sweep form one flat (rounding after a rotation).
     flat_tolerance = 1e-3 * step
@@ -96,6 +99,13 @@ def critical_vertices(polygon_sweep: Polygon) -> list[CriticalVertex]:
                 direction = -1.0  # a local bottom: is the area also just below it?
             elif y_before < y_run and y_after < y_run:
                 direction = 1.0
+            elif steps and len(run) > 1:
+                # A step: the cut runs on from its flat's reflex end (_cuts_through only
+                # cuts where the ray goes on inside the polygon).
+                left, right = ring[run[int(np.argmin(ring[run, 0]))]], ring[run[int(np.argmax(ring[run, 0]))]]
+                events.append(CriticalVertex((float(left[0]), float(left[1])),
+                                             (float(right[0]), float(right[1]))))
+                continue
             else:
                 continue
             xs = ring[run, 0]
@@ -147,13 +157,27 @@ def is_sweepable(polygon: Polygon, sweep_angle_deg: float) -> bool:
 
 @dataclass(frozen=True)
 class BoustrophedonDecomposition:
-    """Boustrophedon cell decomposition: cut along the sweep at every critical vertex."""
+    """Boustrophedon cell decomposition: cut along the sweep at every critical vertex,
+    and with ``steps`` at every step too (:func:`critical_vertices`): a fixed wing flown
+    over one cell of an L swept along its arm alternates long and short passes and
+    turns at the step, where it left a wedge unflown (bench_division's L-37: 99.77 %
+    of its piece).
+
+        >>> from shapely.geometry import Polygon
+        >>> ell = Polygon([(0, 0), (200, 0), (200, 60), (60, 60), (60, 200), (0, 200)])
+        >>> len(BoustrophedonDecomposition().decompose(ell, 0.0))
+        1
+        >>> sorted(round(c.area) for c in BoustrophedonDecomposition(steps=True).decompose(ell, 0.0))
+        [8400, 12000]
+    """
+
+    steps: bool = False
 
     def decompose(self, area: Polygon, sweep_angle_deg: float) -> list[Polygon]:
         if area.is_empty or area.area <= 0.0:
             raise UncoverableAreaError("the area is empty; give a polygon with a positive area")
         area_sweep = to_sweep_frame(area, sweep_angle_deg)
-        events = critical_vertices(area_sweep)
+        events = critical_vertices(area_sweep, self.steps)
         if not events:
             return [area]
         cuts = [cut for event in events for cut in _cuts_through(area_sweep, event)]

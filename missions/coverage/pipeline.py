@@ -82,6 +82,12 @@ if TYPE_CHECKING:
 ANGLE_CANDIDATES = 8
 ROUTED_CANDIDATES = 2
 WING_ROUTED_CANDIDATES = 4
+STEPPED_CANDIDATES = 2
+"""A fixed wing's patterns cut at its piece's steps routed besides its
+:data:`WING_ROUTED_CANDIDATES` (see :func:`plan_cells`)."""
+STEP_CELL_MIN_SHARE = 0.01
+"""A pattern cut at the steps is a candidate only when each of its cells is at least
+this share of the part (a cut along an edge a hair off the sweep leaves a sliver)."""
 UNCOVERED_WEIGHT = 10.0
 """A fixed wing's route that leaves 1 % of its area uncovered counts as 10 % slower:
 the gap costs another vehicle a trip of its own."""
@@ -254,6 +260,24 @@ def plan_cells(
             key=lambda pair: pair[1],
         )
         usable = [sweeps for sweeps, score in scored if math.isfinite(score)]
+        if (wing_model is not None and isinstance(decomposition, BoustrophedonDecomposition)
+                and not decomposition.steps):
+            # A wing also tries its best angles with its passes cut at the outline's steps
+            # (blocks of equal passes; see BoustrophedonDecomposition), where they make
+            # more cells: the route's cost, coverage weighed in, chooses.
+            stepped = BoustrophedonDecomposition(steps=True)
+            plain = {round(sweeps[0].sweep_angle_deg, 6): len(sweeps) for sweeps in usable
+                     if sweeps}
+            more = sorted((_sweeps_for(part, angle, swath_width_m, stepped, chooser, generator,
+                                       turns) for angle in candidates),
+                          key=lambda pair: pair[1])
+            usable = usable[:routed] + [
+                sweeps for sweeps, score in more
+                if math.isfinite(score) and sweeps
+                and len(sweeps) > plain.get(round(sweeps[0].sweep_angle_deg, 6), len(sweeps))
+                # Cuts along edges a hair off the sweep leave slivers of cells: no blocks.
+                and min(sweep.cell_sweep.area for sweep in sweeps) >= STEP_CELL_MIN_SHARE * part.area
+            ][:STEPPED_CANDIDATES]
         if not usable:
             raise UncoverableAreaError(
                 "the area could not be split into cells sweepable with straight passes; "
@@ -264,7 +288,7 @@ def plan_cells(
             # room allows) to cover the bands beside them.
             per_part.append([[reaching_the_outline(sweep, wing.allowed_m, wing.settle_m)
                               for sweep in sweeps]
-                             for sweeps in usable[:routed]])
+                             for sweeps in usable[:routed + STEPPED_CANDIDATES]])
         else:
             per_part.append(usable[:routed])
 

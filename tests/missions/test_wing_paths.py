@@ -33,7 +33,7 @@ from missions.coverage.wing_paths import (
 )
 from missions.files import read_area
 from missions.flight_model import FixedWingModel, MultirotorModel, turn_radius_for
-from missions.geodesy import LocalFrame
+from missions.geodesy import GeoPoint, LocalFrame
 
 RADIUS_M = turn_radius_for(22.0)  # ArduPlane at AIRSPEED_CRUISE 22 m/s, 45° of bank
 WING = FixedWingModel(speed_m_s=22.0, turn_radius_m=RADIUS_M)
@@ -168,8 +168,12 @@ def test_a_wing_flies_on_over_a_step_in_the_outline_to_cover_the_band_beside_it(
                 and points[k][1] > 250.0 and abs(points[k][1] - points[k + 1][1]) < 1e-6
                 and abs(points[k][0] - points[k + 1][0]) > 300.0]
     assert len(over_bar) == 2
-    # Without room outside the field the pass cannot run on over the bar.
-    assert plan(0.0).estimates.covered_fraction < 0.97
+    # Without room outside the field the pass cannot run on over the bar: the bar and
+    # the stem are flown as blocks of their own (the pattern cut at its steps), which
+    # leaves a little more than the run-on did (97.4 % as one cell).
+    tight = plan(0.0)
+    assert 0.99 < tight.estimates.covered_fraction < e.covered_fraction
+    assert len(tight.cells_m) == 2
 
 
 def test_a_wing_gives_seconds_for_coverage_only_above_the_fleets_floor(monkeypatch):
@@ -470,3 +474,41 @@ def test_run_ins_m_is_how_far_the_wing_path_runs_past_its_passes():
                 for i, r in enumerate(path.roles[:-1]) if r == PointRole.PASS_END]
         expected = run_ins_m(radius, settle, room_m)[0]
         assert np.median(runs) == pytest.approx(expected, abs=1.0), room_m
+
+
+# bench_division's L-37 (3 vehicles): the wing's piece of an L-shaped survey, local metres.
+L37_SURVEY_M = [(-215.408934, 248.903460), (-42.158315, 378.264284), (151.882921, 118.388354),
+                (281.243745, -54.862266), (107.993125, -184.223090),
+                (-151.882805, -378.264325), (-281.243629, -205.013706),
+                (-21.367699, -10.972470)]
+L37_PIECE_M = [(-180.651349, -339.735134), (-281.243629, -205.013706), (-21.367699, -10.972470),
+               (-215.408934, 248.903460), (-182.623291, 273.383476), (140.778769, -159.743074),
+               (107.993125, -184.223090), (-151.882805, -378.264325)]
+
+
+@pytest.mark.parametrize("stepped", [True, False])
+def test_a_wing_over_an_l_shaped_piece_flies_its_passes_in_blocks_cut_at_the_step(
+        monkeypatch, stepped):
+    """Swept along its arm an L is one sweepable cell; a wing flown over it alternates long
+    and short passes, its turns at the step do not fit and a wedge is left unflown (99.77 %
+    of bench_division's L-37 piece, below the fleet's 99.9 %). Its patterns cut at the
+    step as well, a block of passes for each arm, cover all of it, and here quicker."""
+    from shapely.geometry import Polygon
+
+    from missions.coverage import MissionEnd, pipeline
+    from missions.flight_model import model_for
+
+    if not stepped:
+        monkeypatch.setattr(pipeline, "STEPPED_CANDIDATES", 0)
+    radius, speed, room = 22.585, 16.797, 67.756
+    mission = plan_survey(
+        Polygon(L37_PIECE_M), SwathSpacing(44.893), (-313.170119, -229.112309),
+        LocalFrame(GeoPoint(47.0, 8.0)), altitude_m=40.0, speed_m_s=speed,
+        min_turn_radius_m=radius, turnaround_m=room, end=MissionEnd.LAND,
+        flight_model=model_for(speed_m_s=speed, min_turn_radius_m=radius),
+        way_out_area_m=turn_space_m(Polygon(L37_SURVEY_M), room))
+    covered = mission.estimates.covered_fraction
+    if stepped:
+        assert covered >= 0.999 and len(mission.cells_m) == 2
+    else:
+        assert covered < 0.999 and len(mission.cells_m) == 1
