@@ -568,10 +568,17 @@ def plan_survey(
             # by the room (the outer limit, unsimplified: simplified it would shrink)
             # where a cut meets the outline at a slant, at the mitred corner:
             # bench_division's convex-24 wing turned onto its first pass 7.8 m beyond
-            # it. Within the outline only: the outer limit (the geofence) has no holes.
-            outline = shapely.union_all([Polygon(part.exterior)
-                                         for part in polygons_of(_check_area(way_out_area_m))])
-            room = shapely.intersection(room, shapely.union(outline, planning_area))
+            # it. Over a pond notching the piece it reaches as far as over the outline,
+            # ``turnaround_m``: a wing ran out over holed-10's pond and on across it
+            # (2.5 m beyond the limit in its middle) to the stretch of the same line on
+            # the far shore. The geofence has no holes.
+            limit_parts = polygons_of(_check_area(way_out_area_m))
+            outline = shapely.union_all([Polygon(part.exterior) for part in limit_parts])
+            ponds = shapely.union_all([Polygon(ring) for part in limit_parts
+                                       for ring in part.interiors])
+            cores = shapely.buffer(ponds, -turnaround_m, join_style="mitre", mitre_limit=2.0)
+            room = shapely.intersection(
+                room, shapely.union(shapely.difference(outline, cores), planning_area))
         wing = WingPattern(radius,
                            flight_model.settle_distance_m * RUN_IN_FACTOR,
                            room,

@@ -271,7 +271,11 @@ def plan_route(
             # the turn onto the first pass is added to it.
             corners = _wing_transit(corners, variants[node].entry_heading_rad, wing,
                                     keep_in_turn_space=not from_start)
-        builder.add_transit(corners, laid_in=ways_out.slack if from_start and ways_out else None)
+        # A wing's transit between cells is laid in its room (around a pond's core, say),
+        # whose corners the area alone would judge as micro legs outside it.
+        builder.add_transit(corners, laid_in=(ways_out.slack if from_start and ways_out
+                                              else wing.allowed_slack if wing is not None
+                                              else None))
         spans.append(builder.add_cell(variants[node]))
         previous_point = int(exit_[node])
     laps: list[CellPath] = []
@@ -289,7 +293,7 @@ def plan_route(
                 continue
             if len(corners) >= 2:
                 corners = _wing_transit(np.asarray(corners), lap.entry_heading_rad, wing)
-            builder.add_transit(corners)
+            builder.add_transit(corners, laid_in=wing.allowed_slack)
             spans.append(builder.add_cell(lap))
             laps.append(lap)
             here = np.asarray(lap.exit_m, dtype=float)

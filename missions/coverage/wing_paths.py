@@ -126,6 +126,11 @@ class WingPattern:
         shapely.prepare(area)
         object.__setattr__(self, "_area_prepared", area)
 
+    @property
+    def allowed_slack(self) -> BaseGeometry:
+        """The allowed space with a hair of slack, prepared (what :meth:`fits` judges in)."""
+        return self._prepared
+
     def area_covers(self, geometry: BaseGeometry) -> bool:
         """Whether ``geometry`` lies in the area."""
         return bool(self._area_prepared.covers(geometry))

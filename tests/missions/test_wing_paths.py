@@ -512,3 +512,29 @@ def test_a_wing_over_an_l_shaped_piece_flies_its_passes_in_blocks_cut_at_the_ste
         assert covered >= 0.999 and len(mission.cells_m) == 2
     else:
         assert covered < 0.999 and len(mission.cells_m) == 1
+
+
+def test_a_wings_transit_between_cells_keeps_out_of_a_ponds_core():
+    """bench_division's holed-10: a wing's piece wraps round half a pond, and a line of
+    its passes ends at the near shore and goes on at the far one. The run-out and the
+    next run-in reach over the pond as far as its turn room (``turnaround_m`` off the
+    shore, as off the outline); the few metres between them, over the pond's core, were
+    judged against the area alone, whose corners round the core were dropped as micro
+    legs: 2.5 m beyond the outer limit (the survey grown by its room)."""
+    from shapely import wkt
+
+    from missions.coverage import MissionEnd
+    from missions.flight_model import model_for
+
+    lines = (Path(__file__).parent / "data" / "holed10_pond_piece.wkt").read_text().split("\n")
+    survey, piece = wkt.loads(lines[0]), wkt.loads(lines[1])
+    radius, speed, room = 22.718392, 14.597128, 68.155176
+    mission = plan_survey(
+        piece, SwathSpacing(50.256092), (295.227847, -324.909725),
+        LocalFrame(GeoPoint(47.0, 8.0)), altitude_m=40.0, speed_m_s=speed,
+        min_turn_radius_m=radius, turnaround_m=room, end=MissionEnd.LAND,
+        flight_model=model_for(speed_m_s=speed, min_turn_radius_m=radius),
+        way_out_area_m=turn_space_m(survey, room))
+    limit = survey.buffer(0.5 + room, join_style="mitre", mitre_limit=2.0)
+    assert LineString(mission.waypoints_m[1:-1]).difference(limit).length == 0.0
+    assert mission.estimates.covered_fraction >= 0.999
