@@ -88,7 +88,9 @@ def test_ardupilot_falls_back_to_request_data_stream(station):
         sv.state.got_fix()
         v = station.wait_for_vehicle(1, timeout_s=3)
         assert wait_until(lambda: v.telemetry.position is not None, 5.0)
-        assert set(sv.data_streams_seen) >= {2, 6, 10, 11, 12}
+        # Position can arrive (stream 6) before the last streams are asked for: under
+        # load (six test workers on two cores) the requests for 10 and 12 came after it.
+        assert wait_until(lambda: set(sv.data_streams_seen) >= {2, 6, 10, 11, 12}, 5.0)
 
 
 def test_a_vehicle_already_streaming_is_left_at_its_rates():
