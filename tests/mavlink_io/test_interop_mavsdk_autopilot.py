@@ -77,6 +77,7 @@ def test_500_items_upload_fast(gcs_and_autopilot):
     (result, received), = autopilot.wait_received(1)
     assert result.name == "SUCCESS" and [it.seq for it in received] == list(range(500))
     # An early re-send on a scheduling hiccup is harmless (MAVSDK drops the duplicate),
-    # but they stay rare even on a loaded machine; the upload's speed is measured by
-    # tools/bench_upload.py, not timed here.
-    assert report.upload.items_resent == 0 and report.upload.resends <= 0.1 * 500
+    # but they stay a minority even on a loaded machine (56 of 500, 11 %, once in CI's
+    # six workers on two cores; a runaway timer would re-send every item); the upload's
+    # speed is measured by tools/bench_upload.py, not timed here.
+    assert report.upload.items_resent == 0 and report.upload.resends <= 0.25 * 500
