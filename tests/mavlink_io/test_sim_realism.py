@@ -423,7 +423,10 @@ def test_setup_signing_provisions_a_key_and_all_zero_clears_it() -> None:
                      initial_timestamp=0, secret_key=[0] * 32)
             assert sim.wait_for(lambda _s: signing_is("off"), 3.0)
         with MiniGcs(sim.connection_string) as plain_again:
-            assert plain_again.command(512, 148.0) == 0
+            # Heard first, as the first client was (under a loaded CI the 2 s command
+            # timeout ran out while the new link came up).
+            assert plain_again.wait_heartbeat() is not None
+            assert plain_again.command(512, 148.0, timeout_s=3.0) == 0
 
 
 def test_setup_signing_is_refused_while_armed() -> None:

@@ -170,7 +170,7 @@ def test_a_wing_flies_on_over_a_step_in_the_outline_to_cover_the_band_beside_it(
     assert len(over_bar) == 2
     # Without room outside the field the pass cannot run on over the bar: the bar and
     # the stem are flown as blocks of their own (the pattern cut at its steps), which
-    # leaves a little more than the run-on did (97.4 % as one cell).
+    # leaves a little more than the run-on did (under 97 % as one cell).
     tight = plan(0.0)
     assert 0.99 < tight.estimates.covered_fraction < e.covered_fraction
     assert len(tight.cells_m) == 2
