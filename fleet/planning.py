@@ -497,11 +497,23 @@ def tour_m(start_m: tuple[float, float], end_points_m: np.ndarray,
         >>> tour_m((-30.0, 0.0), ends, np.array([3])).round(1).tolist()  # from (100, 40)
         [166.0]
     """
+    return _tour(start_m, end_points_m, pass_counts)[0]
+
+
+def _tour(start_m: tuple[float, float], end_points_m: np.ndarray,
+          pass_counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`tour_m`, and the straight distance from ``start_m`` to the end the tour
+    leaves for home: of its pattern's two ends it enters at the one nearer the start
+    (the route's tie-break, missions/coverage/route.py) and leaves from the other."""
     d = np.hypot(end_points_m[..., 0] - start_m[0], end_points_m[..., 1] - start_m[1])
     odd = np.asarray(pass_counts) % 2 == 1
-    same = np.minimum(d[:, 0] + d[:, 2], d[:, 1] + d[:, 3])
-    other = np.minimum(d[:, 0] + d[:, 3], d[:, 1] + d[:, 2])
-    return np.where(odd, other, same)
+    # The patterns: odd, ends 0-3 or 1-2; even, ends 0-2 or 1-3.
+    far_a = np.where(odd, d[:, 3], d[:, 2])
+    far_b = np.where(odd, d[:, 2], d[:, 3])
+    tour_a, tour_b = d[:, 0] + far_a, d[:, 1] + far_b
+    use_a = tour_a <= tour_b
+    home = np.where(use_a, np.maximum(d[:, 0], far_a), np.maximum(d[:, 1], far_b))
+    return np.minimum(tour_a, tour_b), home
 
 
 def _beyond_m(tour_m: np.ndarray, straight_m: np.ndarray) -> np.ndarray:
@@ -615,16 +627,16 @@ class VehicleTimes:
         mower = (even_lawnmower(piece, self.pass_m) if wide
                  else piece_lawnmower(piece, self.pass_m))
         home = distance
-        ends = None
+        home_end_m = None
         if not wide and len(mower.ys_m):
             # Home from where the lawnmower ends, not from its nearest point.
-            ends = self._mower_ends_m(mower)
-            home += float(_beyond_m(tour_m(self.start_m, ends, np.array([len(mower.ys_m)])),
-                                    np.array([float(shapely.distance(piece.geometry,
-                                                                     self.start))]))[0])
+            tour, home_end_m = _tour(self.start_m, self._mower_ends_m(mower),
+                                     np.array([len(mower.ys_m)]))
+            home += float(_beyond_m(tour, np.array([float(shapely.distance(piece.geometry,
+                                                                           self.start))]))[0])
         if self.wing:
-            last_leg = (float(self._last_legs_m(ends, np.array([len(mower.ys_m)]))[0])
-                        if ends is not None and self.approach_m > 0 else None)
+            last_leg = (float(self._last_legs_m(home_end_m)[0])
+                        if home_end_m is not None and self.approach_m > 0 else None)
             lanes = len(mower.ys_m) - 1
             turns = ((float(lane_changes_m(mower.ys_m, mower.enter_m, mower.leave_m,
                                            self.radius_m, mower.spacing_m)), lanes)
@@ -651,37 +663,16 @@ class VehicleTimes:
                        mower.leave_m[-1]])
         return np.column_stack([xs * c - ys * s_, xs * s_ + ys * c])[None]
 
-    def _last_legs_m(self, end_points_m: np.ndarray, pass_counts: np.ndarray) -> np.ndarray:
-        """The last straight leg of the way home from each lawnmower (``(k, 4, 2)`` ends
-        as :func:`tour_m` takes them; NaN ends: inf), along which a fixed wing's landing
-        approach lies: from a start outside the wing's outer limit the way in
-        (:attr:`way_in_leg_m`), else the straight way from the end its :func:`tour_m`
-        pattern leaves from (entered at its end nearer the start). Taken as the whole
-        way home, a wing landing at a start 160 m off the area was 30-40 s short
+    def _last_legs_m(self, home_end_m: np.ndarray) -> np.ndarray:
+        """The last straight leg of the way home from each lawnmower, along which a fixed
+        wing's landing approach lies, from the straight distance to the end it leaves for
+        home (:func:`_tour`; NaN: unknown, inf): from a start outside the wing's outer
+        limit the way in (:attr:`way_in_leg_m`), else that straight way. Taken as the
+        whole way home, a wing landing at a start 160 m off the area was 30-40 s short
         (bench_division's C-03; missions/coverage/build.py: ``mission_end_for``)."""
-        points = end_points_m.reshape(-1, 2)
-        finite = np.isfinite(points).all(axis=1)
-        legs = np.full(len(points), np.inf)
-        if finite.any():
-            if self.way_in_leg_m is not None:
-                legs[finite] = self.way_in_leg_m
-            else:
-                legs[finite] = np.hypot(*(points[finite] - np.asarray(self.start_m)).T)
-        first = legs.reshape(-1, 4)
-        d = np.hypot(end_points_m[..., 0] - self.start_m[0], end_points_m[..., 1] - self.start_m[1])
-        odd = np.asarray(pass_counts) % 2 == 1
-        # tour_m's patterns: odd, ends 0-3 or 1-2; even, ends 0-2 or 1-3.
-        pair_a = np.where(odd, d[:, 0] + d[:, 3], d[:, 0] + d[:, 2])
-        pair_b = np.where(odd, d[:, 1] + d[:, 2], d[:, 1] + d[:, 3])
-        use_a = pair_a <= pair_b
-        # Of the pattern's two ends it enters at the one nearer the start (the route's
-        # tie-break, missions/coverage/route.py) and leaves for home from the other.
-        enter = np.where(use_a, 0, 1)
-        leave = np.where(use_a, np.where(odd, 3, 2), np.where(odd, 2, 3))
-        rows = np.arange(len(d))
-        swap = d[rows, leave] < d[rows, enter]
-        home_end = np.where(swap, enter, leave)
-        return first[rows, home_end]
+        known = np.isfinite(home_end_m)
+        leg = home_end_m if self.way_in_leg_m is None else self.way_in_leg_m
+        return np.where(known, leg, np.inf)
 
     DETOUR_SPACING_M = 25.0
     """Outline points this far apart (or :data:`DETOUR_POINTS_MAX` of them) are where a
@@ -753,15 +744,15 @@ class VehicleTimes:
         sides = side_lawnmowers(lines, offsets, self.pass_m, self.swath_m)
         distance, straight = self._side_distances_m(lines, offsets)
         # Home from where each side's lawnmower ends (:meth:`_mower_ends_m`).
-        home = distance + _beyond_m(
-            tour_m(self.start_m, sides.end_points_m, sides.pass_counts), straight)
+        tour, home_end_m = _tour(self.start_m, sides.end_points_m, sides.pass_counts)
+        home = distance + _beyond_m(tour, straight)
         if self.wing:
             per_offset = np.split(sides.stretch_m[np.argsort(sides.stretch_owner, kind="stable")],
                                   np.cumsum(np.bincount(sides.stretch_owner,
                                                         minlength=len(offsets)))[:-1])
             turns = self._side_lane_changes_m(sides.mowers, len(offsets))
-            last_legs = (self._last_legs_m(sides.end_points_m, sides.pass_counts)
-                         if self.approach_m > 0 else np.full(len(offsets), np.inf))
+            last_legs = (self._last_legs_m(home_end_m) if self.approach_m > 0
+                         else np.full(len(offsets), np.inf))
             times = [self._wing_seconds(st, float(sp), float(d), float(h), t, float(g))
                      for st, sp, d, h, t, g
                      in zip(per_offset, sides.mowers.spacing_m, distance, home, turns,
@@ -1118,8 +1109,12 @@ teams of 64, three rounds left makespans 4.4 % shorter (geometric mean; none lon
 than one, for about 3 s more."""
 
 HUNDRED_TEAM_MIN = 65
-"""From this many vehicles a team has one rebalance round: each round plans every
-vehicle's mission again (a hundred plans), and a hundred vehicles agree in under 10 s."""
+"""From this many vehicles a team has :data:`HUNDRED_TEAM_REBALANCE_ROUNDS`."""
+
+HUNDRED_TEAM_REBALANCE_ROUNDS = 1
+"""Rebalance rounds at most for a team of :data:`HUNDRED_TEAM_MIN` or more: each round
+plans every vehicle's mission again (a hundred plans), and a hundred vehicles agree in
+under 10 s."""
 
 
 def rebalance_rounds(vehicles: int) -> int:
@@ -1130,7 +1125,8 @@ def rebalance_rounds(vehicles: int) -> int:
     """
     if vehicles <= CALIBRATED_TEAM_MAX:
         return REBALANCE_ROUNDS
-    return LARGE_TEAM_REBALANCE_ROUNDS if vehicles < HUNDRED_TEAM_MIN else 1
+    return (LARGE_TEAM_REBALANCE_ROUNDS if vehicles < HUNDRED_TEAM_MIN
+            else HUNDRED_TEAM_REBALANCE_ROUNDS)
 
 
 def _rebalance(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],

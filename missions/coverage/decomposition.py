@@ -102,9 +102,7 @@ def critical_vertices(polygon_sweep: Polygon, steps: bool = False) -> list[Criti
             elif steps and len(run) > 1:
                 # A step: the cut runs on from its flat's reflex end (_cuts_through only
                 # cuts where the ray goes on inside the polygon).
-                left, right = ring[run[int(np.argmin(ring[run, 0]))]], ring[run[int(np.argmax(ring[run, 0]))]]
-                events.append(CriticalVertex((float(left[0]), float(left[1])),
-                                             (float(right[0]), float(right[1]))))
+                events.append(_run_event(ring, run))
                 continue
             else:
                 continue
@@ -112,13 +110,15 @@ def critical_vertices(polygon_sweep: Polygon, steps: bool = False) -> list[Criti
             # Probe the middle of the flat (or the vertex) a hair across the sweep.
             probe_x = 0.5 * (xs[0] + xs[1]) if len(run) > 1 else xs[0]
             if prepared.contains(Point(probe_x, y_run + direction * step)):
-                left, right = ring[run[int(np.argmin(xs))]], ring[run[int(np.argmax(xs))]]
-                events.append(
-                    CriticalVertex(
-                        (float(left[0]), float(left[1])), (float(right[0]), float(right[1]))
-                    )
-                )
+                events.append(_run_event(ring, run))
     return events
+
+
+def _run_event(ring: np.ndarray, run: list[int]) -> CriticalVertex:
+    """The event of a run of ring vertices at one y: from its leftmost to its rightmost."""
+    xs = ring[run, 0]
+    left, right = ring[run[int(np.argmin(xs))]], ring[run[int(np.argmax(xs))]]
+    return CriticalVertex((float(left[0]), float(left[1])), (float(right[0]), float(right[1])))
 
 
 def _cuts_through(polygon_sweep: Polygon, event: CriticalVertex) -> list[LineString]:

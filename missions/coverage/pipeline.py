@@ -572,11 +572,10 @@ def plan_survey(
             # ``turnaround_m``: a wing ran out over holed-10's pond and on across it
             # (2.5 m beyond the limit in its middle) to the stretch of the same line on
             # the far shore. The geofence has no holes.
-            limit_parts = polygons_of(_check_area(way_out_area_m))
-            outline = shapely.union_all([Polygon(part.exterior) for part in limit_parts])
-            ponds = shapely.union_all([Polygon(ring) for part in limit_parts
-                                       for ring in part.interiors])
-            cores = shapely.buffer(ponds, -turnaround_m, join_style="mitre", mitre_limit=2.0)
+            limit = _check_area(way_out_area_m)
+            outline = shapely.union_all([Polygon(part.exterior) for part in polygons_of(limit)])
+            cores = shapely.buffer(holes_of(limit), -turnaround_m, join_style="mitre",
+                                   mitre_limit=2.0)
             room = shapely.intersection(
                 room, shapely.union(shapely.difference(outline, cores), planning_area))
         wing = WingPattern(radius,

@@ -174,8 +174,13 @@ class WingPattern:
 def skip_stride(swath_width_m: float, radius_m: float) -> int:
     """``k`` of the skipped-line pattern: 1 (plain boustrophedon) when adjacent passes
     are at least ``2R`` apart, else the smallest ``k`` with ``(k − 1) · swath ≥ 2R``."""
-    lanes = math.ceil(2.0 * radius_m / swath_width_m - 1e-9)
-    return 1 if lanes <= 1 else lanes + 1
+    return int(skip_strides(np.array([swath_width_m]), radius_m)[0])
+
+
+def skip_strides(swath_widths_m: np.ndarray, radius_m: float) -> np.ndarray:
+    """:func:`skip_stride` for many swath widths at once."""
+    lanes = np.ceil(2.0 * radius_m / np.asarray(swath_widths_m, dtype=float) - 1e-9)
+    return np.where(lanes <= 1, 1, lanes + 1).astype(int)
 
 
 def pass_order(count: int, stride: int) -> list[int]:
@@ -246,9 +251,7 @@ def lane_changes_m(ys_m: np.ndarray, enter_m: np.ndarray, leave_m: np.ndarray,
     if count < 2:
         return total if np.ndim(ys_m) > 1 else total[0]
     spacing = np.broadcast_to(np.asarray(spacing_m, dtype=float), (rows,))
-    # skip_stride for every row at once.
-    lanes = np.ceil(2.0 * radius_m / np.maximum(spacing, 1e-6) - 1e-9)
-    strides = np.where(lanes <= 1, 1, lanes + 1).astype(int)
+    strides = skip_strides(np.maximum(spacing, 1e-6), radius_m)
     for stride in np.unique(strides):
         row = strides == stride
         a, b, even = _lane_change_pairs(count, int(stride))
