@@ -80,7 +80,10 @@ if TYPE_CHECKING:
     from missions.geodesy import LocalFrame
 
 ANGLE_CANDIDATES = 8
-ROUTED_CANDIDATES = 2
+ROUTED_CANDIDATES = 3
+"""A multirotor's distinct patterns routed (the best by the length score first): the
+score sees neither spurs nor transits, and on bench_division's convex-00 a quad's
+second-scored pattern took 446 s where its third took 439 s."""
 WING_ROUTED_CANDIDATES = 4
 STEPPED_CANDIDATES = 2
 """A fixed wing's patterns cut at its piece's steps routed besides its
@@ -190,6 +193,27 @@ def _sweeps_for(
     return sweeps, score
 
 
+def _distinct(patterns: list[list[CellSweep]]) -> list[list[CellSweep]]:
+    """``patterns`` without repeats (in order): decomposition angles whose cells and
+    chosen angles come out the same give one pattern, routed once.
+
+        >>> from shapely.geometry import box
+        >>> one = ParallelSwaths().generate(box(0, 0, 100, 50), 10.0, 0.0)
+        >>> other = ParallelSwaths().generate(box(0, 0, 100, 50), 10.0, 90.0)
+        >>> len(_distinct([[one], [other], [one]]))
+        2
+    """
+    seen: set[tuple[tuple[float, float, float], ...]] = set()
+    out = []
+    for sweeps in patterns:
+        key = tuple((round(s.sweep_angle_deg % 180.0, 6), round(s.cell_sweep.area, 3),
+                     round(s.cell_sweep.length, 3)) for s in sweeps)
+        if key not in seen:
+            seen.add(key)
+            out.append(sweeps)
+    return out
+
+
 def _passes_inside(sweep: CellSweep, region: BaseGeometry) -> bool:
     """Whether every pass of ``sweep`` lies in ``region`` (the last guard of the floor)."""
     if sweep.pass_count == 0:
@@ -259,7 +283,17 @@ def plan_cells(
             ),
             key=lambda pair: pair[1],
         )
-        usable = [sweeps for sweeps, score in scored if math.isfinite(score)]
+        if wing_model is None and sweep_angle_deg is None:
+            # Each cell's chooser judges its passes alone (no spurs, no transits): on
+            # bench_division's convex-00 a quad's piece 1 % larger flipped to passes
+            # along another edge, 502 s against 421 s. The decomposition angles with
+            # every cell kept at them are routed too, so the route's time chooses.
+            aligned = AlignedSweepAngle()
+            scored = sorted(
+                [*scored, *(_sweeps_for(part, angle, swath_width_m, decomposition, aligned,
+                                        generator, turns) for angle in candidates)],
+                key=lambda pair: pair[1])
+        usable = _distinct([sweeps for sweeps, score in scored if math.isfinite(score)])
         if (wing_model is not None and isinstance(decomposition, BoustrophedonDecomposition)
                 and not decomposition.steps):
             # A wing also tries its best angles with its passes cut at the outline's steps

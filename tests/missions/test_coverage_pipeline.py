@@ -252,3 +252,27 @@ def test_covered_fraction_agrees_with_point_sampling():
     sampled = len(np.unique(hits[0])) / len(samples)
     assert survey.estimates.covered_fraction == pytest.approx(sampled, abs=0.003)
     assert survey.estimates.covered_fraction >= 0.999
+
+
+# A quad's piece of bench_division's convex-00 (local metres), and the quad's start.
+CONVEX00_QUAD_PIECE = Polygon([(226.078362, -253.806279), (-20.664495, -101.962551),
+                               (127.254742, 138.403091), (234.689483, 82.631834)])
+
+
+def test_a_multirotor_flies_the_quickest_of_its_edge_aligned_patterns():
+    """Each cell's chooser judges its passes without spurs or transits: on this piece it
+    chose passes along an edge that took 502 s, where the passes along another took
+    439 s. The route's predicted time decides between the patterns now."""
+    from missions.coverage.geometry import edge_directions_deg
+    from missions.flight_model import MultirotorModel
+
+    def plan(**options):
+        return plan_survey(CONVEX00_QUAD_PIECE, SwathSpacing(35.507), (-267.84, -286.19),
+                           altitude_m=40.0, speed_m_s=10.33,
+                           flight_model=MultirotorModel.ardupilot(10.33), **options)
+
+    fixed = {round(a, 1): plan(sweep_angle_deg=a).estimates.flight_time_s
+             for a in edge_directions_deg(CONVEX00_QUAD_PIECE)}
+    chosen = plan().estimates.flight_time_s
+    assert max(fixed.values()) > 1.1 * min(fixed.values())  # the choice matters here
+    assert chosen <= min(fixed.values()) + 1e-6, (chosen, fixed)
