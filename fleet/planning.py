@@ -31,6 +31,7 @@ from fleet.flight_models import flight_model_for
 from fleet.fork_pool import ForkPool
 from fleet.negotiation_inputs import Survey, altitude_for, spacing_for, swath_for
 from missions.coverage import (
+    COVERED_FLOOR,
     DEFAULT_GLIDE_RATIO,
     CameraSpacing,
     GeodesicDistances,
@@ -75,6 +76,9 @@ from negotiation.division import (
     divide_area,
     in_parts_beyond,
     line_stretches,
+    oracle_cut,
+    oracle_divide,
+    trade_with_neighbours,
 )
 from negotiation.events import NegotiationEvent, Outcome
 from negotiation.settings import NegotiationSettings
@@ -1026,6 +1030,10 @@ def negotiate_ground(
         if len(active) > 1:
             total_wall_s += _adjust_last_cuts(config, survey, starts, division, planned, settings,
                                               divider, pool, valuations, ahead)
+        if 1 < len(active) <= TRADE_TEAM_MAX:
+            total_wall_s += _trade_with_neighbours(config, survey, starts, division, planned,
+                                                   settings, valuations,
+                                                   oracle=divider is oracle_divide, pool=pool)
         division.wall_time_s = total_wall_s
         for event in events[id(division)]:  # the observer sees the division that is kept
             if observer is not None:
@@ -1297,6 +1305,56 @@ def _adjust_last_cuts(config: FleetConfig, survey: Survey, starts: Mapping[str, 
     return wall_s
 
 
+TRADE_TEAM_MAX = 64
+"""The largest team whose neighbours trade area after the cuts
+(:mod:`negotiation.division.trades`): each trade plans a few missions of two vehicles
+(a hundred vehicles agree in under 10 s without them)."""
+
+TRADE_ATTEMPTS_MAX = 24
+"""Trades tried at most (two per vehicle in a smaller team)."""
+
+
+def _trade_with_neighbours(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                           division: Division, planned: dict[str, float],
+                           settings: CutSettings, valuations: Valuations,
+                           oracle: bool = False, pool: ForkPool | None = None) -> float:
+    """The division's last stage: the vehicle planned last and its neighbours trade area,
+    each valuing a side by its own planned missions (the pieces and ``planned`` are
+    updated in place; the oracle trades by root finding). A side is worth infinite
+    seconds to a vehicle that cannot fly it: its planner fails, its estimate has it in
+    its zones, it outlasts its endurance, or its mission covers less of it than
+    :data:`missions.coverage.COVERED_FLOOR`. Returns the bargains' wall time (s)."""
+
+    def seconds_of(sides: Mapping[str, Polygon | MultiPolygon]) -> dict[str, float]:
+        flyable = {n: p for n, p in sides.items() if not (
+            survey.no_fly_m[n] and valuations.times(n).estimate(Piece(p)).partial)}
+        missions = _planned_missions(config, survey, starts, flyable, pool)
+        timed = {}
+        for name in sides:
+            mission = missions.get(name)
+            figures = None if mission is None else mission.estimates
+            timed[name] = (math.inf if figures is None
+                           or figures.covered_fraction < COVERED_FLOOR
+                           or figures.flight_time_s > config.vehicle(name).endurance_s
+                           else figures.flight_time_s)
+        return timed
+
+    rates = {}
+    for name, seconds in planned.items():
+        piece = Piece(division.pieces[name])
+        fixed_s = valuations.times(name).estimate(piece).fixed_s
+        rates[name] = PlannedRate(None, None, piece, seconds, fixed_s).seconds_per_m2
+    discount = {v.name: v.discount_factor if v.discount_factor is not None else 0.95
+                for v in config.vehicles}
+    report = trade_with_neighbours(division.pieces, planned, seconds_of, discount, settings,
+                                   attempts=min(2 * len(planned), TRADE_ATTEMPTS_MAX),
+                                   finder=oracle_cut if oracle else None,
+                                   seconds_per_m2=rates)
+    division.messages += report.messages
+    division.wire_bytes += report.wire_bytes
+    return report.wall_time_s
+
+
 def _learn(division: Division, planned: Mapping[str, float], areas: Mapping[str, float],
            calibration: dict[str, float], coalitions: dict[frozenset[str], float]) -> None:
     """What each vehicle and each coalition learns from a division's planned missions:
@@ -1413,6 +1471,29 @@ def _planned_times(config: FleetConfig, survey: Survey, starts: Mapping[str, Geo
         _remember(keys[n], mission)
         planned[n] = mission
     return {n: planned[n].estimates.flight_time_s for n in division.pieces}
+
+
+def _planned_missions(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                      pieces: Mapping[str, Polygon | MultiPolygon],
+                      pool: ForkPool | None = None) -> dict[str, SurveyMission]:
+    """Each piece's mission (by vehicle; on ``pool``'s workers when it has forked), those
+    the planner cannot fly left out."""
+    keys = {n: _mission_key(config, survey, n, starts[n], p) for n, p in pieces.items()}
+    missions = {n: _MISSIONS[k] for n, k in keys.items() if k in _MISSIONS}
+    missing = [n for n in keys if n not in missions]
+    pending: dict[str, Callable[[], SurveyMission]] = {}
+    if pool is not None and pool.forked and len(missing) > 1:
+        pending = {n: pool.submit((n, keys[n][-1])) for n in missing}
+    for n in missing:
+        try:
+            mission = (pending[n]() if n in pending else
+                       plan_vehicle_mission(config, survey, config.vehicle(n), pieces[n],
+                                            starts[n]))
+        except (PlanningError, ValueError):
+            continue
+        _remember(keys[n], mission)
+        missions[n] = mission
+    return missions
 
 
 def _mission_key(config: FleetConfig, survey: Survey, name: str, start: GeoPoint,

@@ -24,7 +24,13 @@ from missions.coverage.errors import (
 )
 from missions.coverage.estimates import SurveyEstimates
 from missions.coverage.geometry import polygons_of
-from missions.coverage.pipeline import narrowest_width_m, pass_spacing_m, plan_survey, turn_space_m
+from missions.coverage.pipeline import (
+    COVERED_FLOOR,
+    narrowest_width_m,
+    pass_spacing_m,
+    plan_survey,
+    turn_space_m,
+)
 from missions.coverage.spacing import CameraSpacing, ResolvedSpacing, SwathSpacing
 from missions.coverage.turns import DubinsTurns, PointTurns
 from missions.coverage.visibility import GeodesicDistances
@@ -36,6 +42,7 @@ __all__ = [
     "DEFAULT_GLIDE_RATIO",
     "BoustrophedonDecomposition",
     "CameraSpacing",
+    "COVERED_FLOOR",
     "DubinsTurns",
     "MissionEnd",
     "MissionTooLongError",

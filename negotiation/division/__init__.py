@@ -2,7 +2,9 @@
 
 Where to start: :func:`negotiation.division.recursive.divide_area` (the negotiated
 division) and :func:`negotiation.division.recursive.oracle_divide` (the centralised
-optimiser over the same partition family and time model); ``docs/division.md`` argues
+optimiser over the same partition family and time model), then
+:func:`negotiation.division.trades.trade_with_neighbours` (neighbours trading area by
+their planned missions); ``docs/division.md`` argues
 the choice of the family.
 """
 
@@ -19,6 +21,7 @@ from negotiation.division.recursive import (
     DivisionAgentSpec,
     TreeNode,
     divide_area,
+    oracle_cut,
     oracle_divide,
 )
 from negotiation.division.time_model import (
@@ -28,6 +31,7 @@ from negotiation.division.time_model import (
     SideSeconds,
     balanced_seconds,
 )
+from negotiation.division.trades import TradeReport, trade_with_neighbours
 
 __all__ = [
     "CutSettings",
@@ -39,11 +43,14 @@ __all__ = [
     "SideLines",
     "SideProfile",
     "SideSeconds",
+    "TradeReport",
     "TreeNode",
     "as_region",
     "balanced_seconds",
     "divide_area",
     "in_parts_beyond",
     "line_stretches",
+    "oracle_cut",
     "oracle_divide",
+    "trade_with_neighbours",
 ]

@@ -20,6 +20,7 @@ from fleet.planning import (
     plan_summary,
 )
 from missions.geodesy import GeoPoint
+from negotiation.division import Piece
 
 
 def plan(config):
@@ -224,6 +225,70 @@ def test_local_adjustment_rebargains_the_last_cut_of_the_vehicle_finishing_last(
     assert abs(union.area - survey.area_m.area) <= 1e-6 * survey.area_m.area
     assert sum(p.area for p in division.pieces.values()) == pytest.approx(
         survey.area_m.area, rel=1e-6)
+
+
+def test_neighbours_trade_area_by_their_planned_missions(tmp_path):
+    """A division valued with a wrong private factor (one vehicle believes itself 40 %
+    quicker) is finished by the neighbours' trades: the vehicle planned last and its
+    neighbour bargain the cut between them again, each valuing a side by its own planned
+    missions. The makespan drops; the pieces are one polygon each and tile the area; each
+    time kept is the planner's own for the piece."""
+    from fleet.planning import Valuations, _planned_mission, _trade_with_neighbours, division_specs
+    from negotiation.division.recursive import divide_area
+
+    config, survey, starts, names, settings = _zoneless(write_fleet(tmp_path, vehicles=2))
+    wrong = division_specs(config, survey, starts, names, {names[0]: 0.6})
+    division = divide_area(survey.area_m, wrong, settings)
+
+    def mission_s(name, piece):
+        return _planned_mission(config, survey, config.vehicle(name), piece,
+                                starts[name]).estimates.flight_time_s
+
+    planned = {n: mission_s(n, piece) for n, piece in division.pieces.items()}
+    before = max(planned.values())
+    _trade_with_neighbours(config, survey, starts, division, planned, settings,
+                           Valuations(config, survey, starts))
+    assert max(planned.values()) < 0.95 * before
+    assert max(planned.values()) <= 1.05 * min(planned.values())
+    union = shapely.union_all(list(division.pieces.values()))
+    assert survey.area_m.symmetric_difference(union).area <= 1e-6 * survey.area_m.area
+    assert sum(p.area for p in division.pieces.values()) == pytest.approx(
+        survey.area_m.area, rel=1e-6)
+    for name, piece in division.pieces.items():
+        assert piece.geom_type == "Polygon"
+        assert planned[name] == mission_s(name, piece)
+
+
+def test_a_trade_never_hands_a_vehicle_part_of_its_own_zone(tmp_path):
+    """The quad's private zone (x 230-300 m of the L-shaped field) lies in the slow
+    hexa's piece, east of a cut at x = 100 m. Balanced by their rates the cut would
+    move to about x = 250 m, handing the quad part of its zone; its side is worth
+    infinite seconds to it there, so the cut stops short of the zone."""
+    from shapely.geometry import box
+
+    from fleet.planning import Valuations, _planned_times, _trade_with_neighbours
+    from negotiation.division.bargain import CutSettings
+    from negotiation.division.recursive import Division
+    from negotiation.events import Outcome
+
+    config = load_fleet(write_fleet(tmp_path, vehicles=2))
+    config = replace(config, vehicles=tuple(
+        replace(v, cruise_speed_m_s=2.0) if v.name == "hexa" else v for v in config.vehicles))
+    survey = load_survey(config)
+    starts = starts_from_config(config, survey)
+    x0, y0, x1, y1 = survey.area_m.bounds
+    west = box(x0 - 1, y0 - 1, x0 + 100, y1 + 1)
+    pieces = {"quad": survey.area_m.intersection(west), "hexa": survey.area_m.difference(west)}
+    division = Division(Outcome.AGREED, dict(pieces), {n: 0.0 for n in pieces})
+    planned = _planned_times(config, survey, starts, division)
+    assert planned["hexa"] > 2 * planned["quad"]  # the hexa is last by far
+    valuations = Valuations(config, survey, starts)
+    _trade_with_neighbours(config, survey, starts, division, planned, CutSettings(seed=1),
+                           valuations)
+    zone = survey.no_fly_m["quad"][0]
+    assert division.pieces["quad"].area > 1.2 * pieces["quad"].area  # it took area...
+    assert division.pieces["quad"].intersection(zone).area <= 1e-6  # ...none of its zone
+    assert not valuations.times("quad").estimate(Piece(division.pieces["quad"])).partial
 
 
 @pytest.mark.parametrize("straggler_rule", [True, False])
