@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -74,6 +75,7 @@ from negotiation.division import (
     SideSeconds,
     as_region,
     divide_area,
+    hand_over_slivers,
     in_parts_beyond,
     line_stretches,
     oracle_cut,
@@ -1034,6 +1036,10 @@ def negotiate_ground(
             total_wall_s += _trade_with_neighbours(config, survey, starts, division, planned,
                                                    settings, valuations,
                                                    oracle=divider is oracle_divide, pool=pool)
+        if len(active) > 1:
+            began = time.perf_counter()
+            _hand_over_slivers(config, survey, starts, division, planned, valuations, pool)
+            total_wall_s += time.perf_counter() - began
         division.wall_time_s = total_wall_s
         for event in events[id(division)]:  # the observer sees the division that is kept
             if observer is not None:
@@ -1314,16 +1320,13 @@ TRADE_ATTEMPTS_MAX = 24
 """Trades tried at most (two per vehicle in a smaller team)."""
 
 
-def _trade_with_neighbours(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
-                           division: Division, planned: dict[str, float],
-                           settings: CutSettings, valuations: Valuations,
-                           oracle: bool = False, pool: ForkPool | None = None) -> float:
-    """The division's last stage: the vehicle planned last and its neighbours trade area,
-    each valuing a side by its own planned missions (the pieces and ``planned`` are
-    updated in place; the oracle trades by root finding). A side is worth infinite
-    seconds to a vehicle that cannot fly it: its planner fails, its estimate has it in
-    its zones, it outlasts its endurance, or its mission covers less of it than
-    :data:`missions.coverage.COVERED_FLOOR`. Returns the bargains' wall time (s)."""
+def _seconds_of(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                valuations: Valuations, pool: ForkPool | None = None
+                ) -> Callable[[Mapping[str, Polygon | MultiPolygon]], dict[str, float]]:
+    """Each vehicle's planned seconds for a piece it is offered (``{vehicle: piece}``, on
+    ``pool``'s workers when it has forked): infinite for a piece it cannot fly (its
+    planner fails, its estimate has it in its zones, it outlasts its endurance, or its
+    mission covers less of it than :data:`missions.coverage.COVERED_FLOOR`)."""
 
     def seconds_of(sides: Mapping[str, Polygon | MultiPolygon]) -> dict[str, float]:
         flyable = {n: p for n, p in sides.items() if not (
@@ -1339,6 +1342,17 @@ def _trade_with_neighbours(config: FleetConfig, survey: Survey, starts: Mapping[
                            else figures.flight_time_s)
         return timed
 
+    return seconds_of
+
+
+def _trade_with_neighbours(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                           division: Division, planned: dict[str, float],
+                           settings: CutSettings, valuations: Valuations,
+                           oracle: bool = False, pool: ForkPool | None = None) -> float:
+    """The division's last stage but one: the vehicle planned last and its neighbours
+    trade area, each valuing a side by its own planned missions (:func:`_seconds_of`; the
+    pieces and ``planned`` are updated in place; the oracle trades by root finding).
+    Returns the bargains' wall time (s)."""
     rates = {}
     for name, seconds in planned.items():
         piece = Piece(division.pieces[name])
@@ -1346,13 +1360,26 @@ def _trade_with_neighbours(config: FleetConfig, survey: Survey, starts: Mapping[
         rates[name] = PlannedRate(None, None, piece, seconds, fixed_s).seconds_per_m2
     discount = {v.name: v.discount_factor if v.discount_factor is not None else 0.95
                 for v in config.vehicles}
-    report = trade_with_neighbours(division.pieces, planned, seconds_of, discount, settings,
+    report = trade_with_neighbours(division.pieces, planned,
+                                   _seconds_of(config, survey, starts, valuations, pool),
+                                   discount, settings,
                                    attempts=min(2 * len(planned), TRADE_ATTEMPTS_MAX),
                                    finder=oracle_cut if oracle else None,
                                    seconds_per_m2=rates)
     division.messages += report.messages
     division.wire_bytes += report.wire_bytes
     return report.wall_time_s
+
+
+def _hand_over_slivers(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
+                       division: Division, planned: dict[str, float], valuations: Valuations,
+                       pool: ForkPool | None = None) -> None:
+    """The last stage: a vehicle left a sliver hands it to a neighbour that flies both
+    by the time the last vehicle is done (:func:`negotiation.division.hand_over_slivers`);
+    it stays on the ground."""
+    for name in hand_over_slivers(division.pieces, planned,
+                                  _seconds_of(config, survey, starts, valuations, pool)):
+        division.seconds.pop(name, None)
 
 
 def _learn(division: Division, planned: Mapping[str, float], areas: Mapping[str, float],

@@ -81,9 +81,11 @@ if TYPE_CHECKING:
 
 ANGLE_CANDIDATES = 8
 ROUTED_CANDIDATES = 3
-"""A multirotor's distinct patterns routed (the best by the length score first): the
-score sees neither spurs nor transits, and on bench_division's convex-00 a quad's
-second-scored pattern took 446 s where its third took 439 s."""
+"""A multirotor's distinct patterns routed: the :data:`CHOSEN_CANDIDATES` best by the
+length score with each cell's chosen angle, then the best with every cell at its
+decomposition angle (the score sees neither spurs nor transits: on bench_division's
+convex-00 a quad's piece took 502 s as chosen and 439 s along another edge)."""
+CHOSEN_CANDIDATES = 2
 WING_ROUTED_CANDIDATES = 4
 STEPPED_CANDIDATES = 2
 """A fixed wing's patterns cut at its piece's steps routed besides its
@@ -283,17 +285,19 @@ def plan_cells(
             ),
             key=lambda pair: pair[1],
         )
+        usable = _distinct([sweeps for sweeps, score in scored if math.isfinite(score)])
         if wing_model is None and sweep_angle_deg is None:
             # Each cell's chooser judges its passes alone (no spurs, no transits): on
             # bench_division's convex-00 a quad's piece 1 % larger flipped to passes
-            # along another edge, 502 s against 421 s. The decomposition angles with
-            # every cell kept at them are routed too, so the route's time chooses.
-            aligned = AlignedSweepAngle()
-            scored = sorted(
-                [*scored, *(_sweeps_for(part, angle, swath_width_m, decomposition, aligned,
-                                        generator, turns) for angle in candidates)],
-                key=lambda pair: pair[1])
-        usable = _distinct([sweeps for sweeps, score in scored if math.isfinite(score)])
+            # along another edge, 502 s against 439 s. After the chooser's best two, the
+            # best decomposition angle with every cell kept at it is routed too, so the
+            # route's time chooses.
+            aligned = sorted((_sweeps_for(part, angle, swath_width_m, decomposition,
+                                          AlignedSweepAngle(), generator, turns)
+                              for angle in candidates), key=lambda pair: pair[1])
+            usable = _distinct(usable[:CHOSEN_CANDIDATES]
+                               + [sweeps for sweeps, score in aligned if math.isfinite(score)]
+                               + usable[CHOSEN_CANDIDATES:])
         if (wing_model is not None and isinstance(decomposition, BoustrophedonDecomposition)
                 and not decomposition.steps):
             # A wing also tries its best angles with its passes cut at the outline's steps

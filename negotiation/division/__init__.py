@@ -31,7 +31,7 @@ from negotiation.division.time_model import (
     SideSeconds,
     balanced_seconds,
 )
-from negotiation.division.trades import TradeReport, trade_with_neighbours
+from negotiation.division.trades import TradeReport, hand_over_slivers, trade_with_neighbours
 
 __all__ = [
     "CutSettings",
@@ -48,6 +48,7 @@ __all__ = [
     "as_region",
     "balanced_seconds",
     "divide_area",
+    "hand_over_slivers",
     "in_parts_beyond",
     "line_stretches",
     "oracle_cut",

@@ -257,6 +257,50 @@ def trade_with_neighbours(pieces: dict[str, Region], planned: dict[str, float],
     return report
 
 
+SLIVER_SHARE = 0.05
+"""A piece under this share of the mean piece is a sliver: see :func:`hand_over_slivers`."""
+
+
+def hand_over_slivers(pieces: dict[str, Region], planned: dict[str, float],
+                      seconds_of: PieceSecondsOf) -> list[str]:
+    """Each sliver's vehicle (its piece under :data:`SLIVER_SHARE` of the mean) hands its
+    piece to the neighbour that flies the two together soonest, when that neighbour is
+    done no later than the last vehicle is now; the vehicles left without a piece are
+    returned (they stay on the ground). ``pieces`` and ``planned`` are updated in place.
+    A far vehicle's transit can cost as much as a piece: a 100-vehicle division left one
+    225 m² flown in 632 s (holed-42), which no cut's stand-down saw.
+
+        >>> from shapely.geometry import box
+        >>> pieces = {"a": box(0, 0, 100, 100), "b": box(100, 0, 101, 100)}
+        >>> far = {"a": 0.0, "b": 500.0}  # b flies from far away
+        >>> seconds = lambda sides: {n: far[n] + p.area / 20.0 for n, p in sides.items()}
+        >>> planned = seconds(pieces)
+        >>> hand_over_slivers(pieces, planned, seconds), sorted(pieces), round(planned["a"])
+        (['b'], ['a'], 505)
+    """
+    idle: list[str] = []
+    for name in sorted(planned, key=lambda n: pieces[n].area):
+        mean = sum(p.area for p in pieces.values()) / len(pieces)
+        if len(pieces) < 2 or pieces[name].area >= SLIVER_SHARE * mean:
+            break
+        offers = {}
+        for other, piece in pieces.items():
+            if other == name or shared_edge(pieces[name], piece)[0] <= 0.0:
+                continue
+            union = as_region(shapely.union(pieces[name], piece))
+            if isinstance(union, Polygon):
+                offers[other] = union
+        if not offers:
+            continue
+        timed = seconds_of(offers)
+        taker = min(offers, key=lambda n: timed[n])
+        if timed[taker] <= max(planned.values()):
+            pieces[taker], planned[taker] = offers[taker], timed[taker]
+            del pieces[name], planned[name]
+            idle.append(name)
+    return idle
+
+
 def _trade(pieces: Mapping[str, Region], planned: Mapping[str, float], a: str, b: str,
            direction: float, seconds_of: PieceSecondsOf, discount: Mapping[str, float],
            settings: CutSettings, finder: CutFinder,

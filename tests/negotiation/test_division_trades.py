@@ -98,3 +98,27 @@ def test_sampled_seconds_never_fall_with_the_area_and_keep_their_slope_in_range(
     side.add(300.0, 1100.0)  # 10 s per m² between the last two: capped at 5
     assert side(310.0) == pytest.approx(1100.0 + 5.0 * 10.0)
     assert side(0.0) >= 0.0
+
+
+def test_a_sliver_goes_to_the_neighbour_that_flies_both_soonest_unless_that_delays_the_end():
+    """A far vehicle's sliver between two neighbours goes to the one that flies the two
+    together soonest (c, the quicker), and its vehicle stays on the ground; when either
+    would finish after the last vehicle does now, the sliver stays where it is."""
+    from negotiation.division.trades import hand_over_slivers
+
+    def team():
+        return {"a": box(0, 0, 100, 100), "s": box(100, 0, 102, 100),
+                "c": box(102, 0, 202, 100)}
+
+    seconds = _flat({"a": 20.0, "s": 20.0, "c": 25.0}, {"s": 490.0})
+    pieces = team()
+    planned = seconds(pieces)  # a 500 s, s 500 s, c 400 s
+    assert hand_over_slivers(pieces, planned, seconds) == ["s"]
+    assert sorted(pieces) == ["a", "c"] and planned["c"] == pytest.approx(408.0)
+    assert _tiles(pieces, box(0, 0, 202, 100))
+
+    slow = _flat({"a": 20.0, "s": 20.0, "c": 20.0}, {"s": 0.0})
+    pieces = team()
+    planned = slow(pieces)  # a 500 s, s 10 s, c 500 s: both would end at 510 s
+    assert hand_over_slivers(pieces, planned, slow) == []
+    assert sorted(pieces) == ["a", "c", "s"]
