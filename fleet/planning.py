@@ -1032,14 +1032,23 @@ def negotiate_ground(
         if len(active) > 1:
             total_wall_s += _adjust_last_cuts(config, survey, starts, division, planned, settings,
                                               divider, pool, valuations, ahead)
-        if 1 < len(active) <= TRADE_TEAM_MAX:
-            total_wall_s += _trade_with_neighbours(config, survey, starts, division, planned,
-                                                   settings, valuations,
-                                                   oracle=divider is oracle_divide, pool=pool)
         if len(active) > 1:
-            began = time.perf_counter()
-            _hand_over_slivers(config, survey, starts, division, planned, valuations, pool)
-            total_wall_s += time.perf_counter() - began
+            # A small team's trades plan two missions at a time: on both cores too.
+            trading = len(active) <= TRADE_TEAM_MAX
+            side_pool = pool if pool is not None or not trading else ForkPool(
+                functools.partial(_plan_task, config, survey, starts), processes=2)
+            try:
+                began = time.perf_counter()
+                if trading:
+                    _trade_with_neighbours(config, survey, starts, division, planned, settings,
+                                           valuations, oracle=divider is oracle_divide,
+                                           pool=side_pool)
+                _hand_over_slivers(config, survey, starts, division, planned, valuations,
+                                   side_pool)
+                total_wall_s += time.perf_counter() - began
+            finally:
+                if side_pool is not pool and side_pool is not None:
+                    side_pool.close()
         division.wall_time_s = total_wall_s
         for event in events[id(division)]:  # the observer sees the division that is kept
             if observer is not None:
@@ -1316,8 +1325,11 @@ TRADE_TEAM_MAX = 64
 (:mod:`negotiation.division.trades`): each trade plans a few missions of two vehicles
 (a hundred vehicles agree in under 10 s without them)."""
 
+TRADE_ATTEMPTS_PER_VEHICLE = 2.0
+"""Trades tried at most per vehicle of the team (at most :data:`TRADE_ATTEMPTS_MAX`)."""
+
 TRADE_ATTEMPTS_MAX = 24
-"""Trades tried at most (two per vehicle in a smaller team)."""
+"""Trades tried at most."""
 
 
 def _seconds_of(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
@@ -1363,7 +1375,8 @@ def _trade_with_neighbours(config: FleetConfig, survey: Survey, starts: Mapping[
     report = trade_with_neighbours(division.pieces, planned,
                                    _seconds_of(config, survey, starts, valuations, pool),
                                    discount, settings,
-                                   attempts=min(2 * len(planned), TRADE_ATTEMPTS_MAX),
+                                   attempts=min(math.ceil(TRADE_ATTEMPTS_PER_VEHICLE * len(planned)),
+                                                TRADE_ATTEMPTS_MAX),
                                    finder=oracle_cut if oracle else None,
                                    seconds_per_m2=rates)
     division.messages += report.messages
