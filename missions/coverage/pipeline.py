@@ -158,26 +158,34 @@ def narrowest_width_m(polygon: Polygon) -> float:
     return best
 
 
-def _sweeps_for(
-    part: Polygon,
-    angle_deg: float,
-    swath_width_m: float,
-    decomposition: Decomposition,
-    chooser: SweepAngleChooser,
-    generator: SwathGenerator,
-    turns: TurnModel,
-) -> tuple[list[CellSweep], float]:
-    """The cells' passes for one decomposition angle, and the heuristic score."""
+def _cells_for(part: Polygon, angle_deg: float,
+               decomposition: Decomposition) -> list[Polygon] | None:
+    """The part's cells for one decomposition angle (None: no candidate)."""
     try:
         cells = decomposition.decompose(part, angle_deg)
     except UncoverableAreaError:
-        return [], math.inf
+        return None
     if not all(cell.is_valid and is_sweepable(cell, angle_deg) for cell in cells):
         # A decomposition that left a cell unsweepable (rounding on a degenerate shape)
         # is no candidate: passes through such a cell could cross a hole.
+        return None
+    return cells
+
+
+def _sweeps_for(
+    cells: list[Polygon] | None,
+    angle_deg: float,
+    swath_width_m: float,
+    chooser: SweepAngleChooser,
+    generator: SwathGenerator,
+    turns: TurnModel,
+    part_slack: BaseGeometry,
+) -> tuple[list[CellSweep], float]:
+    """The passes of one decomposition angle's cells (:func:`_cells_for`), each at its
+    ``chooser``'s angle, and the heuristic score; ``part_slack``: the part with a hair
+    of slack, prepared, which every pass must lie in."""
+    if cells is None:
         return [], math.inf
-    part_slack = part.buffer(GEOMETRY_TOLERANCE_M)
-    shapely.prepare(part_slack)
     sweeps = []
     score = 0.0
     for cell in cells:
@@ -193,6 +201,16 @@ def _sweeps_for(
         ]
         score += (len(cells) - 1) * 0.5 * float(np.mean(diagonals))
     return sweeps, score
+
+
+def _ranked(cut: Sequence[list[Polygon] | None], angles_deg: Sequence[float],
+            swath_width_m: float, chooser: SweepAngleChooser, generator: SwathGenerator,
+            turns: TurnModel, part_slack: BaseGeometry) -> list[tuple[list[CellSweep], float]]:
+    """:func:`_sweeps_for` of each angle's cells (``cut``, in ``angles_deg`` order), best
+    score first (ties in that order)."""
+    return sorted((_sweeps_for(cells, angle, swath_width_m, chooser, generator, turns,
+                               part_slack) for cells, angle in zip(cut, angles_deg, strict=True)),
+                  key=lambda pair: pair[1])
 
 
 def _distinct(patterns: list[list[CellSweep]]) -> list[list[CellSweep]]:
@@ -278,13 +296,11 @@ def plan_cells(
             # long edges need spurs at every end, which the scores below do not see.
             candidates = (edge_directions_deg(part, 2.0 * swath_width_m)
                           or edge_directions_deg(part))[:ANGLE_CANDIDATES]
-        scored = sorted(
-            (
-                _sweeps_for(part, angle, swath_width_m, decomposition, chooser, generator, turns)
-                for angle in candidates
-            ),
-            key=lambda pair: pair[1],
-        )
+        # Once per part and angle: the chosen and the aligned passes share the cells.
+        part_slack = part.buffer(GEOMETRY_TOLERANCE_M)
+        shapely.prepare(part_slack)
+        cut = [_cells_for(part, angle, decomposition) for angle in candidates]
+        scored = _ranked(cut, candidates, swath_width_m, chooser, generator, turns, part_slack)
         usable = _distinct([sweeps for sweeps, score in scored if math.isfinite(score)])
         if wing_model is None and sweep_angle_deg is None:
             # Each cell's chooser judges its passes alone (no spurs, no transits): on
@@ -292,9 +308,8 @@ def plan_cells(
             # along another edge, 502 s against 439 s. After the chooser's best two, the
             # best decomposition angle with every cell kept at it is routed too, so the
             # route's time chooses.
-            aligned = sorted((_sweeps_for(part, angle, swath_width_m, decomposition,
-                                          AlignedSweepAngle(), generator, turns)
-                              for angle in candidates), key=lambda pair: pair[1])
+            aligned = _ranked(cut, candidates, swath_width_m, AlignedSweepAngle(), generator,
+                              turns, part_slack)
             usable = _distinct(usable[:CHOSEN_CANDIDATES]
                                + [sweeps for sweeps, score in aligned if math.isfinite(score)]
                                + usable[CHOSEN_CANDIDATES:])
@@ -306,9 +321,8 @@ def plan_cells(
             stepped = BoustrophedonDecomposition(steps=True)
             plain = {round(sweeps[0].sweep_angle_deg, 6): len(sweeps) for sweeps in usable
                      if sweeps}
-            more = sorted((_sweeps_for(part, angle, swath_width_m, stepped, chooser, generator,
-                                       turns) for angle in candidates),
-                          key=lambda pair: pair[1])
+            more = _ranked([_cells_for(part, angle, stepped) for angle in candidates],
+                           candidates, swath_width_m, chooser, generator, turns, part_slack)
             usable = usable[:routed] + [
                 sweeps for sweeps, score in more
                 if math.isfinite(score) and sweeps
