@@ -905,6 +905,17 @@ class Valuations:
         return times
 
 
+DEFAULT_DISCOUNT_FACTOR = 0.95
+"""A vehicle's discount factor in its bargains when its fleet file gives none."""
+
+
+def discount_factor(vehicle: VehicleConfig) -> float:
+    """The vehicle's private discount factor (:data:`DEFAULT_DISCOUNT_FACTOR` unless its
+    fleet file gives one)."""
+    return (vehicle.discount_factor if vehicle.discount_factor is not None
+            else DEFAULT_DISCOUNT_FACTOR)
+
+
 def division_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                    names: Sequence[str],
                    calibration: Mapping[str, float] | None = None,
@@ -922,8 +933,7 @@ def division_specs(config: FleetConfig, survey: Survey, starts: Mapping[str, Geo
         factor = (calibration or {}).get(v.name, 1.0)
         specs.append(DivisionAgentSpec(
             v.name, start_m, _scaled(times.estimate, factor), v.endurance_s,
-            v.discount_factor if v.discount_factor is not None else 0.95,
-            _scaled_profile(times.profile, factor)))
+            discount_factor(v), _scaled_profile(times.profile, factor)))
     return specs
 
 
@@ -1325,11 +1335,9 @@ TRADE_TEAM_MAX = 64
 (:mod:`negotiation.division.trades`): each trade plans a few missions of two vehicles
 (a hundred vehicles agree in under 10 s without them)."""
 
-TRADE_ATTEMPTS_PER_VEHICLE = 2.0
-"""Trades tried at most per vehicle of the team (at most :data:`TRADE_ATTEMPTS_MAX`)."""
-
 TRADE_ATTEMPTS_MAX = 24
-"""Trades tried at most."""
+"""Trades tried at most (fewer in a team of under 12: two per vehicle,
+:data:`negotiation.division.trades.TRADES_PER_VEHICLE`)."""
 
 
 def _seconds_of(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
@@ -1343,7 +1351,8 @@ def _seconds_of(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoi
     def seconds_of(sides: Mapping[str, Polygon | MultiPolygon]) -> dict[str, float]:
         flyable = {n: p for n, p in sides.items() if not (
             survey.no_fly_m[n] and valuations.times(n).estimate(Piece(p)).partial)}
-        missions = _planned_missions(config, survey, starts, flyable, pool)
+        missions = _planned_missions(config, survey, starts, flyable, pool,
+                                     skip_unflyable=True)
         timed = {}
         for name in sides:
             mission = missions.get(name)
@@ -1360,28 +1369,24 @@ def _seconds_of(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoi
 def _trade_with_neighbours(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                            division: Division, planned: dict[str, float],
                            settings: CutSettings, valuations: Valuations,
-                           oracle: bool = False, pool: ForkPool | None = None) -> float:
+                           oracle: bool = False, pool: ForkPool | None = None) -> None:
     """The division's last stage but one: the vehicle planned last and its neighbours
     trade area, each valuing a side by its own planned missions (:func:`_seconds_of`; the
-    pieces and ``planned`` are updated in place; the oracle trades by root finding).
-    Returns the bargains' wall time (s)."""
+    pieces and ``planned`` are updated in place; the oracle trades by root finding)."""
     rates = {}
     for name, seconds in planned.items():
         piece = Piece(division.pieces[name])
         fixed_s = valuations.times(name).estimate(piece).fixed_s
         rates[name] = PlannedRate(None, None, piece, seconds, fixed_s).seconds_per_m2
-    discount = {v.name: v.discount_factor if v.discount_factor is not None else 0.95
-                for v in config.vehicles}
+    discount = {v.name: discount_factor(v) for v in config.vehicles}
     report = trade_with_neighbours(division.pieces, planned,
                                    _seconds_of(config, survey, starts, valuations, pool),
                                    discount, settings,
-                                   attempts=min(math.ceil(TRADE_ATTEMPTS_PER_VEHICLE * len(planned)),
-                                                TRADE_ATTEMPTS_MAX),
+                                   attempts_max=TRADE_ATTEMPTS_MAX,
                                    finder=oracle_cut if oracle else None,
                                    seconds_per_m2=rates)
     division.messages += report.messages
     division.wire_bytes += report.wire_bytes
-    return report.wall_time_s
 
 
 def _hand_over_slivers(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
@@ -1444,7 +1449,7 @@ def division_agreement(area: Polygon | MultiPolygon, config: FleetConfig,
         repaired_shares=dict(shares),
         predicted_shares={n: rates.get(n, 0.0) / rate_sum for n in names},
         capability_shares={n: float(c) for n, c in zip(names, capability, strict=True)},
-        discount_factors={v.name: v.discount_factor or 0.95 for v in vehicles},
+        discount_factors={v.name: discount_factor(v) for v in vehicles},
         dim_total_m2=total, global_coverage_m2=sum(p.area for p in division.pieces.values()),
         global_coverage_repaired_m2=sum(p.area for p in division.pieces.values()), task=task)
 
@@ -1489,47 +1494,37 @@ def _planned_times(config: FleetConfig, survey: Survey, starts: Mapping[str, Geo
                    division: Division, pool: ForkPool | None = None,
                    ahead: PlannedAhead | None = None) -> dict[str, float]:
     """Each piece's planned flight time (seconds), by vehicle; a piece the planner cannot
-    fly raises :class:`PlanningError`. ``pool``: plans the missions not planned yet on
-    every core (the same missions: the pool's workers run :func:`plan_vehicle_mission`
-    on the same inputs); ``ahead``: those already started while the division went on."""
-    keys = {n: _mission_key(config, survey, n, starts[n], piece)
-            for n, piece in division.pieces.items()}
-    planned: dict[str, SurveyMission] = {n: _MISSIONS[k] for n, k in keys.items()
-                                         if k in _MISSIONS}
-    missing = [n for n in keys if n not in planned]
-    if pool is not None and pool.forked:
-        results: dict[str, Callable[[], SurveyMission]] = {}
-        for n in missing:
-            results[n] = (functools.partial(ahead.collect, keys[n])
-                          if ahead is not None and ahead.started(keys[n])
-                          else pool.submit((n, keys[n][-1])))
-        missions = [results[n]() for n in missing]
-    else:
-        missions = [plan_vehicle_mission(config, survey, config.vehicle(n),
-                                         division.pieces[n], starts[n]) for n in missing]
-    for n, mission in zip(missing, missions, strict=True):
-        _remember(keys[n], mission)
-        planned[n] = mission
-    return {n: planned[n].estimates.flight_time_s for n in division.pieces}
+    fly raises :class:`PlanningError` (:func:`_planned_missions`)."""
+    missions = _planned_missions(config, survey, starts, division.pieces, pool, ahead)
+    return {n: missions[n].estimates.flight_time_s for n in division.pieces}
 
 
 def _planned_missions(config: FleetConfig, survey: Survey, starts: Mapping[str, GeoPoint],
                       pieces: Mapping[str, Polygon | MultiPolygon],
-                      pool: ForkPool | None = None) -> dict[str, SurveyMission]:
-    """Each piece's mission (by vehicle; on ``pool``'s workers when it has forked), those
-    the planner cannot fly left out."""
+                      pool: ForkPool | None = None, ahead: PlannedAhead | None = None, *,
+                      skip_unflyable: bool = False) -> dict[str, SurveyMission]:
+    """Each piece's mission, by vehicle (those planned before from the cache). ``pool``:
+    plans the missions not planned yet on every core (the same missions: the pool's
+    workers run :func:`plan_vehicle_mission` on the same inputs); ``ahead``: those
+    already started while the division went on. A piece the planner cannot fly raises
+    :class:`PlanningError`, or with ``skip_unflyable`` is left out."""
     keys = {n: _mission_key(config, survey, n, starts[n], p) for n, p in pieces.items()}
     missions = {n: _MISSIONS[k] for n, k in keys.items() if k in _MISSIONS}
     missing = [n for n in keys if n not in missions]
     pending: dict[str, Callable[[], SurveyMission]] = {}
-    if pool is not None and pool.forked and len(missing) > 1:
-        pending = {n: pool.submit((n, keys[n][-1])) for n in missing}
+    if pool is not None and pool.forked:
+        for n in missing:
+            pending[n] = (functools.partial(ahead.collect, keys[n])
+                          if ahead is not None and ahead.started(keys[n])
+                          else pool.submit((n, keys[n][-1])))
     for n in missing:
         try:
             mission = (pending[n]() if n in pending else
                        plan_vehicle_mission(config, survey, config.vehicle(n), pieces[n],
                                             starts[n]))
-        except (PlanningError, ValueError):
+        except ValueError:  # PlanningError, or what the planner raised before it
+            if not skip_unflyable:
+                raise
             continue
         _remember(keys[n], mission)
         missions[n] = mission

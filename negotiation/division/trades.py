@@ -52,6 +52,9 @@ TRADE_WITHIN = 0.005
 TRADE_BARGAINS = 4
 """Cut bargains at most in one trade (each one planned by both vehicles)."""
 
+TRADES_PER_VEHICLE = 2
+"""Trades tried at most per vehicle of the team."""
+
 TRADE_NEIGHBOURS = 2
 """Neighbours the last vehicle tries, the quickest first, before the trades stop."""
 
@@ -210,13 +213,15 @@ def snapped_direction(union: Polygon, direction: float) -> float:
 
 def trade_with_neighbours(pieces: dict[str, Region], planned: dict[str, float],
                           seconds_of: PieceSecondsOf, discount: Mapping[str, float],
-                          settings: CutSettings | None = None, *, attempts: int | None = None,
+                          settings: CutSettings | None = None, *,
+                          attempts_max: int | None = None,
                           finder: CutFinder | None = None,
                           seconds_per_m2: Mapping[str, float] | None = None) -> TradeReport:
     """Trade area between neighbours until the last vehicle can finish no sooner (see
     the module docstring); ``pieces`` and ``planned`` (seconds, by vehicle) are updated
     in place. ``discount``: each vehicle's discount factor for its bargains;
-    ``attempts``: trades tried at most (two per vehicle by default); ``finder``: the
+    ``attempts_max``: trades tried at most (at most :data:`TRADES_PER_VEHICLE` per
+    vehicle either way); ``finder``: the
     cut bargain (:func:`~negotiation.division.recursive.negotiated_cut`, or the oracle's
     root finding); ``seconds_per_m2``: each vehicle's marginal seconds per square metre
     (its mission's area rate, less its fixed time; its planned seconds over its area by
@@ -225,7 +230,9 @@ def trade_with_neighbours(pieces: dict[str, Region], planned: dict[str, float],
     settings = settings or CutSettings()
     finder = finder or negotiated_cut
     report = TradeReport()
-    budget = 2 * len(pieces) if attempts is None else attempts
+    budget = TRADES_PER_VEHICLE * len(pieces)
+    if attempts_max is not None:
+        budget = min(budget, attempts_max)
     tried: set[tuple[str, str, float, float]] = set()
     while report.tried < budget:
         last = max(planned, key=lambda n: planned[n])
