@@ -287,9 +287,13 @@ def hand_over_slivers(pieces: dict[str, Region], planned: dict[str, float],
     """
     idle: list[str] = []
     for name in sorted(planned, key=lambda n: pieces[n].area):
-        mean = sum(p.area for p in pieces.values()) / len(pieces)
-        if len(pieces) < 2 or pieces[name].area >= SLIVER_SHARE * mean:
+        if len(pieces) < 2:
             break
+        # The mean grows as slivers go, and a taker's piece grows: every piece is looked
+        # at again, none skipped because an earlier one is no sliver any more.
+        mean = sum(p.area for p in pieces.values()) / len(pieces)
+        if pieces[name].area >= SLIVER_SHARE * mean:
+            continue
         offers = {}
         for other, piece in pieces.items():
             if other == name or shared_edge(pieces[name], piece)[0] <= 0.0:

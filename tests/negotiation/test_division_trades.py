@@ -122,3 +122,17 @@ def test_a_sliver_goes_to_the_neighbour_that_flies_both_soonest_unless_that_dela
     planned = slow(pieces)  # a 500 s, s 10 s, c 500 s: both would end at 510 s
     assert hand_over_slivers(pieces, planned, slow) == []
     assert sorted(pieces) == ["a", "c", "s"]
+
+
+def test_a_sliver_is_handed_over_after_a_taker_grew_out_of_being_one():
+    """s1 goes to s2, whose piece then is no sliver: s3, larger than s2 was but still a
+    sliver of the grown mean, is handed over too (to a) rather than skipped."""
+    from negotiation.division.trades import hand_over_slivers
+
+    pieces = {"a": box(0, 0, 100, 100), "s1": box(100, 0, 101, 100),
+              "s2": box(101, 0, 103.5, 100), "s3": box(0, 100, 100, 102.6),
+              "c": box(200, 0, 300, 100), "d": box(400, 0, 500, 100)}
+    seconds = _flat(dict.fromkeys(pieces, 20.0), {"s1": 490.0, "s3": 500.0})
+    planned = seconds(pieces)  # s3 last at 513 s
+    assert hand_over_slivers(pieces, planned, seconds) == ["s1", "s3"]
+    assert planned["s2"] == pytest.approx(17.5) and planned["a"] == pytest.approx(513.0)
